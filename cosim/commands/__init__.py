@@ -1,0 +1,1 @@
+"""Subcommands of the ``cosim`` console script (one module each)."""

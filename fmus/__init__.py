@@ -1,0 +1,1 @@
+"""Thin pythonfmu ``Fmi2Slave`` wrappers, one per subsystem, over ``components/``."""
