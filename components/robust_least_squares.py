@@ -1,0 +1,268 @@
+"""Nonlinear least squares with the robust options of thesis Table A.1 (LAR, bisquare).
+
+The thesis's Model Fitting Application minimises Eq. 3.18,
+``J(p) = Σ_k |F_d(t_k) − F̂_d(t_k; p)|²``, with MATLAB's nonlinear least squares and an optional
+robust method (Table A.1). This module is a model-agnostic re-implementation on top of
+``scipy.optimize.least_squares`` (trust-region reflective, bounds supported):
+
+``robust="off"``
+    plain least squares of Eq. 3.18.
+``robust="lar"``
+    least absolute residuals, ``min Σ |r_k|``. scipy has no exact L1 solver for nonlinear models,
+    so this is iteratively reweighted least squares with weights ``w_k = 1 / max(|r_k|, δ)``
+    (Schlossmacher 1973): at a fixed point, ``Σ w_k r_k² = Σ |r_k|`` for every residual larger than
+    δ, so the reweighted problem and the L1 problem share their stationary points. ``δ`` is
+    ``lar_delta`` times the RMS of the plain least-squares residuals; residuals smaller than δ
+    are weighted as if they were δ, which changes the L1 objective by less than ``N·δ/2``.
+    (``least_squares(loss="soft_l1", f_scale→0)`` approaches the same limit but becomes badly
+    conditioned for small ``f_scale``; the IRLS form is checked against an exact linear-programme
+    L1 solution in the tests.)
+``robust="bisquare"``
+    Tukey's biweight by IRLS in the form MATLAB's ``fit`` documents (the NIST handbook reference
+    of Table A.1): adjusted residuals ``r_adj = r / √(1 − h)`` with leverages ``h`` (diagonal of
+    the hat matrix of the Jacobian at the current estimate), robust scale ``s = MAD / 0.6745``
+    where MAD is the median of ``|r_adj|`` after dropping the ``p − 1`` smallest (MATLAB's
+    ``madsigma``), standardised ``u = r_adj / (K s)`` with ``K = 4.685`` (95 % efficiency at the
+    normal distribution), weights ``w = (1 − u²)²`` for ``|u| < 1`` and 0 otherwise.
+
+Confidence intervals (all options) follow the weighted linearisation at the solution:
+``cov = s² (J_wᵀ J_w)⁺`` with ``J_w = √W J``, ``s² = Σ w_k r_k² / (N − p)``, and two-sided
+Student-t quantiles with ``N − p`` degrees of freedom (``scipy.stats.t``).
+
+Pure numpy/scipy; no file I/O.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Literal, Sequence
+
+import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
+
+__all__ = [
+    "ROBUST_OPTIONS",
+    "BISQUARE_TUNING",
+    "RobustFitResult",
+    "robust_least_squares",
+    "bisquare_weights",
+    "leverages",
+    "mad_sigma",
+]
+
+RobustOption = Literal["off", "lar", "bisquare"]
+#: Robust options of Table A.1 (plus plain least squares).
+ROBUST_OPTIONS: tuple[str, ...] = ("off", "lar", "bisquare")
+#: Tukey biweight tuning constant used by MATLAB's ``fit`` (95 % asymptotic efficiency).
+BISQUARE_TUNING: float = 4.685
+
+
+@dataclass(frozen=True)
+class RobustFitResult:
+    """Outcome of :func:`robust_least_squares`.
+
+    Attributes:
+        params: fitted parameter vector (physical units of the caller).
+        residuals: model minus data at the solution, unweighted.
+        weights: final robust weights (all 1 for ``robust="off"``).
+        jacobian: d(residual)/d(params) at the solution, unweighted.
+        covariance: ``s² (J_wᵀ J_w)⁺`` [param units²].
+        ci_low, ci_high: two-sided confidence bounds at ``confidence``.
+        confidence: confidence level of the bounds (e.g. 0.95).
+        dof: degrees of freedom ``N − p``.
+        rmse: √(mean r²) of the unweighted residuals.
+        at_bound: True where a parameter ended on one of its bounds (its interval is then only
+            indicative).
+        irls_iterations: number of reweighting passes (0 for ``robust="off"``).
+        converged: the final ``least_squares`` call succeeded and IRLS met its tolerance.
+        message: solver message.
+    """
+
+    params: np.ndarray
+    residuals: np.ndarray
+    weights: np.ndarray
+    jacobian: np.ndarray
+    covariance: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    confidence: float
+    dof: int
+    rmse: float
+    at_bound: np.ndarray
+    irls_iterations: int
+    converged: bool
+    message: str = field(default="")
+
+
+def leverages(jac: np.ndarray) -> np.ndarray:
+    """Diagonal of the hat matrix ``J (JᵀJ)⁺ Jᵀ`` via a thin SVD (rank-revealing)."""
+    u, sv, _ = np.linalg.svd(np.asarray(jac, dtype=float), full_matrices=False)
+    if sv.size == 0 or sv[0] == 0.0:
+        return np.zeros(jac.shape[0])
+    rank = int(np.sum(sv > sv[0] * max(jac.shape) * np.finfo(float).eps))
+    return np.sum(u[:, :rank] ** 2, axis=1)
+
+
+def mad_sigma(r: np.ndarray, n_params: int) -> float:
+    """Robust scale ``median(|r| without the p−1 smallest) / 0.6745`` (MATLAB ``madsigma``)."""
+    rs = np.sort(np.abs(np.asarray(r, dtype=float)))
+    return float(np.median(rs[max(0, n_params - 1):]) / 0.6745)
+
+
+def bisquare_weights(r: np.ndarray, h: np.ndarray, n_params: int, tuning: float = BISQUARE_TUNING) -> np.ndarray:
+    """Tukey biweights of residuals ``r`` with leverages ``h`` (MATLAB ``fit`` convention)."""
+    r_adj = np.asarray(r, dtype=float) / np.sqrt(1.0 - np.minimum(h, 0.9999))
+    s = mad_sigma(r_adj, n_params)
+    if s <= 0.0:  # at least half the residuals are exactly zero: nothing to down-weight
+        return np.ones_like(r_adj)
+    u = r_adj / (tuning * s)
+    return np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+
+
+def _confidence(
+    r: np.ndarray, w: np.ndarray, jac: np.ndarray, confidence: float, params: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    n, p = jac.shape
+    dof = n - p
+    sw = np.sqrt(w)
+    jw = jac * sw[:, None]
+    s2 = float(np.sum(w * r * r) / dof)
+    cov = s2 * np.linalg.pinv(jw.T @ jw, rcond=1e-13, hermitian=True)
+    half = stats.t.ppf(0.5 + 0.5 * confidence, dof) * np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    return cov, params - half, params + half, dof
+
+
+def robust_least_squares(
+    residual: Callable[[np.ndarray], np.ndarray],
+    p0: Sequence[float],
+    *,
+    lower: Sequence[float] | None = None,
+    upper: Sequence[float] | None = None,
+    scale: Sequence[float] | None = None,
+    robust: RobustOption = "off",
+    confidence: float = 0.95,
+    max_irls: int = 100,
+    irls_rtol: float = 1e-6,
+    lar_delta: float = 1e-6,
+    max_nfev: int | None = None,
+    ftol: float = 1e-10,
+    xtol: float = 1e-10,
+) -> RobustFitResult:
+    """Minimise Eq. 3.18 (or its robust variant) for any residual function.
+
+    Args:
+        residual: ``residual(p) -> model − data`` (1-D array, length N > len(p)).
+        p0: starting parameters (e.g. Table 3.1).
+        lower, upper: bounds (``-inf``/``inf`` allowed). ``p0`` is clipped into them.
+        scale: typical parameter magnitudes; the solver works in ``p / scale`` (defaults to
+            ``max(|p0|, 1e-12)``) so parameters spanning 10⁻⁴ … 10⁵ are equally well conditioned.
+        robust: ``"off"`` | ``"lar"`` | ``"bisquare"`` (see module docstring).
+        confidence: two-sided confidence level of the returned intervals, in (0, 1).
+        max_irls: cap on reweighting passes.
+        irls_rtol: IRLS stops when ``max |Δp / scale| < irls_rtol``.
+        lar_delta: LAR weight floor δ relative to the RMS of the plain LS residuals.
+        max_nfev, ftol, xtol: passed to ``scipy.optimize.least_squares`` per pass.
+
+    Raises:
+        ValueError: naming the argument for an unknown ``robust``, mismatched lengths, too few
+            residuals, non-finite residuals at the start, or an empty feasible box.
+    """
+    if robust not in ROBUST_OPTIONS:
+        raise ValueError(f"robust must be one of {ROBUST_OPTIONS}, got {robust!r}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
+    p0 = np.asarray(p0, dtype=float)
+    n_p = p0.size
+    lo = np.full(n_p, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+    hi = np.full(n_p, np.inf) if upper is None else np.asarray(upper, dtype=float)
+    if lo.shape != p0.shape or hi.shape != p0.shape:
+        raise ValueError(f"lower/upper must have the length of p0 ({n_p})")
+    if np.any(lo >= hi):
+        k = int(np.argmax(lo >= hi))
+        raise ValueError(f"bounds of parameter {k} are empty: lower {lo[k]} >= upper {hi[k]}")
+    sc = np.maximum(np.abs(p0), 1e-12) if scale is None else np.asarray(scale, dtype=float)
+    if sc.shape != p0.shape or np.any(~np.isfinite(sc)) or np.any(sc <= 0.0):
+        raise ValueError("scale must be positive finite values, one per parameter")
+    # start strictly inside the box (trust-region reflective requires it)
+    span = np.where(np.isfinite(hi - lo), hi - lo, np.abs(p0) + sc)
+    p_start = np.clip(p0, lo + 1e-9 * span, hi - 1e-9 * span)
+    r0 = np.asarray(residual(p_start), dtype=float)
+    if r0.ndim != 1 or r0.size <= n_p:
+        raise ValueError(f"residual must return a 1-D array longer than the {n_p} parameters, got shape {r0.shape}")
+    if not np.all(np.isfinite(r0)):
+        raise ValueError("residual is not finite at the starting parameters p0")
+
+    def solve(theta0: np.ndarray, sqrt_w: np.ndarray | None):
+        def fun(theta: np.ndarray) -> np.ndarray:
+            r = np.asarray(residual(theta * sc), dtype=float)
+            return r if sqrt_w is None else sqrt_w * r
+
+        return least_squares(
+            fun, theta0, bounds=(lo / sc, hi / sc), method="trf", x_scale=1.0,
+            ftol=ftol, xtol=xtol, gtol=1e-12, max_nfev=max_nfev,
+        )
+
+    def jac_theta(theta: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return _fd_jacobian(lambda th: np.asarray(residual(th * sc), dtype=float), theta, r, lo / sc, hi / sc)
+
+    sol = solve(p_start / sc, None)
+    theta = sol.x
+    weights = np.ones_like(r0)
+    iterations = 0
+    irls_ok = True
+    if robust != "off":
+        irls_ok = False
+        r = np.asarray(residual(theta * sc), dtype=float)
+        delta = lar_delta * max(float(np.sqrt(np.mean(r * r))), np.finfo(float).tiny)
+        for iterations in range(1, max_irls + 1):
+            if robust == "lar":
+                weights = 1.0 / np.maximum(np.abs(r), delta)
+                weights = weights / weights.max()
+            else:  # leverages from the unweighted Jacobian at the current estimate
+                weights = bisquare_weights(r, leverages(jac_theta(theta, r)), n_p)
+            sol = solve(theta, np.sqrt(weights))
+            step = float(np.max(np.abs(sol.x - theta)))
+            theta = sol.x
+            r = np.asarray(residual(theta * sc), dtype=float)
+            if step < irls_rtol:
+                irls_ok = True
+                break
+    params = theta * sc
+    r = np.asarray(residual(params), dtype=float)
+    if not np.all(np.isfinite(r)):
+        raise ValueError("residual became non-finite at the fitted parameters")
+    jac = jac_theta(theta, r) / sc[None, :]
+    cov, ci_lo, ci_hi, dof = _confidence(r, weights, jac, confidence, params)
+    span_tol = 1e-6 * np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    at_bound = (params - lo <= span_tol) | (hi - params <= span_tol)
+    return RobustFitResult(
+        params=params, residuals=r, weights=weights, jacobian=jac, covariance=cov,
+        ci_low=ci_lo, ci_high=ci_hi, confidence=confidence, dof=dof,
+        rmse=float(np.sqrt(np.mean(r * r))), at_bound=at_bound, irls_iterations=iterations,
+        converged=bool(sol.success and irls_ok), message=str(sol.message),
+    )
+
+
+def _fd_jacobian(
+    fun: Callable[[np.ndarray], np.ndarray], theta: np.ndarray, f0: np.ndarray,
+    lo: np.ndarray, hi: np.ndarray,
+) -> np.ndarray:
+    """Finite-difference Jacobian in the normalised variables ``theta`` (|theta| ~ 1).
+
+    Central differences, one-sided next to a bound so that the model is never evaluated
+    outside the box.
+    """
+    h = 1e-6 * np.maximum(1.0, np.abs(theta))
+    jac = np.empty((f0.size, theta.size))
+    for j in range(theta.size):
+        e = np.zeros_like(theta)
+        e[j] = h[j]
+        up_ok = theta[j] + h[j] <= hi[j]
+        dn_ok = theta[j] - h[j] >= lo[j]
+        if up_ok and dn_ok:
+            jac[:, j] = (fun(theta + e) - fun(theta - e)) / (2.0 * h[j])
+        elif up_ok:
+            jac[:, j] = (fun(theta + e) - f0) / h[j]
+        else:
+            jac[:, j] = (f0 - fun(theta - e)) / h[j]
+    return jac
