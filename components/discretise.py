@@ -1,0 +1,219 @@
+"""Linear time-invariant state-space container and exact zero-order-hold discretisation.
+
+The vehicle models of thesis Chapter 4 (Eqs. 4.3-4.9 quarter car, 4.23-4.31 full car) are
+continuous LTI systems ``x' = A x + B u``, ``y = C x + D u`` whose input ``u`` (damper force,
+road height, neighbouring-subsystem motion) is held constant over a communication step.  For a
+piecewise-constant input the exact discrete solution is the zero-order hold (ZOH)
+
+    x[k+1] = Ad x[k] + Bd u[k],   Ad = e^{A dt},   Bd = int_0^dt e^{A s} ds B,
+
+obtained from one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] dt``
+(Van Loan 1978), computed with :func:`scipy.linalg.expm`.
+
+Units: ``dt`` in seconds; the state, input and output units are those of the system.
+"""
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+
+FloatArray = NDArray[np.float64]
+
+
+def _check_dt(dt: float) -> float:
+    dt = float(dt)
+    if not math.isfinite(dt) or dt <= 0.0:
+        raise ValueError(f"dt must be a finite step length > 0 s, got {dt!r}")
+    return dt
+
+
+def _check_finite(name: str, value: FloatArray) -> None:
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"{name} must contain only finite values, got {value!r}")
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Continuous LTI system ``x' = A x + B u``, ``y = C x + D u`` with named signals.
+
+    ``state_names``, ``input_names`` and ``output_names`` document the ordering (units are
+    given by the factory that builds the system).
+    """
+
+    A: FloatArray
+    B: FloatArray
+    C: FloatArray
+    D: FloatArray
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        for name in ("A", "B", "C", "D"):
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.ndim != 2:
+                raise ValueError(f"{name} must be a 2-D matrix, got shape {arr.shape}")
+            _check_finite(name, arr)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        n, m, p = len(self.state_names), len(self.input_names), len(self.output_names)
+        expected = {"A": (n, n), "B": (n, m), "C": (p, n), "D": (p, m)}
+        for name, shape in expected.items():
+            if getattr(self, name).shape != shape:
+                raise ValueError(
+                    f"{name} must have shape {shape} for {n} states, {m} inputs and {p} "
+                    f"outputs, got {getattr(self, name).shape}"
+                )
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.input_names)
+
+    @property
+    def n_outputs(self) -> int:
+        return len(self.output_names)
+
+    def derivative(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """State derivative ``A x + B u``."""
+        return self.A @ np.asarray(x, dtype=float) + self.B @ np.asarray(u, dtype=float)
+
+    def output(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """Output ``C x + D u``."""
+        return self.C @ np.asarray(x, dtype=float) + self.D @ np.asarray(u, dtype=float)
+
+    def output_index(self, name: str) -> int:
+        """Position of output ``name`` in ``output_names``."""
+        try:
+            return self.output_names.index(name)
+        except ValueError:
+            raise KeyError(f"unknown output {name!r}; available: {self.output_names}") from None
+
+
+def zoh(A: ArrayLike, B: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
+    """Exact zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` over ``dt`` [s].
+
+    ``expm([[A, B], [0, 0]] * dt) = [[Ad, Bd], [0, I]]`` (Van Loan's augmented exponential).
+    """
+    dt = _check_dt(dt)
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.asarray(B, dtype=float)
+    if B.ndim == 1:
+        B = B.reshape(-1, 1)
+    n = A.shape[0]
+    if A.shape != (n, n):
+        raise ValueError(f"A must be square, got shape {A.shape}")
+    if B.shape[0] != n:
+        raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
+    _check_finite("A", A)
+    _check_finite("B", B)
+    m = B.shape[1]
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = A
+    aug[:n, n:] = B
+    phi = expm(aug * dt)
+    return phi[:n, :n].copy(), phi[:n, n:].copy()
+
+
+@dataclass
+class ZohCache:
+    """ZOH matrices of one ``(A, B)`` pair, cached per step length (least recently used).
+
+    FMUs may be stepped with a variable communication step; the exponential is computed once
+    per distinct ``dt`` and reused.  ``maxsize`` bounds the number of cached step lengths.
+    """
+
+    A: FloatArray
+    B: FloatArray
+    maxsize: int = 64
+    _cache: "OrderedDict[float, tuple[FloatArray, FloatArray]]" = field(
+        default_factory=OrderedDict, init=False, repr=False
+    )
+
+    def __post_init__(self) -> None:
+        if int(self.maxsize) < 1:
+            raise ValueError(f"maxsize must be >= 1, got {self.maxsize!r}")
+        self.A = np.asarray(self.A, dtype=float)
+        self.B = np.asarray(self.B, dtype=float)
+
+    def get(self, dt: float) -> tuple[FloatArray, FloatArray]:
+        """``(Ad, Bd)`` for step ``dt`` [s], from the cache when already computed."""
+        dt = _check_dt(dt)
+        hit = self._cache.get(dt)
+        if hit is not None:
+            self._cache.move_to_end(dt)
+            return hit
+        mats = zoh(self.A, self.B, dt)
+        self._cache[dt] = mats
+        if len(self._cache) > self.maxsize:
+            self._cache.popitem(last=False)
+        return mats
+
+    def __len__(self) -> int:
+        return len(self._cache)
+
+
+class DiscreteLTI:
+    """A :class:`StateSpace` advanced exactly over steps of any length with ZOH inputs.
+
+    This is the stepping core of each vehicle subsystem (and of the FMUs wrapping them):
+    ``step(u, dt)`` holds ``u`` constant over ``dt`` and returns the outputs at the end of
+    the step, ``y = C x(t + dt) + D u``.
+    """
+
+    def __init__(self, system: StateSpace, x0: ArrayLike | None = None, maxsize: int = 64):
+        self.system = system
+        self._zoh = ZohCache(system.A, system.B, maxsize=maxsize)
+        self._x = np.zeros(system.n_states)
+        if x0 is not None:
+            self.state = x0
+
+    @property
+    def state(self) -> FloatArray:
+        """Copy of the current state vector (ordering ``system.state_names``)."""
+        return self._x.copy()
+
+    @state.setter
+    def state(self, x: ArrayLike) -> None:
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.shape != (self.system.n_states,):
+            raise ValueError(
+                f"state must have {self.system.n_states} entries "
+                f"{self.system.state_names}, got shape {x.shape}"
+            )
+        _check_finite("state", x)
+        self._x = x.copy()
+
+    def _input(self, u: ArrayLike) -> FloatArray:
+        u = np.asarray(u, dtype=float).reshape(-1)
+        if u.shape != (self.system.n_inputs,):
+            raise ValueError(
+                f"input must have {self.system.n_inputs} entries "
+                f"{self.system.input_names}, got shape {u.shape}"
+            )
+        _check_finite("input", u)
+        return u
+
+    def output(self, u: ArrayLike) -> FloatArray:
+        """Outputs at the current state for input ``u`` (no time advance)."""
+        return self.system.C @ self._x + self.system.D @ self._input(u)
+
+    def step(self, u: ArrayLike, dt: float) -> FloatArray:
+        """Advance the state over ``dt`` [s] with ``u`` held (ZOH); return end-of-step outputs."""
+        u = self._input(u)
+        Ad, Bd = self._zoh.get(dt)
+        x_new = Ad @ self._x + Bd @ u
+        if not np.all(np.isfinite(x_new)):
+            raise FloatingPointError(
+                f"state became non-finite after a step of dt={dt} s with input {u!r}"
+            )
+        self._x = x_new
+        return self.system.C @ self._x + self.system.D @ u
