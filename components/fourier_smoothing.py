@@ -11,7 +11,7 @@ Section 3.4.1)::
 With ω known (the test-rig frequency) the fit is linear least squares; otherwise ω is found
 by variable projection: for each trial ω the coefficients are the linear least-squares solution
 and a bounded scalar search (``scipy.optimize.minimize_scalar``) minimises the residual around
-the periodogram peak.
+the periodogram peak, followed by a Levenberg–Marquardt polish of all four coefficients.
 
 Pure numpy/scipy, no file I/O.
 """
@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import least_squares, minimize_scalar
 
 __all__ = ["FourierFit", "fit_first_order_fourier", "check_time_displacement"]
 
@@ -114,6 +114,27 @@ def _periodogram_peak(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
     return 2.0 * np.pi * freqs[k], 2.0 * np.pi * (freqs[1] - freqs[0])
 
 
+def _polish_omega(t: np.ndarray, x: np.ndarray, omega0: float) -> float:
+    """Gauss–Newton polish of (a0, a1, b1, ω) with the analytic Jacobian.
+
+    The bounded scalar search is limited to ~√eps relative accuracy in ω because the residual
+    is flat at its minimum; the full nonlinear least-squares step is not.
+    """
+    coef0, _ = _linear_coefficients(t, x, omega0)
+
+    def fun(p: np.ndarray) -> np.ndarray:
+        wt = p[3] * t
+        return p[0] + p[1] * np.cos(wt) + p[2] * np.sin(wt) - x
+
+    def jac(p: np.ndarray) -> np.ndarray:
+        wt = p[3] * t
+        c, s = np.cos(wt), np.sin(wt)
+        return np.column_stack([np.ones_like(t), c, s, t * (p[2] * c - p[1] * s)])
+
+    sol = least_squares(fun, np.r_[coef0, omega0], jac=jac, method="lm", xtol=1e-15, ftol=1e-15)
+    return float(sol.x[3])
+
+
 def fit_first_order_fourier(
     t_s: np.ndarray, x_m: np.ndarray, frequency_Hz: float | None = None
 ) -> FourierFit:
@@ -147,7 +168,7 @@ def fit_first_order_fourier(
             method="bounded",
             options={"xatol": 1e-10 * w_peak},
         )
-        omega = float(res.x)
+        omega = _polish_omega(tt, x, float(res.x))
     (a0, a1s, b1s), sse = _linear_coefficients(tt, x, omega)
     # rotate the phase from the shifted time origin back to t = 0
     c, s = np.cos(omega * t0), np.sin(omega * t0)

@@ -155,7 +155,7 @@ def robust_least_squares(
         p0: starting parameters (e.g. Table 3.1).
         lower, upper: bounds (``-inf``/``inf`` allowed). ``p0`` is clipped into them.
         scale: typical parameter magnitudes; the solver works in ``p / scale`` (defaults to
-            ``max(|p0|, 1e-12)``) so parameters spanning 10⁻⁴ … 10⁵ are equally well conditioned.
+            ``|p0|``, or 1 where ``p0`` is 0) so parameters spanning 10⁻⁴ … 10⁵ are equally well conditioned.
         robust: ``"off"`` | ``"lar"`` | ``"bisquare"`` (see module docstring).
         confidence: two-sided confidence level of the returned intervals, in (0, 1).
         max_irls: cap on reweighting passes.
@@ -180,7 +180,7 @@ def robust_least_squares(
     if np.any(lo >= hi):
         k = int(np.argmax(lo >= hi))
         raise ValueError(f"bounds of parameter {k} are empty: lower {lo[k]} >= upper {hi[k]}")
-    sc = np.maximum(np.abs(p0), 1e-12) if scale is None else np.asarray(scale, dtype=float)
+    sc = np.where(np.abs(p0) > 0.0, np.abs(p0), 1.0) if scale is None else np.asarray(scale, dtype=float)
     if sc.shape != p0.shape or np.any(~np.isfinite(sc)) or np.any(sc <= 0.0):
         raise ValueError("scale must be positive finite values, one per parameter")
     # start strictly inside the box (trust-region reflective requires it)
