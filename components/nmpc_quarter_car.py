@@ -1,0 +1,364 @@
+"""Quarter-car nonlinear MPC of the MR-damper current with road preview (thesis Section 6.6).
+
+Formulation (thesis Sections 6.6.1-6.6.3, Table 8.1):
+
+* decision variables: the ``n_moves = min(N_p, 10)`` current moves ``U`` [A] of the control
+  horizon, bounded ``0 <= U <= 1.1 A`` (Eq. 6.20);
+* each move is held for ``hold_samples`` prediction samples of ``dt_s`` (``repelem``,
+  Section 6.6.2): ``hold_samples = 10`` is the dual-rate controller (10 ms moves, 1 ms
+  prediction), ``hold_samples = 1`` the single-rate 1 ms controller;
+* beyond the control horizon the damper is MRPassive (``i_passive_A``, 0 A) up to the end
+  of the prediction / preview horizon of ``N_p * hold_samples`` samples (Section 6.6.3);
+* prediction: the coupled Method-2 algorithm of Fig. 6.5 (:mod:`components.nmpc_prediction`)
+  with the plant's damper force code and current lag;
+* cost Eq. 6.20 with the seven outputs of Eq. 4.7 normalised by twice the absolute maxima of
+  the passive response (:func:`passive_output_scales`) and weighted by
+  ``Q = [5, 1e-4, 1, 5, 1e-4, 1e-4, 10]`` for
+  ``[Z_s, Z_us, Z_s - Z_us, Zdot_s, Zdot_us, Zdot_s - Zdot_us, Zddot_s]`` and ``R = 0.01``
+  on the moves:  ``J = sum_k sum_j Q_j (y_jk / s_j)^2 + R sum_m U_m^2`` over samples
+  ``k+1 ... k+N`` (the outputs at sample k do not depend on U).
+
+The cost is a sum of squares of smooth residuals, so the default NLP method is a
+Gauss-Newton SQP on the residual Jacobian (exact casadi forward derivatives) with a dense
+box-constrained QP (qrqp) and an Armijo line search, warm-started from the shifted previous
+solution and capped at ``max_iter`` iterations (thesis: 35).  ``method="rti"`` takes one
+such iteration per control step (real-time iteration); ``"ipopt"`` and ``"sqpmethod"``
+(exact Hessian, qrqp) are available for comparison -- ``benchmarks/nmpc_speed.py`` measures
+them.  The solver is built once per controller; the state, preview and initial guess are
+parameters.
+
+On failure (non-finite data, a solver exception, or a non-finite result) the controller holds
+the last applied current (MRPassive before the first success) and reports
+``status = "failed_hold"``; the output is always finite and inside the current bounds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from components.nmpc_prediction import (
+    N_STATE,
+    OUTPUT_NAMES,
+    STATE_NAMES,
+    CoupledDiscreteQuarterCar,
+    DamperForce,
+    prediction_function,
+    predict_outputs,
+)
+
+#: Table 8.1 output weights for OUTPUT_NAMES.
+Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
+#: Table 8.1 move weight.
+R_TABLE_8_1: float = 0.01
+
+Method = Literal["gauss-newton", "rti", "ipopt", "sqpmethod"]
+METHODS: tuple[str, ...] = ("gauss-newton", "rti", "ipopt", "sqpmethod")
+
+
+@dataclass(frozen=True)
+class NMPCSettings:
+    """Horizons, weights, bounds and solver options of the quarter-car NMPC.
+
+    ``n_p``: prediction steps at the controller rate (thesis N_p); the prediction / preview
+    horizon is ``n_p * hold_samples`` samples of ``dt_s``.  ``hold_samples``: samples each
+    move is held (10 = dual-rate, 1 = single-rate).  ``n_moves_max``: control-horizon cap
+    (thesis: 10).  ``max_iter``: NLP iteration cap (thesis: 35 fmincon iterations).
+    """
+
+    n_p: int = 10
+    hold_samples: int = 10
+    dt_s: float = 1e-3
+    n_moves_max: int = 10
+    q: tuple[float, ...] = Q_TABLE_8_1
+    r: float = R_TABLE_8_1
+    i_min_A: float = 0.0
+    i_max_A: float = 1.1
+    i_passive_A: float = 0.0
+    max_iter: int = 35
+    method: str = "gauss-newton"
+    tol: float = 1e-8
+
+    def __post_init__(self) -> None:
+        for name in ("n_p", "hold_samples", "n_moves_max"):
+            val = getattr(self, name)
+            if not (isinstance(val, (int, np.integer)) and val >= 1):
+                raise ValueError(f"{name}: expected an integer >= 1, got {val!r}")
+        if not (self.max_iter >= 1):
+            raise ValueError(f"max_iter: expected >= 1, got {self.max_iter}")
+        if not (np.isfinite(self.dt_s) and self.dt_s > 0):
+            raise ValueError(f"dt_s: expected a positive step in s, got {self.dt_s}")
+        if len(self.q) != len(OUTPUT_NAMES) or any(not (np.isfinite(w) and w >= 0) for w in self.q):
+            raise ValueError(f"q: expected {len(OUTPUT_NAMES)} finite weights >= 0 for "
+                             f"{OUTPUT_NAMES}, got {self.q}")
+        if not (np.isfinite(self.r) and self.r >= 0):
+            raise ValueError(f"r: expected a finite weight >= 0, got {self.r}")
+        if not (0.0 <= self.i_min_A < self.i_max_A):
+            raise ValueError(f"i_min_A/i_max_A: expected 0 <= i_min_A < i_max_A, got "
+                             f"{self.i_min_A}, {self.i_max_A}")
+        if not (self.i_min_A <= self.i_passive_A <= self.i_max_A):
+            raise ValueError(f"i_passive_A: expected within [{self.i_min_A}, {self.i_max_A}] A, "
+                             f"got {self.i_passive_A}")
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
+
+    @property
+    def n_moves(self) -> int:
+        """Control-horizon length (number of optimised current moves)."""
+        return min(self.n_p, self.n_moves_max)
+
+    @property
+    def n_samples(self) -> int:
+        """Prediction / preview horizon in samples of ``dt_s``."""
+        return self.n_p * self.hold_samples
+
+    @property
+    def control_period_s(self) -> float:
+        """Controller step [s] (Eq. 6.8 ZOH period): one move."""
+        return self.hold_samples * self.dt_s
+
+
+@dataclass
+class NMPCStep:
+    """Result of one control step."""
+
+    current_A: float
+    status: str  # "optimal" | "max_iter" | "failed_hold"
+    iterations: int
+    solve_time_s: float
+    cost: float
+    moves_A: np.ndarray = field(repr=False)
+
+    @property
+    def success(self) -> bool:
+        return self.status != "failed_hold"
+
+
+def move_to_sample_currents(moves_A: ca.SX | np.ndarray, settings: NMPCSettings) -> ca.SX:
+    """``repelem`` of the moves over ``hold_samples`` samples, MRPassive afterwards (Sec. 6.6.2-3)."""
+    parts = []
+    for m in range(settings.n_moves):
+        parts.extend([moves_A[m]] * settings.hold_samples)
+    rest = settings.n_samples - settings.n_moves * settings.hold_samples
+    parts.extend([settings.i_passive_A] * rest)
+    return ca.vertcat(*parts)
+
+
+def passive_output_scales(
+    model: CoupledDiscreteQuarterCar,
+    damper_force: DamperForce,
+    f_max_N: float,
+    road_m: np.ndarray,
+    state0: np.ndarray | None = None,
+    i_passive_A: float = 0.0,
+    floor: float = 1e-9,
+) -> np.ndarray:
+    """Normalisation of Eq. 6.20: twice the absolute maxima of the passive response outputs.
+
+    Simulates the prediction model (same damper code) at constant ``i_passive_A`` over the
+    sampled road ``road_m`` [m] (one value per ``model.dt_s``) from ``state0`` (default: rest,
+    lag state at ``i_passive_A``) and returns ``2 max_k |y_jk|`` per output of Eq. 4.7.
+    Raises if an output never moves (``< floor``), since it cannot be normalised.
+    """
+    road = np.asarray(road_m, dtype=float).ravel()
+    if road.size < 2 or not np.all(np.isfinite(road)):
+        raise ValueError("road_m: expected >= 2 finite road samples [m]")
+    if state0 is None:
+        x0 = np.zeros(N_STATE)
+        x0[4], x0[6] = i_passive_A, 1.0
+    else:
+        x0 = np.asarray(state0, dtype=float).ravel()
+        if x0.size != N_STATE:
+            raise ValueError(f"state0: expected {N_STATE} values {STATE_NAMES}, got {x0.size}")
+    pred = prediction_function(model, damper_force, f_max_N, road.size)
+    Y = np.asarray(pred(x0, np.full(road.size, i_passive_A), road)[0])
+    scales = 2.0 * np.max(np.abs(Y), axis=1)
+    bad = [OUTPUT_NAMES[j] for j in range(len(scales)) if not (scales[j] >= floor)]
+    if bad:
+        raise ValueError(f"passive response: outputs {bad} never leave zero on this road; "
+                         "pass a road with a disturbance to normalise Eq. 6.20")
+    return scales
+
+
+class QuarterCarNMPC:
+    """Quarter-car NMPC (thesis Section 6.6); build once, call :meth:`step` every control period.
+
+    ``model``: discrete Method-2 matrices; ``damper_force``: the plant's force function (casadi
+    capable); ``f_max_N``: force saturation; ``output_scales``: the 7 normalisation constants of
+    Eq. 6.20 (see :func:`passive_output_scales`).
+    """
+
+    def __init__(
+        self,
+        model: CoupledDiscreteQuarterCar,
+        damper_force: DamperForce,
+        f_max_N: float,
+        output_scales: np.ndarray,
+        settings: NMPCSettings | None = None,
+    ) -> None:
+        self.settings = settings or NMPCSettings()
+        s = self.settings
+        if abs(model.dt_s - s.dt_s) > 1e-12:
+            raise ValueError(f"model.dt_s ({model.dt_s}) must equal settings.dt_s ({s.dt_s})")
+        scales = np.asarray(output_scales, dtype=float).ravel()
+        if scales.size != len(OUTPUT_NAMES) or not np.all(np.isfinite(scales) & (scales > 0)):
+            raise ValueError(f"output_scales: expected {len(OUTPUT_NAMES)} positive finite "
+                             f"values for {OUTPUT_NAMES}, got {output_scales}")
+        if not (np.isfinite(f_max_N) and f_max_N > 0):
+            raise ValueError(f"f_max_N: expected a positive force in N, got {f_max_N}")
+        self.model = model
+        self.output_scales = scales
+        n_u, n_s = s.n_moves, s.n_samples
+
+        U = ca.SX.sym("U", n_u)
+        x0 = ca.SX.sym("state0", N_STATE)
+        road = ca.SX.sym("road", n_s)
+        P = ca.vertcat(x0, road)
+        Y, _, _ = predict_outputs(model, damper_force, f_max_N, x0,
+                                  move_to_sample_currents(U, s), road)
+        w = np.sqrt(np.asarray(s.q) / scales**2)
+        resid = ca.vertcat(ca.vec(ca.mtimes(ca.diag(ca.DM(w)), Y[:, 1:])), np.sqrt(s.r) * U)
+        J = ca.sumsqr(resid)
+        self._n_u, self._n_p = n_u, int(P.numel())
+        self._cost = ca.Function("nmpc_cost", [U, P], [J])
+        # residual and its exact forward-mode Jacobian in SX; the Gauss-Newton products
+        # J_r^T J_r, J_r^T r are dense matrix products in an MX wrapper (far fewer
+        # instructions than expanding them element by element in SX).
+        rj = ca.Function("nmpc_residual", [U, P], [resid, ca.jacobian(resid, U)])
+        Um, Pm = ca.MX.sym("U", n_u), ca.MX.sym("P", P.numel())
+        r_mx, jr_mx = rj(Um, Pm)
+        self._gn = ca.Function("nmpc_gn", [Um, Pm],
+                               [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx),
+                                2.0 * ca.mtimes(jr_mx.T, r_mx)])
+        self._lb = np.full(n_u, s.i_min_A)
+        self._ub = np.full(n_u, s.i_max_A)
+        if s.method in ("gauss-newton", "rti"):
+            self._qp = ca.conic("nmpc_qp", "qrqp",
+                                {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity(0, n_u)},
+                                {"print_iter": False, "print_header": False,
+                                 "print_info": False, "error_on_fail": False})
+        else:
+            nlp = {"x": U, "p": P, "f": J}
+            if s.method == "ipopt":
+                opts = {"print_time": False, "error_on_fail": False,
+                        "ipopt": {"print_level": 0, "sb": "yes", "max_iter": s.max_iter,
+                                  "tol": max(s.tol, 1e-10), "warm_start_init_point": "yes"}}
+            else:
+                opts = {"print_time": False, "print_header": False, "print_iteration": False,
+                        "print_status": False, "error_on_fail": False, "qpsol": "qrqp",
+                        "max_iter": s.max_iter, "tol_du": max(s.tol, 1e-10),
+                        "qpsol_options": {"print_iter": False, "print_header": False,
+                                          "print_info": False, "error_on_fail": False}}
+            self._nlp = ca.nlpsol("nmpc_nlp", s.method, nlp, opts)
+        self.reset()
+
+    # ------------------------------------------------------------------ state handling
+    def reset(self) -> None:
+        """Forget the warm start; hold MRPassive until the first successful solve."""
+        s = self.settings
+        self._moves = np.full(self._n_u, s.i_passive_A)
+        self._last_current = s.i_passive_A
+
+    @property
+    def last_current_A(self) -> float:
+        return self._last_current
+
+    def shifted_guess(self) -> np.ndarray:
+        """Warm start: previous moves shifted by one move, last move repeated."""
+        return np.concatenate([self._moves[1:], self._moves[-1:]])
+
+    # ------------------------------------------------------------------ evaluation
+    def cost(self, moves_A: np.ndarray, state0: np.ndarray, preview_m: np.ndarray) -> float:
+        """Eq. 6.20 cost of ``moves_A`` from ``state0`` with ``preview_m`` (for tests/diagnostics)."""
+        p = self._params(state0, preview_m)
+        return float(self._cost(np.asarray(moves_A, dtype=float), p))
+
+    def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:
+        x0 = np.asarray(state0, dtype=float).ravel()
+        road = np.asarray(preview_m, dtype=float).ravel()
+        if x0.size != N_STATE:
+            raise ValueError(f"state0: expected {N_STATE} values {STATE_NAMES}, got {x0.size}")
+        if road.size != self.settings.n_samples:
+            raise ValueError(f"preview_m: expected {self.settings.n_samples} road samples "
+                             f"(N_p * hold_samples), got {road.size}")
+        return np.concatenate([x0, road])
+
+    # ------------------------------------------------------------------ solve
+    def step(self, state0: np.ndarray, preview_m: np.ndarray) -> NMPCStep:
+        """One control step: optimise the moves, apply the first one (Eq. 6.8 ZOH).
+
+        ``state0`` = :data:`components.nmpc_prediction.STATE_NAMES` (measured states, the
+        current-lag state and the damper's hysteresis memory),
+        ``preview_m`` = road heights at the next ``n_samples`` samples (k ... k+N-1).
+        """
+        p = self._params(state0, preview_m)
+        t0 = time.perf_counter()
+        guess = self.shifted_guess()
+        status, iters, cost, moves = "failed_hold", 0, float("nan"), guess
+        if np.all(np.isfinite(p)):
+            try:
+                if self.settings.method in ("gauss-newton", "rti"):
+                    moves, cost, iters, converged = self._gauss_newton(guess, p)
+                else:
+                    moves, cost, iters, converged = self._nlpsol(guess, p)
+                if np.all(np.isfinite(moves)) and np.isfinite(cost):
+                    status = "optimal" if converged else "max_iter"
+            except RuntimeError:
+                status = "failed_hold"
+        dt = time.perf_counter() - t0
+        if status == "failed_hold":
+            current = self._last_current
+            moves = np.full(self._n_u, current)
+        else:
+            moves = np.clip(moves, self._lb, self._ub)
+            current = float(moves[0])
+        self._moves = moves
+        self._last_current = current
+        return NMPCStep(current, status, iters, dt, float(cost), moves.copy())
+
+    def _gauss_newton(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float, int, bool]:
+        s = self.settings
+        max_iter = 1 if s.method == "rti" else s.max_iter
+        u = np.clip(u, self._lb, self._ub)
+        converged = False
+        it = 0
+        cost = float("nan")
+        for it in range(1, max_iter + 1):
+            J, H, g = self._gn(u, p)
+            cost = float(J)
+            sol = self._qp(h=H, g=g, lbx=self._lb - u, ubx=self._ub - u)
+            d = np.asarray(sol["x"]).ravel()
+            if not np.all(np.isfinite(d)):
+                raise RuntimeError("QP returned a non-finite step")
+            slope = float(np.dot(np.asarray(g).ravel(), d))
+            alpha = 1.0
+            while True:  # Armijo backtracking on the true cost
+                trial = np.clip(u + alpha * d, self._lb, self._ub)
+                c_trial = float(self._cost(trial, p))
+                if c_trial <= cost + 1e-4 * alpha * slope or alpha < 1e-4:
+                    break
+                alpha *= 0.5
+            step_norm = float(np.max(np.abs(trial - u)))
+            u = trial
+            cost = c_trial
+            if step_norm <= s.tol * (1.0 + float(np.max(np.abs(u)))) or abs(slope) <= s.tol * s.tol:
+                converged = True
+                break
+        if s.method == "rti":
+            converged = True  # one iteration per step is the method, not a cap
+        return u, cost, it, converged
+
+    def _nlpsol(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float, int, bool]:
+        sol = self._nlp(x0=u, p=p, lbx=self._lb, ubx=self._ub)
+        stats = self._nlp.stats()
+        iters = int(stats.get("iter_count", 0))
+        ret = str(stats.get("return_status", ""))
+        moves = np.asarray(sol["x"]).ravel()
+        cost = float(sol["f"])
+        if not stats.get("success", False) and "Maximum" not in ret and "max" not in ret.lower():
+            raise RuntimeError(f"NLP failed: {ret}")
+        return moves, cost, iters, bool(stats.get("success", False))
