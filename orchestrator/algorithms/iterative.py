@@ -1,0 +1,185 @@
+"""Iterative (strong) coupling: re-step a coupled group from saved FMU states until converged.
+
+Per macro step of the group: save every member's state (fmi2GetFMUstate), guess the interface
+values ``x`` (the members' outputs that other members read) at the end of the step, step the
+members with inputs built from ``x``, read the new outputs ``H(x)``, and repeat from the saved
+states with an accelerated update (:mod:`orchestrator.algorithms.acceleration`) until
+``|H(x) - x| <= atol + rtol * |x|_nominal`` for every interface value.  The converged step is an
+implicit (end-of-step) coupling, stable for stiff couplings where Jacobi diverges.
+``input_blend`` < 1 feeds inputs without direct feedthrough the blend of start- and end-of-step
+values (0.5: trapezoidal).  Components outside the group step Gauss–Seidel around it.
+
+After ``max_iterations`` the last iterate is accepted and counted (``on_nonconvergence:
+accept``) or the run stops with a :class:`SimulationError` (``fail``).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
+from orchestrator.algorithms.base import MasterAlgorithm
+from orchestrator.errors import Issue, ScenarioError, SimulationError
+from orchestrator.graph import coupling_edges, default_group, stepping_order
+
+_GROUP = "<group>"
+
+
+class _GroupUnit:
+    def __init__(self, ratio: int):
+        self.ratio = ratio
+        self.name = _GROUP
+
+
+class Iterative(MasterAlgorithm):
+    name = "iterative"
+
+    def __init__(self, system, n_steps: int):  # noqa: ANN001
+        super().__init__(system, n_steps)
+        spec = self.spec = system.scenario.algorithm
+        scenario = system.scenario
+        names = [i.name for i in self.instances]
+        group = list(spec.group) if spec.group is not None else default_group(scenario, system.infos)
+        bad = [g for g in group if not system.infos[g].can_get_set_state]
+        if bad:
+            raise ScenarioError(None, [Issue("$.algorithm.group", f"components {bad} cannot get/set their "
+                                             "FMU state (canGetAndSetFMUstate=false); list a group explicitly")])
+        self.group_names = group
+        self.members = [system.by_name[g] for g in group]
+        gset = set(group)
+        if not group:
+            self.stats.notes.append("no coupling cycle found: iterative scheme reduces to Gauss-Seidel")
+
+        # stepping order of the units (group collapsed into one node)
+        edges = []
+        for e in coupling_edges(scenario, system.infos):
+            src = _GROUP if e.src in gset else e.src
+            dst = _GROUP if e.dst in gset else e.dst
+            if src != dst:
+                edges.append(replace(e, src=src, dst=dst))
+        unit_names = [n for n in names if n not in gset] + ([_GROUP] if group else [])
+        order, self.dropped = stepping_order(unit_names, edges)
+        self.group_unit = _GroupUnit(self.members[0].ratio) if group else None
+        units = [self.group_unit if n == _GROUP else system.by_name[n] for n in order]
+        self.order = order
+        self._due = self.due(units)
+
+        # interface: outputs of members read by members
+        y = self.y
+        ny = len(y)
+        inter = sorted({s for m in group for (_inp, s) in system.input_sources[m]
+                        if _owner(system, s) in gset})
+        self.cidx = np.array(inter, dtype=np.intp)
+        pos = {s: j for j, s in enumerate(inter)}
+        self.w = np.zeros(ny + len(inter))
+        self.ny = ny
+        blend = spec.input_blend
+        self.overrides = []
+        for m in self.members:
+            ports = []
+            for kind, port in m.inputs:
+                idx = port.index.copy()
+                if kind == "Real" and blend < 1.0:
+                    for j, inp in enumerate(port.names):
+                        s = int(idx[j])
+                        ft = m.info.input_has_feedthrough(inp, scenario.components[m.name].feedthrough)
+                        if s in pos and not ft:
+                            idx[j] = ny + pos[s]
+                ports.append(idx)
+            self.overrides.append(ports)
+        m_if = len(inter)
+        if spec.acceleration == "iqn-ils":
+            self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
+        elif spec.acceleration == "aitken":
+            self.accel = Aitken(spec.relaxation)
+        else:
+            self.accel = Relaxation(spec.relaxation)
+        self.nominal = np.zeros(len(inter))
+        self.x_prev: np.ndarray | None = None
+        self.interface_names = [_slot_name(system, s) for s in inter]
+
+    def step(self, n: int, t: float) -> None:
+        y = self.y
+        k = 1
+        for unit in self._due[n % self.period]:
+            if unit is self.group_unit:
+                k = self._step_group(n, t)
+            else:
+                unit.set_inputs(y)
+                unit.do_step(t)
+                unit.get_outputs(y)
+        self.record_iterations(n, k)
+
+    def _step_group(self, n: int, t: float) -> int:
+        spec = self.spec
+        y, w, cidx, ny = self.y, self.w, self.cidx, self.ny
+        members = self.members
+        x_n = y[cidx]
+        np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
+        scale = spec.atol + spec.rtol * self.nominal
+        if spec.predictor == "linear" and self.x_prev is not None:
+            x = 2.0 * x_n - self.x_prev
+        else:
+            x = x_n.copy()
+        blend = spec.input_blend
+        states = [m.get_state() for m in members]
+        self.accel.start_step(scale)
+        res = np.inf
+        k = 0
+        try:
+            for k in range(1, spec.max_iterations + 1):
+                if k > 1:
+                    for m, s in zip(members, states):
+                        m.set_state(s)
+                w[:ny] = y
+                w[cidx] = x
+                w[ny:] = blend * x + (1.0 - blend) * x_n
+                for m, ov in zip(members, self.overrides):
+                    m.set_inputs(w, ov)
+                for m in members:
+                    m.do_step(t, no_set_prior=False)
+                for m in members:
+                    m.get_outputs(y)
+                hx = y[cidx]
+                r = hx - x
+                scaled = np.abs(r) / scale
+                res = float(scaled.max()) if len(scaled) else 0.0
+                if res <= 1.0:
+                    break
+                if not np.isfinite(res):
+                    break  # the master's finiteness check names the variable
+                x = self.accel.update(x, hx, r)
+        finally:
+            for m, s in zip(members, states):
+                m.free_state(s)
+        self.accel.end_step()
+        self.x_prev = x_n
+        if res > 1.0 and np.isfinite(res):
+            st = self.stats
+            st.nonconverged_steps += 1
+            st.max_residual = max(st.max_residual, res)
+            if len(st.first_nonconverged_times) < 10:
+                st.first_nonconverged_times.append(t)
+            if spec.on_nonconvergence == "fail":
+                j = int(np.argmax(scaled))
+                comp, var = self.interface_names[j].split(".", 1)
+                raise SimulationError(comp, t, f"interface did not converge in {spec.max_iterations} "
+                                      f"iterations (scaled residual {res:.3g})", var)
+        return k
+
+    def describe(self) -> dict:
+        return {"name": self.name, "group": self.group_names, "order": self.order,
+                "interface": self.interface_names, "acceleration": self.spec.acceleration,
+                "delayed_connections": sorted({e.connection.label() for e in self.dropped})}
+
+
+def _owner(system, slot: int) -> str:  # noqa: ANN001
+    return _slot_name(system, slot).split(".", 1)[0]
+
+
+def _slot_name(system, slot: int) -> str:  # noqa: ANN001
+    for name, s in system.slot.items():
+        if s == slot:
+            return name
+    raise KeyError(slot)

@@ -1,0 +1,206 @@
+"""Checks of a scenario against its FMUs' model descriptions, before any FMU is instantiated.
+
+Reports unknown components/variables (with a difflib "did you mean"), output→output and
+input→input connections, type and causality mismatches, inputs connected twice, unconnected
+inputs, parameters that are not settable, and iterative groups whose FMUs cannot save state.
+"""
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Callable
+
+from orchestrator.errors import Issue, ScenarioError
+from orchestrator.model_info import NUMERIC_TYPES, FmuInfo, load_fmu_info
+from orchestrator.scenario import GaussSeidelSpec, IterativeSpec, Scenario
+
+#: Turns a built-in FMU name into a path to a built .fmu (e.g. the FMU engineer's builder).
+Resolver = Callable[[str], Path]
+
+_SETTABLE = ("parameter", "input")
+_SETTABLE_VARIABILITY = ("fixed", "tunable", "discrete", "continuous")
+
+
+def did_you_mean(word: str, choices: list[str]) -> str:
+    close = difflib.get_close_matches(word, choices, n=3, cutoff=0.5)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+
+
+def resolve_fmu_path(fmu: str, scenario_dir: Path, resolver: Resolver | None) -> Path:
+    """A ``.fmu`` path relative to the scenario directory, or a built-in name via ``resolver``."""
+    if fmu.lower().endswith(".fmu"):
+        p = Path(fmu)
+        return p if p.is_absolute() else (scenario_dir / p).resolve()
+    if resolver is None:
+        raise LookupError(f"'{fmu}' is not a .fmu path and no built-in FMU resolver is available")
+    return Path(resolver(fmu))
+
+
+def load_component_infos(scenario: Scenario, scenario_file: str | Path | None,
+                         resolver: Resolver | None = None) -> dict[str, FmuInfo]:
+    """Model descriptions of every component; unreadable or unknown FMUs are reported together."""
+    base = Path(scenario_file).resolve().parent if scenario_file else Path.cwd()
+    infos: dict[str, FmuInfo] = {}
+    issues: list[Issue] = []
+    cache: dict[Path, FmuInfo] = {}
+    for name, comp in scenario.components.items():
+        where = f"$.components.{name}.fmu"
+        try:
+            path = resolve_fmu_path(comp.fmu, base, resolver)
+        except (LookupError, KeyError, ValueError) as err:
+            msg = err.args[0] if err.args else str(err)
+            issues.append(Issue(where, f"{msg}"))
+            continue
+        if not path.is_file():
+            issues.append(Issue(where, f"FMU file not found: {path} (paths are relative to the scenario file)"))
+            continue
+        try:
+            infos[name] = cache[path] if path in cache else load_fmu_info(path)
+            cache[path] = infos[name]
+        except Exception as err:  # noqa: BLE001 - any unreadable FMU is a scenario problem
+            issues.append(Issue(where, f"cannot read the FMU {path.name}: {err}"))
+    if issues:
+        raise ScenarioError(scenario_file, issues)
+    return infos
+
+
+def _variable_issue(infos: dict[str, FmuInfo], comp: str, var: str, where: str) -> Issue | None:
+    if comp not in infos:
+        return Issue(where, f"unknown component '{comp}'{did_you_mean(comp, list(infos))}")
+    if var not in infos[comp].variables:
+        return Issue(where, f"component '{comp}' has no variable '{var}'"
+                     f"{did_you_mean(var, list(infos[comp].variables))}")
+    return None
+
+
+def _value_type_ok(fmi_type: str, value: object) -> bool:
+    if fmi_type == "Real":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if fmi_type in ("Integer", "Enumeration"):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if fmi_type == "Boolean":
+        return isinstance(value, bool)
+    return isinstance(value, str)
+
+
+def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
+                   scenario_file: str | Path | None = None) -> list[str]:
+    """Raise :class:`ScenarioError` listing every inconsistency; return warnings (strings)."""
+    issues: list[Issue] = []
+    warnings: list[str] = []
+    for name, info in infos.items():
+        warnings += [f"component '{name}': {w}" for w in info.validation_warnings]
+
+    # parameters
+    for name, comp in scenario.components.items():
+        info = infos[name]
+        for pname, value in comp.parameters.items():
+            where = f"$.components.{name}.parameters.{pname}"
+            if pname not in info.variables:
+                issues.append(Issue(where, f"component '{name}' has no variable '{pname}'"
+                                    f"{did_you_mean(pname, list(info.variables))}"))
+                continue
+            v = info.variables[pname]
+            if v.causality not in _SETTABLE or v.variability == "constant":
+                issues.append(Issue(where, f"'{pname}' has causality '{v.causality}' and variability "
+                                    f"'{v.variability}'; expected a parameter or an input"))
+            elif not _value_type_ok(v.type, value):
+                issues.append(Issue(where, f"'{pname}' is of type {v.type}; got {value!r}"))
+        if comp.step is not None and comp.step != scenario.step \
+                and not info.md.coSimulation.canHandleVariableCommunicationStepSize \
+                and info.md.coSimulation.fixedInternalStepSize not in (None, comp.step):
+            warnings.append(f"component '{name}': fixedInternalStepSize "
+                            f"{info.md.coSimulation.fixedInternalStepSize} differs from step {comp.step}")
+
+    # connections
+    connected: dict[tuple[str, str], int] = {}
+    for i, con in enumerate(scenario.connections):
+        base = f"$.connections[{i}]"
+        src, dst = con.source, con.target
+        bad_src = _variable_issue(infos, *src, f"{base}.from")
+        bad_dst = _variable_issue(infos, *dst, f"{base}.to")
+        issues += [x for x in (bad_src, bad_dst) if x]
+        if bad_src or bad_dst:
+            continue
+        vs, vd = infos[src[0]].variables[src[1]], infos[dst[0]].variables[dst[1]]
+        if vs.causality != "output":
+            hint = " (an input cannot drive another variable)" if vs.causality == "input" else ""
+            issues.append(Issue(f"{base}.from", f"'{con.from_}' has causality '{vs.causality}'; expected an output{hint}"))
+        if vd.causality != "input":
+            kind = "output→output connection" if vd.causality == "output" else f"causality '{vd.causality}'"
+            issues.append(Issue(f"{base}.to", f"'{con.to}' is not an input ({kind}); expected an input"))
+        if vs.type != vd.type:
+            issues.append(Issue(base, f"type mismatch: '{con.from_}' is {vs.type} but '{con.to}' is {vd.type}"))
+        elif vs.type not in NUMERIC_TYPES:
+            issues.append(Issue(base, f"{vs.type} connections are not supported; expected Real, Integer or Boolean"))
+        if src[0] == dst[0]:
+            warnings.append(f"connection {con.label()} feeds a component back to itself")
+        if dst in connected:
+            issues.append(Issue(f"{base}.to", f"'{con.to}' is already driven by connection [{connected[dst]}]"))
+        else:
+            connected[dst] = i
+
+    # unconnected inputs
+    for name, info in infos.items():
+        given = scenario.components[name].parameters
+        for v in info.inputs:
+            if (name, v.name) not in connected and v.name not in given:
+                issues.append(Issue(f"$.components.{name}", f"input '{name}.{v.name}' is not connected; "
+                                    "connect it or give it a constant value in parameters"))
+
+    # recording, KPIs, plots
+    rec = scenario.recording.signals or []
+    for i, sig in enumerate(rec):
+        c, v = sig.split(".", 1)
+        bad = _variable_issue(infos, c, v, f"$.recording.signals[{i}]")
+        if bad:
+            issues.append(bad)
+        elif infos[c].variables[v].type not in NUMERIC_TYPES:
+            issues.append(Issue(f"$.recording.signals[{i}]", f"'{sig}' is {infos[c].variables[v].type}; expected a numeric variable"))
+    recorded = set(rec) if rec else {f"{n}.{o.name}" for n, i in infos.items() for o in i.outputs}
+    for key, items in (("kpis", [(k.signal,) for k in scenario.kpis]),
+                       ("plots", [tuple(p.signals) for p in (scenario.plots or [])])):
+        for i, sigs in enumerate(items):
+            for j, sig in enumerate(sigs):
+                where = f"$.{key}[{i}].signal" if key == "kpis" else f"$.{key}[{i}].signals[{j}]"
+                c, v = sig.split(".", 1)
+                bad = _variable_issue(infos, c, v, where)
+                if bad:
+                    issues.append(bad)
+                elif sig not in recorded:
+                    issues.append(Issue(where, f"'{sig}' is not recorded; add it to recording.signals"))
+
+    # algorithm options that name components / connections
+    alg = scenario.algorithm
+    names = list(scenario.components)
+    if isinstance(alg, GaussSeidelSpec):
+        if alg.order is not None:
+            for j, n in enumerate(alg.order):
+                if n not in infos:
+                    issues.append(Issue(f"$.algorithm.order[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}"))
+            if sorted(alg.order) != sorted(names) and all(n in infos for n in alg.order):
+                issues.append(Issue("$.algorithm.order", f"must list every component exactly once: {names}"))
+        labels = [c.label() for c in scenario.connections]
+        for j, b in enumerate(alg.break_connections):
+            if _norm(b) not in {_norm(x) for x in labels}:
+                issues.append(Issue(f"$.algorithm.break_connections[{j}]",
+                                    f"'{b}' is not a connection of the scenario{did_you_mean(b, labels)}"))
+    if isinstance(alg, IterativeSpec) and alg.group is not None:
+        ratios = set()
+        for j, n in enumerate(alg.group):
+            if n not in infos:
+                issues.append(Issue(f"$.algorithm.group[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}"))
+                continue
+            ratios.add(scenario.ratio(n))
+            if not infos[n].can_get_set_state:
+                issues.append(Issue(f"$.algorithm.group[{j}]", f"component '{n}' cannot get/set its FMU state "
+                                    "(canGetAndSetFMUstate=false); it cannot be re-stepped"))
+        if len(ratios) > 1:
+            issues.append(Issue("$.algorithm.group", "every group member must have the same communication step"))
+    if issues:
+        raise ScenarioError(scenario_file, issues)
+    return warnings
+
+
+def _norm(label: str) -> str:
+    return label.replace(" ", "").replace("→", "->")

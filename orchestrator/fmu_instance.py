@@ -1,0 +1,179 @@
+"""One FMI 2.0 Co-Simulation instance with batched, preallocated get/set (fmpy + raw ctypes).
+
+The hot-loop methods (:meth:`FmuInstance.set_inputs`, :meth:`do_step`, :meth:`get_outputs`)
+call the FMU's C functions directly with value-reference arrays and numpy buffers built once,
+so a macro step costs one fmi2Set*/fmi2DoStep/fmi2Get* call per FMU and type — no per-signal
+Python objects.  Status codes above fmi2Warning raise :class:`SimulationError`.
+"""
+from __future__ import annotations
+
+import ctypes
+from typing import Callable
+
+import numpy as np
+from fmpy import fmi2
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from orchestrator.errors import SimulationError
+from orchestrator.model_info import FmuInfo
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_INT_P = ctypes.POINTER(ctypes.c_int)
+
+#: log sink: (instance name, status name, category, message)
+LogSink = Callable[[str, str, str, str], None]
+
+
+def _vr_array(vrs: list[int]) -> ctypes.Array:
+    return (ctypes.c_uint * max(len(vrs), 1))(*vrs)
+
+
+class _Port:
+    """Value references of one FMI type and where their values live in the signal vector."""
+
+    def __init__(self, vrs: list[int], index: np.ndarray, is_real: bool, names: list[str] = ()):
+        self.n = len(vrs)
+        self.names = list(names)
+        self.vr = _vr_array(vrs)
+        self.index = np.asarray(index, dtype=np.intp)
+        self.buf = np.zeros(max(self.n, 1), dtype=np.float64 if is_real else np.int32)
+        self.ptr = self.buf.ctypes.data_as(_DOUBLE_P if is_real else _INT_P)
+
+
+class FmuInstance:
+    """A live FMU instance (``name`` is the scenario's component name)."""
+
+    def __init__(self, name: str, info: FmuInfo, unzip_dir: str, ratio: int, base_step: float,
+                 log_sink: LogSink | None = None, logging_on: bool = True):
+        self.name = name
+        self.info = info
+        self.ratio = ratio
+        self.step_size = ratio * base_step
+        self.last_message = ""
+        self._sink = log_sink
+        self.slave = FMU2Slave(guid=info.guid, unzipDirectory=unzip_dir,
+                               modelIdentifier=info.model_identifier, instanceName=name)
+        self._logger = fmi2.fmi2CallbackLoggerTYPE(self._log)
+        cb = fmi2.fmi2CallbackFunctions()
+        cb.logger = self._logger
+        cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
+        cb.componentEnvironment = None
+        self._callbacks = cb
+        self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
+        self.c = self.slave.component
+        f = self.slave._functions  # raw ctypes functions: status is checked here, not by fmpy
+        self._do_step = f["fmi2DoStep"]
+        self._get = {"Real": f["fmi2GetReal"], "Integer": f["fmi2GetInteger"], "Boolean": f["fmi2GetBoolean"]}
+        self._set = {"Real": f["fmi2SetReal"], "Integer": f["fmi2SetInteger"], "Boolean": f["fmi2SetBoolean"]}
+        self.inputs: list[tuple[str, _Port]] = []
+        self.outputs: list[tuple[str, _Port]] = []
+        self.time = 0.0
+        self._terminated = False
+
+    # -- logging ------------------------------------------------------------------------
+    def _log(self, env, instance, status, category, message) -> None:  # noqa: ANN001 - ctypes callback
+        text = (message or b"").decode("utf-8", "replace")
+        self.last_message = text
+        if self._sink is not None:
+            name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+            self._sink(self.name, name, (category or b"").decode("utf-8", "replace"), text)
+
+    def _fail(self, function: str, status: int, time_s: float, variable: str | None = None) -> None:
+        name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
+        last = f" (FMU log: {self.last_message.strip()})" if self.last_message.strip() else ""
+        raise SimulationError(self.name, time_s, f"{function} returned {name}{last}", variable)
+
+    # -- ports (set up once) --------------------------------------------------------------
+    def add_port(self, direction: str, fmi_type: str, vrs: list[int], index: np.ndarray,
+                 names: list[str] = ()) -> None:
+        if not vrs:
+            return
+        kind = "Integer" if fmi_type == "Enumeration" else fmi_type
+        port = _Port(vrs, index, kind == "Real", names)
+        (self.inputs if direction == "in" else self.outputs).append((kind, port))
+
+    # -- hot loop -----------------------------------------------------------------------
+    def set_inputs(self, y: np.ndarray, index_override: list[np.ndarray] | None = None) -> None:
+        """Gather this instance's connected inputs from the signal vector ``y`` and set them."""
+        for k, (kind, port) in enumerate(self.inputs):
+            idx = port.index if index_override is None else index_override[k]
+            if kind == "Real":
+                np.take(y, idx, out=port.buf[:port.n])
+            else:
+                port.buf[:port.n] = y[idx]
+            status = self._set[kind](self.c, port.vr, port.n, port.ptr)
+            if status > 1:
+                self._fail(f"fmi2Set{kind}", status, self.time)
+
+    def get_outputs(self, y: np.ndarray) -> None:
+        """Read this instance's outputs into their slots of ``y``."""
+        for kind, port in self.outputs:
+            status = self._get[kind](self.c, port.vr, port.n, port.ptr)
+            if status > 1:
+                self._fail(f"fmi2Get{kind}", status, self.time)
+            y[port.index] = port.buf[:port.n]
+
+    def do_step(self, t: float, no_set_prior: bool = True) -> None:
+        self.time = t
+        status = self._do_step(self.c, t, self.step_size, 1 if no_set_prior else 0)
+        if status > 1:
+            self._fail("fmi2DoStep", status, t)
+        self.time = t + self.step_size
+
+    # -- setup / state ------------------------------------------------------------------
+    def get_values(self, fmi_type: str, vrs: list[int]) -> np.ndarray:
+        kind = "Integer" if fmi_type == "Enumeration" else fmi_type
+        port = _Port(vrs, np.zeros(len(vrs)), kind == "Real")
+        status = self._get[kind](self.c, port.vr, port.n, port.ptr)
+        if status > 1:
+            self._fail(f"fmi2Get{kind}", status, self.time)
+        return port.buf[:port.n].astype(np.float64)
+
+    def set_start_value(self, variable: str, value: object) -> None:
+        v = self.info.variables[variable]
+        vr = [v.valueReference]
+        try:
+            if v.type == "Real":
+                self.slave.setReal(vr, [float(value)])
+            elif v.type in ("Integer", "Enumeration"):
+                self.slave.setInteger(vr, [int(value)])
+            elif v.type == "Boolean":
+                self.slave.setBoolean(vr, [bool(value)])
+            else:
+                self.slave.setString(vr, [str(value)])
+        except FMICallException as err:
+            self._fail(err.function, err.status, self.time, variable)
+
+    def call(self, method: str, *args, **kwargs):  # noqa: ANN002, ANN003 - thin wrapper
+        """Call an fmpy convenience method (setup phase), turning failures into SimulationError."""
+        try:
+            return getattr(self.slave, method)(*args, **kwargs)
+        except FMICallException as err:
+            self._fail(err.function, err.status, self.time)
+
+    def get_state(self) -> ctypes.c_void_p:
+        return self.call("getFMUstate")
+
+    def set_state(self, state: ctypes.c_void_p) -> None:
+        self.call("setFMUstate", state)
+
+    def free_state(self, state: ctypes.c_void_p) -> None:
+        self.call("freeFMUstate", state)
+
+    def close(self) -> None:
+        """Terminate (if possible) and free the instance; never raises."""
+        if self._terminated:
+            return
+        self._terminated = True
+        try:
+            self.slave.terminate()
+        except Exception:  # noqa: BLE001 - an FMU in error state may refuse to terminate
+            pass
+        try:
+            self.slave.freeInstance()
+        except Exception:  # noqa: BLE001
+            pass

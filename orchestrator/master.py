@@ -1,0 +1,207 @@
+"""Run a scenario: instantiate, initialise consistently, (settle,) step, record.
+
+Initialisation (avoids libcosim issue #609, where values changed by fmi2ExitInitializationMode
+never reached the connected inputs before the first step):
+
+1. setupExperiment, start values, enterInitializationMode;
+2. propagate outputs → connected inputs until no connected value changes by more than
+   ``initialisation.tolerance`` (or ``max_iterations``);
+3. exitInitializationMode, then the same propagation again, so the first doStep sees the
+   outputs as they are after initialisation;
+4. optional settle phase: the chosen algorithm runs for ``settle.duration`` before start_time
+   (not recorded), so the system starts from its static equilibrium.
+
+A failing FMU (discard/error/fatal), a non-finite output or Ctrl-C ends the run early with the
+samples recorded so far; :class:`RunResult` says why and where.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.algorithms import make_algorithm
+from orchestrator.errors import SimulationError
+from orchestrator.model_info import FmuInfo
+from orchestrator.recorder import Recorder
+from orchestrator.scenario import Scenario
+from orchestrator.system import System, build_system
+
+#: Runs expected to take longer than this [s] of wall time get a progress bar.
+PROGRESS_AFTER_S = 1.0
+
+
+@dataclass
+class RunResult:
+    frame: pd.DataFrame
+    complete: bool
+    exit_code: int
+    error: str | None
+    failure: dict | None
+    algorithm: dict
+    statistics: dict
+    initialisation: dict
+    wall_time_s: float
+    simulated_time_s: float
+    iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second (> 1: faster than real time)."""
+        return self.simulated_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+
+def recorded_signals(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[str]:
+    if scenario.recording.signals:
+        return list(scenario.recording.signals)
+    return [f"{n}.{o.name}" for n, i in infos.items() for o in i.outputs]
+
+
+def _propagate(system: System, tolerance: float, max_iterations: int) -> tuple[int, float]:
+    """Outputs → inputs until the signal vector stops changing; returns (iterations, last change)."""
+    y = system.y
+    change = math.inf
+    k = 0
+    for k in range(1, max_iterations + 1):
+        before = y.copy()
+        for inst in system.instances:
+            inst.get_outputs(y)
+        for inst in system.instances:
+            inst.set_inputs(y)
+        diff = np.abs(y - before)
+        change = float(diff.max()) if len(y) else 0.0
+        if k > 1 and change <= tolerance:
+            break
+    return k, change
+
+
+def initialise(system: System, t_start: float) -> dict:
+    """Steps 1–3 above; returns iteration counts and residual changes."""
+    sc = system.scenario
+    ini = sc.initialisation
+    for inst in system.instances:
+        inst.time = t_start
+        inst.call("setupExperiment", startTime=t_start, stopTime=sc.stop_time)
+        for pname, value in sc.components[inst.name].parameters.items():
+            inst.set_start_value(pname, value)
+    for inst in system.instances:
+        inst.call("enterInitializationMode")
+    k1, c1 = _propagate(system, ini.tolerance, ini.max_iterations)
+    for inst in system.instances:
+        inst.call("exitInitializationMode")
+    k2, c2 = _propagate(system, ini.tolerance, ini.max_iterations)
+    return {"iterations_in_init_mode": k1, "change_in_init_mode": c1,
+            "iterations_after_exit": k2, "change_after_exit": c2,
+            "converged": bool(c1 <= ini.tolerance and c2 <= ini.tolerance)}
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.t_start = time.perf_counter()
+        self.bar = None
+        self.done = 0
+
+    def update(self, n_done: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.t_start < PROGRESS_AFTER_S:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, unit="step", desc="cosim", leave=False)
+        self.bar.update(n_done - self.done)
+        self.done = n_done
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None = None,
+             progress: bool = True) -> RunResult:
+    """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive."""
+    log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
+    clock = {"t": scenario.start_time}
+
+    def sink(instance: str, status: str, category: str, message: str) -> None:
+        if log is not None:
+            log.write(f"t={clock['t']:.6f} [{instance}] {status} {category}: {message.rstrip()}\n")
+
+    h = scenario.step
+    n_main = scenario.n_steps()
+    settle = scenario.initialisation.settle
+    n_settle = int(round(settle.duration / h)) if settle else 0
+    t_init = scenario.start_time - n_settle * h
+    signals = recorded_signals(scenario, infos)
+    wall0 = time.perf_counter()
+    system = build_system(scenario, infos, log_sink=sink)
+    rec = Recorder(system, signals, n_main, scenario.record_every(), scenario.start_time, h)
+    alg = None
+    init_info: dict = {}
+    complete, exit_code, error, failure = False, 1, None, None
+    n_done = 0
+    bar = _Progress(n_main + n_settle, progress)
+    try:
+        alg = make_algorithm(system, n_main)
+        alg.stats_offset = n_settle
+        init_info = initialise(system, t_init)
+        _check_finite(system, t_init)
+        if n_settle == 0:
+            rec.record(0)
+        y = system.y
+        step = alg.step
+        for n in range(n_settle + n_main):
+            t = t_init + n * h
+            clock["t"] = t
+            step(n, t)
+            if not math.isfinite(y.sum()):
+                _check_finite(system, t + h)
+            m = n + 1 - n_settle
+            if m == 0:
+                rec.record(0)
+            elif m > 0:
+                n_done = m
+                if m % rec.every == 0:
+                    rec.record(m)
+            if n & 255 == 255:
+                bar.update(n + 1)
+        complete, exit_code = True, 0
+    except SimulationError as err:
+        error = str(err)
+        failure = {"component": err.component, "time_s": err.time_s, "variable": err.variable,
+                   "message": err.detail}
+        exit_code = err.exit_code
+    except KeyboardInterrupt:
+        error = f"interrupted (Ctrl-C) at t = {clock['t']:.6g} s"
+        failure = {"component": None, "time_s": clock["t"], "variable": None, "message": "KeyboardInterrupt"}
+        exit_code = 130
+    finally:
+        bar.close()
+        system.close()
+        if log is not None:
+            log.close()
+    wall = time.perf_counter() - wall0
+    frame = rec.frame()
+    return RunResult(
+        frame=frame, complete=complete, exit_code=exit_code, error=error, failure=failure,
+        algorithm=alg.describe() if alg else {"name": scenario.algorithm.name},
+        statistics=alg.stats.summary(n_done) if alg else {},
+        initialisation=init_info, wall_time_s=wall, simulated_time_s=n_done * h,
+        iterations=alg.stats.iterations[:n_done].copy() if alg else np.zeros(0, dtype=np.int32),
+    )
+
+
+def _check_finite(system: System, t: float) -> None:
+    bad = system.nonfinite()
+    if bad:
+        comp, var = bad[0].split(".", 1)
+        others = f" (also {', '.join(bad[1:4])})" if len(bad) > 1 else ""
+        raise SimulationError(comp, t, f"output is not finite{others}", var)

@@ -1,0 +1,58 @@
+"""High-level entry points: validate a scenario file, run it and write its results."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from orchestrator.checks import Resolver, check_scenario, load_component_infos
+from orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
+from orchestrator.errors import Issue, ScenarioError
+from orchestrator.kpi import GENERIC_KPIS, KpiFunction, check_kpi_kinds, compute_kpis
+from orchestrator.master import RunResult, simulate
+from orchestrator.model_info import FmuInfo
+from orchestrator.results import write_results
+from orchestrator.scenario import GaussSeidelSpec, Scenario, load_scenario
+
+
+@dataclass
+class Prepared:
+    """A scenario validated against its FMUs, ready to run."""
+
+    file: str | None
+    scenario: Scenario
+    raw: dict[str, Any]
+    infos: dict[str, FmuInfo]
+    warnings: list[str]
+
+
+def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Resolver | None = None,
+            kpi_registry: dict[str, KpiFunction] | None = None) -> Prepared:
+    """Schema, FMU and wiring checks; raises :class:`ScenarioError` (exit code 2) on any problem."""
+    scenario, raw = load_scenario(path, overrides)
+    infos = load_component_infos(scenario, path, resolver)
+    warnings = check_scenario(scenario, infos, path)
+    check_kpi_kinds(scenario, kpi_registry or GENERIC_KPIS, str(path))
+    if isinstance(scenario.algorithm, GaussSeidelSpec) and scenario.algorithm.order is None:
+        try:
+            stepping_order(list(scenario.components), coupling_edges(scenario, infos, scenario.algorithm.break_connections))
+        except AlgebraicLoopError as err:
+            raise ScenarioError(path, [Issue("$.algorithm", str(err))]) from None
+    return Prepared(str(path), scenario, raw, infos, warnings)
+
+
+def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[str, KpiFunction] | None = None,
+                 progress: bool = True, plots: bool = True) -> tuple[RunResult, dict[str, Path]]:
+    """Simulate and (if ``out_dir``) write results, KPIs, plots and the FMU log there."""
+    log_file = None
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        log_file = Path(out_dir) / "fmu.log"
+    result = simulate(prep.scenario, prep.infos, log_file=log_file, progress=progress)
+    result.warnings = list(prep.warnings)
+    paths: dict[str, Path] = {}
+    if out_dir is not None:
+        kpis = compute_kpis(result.frame, prep.scenario, kpi_registry) if prep.scenario.kpis else {}
+        paths = write_results(out_dir, result, prep.scenario, prep.raw, prep.infos, kpis, prep.file, plots)
+        paths["log"] = log_file
+    return result, paths

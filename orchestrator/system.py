@@ -1,0 +1,89 @@
+"""The coupled system at run time: FMU instances, the signal vector and the wiring.
+
+Every numeric output of every component owns one slot of a float64 *signal vector* ``y``;
+a connection ``a.y -> b.u`` is an index into ``y`` stored with ``b``'s input port.  The
+algorithms move values with those precomputed index arrays only.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract
+
+from orchestrator.fmu_instance import FmuInstance, LogSink
+from orchestrator.model_info import NUMERIC_TYPES, FmuInfo
+from orchestrator.scenario import Scenario
+
+_TYPES = ("Real", "Integer", "Boolean", "Enumeration")
+
+
+@dataclass
+class System:
+    scenario: Scenario
+    infos: dict[str, FmuInfo]
+    instances: list[FmuInstance]
+    y: np.ndarray
+    #: 'comp.var' -> slot in y (outputs only; used during setup, never in the hot loop)
+    slot: dict[str, int]
+    #: per instance: 'input name' -> slot in y of its source, in port order
+    input_sources: dict[str, list[tuple[str, int]]]
+    workdir: Path
+    by_name: dict[str, FmuInstance] = field(default_factory=dict)
+
+    def close(self) -> None:
+        for inst in self.instances:
+            inst.close()
+        shutil.rmtree(self.workdir, ignore_errors=True)
+
+    def nonfinite(self) -> list[str]:
+        """Names of outputs whose current value is NaN or infinite."""
+        names = {i: n for n, i in self.slot.items()}
+        return [names[int(i)] for i in np.flatnonzero(~np.isfinite(self.y))]
+
+
+def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSink | None = None,
+                 logging_on: bool = True) -> System:
+    """Extract, instantiate and wire every component (no FMI mode changes yet)."""
+    workdir = Path(tempfile.mkdtemp(prefix="cosim_fmus_"))
+    extracted: dict[Path, str] = {}
+    slot: dict[str, int] = {}
+    for name, info in infos.items():
+        for v in info.outputs:
+            if v.type in NUMERIC_TYPES:
+                slot[f"{name}.{v.name}"] = len(slot)
+    y = np.zeros(len(slot))
+    instances: list[FmuInstance] = []
+    sources: dict[str, list[tuple[str, int]]] = {}
+    try:
+        for name, info in infos.items():
+            if info.path not in extracted:
+                extracted[info.path] = extract(str(info.path), unzipdir=str(workdir / f"{len(extracted)}_{info.path.stem}"))
+            inst = FmuInstance(name, info, extracted[info.path], scenario.ratio(name), scenario.step,
+                               log_sink=log_sink, logging_on=logging_on)
+            instances.append(inst)
+            for t in _TYPES:
+                outs = [v for v in info.outputs if v.type == t]
+                inst.add_port("out", t, [v.valueReference for v in outs],
+                              np.array([slot[f"{name}.{v.name}"] for v in outs], dtype=np.intp),
+                              [v.name for v in outs])
+            cons = [c for c in scenario.connections if c.target[0] == name]
+            ordered: list[tuple[str, int]] = []
+            for t in _TYPES:
+                mine = [c for c in cons if info.variables[c.target[1]].type == t]
+                inst.add_port("in", t, [info.variables[c.target[1]].valueReference for c in mine],
+                              np.array([slot[c.from_] for c in mine], dtype=np.intp),
+                              [c.target[1] for c in mine])
+                ordered += [(c.target[1], slot[c.from_]) for c in mine]
+            sources[name] = ordered
+    except Exception:
+        for inst in instances:
+            inst.close()
+        shutil.rmtree(workdir, ignore_errors=True)
+        raise
+    system = System(scenario, infos, instances, y, slot, sources, workdir)
+    system.by_name = {i.name: i for i in instances}
+    return system
