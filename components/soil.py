@@ -211,8 +211,12 @@ _CC = "c1 = 0.43, c2 = 0.32 (Wong-Reece, SOIL_DATA.md)"
 
 SOILS: dict[str, Soil] = {
     "dry_sand": Soil.from_table_units(
-        "dry_sand", 1.1, 0.99, 1528.43, 1.04, 28.0, rho_kg_m3=2000.0, k_x_m=0.025,
-        provenance=f"{_WONG}, Table 5.1 Soil 1; k_x = 0.025 m (Iagnemma 2004); {_CC}",
+        "dry_sand", 1.1, 0.99, 1528.43, 1.04, 28.0, rho_kg_m3=2000.0, k_x_m=0.025, c1=0.18,
+        provenance=(
+            f"{_WONG}, Table 5.1 Soil 1; k_x = 0.025 m (Iagnemma 2004); c1 = 0.18, c2 = 0.32 "
+            "(the loose-sand values of SOIL_DATA.md: with c1 = 0.43 the slip-sinkage on this "
+            "near-cohesionless sand leaves no drawbar pull at sr = 1, contradicting Figs. 5.8-5.10)"
+        ),
     ),
     "upland_sandy_loam": Soil.from_table_units(
         "upland_sandy_loam", 1.10, 74.6, 2080.0, 3.3, 33.7, rho_kg_m3=1557.0,
