@@ -435,6 +435,11 @@ class ISO8608Profile:
         """Profile variance [m^2] = sum of a_k^2 / 2 = integral of G_d over the band."""
         return float(0.5 * np.sum(self._amp**2))
 
+    @property
+    def height_bound_m(self) -> float:
+        """Upper bound of |Z_r| [m]: the sum of the cosine amplitudes."""
+        return float(np.sum(self._amp))
+
     def psd(self, n_cpm: ArrayLike) -> np.ndarray:
         """The target PSD G_d(n) [m^3] of this profile."""
         n = np.asarray(n_cpm, dtype=float)
