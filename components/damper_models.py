@@ -230,8 +230,9 @@ def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params,
 
         ydot1 = (alpha z1 + c0 v + k0 (x - y0)) / (c0 + c1 + k0 h),  y1 = y0 + h ydot1
 
-    and the scalar equation ``z1 - z0 - h zdot(z1) = 0`` is solved with Brent's method on a
-    bracket of the Bouc-Wen envelope (``|z| <= max(|z0|, bouc_wen_z_bound)``).
+    and the scalar equation ``z1 - z0 - h zdot(z1) = 0`` is solved with Brent's method on the
+    Bouc-Wen envelope ``|z| <= z_u = (A/(beta+gamma))^(1/n)`` (:func:`bouc_wen_z_bound`),
+    which the continuous dynamics leave invariant; ``z0`` outside it is projected onto it.
     """
     c0, c1, k0 = float(p["c0"]), float(p["c1"]), float(p["k0"])
     alpha, gamma, beta, a_bw, n = (float(p["alpha"]), float(p["gamma"]), float(p["beta"]),
@@ -248,25 +249,27 @@ def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params,
         z_zn1 = z1 * az if two else z1 * az ** (n - 1.0)
         return z1 - z0 - h * (-gamma * abs(w) * z_zn1 - beta * w * zn + a_bw * w)
 
-    bound = max(abs(z0), bouc_wen_z_bound(p))
-    lo, hi = -bound, bound
-    r_lo, r_hi = resid(lo), resid(hi)
-    expand = 0
-    while r_lo > 0.0 or r_hi < 0.0:
-        expand += 1
-        if expand > 200 or not (math.isfinite(r_lo) and math.isfinite(r_hi)):
-            raise FloatingPointError(
-                f"Bouc-Wen backward Euler: no bracket for z (x={x!r}, v={v!r}, y0={y0!r}, "
-                f"z0={z0!r}, h={h!r})"
-            )
-        bound = 2.0 * bound + 1e-12
-        lo, hi = -bound, bound
-        r_lo, r_hi = resid(lo), resid(hi)
-    if r_lo == 0.0:
-        z1 = lo
-    elif r_hi == 0.0:
-        z1 = hi
+    # |z| <= z_u is invariant for gamma >= 0, beta + gamma > 0 (DamperTable enforces it).
+    # A state outside (the envelope shrinks when the current, hence beta/gamma, changes) is
+    # first projected onto it. On [-z_u, z_u] the residual satisfies g(-z_u) <= 0 <= g(z_u)
+    # exactly, so a root is bracketed; a wrong sign at an end can only be rounding and
+    # means that end is the root.
+    z_u = bouc_wen_z_bound(p)
+    if not math.isfinite(z_u):
+        raise FloatingPointError(f"Bouc-Wen backward Euler: non-finite z envelope for {dict(p)!r}")
+    z0 = min(max(z0, -z_u), z_u)
+    r_hi = resid(z_u)
+    r_lo = resid(-z_u)
+    if not (math.isfinite(r_hi) and math.isfinite(r_lo)):
+        raise FloatingPointError(
+            f"Bouc-Wen backward Euler: non-finite residual (x={x!r}, v={v!r}, y0={y0!r}, "
+            f"z0={z0!r}, h={h!r})"
+        )
+    if r_hi <= 0.0:
+        z1 = z_u
+    elif r_lo >= 0.0:
+        z1 = -z_u
     else:
-        z1 = brentq(resid, lo, hi, xtol=1e-15 * max(bound, 1e-12), maxiter=200)
+        z1 = brentq(resid, -z_u, z_u, xtol=1e-15 * z_u, maxiter=200)
     ydot1 = gain * z1 + base
     return y0 + h * ydot1, z1

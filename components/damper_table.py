@@ -78,7 +78,7 @@ _BW = _specs(
     ParamSpec("k1", "N/m", 0.0, False, "accumulator stiffness"),
     ParamSpec("f0", "N", -math.inf, False, "force offset = -k1*x0 of Spencer (accumulator)"),
     ParamSpec("alpha", "N/m", 0.0, False, "evolutionary-variable gain"),
-    ParamSpec("gamma", "1/m^2", -math.inf, False, "Bouc-Wen shape parameter gamma (n=2 units)"),
+    ParamSpec("gamma", "1/m^2", 0.0, False, "Bouc-Wen shape parameter gamma (n=2 units)"),
     ParamSpec("beta", "1/m^2", -math.inf, False, "Bouc-Wen shape parameter beta (n=2 units)"),
     ParamSpec("A", "-", 0.0, True, "Bouc-Wen parameter A"),
     ParamSpec("n", "-", 1.0, False, "Bouc-Wen exponent n"),
