@@ -57,6 +57,9 @@ class LtiSubsystemSlave(SubsystemSlave):
     def step(self, t: float, dt: float) -> None:
         self._write_outputs(self.lti.step(self._inputs(), dt))
 
+    def refresh_outputs(self) -> None:
+        self._write_outputs(self.lti.output(self._inputs()))
+
     def get_internal_state(self) -> Any:
         return {"x": self.lti.state}
 

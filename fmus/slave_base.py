@@ -94,6 +94,7 @@ class SubsystemSlave(Fmi2Slave):
         self._time = 0.0
         self._start_time = 0.0
         self._built_parameters: dict[str, Value] | None = None
+        self._outputs_stale = False
         for var in cls.VARIABLES:
             self._declare(var)
         self._real_inputs = [v.name for v in cls.VARIABLES if v.causality == "input" and v.type == "Real"]
@@ -110,7 +111,8 @@ class SubsystemSlave(Fmi2Slave):
             causality=Fmi2Causality[var.causality],
             variability=Fmi2Variability[var.resolved_variability],
             description=f"{var.description} [{var.unit}]" if var.type == "Real" else var.description,
-            getter=lambda n=var.name: self.values[n],
+            getter=(lambda n=var.name: self._get_output(n)) if var.causality == "output"
+            else (lambda n=var.name: self.values[n]),
         )
         if initial is not None and not (var.causality == "input"):
             kwargs["initial"] = Fmi2Initial[initial]
@@ -127,6 +129,18 @@ class SubsystemSlave(Fmi2Slave):
             self._fail(f"parameter '{name}' is fixed: set it before exitInitializationMode")
             return
         self.values[name] = value
+        if var.causality == "input":
+            self._outputs_stale = True
+
+    def _get_output(self, name: str) -> Value:
+        if self._outputs_stale and self._phase == "stepping" and self._error is None:
+            self._outputs_stale = False
+            try:
+                if all(math.isfinite(float(self.values[n])) for n in self._real_inputs):
+                    self.refresh_outputs()
+            except Exception as exc:  # noqa: BLE001
+                self._fail(f"output evaluation failed: {type(exc).__name__}: {exc}")
+        return self.values[name]
 
     # ------------------------------------------------------------------ error handling
     def _fail(self, message: str) -> None:
@@ -200,6 +214,11 @@ class SubsystemSlave(Fmi2Slave):
         """Advance the internal states exactly from ``t`` to ``t + dt`` with the inputs held
         constant (zero-order hold), then write the outputs into ``self.values``."""
 
+    def refresh_outputs(self) -> None:
+        """Re-evaluate the direct feed-through outputs for new inputs at the present state
+        (no time advance).  Called lazily when an output is read after an input was set, so
+        ``ModelStructure/Outputs`` dependencies hold; subclasses with feed-through override."""
+
     @abstractmethod
     def get_internal_state(self) -> Any:
         """Every internal (non-FMI) state variable, as plain data (dicts, floats, arrays)."""
@@ -230,6 +249,7 @@ class SubsystemSlave(Fmi2Slave):
                 self._check_finite(name, "input", "exitInitializationMode")
             if self._error is None:
                 self._initialise_from_parameters()
+                self._outputs_stale = False
                 self._phase = "stepping"
                 self._check_outputs("exitInitializationMode")
         except ParameterError as exc:
@@ -257,6 +277,7 @@ class SubsystemSlave(Fmi2Slave):
                 if not self._check_finite(name, "input", "doStep"):
                     return False
             self.step(float(current_time), float(step_size))
+            self._outputs_stale = False
             self._time = float(current_time) + float(step_size)
             return self._check_outputs("doStep")
         except ParameterError as exc:
@@ -319,10 +340,12 @@ class SubsystemSlave(Fmi2Slave):
         try:
             return super().get_real(vrs)
         except Exception:  # noqa: BLE001 - fall back per reference to name the bad one
-            return [v for vr in vrs for v in self._safe_get(super().get_real, vr, math.nan)]
+            getter = super().get_real
+            return [v for vr in vrs for v in self._safe_get(getter, vr, math.nan)]
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        return [v for vr in vrs for v in self._safe_get(super().get_boolean, vr, False)]
+        getter = super().get_boolean
+        return [v for vr in vrs for v in self._safe_get(getter, vr, False)]
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         for vr, value in zip(vrs, values):
@@ -386,6 +409,7 @@ class SubsystemSlave(Fmi2Slave):
                     self._initialise_from_parameters()  # models for the restored parameters
                     self.values.update(saved_outputs)
                 self.set_internal_state(snapshot["internal"])
+            self._outputs_stale = False
         except Exception as exc:  # noqa: BLE001
             self._fail(f"setFMUstate failed: {type(exc).__name__}: {exc}")
 

@@ -40,6 +40,7 @@ UNIT_DEFINITIONS: dict[str, dict[str, float]] = {
     "W": {"kg": 1, "m": 2, "s": -3},
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
     "deg": {"rad": 1, "factor": 0.017453292519943295},
     "m3": {"m": 3},
     "Pa": {"kg": 1, "m": -1, "s": -2},
