@@ -17,6 +17,9 @@ from cosim import __version__
 #: Subcommand modules in :mod:`cosim.commands`, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "reference",
+    "run",
+    "validate",
+    "export",
 )
 
 
