@@ -17,6 +17,7 @@ from cosim import __version__
 #: Subcommand modules in :mod:`cosim.commands`, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "reference",
+    "build",
     "run",
     "validate",
     "export",
