@@ -101,3 +101,93 @@ def default_mr_damper(model: str = "modNVEP", path: str | Path = DEFAULT_DAMPER_
     from components.mr_damper import MRDamper
 
     return MRDamper(model, default_damper_table(model, path), **kwargs)
+
+
+# --------------------------------------------------------------------- P-LUT tables
+# (tyre-soil engineer) NumPy .npz P-LUT files, format "mr-cosim-plut" version 1:
+#   arrays loads_N (nF,), slips (nS,), z_m (nF, nS), status (nF, nS) int8, residual_N (nF, nS)
+#   and "meta": a JSON string {"format", "format_version", "soil": {Soil fields, SI},
+#   "wheel": {Wheel fields}, "tol_N", "n_nodes", "pressure_form", grid sizes and ranges}.
+PLUT_FORMAT = "mr-cosim-plut"
+PLUT_FORMAT_VERSION = 1
+_PLUT_ARRAYS = ("loads_N", "slips", "z_m", "status", "residual_N")
+
+
+def save_plut(path: str | Path, table: Any) -> Path:
+    """Write a ``components.plut.PLUT`` as a versioned ``.npz`` (soil, wheel, tolerance, grid)."""
+    import numpy as np
+
+    for attr in ("metadata", "arrays"):
+        if not callable(getattr(table, attr, None)):
+            raise TypeError(f"table must be a components.plut.PLUT (no {attr}()), got {type(table).__name__}")
+    meta = dict(table.metadata())
+    meta["format"] = PLUT_FORMAT
+    meta["format_version"] = PLUT_FORMAT_VERSION
+    out = Path(path)
+    if out.suffix != ".npz":
+        out = out.with_suffix(out.suffix + ".npz") if out.suffix else out.with_suffix(".npz")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k: np.asarray(v) for k, v in table.arrays().items()}
+    np.savez_compressed(out, meta=np.array(json.dumps(_json_safe(meta, "meta"), allow_nan=False)), **arrays)
+    return out
+
+
+def load_plut(path: str | Path, expected_soil: Any = None, expected_wheel: Any = None) -> Any:
+    """Read a P-LUT ``.npz`` written by :func:`save_plut`; returns a ``components.plut.PLUT``.
+
+    Args:
+        path: the file.
+        expected_soil: a ``components.soil.Soil`` or a soil name; refuse a table made for another
+            soil (all soil parameters must match for a ``Soil``).
+        expected_wheel: a ``components.soil.Wheel``; refuse a table made for another wheel.
+
+    Raises ``ValueError`` naming the field on a wrong format/version, missing arrays, or a soil
+    or wheel mismatch; ``FileNotFoundError`` if the file does not exist.
+    """
+    import numpy as np
+
+    from components.plut import PLUT
+    from components.soil import Soil, Wheel
+
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"P-LUT file not found: {p}")
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            files = set(data.files)
+            if "meta" not in files:
+                raise ValueError(f"{p}: not a P-LUT file (no 'meta' entry)")
+            meta = json.loads(str(data["meta"]))
+            missing = [k for k in _PLUT_ARRAYS if k not in files]
+            if missing:
+                raise ValueError(f"{p}: P-LUT arrays missing: {missing}")
+            arrays = {k: np.array(data[k]) for k in _PLUT_ARRAYS}
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{p}: unreadable P-LUT file ({exc})") from None
+    if meta.get("format") != PLUT_FORMAT:
+        raise ValueError(f"{p}: meta.format: expected {PLUT_FORMAT!r}, got {meta.get('format')!r}")
+    if meta.get("format_version") != PLUT_FORMAT_VERSION:
+        raise ValueError(
+            f"{p}: meta.format_version: expected {PLUT_FORMAT_VERSION}, got {meta.get('format_version')!r}; "
+            "regenerate the table with components.plut.generate_plut"
+        )
+    table = PLUT.from_parts(meta, arrays)
+    if expected_soil is not None:
+        if isinstance(expected_soil, str):
+            if table.soil.name != expected_soil:
+                raise ValueError(f"{p}: soil mismatch: table is for {table.soil.name!r}, expected {expected_soil!r}")
+        elif isinstance(expected_soil, Soil):
+            if table.soil != expected_soil:
+                diff = sorted(k for k, v in expected_soil.to_dict().items() if table.soil.to_dict().get(k) != v)
+                raise ValueError(
+                    f"{p}: soil mismatch: table is for {table.soil.name!r}, expected {expected_soil.name!r} "
+                    f"(differing fields: {diff})"
+                )
+        else:
+            raise TypeError(f"expected_soil must be a Soil or a soil name, got {type(expected_soil).__name__}")
+    if expected_wheel is not None:
+        if not isinstance(expected_wheel, Wheel):
+            raise TypeError(f"expected_wheel must be a Wheel, got {type(expected_wheel).__name__}")
+        if table.wheel != expected_wheel:
+            raise ValueError(f"{p}: wheel mismatch: table is for {table.wheel}, expected {expected_wheel}")
+    return table
