@@ -127,7 +127,7 @@ class IterativeSpec(_Strict):
     relaxation: float = Field(default=0.5, gt=0, le=1, description="Initial/fixed under-relaxation factor.")
     reuse_steps: int = Field(default=2, ge=0, description="IQN-ILS: macro steps whose secant pairs are reused.")
     input_blend: float = Field(
-        default=1.0, ge=0.5, le=1.0,
+        default=0.5, ge=0.5, le=1.0,
         description="Inputs without direct feedthrough see blend*end + (1-blend)*start of step "
         "(1 = implicit end-of-step value, 0.5 = trapezoidal).",
     )

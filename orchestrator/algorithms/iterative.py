@@ -21,7 +21,7 @@ import numpy as np
 from orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
 from orchestrator.algorithms.base import MasterAlgorithm
 from orchestrator.errors import Issue, ScenarioError, SimulationError
-from orchestrator.graph import coupling_edges, default_group, stepping_order
+from orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
 
 _GROUP = "<group>"
 
@@ -46,7 +46,6 @@ class Iterative(MasterAlgorithm):
             raise ScenarioError(None, [Issue("$.algorithm.group", f"components {bad} cannot get/set their "
                                              "FMU state (canGetAndSetFMUstate=false); list a group explicitly")])
         self.group_names = group
-        self.members = [system.by_name[g] for g in group]
         gset = set(group)
         if not group:
             self.stats.notes.append("no coupling cycle found: iterative scheme reduces to Gauss-Seidel")
@@ -60,34 +59,51 @@ class Iterative(MasterAlgorithm):
                 edges.append(replace(e, src=src, dst=dst))
         unit_names = [n for n in names if n not in gset] + ([_GROUP] if group else [])
         order, self.dropped = stepping_order(unit_names, edges)
-        self.group_unit = _GroupUnit(self.members[0].ratio) if group else None
+        self.group_unit = _GroupUnit(system.by_name[group[0]].ratio) if group else None
         units = [self.group_unit if n == _GROUP else system.by_name[n] for n in order]
         self.order = order
         self._due = self.due(units)
 
-        # interface: outputs of members read by members
+        # inner order: a Gauss-Seidel sweep over the members; the interface unknowns are the
+        # member outputs read *before* they are produced in the sweep (the backward edges)
+        inner_edges = [e for e in coupling_edges(scenario, system.infos) if e.src in gset and e.dst in gset]
+        try:
+            inner, _ = stepping_order(group, inner_edges)
+        except AlgebraicLoopError:
+            inner = list(group)  # direct-feedthrough loop: iterate it in declaration order
+        self.inner_order = inner
+        self.members = [system.by_name[g] for g in inner]
+        rank = {g: i for i, g in enumerate(inner)}
         y = self.y
         ny = len(y)
-        inter = sorted({s for m in group for (_inp, s) in system.input_sources[m]
-                        if _owner(system, s) in gset})
+        back: set[int] = set()
+        for m in inner:
+            for _inp, s_ in system.input_sources[m]:
+                src = _owner(system, s_)
+                if src in gset and rank[src] >= rank[m]:
+                    back.add(s_)
+        inter = sorted(back)
         self.cidx = np.array(inter, dtype=np.intp)
-        pos = {s: j for j, s in enumerate(inter)}
-        self.w = np.zeros(ny + len(inter))
         self.ny = ny
+        self.w = np.zeros(2 * ny)
+        self.y_start = np.zeros(ny)
         blend = spec.input_blend
         self.overrides = []
+        self.blend_src = []  # per member: source slots whose blended value it reads
         for m in self.members:
-            ports = []
+            ports, bsrc = [], []
             for kind, port in m.inputs:
                 idx = port.index.copy()
                 if kind == "Real" and blend < 1.0:
                     for j, inp in enumerate(port.names):
-                        s = int(idx[j])
+                        s_ = int(idx[j])
                         ft = m.info.input_has_feedthrough(inp, scenario.components[m.name].feedthrough)
-                        if s in pos and not ft:
-                            idx[j] = ny + pos[s]
+                        if _owner(system, s_) in gset and not ft:
+                            idx[j] = ny + s_
+                            bsrc.append(s_)
                 ports.append(idx)
             self.overrides.append(ports)
+            self.blend_src.append(np.array(sorted(set(bsrc)), dtype=np.intp))
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -115,6 +131,8 @@ class Iterative(MasterAlgorithm):
         spec = self.spec
         y, w, cidx, ny = self.y, self.w, self.cidx, self.ny
         members = self.members
+        y_start = self.y_start
+        y_start[:] = y
         x_n = y[cidx]
         np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
         scale = spec.atol + spec.rtol * self.nominal
@@ -126,33 +144,31 @@ class Iterative(MasterAlgorithm):
         states = [m.get_state() for m in members]
         self.accel.start_step(scale)
         res = np.inf
+        scaled = np.zeros(0)
         k = 0
         try:
             for k in range(1, spec.max_iterations + 1):
                 if k > 1:
-                    for m, s in zip(members, states):
-                        m.set_state(s)
-                w[:ny] = y
-                w[cidx] = x
-                w[ny:] = blend * x + (1.0 - blend) * x_n
-                for m, ov in zip(members, self.overrides):
+                    for m, s_ in zip(members, states):
+                        m.set_state(s_)
+                y[cidx] = x
+                for m, ov, bsrc in zip(members, self.overrides, self.blend_src):
+                    w[:ny] = y
+                    if len(bsrc):
+                        w[ny + bsrc] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
                     m.set_inputs(w, ov)
-                for m in members:
                     m.do_step(t, no_set_prior=False)
-                for m in members:
                     m.get_outputs(y)
                 hx = y[cidx]
                 r = hx - x
                 scaled = np.abs(r) / scale
                 res = float(scaled.max()) if len(scaled) else 0.0
-                if res <= 1.0:
-                    break
-                if not np.isfinite(res):
-                    break  # the master's finiteness check names the variable
+                if res <= 1.0 or not np.isfinite(res):
+                    break  # non-finite: the master's finiteness check names the variable
                 x = self.accel.update(x, hx, r)
         finally:
-            for m, s in zip(members, states):
-                m.free_state(s)
+            for m, s_ in zip(members, states):
+                m.free_state(s_)
         self.accel.end_step()
         self.x_prev = x_n
         if res > 1.0 and np.isfinite(res):
@@ -170,6 +186,7 @@ class Iterative(MasterAlgorithm):
 
     def describe(self) -> dict:
         return {"name": self.name, "group": self.group_names, "order": self.order,
+                "inner_order": self.inner_order,
                 "interface": self.interface_names, "acceleration": self.spec.acceleration,
                 "delayed_connections": sorted({e.connection.label() for e in self.dropped})}
 
