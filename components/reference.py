@@ -157,6 +157,14 @@ class MRDamperLaw:
         f = float(self._mr.model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z))
         return min(max(f, -self.f_max_N), self.f_max_N)
 
+    def forces(self, x: FloatArray, v: FloatArray, i_eff: FloatArray,
+               accel_sign: FloatArray) -> FloatArray:
+        """Vectorised :meth:`force` for several dampers without internal states."""
+        p = self.table.at(np.asarray(i_eff, dtype=float))
+        f = self._mr.model_force(self.model, np.asarray(x), np.asarray(v), p,
+                                 accel_sign=np.asarray(accel_sign))
+        return np.clip(np.asarray(f, dtype=float), -self.f_max_N, self.f_max_N)
+
     def internal_rate(self, x: float, v: float, i_eff: float,
                       internal: FloatArray) -> FloatArray:
         if not self.n_internal:
@@ -171,7 +179,10 @@ class MRDamperLaw:
 def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
                                                 Callable[[float], FloatArray] | None]:
     """``(height(t) -> (n,), rate(t) -> (n,) | None)`` from a Road object or a callable."""
-    if hasattr(road, "height"):
+    if hasattr(road, "corner_heights"):  # components.road.FullCarRoad
+        h_fn = road.corner_heights
+        r_fn = getattr(road, "corner_rates", None)
+    elif hasattr(road, "height"):
         h_fn = road.height
         r_fn = getattr(road, "rate", None)
     elif callable(road):
@@ -180,49 +191,26 @@ def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
         raise TypeError("road must be a callable t -> Z_r [m] or an object with "
                         f".height(t) (and optionally .rate(t)); got {type(road).__name__}")
 
+    last_h: list[Any] = [None, None]
+
     def height(t: float) -> FloatArray:
-        return np.broadcast_to(np.asarray(h_fn(t), dtype=float), (n,)).astype(float)
+        if last_h[0] != t:  # rhs and event functions query the same t in turn
+            last_h[0] = t
+            last_h[1] = np.broadcast_to(np.asarray(h_fn(t), dtype=float), (n,)).astype(float)
+        return last_h[1]
 
     if r_fn is None:
         return height, None
 
+    last_r: list[Any] = [None, None]
+
     def rate(t: float) -> FloatArray:
-        return np.broadcast_to(np.asarray(r_fn(t), dtype=float), (n,)).astype(float)
+        if last_r[0] != t:
+            last_r[0] = t
+            last_r[1] = np.broadcast_to(np.asarray(r_fn(t), dtype=float), (n,)).astype(float)
+        return last_r[1]
 
     return height, rate
-
-
-@dataclass(frozen=True)
-class AxleDelayedRoad:
-    """Four corner roads (FL, FR, RL, RR) from one road: rear delayed by ``delay_s``.
-
-    ``delay_s`` = wheelbase / speed (Section 8.2).  ``left_gain``/``right_gain`` [-] scale the
-    left/right tracks (1 and 1: identical tracks, as in the thesis tests).
-    """
-
-    road: Any
-    delay_s: float
-    left_gain: float = 1.0
-    right_gain: float = 1.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.delay_s) and self.delay_s >= 0.0):
-            raise ValueError(f"delay_s must be a finite delay >= 0 s, got {self.delay_s!r}")
-
-    def _gains(self) -> FloatArray:
-        return np.array([self.left_gain, self.right_gain, self.left_gain, self.right_gain])
-
-    def height(self, t: float) -> FloatArray:
-        h, _ = _road_functions(self.road, 1)
-        return self._gains() * np.array([h(t)[0], h(t)[0], h(t - self.delay_s)[0],
-                                         h(t - self.delay_s)[0]])
-
-    def rate(self, t: float) -> FloatArray:
-        _, r = _road_functions(self.road, 1)
-        if r is None:
-            raise AttributeError("the wrapped road has no rate(t)")
-        return self._gains() * np.array([r(t)[0], r(t)[0], r(t - self.delay_s)[0],
-                                         r(t - self.delay_s)[0]])
 
 
 def _current_function(current: Any, n: int, i_min: float, i_max: float
@@ -323,14 +311,20 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
         raise ValueError("i_eff0 must be finite")
 
     A, B = plant.ss.A, plant.ss.B
+    # one stateless law at every corner: evaluate the four forces in one vectorised call
+    shared_law = (dampers[0] if n > 1 and all(d is dampers[0] for d in dampers)
+                  and hasattr(dampers[0], "forces") and dampers[0].n_internal == 0 else None)
 
     def forces(t: float, y: FloatArray, signs: FloatArray) -> tuple[FloatArray, FloatArray,
                                                                     FloatArray]:
         x = y[:nx]
         xr = plant.Cx @ x
         vr = plant.Cv @ x
-        F = np.array([dampers[k].force(xr[k], vr[k], y[o_i + k], signs[k], y[int_slices[k]])
-                      for k in range(n)])
+        if shared_law is not None:
+            F = shared_law.forces(xr, vr, y[o_i:o_int], signs)
+        else:
+            F = np.array([dampers[k].force(xr[k], vr[k], y[o_i + k], signs[k],
+                                           y[int_slices[k]]) for k in range(n)])
         return F, xr, vr
 
     def rhs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
@@ -351,10 +345,18 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
                     if rate is not None else 0.0)
         return dy
 
+    last_accel: dict[str, Any] = {"key": None, "value": None}
+
     def accel_rel(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+        # memoised: solve_ivp evaluates every damper's event at the same (t, y)
+        key = (t, y.tobytes(), signs.tobytes())
+        if last_accel["key"] == key:
+            return last_accel["value"]
         F, _, _ = forces(t, y, signs)
         xdot = A @ y[:nx] + B @ np.concatenate([F, height(t)])
-        return plant.Cv @ xdot
+        value = plant.Cv @ xdot
+        last_accel["key"], last_accel["value"] = key, value
+        return value
 
     def resolve_signs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
         """Flip every hysteretic damper whose held sign is inconsistent (see module doc)."""
@@ -536,14 +538,15 @@ def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
 
     ``damper`` is one law (used at every corner) or four (FL, FR, RL, RR); ``current`` a
     constant, 4 values or ``f(t) -> 4 values`` [A]; ``road`` an object with ``height(t)`` (and
-    ``rate(t)``) returning 4 corner heights, e.g. :class:`AxleDelayedRoad`, or a callable.
+    ``rate(t)``) returning 4 corner heights, a :class:`components.road.FullCarRoad`
+    (``corner_heights``/``corner_rates``), or a callable ``t -> 4 heights``.
     Per-damper signals (``F_d``, ``i_eff``, ``i_cmd``, ``Z_r``, ``a_rel``, ``accel_sign``,
     ``energy_J``, ``damper_work_J``) have shape ``(n_t, 4)``; vehicle states and Eq. 4.25
     outputs are 1-D by name (``Z_b``, ``phi``, ``theta``, ``Z_w_FL``, ``x_rel_FL``, ...).
     Other arguments as in :func:`simulate_quarter_car`.
     """
     if road is None:
-        raise ValueError("road: a four-corner road (e.g. AxleDelayedRoad) is required")
+        raise ValueError("road: a four-corner road (e.g. components.road.FullCarRoad) is required")
     return _simulate(_full_plant(params), _laws(damper, 4), current, road, t_end, t_out, x0,
                      i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
                      i_max_A, voltage_V)
