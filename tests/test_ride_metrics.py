@@ -308,3 +308,15 @@ def test_metrics_never_nan(data: list, fs: float) -> None:
         if key != "settling_time_s":
             assert math.isfinite(value), key
     assert 0.0 <= out["kpi1"] <= 10.0 and 0.0 <= out["kpi2"] <= 10.0
+
+
+@pytest.mark.parametrize("band", ["low", "high"])
+def test_kpi_filter_reproduces_matlab_style_filtfilt(band: str) -> None:
+    """Same result as the transfer-function filtfilt MATLAB runs: [b, a] = butter(4, 3/(fs/2)),
+    odd reflection over 3 (nfilt - 1) = 12 samples, steady-state initial conditions."""
+    rng = np.random.default_rng(1)
+    x = np.cumsum(rng.normal(size=3000)) * 0.01 + np.sin(2 * np.pi * 7 * np.arange(3000) / FS)
+    b, a = signal.butter(4, 3.0 / (FS / 2), btype=band)
+    ref = signal.filtfilt(b, a, x, padtype="odd", padlen=3 * (max(len(a), len(b)) - 1))
+    # the [b, a] form of a 3 Hz filter at 1 kHz loses ~7 digits to coefficient rounding
+    np.testing.assert_allclose(kpi_filtered_acceleration(x, FS, band), ref, rtol=0, atol=1e-7 * np.abs(x).max())
