@@ -50,7 +50,9 @@ Corrections and choices (documented deviations from the printed thesis):
    across the full width — the normal terms of W and F_x are scaled by ``1 - v``.
 
 Quadrature: fixed Gauss–Legendre on each zone separately (``n_nodes`` per zone, the pressure has a
-kink at ``theta_M``), vectorised over the angle nodes and over any batch of (z, sr).
+kink at ``theta_M``) after the substitution ``distance-to-end = L v^2`` that removes the
+``(theta_0 - theta)^n`` / ``(theta - theta_r)^n`` end-point singularity of the pressure;
+vectorised over the angle nodes and over any batch of (z, sr).
 """
 from __future__ import annotations
 
@@ -100,7 +102,7 @@ class RigidWheelModel:
 
     soil: Soil
     wheel: Wheel = DEFAULT_WHEEL
-    n_nodes: int = 32
+    n_nodes: int = 16
     pressure_form: Literal["bekker", "thesis_printed"] = "bekker"
 
     def __post_init__(self) -> None:
@@ -113,10 +115,14 @@ class RigidWheelModel:
         if self.pressure_form not in PRESSURE_FORMS:
             raise ValueError(f"pressure_form must be one of {PRESSURE_FORMS}, got {self.pressure_form!r}")
         x, w = np.polynomial.legendre.leggauss(int(self.n_nodes))
-        u = 0.5 * (x + 1.0)
-        object.__setattr__(self, "_u", u)
-        object.__setattr__(self, "_w", 0.5 * w)
-        object.__setattr__(self, "_w2", np.concatenate((0.5 * w, 0.5 * w)))
+        v = 0.5 * (x + 1.0)
+        wv = 0.5 * w
+        # The pressure behaves like (distance to theta_0)^n at the front end and like
+        # (distance to theta_r)^n at the rear end; substituting distance = L v^2 makes the
+        # integrands smooth there (exponent 2n + 1), so Gauss-Legendre converges fast.
+        object.__setattr__(self, "_uf", 1.0 - v * v)  # front zone: theta = theta_M + L1 u
+        object.__setattr__(self, "_ur", v * v)  # rear zone: theta = theta_r + L2 u
+        object.__setattr__(self, "_wq", 2.0 * v * wv)  # weights for both zones
         s, R, b = self.soil, self.wheel.radius_m, self.wheel.width_m
         if self.pressure_form == "bekker":
             kp = (s.k_c_N_per_m_n1 / b + s.k_phi_N_per_m_n2) * R**s.n
@@ -186,14 +192,15 @@ class RigidWheelModel:
     def _integrate(self, z: NDArray[np.float64], s: NDArray[np.float64], want_fx: bool):
         R, b = self.wheel.radius_m, self.wheel.width_m
         soil = self.soil
-        u = self._u  # type: ignore[attr-defined]
-        w = self._w  # type: ignore[attr-defined]
+        uf = self._uf  # type: ignore[attr-defined]
+        ur = self._ur  # type: ignore[attr-defined]
+        w = self._wq  # type: ignore[attr-defined]
         th0, thM, thr = self.angles(z, s)
         L1 = (th0 - thM)[..., None]
         L2 = (thM - thr)[..., None]
-        th_front = thM[..., None] + L1 * u
-        th_rear = thr[..., None] + L2 * u
-        ph_rear = th0[..., None] - L1 * u  # Eq. 5.5 zone-2 argument angle
+        th_front = thM[..., None] + L1 * uf
+        th_rear = thr[..., None] + L2 * ur
+        ph_rear = th0[..., None] - L1 * ur  # Eq. 5.5 zone-2 argument angle
         th = np.concatenate((th_front, th_rear), axis=-1)
         ph = np.concatenate((th_front, ph_rear), axis=-1)
         wl = np.concatenate((L1 * w, L2 * w), axis=-1)
@@ -231,11 +238,12 @@ class RigidWheelModel:
         thM = (soil.c1 + soil.c2 * sm) * th0
         L1 = th0 - thM
         L2 = thM - thr
-        u = self._u  # type: ignore[attr-defined]
-        w = self._w  # type: ignore[attr-defined]
-        th_front = thM + L1 * u
-        th = np.concatenate((th_front, thr + L2 * u))
-        ph = np.concatenate((th_front, th0 - L1 * u))
+        uf = self._uf  # type: ignore[attr-defined]
+        ur = self._ur  # type: ignore[attr-defined]
+        w = self._wq  # type: ignore[attr-defined]
+        th_front = thM + L1 * uf
+        th = np.concatenate((th_front, thr + L2 * ur))
+        ph = np.concatenate((th_front, th0 - L1 * ur))
         c0 = math.cos(th0)
         arg = np.cos(ph)
         arg -= c0
@@ -253,7 +261,7 @@ class RigidWheelModel:
         tau *= shear
         cth = np.cos(th)
         pn = p if self.wheel.void_ratio == 0.0 else (1.0 - self.wheel.void_ratio) * p
-        n = u.shape[0]
+        n = uf.shape[0]
         w1 = L1 * w
         w2 = L2 * w
         W = float(w1 @ (pn[:n] * cth[:n] + tau[:n] * sth[:n]) + w2 @ (pn[n:] * cth[n:] + tau[n:] * sth[n:]))
