@@ -305,7 +305,7 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must hold {nx} finite values {plant.ss.state_names}")
         y0[:nx] = x0
-    y0[o_i:o_int] = (i_cmd_fn(0.0) if i_eff0 is None
+    y0[o_i:o_int] = (i_min_A if i_eff0 is None
                      else np.broadcast_to(np.asarray(i_eff0, dtype=float), (n,)))
     if not np.all(np.isfinite(y0)):
         raise ValueError("i_eff0 must be finite")
@@ -506,7 +506,8 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
             such as :class:`components.road.StepBump`, or a callable ``t -> Z_r``.
         t_end: end time [s]; ``t_out`` output times [s] (default 1 ms grid).
         x0: initial ``[Z_s, Z_us, Zdot_s, Zdot_us]`` (default: equilibrium, zeros).
-        i_eff0: initial effective current [A] (default: the clipped command at t = 0).
+        i_eff0: initial effective current [A] (default ``i_min_A``, as
+            :class:`components.mr_damper.MRDamper` starts).
         breakpoints: times [s] where the inputs are not smooth (restart points).
         rtol, atol, method, max_step: solve_ivp settings (see module docstring).
         tau_s: current-lag time constant [s]; voltage_V: Eq. 8.2 supply voltage [V].

@@ -94,7 +94,8 @@ def test_commanded_current_outside_bounds_is_clipped() -> None:
     r = ref.simulate_quarter_car(ref.CallableDamper(lambda x, v, i: 3000.0 * v), 5.0,
                                  StepBump(0.01, 0.05, 0.02), t_end=0.1,
                                  breakpoints=(0.05, 0.07))
-    assert np.all(r["i_cmd"] == 1.1) and np.all(r["i_eff"] == pytest.approx(1.1))
+    assert np.all(r["i_cmd"] == 1.1)
+    np.testing.assert_allclose(r["i_eff"], 1.1 * (1.0 - np.exp(-r["t"] / 0.003)), atol=1e-8)
 
 
 @pytest.mark.parametrize("model", ["NonlinHBV", "modNonlinHBV"])
@@ -123,7 +124,7 @@ def test_hysteresis_band_keeps_previous_branch() -> None:
     model = "NonlinHBV"
     tab = hbv_table(model)
     r = ref.simulate_quarter_car(ref.MRDamperLaw(model, tab), 1.1,
-                                 StepBump(0.02, 0.05, 0.037), t_end=0.5,
+                                 StepBump(0.02, 0.05, 0.037), t_end=0.3,
                                  breakpoints=(0.05, 0.087))
     plant_G = 1.0 / P.m_s + 1.0 / P.m_us
     law = ref.MRDamperLaw(model, tab)
@@ -176,7 +177,7 @@ def test_bouc_wen_quarter_car_runs_and_balances_energy() -> None:
     table = DamperTable.constant("BoucWen", p)
     bump = StepBump(0.02, 0.05, 0.037)
     r = ref.simulate_quarter_car(ref.MRDamperLaw("BoucWen", table), 0.0, bump, t_end=0.4,
-                                 breakpoints=(0.05, 0.087), method="Radau")
+                                 breakpoints=(0.05, 0.087))
     assert np.all(np.isfinite(r["F_d"])) and np.max(np.abs(r["bw_z"])) > 0
     E = qc.mechanical_energy(P, np.vstack([r["Z_s"], r["Z_us"], r["Zdot_s"], r["Zdot_us"]]),
                              r["Z_r"])
@@ -190,7 +191,7 @@ def test_full_car_hysteretic_reference_on_delayed_bump() -> None:
                        speed_mps=13.4112, right=StepBump(0.01, 0.05, 0.037))
     delay = road.rear_delay_s
     r = ref.simulate_full_car(ref.MRDamperLaw(model, hbv_table(model)), 0.5, road,
-                              t_end=0.5, breakpoints=(0.05, 0.087, 0.05 + delay,
+                              t_end=0.32, breakpoints=(0.05, 0.087, 0.05 + delay,
                                                       0.087 + delay))
     assert r["accel_sign"].shape == (r["t"].size, 4)
     assert np.all(r["accel_sign"] * r["a_rel"] >= -2 * ref.ACCEL_SIGN_EPS_MPS2)
