@@ -67,15 +67,15 @@ class RoadSource(SubsystemSlave):
     def _road_spec(self) -> dict[str, Any]:
         kind = self.choice("road_type", ROAD_TYPES)
         speed = self.positive("speed")
+        road_class = str(self.values["road_class"]).upper()
+        if road_class not in ROAD_CLASSES:  # checked for every road type: a bad value is a bad value
+            raise ParameterError("road_class", f"one of {list(ROAD_CLASSES)}", self.values["road_class"])
+        seed = int(self.values["seed"])
+        if seed < 0:
+            raise ParameterError("seed", "an integer >= 0", seed)
         if kind == "flat":
             return {"type": "flat"}
         if kind == "iso8608":
-            road_class = str(self.values["road_class"]).upper()
-            if road_class not in ROAD_CLASSES:
-                raise ParameterError("road_class", f"one of {list(ROAD_CLASSES)}", self.values["road_class"])
-            seed = int(self.values["seed"])
-            if seed < 0:
-                raise ParameterError("seed", "an integer >= 0", seed)
             return {"type": "iso8608", "road_class": road_class, "seed": seed, "speed_mps": speed,
                     "start_distance_m": self.finite("start_distance")}
         spec: dict[str, Any] = {"type": kind, "height_m": self.finite("height"), "start_s": self.finite("start")}

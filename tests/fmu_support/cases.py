@@ -1,0 +1,182 @@
+"""Per-FMU test cases: parameters, input signals, recorded outputs and the components/ reference.
+
+Each :class:`Case` drives one FMU with smooth, non-trivial inputs and can reproduce the same run
+with the underlying ``components/`` model (same inputs held over each step), which the
+conformance suite compares to 1e-12.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+Inputs = Callable[[float], Mapping[str, float]]
+
+
+@dataclass
+class Case:
+    name: str
+    parameters: dict[str, Any]
+    inputs: Inputs
+    record: list[str]
+    reference: Callable[["Case", list[float]], np.ndarray]
+    bad_parameters: list[tuple[str, Any]] = field(default_factory=list)
+
+
+def _held(f: Inputs, period: float) -> Inputs:
+    """``f`` sampled and held on a grid of ``period`` [s] (exact ZOH for variable steps)."""
+    return lambda t: f(period * math.floor(t / period + 1e-9))
+
+
+# ----------------------------------------------------------------------------- LTI subsystems
+def _lti_reference(system_factory: Callable[[dict[str, Any]], Any], input_names: list[str],
+                   x0_names: list[str], extra: Callable[[dict[str, float]], dict[str, float]] | None = None
+                   ) -> Callable[[Case, list[float]], np.ndarray]:
+    from components.discretise import DiscreteLTI
+
+    def run(case: Case, steps: list[float]) -> np.ndarray:
+        system = system_factory(case.parameters)
+        lti = DiscreteLTI(system, [case.parameters.get(n, 0.0) for n in x0_names])
+        t, rows = 0.0, []
+        for dt in steps:
+            u_map = case.inputs(t)
+            y = lti.step([u_map[n] for n in input_names], dt)
+            named = {n: y[system.output_index(n)] for n in system.output_names}
+            if extra:
+                named.update(extra({**case.parameters, **u_map, **named}))
+            rows.append([named[n] for n in case.record])
+            t += dt
+        return np.array(rows)
+
+    return run
+
+
+def sprung_body_case() -> Case:
+    from components.quarter_car import sprung_state_space
+
+    def inputs(t: float) -> dict[str, float]:
+        w = 2 * math.pi * 5.0
+        return {"F_d": 300.0 * math.sin(2 * math.pi * 3.0 * t), "Z_us": 0.01 * math.sin(w * t),
+                "Zdot_us": 0.01 * w * math.cos(w * t)}
+
+    params = {"m_s": 500.0, "K_c": 120_000.0, "Z_s0": 0.01, "Zdot_s0": -0.05}
+    return Case("SprungBody", params, inputs, ["Z_s", "Zdot_s", "Zdd_s", "x_rel", "v_rel"],
+                _lti_reference(lambda p: sprung_state_space(p["m_s"], p["K_c"]), ["F_d", "Z_us", "Zdot_us"],
+                               ["Z_s0", "Zdot_s0"]),
+                [("m_s", -561.0), ("K_c", 0.0), ("Z_s0", math.inf)])
+
+
+def wheel_case() -> Case:
+    from components.quarter_car import unsprung_state_space
+
+    def inputs(t: float) -> dict[str, float]:
+        return {"F_d": 200.0 * math.sin(2 * math.pi * 4.0 * t), "Z_s": 0.02 * math.sin(2 * math.pi * 1.3 * t),
+                "Z_r": 0.02 * (1 - math.cos(2 * math.pi * 2.0 * t)) / 2}
+
+    params = {"m_us": 40.0, "K_c": 125_000.0, "K_t": 260_000.0, "spring_ratio": 0.65, "damper_ratio": 0.65,
+              "Z_us0": 0.002, "Zdot_us0": 0.0}
+
+    def factory(p: dict[str, Any]) -> Any:
+        return unsprung_state_space(p["m_us"], p["spring_ratio"] ** 2 * p["K_c"], p["K_t"], damper_ratio=p["damper_ratio"])
+
+    return Case("Wheel", params, inputs, ["Z_us", "Zdot_us", "Zdd_us", "F_t"],
+                _lti_reference(factory, ["F_d", "Z_s", "Z_r"], ["Z_us0", "Zdot_us0"],
+                               extra=lambda v: {"F_t": v["K_t"] * (v["Z_r"] - v["Z_us"])}),
+                [("m_us", -35.0), ("K_t", 0.0), ("damper_ratio", math.nan)])
+
+
+def full_car_body_case() -> Case:
+    from components.full_car import CORNERS, FullCarParams, body_state_space
+
+    def inputs(t: float) -> dict[str, float]:
+        out = {}
+        for i, c in enumerate(CORNERS):
+            out[f"F_d_{c}"] = 250.0 * math.sin(2 * math.pi * (2.0 + i) * t)
+            out[f"Z_w_{c}"] = 0.01 * math.sin(2 * math.pi * (3.0 + 0.5 * i) * t + i)
+            out[f"Zdot_w_{c}"] = 0.01 * 2 * math.pi * (3.0 + 0.5 * i) * math.cos(2 * math.pi * (3.0 + 0.5 * i) * t + i)
+        return out
+
+    params = {"M_b": 1800.0, "J_pitch": 2000.0, "J_roll": 700.0, "l_f": 1.1, "l_r": 1.6, "Z_b0": 0.01, "phi0": 0.002,
+              "h_c_RL": 0.7}
+
+    def factory(p: dict[str, Any]) -> Any:
+        d = FullCarParams()
+        h_c = np.array([p.get(f"h_c_{c}", float(d.h_c[i])) for i, c in enumerate(CORNERS)])
+        return body_state_space(FullCarParams(M_b=p["M_b"], J_pitch=p["J_pitch"], J_roll=p["J_roll"],
+                                              l_f=p["l_f"], l_r=p["l_r"], h_c=h_c))
+
+    from components.full_car import BODY_STATES
+
+    record = ["Z_b", "phi", "theta", "Zdd_b", "phidd", "thetadd"] + [f"{b}_{c}" for b in ("x_rel", "v_rel", "z_corner")
+                                                                     for c in CORNERS]
+    return Case("FullCarBody", params, inputs, record,
+                _lti_reference(factory, [f"{b}_{c}" for b in ("F_d", "Z_w", "Zdot_w") for c in CORNERS],
+                               [f"{n}0" for n in BODY_STATES]),
+                [("M_b", -1880.0), ("J_roll", 0.0), ("half_track_FR", -0.8)])
+
+
+# ----------------------------------------------------------------------------- damper
+def mr_damper_case(data_file: str, model: str = "modNVEP") -> Case:
+    from components import mr_damper as dm
+    from fmus.mr_damper_fmu import load_damper_table
+
+    def inputs(t: float) -> dict[str, float]:
+        w = 2 * math.pi * 2.0
+        return {"x_rel": 0.01 * math.sin(w * t), "v_rel": 0.01 * w * math.cos(w * t),
+                "I_cmd": 0.55 + 0.5 * math.sin(2 * math.pi * 7.0 * t)}
+
+    params = {"model": model, "data_file": data_file, "tau": 0.004, "f_max": 5000.0}
+
+    def reference(case: Case, steps: list[float]) -> np.ndarray:
+        p = case.parameters
+        damper = dm.MRDamper(p["model"], load_damper_table(p["data_file"], p["model"]), tau_s=p["tau"],
+                             f_max_N=p["f_max"], warn_on_clip=False)
+        t, rows = 0.0, []
+        for dt in steps:
+            u = case.inputs(t)
+            f = damper.step(u["x_rel"], u["v_rel"], u["I_cmd"], dt)
+            s = damper.get_state()
+            named = {"F_d": f, "I_eff": s["i_eff_A"], "energy": s["energy_J"], "accel_sign": s["accel_sign"],
+                     "n_current_clipped": s["n_current_clipped"]}
+            rows.append([named[n] for n in case.record])
+            t += dt
+        return np.array(rows)
+
+    return Case("MRDamper", params, inputs, ["F_d", "I_eff", "energy", "accel_sign", "n_current_clipped"],
+                reference, [("model", "Spencer"), ("data_file", "no_such_damper_file.json"), ("tau", -0.003),
+                            ("I_max", 0.0)])
+
+
+# ----------------------------------------------------------------------------- road
+def road_source_case() -> Case:
+    from components.preview import preview_heights
+    from components.road import road_from_dict
+
+    params = {"road_type": "round_bump", "height": 0.03, "start": 0.02, "speed": 20.0, "wheelbase": 2.5,
+              "preview_spacing": 0.002}
+    record = ["Z_r", "Zdot_r", "Z_r_rear", "Zdot_r_rear", "preview[1]", "preview[7]", "preview[30]"]
+
+    def reference(case: Case, steps: list[float]) -> np.ndarray:
+        p = case.parameters
+        road = road_from_dict({"type": "round_bump", "height_m": p["height"], "start_s": p["start"],
+                               "speed_mps": p["speed"]})
+        delay = p["wheelbase"] / p["speed"]
+        t, rows = 0.0, []
+        for dt in steps:
+            t += dt
+            ahead = preview_heights(road, t, 30, p["preview_spacing"], first_index=1)
+            named = {"Z_r": road.height(t), "Zdot_r": road.rate(t), "Z_r_rear": road.height(t - delay),
+                     "Zdot_r_rear": road.rate(t - delay), "preview[1]": ahead[0], "preview[7]": ahead[6],
+                     "preview[30]": ahead[29]}
+            rows.append([float(named[n]) for n in case.record])
+        return np.array(rows)
+
+    return Case("RoadSource", params, lambda t: {}, record, reference,
+                [("road_type", "cobbles"), ("speed", 0.0), ("road_class", "Z"), ("preview_spacing", -0.01)])
+
+
+def all_cases(data_file: str) -> dict[str, Case]:
+    cases = [sprung_body_case(), wheel_case(), full_car_body_case(), mr_damper_case(data_file), road_source_case()]
+    return {c.name: c for c in cases}
