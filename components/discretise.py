@@ -166,54 +166,74 @@ class DiscreteLTI:
 
     This is the stepping core of each vehicle subsystem (and of the FMUs wrapping them):
     ``step(u, dt)`` holds ``u`` constant over ``dt`` and returns the outputs at the end of
-    the step, ``y = C x(t + dt) + D u``.
+    the step, ``y = C x(t + dt) + D u``.  Per step length one stacked matrix
+    ``[[Ad, Bd], [C Ad, C Bd + D]]`` is cached, so a step is a single matrix-vector product.
     """
 
     def __init__(self, system: StateSpace, x0: ArrayLike | None = None, maxsize: int = 64):
         self.system = system
         self._zoh = ZohCache(system.A, system.B, maxsize=maxsize)
-        self._x = np.zeros(system.n_states)
+        self._stacked: "OrderedDict[float, FloatArray]" = OrderedDict()
+        self._maxsize = int(maxsize)
+        self._n = system.n_states
+        self._m = system.n_inputs
+        self._xu = np.zeros(self._n + self._m)
         if x0 is not None:
             self.state = x0
 
     @property
     def state(self) -> FloatArray:
         """Copy of the current state vector (ordering ``system.state_names``)."""
-        return self._x.copy()
+        return self._xu[: self._n].copy()
 
     @state.setter
     def state(self, x: ArrayLike) -> None:
         x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.system.n_states,):
+        if x.shape != (self._n,):
             raise ValueError(
-                f"state must have {self.system.n_states} entries "
+                f"state must have {self._n} entries "
                 f"{self.system.state_names}, got shape {x.shape}"
             )
         _check_finite("state", x)
-        self._x = x.copy()
+        self._xu[: self._n] = x
 
     def _input(self, u: ArrayLike) -> FloatArray:
         u = np.asarray(u, dtype=float).reshape(-1)
-        if u.shape != (self.system.n_inputs,):
+        if u.shape != (self._m,):
             raise ValueError(
-                f"input must have {self.system.n_inputs} entries "
+                f"input must have {self._m} entries "
                 f"{self.system.input_names}, got shape {u.shape}"
             )
-        _check_finite("input", u)
         return u
+
+    def _matrix(self, dt: float) -> FloatArray:
+        M = self._stacked.get(dt)
+        if M is None:
+            Ad, Bd = self._zoh.get(dt)
+            C, D = self.system.C, self.system.D
+            M = np.block([[Ad, Bd], [C @ Ad, C @ Bd + D]])
+            self._stacked[dt] = M
+            if len(self._stacked) > self._maxsize:
+                self._stacked.popitem(last=False)
+        return M
 
     def output(self, u: ArrayLike) -> FloatArray:
         """Outputs at the current state for input ``u`` (no time advance)."""
-        return self.system.C @ self._x + self.system.D @ self._input(u)
+        u = self._input(u)
+        _check_finite("input", u)
+        return self.system.C @ self._xu[: self._n] + self.system.D @ u
 
     def step(self, u: ArrayLike, dt: float) -> FloatArray:
         """Advance the state over ``dt`` [s] with ``u`` held (ZOH); return end-of-step outputs."""
         u = self._input(u)
-        Ad, Bd = self._zoh.get(dt)
-        x_new = Ad @ self._x + Bd @ u
-        if not np.all(np.isfinite(x_new)):
+        M = self._matrix(dt if type(dt) is float and dt > 0.0 else _check_dt(dt))
+        xu = self._xu
+        xu[self._n:] = u
+        r = M @ xu
+        if not np.isfinite(r).all():
+            _check_finite("input", u)
             raise FloatingPointError(
                 f"state became non-finite after a step of dt={dt} s with input {u!r}"
             )
-        self._x = x_new
-        return self.system.C @ self._x + self.system.D @ u
+        xu[: self._n] = r[: self._n]
+        return r[self._n:]
