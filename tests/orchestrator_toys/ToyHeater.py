@@ -18,7 +18,7 @@ class ToyHeater(Fmi2Slave):
         self.on = False
         for name in ("C", "G", "P", "T_amb"):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
-        self.register_variable(Boolean("on", causality=Fmi2Causality.input))
+        self.register_variable(Boolean("on", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete))
         self.register_variable(Real("T", causality=Fmi2Causality.output))
 
     def do_step(self, current_time, step_size):

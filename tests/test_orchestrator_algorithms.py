@@ -1,0 +1,203 @@
+"""Master algorithms on toy FMUs built here with pythonfmu (not designed for this project).
+
+Stiff split two-mass system (light mass on a ground spring, heavy mass, stiff damper FMU with
+direct feedthrough between them; c*h/m1 = 1.5 at h = 1 ms) against its exact matrix-exponential
+solution; dual-rate controller; a Boolean discrete-event relay loop; initialisation.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.linalg import expm
+
+from orchestrator.errors import ScenarioError
+from orchestrator.runner import prepare, run_prepared
+from orchestrator_toys.build import build_toys
+from orchestrator_toys.scenarios import C, K, K0, M1, X0, two_mass, two_mass_reference, write
+
+
+@pytest.fixture(scope="module")
+def toys(tmp_path_factory):
+    paths = build_toys(tmp_path_factory.getbasetemp() / "orchestrator_toys")
+    return next(iter(paths.values())).parent
+
+
+def _run(toys, name, data, out=None):
+    prep = prepare(write(toys, name, data))
+    return run_prepared(prep, out, progress=False, plots=out is not None)
+
+
+def _rel_rms_error(frame: pd.DataFrame) -> np.ndarray:
+    ref = two_mass_reference(frame["time"].to_numpy())
+    sim = frame[["m1.x", "m2.x"]].to_numpy()
+    return np.sqrt(np.mean((sim - ref) ** 2, axis=0) / np.mean(ref ** 2, axis=0))
+
+
+def test_stiff_split_jacobi_diverges_iterative_matches_exact_solution(toys):
+    assert C * 1e-3 / M1 == pytest.approx(1.5)
+    jac, _ = _run(toys, "jac", two_mass({"name": "jacobi"}))
+    gs, _ = _run(toys, "gs", two_mass({"name": "gauss_seidel"}))
+    it, _ = _run(toys, "it", two_mass({"name": "iterative"}))
+    e_jac, e_gs, e_it = (_rel_rms_error(r.frame) for r in (jac, gs, it))
+    # explicit (Jacobi) coupling of the stiff damper is unstable: the error grows without bound
+    assert jac.complete and np.all(e_jac > 1e6)
+    # Gauss-Seidel is stable here but first order (delayed damper force), about 0.6 %
+    assert np.all(e_gs < 0.02) and np.all(e_gs > 1e-3)
+    # converged trapezoidal (input_blend 0.5) coupling: second order, 1e-4 measured
+    assert np.all(e_it < 1e-3)
+    assert it.statistics["nonconverged_steps"] == 0
+    assert it.statistics["iterations_mean"] <= 3.0
+    assert it.algorithm["interface"] == ["spring.F1", "spring.F2"]
+
+
+def test_iterative_order_of_accuracy(toys):
+    """Halving errors: end-of-step coupling is first order, trapezoidal blend second order."""
+    errs = {}
+    for blend in (1.0, 0.5):
+        for h in (1e-3, 1e-4):
+            r, _ = _run(toys, f"ord{blend}_{h}", two_mass({"name": "iterative", "input_blend": blend},
+                                                        stop_time=0.1, step=h))
+            errs[blend, h] = _rel_rms_error(r.frame)[0]
+    assert 6 < errs[1.0, 1e-3] / errs[1.0, 1e-4] < 15      # ~10x for 10x smaller step
+    assert errs[0.5, 1e-3] / errs[0.5, 1e-4] > 50          # ~100x
+
+
+@pytest.mark.parametrize("acc", ["aitken", "none"])
+def test_accelerations_reach_the_same_fixed_point(toys, acc):
+    ref, _ = _run(toys, "iqn", two_mass({"name": "iterative", "rtol": 1e-10}))
+    r, _ = _run(toys, f"acc_{acc}", two_mass({"name": "iterative", "acceleration": acc, "rtol": 1e-10,
+                                              "max_iterations": 100}))
+    assert r.statistics["nonconverged_steps"] == 0
+    scale = np.abs(ref.frame["m1.x"]).max()
+    assert np.max(np.abs(r.frame["m1.x"] - ref.frame["m1.x"])) < 1e-7 * scale
+    assert r.statistics["iterations_mean"] >= ref.statistics["iterations_mean"]
+
+
+def test_nonconvergence_is_counted_or_fails(toys):
+    r, _ = _run(toys, "cap", two_mass({"name": "iterative", "acceleration": "none", "max_iterations": 1,
+                                       "predictor": "constant"}, stop_time=0.05))
+    assert r.complete
+    assert r.statistics["nonconverged_steps"] > 0
+    assert r.statistics["first_nonconverged_times_s"][0] == pytest.approx(0.0)
+    r, _ = _run(toys, "capfail", two_mass({"name": "iterative", "acceleration": "none", "max_iterations": 1,
+                                           "predictor": "constant", "on_nonconvergence": "fail"}, stop_time=0.05))
+    assert not r.complete and r.exit_code == 1
+    assert r.failure["component"] == "spring" and r.failure["variable"] in ("F1", "F2")
+    assert "did not converge" in r.error
+
+
+def test_initial_outputs_reach_inputs_before_first_step(toys):
+    """libcosim #609: the preloaded spring force must act during the very first step."""
+    r, _ = _run(toys, "init", two_mass({"name": "jacobi"}, stop_time=0.002))
+    # mass 1 alone over one ZOH step with the initial spring force F = -K*X0 held
+    a = np.array([[0, 1, 0], [-K0 / M1, 0, 1 / M1], [0, 0, 0]])
+    x1 = (expm(a * 1e-3) @ np.array([X0, 0.0, -K * X0]))[0]
+    assert r.frame["m1.x"].iloc[1] == pytest.approx(x1, rel=1e-12)
+    assert r.frame["spring.F1"].iloc[0] == pytest.approx(-K * X0)
+    assert r.initialisation["converged"]
+
+
+def test_gauss_seidel_order_and_algebraic_loops(toys):
+    data = two_mass({"name": "gauss_seidel"})
+    r, _ = _run(toys, "gsorder", data)
+    assert r.algorithm["order"] == ["m1", "m2", "spring"]
+    assert set(r.algorithm["delayed_connections"]) == {"spring.F1 -> m1.F", "spring.F2 -> m2.F"}
+    # pythonfmu declares every output dependent on every input: without the override it is a loop
+    for c in data["components"].values():
+        c.pop("feedthrough", None)
+    with pytest.raises(ScenarioError, match="algebraic"):
+        prepare(write(toys, "gsloop", data))
+    data["algorithm"]["break_connections"] = ["spring.F1 -> m1.F", "spring.F2 -> m2.F"]
+    r2, _ = _run(toys, "gsbreak", data)
+    assert np.allclose(r2.frame["m1.x"], r.frame["m1.x"], rtol=0, atol=1e-15)
+
+
+def _dual_rate(algorithm: str, controller_step: float = 0.01) -> dict:
+    return {
+        "stop_time": 0.1, "step": 0.001,
+        "components": {
+            "ctl": {"fmu": "ToyController.fmu", "step": controller_step, "parameters": {"gain": 50.0}},
+            "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False},
+        },
+        "connections": [{"from": "m.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m.F"}],
+        "algorithm": {"name": algorithm},
+        "recording": {"signals": ["ctl.n", "ctl.t_step", "ctl.h_step", "ctl.u", "m.x", "m.F"]},
+    }
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss_seidel", "iterative"])
+def test_dual_rate_controller_stepped_every_10_ms_and_held(toys, algorithm):
+    r, _ = _run(toys, f"dual_{algorithm}", _dual_rate(algorithm))
+    f = r.frame
+    t = f["time"].to_numpy()
+    k = np.round(t / 0.001).astype(int)
+    # after the base step ending at t_k the controller has stepped at 0, 10, 20 ... ms
+    n_expected = np.where(k == 0, 0, (k - 1) // 10 + 1)
+    assert np.array_equal(f["ctl.n"].to_numpy().astype(int), n_expected)
+    assert np.allclose(f["ctl.t_step"].to_numpy()[1:], 0.01 * ((k[1:] - 1) // 10), atol=1e-12)
+    assert np.all(f["ctl.h_step"].to_numpy()[1:] == pytest.approx(0.01))
+    # ZOH: the plant input changes only once per controller period (Jacobi: one base step later,
+    # it reads the controller's output at the next base step) ...
+    lag = 2 if algorithm == "jacobi" else 1
+    changes = np.flatnonzero(np.diff(f["m.F"].to_numpy()) != 0) + 1
+    assert set(k[changes]) <= {lag + 10 * j for j in range(10)}
+    # ... and equals -gain * x sampled at the controller's step instant, held for 10 ms
+    for j in range(9):
+        row = 1 + 10 * j
+        assert f["ctl.u"].iloc[row] == pytest.approx(-50.0 * f["m.x"].iloc[10 * j], rel=1e-12, abs=1e-15)
+        held = f["m.F"].iloc[row + lag - 1:row + lag + 9].to_numpy()
+        assert np.all(held == f["ctl.u"].iloc[row])
+
+
+def test_relay_heater_discrete_event_loop(toys, tmp_path):
+    """Boolean/Integer connections; limit cycle period against the exact first-order solution."""
+    data = {
+        "stop_time": 130.0, "step": 0.01,
+        "components": {"relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
+                       "heater": {"fmu": "ToyHeater.fmu"}},
+        "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "heater.on"}],
+        "algorithm": {"name": "gauss_seidel", "break_connections": ["relay.on -> heater.on"]},
+        "kpis": [{"name": "T_max", "kind": "max", "signal": "heater.T"}],
+    }
+    r, paths = _run(toys, "relay", data, tmp_path / "out")
+    f = r.frame
+    on = f["relay.on"].to_numpy()
+    sw = np.flatnonzero(np.diff(on) != 0) + 1
+    assert f["relay.switches"].iloc[-1] == len(sw) >= 9
+    settled = f["heater.T"].to_numpy()[f["time"].to_numpy() > 20.0]
+    assert settled.min() > 19.0 - 0.01 and settled.max() < 21.0 + 0.01   # <= 2 steps at <= 0.41 K/s
+    ons = f["time"].to_numpy()[sw][on[sw] == 1]
+    period = np.diff(ons)[1:].mean()
+    exact = 100.0 * (math.log(41.0 / 39.0) + math.log(11.0 / 9.0))   # C/G ln(...) heat + cool
+    # each switch lags <= 2 steps; the overshoot (<= 0.008 K) costs <= 0.08 s to undo at 0.11 K/s
+    assert period == pytest.approx(exact, abs=0.15)
+    kpis = json.loads(paths["kpis"].read_text())
+    assert kpis["kpis"]["T_max"] == pytest.approx(f["heater.T"].max())
+    assert "relay off" in paths["log"].read_text()
+
+
+def test_results_files_and_metadata(toys, tmp_path):
+    data = two_mass({"name": "iterative"}, stop_time=0.05)
+    data["recording"]["interval"] = 0.005
+    data["kpis"] = [{"name": "x1_rms", "kind": "rms", "signal": "m1.x"}]
+    r, paths = _run(toys, "files", data, tmp_path / "res")
+    csv = pd.read_csv(paths["csv"])
+    pq = pd.read_parquet(paths["parquet"])
+    assert len(csv) == len(pq) == 11
+    assert np.allclose(csv["time"], np.arange(11) * 0.005)
+    assert np.allclose(csv["m1.x"], pq["m1.x"], rtol=1e-9)
+    meta = json.loads(paths["metadata"].read_text())
+    assert meta["complete"] is True
+    assert meta["fmus"]["m1"]["sha256"] == meta["fmus"]["m2"]["sha256"]
+    assert meta["fmus"]["spring"]["guid"] == r.frame.attrs.get("guid", meta["fmus"]["spring"]["guid"])
+    assert meta["versions"]["fmpy"] and meta["statistics"]["macro_steps"] == 50
+    assert meta["real_time_factor"] > 0
+    it = pd.read_csv(paths["iterations"])
+    assert len(it) == 50 and it["iterations"].min() >= 1
+    kpis = json.loads(paths["kpis"].read_text())["kpis"]
+    assert kpis["x1_rms"] == pytest.approx(float(np.sqrt(np.mean(pq["m1.x"] ** 2))))
+    assert list((tmp_path / "res" / "plots").glob("*.png"))
