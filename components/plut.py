@@ -19,7 +19,7 @@ fill_value=None)`` (tests check agreement to 1e-12), but ~100x cheaper per scala
 matters for a 1 ms plant step (see ``benchmarks/tyre_soil_speed.py``).
 
 Cells where the load exceeds the soil's capacity at that slip (``OVER_CAPACITY``: the wheel
-would sink past its axle, e.g. dry sand at sr = -5 above ~4 kN) hold ``z = R_u`` and keep their
+would sink past its axle, e.g. Upland sandy loam at sr = -5 above ~6.4 kN) hold ``z = R_u`` and keep their
 status; a lookup that lands there reports ``OVER_CAPACITY`` instead of a balanced load.
 
 The plain LUT (:class:`ForceLUT`, Section 5.5.2) tabulates ``F_x`` and ``z`` directly and
@@ -155,7 +155,7 @@ class WheelState(NamedTuple):
     status: int
 
 
-@dataclass
+@dataclass(eq=False)
 class PLUT:
     """Static-sinkage table z_static(F_z, sr) with the model it was generated for.
 
@@ -179,7 +179,7 @@ class PLUT:
     status: NDArray[np.int8]
     residual_N: NDArray[np.float64]
     tol_N: float
-    n_nodes: int = 32
+    n_nodes: int = 16
     pressure_form: Literal["bekker", "thesis_printed"] = "bekker"
     fallback_count: int = field(default=0, compare=False)
 
@@ -399,7 +399,7 @@ def generate_plut(
     loads_N: Sequence[float] | NDArray[np.float64] | None = None,
     slips: Sequence[float] | NDArray[np.float64] | None = None,
     tol_N: float = DEFAULT_TABLE_TOL_N,
-    n_nodes: int = 32,
+    n_nodes: int = 16,
     pressure_form: Literal["bekker", "thesis_printed"] = "bekker",
     workers: int | None = None,
     rows_per_chunk: int = 8,

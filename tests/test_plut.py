@@ -1,0 +1,188 @@
+"""P-LUT and plain LUT (thesis Section 5.5, Figs. 5.5 / 5.6) and their data files."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.interpolate import RegularGridInterpolator
+
+from components.plut import (
+    PLUT,
+    THESIS_LOADS_N,
+    THESIS_SLIPS,
+    ForceLUT,
+    bilinear,
+    generate_plut,
+    thesis_load_zones,
+)
+from components.sinkage import CONVERGED, LIFT_OFF, OVER_CAPACITY, static_sinkage
+from components.soil import DEFAULT_WHEEL, SOILS, TABLE_5_1_SOILS, Wheel
+from cosim.datafiles import PLUT_FORMAT_VERSION, load_plut, save_plut
+
+ONLINE_TOL = 0.1  # N, Appendix D's recommended tolerance
+SUB_LOADS = THESIS_LOADS_N[(THESIS_LOADS_N >= 3900.0) & (THESIS_LOADS_N <= 6100.0)]
+SUB_SLIPS = THESIS_SLIPS[(THESIS_SLIPS >= -0.85) & (THESIS_SLIPS <= 0.85)]
+
+
+@pytest.fixture(scope="module")
+def tables() -> dict[str, PLUT]:
+    """P-LUTs on a subset of the thesis grid (zone 4 around 5 kN, slips +/-0.85), tol 0.001 N."""
+    return {
+        name: generate_plut(SOILS[name], loads_N=SUB_LOADS, slips=SUB_SLIPS, tol_N=1e-3, workers=1, progress=False)
+        for name in TABLE_5_1_SOILS
+    }
+
+
+def test_thesis_grid() -> None:
+    assert THESIS_SLIPS.size == 600 and THESIS_SLIPS[0] == -5.0 and THESIS_SLIPS[-1] == 0.99
+    np.testing.assert_allclose(np.diff(THESIS_SLIPS), 0.01, atol=1e-12)
+    assert 0.0 in THESIS_SLIPS
+    zones = thesis_load_zones()
+    assert [z.size for z in zones] == [10, 9, 99, 120, 30]
+    assert [(z[0], z[-1]) for z in zones] == [(0.1, 1.0), (2.0, 10.0), (20.0, 1000.0), (1050.0, 7000.0), (7100.0, 10000.0)]
+    assert np.all(np.diff(THESIS_LOADS_N) > 0) and THESIS_LOADS_N.size == 268
+
+
+def test_hand_coded_bilinear_equals_scipy_regular_grid_interpolator(tables) -> None:
+    P = tables["dry_sand"]
+    rgi = RegularGridInterpolator((P.loads_N, P.slips), P.z_m, method="linear", bounds_error=False, fill_value=None)
+    rng = np.random.default_rng(3)
+    F = rng.uniform(3000.0, 7000.0, 3000)  # includes linear extrapolation on both sides
+    s = rng.uniform(-1.2, 1.2, 3000)
+    np.testing.assert_allclose(bilinear(P.loads_N, P.slips, P.z_m, F, s), rgi(np.c_[F, s]), rtol=0, atol=1e-12)
+    for k in range(0, 3000, 97):
+        assert P.sinkage_scalar(F[k], s[k]) == pytest.approx(float(P.sinkage(F[k], s[k])), abs=1e-14)
+    # on the grid the interpolant returns the table
+    i, j = 7, 30
+    assert float(P.sinkage(P.loads_N[i], P.slips[j])) == P.z_m[i, j]
+
+
+@pytest.mark.parametrize("name", TABLE_5_1_SOILS)
+def test_plut_balances_the_load_off_grid_or_the_fallback_says_so(tables, name: str) -> None:
+    P = tables[name]
+    assert np.all(P.status == CONVERGED) and np.all(np.abs(P.residual_N) <= 1e-3)
+    rng = np.random.default_rng(11)
+    F = rng.uniform(4000.0, 6000.0, 300)
+    s = rng.uniform(-0.8, 0.8, 300)
+    z_table = P.sinkage(F, s)
+    pre = P.model.vertical_reaction(z_table, s) - F  # residual of the interpolated sinkage
+    n0 = P.fallback_count
+    ev = P.evaluate(F, s, tol_N=ONLINE_TOL)
+    np.testing.assert_array_equal(ev.fallback, np.abs(pre) > ONLINE_TOL)
+    assert P.fallback_count - n0 == int(ev.fallback.sum())
+    assert np.all(np.abs(ev.residual_N) <= ONLINE_TOL) and np.all(ev.status == CONVERGED)
+    np.testing.assert_allclose(ev.W_N, F, atol=ONLINE_TOL)
+    # bilinear interpolation on 50 N x 0.01 cells is good to a fraction of a newton
+    assert np.max(np.abs(pre)) < 1.0
+    # the scalar path makes the same decisions
+    for k in range(0, 300, 37):
+        w = P.evaluate_scalar(F[k], s[k], ONLINE_TOL)
+        assert w.fallback == bool(ev.fallback[k]) and abs(w.residual_N) <= ONLINE_TOL
+        assert w.Fx_N == pytest.approx(float(ev.Fx_N[k]), rel=1e-9, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", TABLE_5_1_SOILS)
+def test_plut_fx_matches_direct_model_within_1_percent_at_5kN(tables, name: str) -> None:
+    """Fig. 5.5: sinusoidal slip sweep +/-0.8 at 5000 N, P-LUT vs bisection + model (0.001 N)."""
+    P = tables[name]
+    s = 0.8 * np.sin(np.linspace(0.0, 2 * np.pi, 181))
+    direct_z = static_sinkage(P.model, 5000.0, s, tol_N=1e-3).z_m
+    direct = P.model.forces(direct_z, s).Fx_N
+    ev = P.evaluate(np.full_like(s, 5000.0), s, tol_N=ONLINE_TOL)
+    # 1 % of the local force, plus the force change a 0.1 N load tolerance allows near F_x = 0
+    assert np.all(np.abs(ev.Fx_N - direct) <= 0.01 * np.abs(direct) + 0.1)
+    # the plain LUT on the same grid follows the same path (Fig. 5.5's black points)
+    lut = ForceLUT.from_plut(P)
+    assert np.all(np.abs(lut.fx(5000.0, s) - direct) <= 0.01 * np.abs(direct) + 0.5)
+
+
+def test_plut_fx_is_smooth_in_load_where_a_three_load_lut_is_triangular(tables) -> None:
+    """Fig. 5.6: loads 4000 -> 6000 N. Three-load LUT (4, 5, 6 kN) vs P-LUT vs direct model."""
+    P = tables["dry_sand"]
+    F = np.linspace(4000.0, 6000.0, 201)
+    sr = 0.3
+    direct = P.model.forces(static_sinkage(P.model, F, sr, tol_N=1e-3).z_m, sr).Fx_N
+    plut_fx = P.evaluate(F, np.full_like(F, sr), tol_N=ONLINE_TOL).Fx_N
+    assert np.all(np.abs(plut_fx - direct) <= 0.01 * np.abs(direct))
+    rows = [int(np.flatnonzero(P.loads_N == f)[0]) for f in (4000.0, 5000.0, 6000.0)]
+    lut3 = ForceLUT(P.loads_N[rows], P.slips, ForceLUT.from_plut(P).Fx_N[rows], P.z_m[rows])
+    lut_fx = lut3.fx(F, sr)
+    # the true curve is concave in load; linear interpolation between 3 loads undershoots it
+    mid = (F > 4000.0) & (F < 5000.0) | (F > 5000.0) & (F < 6000.0)
+    assert np.all(lut_fx[mid] < direct[mid])
+    assert np.max(np.abs(plut_fx - direct)) < 0.1 * np.max(np.abs(lut_fx - direct))
+    # smoothness: slope change across 5000 N (kink of the LUT) vs the P-LUT's
+    dF = F[1] - F[0]
+    k = int(np.flatnonzero(F == 5000.0)[0])
+
+    def kink(y: np.ndarray) -> float:
+        return abs((y[k + 1] - y[k]) / dF - (y[k] - y[k - 1]) / dF)
+
+    assert kink(plut_fx) < 0.1 * kink(lut_fx)
+
+
+def test_lift_off_over_capacity_and_extrapolation_are_finite() -> None:
+    P = generate_plut(SOILS["upland_sandy_loam"], loads_N=[1000.0, 5000.0, 10000.0], slips=[-5.0, 0.0, 0.99],
+                      tol_N=0.01, workers=1, progress=False)
+    # W(R_u, sr = -5) is about 6.4 kN on this soil: 10 kN would sink the wheel past its axle
+    assert P.status[2, 0] == OVER_CAPACITY and P.z_m[2, 0] == DEFAULT_WHEEL.radius_m
+    assert np.all(P.status[:2] == CONVERGED)
+    ev = P.evaluate([-5.0, 0.0, 12000.0, 0.05], [0.2, 0.2, -6.0, 1.0])
+    assert list(ev.status[:2]) == [LIFT_OFF, LIFT_OFF]
+    assert np.all(ev.W_N[:2] == 0.0) and np.all(ev.Fx_N[:2] == 0.0) and np.all(ev.z_m[:2] == 0.0)
+    assert ev.status[2] == OVER_CAPACITY
+    for a in ev:
+        assert np.all(np.isfinite(np.asarray(a, dtype=float)))
+    w = P.evaluate_scalar(0.0, 0.5)
+    assert w.status == LIFT_OFF and (w.W_N, w.Fx_N, w.z_m) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="F_z_N"):
+        P.evaluate_scalar(float("nan"), 0.0)
+
+
+def test_parallel_generation_equals_serial() -> None:
+    kw = dict(loads_N=THESIS_LOADS_N[100:116], slips=THESIS_SLIPS[480:540], tol_N=0.01, progress=False, rows_per_chunk=4)
+    a = generate_plut(SOILS["rubicon_sandy_loam"], workers=1, **kw)
+    b = generate_plut(SOILS["rubicon_sandy_loam"], workers=2, **kw)
+    np.testing.assert_array_equal(a.z_m, b.z_m)
+    np.testing.assert_array_equal(a.status, b.status)
+
+
+def test_save_load_round_trip_and_refusals(tmp_path, tables) -> None:
+    P = tables["upland_sandy_loam"]
+    path = save_plut(tmp_path / "upland", P)
+    assert path.suffix == ".npz"
+    Q = load_plut(path, expected_soil=SOILS["upland_sandy_loam"], expected_wheel=DEFAULT_WHEEL)
+    assert Q.metadata() == P.metadata()
+    for k, v in P.arrays().items():
+        np.testing.assert_array_equal(Q.arrays()[k], v)
+        assert Q.arrays()[k].dtype == v.dtype
+    assert load_plut(path, expected_soil="upland_sandy_loam").soil == P.soil
+    with pytest.raises(ValueError, match="soil mismatch"):
+        load_plut(path, expected_soil=SOILS["dry_sand"])
+    with pytest.raises(ValueError, match="soil mismatch"):
+        load_plut(path, expected_soil="dry_sand")
+    with pytest.raises(ValueError, match="wheel mismatch"):
+        load_plut(path, expected_wheel=Wheel(radius_m=0.5))
+    # a file with another format version is refused with the field named
+    with np.load(path) as d:
+        parts = {k: d[k] for k in d.files}
+    meta = json.loads(str(parts["meta"]))
+    meta["format_version"] = PLUT_FORMAT_VERSION + 1
+    parts["meta"] = np.array(json.dumps(meta))
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, **parts)
+    with pytest.raises(ValueError, match="format_version"):
+        load_plut(bad)
+    with pytest.raises(FileNotFoundError):
+        load_plut(tmp_path / "missing.npz")
+    with pytest.raises(TypeError, match="PLUT"):
+        save_plut(tmp_path / "x.npz", {"z": 1})
+
+
+def test_plut_constructor_validates_shapes() -> None:
+    with pytest.raises(ValueError, match="z_m"):
+        PLUT(SOILS["dry_sand"], DEFAULT_WHEEL, np.array([1.0, 2.0]), np.array([0.0, 0.1]),
+             np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        generate_plut(SOILS["dry_sand"], loads_N=[2.0, 1.0], slips=[0.0, 0.1], workers=1, progress=False)
