@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, Callable
 
+import math
+
 import numpy as np
 
 try:  # casadi is a hard dependency of the project, but keep numpy-only use importable
@@ -29,6 +31,7 @@ except ImportError:  # pragma: no cover - exercised only without casadi installe
 __all__ = [
     "Backend",
     "NUMPY",
+    "MATH",
     "CASADI",
     "is_symbolic",
     "resolve_backend",
@@ -63,6 +66,18 @@ NUMPY = Backend(
     if_else=_np_if_else,
 )
 
+#: Plain-float backend (``math`` module): the same model code, ~10x faster than numpy on
+#: scalars, chosen automatically when every argument is a Python/numpy scalar.
+MATH = Backend(
+    name="math",
+    tanh=math.tanh,
+    fabs=abs,
+    fmin=min,
+    fmax=max,
+    exp=math.exp,
+    if_else=lambda cond, a, b: a if cond else b,
+)
+
 if _ca is not None:
     CASADI: Backend | None = Backend(
         name="casadi",
@@ -90,8 +105,9 @@ def resolve_backend(xp: Backend | ModuleType | None, *args: Any) -> Backend:
     Parameters
     ----------
     xp:
-        ``None`` (detect: casadi if any argument is a casadi object, else numpy), the
-        ``numpy`` or ``casadi`` module, or a :class:`Backend`.
+        ``None`` (detect: casadi if any argument is a casadi object, :data:`MATH` if all
+        are real scalars, else numpy), the ``numpy``/``math``/``casadi`` module, or a
+        :class:`Backend`.
     *args:
         The values the caller is about to combine (only inspected when ``xp is None``).
     """
@@ -102,11 +118,15 @@ def resolve_backend(xp: Backend | ModuleType | None, *args: Any) -> Backend:
             if CASADI is None:  # pragma: no cover
                 raise ImportError("casadi is required for symbolic arguments")
             return CASADI
+        if all(isinstance(a, (int, float)) for a in args):
+            return MATH
         return NUMPY
     if xp is np:
         return NUMPY
+    if xp is math:
+        return MATH
     if _ca is not None and xp is _ca:
         return CASADI  # type: ignore[return-value]
     raise TypeError(
-        f"xp: expected None, numpy, casadi or a components.backend.Backend, got {xp!r}"
+        f"xp: expected None, numpy, math, casadi or a components.backend.Backend, got {xp!r}"
     )

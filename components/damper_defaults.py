@@ -57,7 +57,7 @@ from scipy.optimize import least_squares
 
 from components.damper_models import mod_nonlin_hbv_force, nonlin_hbv_force
 from components.damper_table import PARAM_SPECS, DamperTable, param_names
-from components.mr_damper import MRDamper
+from components.mr_damper import BW_MAX_SUBSTEP_S, MRDamper
 
 __all__ = [
     "SHEET_TO_PROJECT_SIGN",
@@ -252,7 +252,8 @@ def hbv_table(model: str, currents_A: Sequence[float] = TABLE_CURRENTS_A) -> Dam
 
 def simulate_loop(model: str, params: Mapping[str, float], *, frequency_Hz: float = LOOP_FREQUENCY_HZ,
                   amplitude_m: float = LOOP_AMPLITUDE_M, dt_s: float = LOOP_DT_S,
-                  n_cycles: int = 2, keep_last: int = 1, bw_max_substep_s: float = 1e-3
+                  n_cycles: int = 2, keep_last: int = 1,
+                  bw_max_substep_s: float = BW_MAX_SUBSTEP_S
                   ) -> dict[str, np.ndarray]:
     """Drive ``model`` with constant parameters through ``x = X sin(2 pi f t)`` at step ``dt_s``.
 
@@ -421,7 +422,8 @@ def build_damper_data(max_nfev: int | None = None, progress: bool = False) -> di
             extra = (f" n = {BW_FIXED['n']:g} and A = {BW_FIXED['A']:g} held fixed (Spencer 1997; A "
                      "is redundant with the scale of z); Spencer's control filter replaced by the "
                      "3 ms current lag; f0 = -k1*x0. Simulated with MRDamper stepping at 1 ms "
-                     "(backward Euler), fitted on the second cycle.")
+                     f"(backward Euler, sub-steps <= {BW_MAX_SUBSTEP_S:g} s), fitted on the "
+                     "second cycle.")
         models[m] = {
             **tab.to_dict(),
             "units": _units(m),

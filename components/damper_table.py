@@ -207,7 +207,7 @@ class DamperTable:
         ``xp=casadi``) give casadi expressions built from ``casadi.interpolant('linear')``.
         """
         b = resolve_backend(xp, i_eff_A)
-        if b.name == "numpy":
+        if b.name in ("numpy", "math"):
             i = np.asarray(i_eff_A, dtype=float)
             if not np.all(np.isfinite(i)):
                 raise ValueError(f"i_eff_A: expected a finite current in A, got {i_eff_A!r}")

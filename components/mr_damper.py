@@ -74,6 +74,7 @@ __all__ = [
     "CURRENT_MAX_A",
     "SUPPLY_VOLTAGE_V",
     "STATE_KEYS",
+    "BW_MAX_SUBSTEP_S",
     "DamperTable",
     "MRDamper",
     "CurrentClippedWarning",
@@ -102,6 +103,12 @@ __all__ = [
 SMOOTH_MODELS: tuple[str, ...] = ("NVEP", "modNVEP")
 #: Models that need the sign of the piston acceleration (from state).
 HYSTERETIC_SIGN_MODELS: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV")
+
+#: Default largest Bouc-Wen backward-Euler sub-step [s]: 4 sub-steps per 1 ms step. On a
+#: 0.6 m/s bump pulse the sub-stepped solution stays within ~15 N of the 1e-5 s limit (about
+#: 0.7 % of the 2.3 kN peak), where a single 1 ms step deviates by ~60 N; both are measured
+#: against solve_ivp by ``benchmarks/damper_speed.py``.
+BW_MAX_SUBSTEP_S: float = 2.5e-4
 
 #: Keys of :meth:`MRDamper.get_state` (all plain floats).
 STATE_KEYS: tuple[str, ...] = (
@@ -197,7 +204,7 @@ class MRDamper:
     def __init__(self, model: str, table: DamperTable, *, tau_s: float = TAU_S,
                  f_max_N: float = F_MAX_N, i_min_A: float = CURRENT_MIN_A,
                  i_max_A: float = CURRENT_MAX_A, voltage_V: float = SUPPLY_VOLTAGE_V,
-                 bw_max_substep_s: float = 1e-4, warn_on_clip: bool = True,
+                 bw_max_substep_s: float = BW_MAX_SUBSTEP_S, warn_on_clip: bool = True,
                  i_eff0_A: float | None = None) -> None:
         if model not in MODEL_NAMES:
             raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")

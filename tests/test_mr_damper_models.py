@@ -199,3 +199,21 @@ def test_bouc_wen_envelope_and_sign() -> None:
     # force = c1 ydot + k1 x + f0
     assert bouc_wen_force(0.01, 0.0, 0.0, 0.0, p) == pytest.approx(
         p["c1"] * p["k0"] * 0.01 / (p["c0"] + p["c1"]) + p["k1"] * 0.01 + p["f0"], rel=1e-12)
+
+
+@pytest.mark.parametrize("model", ["NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen"])
+def test_scalar_math_path_equals_numpy_arrays(model: str) -> None:
+    """Float inputs take the plain-math backend; it must reproduce the numpy array path."""
+    table = default_damper_table(model)
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-0.05, 0.05, 300)
+    v = np.concatenate([rng.uniform(-0.5, 0.5, 296), [0.0, 1e3, -1e3, 1e-7]])
+    i = rng.uniform(-0.2, 1.3, 300)
+    s = rng.choice([-1.0, 1.0], 300)
+    z = rng.uniform(-1e-3, 1e-3, 300)
+    vec = model_force(model, x, v, table.at(i), accel_sign=s, y=0.5 * x, z=z, f_max_N=F_MAX_N)
+    sca = [model_force(model, float(a), float(b), table.at(float(c)), accel_sign=float(d),
+                       y=0.5 * float(a), z=float(e), f_max_N=F_MAX_N)
+           for a, b, c, d, e in zip(x, v, i, s, z)]
+    assert all(type(f) is float for f in sca)
+    np.testing.assert_allclose(sca, vec, rtol=1e-13, atol=1e-9)
