@@ -18,7 +18,7 @@ the wheel (Eq. 4.2).
   backward difference. :class:`QuasiStaticUnsprung` does this each plant step.
 
   Algebraic loop: ``F_z`` depends on ``Z_us`` and ``Z_us`` on ``F_z``. The loop gain is
-  ``K_c dz/dF_z`` (about 1.1–1.6 on the Table 5.1 soils at 4–6 kN, i.e. the soil is softer than
+  ``K_c dz/dF_z`` (about 1.4–1.8 on the Table 5.1 soils at the static load, i.e. the soil is softer than
   the suspension spring), so feeding back ``Z_us`` of the previous step diverges.
   :meth:`QuasiStaticUnsprung.step_coupled` therefore takes ``Z_s`` and ``F_d`` and solves the
   loop exactly inside the step (monotone in ``F_z``: ``1 + K_c dz/dF > 0``, Brent's method);
