@@ -264,7 +264,8 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
               t_end: float, t_out: ArrayLike | None, x0: ArrayLike | None,
               i_eff0: ArrayLike | None, breakpoints: Sequence[float], rtol: float,
               atol: float, method: str, max_step: float, tau_s: float, i_min_A: float,
-              i_max_A: float, voltage_V: float) -> dict[str, FloatArray]:
+              i_max_A: float, voltage_V: float,
+              max_sign_switches: int) -> dict[str, FloatArray]:
     n, nx = plant.n, plant.ss.n_states
     if len(dampers) != n:
         raise ValueError(f"damper: expected 1 law or {n} laws, got {len(dampers)}")
@@ -278,8 +279,12 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
     height, rate = _road_functions(road, n)
     i_cmd_fn = _current_function(current, n, i_min_A, i_max_A)
 
-    t_grid = (np.arange(0.0, t_end + 0.5e-3, 1e-3) if t_out is None
-              else np.asarray(t_out, dtype=float).ravel())
+    if t_out is None:  # 1 ms grid (the plant communication step), ending exactly at t_end
+        t_grid = np.arange(int(math.floor(t_end / 1e-3 + 1e-9)) + 1) * 1e-3
+        t_grid = t_grid[t_grid < t_end - 1e-12]
+        t_grid = np.append(t_grid, t_end)
+    else:
+        t_grid = np.asarray(t_out, dtype=float).ravel()
     if t_grid.size == 0 or np.any(np.diff(t_grid) <= 0) or t_grid[0] < 0 or t_grid[-1] > t_end + 1e-12:
         raise ValueError("t_out must be strictly increasing within [0, t_end] s")
 
@@ -424,6 +429,11 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
                     new = resolve_signs(te, ye, forced)
                     new[k_ev] = forced[k_ev]
                 n_switch += int(np.sum(new != signs))
+                if n_switch > max_sign_switches:
+                    raise RuntimeError(
+                        f"reference: more than {max_sign_switches} acceleration-sign switches "
+                        f"by t={te:.6g} s (chattering hysteretic damper?); raise "
+                        "max_sign_switches or check the damper parameters")
                 signs = new
                 t0, y = te, ye
             else:
@@ -495,7 +505,8 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
                          breakpoints: Sequence[float] = (), rtol: float = 1e-10,
                          atol: float = 1e-12, method: str = "LSODA", max_step: float = 1e-3,
                          tau_s: float = 0.003, i_min_A: float = 0.0, i_max_A: float = 1.1,
-                         voltage_V: float = DEFAULT_VOLTAGE_V) -> dict[str, FloatArray]:
+                         voltage_V: float = DEFAULT_VOLTAGE_V,
+                         max_sign_switches: int = 100_000) -> dict[str, FloatArray]:
     """Monolithic quarter car (Eqs. 4.1-4.5) + damper + current lag, integrated with solve_ivp.
 
     Args:
@@ -511,6 +522,7 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
         breakpoints: times [s] where the inputs are not smooth (restart points).
         rtol, atol, method, max_step: solve_ivp settings (see module docstring).
         tau_s: current-lag time constant [s]; voltage_V: Eq. 8.2 supply voltage [V].
+        max_sign_switches: guard against a chattering hysteretic damper (RuntimeError).
 
     Returns a dict of numpy arrays over ``t``: the states and the Eq. 4.5 outputs by name
     (``Z_s, Z_us, Zdot_s, Zdot_us, x_rel, v_rel, Zdd_s, Zdd_us``), ``Z_r``, ``F_d`` [N],
@@ -523,7 +535,7 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
         raise ValueError("road: a road (e.g. components.road.StepBump()) is required")
     return _simulate(_quarter_plant(params), _laws(damper, 1), current, road, t_end, t_out,
                      x0, i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
-                     i_max_A, voltage_V)
+                     i_max_A, voltage_V, max_sign_switches)
 
 
 def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
@@ -534,7 +546,8 @@ def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
                       breakpoints: Sequence[float] = (), rtol: float = 1e-10,
                       atol: float = 1e-12, method: str = "LSODA", max_step: float = 1e-3,
                       tau_s: float = 0.003, i_min_A: float = 0.0, i_max_A: float = 1.1,
-                      voltage_V: float = DEFAULT_VOLTAGE_V) -> dict[str, FloatArray]:
+                      voltage_V: float = DEFAULT_VOLTAGE_V,
+                      max_sign_switches: int = 100_000) -> dict[str, FloatArray]:
     """Monolithic 7-DoF full car (Eqs. 4.18-4.25) + four dampers + current lags.
 
     ``damper`` is one law (used at every corner) or four (FL, FR, RL, RR); ``current`` a
@@ -550,4 +563,4 @@ def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
         raise ValueError("road: a four-corner road (e.g. components.road.FullCarRoad) is required")
     return _simulate(_full_plant(params), _laws(damper, 4), current, road, t_end, t_out, x0,
                      i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
-                     i_max_A, voltage_V)
+                     i_max_A, voltage_V, max_sign_switches)
