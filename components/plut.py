@@ -46,6 +46,7 @@ from components.sinkage import (
     NOT_CONVERGED,
     OVER_CAPACITY,
     static_sinkage,
+    static_sinkage_scalar,
 )
 from components.soil import DEFAULT_WHEEL, Soil, Wheel
 from components.tyre_soil import RigidWheelModel
@@ -276,10 +277,9 @@ class PLUT:
         if abs(res) <= tol_N:
             return WheelState(z, W, Fx, T, res, False, CONVERGED)
         self.fallback_count += 1
-        sol = static_sinkage(self._model, F, s, tol_N=tol_N, z_start_m=z)
-        z = float(sol.z_m)
+        z, res, _, status = static_sinkage_scalar(self._model, F, s, tol_N=tol_N, z_start_m=z)
         W, Fx, T = self._model.forces_scalar(z, s)
-        return WheelState(z, W, Fx, T, float(sol.residual_N), True, int(sol.status))
+        return WheelState(z, W, Fx, T, res, True, status)
 
     # ------------------------------------------------------------ persistence
     def metadata(self) -> dict[str, Any]:

@@ -36,6 +36,7 @@ __all__ = [
     "STATUS_NAMES",
     "SinkageResult",
     "static_sinkage",
+    "static_sinkage_scalar",
     "COLD_START_M",
 ]
 
@@ -214,3 +215,80 @@ def static_sinkage(
         iterations=iters.reshape(shape),
         status=status.reshape(shape),
     )
+
+
+def static_sinkage_scalar(
+    model: RigidWheelModel,
+    F_z_N: float,
+    sr: float,
+    tol_N: float = 0.1,
+    z_start_m: float | None = None,
+    max_evaluations: int = 200,
+) -> tuple[float, float, int, int]:
+    """Single-wheel :func:`static_sinkage` in plain floats: (z [m], residual [N], evaluations, status).
+
+    Same algorithm (cold start at 1 mm or a seed, doubling bracket, bisection on
+    ``|W - F_z| <= tol_N``), on :meth:`RigidWheelModel.forces_scalar` — the per-step cost of running
+    bisection online for one wheel.
+    """
+    tol = float(tol_N)
+    if not (tol > 0.0 and tol < float("inf")):
+        raise ValueError(f"tol_N must be a finite tolerance > 0 N, got {tol_N!r}")
+    F, s = float(F_z_N), float(sr)
+    if F != F or s != s or abs(F) == float("inf") or abs(s) == float("inf"):
+        raise ValueError(f"F_z_N and sr must be finite, got F_z_N={F_z_N!r}, sr={sr!r}")
+    if F <= 0.0:
+        return 0.0, 0.0, 0, LIFT_OFF
+    R = model.wheel.radius_m
+    W = model.forces_scalar
+    seeded = z_start_m is not None
+    z = min(max(float(z_start_m), 0.0), R) if seeded else COLD_START_M  # type: ignore[arg-type]
+    step = max(1e-3 * z, 1e-7) if seeded else COLD_START_M
+    r = W(z, s)[0] - F
+    n = 1
+    if abs(r) <= tol:
+        return z, r, n, CONVERGED
+    if r < 0.0:
+        lo, hi = z, R
+        while n < max_evaluations:
+            t = min(z + step, R)
+            rt = W(t, s)[0] - F
+            n += 1
+            if abs(rt) <= tol:
+                return t, rt, n, CONVERGED
+            if rt >= 0.0:
+                hi = t
+                break
+            lo = z = t
+            if t >= R:
+                return R, rt, n, OVER_CAPACITY
+            step *= 2.0
+    else:
+        lo, hi = 0.0, z
+        while n < max_evaluations:
+            t = z - step
+            if t <= 0.0:
+                break
+            rt = W(t, s)[0] - F
+            n += 1
+            if abs(rt) <= tol:
+                return t, rt, n, CONVERGED
+            if rt <= 0.0:
+                lo = t
+                break
+            hi = z = t
+            step *= 2.0
+    mid, rm = z, r
+    while n < max_evaluations:
+        mid = 0.5 * (lo + hi)
+        rm = W(mid, s)[0] - F
+        n += 1
+        if abs(rm) <= tol:
+            return mid, rm, n, CONVERGED
+        if rm < 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 4.0 * 2.220446049250313e-16 * hi:
+            break
+    return mid, rm, n, NOT_CONVERGED

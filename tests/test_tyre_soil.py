@@ -230,3 +230,16 @@ def test_no_nan_or_inf_for_any_load_and_slip(name: str, F: float, sr: float) -> 
     assert all(math.isfinite(v) for v in m.forces_scalar(float(sol.z_m), sr))
     if F <= 0.0:
         assert sol.status == LIFT_OFF and m.forces_scalar(float(sol.z_m), sr) == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("seed", [None, 0.05, 0.3])
+def test_scalar_bisection_is_the_same_algorithm_as_the_vectorised_one(seed) -> None:
+    from components.sinkage import static_sinkage_scalar
+
+    m = RigidWheelModel(SOILS["upland_sandy_loam"])
+    for F, sr in ((50.0, 0.0), (4000.0, 0.3), (9000.0, -0.7), (-3.0, 0.1), (1e6, 0.0)):
+        v = static_sinkage(m, F, sr, tol_N=0.1, z_start_m=seed)
+        z, r, n, status = static_sinkage_scalar(m, F, sr, tol_N=0.1, z_start_m=seed)
+        assert status == int(v.status) and n == int(v.iterations)
+        assert z == pytest.approx(float(v.z_m), rel=1e-12, abs=1e-15)
+        assert r == pytest.approx(float(v.residual_N), rel=1e-9, abs=1e-9)
