@@ -196,6 +196,13 @@ class DamperTable:
         """(lowest, highest) table current [A]; queries outside are clipped to it."""
         return float(self.current_A[0]), float(self.current_A[-1])
 
+    def out_of_range(self, i_eff_A: Any) -> Any:
+        """True where a current [A] lies outside the table range (``at`` clips it there)."""
+        i = np.asarray(i_eff_A, dtype=float)
+        lo, hi = self.current_range_A
+        out = (i < lo) | (i > hi)
+        return bool(out) if out.ndim == 0 else out
+
     def row(self, k: int) -> dict[str, float]:
         """Parameters of table row ``k`` as floats."""
         return {n: float(self.params[n][k]) for n in self.names}

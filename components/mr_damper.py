@@ -229,6 +229,8 @@ class MRDamper:
         self.last_current_clipped = False
         self._warned = False
         i0 = self.i_min_A if i_eff0_A is None else _finite("i_eff0_A", i_eff0_A)
+        if not self.i_min_A <= i0 <= self.i_max_A:
+            raise ValueError(f"i_eff0_A: expected a current in [{self.i_min_A}, {self.i_max_A}] A, got {i0!r}")
         self._s: dict[str, float] = dict.fromkeys(STATE_KEYS, 0.0)
         self._s["i_eff_A"] = i0
         self._s["accel_sign"] = 1.0
@@ -245,6 +247,9 @@ class MRDamper:
         if missing or extra:
             raise ValueError(f"state: missing keys {missing} / unexpected keys {extra}")
         new = {k: _finite(f"state[{k!r}]", state[k]) for k in STATE_KEYS}
+        if not self.i_min_A <= new["i_eff_A"] <= self.i_max_A:
+            raise ValueError(f"state['i_eff_A']: expected a current in [{self.i_min_A}, "
+                             f"{self.i_max_A}] A, got {new['i_eff_A']!r}")
         if new["accel_sign"] not in (1.0, -1.0):
             raise ValueError(f"state['accel_sign']: expected +1.0 or -1.0, got {new['accel_sign']!r}")
         self._s = new

@@ -150,8 +150,11 @@ def test_table_interpolation_symbolic_equals_numeric() -> None:
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
         fast = table.at_scalar(float(i))
         np.testing.assert_allclose([fast[k] for k in table.names], want, rtol=1e-14, atol=0)
-    # clipped at the table ends
+    # clipped at the table ends, and said so
     assert table.at(-3.0) == table.at(0.0) and table.at(7.0) == table.at(1.1)
+    assert table.out_of_range(-3.0) and table.out_of_range(7.0) and not table.out_of_range(1.1)
+    np.testing.assert_array_equal(table.out_of_range(np.array([-0.1, 0.0, 0.5, 1.2])),
+                                  [True, False, False, True])
 
 
 def test_casadi_gradient_matches_finite_difference() -> None:
