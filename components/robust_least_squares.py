@@ -8,15 +8,17 @@ robust method (Table A.1). This module is a model-agnostic re-implementation on 
 ``robust="off"``
     plain least squares of Eq. 3.18.
 ``robust="lar"``
-    least absolute residuals, ``min Σ |r_k|``. scipy has no exact L1 solver for nonlinear models,
-    so this is iteratively reweighted least squares with weights ``w_k = 1 / max(|r_k|, δ)``
-    (Schlossmacher 1973): at a fixed point, ``Σ w_k r_k² = Σ |r_k|`` for every residual larger than
-    δ, so the reweighted problem and the L1 problem share their stationary points. ``δ`` is
-    ``lar_delta`` times the RMS of the plain least-squares residuals; residuals smaller than δ
-    are weighted as if they were δ, which changes the L1 objective by less than ``N·δ/2``.
-    (``least_squares(loss="soft_l1", f_scale→0)`` approaches the same limit but becomes badly
-    conditioned for small ``f_scale``; the IRLS form is checked against an exact linear-programme
-    L1 solution in the tests.)
+    least absolute residuals, ``min Σ |r_k|``. scipy has no exact L1 solver for nonlinear models;
+    ``least_squares(loss="soft_l1", f_scale=c)`` minimises ``Σ 2c²(√(1 + (r_k/c)²) − 1)``, the
+    pseudo-Huber function, which equals ``2c·Σ|r_k|`` up to ``O(c²)`` per residual: as
+    ``c → 0`` its minimiser tends to the L1 minimiser. A tiny ``c`` from a poor start is badly
+    conditioned, so ``c`` is decreased by continuation, ``c = 10⁻¹, 10⁻², … , lar_delta`` times
+    the RMS of the plain least-squares residuals, each stage warm-started from the previous
+    one. Replacing ``|r|`` by the pseudo-Huber term changes the objective by at most ``N·c``.
+    (IRLS with weights ``1/max(|r_k|, δ)`` reaches the same point but needs ~50 full solves;
+    the continuation needs ~6.) Checked against an exact linear-programme L1 solution in the
+    tests. The final weights reported are the soft-L1 IRLS weights ``1/√(1 + (r/c)²)``
+    normalised to a maximum of 1, used for the confidence intervals.
 ``robust="bisquare"``
     Tukey's biweight by IRLS in the form MATLAB's ``fit`` documents (the NIST handbook reference
     of Table A.1): adjusted residuals ``r_adj = r / √(1 − h)`` with leverages ``h`` (diagonal of
@@ -73,7 +75,7 @@ class RobustFitResult:
         rmse: √(mean r²) of the unweighted residuals.
         at_bound: True where a parameter ended on one of its bounds (its interval is then only
             indicative).
-        irls_iterations: number of reweighting passes (0 for ``robust="off"``).
+        irls_iterations: bisquare reweighting passes or LAR continuation stages (0 for "off").
         converged: the final ``least_squares`` call succeeded and IRLS met its tolerance.
         message: solver message.
     """
@@ -158,9 +160,9 @@ def robust_least_squares(
             ``|p0|``, or 1 where ``p0`` is 0) so parameters spanning 10⁻⁴ … 10⁵ are equally well conditioned.
         robust: ``"off"`` | ``"lar"`` | ``"bisquare"`` (see module docstring).
         confidence: two-sided confidence level of the returned intervals, in (0, 1).
-        max_irls: cap on reweighting passes.
-        irls_rtol: IRLS stops when ``max |Δp / scale| < irls_rtol``.
-        lar_delta: LAR weight floor δ relative to the RMS of the plain LS residuals.
+        max_irls: cap on bisquare reweighting passes.
+        irls_rtol: bisquare IRLS stops when ``max |Δp / scale| < irls_rtol``.
+        lar_delta: final soft-L1 scale ``c`` of LAR relative to the RMS of the plain LS residuals.
         max_nfev, ftol, xtol: passed to ``scipy.optimize.least_squares`` per pass.
 
     Raises:
@@ -192,13 +194,13 @@ def robust_least_squares(
     if not np.all(np.isfinite(r0)):
         raise ValueError("residual is not finite at the starting parameters p0")
 
-    def solve(theta0: np.ndarray, sqrt_w: np.ndarray | None):
+    def solve(theta0: np.ndarray, sqrt_w: np.ndarray | None, loss: str = "linear", f_scale: float = 1.0):
         def fun(theta: np.ndarray) -> np.ndarray:
             r = np.asarray(residual(theta * sc), dtype=float)
             return r if sqrt_w is None else sqrt_w * r
 
         return least_squares(
-            fun, theta0, bounds=(lo / sc, hi / sc), method="trf", x_scale=1.0,
+            fun, theta0, bounds=(lo / sc, hi / sc), method="trf", x_scale=1.0, loss=loss, f_scale=f_scale,
             ftol=ftol, xtol=xtol, gtol=1e-12, max_nfev=max_nfev,
         )
 
@@ -213,20 +215,27 @@ def robust_least_squares(
     if robust != "off":
         irls_ok = False
         r = np.asarray(residual(theta * sc), dtype=float)
-        delta = lar_delta * max(float(np.sqrt(np.mean(r * r))), np.finfo(float).tiny)
-        for iterations in range(1, max_irls + 1):
-            if robust == "lar":
-                weights = 1.0 / np.maximum(np.abs(r), delta)
-                weights = weights / weights.max()
-            else:  # leverages from the unweighted Jacobian at the current estimate
-                weights = bisquare_weights(r, leverages(jac_theta(theta, r)), n_p)
-            sol = solve(theta, np.sqrt(weights))
-            step = float(np.max(np.abs(sol.x - theta)))
-            theta = sol.x
+        rms_ls = max(float(np.sqrt(np.mean(r * r))), np.finfo(float).tiny)
+        if robust == "lar":
+            for iterations, rel in enumerate(_lar_stages(lar_delta), start=1):
+                c = rel * rms_ls
+                sol = solve(theta, None, loss="soft_l1", f_scale=c)
+                theta = sol.x
             r = np.asarray(residual(theta * sc), dtype=float)
-            if step < irls_rtol:
-                irls_ok = True
-                break
+            weights = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
+            weights = weights / weights.max()
+            irls_ok = bool(sol.success)
+        else:
+            for iterations in range(1, max_irls + 1):
+                # leverages from the unweighted Jacobian at the current estimate
+                weights = bisquare_weights(r, leverages(jac_theta(theta, r)), n_p)
+                sol = solve(theta, np.sqrt(weights))
+                step = float(np.max(np.abs(sol.x - theta)))
+                theta = sol.x
+                r = np.asarray(residual(theta * sc), dtype=float)
+                if step < irls_rtol:
+                    irls_ok = True
+                    break
     params = theta * sc
     r = np.asarray(residual(params), dtype=float)
     if not np.all(np.isfinite(r)):
@@ -241,6 +250,15 @@ def robust_least_squares(
         rmse=float(np.sqrt(np.mean(r * r))), at_bound=at_bound, irls_iterations=iterations,
         converged=bool(sol.success and irls_ok), message=str(sol.message),
     )
+
+
+def _lar_stages(final_rel: float) -> list[float]:
+    """Soft-L1 scales 1e-1, 1e-2, ... down to ``final_rel`` (relative to the LS residual RMS)."""
+    if not 0.0 < final_rel < 1.0:
+        raise ValueError(f"lar_delta must lie in (0, 1), got {final_rel}")
+    stages = [10.0 ** -k for k in range(1, 1 + int(np.ceil(-np.log10(final_rel) - 1e-9)))]
+    stages[-1] = final_rel
+    return stages
 
 
 def _fd_jacobian(
