@@ -21,7 +21,7 @@ from typing import Any
 from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, SUPPLY_VOLTAGE_V, TAU_S
 from components.damper_models import F_MAX_N
 from components import mr_damper as damper_model
-from components.mr_damper import MODEL_NAMES, DamperTable
+from components.mr_damper import BW_MAX_SUBSTEP_S, MODEL_NAMES, DamperTable
 from pythonfmu.enums import Fmi2Status
 from fmus.slave_base import ParameterError, SubsystemSlave
 from fmus.variables import input_, output, parameter
@@ -71,7 +71,7 @@ class MRDamper(SubsystemSlave):
         parameter("I_min", CURRENT_MIN_A, "A", "lowest current; commands below are clipped"),
         parameter("I_max", CURRENT_MAX_A, "A", "highest current; commands above are clipped"),
         parameter("voltage", SUPPLY_VOLTAGE_V, "V", "supply voltage of the energy integral, Eq. 8.2"),
-        parameter("bw_max_substep", 1e-4, "s", "largest backward-Euler sub-step of the Bouc-Wen states"),
+        parameter("bw_max_substep", BW_MAX_SUBSTEP_S, "s", "largest backward-Euler sub-step of the Bouc-Wen states"),
         parameter("I_eff0", CURRENT_MIN_A, "A", "initial effective current"),
         input_("x_rel", 0.0, "m", "suspension deflection Z_s - Z_us (extension positive)"),
         input_("v_rel", 0.0, "m/s", "suspension deflection rate Zdot_s - Zdot_us"),

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
-from fmu_support.cases import Case, all_cases
+from fmu_support.cases import Case, all_cases, plut_test_file
 from fmu_support.harness import FMI_ERROR, FMI_OK, Instance, built_fmus, close, damper_data_file
 
 from fmus.registry import fmu_names
@@ -22,6 +22,9 @@ from fmus.registry import fmu_names
 NAMES = [n for n in fmu_names()]
 #: FMUs with Real inputs (RoadSource is a pure source).
 NAMES_WITH_INPUTS = [n for n in NAMES if n != "RoadSource"]
+#: FMUs whose states are exact for ZOH inputs over any step (TyreSoil is a per-step discrete
+#: model: Eq. 5.1 Euler speed update, backward-difference Zdot_us).
+NAMES_EXACT_ZOH = [n for n in NAMES if n != "TyreSoil"]
 STEPS = [1e-3] * 120
 
 
@@ -32,7 +35,8 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Case]:
-    return all_cases(str(damper_data_file(tmp_path_factory.mktemp("damper"))))
+    plut = plut_test_file(tmp_path_factory.mktemp("plut")) if "TyreSoil" in NAMES else None
+    return all_cases(str(damper_data_file(tmp_path_factory.mktemp("damper"))), plut)
 
 
 def _run(path: Path, case: Case, steps: list[float], name: str = "inst", inputs=None) -> np.ndarray:
@@ -150,7 +154,7 @@ def test_all_fmu_types_together_in_one_process(fmus, cases):
             inst.free()
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", NAMES_EXACT_ZOH)
 def test_variable_steps_equal_uniform_steps(fmus, cases, name):
     """Inputs held on a 4 ms grid: 1 ms steps and mixed 1-4 ms steps agree at the grid points
     (exact ZOH; only rounding differs)."""
@@ -223,7 +227,8 @@ def test_rollback_after_a_step(fmus, cases, name):
         inst.time = t0
         inst.set(**case.inputs(t0))
         assert inst.step(2.5e-3) == FMI_OK and inst.step(2.5e-3) == FMI_OK
-        assert close(inst.get(case.record), trial, rel=1e-10)
+        if case.exact_zoh:
+            assert close(inst.get(case.record), trial, rel=1e-10)
         inst.slave.setFMUstate(state)
         inst.time = t0
         inst.set(**case.inputs(t0))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -23,6 +24,9 @@ class Case:
     record: list[str]
     reference: Callable[["Case", list[float]], np.ndarray]
     bad_parameters: list[tuple[str, Any]] = field(default_factory=list)
+    #: The states are exact for ZOH inputs over any step (False: the model is defined per step,
+    #: e.g. TyreSoil's Eq. 5.1 Euler speed update and backward-difference Zdot_us).
+    exact_zoh: bool = True
 
 
 def _held(f: Inputs, period: float) -> Inputs:
@@ -177,6 +181,62 @@ def road_source_case() -> Case:
                 [("road_type", "cobbles"), ("speed", 0.0), ("road_class", "Z"), ("preview_spacing", -0.01)])
 
 
-def all_cases(data_file: str) -> dict[str, Case]:
+# ----------------------------------------------------------------------------- tyre-soil
+def plut_test_file(directory: Any) -> str:
+    """A small dry-sand P-LUT (thesis loads, every second one; slips -0.5 ... 0.9) saved with
+    cosim.datafiles.save_plut."""
+    from components.plut import THESIS_LOADS_N, generate_plut
+    from components.soil import get_soil
+    from cosim.datafiles import save_plut
+
+    loads = np.unique(np.concatenate([THESIS_LOADS_N[::2], THESIS_LOADS_N[-1:]]))
+    table = generate_plut(get_soil("dry_sand"), loads_N=loads, slips=np.round(np.arange(-0.5, 0.95, 0.1), 10),
+                          workers=1, progress=False)
+    return str(save_plut(Path(directory) / "plut_dry_sand_test.npz", table))
+
+
+def tyre_soil_case(plut_file: str) -> Case:
+    from components.offroad_quarter_car import QuasiStaticUnsprung
+    from components.quarter_car import QuarterCarParams
+    from components.slope import slope_wheel_forces
+    from components.wheel_longitudinal import slip_ratio, velocity_update
+    from cosim.datafiles import load_plut
+
+    def inputs(t: float) -> dict[str, float]:
+        return {"Z_s": 0.01 * math.sin(2 * math.pi * 2.0 * t), "F_d": 150.0 * math.sin(2 * math.pi * 3.0 * t),
+                "omega": 20.8325, "Z_r": 0.0}
+
+    params = {"soil": "dry_sand", "plut_file": plut_file, "slope": math.radians(5.0), "V_x0": 0.5}
+
+    def reference(case: Case, steps: list[float]) -> np.ndarray:
+        p = case.parameters
+        plut = load_plut(p["plut_file"], expected_soil=p["soil"])
+        qp = QuarterCarParams()
+        q = QuasiStaticUnsprung(plut, qp)
+        v_body = v_wheel = p["V_x0"]
+        z_prev, t, rows = None, 0.0, []
+        for dt in steps:
+            u = case.inputs(t)
+            sr = float(slip_ratio(u["omega"], v_wheel, plut.wheel.radius_m))
+            us = q.step_coupled(u["Z_s"], u["F_d"], sr, dt, u["Z_r"])
+            sf = slope_wheel_forces(plut, us.F_z_N, sr, p["slope"])
+            v_body = velocity_update(v_body, sf.Fx_net_N, qp.m_s + qp.m_us, dt)
+            zdot = 0.0 if z_prev is None else (sf.z_m - z_prev) / dt
+            v_wheel = v_body + zdot * math.sin(p["slope"])
+            z_prev = sf.z_m
+            named = {"Z_us": us.Z_us_m, "Zdot_us": us.Zdot_us_m_s, "F_z": us.F_z_N, "z0": sf.z_m,
+                     "W": sf.W_vertical_N, "F_x": sf.Fx_net_N, "V_x": v_wheel, "slip": sr}
+            rows.append([named[n] for n in case.record])
+            t += dt
+        return np.array(rows)
+
+    return Case("TyreSoil", params, inputs, ["Z_us", "Zdot_us", "F_z", "z0", "W", "F_x", "V_x", "slip"], reference,
+                [("soil", "moon_dust"), ("slope", math.radians(12.0)), ("plut_file", "no_such_plut.npz"),
+                 ("m_s", -561.0)], exact_zoh=False)
+
+
+def all_cases(data_file: str, plut_file: str | None = None) -> dict[str, Case]:
     cases = [sprung_body_case(), wheel_case(), full_car_body_case(), mr_damper_case(data_file), road_source_case()]
+    if plut_file is not None:
+        cases.append(tyre_soil_case(plut_file))
     return {c.name: c for c in cases}
