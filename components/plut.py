@@ -277,7 +277,13 @@ class PLUT:
         if abs(res) <= tol_N:
             return WheelState(z, W, Fx, T, res, False, CONVERGED)
         self.fallback_count += 1
-        z, res, _, status = static_sinkage_scalar(self._model, F, s, tol_N=tol_N, z_start_m=z)
+        # first bracketing step: 1.5x the Newton step with the table's local dz/dF_z
+        dF = max(1e-3 * F, 1e-3)
+        dzdF = (self.sinkage_scalar(F + dF, s) - z) / dF
+        step = 1.5 * abs(res) * dzdF if dzdF > 0.0 else 0.0
+        z, res, _, status = static_sinkage_scalar(
+            self._model, F, s, tol_N=tol_N, z_start_m=z, first_step_m=step if step > 1e-12 else None
+        )
         W, Fx, T = self._model.forces_scalar(z, s)
         return WheelState(z, W, Fx, T, res, True, status)
 

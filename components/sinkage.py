@@ -224,12 +224,14 @@ def static_sinkage_scalar(
     tol_N: float = 0.1,
     z_start_m: float | None = None,
     max_evaluations: int = 200,
+    first_step_m: float | None = None,
 ) -> tuple[float, float, int, int]:
     """Single-wheel :func:`static_sinkage` in plain floats: (z [m], residual [N], evaluations, status).
 
     Same algorithm (cold start at 1 mm or a seed, doubling bracket, bisection on
     ``|W - F_z| <= tol_N``), on :meth:`RigidWheelModel.forces_scalar` — the per-step cost of running
-    bisection online for one wheel.
+    bisection online for one wheel. ``first_step_m`` overrides the first bracketing step (the
+    P-LUT fallback passes ~1.5x the Newton step estimated from the table's dz/dF_z).
     """
     tol = float(tol_N)
     if not (tol > 0.0 and tol < float("inf")):
@@ -243,7 +245,12 @@ def static_sinkage_scalar(
     W = model.forces_scalar
     seeded = z_start_m is not None
     z = min(max(float(z_start_m), 0.0), R) if seeded else COLD_START_M  # type: ignore[arg-type]
-    step = max(1e-3 * z, 1e-7) if seeded else COLD_START_M
+    if first_step_m is not None:
+        step = float(first_step_m)
+        if not step > 0.0:
+            raise ValueError(f"first_step_m must be > 0 m, got {first_step_m!r}")
+    else:
+        step = max(1e-3 * z, 1e-7) if seeded else COLD_START_M
     r = W(z, s)[0] - F
     n = 1
     if abs(r) <= tol:
