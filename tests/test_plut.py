@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -186,3 +187,32 @@ def test_plut_constructor_validates_shapes() -> None:
              np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
     with pytest.raises(ValueError, match="strictly increasing"):
         generate_plut(SOILS["dry_sand"], loads_N=[2.0, 1.0], slips=[0.0, 0.1], workers=1, progress=False)
+
+
+from hypothesis import example, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_COARSE: dict[str, PLUT] = {}
+
+
+def _coarse(name: str) -> PLUT:
+    if name not in _COARSE:
+        _COARSE[name] = generate_plut(SOILS[name], loads_N=[0.1, 10.0, 1000.0, 5000.0, 10000.0],
+                                      slips=[-5.0, -1.0, 0.0, 0.5, 0.99], tol_N=0.01, workers=1, progress=False)
+    return _COARSE[name]
+
+
+@settings(max_examples=60, deadline=None)
+@given(name=st.sampled_from(sorted(SOILS)), F=st.floats(-1000.0, 12000.0), sr=st.floats(-6.0, 1.0))
+@example(name="dry_sand", F=-1000.0, sr=-6.0)
+@example(name="upland_sandy_loam", F=12000.0, sr=-6.0)
+@example(name="soft_soil", F=1e-6, sr=1.0)
+@example(name="rubicon_sandy_loam", F=0.0, sr=1.0)
+def test_plut_path_never_returns_nan_or_inf(name: str, F: float, sr: float) -> None:
+    P = _coarse(name)
+    w = P.evaluate_scalar(F, sr, tol_N=0.1)
+    assert all(math.isfinite(float(v)) for v in w)
+    assert 0.0 <= w.z_m <= P.wheel.radius_m
+    assert math.isfinite(float(ForceLUT.from_plut(P).fx_scalar(F, sr)))
+    if F <= 0.0:
+        assert w.status == LIFT_OFF and (w.W_N, w.Fx_N) == (0.0, 0.0)
