@@ -73,6 +73,9 @@ class FmuInstance:
         self.outputs: list[tuple[str, _Port]] = []
         self.time = 0.0
         self._terminated = False
+        #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
+        #: after Fatal no function at all)
+        self.worst_status = 0
 
     # -- logging ------------------------------------------------------------------------
     def _log(self, env, instance, status, category, message) -> None:  # noqa: ANN001 - ctypes callback
@@ -83,6 +86,7 @@ class FmuInstance:
             self._sink(self.name, name, (category or b"").decode("utf-8", "replace"), text)
 
     def _fail(self, function: str, status: int, time_s: float, variable: str | None = None) -> None:
+        self.worst_status = max(self.worst_status, status if 0 <= status <= 4 else 4)
         name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
         last = f" (FMU log: {self.last_message.strip()})" if self.last_message.strip() else ""
         raise SimulationError(self.name, time_s, f"{function} returned {name}{last}", variable)
@@ -164,15 +168,21 @@ class FmuInstance:
     def free_state(self, state: ctypes.c_void_p) -> None:
         self.call("freeFMUstate", state)
 
-    def close(self) -> None:
-        """Terminate (if possible) and free the instance; never raises."""
+    def close(self, fatal: bool = False) -> None:
+        """Terminate and free the instance as far as FMI 2.0 allows; never raises.
+
+        ``fatal``: an instance of the same FMU returned fmi2Fatal, so no call is made at all.
+        """
         if self._terminated:
             return
         self._terminated = True
-        try:
-            self.slave.terminate()
-        except Exception:  # noqa: BLE001 - an FMU in error state may refuse to terminate
-            pass
+        if fatal or self.worst_status >= 4:
+            return
+        if self.worst_status < 3:
+            try:
+                self.slave.terminate()
+            except Exception:  # noqa: BLE001 - an FMU in error state may refuse to terminate
+                pass
         try:
             self.slave.freeInstance()
         except Exception:  # noqa: BLE001

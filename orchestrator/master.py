@@ -17,6 +17,8 @@ samples recorded so far; :class:`RunResult` says why and where.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -149,6 +151,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     complete, exit_code, error, failure = False, 1, None, None
     n_done = 0
     bar = _Progress(n_main + n_settle, progress)
+    interrupted = _InterruptFlag()
     try:
         alg = make_algorithm(system, n_main)
         alg.stats_offset = n_settle
@@ -171,6 +174,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 n_done = m
                 if m % rec.every == 0:
                     rec.record(m)
+            if interrupted.set:
+                raise KeyboardInterrupt
             if n & 255 == 255:
                 bar.update(n + 1)
         complete, exit_code = True, 0
@@ -184,6 +189,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         failure = {"component": None, "time_s": clock["t"], "variable": None, "message": "KeyboardInterrupt"}
         exit_code = 130
     finally:
+        interrupted.restore()
         bar.close()
         system.close()
         if log is not None:
@@ -197,6 +203,30 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         initialisation=init_info, wall_time_s=wall, simulated_time_s=n_done * h,
         iterations=alg.stats.iterations[:n_done].copy() if alg else np.zeros(0, dtype=np.int32),
     )
+
+
+class _InterruptFlag:
+    """SIGINT sets a flag that the master loop checks after each macro step.
+
+    A KeyboardInterrupt raised *inside* a Python-based FMU (pythonfmu) would surface as an
+    fmi2Fatal from that FMU; deferring it to the master keeps every FMU usable for cleanup.
+    """
+
+    def __init__(self) -> None:
+        self.set = False
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handler)
+
+    def _handler(self, signum, frame) -> None:  # noqa: ANN001
+        if self.set:  # second Ctrl-C: stop immediately
+            raise KeyboardInterrupt
+        self.set = True
+
+    def restore(self) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
 
 
 def _check_finite(system: System, t: float) -> None:

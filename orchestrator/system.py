@@ -35,8 +35,9 @@ class System:
     by_name: dict[str, FmuInstance] = field(default_factory=dict)
 
     def close(self) -> None:
+        fatal = {i.info.path for i in self.instances if i.worst_status >= 4}
         for inst in self.instances:
-            inst.close()
+            inst.close(fatal=inst.info.path in fatal)
         shutil.rmtree(self.workdir, ignore_errors=True)
 
     def nonfinite(self) -> list[str]:

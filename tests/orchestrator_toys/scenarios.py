@@ -36,8 +36,17 @@ def two_mass_reference(t: np.ndarray) -> np.ndarray:
                   [-(K0 + K) / M1, -C / M1, K / M1, C / M1],
                   [0, 0, 0, 1],
                   [K / M2, C / M2, -K / M2, -C / M2]])
-    x0 = np.array([X0, 0.0, 0.0, 0.0])
-    return np.array([(expm(a * ti) @ x0)[[0, 2]] for ti in t])
+    x = np.array([X0, 0.0, 0.0, 0.0])
+    dt = np.diff(t, prepend=t[0])
+    if not np.allclose(dt[1:], dt[1:].mean() if len(dt) > 1 else 0.0, rtol=1e-9, atol=1e-15):
+        return np.array([(expm(a * ti) @ x)[[0, 2]] for ti in t])
+    phi = expm(a * (dt[1] if len(dt) > 1 else 0.0))
+    x = expm(a * t[0]) @ x
+    out = np.empty((len(t), 2))
+    for i in range(len(t)):
+        out[i] = x[[0, 2]]
+        x = phi @ x
+    return out
 
 
 def write(directory: Path, name: str, data: dict) -> Path:
