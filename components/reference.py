@@ -213,19 +213,25 @@ def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
     return height, rate
 
 
+def _clipped_command(value: Any, n: int, i_min: float, i_max: float, t: float) -> FloatArray:
+    i = np.broadcast_to(np.asarray(value, dtype=float), (n,)).astype(float)
+    if not np.all(np.isfinite(i)):
+        raise ValueError(f"current: commanded current must be finite, got {i!r} at t={t} s")
+    return np.clip(i, i_min, i_max)
+
+
 def _current_function(current: Any, n: int, i_min: float, i_max: float
                       ) -> Callable[[float], FloatArray]:
-    if callable(current):
-        fn = current
-    else:
-        const = np.asarray(current, dtype=float)
-        fn = lambda t: const  # noqa: E731
+    if not callable(current):
+        const = _clipped_command(current, n, i_min, i_max, 0.0)
+        return lambda t: const
+    last: list[Any] = [None, None]
 
     def cmd(t: float) -> FloatArray:
-        i = np.broadcast_to(np.asarray(fn(t), dtype=float), (n,)).astype(float)
-        if not np.all(np.isfinite(i)):
-            raise ValueError(f"current: commanded current must be finite, got {i!r} at t={t} s")
-        return np.clip(i, i_min, i_max)
+        if last[0] != t:
+            last[0] = t
+            last[1] = _clipped_command(current(t), n, i_min, i_max, t)
+        return last[1]
 
     return cmd
 
@@ -327,23 +333,36 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
         vr = plant.Cv @ x
         if shared_law is not None:
             F = shared_law.forces(xr, vr, y[o_i:o_int], signs)
+        elif n == 1:
+            F = np.array([dampers[0].force(float(xr[0]), float(vr[0]), float(y[o_i]),
+                                           float(signs[0]), y[int_slices[0]])])
         else:
             F = np.array([dampers[k].force(xr[k], vr[k], y[o_i + k], signs[k],
                                            y[int_slices[k]]) for k in range(n)])
         return F, xr, vr
 
+    u_buf = np.empty(2 * n)
+    any_internal = any(n_int)
+
     def rhs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
         F, xr, vr = forces(t, y, signs)
         zr = height(t)
+        u_buf[:n] = F
+        u_buf[n:] = zr
         dy = np.empty(n_y)
-        dy[:nx] = A @ y[:nx] + B @ np.concatenate([F, zr])
+        dy[:nx] = A @ y[:nx] + B @ u_buf
         i_eff = y[o_i:o_int]
-        dy[o_i:o_int] = (i_cmd_fn(t) - i_eff) / tau_s if uses_current else 0.0
-        for k in range(n):
-            if n_int[k]:
-                dy[int_slices[k]] = dampers[k].internal_rate(xr[k], vr[k], i_eff[k],
-                                                             y[int_slices[k]])
-        dy[o_e:o_wd] = voltage_V * np.abs(i_eff) if uses_current else 0.0
+        if uses_current:
+            dy[o_i:o_int] = (i_cmd_fn(t) - i_eff) / tau_s
+            dy[o_e:o_wd] = voltage_V * np.abs(i_eff)
+        else:
+            dy[o_i:o_int] = 0.0
+            dy[o_e:o_wd] = 0.0
+        if any_internal:
+            for k in range(n):
+                if n_int[k]:
+                    dy[int_slices[k]] = dampers[k].internal_rate(xr[k], vr[k], i_eff[k],
+                                                                 y[int_slices[k]])
         dy[o_wd:o_wr] = F * vr
         # power the road puts into the tyres: sum K_t (Z_r - Z_w) Zdot_r [W]
         dy[o_wr] = (float(np.sum(plant.K_t * (zr - y[plant.wheel_rows]) * rate(t)))
