@@ -141,29 +141,35 @@ def test_hysteresis_band_keeps_previous_branch() -> None:
     assert in_band > 10  # the hysteresis memory was actually exercised
 
 
-def test_reference_converges_to_sampled_cosimulation_limit() -> None:
-    """Method 1 stepper + stateful MRDamper (sampled coupling) approaches the reference as dt -> 0."""
-    model = "modNVEP"
-    table = DamperTable.constant("modNVEP", dict(K_ve=2.0e4, C_ve=2.0e4, v_y=0.02,
+NVEP_TABLE = DamperTable.constant("modNVEP", dict(K_ve=2.0e4, C_ve=2.0e4, v_y=0.02,
                                                  eps_y=0.005, F_c=300.0, eps_c=0.004,
                                                  C_vi=2500.0, v_i=0.0, c_i=0.0))
+
+
+@pytest.mark.parametrize("model,current", [("modNVEP", 0.0), ("NonlinHBV", 1.1)])
+def test_reference_converges_to_sampled_cosimulation_limit(model: str, current: float) -> None:
+    """Method 1 stepper + stateful MRDamper (sampled coupling) approaches the reference as dt -> 0.
+
+    For NonlinHBV the MRDamper takes the acceleration sign from its velocity history, the
+    reference from the hybrid algebraic-loop resolution: convergence cross-checks the two.
+    """
+    table = NVEP_TABLE if model == "modNVEP" else hbv_table(model)
     bump = StepBump(0.02, 0.05, 0.037)
-    t_end = 0.5
+    t_end = 0.4
     t_out = np.arange(0.0, t_end + 1e-9, 0.01)
-    r = ref.simulate_quarter_car(ref.MRDamperLaw(model, table), 0.0, bump, t_end=t_end,
-                                 t_out=t_out, breakpoints=(0.05, 0.087))
+    r = ref.simulate_quarter_car(ref.MRDamperLaw(model, table), current, bump, t_end=t_end,
+                                 t_out=t_out, breakpoints=(0.05, 0.087), i_eff0=current)
     errs = []
     for dt in (1e-3, 1e-4):
         car = qc.make_method1_stepper(P)
-        damper = MRDamper(model, table)
+        damper = MRDamper(model, table, i_eff0_A=current)
         F = 0.0
         zs = [0.0]
         n_steps = int(round(t_end / dt))
         every = int(round(0.01 / dt))
         for k in range(n_steps):
-            t = k * dt
-            y = car.step([F, float(bump.height(t + dt))], dt)
-            F = damper.step(y[2], y[5], 0.0, dt)
+            y = car.step([F, float(bump.height((k + 1) * dt))], dt)
+            F = damper.step(y[2], y[5], current, dt)
             if (k + 1) % every == 0:
                 zs.append(y[0])
         errs.append(np.max(np.abs(np.array(zs) - r["Z_s"])))
