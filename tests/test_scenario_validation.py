@@ -108,7 +108,7 @@ def test_unknown_variables_get_did_you_mean(toys):
     err = _expect_issue(toys, "dym", data, "$.connections[0].from: component 'm1' has no variable 'xx'; did you mean 'x'",
                         "$.components.spring.parameters.kk", "did you mean 'k'",
                         "unknown component 'm3'; did you mean 'm2' or 'm1'")
-    assert str(err.value).startswith(str(toys / "dym.json"))
+    assert str(err).startswith(str(toys / "dym.json"))
 
 
 def test_causality_and_type_mismatches(toys):
