@@ -134,6 +134,8 @@ def sprung_state_space(m_s: float, K_c: float) -> StateSpace:
     ``m_s Z''_s = -K_c (Z_s - Z_us) - F_d``.
     States ``[Z_s, Zdot_s]`` [m, m/s]; inputs ``[F_d, Z_us, Zdot_us]`` [N, m, m/s];
     outputs :data:`SPRUNG_OUTPUTS`.  Args: ``m_s`` [kg], ``K_c`` [N/m].
+    (The printed ``D_s`` has eight rows with a stray ``-1``; the seven outputs of Eq. 4.7
+    need ``D_s = [0, 0, 0, 0, 0, 0, -1/m_s]^T``, which is used here.)
     """
     ms = _require_positive("m_s", m_s)
     kc = _require_positive("K_c", K_c)

@@ -249,7 +249,7 @@ finite = st.floats(min_value=-1e7, max_value=1e7, allow_nan=False, allow_infinit
 
 @settings(max_examples=60, deadline=None)
 @given(F=finite, zr=st.floats(-1.0, 1.0), dt=st.floats(1e-6, 0.05),
-       x0=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
+       x0=st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4))
 def test_vehicle_steps_stay_finite(F: float, zr: float, dt: float, x0: list[float]) -> None:
     m1 = qc.make_method1_stepper(P)
     m1.state = x0
