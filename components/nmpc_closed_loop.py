@@ -44,8 +44,9 @@ SIGNALS: tuple[str, ...] = ("t_s", "Z_s_m", "Zdot_s_mps", "Z_us_m", "Zdot_us_mps
 
 @dataclass
 class PlantRecord:
-    """Sampled plant signals (one value per plant step, at the start of the step) and
-    controller statistics (one value per control step)."""
+    """Sampled plant signals (one value per plant step, at the start of the step),
+    electrical energy of the run (Eq. 8.2) [J] and controller statistics (one value per
+    control step)."""
 
     signals: dict[str, np.ndarray]
     energy_J: float
@@ -134,11 +135,12 @@ def simulate_open_loop(plant: QuarterCarPlant, currents_A: np.ndarray, road_m: n
         raise ValueError(f"currents_A ({cur.size}) and road_m ({road.size}) must have one value "
                          "per plant step each")
     rec = _record(cur.size)
+    e0 = plant.damper.energy_J
     t0 = time.perf_counter()
     for k in range(cur.size):
         _store(rec, k, k * plant.dt_s, plant, cur[k], road[k])
         rec["F_d_N"][k], rec["Zddot_s_mps2"][k] = plant.step(cur[k], road[k])
-    return PlantRecord(rec, plant.damper.energy_J, wall_time_s=time.perf_counter() - t0)
+    return PlantRecord(rec, plant.damper.energy_J - e0, wall_time_s=time.perf_counter() - t0)
 
 
 def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
@@ -149,7 +151,8 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
     With ``controller=None`` the damper gets ``constant_current_A`` (MRPassive soft 0 A /
     hard 1 A, Section 6.2).  Otherwise the NMPC is called every
     ``controller.settings.hold_samples`` plant steps with the plant measurement and the road
-    preview, its current held in between (Eq. 6.8).
+    preview, its current held in between (Eq. 6.8).  The plant continues from its present
+    state (run a flat road first to start from the passive equilibrium); time restarts at 0.
     """
     if not (np.isfinite(t_end_s) and t_end_s > 0):
         raise ValueError(f"t_end_s: expected a positive end time in s, got {t_end_s}")
@@ -164,6 +167,7 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
                              f"plant step ({dt})")
         controller.reset()
         hold, n_prev = controller.settings.hold_samples, controller.settings.n_samples
+    e0 = plant.damper.energy_J
     t_wall = time.perf_counter()
     for k in range(n):
         t = k * dt
@@ -178,5 +182,5 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
         _store(rec, k, t, plant, i_cmd, z_r)
         rec["F_d_N"][k], rec["Zddot_s_mps2"][k] = plant.step(i_cmd, z_r)
     wall = time.perf_counter() - t_wall
-    return PlantRecord(rec, plant.damper.energy_J, np.asarray(times), status,
+    return PlantRecord(rec, plant.damper.energy_J - e0, np.asarray(times), status,
                        np.asarray(iters, dtype=int), wall)

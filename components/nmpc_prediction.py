@@ -43,7 +43,6 @@ from components.mr_damper import (
     HYSTERETIC_SIGN_MODELS,
     SMOOTH_MODELS,
     model_force,
-    smooth_force_function,
 )
 from components.discretise import StateSpace, zoh
 from components.quarter_car import QuarterCarParams, method2_state_spaces
@@ -70,39 +69,58 @@ DamperForce = Callable[[object, object, object, object], object]
 """``f(x_rel_m, v_rel_mps, i_eff_A, accel_sign) -> F_d_N`` (unsaturated), evaluable on casadi SX."""
 
 
+def table_at_sx(table: DamperTable, i_eff_A: object) -> dict[str, object]:
+    """Parameters of ``table`` at ``i_eff_A`` as plain casadi SX arithmetic (Section 3.5).
+
+    The same linear interpolation in current with clipping at the table ends as
+    :meth:`components.damper_table.DamperTable.at` (``numpy.interp``), written as
+    ``p(i) = p_0 + sum_k s_k (min(max(i, c_k), c_k+1) - c_k)`` so that it expands inline in
+    SX: casadi's ``interpolant`` node is exact too, but its forward derivatives inside the
+    horizon Jacobian cost about 30x more (measured, see benchmarks/nmpc_speed.py notes).
+    """
+    cur = [float(c) for c in table.current_A]
+    out: dict[str, object] = {}
+    for name in table.names:
+        vals = [float(v) for v in table.params[name]]
+        expr: object = vals[0] + 0.0 * i_eff_A
+        for k in range(len(cur) - 1):
+            slope = (vals[k + 1] - vals[k]) / (cur[k + 1] - cur[k])
+            if slope != 0.0:
+                expr = expr + slope * (ca.fmin(ca.fmax(i_eff_A, cur[k]), cur[k + 1]) - cur[k])
+        out[name] = expr
+    return out
+
+
 def prediction_damper_force(model: str, table: DamperTable) -> DamperForce:
     """The plant's damper force law for the prediction model (no second copy of the equations).
 
-    * NVEP / modNVEP (smooth, default modNVEP as in the thesis): the plant's
-      :func:`components.mr_damper.smooth_force_function` (table interpolated with casadi's
-      linear interpolant); ``accel_sign`` is ignored.
-    * NonlinHBV / modNonlinHBV (hysteretic, Eqs. 3.1-3.8): the plant's
-      :func:`components.mr_damper.model_force` with the acceleration sign carried through the
-      horizon as a prediction state, updated with the plant's rule (``+1`` if the predicted
-      deflection rate rises, ``-1`` if it falls, else kept; :func:`_accel_sign_next`).  The
-      force is then piecewise linear with jumps where the branch changes; the optimiser sees
-      exact derivatives inside each branch and none across a switch (casadi ``if_else``), so
-      with these models the NMPC converges to a branch-consistent local optimum.
+    The force laws are the plant's :func:`components.mr_damper.model_force` (dispatching to
+    :mod:`components.damper_models`), fed casadi symbols and the table parameters of
+    :func:`table_at_sx` (unsaturated; the prediction saturates with the plant's
+    :func:`components.damper_models.saturate_force`).
+
+    * NVEP / modNVEP (smooth, default modNVEP as in the thesis): ``accel_sign`` is ignored.
+    * NonlinHBV / modNonlinHBV (hysteretic, Eqs. 3.1-3.8): the acceleration sign is carried
+      through the horizon as a prediction state and updated with the plant's rule (``+1`` if
+      the predicted deflection rate rises, ``-1`` if it falls, else kept;
+      :func:`_accel_sign_next`), so the prediction reproduces the plant exactly.  The force is
+      piecewise linear with jumps where the branch changes; the optimiser sees exact
+      derivatives inside each branch and none across a switch (casadi ``if_else``), so with
+      these models the NMPC converges to a branch-consistent local optimum.
     * BoucWen is rejected: its internal states are integrated implicitly (backward Euler with
       a root solve) in the plant, which has no casadi form.
     """
     if table.model != model:
         raise ValueError(f"table: holds {table.model!r} parameters, model is {model!r}")
-    if model in SMOOTH_MODELS:
-        smooth = smooth_force_function(table, f_max_N=None)
+    if model not in SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS:
+        raise ValueError(f"model: the NMPC prediction supports "
+                         f"{SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS} (BoucWen's implicit internal "
+                         f"states have no casadi form), got {model!r}")
 
-        def force(x: object, v: object, i_eff: object, accel_sign: object) -> object:
-            return smooth(x, v, i_eff)
+    def force(x: object, v: object, i_eff: object, accel_sign: object) -> object:
+        return model_force(model, x, v, table_at_sx(table, i_eff), accel_sign=accel_sign, xp=ca)
 
-        return force
-    if model in HYSTERETIC_SIGN_MODELS:
-        def force_hbv(x: object, v: object, i_eff: object, accel_sign: object) -> object:
-            return model_force(model, x, v, table.at(i_eff, xp=ca), accel_sign=accel_sign,
-                               xp=ca)
-
-        return force_hbv
-    raise ValueError(f"model: the NMPC prediction supports {SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS}"
-                     f" (BoucWen's implicit internal states have no casadi form), got {model!r}")
+    return force
 
 
 def _accel_sign_next(v: object, v_prev: object, sign_prev: object) -> object:

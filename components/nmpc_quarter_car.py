@@ -68,6 +68,11 @@ class NMPCSettings:
     horizon is ``n_p * hold_samples`` samples of ``dt_s``.  ``hold_samples``: samples each
     move is held (10 = dual-rate, 1 = single-rate).  ``n_moves_max``: control-horizon cap
     (thesis: 10).  ``max_iter``: NLP iteration cap (thesis: 35 fmincon iterations).
+    ``tol``: convergence tolerance on the Gauss-Newton current step [A] (10 uA by default,
+    far below any physical effect of the current); ``rtol_cost``: stop when an iteration lowers
+    the cost by less than this fraction (the late moves of the horizon are weakly determined
+    and would otherwise drift for many iterations at no benefit); ipopt/sqpmethod use their
+    own tolerances.
     """
 
     n_p: int = 10
@@ -81,7 +86,8 @@ class NMPCSettings:
     i_passive_A: float = 0.0
     max_iter: int = 35
     method: str = "gauss-newton"
-    tol: float = 1e-8
+    tol: float = 1e-5
+    rtol_cost: float = 1e-6
 
     def __post_init__(self) -> None:
         for name in ("n_p", "hold_samples", "n_moves_max"):
@@ -184,6 +190,34 @@ def passive_output_scales(
     return scales
 
 
+def output_map(model: CoupledDiscreteQuarterCar) -> np.ndarray:
+    """``M`` (7 x 5) with ``y_s|k = M [Z_s, Zdot_s, Z_us, Zdot_us, F_d]`` (Eq. 6.10)."""
+    return np.hstack([model.C_d, model.G_d1, model.D_d])
+
+
+def weighted_output_factor(model: CoupledDiscreteQuarterCar, q: tuple[float, ...],
+                           scales: np.ndarray, rel_eig_tol: float = 1e-12) -> np.ndarray:
+    """Rows ``L`` with ``L^T L = M^T diag(q / scales^2) M`` (cost of one sample, Eq. 6.20).
+
+    From the symmetric eigen-decomposition, keeping eigenvalues above ``rel_eig_tol`` times
+    the largest (so weights of zero, e.g. the Q of Fig. 6.7, drop rows instead of failing).
+    """
+    M = output_map(model)
+    G = M.T @ np.diag(np.asarray(q, dtype=float) / np.asarray(scales, dtype=float) ** 2) @ M
+    lam, V = np.linalg.eigh(0.5 * (G + G.T))
+    keep = lam > rel_eig_tol * max(float(lam.max()), 0.0)
+    if not np.any(keep):
+        raise ValueError("q: all output weights are zero; the cost of Eq. 6.20 needs at least one")
+    return (np.sqrt(lam[keep])[:, None] * V[:, keep].T)
+
+
+def output_cost_terms(model: CoupledDiscreteQuarterCar, q: tuple[float, ...], scales: np.ndarray,
+                      Y: np.ndarray) -> float:
+    """Direct form of the output part of Eq. 6.20, ``sum_k sum_j q_j (Y_jk / s_j)^2`` (tests)."""
+    w = np.asarray(q, dtype=float)[:, None] / np.asarray(scales, dtype=float)[:, None] ** 2
+    return float(np.sum(w * np.asarray(Y, dtype=float) ** 2))
+
+
 class QuarterCarNMPC:
     """Quarter-car NMPC (thesis Section 6.6); build once, call :meth:`step` every control period.
 
@@ -218,10 +252,16 @@ class QuarterCarNMPC:
         x0 = ca.SX.sym("state0", N_STATE)
         road = ca.SX.sym("road", n_s)
         P = ca.vertcat(x0, road)
-        Y, _, _ = predict_outputs(model, damper_force, f_max_N, x0,
+        _, X, F = predict_outputs(model, damper_force, f_max_N, x0,
                                   move_to_sample_currents(U, s), road)
-        w = np.sqrt(np.asarray(s.q) / scales**2)
-        resid = ca.vertcat(ca.vec(ca.mtimes(ca.diag(ca.DM(w)), Y[:, 1:])), np.sqrt(s.r) * U)
+        # The outputs are linear in z = [Z_s, Zdot_s, Z_us, Zdot_us, F_d] (Eq. 6.10):
+        # y = M z, so sum_j Q_j (y_j/s_j)^2 = |L z|^2 with L^T L = M^T diag(Q/s^2) M.
+        # Using L (rank <= 5 rows) instead of the 7 weighted outputs gives the same cost
+        # and Gauss-Newton matrices with fewer residual rows.
+        self._output_map = output_map(model)
+        self._output_factor = weighted_output_factor(model, s.q, scales)
+        Z = ca.vertcat(X[0:4, 1:], F[:, 1:])
+        resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(self._output_factor), Z)), np.sqrt(s.r) * U)
         J = ca.sumsqr(resid)
         self._n_u, self._n_p = n_u, int(P.numel())
         self._cost = ca.Function("nmpc_cost", [U, P], [J])
@@ -246,11 +286,11 @@ class QuarterCarNMPC:
             if s.method == "ipopt":
                 opts = {"print_time": False, "error_on_fail": False,
                         "ipopt": {"print_level": 0, "sb": "yes", "max_iter": s.max_iter,
-                                  "tol": max(s.tol, 1e-10), "warm_start_init_point": "yes"}}
+                                  "tol": 1e-6, "warm_start_init_point": "yes"}}
             else:
                 opts = {"print_time": False, "print_header": False, "print_iteration": False,
                         "print_status": False, "error_on_fail": False, "qpsol": "qrqp",
-                        "max_iter": s.max_iter, "tol_du": max(s.tol, 1e-10),
+                        "max_iter": s.max_iter, "tol_du": 1e-6,
                         "qpsol_options": {"print_iter": False, "print_header": False,
                                           "print_info": False, "error_on_fail": False}}
             self._nlp = ca.nlpsol("nmpc_nlp", s.method, nlp, opts)
@@ -339,13 +379,17 @@ class QuarterCarNMPC:
             while True:  # Armijo backtracking on the true cost
                 trial = np.clip(u + alpha * d, self._lb, self._ub)
                 c_trial = float(self._cost(trial, p))
-                if c_trial <= cost + 1e-4 * alpha * slope or alpha < 1e-4:
+                if c_trial <= cost + 1e-4 * alpha * slope or alpha < 1e-3:
                     break
                 alpha *= 0.5
+            if not c_trial <= cost:  # no descent along the Gauss-Newton step: stationary
+                converged = True
+                break
             step_norm = float(np.max(np.abs(trial - u)))
-            u = trial
-            cost = c_trial
-            if step_norm <= s.tol * (1.0 + float(np.max(np.abs(u)))) or abs(slope) <= s.tol * s.tol:
+            decrease = cost - c_trial
+            u, cost = trial, c_trial
+            if (step_norm <= s.tol or float(np.max(np.abs(d))) <= s.tol
+                    or decrease <= s.rtol_cost * abs(cost)):
                 converged = True
                 break
         if s.method == "rti":
