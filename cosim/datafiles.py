@@ -191,3 +191,52 @@ def load_plut(path: str | Path, expected_soil: Any = None, expected_wheel: Any =
         if table.wheel != expected_wheel:
             raise ValueError(f"{p}: wheel mismatch: table is for {table.wheel}, expected {expected_wheel}")
     return table
+
+
+def plut_cache_dir() -> Path:
+    """Directory for generated P-LUT files: ``$MR_COSIM_CACHE`` or ``~/.cache/mr-cosim``."""
+    import os
+
+    env = os.environ.get("MR_COSIM_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "mr-cosim"
+
+
+def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = None, progress: bool = True,
+                **generate_kwargs: Any) -> Any:
+    """P-LUT for a soil on the thesis grid, loaded from the cache or generated once and saved.
+
+    Args:
+        soil: a ``components.soil.Soil`` or a catalogue name.
+        wheel: a ``components.soil.Wheel`` (default the thesis wheel).
+        cache_dir: where tables live (default :func:`plut_cache_dir`).
+        progress: tqdm progress bar while generating.
+        generate_kwargs: passed to ``components.plut.generate_plut`` (e.g. ``tol_N``); they are
+            part of the cache key.
+
+    A cached file whose soil, wheel, tolerance, grid or model settings differ is regenerated.
+    """
+    import hashlib
+
+    from components.plut import generate_plut
+    from components.soil import DEFAULT_WHEEL, Soil, Wheel, get_soil
+
+    s = get_soil(soil) if isinstance(soil, str) else soil
+    if not isinstance(s, Soil):
+        raise TypeError(f"soil must be a Soil or a soil name, got {type(soil).__name__}")
+    w = DEFAULT_WHEEL if wheel is None else wheel
+    if not isinstance(w, Wheel):
+        raise TypeError(f"wheel must be a Wheel, got {type(wheel).__name__}")
+    key = json.dumps({"soil": s.to_dict(), "wheel": w.to_dict(),
+                      "kw": {k: (list(map(float, v)) if hasattr(v, "__len__") else v) for k, v in sorted(generate_kwargs.items())}},
+                     sort_keys=True, default=str)
+    digest = hashlib.sha1(key.encode()).hexdigest()[:12]
+    path = Path(cache_dir) if cache_dir is not None else plut_cache_dir()
+    f = path / f"plut_{s.name}_v{PLUT_FORMAT_VERSION}_{digest}.npz"
+    if f.exists():
+        try:
+            return load_plut(f, expected_soil=s, expected_wheel=w)
+        except ValueError:
+            pass  # stale or foreign file under our name: regenerate
+    table = generate_plut(s, w, progress=progress, **generate_kwargs)
+    save_plut(f, table)
+    return table

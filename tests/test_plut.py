@@ -216,3 +216,18 @@ def test_plut_path_never_returns_nan_or_inf(name: str, F: float, sr: float) -> N
     assert math.isfinite(float(ForceLUT.from_plut(P).fx_scalar(F, sr)))
     if F <= 0.0:
         assert w.status == LIFT_OFF and (w.W_N, w.Fx_N) == (0.0, 0.0)
+
+
+def test_cached_plut_generates_once_then_loads(tmp_path) -> None:
+    from cosim.datafiles import cached_plut
+
+    kw = dict(loads_N=[100.0, 1000.0, 2000.0], slips=[-0.1, 0.0, 0.1], tol_N=0.01, workers=1)
+    a = cached_plut("lete_sand", cache_dir=tmp_path, progress=False, **kw)
+    files = list(tmp_path.glob("plut_lete_sand_v*.npz"))
+    assert len(files) == 1
+    mtime = files[0].stat().st_mtime_ns
+    b = cached_plut(SOILS["lete_sand"], cache_dir=tmp_path, progress=False, **kw)
+    assert files[0].stat().st_mtime_ns == mtime  # loaded, not regenerated
+    np.testing.assert_array_equal(a.z_m, b.z_m)
+    c = cached_plut("lete_sand", cache_dir=tmp_path, progress=False, **{**kw, "tol_N": 0.001})
+    assert len(list(tmp_path.glob("plut_lete_sand_v*.npz"))) == 2 and c.tol_N == 0.001
