@@ -9,7 +9,8 @@ second, side by side, for:
 * the same plant steps together with a damper force evaluation (``MRDamper.step`` for the
   modNVEP and NonlinHBV default tables when ``components.damper_defaults`` is available,
   otherwise the linear damper), i.e. one full plant communication step;
-* the raw matrix-vector ZOH update (floor of what the stepper costs).
+* the raw matrix-vector ZOH update (floor of what the stepper costs);
+* for scale, one full-car step (Method 1, and Method 2 body + four wheel subsystems).
 
 Run: ``python benchmarks/quarter_car_step.py [--steps N] [--repeats R]``.
 """
@@ -123,6 +124,32 @@ def main(argv: list[str] | None = None) -> None:
                      _time_per_call(m1_mr, args.steps, args.repeats)))
         rows.append((f"Method 2 pair + MRDamper {model}",
                      _time_per_call(m2_mr, args.steps, args.repeats)))
+
+    from components import full_car as fc
+
+    pf = fc.FullCarParams()
+
+    def full_m1(n: int) -> None:
+        car = fc.make_method1_stepper(pf)
+        u = np.zeros(8)
+        for k in range(n):
+            u[4:] = road(k)
+            car.step(u, DT_S)
+
+    def full_m2(n: int) -> None:
+        body, wheels = fc.make_body_stepper(pf), fc.make_wheel_steppers(pf)
+        ub = np.zeros(12)
+        zc_idx = [body.system.output_index(f"z_corner_{c}") for c in fc.CORNERS]
+        for k in range(n):
+            yb = body.step(ub, DT_S)
+            for i, w in enumerate(wheels):
+                yw = w.step([0.0, yb[zc_idx[i]], road(k)], DT_S)
+                ub[4 + i], ub[8 + i] = yw[0], yw[1]
+
+    rows.append(("full car Method 1 step (14 states)",
+                 _time_per_call(full_m1, args.steps // 2, args.repeats)))
+    rows.append(("full car Method 2 body + 4 wheels",
+                 _time_per_call(full_m2, args.steps // 2, args.repeats)))
 
     ref = rows[1][1]
     print(f"quarter car, dt = {DT_S * 1e3:g} ms, {args.steps} steps x {args.repeats} repeats "
