@@ -21,6 +21,7 @@ COMMANDS: tuple[str, ...] = (
     "run",
     "validate",
     "export",
+    "fit_damper",
 )
 
 
