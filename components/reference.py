@@ -245,8 +245,6 @@ class _Plant:
     n: int                # number of dampers
     Cx: FloatArray        # (n, nx) damper deflection x_rel
     Cv: FloatArray        # (n, nx) damper rate v_rel
-    BF: FloatArray        # (nx, n) damper-force input columns
-    Br: FloatArray        # (nx, n) road input columns
     K_t: FloatArray       # (n,) tyre stiffnesses [N/m]
     wheel_rows: FloatArray  # (n,) indices of the wheel heights in the state vector
 
@@ -255,15 +253,14 @@ def _quarter_plant(p: qc.QuarterCarParams) -> _Plant:
     ss = qc.method1_state_space(p)
     Cx = ss.C[[ss.output_index("x_rel")]]
     Cv = ss.C[[ss.output_index("v_rel")]]
-    return _Plant(ss, 1, Cx, Cv, ss.B[:, :1], ss.B[:, 1:], np.array([p.K_t]), np.array([1]))
+    return _Plant(ss, 1, Cx, Cv, np.array([p.K_t]), np.array([1]))
 
 
 def _full_plant(p: fc.FullCarParams) -> _Plant:
     ss = fc.method1_state_space(p)
     Cx = ss.C[[ss.output_index(f"x_rel_{c}") for c in fc.CORNERS]]
     Cv = ss.C[[ss.output_index(f"v_rel_{c}") for c in fc.CORNERS]]
-    return _Plant(ss, 4, Cx, Cv, ss.B[:, :4], ss.B[:, 4:], np.asarray(p.K_t),
-                  np.arange(6, 10))
+    return _Plant(ss, 4, Cx, Cv, np.asarray(p.K_t), np.arange(6, 10))
 
 
 def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: Any,
@@ -461,6 +458,9 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
         raise RuntimeError("reference: some output times were not reached")
     T = np.array(rec_t)
     Y = np.array(rec_y).T
+    if not np.all(np.isfinite(Y)):
+        raise FloatingPointError("reference: the solution became non-finite; check the damper "
+                                 "parameters, inputs and tolerances")
     S = np.array(rec_s).T
     order = np.argsort(T, kind="stable")
     T, Y, S = T[order], Y[:, order], S[:, order]
