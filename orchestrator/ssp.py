@@ -6,6 +6,9 @@ scenario's start values, and the OSP annotation ``osp:StepSizeHint`` (its commun
 The DefaultExperiment carries start/stop time and ``osp:FixedStepAlgorithm baseStepSize``.
 libcosim's fixed-step algorithm is Jacobi-like (all due simulators step, then values are
 transferred), so the export reproduces our ``jacobi`` scenario, not GS or iterative coupling.
+One difference remains for multi-rate systems: libcosim makes a slower component's outputs
+visible at the *end* of its macro step, our master right after the step is taken (held from the
+sampling instant, the controller's ZOH of Eq. 6.8).
 """
 from __future__ import annotations
 
