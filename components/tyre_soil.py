@@ -254,17 +254,18 @@ class RigidWheelModel:
         sth = np.sin(th)
         j -= (1.0 - sr_f) * (math.sin(th0) - sth)
         j *= R
-        shear = -np.expm1(-np.abs(j) / soil.k_x_m)
-        shear *= np.sign(j)
+        shear = np.expm1(np.abs(j) * (-1.0 / soil.k_x_m))
+        np.copysign(shear, j, out=shear)  # sign(j) (1 - exp(-|j|/k_x)) = sign(j) |expm1|
         tau = p * self._tanphi  # type: ignore[attr-defined]
         tau += soil.c_Pa
         tau *= shear
         cth = np.cos(th)
-        pn = p if self.wheel.void_ratio == 0.0 else (1.0 - self.wheel.void_ratio) * p
-        n = uf.shape[0]
-        w1 = L1 * w
-        w2 = L2 * w
-        W = float(w1 @ (pn[:n] * cth[:n] + tau[:n] * sth[:n]) + w2 @ (pn[n:] * cth[n:] + tau[n:] * sth[n:]))
-        Fx = float(w1 @ (tau[:n] * cth[:n] - pn[:n] * sth[:n]) + w2 @ (tau[n:] * cth[n:] - pn[n:] * sth[n:]))
-        T = float(w1 @ tau[:n] + w2 @ tau[n:])
+        if self.wheel.void_ratio != 0.0:
+            p = (1.0 - self.wheel.void_ratio) * p
+        wl = np.concatenate((L1 * w, L2 * w))
+        a = wl * p
+        bt = wl * tau
+        W = float(a @ cth + bt @ sth)
+        Fx = float(bt @ cth - a @ sth)
+        T = float(bt.sum())
         return R * b * W, R * b * Fx, R * R * b * T
