@@ -213,6 +213,28 @@ def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
     return height, rate
 
 
+def road_breakpoints(road: Any) -> tuple[float, ...]:
+    """Times [s] where a thesis road profile is not smooth (restart points for the solver).
+
+    Duck-typed on :mod:`components.road`: a step bump (``start_s``, ``rise_time_s``) gives
+    its start and end, a round bump (``fall_delay_s``) also the fall start and end, a
+    :class:`components.road.FullCarRoad` its tracks' times and the same delayed by
+    ``rear_delay_s``.  Other roads give ``()``.
+    """
+    if hasattr(road, "left") and hasattr(road, "rear_delay_s"):
+        tracks = [road.left] + ([road.right] if getattr(road, "right", None) is not None else [])
+        times = {b for tr in tracks for b in road_breakpoints(tr)}
+        return tuple(sorted(times | {b + float(road.rear_delay_s) for b in times}))
+    start, rise = getattr(road, "start_s", None), getattr(road, "rise_time_s", None)
+    if start is None or rise is None:
+        return ()
+    times = {float(start), float(start) + float(rise)}
+    fall = getattr(road, "fall_delay_s", None)
+    if fall is not None:
+        times |= {float(start) + float(fall), float(start) + float(fall) + float(rise)}
+    return tuple(sorted(times))
+
+
 def _clipped_command(value: Any, n: int, i_min: float, i_max: float, t: float) -> FloatArray:
     i = np.broadcast_to(np.asarray(value, dtype=float), (n,)).astype(float)
     if not np.all(np.isfinite(i)):
@@ -405,7 +427,8 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
             evs.append(ev)
         return evs
 
-    stops = sorted({float(b) for b in breakpoints if 0.0 < float(b) < t_end} | {float(t_end)})
+    all_breaks = [*breakpoints, *road_breakpoints(road)]
+    stops = sorted({float(b) for b in all_breaks if 0.0 < float(b) < t_end} | {float(t_end)})
     t0, y = 0.0, y0
     recorded = np.zeros(t_grid.size, dtype=bool)
     rec_t: list[float] = []
@@ -538,7 +561,8 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
         x0: initial ``[Z_s, Z_us, Zdot_s, Zdot_us]`` (default: equilibrium, zeros).
         i_eff0: initial effective current [A] (default ``i_min_A``, as
             :class:`components.mr_damper.MRDamper` starts).
-        breakpoints: times [s] where the inputs are not smooth (restart points).
+        breakpoints: times [s] where the inputs are not smooth (restart points), added to
+            :func:`road_breakpoints` of ``road`` (e.g. current steps).
         rtol, atol, method, max_step: solve_ivp settings (see module docstring).
         tau_s: current-lag time constant [s]; voltage_V: Eq. 8.2 supply voltage [V].
         max_sign_switches: guard against a chattering hysteretic damper (RuntimeError).

@@ -227,3 +227,14 @@ def test_reference_rejects_bad_arguments(kwargs: dict, match: str) -> None:
 def test_mr_damper_law_rejects_mismatched_table() -> None:
     with pytest.raises(ValueError, match="table"):
         ref.MRDamperLaw("NVEP", hbv_table("NonlinHBV"))
+
+
+def test_road_breakpoints_of_thesis_profiles() -> None:
+    from components.road import RoundBump
+
+    assert ref.road_breakpoints(StepBump(0.02, 0.4, 0.037)) == pytest.approx((0.4, 0.437))
+    assert ref.road_breakpoints(RoundBump(0.02, 0.4, 0.037, 0.038)) == pytest.approx(
+        (0.4, 0.437, 0.438, 0.475))
+    fcr = FullCarRoad(StepBump(0.02, 0.4, 0.02), wheelbase_m=2.7, speed_mps=27.0)
+    assert ref.road_breakpoints(fcr) == pytest.approx((0.4, 0.42, 0.5, 0.52))
+    assert ref.road_breakpoints(lambda t: 0.0) == ()
