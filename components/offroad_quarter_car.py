@@ -41,6 +41,8 @@ from scipy.optimize import brentq
 
 from components.plut import DEFAULT_ONLINE_TOL_N, PLUT
 from components.quarter_car import QuarterCarParams
+from components.slope import check_slope, slope_wheel_forces
+from components.wheel_longitudinal import V_EPS_M_S, slip_ratio, velocity_update
 from components.sinkage import CONVERGED, LIFT_OFF, static_sinkage
 from components.tyre_soil import RigidWheelModel
 
@@ -52,6 +54,8 @@ __all__ = [
     "UnsprungState",
     "QuasiStaticUnsprung",
     "dynamic_contact_accel",
+    "CornerOutputs",
+    "TyreSoilCorner",
 ]
 
 
@@ -234,7 +238,7 @@ class QuasiStaticUnsprung:
         zdot = self._advance(Z_us, dt_s)
         return UnsprungState(Z_us, zdot, float(max(F_z_N, 0.0)), ws.z_m, ws.W_N, ws.Fx_N, ws.torque_Nm, ws.fallback, ws.status)
 
-    def solve_load(self, Z_s_m: float, F_d_N: float, sr: float, Z_r_m: float = 0.0) -> float:
+    def solve_load(self, Z_s_m: float, F_d_N: float, sr: float, Z_r_m: float = 0.0, theta_rad: float = 0.0) -> float:
         """Load F_z [N] closing the algebraic loop F_z = F_static - K_c (Z_s - Z_us(F_z)) - F_d.
 
         With ``Z_us = Z_r - (z(F_z) - z_eq)`` this is ``F + K_c z(F, sr) = a`` with
@@ -243,11 +247,17 @@ class QuasiStaticUnsprung:
         ``F_i + K_c z_i`` brackets ``a`` (monotone) and solve the linear piece (linear
         extrapolation beyond the grid, as the table lookup does). Returns 0 when even an unloaded
         wheel (z = 0) would be pulled off the soil (``a <= 0``, lift-off).
+
+        On a slope (``theta_rad``, :mod:`components.slope`) the sinkage is taken at the normal load
+        ``F cos theta`` and the wheel centre drops by ``z / cos theta`` vertically, so the loop is
+        ``F_n + K_c z(F_n) = a cos theta`` in the normal load ``F_n = F cos theta``.
         """
         p, zeq = self.params, self.equilibrium.z_eq_m
         a = self.equilibrium.F_z_static_N - p.K_c * (float(Z_s_m) - float(Z_r_m) - zeq) - float(F_d_N)
         if a <= 0.0:
             return 0.0
+        c = math.cos(theta_rad)
+        a = a * c  # normal-load form of the loop (exactly a when theta = 0)
         P = self.plut
         ys = P._slips_list
         s = float(sr)
@@ -261,8 +271,8 @@ class QuasiStaticUnsprung:
         F = F0 + (a - g[i]) / (1.0 + p.K_c * slope)
         if F <= 0.0 or P.sinkage_scalar(F, s) <= 0.0:
             # below the first grid load the sinkage may extrapolate to 0: solve F + K_c z(F) = a there
-            return float(brentq(lambda f: f - a + p.K_c * P.sinkage_scalar(f, s), 0.0, a, xtol=1e-12))
-        return float(F)
+            F = brentq(lambda f: f - a + p.K_c * P.sinkage_scalar(f, s), 0.0, a, xtol=1e-12)
+        return float(F) / c
 
     def step_coupled(self, Z_s_m: float, F_d_N: float, sr: float, dt_s: float, Z_r_m: float = 0.0) -> UnsprungState:
         """One step given the sprung displacement Z_s [m] and damper force F_d [N].
@@ -281,6 +291,115 @@ class QuasiStaticUnsprung:
             zdot = self._advance(Z_us, dt_s)
             return UnsprungState(Z_us, zdot, 0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
         return self.step_from_load(F, sr, dt_s, Z_r_m)
+
+
+class CornerOutputs(NamedTuple):
+    """One step of :class:`TyreSoilCorner` (the TyreSoil FMU outputs, SPEC §2)."""
+
+    Z_us_m: float
+    """unsprung (wheel-centre) displacement from the equilibrium on the soil [m]"""
+    Zdot_us_m_s: float
+    """its rate [m/s]"""
+    Fx_N: float
+    """net longitudinal force along the terrain (drawbar pull minus the slope's gravity component) [N]"""
+    W_N: float
+    """vertical soil reaction (rotated back to the vertical on a slope) [N]"""
+    V_x_m_s: float
+    """wheel speed along the terrain after the step (Eq. 5.1 / 5.21) [m/s]"""
+    sr: float
+    """slip ratio used in the step (Eq. 5.3, regularised)"""
+    z_m: float
+    """sinkage normal to the terrain [m]"""
+    F_z_N: float
+    """wheel-centre vertical load [N] (Eq. 5.24)"""
+    torque_Nm: float
+    """driving torque [N m]"""
+    fallback: bool
+    status: int
+
+
+@dataclass
+class TyreSoilCorner:
+    """Per-step off-road corner model for the TyreSoil FMU (Sections 5.2, 5.6, 5.7.1).
+
+    Each :meth:`step` takes the wheel angular velocity, the slope and either the sprung
+    displacement and damper force (the loop F_z <-> Z_us is then closed inside the step) or the
+    load F_z, and returns Z_us, Zdot_us, F_x, W, V_x, sr and z. Slip is evaluated from the wheel
+    speed at the start of the step; V_x then advances by Eq. 5.1 with the net force (Eq. 5.21 on a
+    slope). With ``theta_rad = 0`` every output equals the flat model exactly.
+
+    Args:
+        plut: P-LUT of the soil/wheel.
+        params: quarter-car parameters; ``m_s + m_us`` is the longitudinal mass of Eq. 5.1.
+        V0_m_s: initial wheel speed [m/s].
+        sr_eq: slip of the static equilibrium that defines Z_us = 0.
+        tol_N: online P-LUT tolerance [N].
+    """
+
+    plut: PLUT
+    params: QuarterCarParams = QuarterCarParams()
+    V0_m_s: float = 0.0
+    sr_eq: float = 0.0
+    tol_N: float = DEFAULT_ONLINE_TOL_N
+
+    def __post_init__(self) -> None:
+        self.vertical = QuasiStaticUnsprung(self.plut, self.params, self.sr_eq, self.tol_N)
+        self.reset()
+
+    def reset(self) -> None:
+        self.V_body_m_s = float(self.V0_m_s)
+        self.V_x_m_s = float(self.V0_m_s)
+        self.z_prev_m: float | None = None
+        self.vertical.reset()
+
+    def get_state(self) -> dict[str, Any]:
+        return {"V_body_m_s": self.V_body_m_s, "V_x_m_s": self.V_x_m_s, "z_prev_m": self.z_prev_m,
+                "vertical": self.vertical.get_state()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.V_body_m_s = float(state["V_body_m_s"])
+        self.V_x_m_s = float(state["V_x_m_s"])
+        self.z_prev_m = None if state["z_prev_m"] is None else float(state["z_prev_m"])
+        self.vertical.set_state(state["vertical"])
+
+    def step(
+        self,
+        dt_s: float,
+        omega_rad_s: float,
+        theta_rad: float = 0.0,
+        Z_s_m: float | None = None,
+        F_d_N: float | None = None,
+        F_z_N: float | None = None,
+        Z_r_m: float = 0.0,
+    ) -> CornerOutputs:
+        """Advance one step of ``dt_s`` [s]; give ``(Z_s_m, F_d_N)`` or ``F_z_N`` (module docstring)."""
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0 s, got {dt_s}")
+        th = check_slope(theta_rad)
+        c, sn = math.cos(th), math.sin(th)
+        R = self.plut.wheel.radius_m
+        sr = float(slip_ratio(omega_rad_s, self.V_x_m_s, R, V_EPS_M_S))
+        if F_z_N is None:
+            if Z_s_m is None or F_d_N is None:
+                raise ValueError("give either F_z_N or both Z_s_m and F_d_N")
+            F = self.vertical.solve_load(Z_s_m, F_d_N, sr, Z_r_m, th)
+        else:
+            F = float(F_z_N)
+            if not math.isfinite(F):
+                raise ValueError(f"F_z_N must be finite, got {F_z_N!r}")
+        zeq = self.vertical.equilibrium.z_eq_m
+        if F <= 0.0:  # lift-off: no soil force, wheel at the surface
+            z, Fx, W, T, fb, status = 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF
+        else:
+            sf = slope_wheel_forces(self.plut, F, sr, th, self.tol_N)
+            z, Fx, W, T, fb, status = sf.z_m, sf.Fx_net_N, sf.W_vertical_N, sf.torque_Nm, sf.fallback, sf.status
+        Z_us = float(Z_r_m) - (z / c - zeq)
+        Zdot_us = self.vertical._advance(Z_us, dt_s)
+        zdot = 0.0 if self.z_prev_m is None else (z - self.z_prev_m) / dt_s
+        self.z_prev_m = z
+        self.V_body_m_s = velocity_update(self.V_body_m_s, Fx, self.params.m_s + self.params.m_us, dt_s)
+        self.V_x_m_s = self.V_body_m_s + zdot * sn  # Eq. 5.21 (non-accumulating form)
+        return CornerOutputs(Z_us, Zdot_us, Fx, W, self.V_x_m_s, sr, z, max(F, 0.0), T, fb, status)
 
 
 __all__ += ["CONVERGED", "LIFT_OFF"]

@@ -15,7 +15,7 @@ value takes over (the fallback; counted in :attr:`PLUT.fallback_count` and flagg
 The bilinear interpolation is hand-coded on the stored grid (``numpy.searchsorted`` for arrays,
 :mod:`bisect` for the single-wheel path): it is the same interpolant as
 ``scipy.interpolate.RegularGridInterpolator(method="linear", bounds_error=False,
-fill_value=None)`` (tests check agreement to 1e-12), but ~100x cheaper per scalar call, which
+fill_value=None)`` (tests check agreement to 1e-12), but ~20x cheaper per scalar call, which
 matters for a 1 ms plant step (see ``benchmarks/tyre_soil_speed.py``).
 
 Cells where the load exceeds the soil's capacity at that slip (``OVER_CAPACITY``: the wheel

@@ -111,3 +111,41 @@ def test_dynamic_contact_variant_is_at_rest_at_equilibrium(plut) -> None:
     # wheel lifted above the surface: free fall of the unsprung mass with its share of the preload
     a = dynamic_contact_accel(0.0, 0.0, eq.z_eq_m + 0.01, 0.0, eq.z_eq_m, 0.1, m, P)
     assert a == pytest.approx(-F_STATIC / P.m_us, rel=1e-12)
+
+
+def test_corner_at_zero_slope_reproduces_the_flat_longitudinal_run(plut) -> None:
+    from components.offroad_quarter_car import TyreSoilCorner
+    from components.wheel_longitudinal import simulate_longitudinal
+
+    omega = lambda t: np.full_like(t, 19.0)  # noqa: E731  (slip within this table's grid)
+    run = simulate_longitudinal(plut, 5000.0, omega, t_end_s=0.5, dt_s=0.01, V0_m_s=6.5)
+    corner = TyreSoilCorner(plut, P, V0_m_s=6.5)
+    for k in range(run.t_s.size):
+        out = corner.step(0.01, 19.0, 0.0, F_z_N=5000.0)
+        assert out.sr == run.sr[k] and out.Fx_N == run.Fx_N[k] and out.z_m == run.z_m[k] and out.W_N == run.W_N[k]
+        if k + 1 < run.t_s.size:
+            assert out.V_x_m_s == run.V_x_m_s[k + 1]
+
+
+def test_corner_closes_the_loop_on_a_slope_and_climbs_slower(plut) -> None:
+    from components.offroad_quarter_car import TyreSoilCorner
+
+    th = math.radians(5.0)
+    flat = TyreSoilCorner(plut, P, V0_m_s=7.0)
+    up = TyreSoilCorner(plut, P, V0_m_s=7.0)
+    for _ in range(50):
+        a = flat.step(DT, 19.5, 0.0, Z_s_m=-0.004, F_d_N=30.0)
+        b = up.step(DT, 19.5, th, Z_s_m=-0.004, F_d_N=30.0)
+    for out in (a, b):
+        assert out.F_z_N == pytest.approx(F_STATIC - P.K_c * (-0.004 - out.Z_us_m) - 30.0, abs=1e-6)
+        assert all(math.isfinite(float(v)) for v in out)
+    assert b.z_m < a.z_m  # smaller normal load on the slope
+    assert b.Fx_N < a.Fx_N and b.V_x_m_s < a.V_x_m_s
+    with pytest.raises(ValueError, match="10 deg"):
+        up.step(DT, 19.5, math.radians(12.0), F_z_N=5000.0)
+    with pytest.raises(ValueError, match="F_z_N or both"):
+        up.step(DT, 19.5, 0.0)
+    state = up.get_state()
+    up.step(DT, 19.5, th, F_z_N=5000.0)
+    up.set_state(state)
+    assert up.get_state() == state
