@@ -374,7 +374,9 @@ def _default_start(model: str, kin: Kinematics, f: np.ndarray, robust: str) -> d
         return hbv_graphical_start(kin, f, shifted=model == "modNonlinHBV")
     seed_model = "modNonlinHBV" if model == "BoucWen" else "NonlinHBV"
     seed_case_start = hbv_graphical_start(kin, f, shifted=seed_model == "modNonlinHBV")
-    seed = _fit_with_kinematics(seed_model, kin, f, robust, seed_case_start)
+    # the seed fit is plain least squares (Table 3.1 seeds from the NHBV result; a robust seed
+    # only moves the start, and a poor one can lead NVEP into a degenerate local minimum)
+    seed = _fit_with_kinematics(seed_model, kin, f, "off", seed_case_start)
     return starting_values(model, seed, omega)
 
 

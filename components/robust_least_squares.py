@@ -145,6 +145,7 @@ def robust_least_squares(
     confidence: float = 0.95,
     max_irls: int = 100,
     irls_rtol: float = 1e-6,
+    irls_wtol: float = 1e-3,
     lar_delta: float = 1e-6,
     max_nfev: int | None = None,
     ftol: float = 1e-10,
@@ -161,7 +162,9 @@ def robust_least_squares(
         robust: ``"off"`` | ``"lar"`` | ``"bisquare"`` (see module docstring).
         confidence: two-sided confidence level of the returned intervals, in (0, 1).
         max_irls: cap on bisquare reweighting passes.
-        irls_rtol: bisquare IRLS stops when ``max |Δp / scale| < irls_rtol``.
+        irls_rtol: bisquare IRLS stops when ``max |Δp / scale| < irls_rtol`` …
+        irls_wtol: … or when the recomputed weights change by less than ``irls_wtol`` (the
+            estimate then already solves the reweighted problem to that accuracy).
         lar_delta: final soft-L1 scale ``c`` of LAR relative to the RMS of the plain LS residuals.
         max_nfev, ftol, xtol: passed to ``scipy.optimize.least_squares`` per pass.
 
@@ -214,21 +217,32 @@ def robust_least_squares(
     irls_ok = True
     if robust != "off":
         irls_ok = False
+        w_prev: np.ndarray | None = None
         r = np.asarray(residual(theta * sc), dtype=float)
         rms_ls = max(float(np.sqrt(np.mean(r * r))), np.finfo(float).tiny)
         if robust == "lar":
+            best_l1 = float(np.sum(np.abs(r)))
+            irls_ok = True
             for iterations, rel in enumerate(_lar_stages(lar_delta), start=1):
                 c = rel * rms_ls
-                sol = solve(theta, None, loss="soft_l1", f_scale=c)
-                theta = sol.x
+                trial = solve(theta, None, loss="soft_l1", f_scale=c)
+                r_trial = np.asarray(residual(trial.x * sc), dtype=float)
+                l1 = float(np.sum(np.abs(r_trial))) if np.all(np.isfinite(r_trial)) else np.inf
+                if l1 > best_l1:  # a stage must not increase the L1 objective: keep the best
+                    break
+                best_l1, theta, sol = l1, trial.x, trial
+                irls_ok = bool(trial.success)
             r = np.asarray(residual(theta * sc), dtype=float)
             weights = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
             weights = weights / weights.max()
-            irls_ok = bool(sol.success)
         else:
             for iterations in range(1, max_irls + 1):
                 # leverages from the unweighted Jacobian at the current estimate
                 weights = bisquare_weights(r, leverages(jac_theta(theta, r)), n_p)
+                if w_prev is not None and float(np.max(np.abs(weights - w_prev))) < irls_wtol:
+                    irls_ok = True  # the current estimate already solves this weighted problem
+                    break
+                w_prev = weights
                 sol = solve(theta, np.sqrt(weights))
                 step = float(np.max(np.abs(sol.x - theta)))
                 theta = sol.x
