@@ -243,7 +243,7 @@ def compile_shim(cache_dir: Path) -> Path | None:
     cache_dir.mkdir(parents=True, exist_ok=True)
     tmp = target.with_suffix(f".{os.getpid()}.tmp")
     subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(tmp),
-                    str(SHIM_SOURCE), "-ldl"], check=True, capture_output=True)
+                    str(SHIM_SOURCE), "-ldl", "-lpthread"], check=True, capture_output=True)
     os.replace(tmp, target)
     return target
 

@@ -10,10 +10,11 @@
  * (STATUS_VR, see fmus/slave_base.py).  A recorded error is returned as fmi2Error and its
  * message (hidden string MESSAGE_VR) is passed to the master's logger, as FMI 2.0 requires.
  *
- * Build: cc -shared -fPIC -O2 -o <id>.so fmi2_status_shim.c -ldl   (done by fmus/builder.py)
+ * Build: cc -shared -fPIC -O2 -o <id>.so fmi2_status_shim.c -ldl -lpthread   (done by fmus/builder.py)
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -58,27 +59,87 @@ typedef struct {
 } Shim;
 
 static void* lib = NULL;
+static int live_instances = 0;
+static pthread_mutex_t lib_mutex = PTHREAD_MUTEX_INITIALIZER;
+
+/* pythonfmu's binary does not link libpython: it needs the host to provide the Python C API.
+ * A Python host (fmpy, libcosimpy, ...) has it; a non-Python host must preload libpython
+ * (LD_PRELOAD=.../libpython3.X.so).  If the runtime is present but not initialised, initialise
+ * it here and never finalise it: pythonfmu would otherwise call Py_Finalize from a library
+ * destructor at process exit, after which numpy/scipy's runtime libraries abort the process
+ * ("free(): corrupted unsorted chunks" in libgfortran's exit handler). */
+typedef int (*py_is_initialized_t)(void);
+typedef void (*py_initialize_ex_t)(int);
+typedef void* (*py_save_thread_t)(void);
+
+static int ensure_python(void) {
+    py_is_initialized_t is_initialized = (py_is_initialized_t)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (is_initialized == NULL) {
+        fprintf(stderr, "fmi2_status_shim: this process has no Python runtime; a non-Python host must preload "
+                        "libpython (e.g. LD_PRELOAD=/path/to/libpython3.11.so.1.0), see the FMU documentation\n");
+        return 0;
+    }
+    if (!is_initialized()) {
+        py_initialize_ex_t initialize = (py_initialize_ex_t)dlsym(RTLD_DEFAULT, "Py_InitializeEx");
+        py_save_thread_t save_thread = (py_save_thread_t)dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+        if (initialize == NULL || save_thread == NULL) return 0;
+        initialize(0);
+        save_thread(); /* release the GIL: pythonfmu takes it with PyGILState_Ensure per call */
+    }
+    return 1;
+}
 
 static void* sym(const char* name) {
+    pthread_mutex_lock(&lib_mutex);
     if (lib == NULL) {
+        if (!ensure_python()) { pthread_mutex_unlock(&lib_mutex); return NULL; }
         Dl_info info;
         char path[4096];
-        if (!dladdr((void*)&sym, &info) || info.dli_fname == NULL) return NULL;
+        if (!dladdr((void*)&sym, &info) || info.dli_fname == NULL) { pthread_mutex_unlock(&lib_mutex); return NULL; }
         strncpy(path, info.dli_fname, sizeof(path) - 64);
         path[sizeof(path) - 64] = '\0';
         char* slash = strrchr(path, '/');
-        if (slash == NULL) return NULL;
+        if (slash == NULL) { pthread_mutex_unlock(&lib_mutex); return NULL; }
         strcpy(slash + 1, "pythonfmu-export.so");
         lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
         if (lib == NULL) {
             fprintf(stderr, "fmi2_status_shim: cannot load %s: %s\n", path, dlerror());
+            pthread_mutex_unlock(&lib_mutex);
             return NULL;
         }
     }
-    return dlsym(lib, name);
+    void* f = dlsym(lib, name);
+    pthread_mutex_unlock(&lib_mutex);
+    return f;
 }
 
-#define INNER(type, name) static type name##_p = NULL; if (name##_p == NULL) name##_p = (type)sym(#name)
+/* pythonfmu keeps its interpreter guard in a static std::shared_ptr<PyState> and resets it from
+ * a library destructor (finalizePythonInterpreter).  The C++ library cannot really be unloaded
+ * (unique symbols make dlclose a no-op), so that destructor runs at process exit, *after* the
+ * exit handlers have destroyed the shared_ptr: it releases the freed control block again and
+ * corrupts the heap ("free(): corrupted unsorted chunks" at exit; valgrind: invalid read in
+ * finalizePythonInterpreter).  When the last instance is freed the shim therefore calls the
+ * exported finalizePythonInterpreter itself, so the pointer is empty long before exit. */
+typedef void (*finalize_t)(void);
+static void instance_created(void) {
+    pthread_mutex_lock(&lib_mutex);
+    live_instances++;
+    pthread_mutex_unlock(&lib_mutex);
+}
+
+static void instance_freed(void) {
+    pthread_mutex_lock(&lib_mutex);
+    if (--live_instances == 0 && lib != NULL) {
+        finalize_t finalize = (finalize_t)dlsym(lib, "finalizePythonInterpreter");
+        if (finalize) finalize(); /* interpreter stays up: the shim or the host initialised it */
+        dlclose(lib);
+        lib = NULL;
+    }
+    pthread_mutex_unlock(&lib_mutex);
+}
+
+/* Function pointers are looked up per call (not cached): the library may be reloaded. */
+#define INNER(type, name) type name##_p = (type)sym(#name)
 
 typedef fmi2Status (*getInteger_t)(fmi2Component, const fmi2ValueReference*, size_t, fmi2Integer*);
 typedef fmi2Status (*setInteger_t)(fmi2Component, const fmi2ValueReference*, size_t, const fmi2Integer*);
@@ -124,6 +185,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     s->inner = inner;
     if (functions) s->callbacks = *functions;
     s->instance_name = strdup(instanceName ? instanceName : "");
+    instance_created();
     announce_shim(s);
     return s;
 }
@@ -135,6 +197,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
     if (fmi2FreeInstance_p) fmi2FreeInstance_p(S(c)->inner);
     free(S(c)->instance_name);
     free(c);
+    instance_freed();
 }
 
 typedef fmi2Status (*debug_t)(fmi2Component, fmi2Boolean, size_t, const fmi2String*);
