@@ -196,10 +196,8 @@ def plut_test_file(directory: Any) -> str:
 
 
 def tyre_soil_case(plut_file: str) -> Case:
-    from components.offroad_quarter_car import QuasiStaticUnsprung
+    from components.offroad_quarter_car import TyreSoilCorner
     from components.quarter_car import QuarterCarParams
-    from components.slope import slope_wheel_forces
-    from components.wheel_longitudinal import slip_ratio, velocity_update
     from cosim.datafiles import load_plut
 
     def inputs(t: float) -> dict[str, float]:
@@ -210,22 +208,14 @@ def tyre_soil_case(plut_file: str) -> Case:
 
     def reference(case: Case, steps: list[float]) -> np.ndarray:
         p = case.parameters
-        plut = load_plut(p["plut_file"], expected_soil=p["soil"])
-        qp = QuarterCarParams()
-        q = QuasiStaticUnsprung(plut, qp)
-        v_body = v_wheel = p["V_x0"]
-        z_prev, t, rows = None, 0.0, []
+        corner = TyreSoilCorner(load_plut(p["plut_file"], expected_soil=p["soil"]), QuarterCarParams(),
+                                V0_m_s=p["V_x0"])
+        t, rows = 0.0, []
         for dt in steps:
             u = case.inputs(t)
-            sr = float(slip_ratio(u["omega"], v_wheel, plut.wheel.radius_m))
-            us = q.step_coupled(u["Z_s"], u["F_d"], sr, dt, u["Z_r"])
-            sf = slope_wheel_forces(plut, us.F_z_N, sr, p["slope"])
-            v_body = velocity_update(v_body, sf.Fx_net_N, qp.m_s + qp.m_us, dt)
-            zdot = 0.0 if z_prev is None else (sf.z_m - z_prev) / dt
-            v_wheel = v_body + zdot * math.sin(p["slope"])
-            z_prev = sf.z_m
-            named = {"Z_us": us.Z_us_m, "Zdot_us": us.Zdot_us_m_s, "F_z": us.F_z_N, "z0": sf.z_m,
-                     "W": sf.W_vertical_N, "F_x": sf.Fx_net_N, "V_x": v_wheel, "slip": sr}
+            o = corner.step(dt, u["omega"], p["slope"], Z_s_m=u["Z_s"], F_d_N=u["F_d"], Z_r_m=u["Z_r"])
+            named = {"Z_us": o.Z_us_m, "Zdot_us": o.Zdot_us_m_s, "F_z": o.F_z_N, "z0": o.z_m, "W": o.W_N,
+                     "F_x": o.Fx_N, "V_x": o.V_x_m_s, "slip": o.sr}
             rows.append([named[n] for n in case.record])
             t += dt
         return np.array(rows)
