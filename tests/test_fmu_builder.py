@@ -141,3 +141,27 @@ def test_state_codec_is_bit_exact_and_safe():
     assert math.isnan(back["nan"]) and back["inf"] == -math.inf and back["nested"][0]["k"] == 0.7
     with pytest.raises(TypeError, match="unserialisable"):
         state_to_bytes({"f": object()})
+
+
+def test_without_a_c_compiler_errors_surface_as_discard(tmp_path, monkeypatch):
+    """Fallback when no C compiler exists: pythonfmu's binary as is; an error is then reported
+    by fmi2Discard from doStep (pythonfmu cannot return fmi2Error) and logged with logging on."""
+    import math
+
+    from fmu_support.harness import FMI_DISCARD, has_status_shim
+
+    monkeypatch.setattr(builder, "_compiler", lambda: None)
+    result = builder.build_fmu("SprungBody", tmp_path, force=True)
+    assert not result.shim and not has_status_shim(result.path)
+    inst = Instance(result.path, "noshim")
+    try:
+        assert inst.initialise({"m_s": -1.0}) == FMI_OK  # no shim: exitInitializationMode cannot fail ...
+        assert inst.step(1e-3) == FMI_DISCARD  # ... the error surfaces at the first doStep
+        assert any("parameter 'm_s'" in m for _, _, m in inst.messages)
+        inst.slave.reset()
+        assert inst.initialise({}) == FMI_OK
+        inst.set(F_d=math.nan)
+        assert inst.step(1e-3) == FMI_DISCARD
+        assert any("input 'F_d'" in m for _, _, m in inst.messages)
+    finally:
+        inst.free()

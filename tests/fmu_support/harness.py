@@ -40,6 +40,19 @@ def built_fmus(build_dir: Path) -> dict[str, Path]:
     return dict(_BUILT)
 
 
+def has_status_shim(path: Path) -> bool:
+    """True when the FMU's linux64 binary is the fmi2Error status shim (built with a C compiler)."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        return "binaries/linux64/pythonfmu-export.so" in z.namelist()
+
+
+def expected_error_status(path: Path) -> int:
+    """fmi2Error with the shim; pythonfmu alone can only report fmi2Discard."""
+    return FMI_ERROR if has_status_shim(path) else FMI_DISCARD
+
+
 def damper_data_file(directory: Path) -> Path:
     """A damper table file for every model: the shipped one if present, else a small file
     with the derived NonlinHBV/modNonlinHBV tables and plausible 0 A / 1.1 A rows for the rest."""
@@ -100,7 +113,9 @@ class Instance:
         self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self._callbacks.freeMemory = defaultCallbacks.freeMemory
         addLoggerProxy(ctypes.byref(self._callbacks))
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+        # With the shim, errors reach the logger even with logging off (as FMI 2.0 requires);
+        # pythonfmu alone forwards messages only with logging on.
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=not has_status_shim(self.path))
         self.time = 0.0
 
     # ------------------------------------------------------------- values
