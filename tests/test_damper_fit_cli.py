@@ -129,3 +129,10 @@ def test_missing_file_and_bad_options(tmp_path: Path, good_csv: Path, capsys) ->
     assert main(["fit-damper", "--defaults", "--out", str(tmp_path / "d.json"), "--currents", "0.05"]) == 2
     assert "--currents" in capsys.readouterr().err
     assert not (tmp_path / "o").exists() and not (tmp_path / "d.json").exists()
+    # an existing folder that is not an earlier fit-damper output is never replaced
+    keep = tmp_path / "keep"
+    keep.mkdir()
+    (keep / "thesis.txt").write_text("precious")
+    assert main(["fit-damper", str(good_csv), "--model", "NonlinHBV", "--out", str(keep)]) == 2
+    assert "is not an earlier cosim fit-damper output" in capsys.readouterr().err
+    assert (keep / "thesis.txt").read_text() == "precious"

@@ -302,6 +302,22 @@ def _plot_case(path: Path, case: Any, kin: Any, fits: dict[str, Any]) -> None:
     plt.close(fig)
 
 
+def _check_replaceable(out: Path) -> None:
+    """Refuse to replace anything but an empty folder or an earlier ``cosim fit-damper`` output."""
+    if not out.exists():
+        return
+    if out.is_dir():
+        if not any(out.iterdir()):
+            return
+        try:
+            if json.loads((out / "report.json").read_text()).get("command") == "cosim fit-damper":
+                return
+        except (OSError, ValueError):
+            pass
+    raise InputError(f"--out {out}: exists and is not an earlier cosim fit-damper output folder; "
+                     "choose a new folder")
+
+
 def _move_into_place(tmp: Path, out: Path) -> None:
     if out.exists():
         if out.is_dir():
@@ -348,6 +364,7 @@ def _run_csv(args: argparse.Namespace) -> int:
             raise InputError(f"--leave-one-out: {args.leave_one_out} A must lie strictly between the "
                              f"lowest and highest tested currents ({currents[0]} ... {currents[-1]} A)")
     out: Path = args.out or Path("results") / f"fit_damper_{args.csv.stem}"
+    _check_replaceable(out)
 
     kins = [smooth_test_case(c) for c in cases]
     fits_by_model: dict[str, list[Any]] = {m: [] for m in models}
