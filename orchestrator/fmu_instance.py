@@ -128,6 +128,17 @@ class FmuInstance:
             self._fail("fmi2DoStep", status, t)
         self.time = t + self.step_size
 
+    def make_port(self, fmi_type: str, vrs: list[int]) -> tuple[str, _Port]:
+        kind = "Integer" if fmi_type == "Enumeration" else fmi_type
+        return kind, _Port(vrs, np.zeros(len(vrs)), kind == "Real")
+
+    def read_port(self, kind: str, port: _Port) -> np.ndarray:
+        """Batched fmi2Get of a port made by :meth:`make_port` (values as float64)."""
+        status = self._get[kind](self.c, port.vr, port.n, port.ptr)
+        if status > 1:
+            self._fail(f"fmi2Get{kind}", status, self.time)
+        return port.buf[:port.n]
+
     # -- setup / state ------------------------------------------------------------------
     def get_values(self, fmi_type: str, vrs: list[int]) -> np.ndarray:
         kind = "Integer" if fmi_type == "Enumeration" else fmi_type

@@ -58,9 +58,24 @@ def coupling_edges(scenario: Scenario, infos: dict[str, FmuInfo], breaks: list[s
     out = []
     for con in scenario.connections:
         (a, _y), (b, u) = con.source, con.target
-        ft = infos[b].input_has_feedthrough(u, scenario.components[b].feedthrough)
+        ft = input_feeds_coupling(scenario, infos, b, u)
         out.append(Edge(a, b, con, scenario.ratio(b) > scenario.ratio(a), ft, _norm(con.label()) in broken))
     return out
+
+
+def input_feeds_coupling(scenario: Scenario, infos: dict[str, FmuInfo], component: str, input_name: str) -> bool:
+    """Does ``component.input_name`` reach, at the same instant, an output that is connected?
+
+    Outputs that are only recorded (e.g. an acceleration) do not couple the system, so their
+    direct dependence on the input does not matter for ordering.  The scenario's
+    ``feedthrough`` override wins.
+    """
+    override = scenario.components[component].feedthrough
+    if override is not None:
+        return override
+    info = infos[component]
+    used = {c.source[1] for c in scenario.connections if c.source[0] == component}
+    return any(info.has_feedthrough(o, input_name) for o in used)
 
 
 def strongly_connected(nodes: list[str], edges: list[tuple[str, str]]) -> list[list[str]]:

@@ -144,12 +144,13 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     t_init = scenario.start_time - n_settle * h
     signals = recorded_signals(scenario, infos)
     wall0 = time.perf_counter()
-    system = build_system(scenario, infos, log_sink=sink)
+    system = build_system(scenario, infos, log_sink=sink, needed=set(signals))
     rec = Recorder(system, signals, n_main, scenario.record_every(), scenario.start_time, h)
     alg = None
     init_info: dict = {}
     complete, exit_code, error, failure = False, 1, None, None
     n_done = 0
+    loop0: float | None = None
     bar = _Progress(n_main + n_settle, progress)
     interrupted = _InterruptFlag()
     try:
@@ -161,6 +162,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
             rec.record(0)
         y = system.y
         step = alg.step
+        loop0 = time.perf_counter()
         for n in range(n_settle + n_main):
             t = t_init + n * h
             clock["t"] = t
@@ -189,6 +191,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         failure = {"component": None, "time_s": clock["t"], "variable": None, "message": "KeyboardInterrupt"}
         exit_code = 130
     finally:
+        loop_end = time.perf_counter()
         interrupted.restore()
         bar.close()
         system.close()
@@ -196,10 +199,14 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
             log.close()
     wall = time.perf_counter() - wall0
     frame = rec.frame()
+    stats = alg.stats.summary(n_done) if alg else {}
+    if loop0 is not None:
+        stats["stepping_wall_time_s"] = loop_end - loop0
+        stats["stepping_real_time_factor"] = (n_done * h / (loop_end - loop0)) if loop_end > loop0 else math.inf
     return RunResult(
         frame=frame, complete=complete, exit_code=exit_code, error=error, failure=failure,
         algorithm=alg.describe() if alg else {"name": scenario.algorithm.name},
-        statistics=alg.stats.summary(n_done) if alg else {},
+        statistics=stats,
         initialisation=init_info, wall_time_s=wall, simulated_time_s=n_done * h,
         iterations=alg.stats.iterations[:n_done].copy() if alg else np.zeros(0, dtype=np.int32),
     )

@@ -19,22 +19,29 @@ class Recorder:
         self.time = np.full(n_rows, np.nan)
         self.data = np.full((n_rows, len(signals)), np.nan)
         self.rows = 0
-        in_y = [(j, system.slot[s]) for j, s in enumerate(signals) if s in system.slot]
+        connected = {c.from_ for c in system.scenario.connections}
+        refresh = system.scenario.recording.refresh_outputs
+        observed = {s for s in signals if s in system.slot and s not in connected} if refresh else set()
+        in_y = [(j, system.slot[s]) for j, s in enumerate(signals) if s in system.slot and s not in observed]
         self.cols_y = np.array([j for j, _ in in_y], dtype=np.intp)
         self.idx_y = np.array([s for _, s in in_y], dtype=np.intp)
         self.extra = []  # (instance, fmi type, vrs, columns)
         groups: dict[tuple[str, str], list[tuple[int, int]]] = {}
         for j, s in enumerate(signals):
-            if s in system.slot:
+            if s in system.slot and s not in observed:
                 continue
             comp, var = s.split(".", 1)
             v = system.infos[comp].variables[var]
             if v.type not in NUMERIC_TYPES:
                 raise ValueError(f"cannot record {s}: type {v.type}")
             groups.setdefault((comp, v.type), []).append((j, v.valueReference))
+        self.refresh = sorted({c for (c, _t) in groups if any(f"{c}.{v}" in observed for v in
+                                                            [x.name for x in system.infos[c].outputs])})
         for (comp, typ), items in groups.items():
-            self.extra.append((system.by_name[comp], typ, [vr for _, vr in items],
-                               np.array([j for j, _ in items], dtype=np.intp)))
+            inst = system.by_name[comp]
+            kind, port = inst.make_port(typ, [vr for _, vr in items])
+            self.extra.append((inst, kind, port, np.array([j for j, _ in items], dtype=np.intp)))
+        self._refresh_insts = [system.by_name[c] for c in self.refresh]
         self._y = system.y
 
     def maybe_record(self, n: int) -> None:
@@ -48,8 +55,10 @@ class Recorder:
         self.time[i] = self.t0 + n * self.h
         row = self.data[i]
         row[self.cols_y] = self._y[self.idx_y]
-        for inst, typ, vrs, cols in self.extra:
-            row[cols] = inst.get_values(typ, vrs)
+        for inst in self._refresh_insts:
+            inst.set_inputs(self._y)
+        for inst, kind, port, cols in self.extra:
+            row[cols] = inst.read_port(kind, port)
         self.rows = i + 1
 
     def frame(self) -> pd.DataFrame:

@@ -128,8 +128,8 @@ class IterativeSpec(_Strict):
     reuse_steps: int = Field(default=2, ge=0, description="IQN-ILS: macro steps whose secant pairs are reused.")
     input_blend: float = Field(
         default=0.5, ge=0.5, le=1.0,
-        description="Inputs without direct feedthrough see blend*end + (1-blend)*start of step "
-        "(1 = implicit end-of-step value, 0.5 = trapezoidal).",
+        description="Group members step with inputs blend*end + (1-blend)*start of step (1 = implicit "
+        "end-of-step value, 0.5 = trapezoidal); end-of-step values are set again before outputs are read.",
     )
     predictor: Literal["constant", "linear"] = Field(
         default="linear", description="Initial interface guess: hold, or extrapolate the last two steps."
@@ -163,6 +163,12 @@ class RecordingSpec(_Strict):
     )
     interval: float | None = Field(
         default=None, gt=0, description="Recording interval [s], a multiple of the base step (default: base step)."
+    )
+    refresh_outputs: bool = Field(
+        default=True,
+        description="Before each sample, set every component's connected inputs to the current values and "
+        "re-read its recorded, unconnected outputs, so outputs with direct feedthrough (an acceleration) "
+        "are consistent at the sampling instant. Never changes the coupling.",
     )
 
 

@@ -47,8 +47,15 @@ class System:
 
 
 def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSink | None = None,
-                 logging_on: bool = True) -> System:
-    """Extract, instantiate and wire every component (no FMI mode changes yet)."""
+                 logging_on: bool = True, needed: set[str] | None = None) -> System:
+    """Extract, instantiate and wire every component (no FMI mode changes yet).
+
+    ``needed``: the outputs ('comp.var') read every step besides the connected ones (the
+    recorded signals); other outputs keep a slot in ``y`` but are never fetched.  ``None``:
+    read every output.
+    """
+    if needed is not None:
+        needed = set(needed) | {c.from_ for c in scenario.connections}
     workdir = Path(tempfile.mkdtemp(prefix="cosim_fmus_"))
     extracted: dict[Path, str] = {}
     slot: dict[str, int] = {}
@@ -67,7 +74,8 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
                                log_sink=log_sink, logging_on=logging_on)
             instances.append(inst)
             for t in _TYPES:
-                outs = [v for v in info.outputs if v.type == t]
+                outs = [v for v in info.outputs if v.type == t
+                        and (needed is None or f"{name}.{v.name}" in needed)]
                 inst.add_port("out", t, [v.valueReference for v in outs],
                               np.array([slot[f"{name}.{v.name}"] for v in outs], dtype=np.intp),
                               [v.name for v in outs])

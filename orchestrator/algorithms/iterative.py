@@ -6,8 +6,12 @@ members with inputs built from ``x``, read the new outputs ``H(x)``, and repeat 
 states with an accelerated update (:mod:`orchestrator.algorithms.acceleration`) until
 ``|H(x) - x| <= atol + rtol * |x|_nominal`` for every interface value.  The converged step is an
 implicit (end-of-step) coupling, stable for stiff couplings where Jacobi diverges.
-``input_blend`` < 1 feeds inputs without direct feedthrough the blend of start- and end-of-step
-values (0.5: trapezoidal).  Components outside the group step Gauss–Seidel around it.
+``input_blend`` < 1 steps the members with the blend of start- and end-of-step input values
+(0.5: trapezoidal, second order for FMUs that hold inputs over a step) and then sets the
+end-of-step values before reading the outputs, so outputs with direct feedthrough are those at
+t + h (FMI 2.0 requires such outputs to follow the inputs set after fmi2DoStep).  Inputs from
+same-rate components stepped before the group are blended too; slower components' outputs are
+held (ZOH).  Components outside the group step Gauss–Seidel around it.
 
 After ``max_iterations`` the last iterate is accepted and counted (``on_nonconvergence:
 accept``) or the run stops with a :class:`SimulationError` (``fail``).
@@ -88,6 +92,11 @@ class Iterative(MasterAlgorithm):
         self.w = np.zeros(2 * ny)
         self.y_start = np.zeros(ny)
         blend = spec.input_blend
+        # blended sources: group members and same-rate components stepped before the group
+        # (their start- and end-of-step outputs are both known when the group steps)
+        g_ratio = self.group_unit.ratio if group else 0
+        upstream = set(order[:order.index(_GROUP)]) if group else set()
+        blend_sources = gset | {u for u in upstream if system.by_name[u].ratio == g_ratio}
         self.overrides = []
         self.blend_src = []  # per member: source slots whose blended value it reads
         for m in self.members:
@@ -97,8 +106,7 @@ class Iterative(MasterAlgorithm):
                 if kind == "Real" and blend < 1.0:
                     for j, inp in enumerate(port.names):
                         s_ = int(idx[j])
-                        ft = m.info.input_has_feedthrough(inp, scenario.components[m.name].feedthrough)
-                        if _owner(system, s_) in gset and not ft:
+                        if _owner(system, s_) in blend_sources:
                             idx[j] = ny + s_
                             bsrc.append(s_)
                 ports.append(idx)
@@ -118,7 +126,10 @@ class Iterative(MasterAlgorithm):
     def step(self, n: int, t: float) -> None:
         y = self.y
         k = 1
-        for unit in self._due[n % self.period]:
+        due = self._due[n % self.period]
+        if self.group_unit is not None and self.group_unit in due:
+            self.y_start[:] = y  # start-of-step values, before any unit steps
+        for unit in due:
             if unit is self.group_unit:
                 k = self._step_group(n, t)
             else:
@@ -132,7 +143,6 @@ class Iterative(MasterAlgorithm):
         y, w, cidx, ny = self.y, self.w, self.cidx, self.ny
         members = self.members
         y_start = self.y_start
-        y_start[:] = y
         x_n = y[cidx]
         np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
         scale = spec.atol + spec.rtol * self.nominal
@@ -158,6 +168,8 @@ class Iterative(MasterAlgorithm):
                         w[ny + bsrc] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
                     m.set_inputs(w, ov)
                     m.do_step(t, no_set_prior=False)
+                    if len(bsrc):
+                        m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
                     m.get_outputs(y)
                 hx = y[cidx]
                 r = hx - x
