@@ -10,7 +10,10 @@ Solver.  The default is ``LSODA`` (rtol 1e-10, atol 1e-12): the system is mildly
 1.1 A pre-yield slope ``C_pr ~ 8e4 N s/m`` on the 35 kg wheel is an eigenvalue near
 ``-2.4e3 1/s``; Bouc-Wen's ``z`` relaxes faster still) while most of the time it is not;
 LSODA switches between Adams (non-stiff) and BDF (stiff) automatically and needs no
-user Jacobian.  ``Radau`` is the alternative for very stiff Bouc-Wen parameter sets.
+user Jacobian.  Measured on 1 s of the NonlinHBV quarter car at 1.1 A over the thesis bump
+(111 sign switches): LSODA 8 s, DOP853 22 s, RK45 30 s, Radau 124 s wall time, all four
+agreeing on max Z_s to 1e-10 m; for Bouc-Wen (0.4 s) LSODA 0.5 s, BDF 2.2 s, Radau 4.7 s.
+``Radau``/``BDF`` remain available (``method=``) for very stiff Bouc-Wen parameter sets.
 The right-hand side is only piecewise smooth (yield kinks, saturation, road breakpoints):
 integration restarts at the ``breakpoints`` the caller gives (bump start/end, current steps)
 and ``max_step`` keeps the step below the shortest input feature.
