@@ -238,3 +238,21 @@ def test_road_breakpoints_of_thesis_profiles() -> None:
     fcr = FullCarRoad(StepBump(0.02, 0.4, 0.02), wheelbase_m=2.7, speed_mps=27.0)
     assert ref.road_breakpoints(fcr) == pytest.approx((0.4, 0.42, 0.5, 0.52))
     assert ref.road_breakpoints(lambda t: 0.0) == ()
+
+
+def test_full_car_shared_law_vectorised_path_equals_per_corner_laws() -> None:
+    """One MRDamperLaw at every corner (vectorised call) == four separate laws (scalar calls)."""
+    road = FullCarRoad(StepBump(0.02, 0.05, 0.02), wheelbase_m=PF.wheelbase, speed_mps=25.0,
+                       right=StepBump(0.01, 0.05, 0.02))
+    t_out = np.linspace(0.0, 0.25, 26)
+    shared = ref.MRDamperLaw("modNVEP", NVEP_TABLE)
+    per_corner = [ref.MRDamperLaw("modNVEP", NVEP_TABLE) for _ in range(4)]
+    currents = lambda t: np.array([0.0, 0.3, 0.6, 1.1])  # noqa: E731
+    a = ref.simulate_full_car(shared, currents, road, t_end=0.25, t_out=t_out)
+    b = ref.simulate_full_car(per_corner, currents, road, t_end=0.25, t_out=t_out)
+    # the two paths round differently (numpy vs scalar maths), so the adaptive solver takes
+    # different steps: agreement is at the integration tolerance (rtol 1e-10), not bitwise
+    np.testing.assert_allclose(a["F_d"], b["F_d"], rtol=0, atol=1e-7 * np.abs(b["F_d"]).max())
+    np.testing.assert_allclose(a["theta"], b["theta"], rtol=0,
+                               atol=1e-7 * np.abs(b["theta"]).max())
+    assert np.max(np.abs(a["theta"])) > 1e-4
