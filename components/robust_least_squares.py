@@ -223,6 +223,7 @@ def robust_least_squares(
         if robust == "lar":
             best_l1 = float(np.sum(np.abs(r)))
             irls_ok = True
+            c_used = _lar_stages(lar_delta)[0] * rms_ls
             for iterations, rel in enumerate(_lar_stages(lar_delta), start=1):
                 c = rel * rms_ls
                 trial = solve(theta, None, loss="soft_l1", f_scale=c)
@@ -230,10 +231,10 @@ def robust_least_squares(
                 l1 = float(np.sum(np.abs(r_trial))) if np.all(np.isfinite(r_trial)) else np.inf
                 if l1 > best_l1:  # a stage must not increase the L1 objective: keep the best
                     break
-                best_l1, theta, sol = l1, trial.x, trial
+                best_l1, theta, sol, c_used = l1, trial.x, trial, c
                 irls_ok = bool(trial.success)
             r = np.asarray(residual(theta * sc), dtype=float)
-            weights = 1.0 / np.sqrt(1.0 + (r / c) ** 2)
+            weights = 1.0 / np.sqrt(1.0 + (r / c_used) ** 2)
             weights = weights / weights.max()
         else:
             for iterations in range(1, max_irls + 1):
