@@ -137,6 +137,9 @@ class Kinematics:
 def smooth_test_case(case: DamperTestCase) -> Kinematics:
     """First-order Fourier smoothing and analytic differentiation of a test (Section 3.4.1)."""
     ff = fit_first_order_fourier(case.t_s, case.x_m, case.frequency_Hz)
+    if not ff.amplitude_m > 1e-9 * max(1.0, float(np.max(np.abs(case.x_m)))):
+        raise ValueError(f"x_m: no sinusoidal motion in test case {case.label or case.current_A!r} "
+                         f"(fitted amplitude {ff.amplitude_m:g} m)")
     t = case.t_s
     return Kinematics(t, ff.displacement(t), ff.velocity(t), ff.acceleration(t), ff)
 

@@ -177,6 +177,8 @@ def test_bad_inputs_are_named() -> None:
         DamperTestCase(t[:20], x[:20], x[:20], 0.0, 1.0)
     with pytest.raises(ValueError, match="current_A must be a finite current >= 0"):
         DamperTestCase(t, x, x, -1.0, 1.0)
+    with pytest.raises(ValueError, match="x_m: no sinusoidal motion"):
+        fit_damper_model("NVEP", DamperTestCase(t, np.full(100, 0.003), x, 0.0, 1.0))
     case = DamperTestCase(t, x, 1000 * x, 0.0, 1.0)
     with pytest.raises(ValueError, match="model: expected one of"):
         fit_damper_model("Spencer", case)
