@@ -160,7 +160,7 @@ def content_hash(fmu: FmuSpec) -> str:
     h.update(f"pythonfmu={pythonfmu.__version__};python={sys.version_info[:2]};fmu={fmu}".encode())
     items = [(f"src/{name}", path) for name, path in modules.items()]
     items += [(f"data/{p.name}", p) for p in _data_files(fmu)]
-    items += [(f"tool/{p.name}", p) for p in (*_BUILDER_SOURCES, SHIM_SOURCE)]
+    items += [(f"tool/{p.name}", p) for p in (*_BUILDER_SOURCES, SHIM_SOURCE) if p.is_file()]
     for label, path in sorted(items):
         h.update(label.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
@@ -230,6 +230,10 @@ def _compiler() -> str | None:
 def compile_shim(cache_dir: Path) -> Path | None:
     """Compile the FMI status shim (cached by source hash); ``None`` without a C compiler."""
     if not sys.platform.startswith("linux"):
+        return None
+    if not SHIM_SOURCE.is_file():
+        logger.warning("status shim source %s is missing (package data not installed): FMUs use "
+                       "pythonfmu's binary directly", SHIM_SOURCE)
         return None
     digest = hashlib.sha256(SHIM_SOURCE.read_bytes()).hexdigest()[:16]
     target = cache_dir / f"fmi2_status_shim_{digest}.so"
