@@ -33,7 +33,7 @@ import numpy as np
 
 from components.mr_damper import MRDamper
 from components.nmpc_prediction import N_STATE
-from components.nmpc_quarter_car import QuarterCarNMPC
+from components.nmpc_quarter_car import QuarterCarNMPC, output_scales
 from components.preview import preview_heights
 from components.quarter_car import QuarterCarParams, make_sprung_stepper, make_unsprung_stepper
 
@@ -184,3 +184,21 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
     wall = time.perf_counter() - t_wall
     return PlantRecord(rec, plant.damper.energy_J - e0, np.asarray(times), status,
                        np.asarray(iters, dtype=int), wall)
+
+
+def record_outputs(rec: PlantRecord) -> np.ndarray:
+    """The seven sprung-system outputs of Eq. 4.7 (7 x N) from a plant record."""
+    zs, zus = rec["Z_s_m"], rec["Z_us_m"]
+    vs, vus = rec["Zdot_s_mps"], rec["Zdot_us_mps"]
+    return np.vstack([zs, zus, zs - zus, vs, vus, vs - vus, rec["Zddot_s_mps2"]])
+
+
+def passive_output_scales(plant: QuarterCarPlant, road: Any, t_end_s: float,
+                          current_A: float = 0.0) -> np.ndarray:
+    """Eq. 6.20 normalisation: twice the absolute maxima of the MRPassive response.
+
+    Runs ``plant`` (from its present state) at constant ``current_A`` over ``road`` for
+    ``t_end_s`` and applies :func:`components.nmpc_quarter_car.output_scales`.
+    """
+    return output_scales(record_outputs(
+        simulate_closed_loop(plant, road, t_end_s, constant_current_A=current_A)))

@@ -74,19 +74,21 @@ def table_at_sx(table: DamperTable, i_eff_A: object) -> dict[str, object]:
 
     The same linear interpolation in current with clipping at the table ends as
     :meth:`components.damper_table.DamperTable.at` (``numpy.interp``), written as
-    ``p(i) = p_0 + sum_k s_k (min(max(i, c_k), c_k+1) - c_k)`` so that it expands inline in
-    SX: casadi's ``interpolant`` node is exact too, but its forward derivatives inside the
-    horizon Jacobian cost about 30x more (measured, see benchmarks/nmpc_speed.py notes).
+    ``p(i) = p_0 + sum_k s_k w_k(i)`` with the segment weights
+    ``w_k = min(max(i, c_k), c_k+1) - c_k`` shared by all parameters, so that it expands
+    inline in SX.  casadi's ``interpolant`` node (what ``DamperTable.at`` builds) is exact
+    too, but its forward derivatives inside the horizon Jacobian cost about 15-30x more.
     """
     cur = [float(c) for c in table.current_A]
+    weights = [ca.fmin(ca.fmax(i_eff_A, cur[k]), cur[k + 1]) - cur[k] for k in range(len(cur) - 1)]
     out: dict[str, object] = {}
     for name in table.names:
         vals = [float(v) for v in table.params[name]]
         expr: object = vals[0] + 0.0 * i_eff_A
-        for k in range(len(cur) - 1):
+        for k, w in enumerate(weights):
             slope = (vals[k + 1] - vals[k]) / (cur[k + 1] - cur[k])
             if slope != 0.0:
-                expr = expr + slope * (ca.fmin(ca.fmax(i_eff_A, cur[k]), cur[k + 1]) - cur[k])
+                expr = expr + slope * w
         out[name] = expr
     return out
 

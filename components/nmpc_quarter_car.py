@@ -12,7 +12,7 @@ Formulation (thesis Sections 6.6.1-6.6.3, Table 8.1):
 * prediction: the coupled Method-2 algorithm of Fig. 6.5 (:mod:`components.nmpc_prediction`)
   with the plant's damper force code and current lag;
 * cost Eq. 6.20 with the seven outputs of Eq. 4.7 normalised by twice the absolute maxima of
-  the passive response (:func:`passive_output_scales`) and weighted by
+  the passive response (:func:`output_scales`) and weighted by
   ``Q = [5, 1e-4, 1, 5, 1e-4, 1e-4, 10]`` for
   ``[Z_s, Z_us, Z_s - Z_us, Zdot_s, Zdot_us, Zdot_s - Zdot_us, Zddot_s]`` and ``R = 0.01``
   on the moves:  ``J = sum_k sum_j Q_j (y_jk / s_j)^2 + R sum_m U_m^2`` over samples
@@ -47,7 +47,6 @@ from components.nmpc_prediction import (
     STATE_NAMES,
     CoupledDiscreteQuarterCar,
     DamperForce,
-    prediction_function,
     predict_outputs,
 )
 
@@ -154,34 +153,19 @@ def move_to_sample_currents(moves_A: ca.SX | np.ndarray, settings: NMPCSettings)
     return ca.vertcat(*parts)
 
 
-def passive_output_scales(
-    model: CoupledDiscreteQuarterCar,
-    damper_force: DamperForce,
-    f_max_N: float,
-    road_m: np.ndarray,
-    state0: np.ndarray | None = None,
-    i_passive_A: float = 0.0,
-    floor: float = 1e-9,
-) -> np.ndarray:
-    """Normalisation of Eq. 6.20: twice the absolute maxima of the passive response outputs.
+def output_scales(outputs: np.ndarray, floor: float = 1e-9) -> np.ndarray:
+    """Normalisation of Eq. 6.20: twice the absolute maxima of each output of a response.
 
-    Simulates the prediction model (same damper code) at constant ``i_passive_A`` over the
-    sampled road ``road_m`` [m] (one value per ``model.dt_s``) from ``state0`` (default: rest,
-    lag state at ``i_passive_A``) and returns ``2 max_k |y_jk|`` per output of Eq. 4.7.
-    Raises if an output never moves (``< floor``), since it cannot be normalised.
+    ``outputs``: 7 x N samples of :data:`components.nmpc_prediction.OUTPUT_NAMES` of the
+    passive (MRPassive) response (see
+    :func:`components.nmpc_closed_loop.passive_output_scales`).  Raises if an output never
+    leaves zero (``< floor``): it could not be normalised.
     """
-    road = np.asarray(road_m, dtype=float).ravel()
-    if road.size < 2 or not np.all(np.isfinite(road)):
-        raise ValueError("road_m: expected >= 2 finite road samples [m]")
-    if state0 is None:
-        x0 = np.zeros(N_STATE)
-        x0[4], x0[6] = i_passive_A, 1.0
-    else:
-        x0 = np.asarray(state0, dtype=float).ravel()
-        if x0.size != N_STATE:
-            raise ValueError(f"state0: expected {N_STATE} values {STATE_NAMES}, got {x0.size}")
-    pred = prediction_function(model, damper_force, f_max_N, road.size)
-    Y = np.asarray(pred(x0, np.full(road.size, i_passive_A), road)[0])
+    Y = np.asarray(outputs, dtype=float)
+    if Y.ndim != 2 or Y.shape[0] != len(OUTPUT_NAMES) or Y.shape[1] < 1:
+        raise ValueError(f"outputs: expected shape ({len(OUTPUT_NAMES)}, N), got {Y.shape}")
+    if not np.all(np.isfinite(Y)):
+        raise ValueError("outputs: the passive response contains non-finite values")
     scales = 2.0 * np.max(np.abs(Y), axis=1)
     bad = [OUTPUT_NAMES[j] for j in range(len(scales)) if not (scales[j] >= floor)]
     if bad:
@@ -223,7 +207,8 @@ class QuarterCarNMPC:
 
     ``model``: discrete Method-2 matrices; ``damper_force``: the plant's force function (casadi
     capable); ``f_max_N``: force saturation; ``output_scales``: the 7 normalisation constants of
-    Eq. 6.20 (see :func:`passive_output_scales`).
+    Eq. 6.20 (see :func:`output_scales`,
+    :func:`components.nmpc_closed_loop.passive_output_scales`).
     """
 
     def __init__(
