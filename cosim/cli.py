@@ -22,6 +22,7 @@ COMMANDS: tuple[str, ...] = (
     "validate",
     "export",
     "fit_damper",
+    "sweep",
 )
 
 
