@@ -360,3 +360,50 @@ def test_wrong_time_and_bad_step_size_are_errors(fmus, cases):
         assert any("step size" in m for m in inst.errors())
     finally:
         inst.free()
+
+
+@pytest.mark.parametrize("model", ["modNonlinHBV", "BoucWen"])
+def test_damper_state_holds_hysteresis_memory(fmus, cases, model):
+    """The saved state carries the non-FMI memory (previous velocity / acceleration sign,
+    Bouc-Wen y and z, current lag): restoring it into a fresh instance continues
+    bit-identically, while a fresh instance started at the same time does not."""
+    from fmu_support.cases import mr_damper_case
+
+    case = mr_damper_case(cases["MRDamper"].parameters["data_file"], model)
+    a, b, c = (Instance(fmus["MRDamper"], n) for n in ("a", "b", "c"))
+    try:
+        for inst in (a, b, c):
+            assert inst.initialise(case.parameters) == FMI_OK
+        a.run(case.inputs, STEPS[:97], case.record)
+        t0, blob = a.time, a.slave.serializeFMUstate(a.slave.getFMUstate())
+        ref = a.run(case.inputs, STEPS[:30], case.record)
+        b.slave.setFMUstate(b.slave.deSerializeFMUstate(blob))
+        b.time = t0
+        assert np.array_equal(b.run(case.inputs, STEPS[:30], case.record), ref)
+        # c: a fresh instance started at the same time (fresh memory) gives another trajectory
+        c.slave.setupExperiment(startTime=t0)
+        c.slave.reset()
+        assert c.initialise(case.parameters, start_time=t0) == FMI_OK
+        assert not np.array_equal(c.run(case.inputs, STEPS[:30], case.record), ref)
+    finally:
+        for inst in (a, b, c):
+            inst.free()
+
+
+def test_tyre_soil_fmu_slope_physics(fmus, cases):
+    """Through the FMU: the wheel gains speed more slowly uphill than on the flat, and more
+    slowly on the flat than downhill (Section 5.6, Figs. 5.8-5.10)."""
+    if "TyreSoil" not in fmus:
+        pytest.skip("TyreSoil FMU not available")
+    case = cases["TyreSoil"]
+    speeds = {}
+    for slope in (-0.1, 0.0, 0.1):
+        params = {**case.parameters, "slope": slope, "V_x0": 0.0}
+        inst = Instance(fmus["TyreSoil"], "slope")
+        try:
+            assert inst.initialise(params) == FMI_OK
+            rows = inst.run(lambda t: {"Z_s": 0.0, "F_d": 0.0, "omega": 20.8325, "Z_r": 0.0}, [1e-3] * 300, ["V_x", "F_x"])
+        finally:
+            inst.free()
+        speeds[slope] = rows[-1, 0]
+    assert speeds[0.1] < speeds[0.0] < speeds[-0.1]
