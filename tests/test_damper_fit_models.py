@@ -186,3 +186,22 @@ def test_bad_inputs_are_named() -> None:
         fit_damper_model("NVEP", case, robust="huber")
     with pytest.raises(ValueError, match="start: missing starting values"):
         fit_damper_model("NVEP", case, start={"K_ve": 1.0})
+
+
+@pytest.mark.parametrize("current_A", [0.0, 0.5, 1.1])
+def test_mod_nonlin_hbv_recovers_the_tech_sheet_table_from_its_stepped_loop(current_A: float) -> None:
+    """Independent generator: the reference loop is produced by MRDamper stepping (acceleration
+    sign from successive velocities), the fit uses the analytic Fourier acceleration. With
+    noise-free data the fit must return the generating parameters (the model is exact). The two
+    acceleration-sign conventions can disagree at a turning-point sample, hence 0.5 N RMS
+    (one sample a few N off) rather than round-off."""
+    from components.damper_defaults import hbv_table
+
+    loop = reference_loop(current_A)
+    case = DamperTestCase(loop["t_s"], loop["x_m"], loop["F_N"], current_A, 1.0)
+    fit = fit_damper_model("modNonlinHBV", case)
+    want = hbv_table("modNonlinHBV").at_scalar(current_A)
+    assert fit.rmse_N < 0.5
+    abs_tol = {"v_i": 1e-6, "c_i": 0.05}  # both are ~0 at 1.1 A
+    for name, value in want.items():
+        assert fit.params[name] == pytest.approx(value, rel=1e-5, abs=abs_tol.get(name, 0.0)), name
