@@ -14,20 +14,25 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
-from fmu_support.cases import Case, all_cases, plut_test_file
+from fmu_support.cases import DEDICATED_CASES, Case, all_cases, plut_test_file
 from fmu_support.harness import (FMI_ERROR, FMI_OK, Instance, built_fmus, close, damper_data_file,
                                  expected_error_status, has_status_shim)
 
 from fmus.builder import _compiler
 
+from fmus.builder import slave_class
 from fmus.registry import fmu_names
 
 NAMES = [n for n in fmu_names()]
+#: FMUs with a dedicated case (components reference, invalid-parameter list); any other FMU in
+#: the registry gets the generic checks with default parameters and held inputs.
+NAMES_DEDICATED = [n for n in NAMES if n in DEDICATED_CASES]
 #: FMUs with Real inputs (RoadSource is a pure source).
-NAMES_WITH_INPUTS = [n for n in NAMES if n != "RoadSource"]
+NAMES_WITH_INPUTS = [n for n in NAMES
+                     if any(v.causality == "input" and v.type == "Real" for v in slave_class(n).VARIABLES)]
 #: FMUs whose states are exact for ZOH inputs over any step (TyreSoil is a per-step discrete
 #: model: Eq. 5.1 Euler speed update, backward-difference Zdot_us).
-NAMES_EXACT_ZOH = [n for n in NAMES if n != "TyreSoil"]
+NAMES_EXACT_ZOH = [n for n in NAMES_DEDICATED if n != "TyreSoil"]
 STEPS = [1e-3] * 120
 
 
@@ -39,7 +44,7 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Case]:
     plut = plut_test_file(tmp_path_factory.mktemp("plut")) if "TyreSoil" in NAMES else None
-    return all_cases(str(damper_data_file(tmp_path_factory.mktemp("damper"))), plut)
+    return all_cases(str(damper_data_file(tmp_path_factory.mktemp("damper"))), plut, tuple(NAMES))
 
 
 def _run(path: Path, case: Case, steps: list[float], name: str = "inst", inputs=None) -> np.ndarray:
@@ -243,7 +248,7 @@ def test_rollback_after_a_step(fmus, cases, name):
 
 
 # ----------------------------------------------------------------------------- physics
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", NAMES_DEDICATED)
 def test_matches_components_model(fmus, cases, name):
     case = cases[name]
     steps = [1e-3] * 60 + [2.5e-3] * 20 + [0.7e-3] * 10
@@ -263,7 +268,7 @@ def test_damper_fmu_every_model_matches_component(fmus, cases, model):
     assert close(_run(fmus["MRDamper"], case, steps), case.reference(case, steps), rel=1e-12)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", NAMES_DEDICATED)
 def test_simulate_fmu_with_structured_input(fmus, cases, name):
     case = cases[name]
     md = read_model_description(str(fmus[name]))
@@ -308,7 +313,7 @@ def test_non_finite_input_is_fmi2error_naming_the_input(fmus, cases, name, bad):
         inst.free()
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", NAMES_DEDICATED)
 def test_invalid_parameter_is_fmi2error_from_initialisation(fmus, cases, name):
     case = cases[name]
     assert case.bad_parameters

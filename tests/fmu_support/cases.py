@@ -225,8 +225,28 @@ def tyre_soil_case(plut_file: str) -> Case:
                  ("m_s", -561.0)], exact_zoh=False)
 
 
-def all_cases(data_file: str, plut_file: str | None = None) -> dict[str, Case]:
+#: FMUs with a dedicated case (components reference, invalid parameters, exact-ZOH claim).
+DEDICATED_CASES: tuple[str, ...] = ("SprungBody", "Wheel", "FullCarBody", "MRDamper", "RoadSource", "TyreSoil")
+
+
+def generic_case(name: str) -> Case:
+    """Default parameters, inputs held at their start values, every Real output recorded: the
+    generic lifecycle/state/instance checks for an FMU without a dedicated case."""
+    from fmus.builder import slave_class
+
+    variables = slave_class(name).VARIABLES
+    starts = {v.name: float(v.start) for v in variables if v.causality == "input" and v.type == "Real"}
+    record = [v.name for v in variables if v.causality == "output" and v.type == "Real"]
+
+    def no_reference(case: Case, steps: list[float]) -> np.ndarray:
+        raise NotImplementedError(f"{name} has no dedicated components reference in tests/fmu_support/cases.py")
+
+    return Case(name, {}, lambda t: dict(starts), record, no_reference, [], exact_zoh=False)
+
+
+def all_cases(data_file: str, plut_file: str | None = None, names: tuple[str, ...] = ()) -> dict[str, Case]:
     cases = [sprung_body_case(), wheel_case(), full_car_body_case(), mr_damper_case(data_file), road_source_case()]
     if plut_file is not None:
         cases.append(tyre_soil_case(plut_file))
+    cases += [generic_case(n) for n in names if n not in DEDICATED_CASES]
     return {c.name: c for c in cases}
