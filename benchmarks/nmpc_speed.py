@@ -1,0 +1,142 @@
+"""NMPC speed: solve time per control step and real-time factor of the closed loop.
+
+Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump at 30 mph
+(Section 8.3 test 1), plant at 1 ms (components.nmpc_closed_loop):
+
+* N_p in {10, 30, 50} dual-rate (10 ms moves, 1 ms prediction) and N_p = 100 single-rate,
+  default method (Gauss-Newton SQP): median and 95th-percentile solve time per control step,
+  iterations, real-time factor (simulated / wall time) of the whole closed-loop run, and
+  RMS of the KPI1-filtered sprung acceleration against MRPassive soft / hard;
+* the NLP methods side by side on dual-rate N_p = 10 (the solver choice);
+* the Fig. 6.7 case (1 ms single-rate, N_p = 500 = 0.5 s preview, Fig. 6.7 vehicle and
+  weights, 25 m/s): a short window around the bump, extrapolated to the 3 s the thesis
+  simulated "over several days" (taken as 2 days = 172 800 s, the smallest "several").
+
+Run:  /tmp/venv/bin/python benchmarks/nmpc_speed.py [--t-end 2.0] [--fig67-window 0.3]
+Timings depend on the machine load (the numbers are measured, not asserted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from components import ride_metrics as rm
+from components.mr_damper import MRDamper
+from components.nmpc_closed_loop import (
+    PlantRecord,
+    QuarterCarPlant,
+    passive_output_scales,
+    simulate_closed_loop,
+)
+from components.nmpc_prediction import discretise_quarter_car, prediction_damper_force
+from components.nmpc_quarter_car import NMPCSettings, QuarterCarNMPC
+from components.quarter_car import QuarterCarParams
+from components.road import SPEED_30MPH_MPS, SPEED_90KPH_MPS, FlatRoad, StepBump
+from cosim.datafiles import default_damper_table
+
+DT = 1e-3
+F_MAX = 8896.0
+THESIS_FIG67_WALL_S = 2 * 86400.0  # "several days" for 3 s of Fig. 6.7, lower bound
+
+
+def settled_plant(table, params: QuarterCarParams) -> QuarterCarPlant:
+    plant = QuarterCarPlant(MRDamper(table.model, table), params, DT)
+    simulate_closed_loop(plant, FlatRoad(), 1.0, constant_current_A=0.0)
+    return plant
+
+
+def rms_kpi1(rec: PlantRecord) -> float:
+    a = rm.kpi_filtered_acceleration(rec["Zddot_s_mps2"], 1.0 / DT, "low")
+    return float(np.sqrt(np.mean(a**2)))
+
+
+def row(name: str, rec: PlantRecord, build_s: float | None = None) -> str:
+    st = rec.solve_time_s * 1e3
+    it = rec.iterations
+    n_fail = sum(s == "failed_hold" for s in rec.status)
+    n_cap = sum(s == "max_iter" for s in rec.status)
+    return (f"{name:<34s} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} {st.max():8.1f} "
+            f"{np.median(it):5.0f} {it.max():4d} {n_cap:4d} {n_fail:4d} "
+            f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}"
+            + (f" {build_s:6.2f}" if build_s is not None else ""))
+
+
+HEADER = (f"{'case':<34s} {'med ms':>8s} {'p95 ms':>8s} {'max ms':>8s} {'it50':>5s} {'itmx':>4s} "
+          f"{'cap':>4s} {'fail':>4s} {'RTF':>7s} {'rmsKPI1':>8s} {'E J':>7s} {'build s':>6s}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=2.0, help="closed-loop run length [s]")
+    ap.add_argument("--fig67-window", type=float, default=0.3,
+                    help="simulated window of the N_p = 500 single-rate case [s] (< 3 s)")
+    ap.add_argument("--skip-methods", action="store_true", help="skip the method comparison")
+    args = ap.parse_args()
+
+    table = default_damper_table("modNVEP")
+    params = QuarterCarParams()
+    road = StepBump.for_speed(SPEED_30MPH_MPS)
+    model = discretise_quarter_car(params, DT)
+    force = prediction_damper_force("modNVEP", table)
+    scales = passive_output_scales(settled_plant(table, params), road, 3.0)
+
+    print(f"quarter car Table 8.1, modNVEP RD-8041 table, 0.02 m step bump at 30 mph, "
+          f"{args.t_end} s closed loop, plant 1 ms")
+    print(HEADER)
+    for name, cur in (("MRPassive soft 0 A", 0.0), ("MRPassive hard 1 A", 1.0)):
+        rec = simulate_closed_loop(settled_plant(table, params), road, args.t_end,
+                                   constant_current_A=cur)
+        print(f"{name:<34s} {'':>8s} {'':>8s} {'':>8s} {'':>5s} {'':>4s} {'':>4s} {'':>4s} "
+              f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}")
+
+    def run(settings: NMPCSettings, label: str, t_end: float = args.t_end) -> None:
+        t0 = time.perf_counter()
+        c = QuarterCarNMPC(model, force, F_MAX, scales, settings)
+        build = time.perf_counter() - t0
+        rec = simulate_closed_loop(settled_plant(table, params), road, t_end, controller=c)
+        print(row(label, rec, build), flush=True)
+
+    for n_p in (10, 30, 50):
+        run(NMPCSettings(n_p=n_p, hold_samples=10), f"dual-rate N_p={n_p} (10 ms) GN")
+    run(NMPCSettings(n_p=100, hold_samples=1), "single-rate N_p=100 (1 ms) GN")
+    run(NMPCSettings(n_p=100, hold_samples=1, method="rti"), "single-rate N_p=100 (1 ms) RTI")
+
+    if not args.skip_methods:
+        print("\nNLP method on dual-rate N_p=10 (same problem, cap 35 iterations)")
+        print(HEADER)
+        for method in ("gauss-newton", "rti", "ipopt", "sqpmethod"):
+            run(NMPCSettings(n_p=10, hold_samples=10, method=method), f"dual-rate N_p=10 {method}")
+
+    # ---------------------------------------------------------------- Fig. 6.7 estimate
+    p67 = QuarterCarParams(m_s=500.0, m_us=50.0, K_c=21300.0, K_t=270000.0)
+    road67 = StepBump.for_speed(SPEED_90KPH_MPS)
+    model67 = discretise_quarter_car(p67, DT)
+    scales67 = passive_output_scales(settled_plant(table, p67), road67, 3.0)
+    s67 = NMPCSettings(n_p=500, hold_samples=1, q=(0, 0, 0, 0, 0, 0, 1000.0), r=0.1)
+    t0 = time.perf_counter()
+    c67 = QuarterCarNMPC(model67, force, F_MAX, scales67, s67)
+    build = time.perf_counter() - t0
+    plant = settled_plant(table, p67)
+    t_start = road67.start_s - 0.1  # the window covers the bump entering the 0.5 s preview
+    simulate_closed_loop(plant, road67, t_start, constant_current_A=0.0)
+
+    class Shifted:
+        def height(self, t):
+            return road67.height(np.asarray(t) + t_start)
+
+    rec = simulate_closed_loop(plant, Shifted(), args.fig67_window, controller=c67)
+    wall_3s = rec.wall_time_s * 3.0 / args.fig67_window
+    print(f"\nFig. 6.7 case: 1 ms single-rate, N_p = 500 (0.5 s preview), 10 moves, "
+          f"{args.fig67_window} s window from t = {t_start:.2f} s")
+    print(HEADER)
+    print(row("single-rate N_p=500 (1 ms) GN", rec, build))
+    print(f"extrapolated wall time for 3 s: {wall_3s:.0f} s ({wall_3s / 60:.1f} min); thesis "
+          f">= {THESIS_FIG67_WALL_S:.0f} s (several days): factor >= "
+          f"{THESIS_FIG67_WALL_S / wall_3s:.0f} faster")
+
+
+if __name__ == "__main__":
+    main()
