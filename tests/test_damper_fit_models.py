@@ -202,6 +202,7 @@ def test_mod_nonlin_hbv_recovers_the_tech_sheet_table_from_its_stepped_loop(curr
     fit = fit_damper_model("modNonlinHBV", case)
     want = hbv_table("modNonlinHBV").at_scalar(current_A)
     assert fit.rmse_N < 0.5
-    abs_tol = {"v_i": 1e-6, "c_i": 0.05}  # both are ~0 at 1.1 A
+    # v_i, c_i are ~0 at 1.1 A; 1e-5 m/s of v_i is C_pr·1e-5 ≈ 0.5 N of force there
+    abs_tol = {"v_i": 1e-5, "c_i": 0.5}
     for name, value in want.items():
         assert fit.params[name] == pytest.approx(value, rel=1e-5, abs=abs_tol.get(name, 0.0)), name
