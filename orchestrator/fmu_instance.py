@@ -62,9 +62,24 @@ class FmuInstance:
         cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
         cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
         cb.componentEnvironment = None
+        try:  # fmpy's C proxy formats printf-style messages ("%s", args) before calling _log
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - without it, messages arrive unformatted
+            pass
         self._callbacks = cb
         self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
         self.c = self.slave.component
+        if not logging_on:
+            # keep warnings and errors (cheap: no debug traffic), per the FMU's log categories
+            wanted = [c.name for c in info.md.logCategories
+                      if c.name in ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")]
+            if wanted:
+                try:
+                    self.slave.setDebugLogging(True, wanted)
+                except Exception:  # noqa: BLE001 - optional for the FMU
+                    pass
         f = self.slave._functions  # raw ctypes functions: status is checked here, not by fmpy
         self._do_step = f["fmi2DoStep"]
         self._get = {"Real": f["fmi2GetReal"], "Integer": f["fmi2GetInteger"], "Boolean": f["fmi2GetBoolean"]}

@@ -144,7 +144,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     t_init = scenario.start_time - n_settle * h
     signals = recorded_signals(scenario, infos)
     wall0 = time.perf_counter()
-    system = build_system(scenario, infos, log_sink=sink, needed=set(signals))
+    system = build_system(scenario, infos, log_sink=sink, needed=set(signals),
+                          logging_on=scenario.fmu_debug_logging)
     rec = Recorder(system, signals, n_main, scenario.record_every(), scenario.start_time, h)
     alg = None
     init_info: dict = {}

@@ -200,6 +200,11 @@ class Scenario(_Strict):
     initialisation: InitialisationSpec = Field(default_factory=InitialisationSpec)
     recording: RecordingSpec = Field(default_factory=RecordingSpec)
     kpis: list[KpiSpec] = Field(default_factory=list)
+    fmu_debug_logging: bool = Field(
+        default=False,
+        description="Instantiate the FMUs with loggingOn=true (all their messages go to fmu.log; slower for "
+        "Python-based FMUs). Warnings and errors are logged either way where the FMU reports them.",
+    )
     plots: list[PlotSpec] | None = Field(
         default=None, description="PNG plots; default: one time-series + FFT plot of the recorded signals."
     )

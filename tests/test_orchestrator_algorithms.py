@@ -162,6 +162,7 @@ def test_relay_heater_discrete_event_loop(toys, tmp_path):
         "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "heater.on"}],
         "algorithm": {"name": "gauss_seidel", "break_connections": ["relay.on -> heater.on"]},
         "kpis": [{"name": "T_max", "kind": "max", "signal": "heater.T"}],
+        "fmu_debug_logging": True,
     }
     r, paths = _run(toys, "relay", data, tmp_path / "out")
     f = r.frame

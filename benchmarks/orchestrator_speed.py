@@ -1,0 +1,150 @@
+"""Orchestrator speed: ours vs libcosim on the same FMUs, master overhead, real-time factor.
+
+The on-road quarter car (``scenarios/quarter_car_bump.json``: RoadSource, Wheel, SprungBody,
+MRDamper; 1 ms; ``--t-end`` s) is run
+
+* by our master with Jacobi (the algorithm libcosim implements), Gauss–Seidel and the
+  scenario default, and
+* by libcosim (libcosimpy, the package exported with ``cosim export --ssp``, its fixed-step
+  algorithm).
+
+Master overhead per macro step = (stepping wall time − time inside the FMUs' C functions) /
+steps; the FMI time is measured by wrapping each raw fmi2DoStep/fmi2Set*/fmi2Get*/state call
+with ``perf_counter`` in a separate instrumented run (the wrapper's own cost is counted as
+overhead, so the figure is an upper bound).  All numbers come from one invocation and are
+printed side by side.
+
+Run: ``python benchmarks/orchestrator_speed.py [--t-end 5]``
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from cosim.commands.run import builtin_fmu  # noqa: E402
+from orchestrator.checks import check_scenario, load_component_infos  # noqa: E402
+from orchestrator.master import simulate  # noqa: E402
+from orchestrator.scenario import scenario_from_dict  # noqa: E402
+from orchestrator.ssp import export_ssp  # noqa: E402
+
+SCENARIO = ROOT / "scenarios" / "quarter_car_bump.json"
+
+
+def scenario(algorithm: dict | None, t_end: float):
+    data = json.loads(SCENARIO.read_text())
+    data["stop_time"] = t_end
+    data["kpis"], data["plots"] = [], []
+    data["recording"] = {"signals": ["body.Zdd_s", "body.Z_s"]}
+    if algorithm is not None:
+        data["algorithm"] = algorithm
+    return scenario_from_dict(data, SCENARIO)
+
+
+class FmiTimer:
+    """Wraps the raw ctypes FMI functions of every instance to accumulate their wall time."""
+
+    def __init__(self) -> None:
+        self.total = 0.0
+
+    def wrap(self, fn):  # noqa: ANN001, ANN201
+        clock = time.perf_counter
+
+        def timed(*args):  # noqa: ANN002, ANN202
+            t0 = clock()
+            r = fn(*args)
+            self.total += clock() - t0
+            return r
+        return timed
+
+
+def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
+    timer = FmiTimer()
+    if instrument:
+        import orchestrator.fmu_instance as fi
+
+        original = fi.FmuInstance.__init__
+
+        def patched(self, *a, **k):  # noqa: ANN001, ANN002, ANN003, ANN202
+            original(self, *a, **k)
+            self._do_step = timer.wrap(self._do_step)
+            self._get = {k2: timer.wrap(v) for k2, v in self._get.items()}
+            self._set = {k2: timer.wrap(v) for k2, v in self._set.items()}
+            for name in ("getFMUstate", "setFMUstate", "freeFMUstate"):
+                setattr(self.slave, name, timer.wrap(getattr(self.slave, name)))
+        fi.FmuInstance.__init__ = patched
+        try:
+            r = simulate(sc, infos, progress=False)
+        finally:
+            fi.FmuInstance.__init__ = original
+    else:
+        r = simulate(sc, infos, progress=False)
+    if not r.complete:
+        raise RuntimeError(r.error)
+    return {"wall": r.wall_time_s, "stepping": r.statistics["stepping_wall_time_s"],
+            "iterations": r.statistics["iterations_mean"]}, timer.total
+
+
+def run_libcosim(sc, infos, tmp: Path) -> dict:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+    ssp = export_ssp(sc, infos, tmp / "quarter_car.ssp")
+    t0 = time.perf_counter()
+    ex = CosimExecution.from_ssp_file(str(ssp))
+    t1 = time.perf_counter()
+    ok = ex.simulate_until(int(round(sc.stop_time * 1e9)))
+    t2 = time.perf_counter()
+    if not ok:
+        raise RuntimeError("libcosim simulate_until failed")
+    return {"wall": t2 - t0, "stepping": t2 - t1}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--t-end", type=float, default=5.0)
+    args = ap.parse_args(argv)
+    base = scenario(None, args.t_end)
+    infos = load_component_infos(base, SCENARIO, builtin_fmu)
+    check_scenario(base, infos, SCENARIO)
+    n = base.n_steps()
+    cases = {"jacobi": {"name": "jacobi"}, "gauss_seidel": {"name": "gauss_seidel"},
+             f"default ({base.algorithm.name})": None}
+    results = {}
+    for label, alg in cases.items():
+        sc = scenario(alg, args.t_end)
+        timing, _ = run_ours(sc, infos)
+        _, fmi = run_ours(sc, infos, instrument=True)
+        timing["fmi"] = fmi
+        results[label] = timing
+        print(f"# ours {label}: {timing['stepping']:.2f} s stepping", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = run_libcosim(scenario({"name": "jacobi"}, args.t_end), infos, Path(tmp))
+    print(f"# libcosim: {lib['stepping']:.2f} s stepping", flush=True)
+
+    print(f"\nquarter car, 4 FMUs, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
+    print(f"{'run':24s} {'wall [s]':>9s} {'stepping [s]':>13s} {'vs libcosim':>12s} {'RTF':>7s} "
+          f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s}")
+    for label, r in results.items():
+        fmi_us = r["fmi"] / n * 1e6
+        master_us = max(r["stepping"] - r["fmi"], 0.0) / n * 1e6
+        print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping']:13.2f} {r['stepping'] / lib['stepping']:11.2f}x "
+              f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
+              f"{r['iterations']:6.2f}")
+    print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping']:13.2f} {1.0:11.2f}x "
+          f"{args.t_end / lib['stepping']:7.2f}")
+    print("\nRTF = simulated seconds per stepping wall second; overhead = master time / FMI call time; "
+          "'vs libcosim' = our stepping time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
+          "default RTF >= 5).")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
