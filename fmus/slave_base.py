@@ -376,21 +376,21 @@ class SubsystemSlave(Fmi2Slave):
     def _get_fmu_state(self) -> dict[str, Any]:
         try:
             internal = self.get_internal_state() if self._phase in ("stepping", "terminated") else None
-            return copy_state({
-                "values": dict(self.values),
-                "internal": internal,
+            return {
+                "values": dict(self.values),  # scalars (immutable): a shallow copy is a full copy
+                "internal": copy_state(internal),  # may hold arrays: deep copy through the codec
                 "time": self._time,
                 "start_time": self._start_time,
                 "phase": self._phase,
                 "error": self._error,
-            })
+            }
         except Exception as exc:  # noqa: BLE001
             self._fail(f"getFMUstate failed: {type(exc).__name__}: {exc}")
             return {"error": self._error}
 
     def _set_fmu_state(self, state: Mapping[str, Any]) -> None:
         try:
-            snapshot = copy_state(dict(state))
+            snapshot = dict(state)
             if "values" not in snapshot:
                 self._fail(f"setFMUstate: not a state of this FMU ({snapshot.get('error')})")
                 return
@@ -408,7 +408,7 @@ class SubsystemSlave(Fmi2Slave):
                     saved_outputs = dict(self.values)
                     self._initialise_from_parameters()  # models for the restored parameters
                     self.values.update(saved_outputs)
-                self.set_internal_state(snapshot["internal"])
+                self.set_internal_state(copy_state(snapshot["internal"]))
             self._outputs_stale = False
         except Exception as exc:  # noqa: BLE001
             self._fail(f"setFMUstate failed: {type(exc).__name__}: {exc}")
