@@ -23,10 +23,13 @@ per sample interval unrolled into one casadi function and looped over the sample
 The loop is compiled with casadi's JIT (``compiler="shell"``, i.e. the system C compiler) when
 one is available — about 10× faster — and falls back to casadi's virtual machine otherwise.
 
-Pure numpy/casadi; no file I/O beyond casadi's own temporary JIT files.
+Pure numpy/casadi; no file I/O beyond casadi's own temporary JIT files (in the system temp
+folder).
 """
 from __future__ import annotations
 
+import os
+import tempfile
 import warnings
 from functools import lru_cache
 from typing import Mapping
@@ -74,8 +77,10 @@ def _sample_step(substeps: int, n_exp: float) -> ca.Function:
         k4 = rhs(tk + h, st + h * k3)
         st = st + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     try:
+        # temporary C/object files go to the system temp folder, not the caller's cwd
+        jit_opts = {"flags": ["-O1"], "directory": os.path.join(tempfile.gettempdir(), "")}
         return ca.Function("bw_rk4", [s, u, p, q], [st],
-                           {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}})
+                           {"jit": True, "compiler": "shell", "jit_options": jit_opts})
     except RuntimeError as exc:  # no C compiler: casadi's virtual machine is exact, just slower
         warnings.warn(f"Bouc-Wen fitting: casadi JIT unavailable ({str(exc).splitlines()[0]}); "
                       "using the interpreter", RuntimeWarning, stacklevel=3)
