@@ -40,6 +40,8 @@ class _Port:
         self.index = np.asarray(index, dtype=np.intp)
         self.buf = np.zeros(max(self.n, 1), dtype=np.float64 if is_real else np.int32)
         self.ptr = self.buf.ctypes.data_as(_DOUBLE_P if is_real else _INT_P)
+        self.view = self.buf[: self.n]  # exact-size view, made once
+        self.is_real = is_real
 
 
 class FmuInstance:
@@ -118,23 +120,25 @@ class FmuInstance:
     # -- hot loop -----------------------------------------------------------------------
     def set_inputs(self, y: np.ndarray, index_override: list[np.ndarray] | None = None) -> None:
         """Gather this instance's connected inputs from the signal vector ``y`` and set them."""
+        c = self.c
         for k, (kind, port) in enumerate(self.inputs):
             idx = port.index if index_override is None else index_override[k]
-            if kind == "Real":
-                np.take(y, idx, out=port.buf[:port.n])
+            if port.is_real:
+                np.take(y, idx, out=port.view)
             else:
-                port.buf[:port.n] = y[idx]
-            status = self._set[kind](self.c, port.vr, port.n, port.ptr)
+                port.view[:] = y[idx]
+            status = self._set[kind](c, port.vr, port.n, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Set{kind}", status, self.time)
 
     def get_outputs(self, y: np.ndarray) -> None:
         """Read this instance's outputs into their slots of ``y``."""
+        c = self.c
         for kind, port in self.outputs:
-            status = self._get[kind](self.c, port.vr, port.n, port.ptr)
+            status = self._get[kind](c, port.vr, port.n, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Get{kind}", status, self.time)
-            y[port.index] = port.buf[:port.n]
+            y[port.index] = port.view
 
     def do_step(self, t: float, no_set_prior: bool = True) -> None:
         self.time = t
@@ -152,7 +156,7 @@ class FmuInstance:
         status = self._get[kind](self.c, port.vr, port.n, port.ptr)
         if status > 1:
             self._fail(f"fmi2Get{kind}", status, self.time)
-        return port.buf[:port.n]
+        return port.view
 
     # -- setup / state ------------------------------------------------------------------
     def get_values(self, fmi_type: str, vrs: list[int]) -> np.ndarray:
