@@ -74,7 +74,10 @@ def input_feeds_coupling(scenario: Scenario, infos: dict[str, FmuInfo], componen
     if override is not None:
         return override
     info = infos[component]
-    used = {c.source[1] for c in scenario.connections if c.source[0] == component}
+    rate = scenario.ratio(component)
+    # outputs read only by slower components do not count: those edges are delayed anyway
+    used = {c.source[1] for c in scenario.connections
+            if c.source[0] == component and scenario.ratio(c.target[0]) <= rate}
     return any(info.has_feedthrough(o, input_name) for o in used)
 
 
