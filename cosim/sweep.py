@@ -332,41 +332,54 @@ def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool
 
 
 def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, plots: bool = False,
-                   progress: Callable[[Outcome], None] | None = None) -> list[Outcome]:
-    """Run the cases on a ``distributed.Client``, at most one task per worker thread in flight."""
-    from distributed import as_completed
+                   progress: Callable[[Outcome], None] | None = None, poll_s: float = 0.5) -> list[Outcome]:
+    """Run the cases on a ``distributed.Client``.
 
-    slots = max(1, sum(client.nthreads().values()))
-    pending = list(cases)
+    At most one case per *live* worker thread is in flight (re-counted every ``poll_s``), so a
+    worker that dies only takes its own case with it, also while the nanny restarts it; a retry
+    goes to the front of the queue.
+    """
+    from distributed import TimeoutError as DaskTimeout
+    from distributed import wait
+
+    queue = list(cases)
     outcomes = {c.case_id: Outcome(c) for c in cases}
-    futures = as_completed()
+    in_flight: dict[Any, str] = {}
 
     def submit(case: Case) -> None:
         oc = outcomes[case.case_id]
         oc.attempts += 1
         fut = client.submit(run_case, str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id),
                             plots, key=f"{case.case_id}-attempt{oc.attempts}-{time.time_ns()}", pure=False)
-        fut.case_id = case.case_id  # type: ignore[attr-defined]
-        futures.add(fut)
+        in_flight[fut] = case.case_id
 
-    for _ in range(min(slots, len(pending))):
-        submit(pending.pop(0))
-    for fut in futures:
-        oc = outcomes[fut.case_id]  # type: ignore[attr-defined]
+    while queue or in_flight:
+        capacity = sum(client.nthreads().values())
+        if capacity == 0 and not in_flight:
+            client.wait_for_workers(1)
+            continue
+        while queue and len(in_flight) < capacity:
+            submit(queue.pop(0))
+        if not in_flight:
+            continue
         try:
-            oc.payload = fut.result()
-            oc.status, oc.error = "complete", ""
-        except Exception as err:  # noqa: BLE001 - CaseFailed, KilledWorker, anything the worker raised
-            oc.error = _error_text(err)
-            if oc.attempts <= retries:
-                fut.release()
-                submit(oc.case)
-                continue
-        fut.release()
-        if progress:
-            progress(oc)
-        if pending:
-            submit(pending.pop(0))
+            done, _ = wait(list(in_flight), timeout=poll_s, return_when="FIRST_COMPLETED")
+        except DaskTimeout:
+            continue
+        for fut in done:
+            oc = outcomes[in_flight.pop(fut)]
+            try:
+                oc.payload = fut.result()
+                oc.status, oc.error = "complete", ""
+            except Exception as err:  # noqa: BLE001 - CaseFailed, KilledWorker, anything the worker raised
+                oc.error = _error_text(err)
+                if oc.attempts <= retries:
+                    queue.insert(0, oc.case)
+                    fut.release()
+                    continue
+            fut.release()
+            if progress:
+                progress(oc)
     return [outcomes[c.case_id] for c in cases]
 
 
@@ -405,10 +418,10 @@ def results_table(outcomes: list[Outcome], out: Path) -> pd.DataFrame:
             v = kpis.get(k)
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 kvals[k] = float(v)
-            else:
+            else:  # not a KPI of this case's scenario (None), or the KPI's error message
                 kvals[k] = float("nan")
-                if oc.status == "complete":
-                    errors.append(f"KPI {k}: {v if v is not None else 'not computed'}")
+                if v is not None:
+                    errors.append(f"KPI {k}: {v}")
         row.update({"status": oc.status, "error": "; ".join(errors), "attempts": oc.attempts,
                     "wall_time_s": oc.payload.get("wall_time_s", float("nan")),
                     "simulated_time_s": oc.payload.get("simulated_time_s", float("nan")),
