@@ -13,6 +13,7 @@ Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump 
   simulated "over several days" (taken as 2 days = 172 800 s, the smallest "several").
 
 Run:  /tmp/venv/bin/python benchmarks/nmpc_speed.py [--t-end 2.0] [--fig67-window 0.3]
+      [--no-jit] [--skip-methods]   (JIT variants need the system C compiler)
 Timings depend on the machine load (the numbers are measured, not asserted).
 """
 
@@ -74,6 +75,7 @@ def main() -> None:
     ap.add_argument("--fig67-window", type=float, default=0.3,
                     help="simulated window of the N_p = 500 single-rate case [s] (< 3 s)")
     ap.add_argument("--skip-methods", action="store_true", help="skip the method comparison")
+    ap.add_argument("--no-jit", action="store_true", help="skip the JIT-compiled variants")
     args = ap.parse_args()
 
     table = default_damper_table("modNVEP")
@@ -103,6 +105,15 @@ def main() -> None:
         run(NMPCSettings(n_p=n_p, hold_samples=10), f"dual-rate N_p={n_p} (10 ms) GN")
     run(NMPCSettings(n_p=100, hold_samples=1), "single-rate N_p=100 (1 ms) GN")
     run(NMPCSettings(n_p=100, hold_samples=1, method="rti"), "single-rate N_p=100 (1 ms) RTI")
+    if not args.no_jit:
+        print("\nsame with the JIT-compiled mapaccum horizon (build = compile time)")
+        print(HEADER)
+        for n_p in (10, 30, 50):
+            run(NMPCSettings(n_p=n_p, hold_samples=10, jit=True),
+                f"dual-rate N_p={n_p} (10 ms) GN jit")
+        run(NMPCSettings(n_p=100, hold_samples=1, jit=True), "single-rate N_p=100 (1 ms) GN jit")
+        run(NMPCSettings(n_p=100, hold_samples=1, method="rti", jit=True),
+            "single-rate N_p=100 (1 ms) RTI jit")
 
     if not args.skip_methods:
         print("\nNLP method on dual-rate N_p=10 (same problem, cap 35 iterations)")
@@ -115,7 +126,8 @@ def main() -> None:
     road67 = StepBump.for_speed(SPEED_90KPH_MPS)
     model67 = discretise_quarter_car(p67, DT)
     scales67 = passive_output_scales(settled_plant(table, p67), road67, 3.0)
-    s67 = NMPCSettings(n_p=500, hold_samples=1, q=(0, 0, 0, 0, 0, 0, 1000.0), r=0.1)
+    s67 = NMPCSettings(n_p=500, hold_samples=1, q=(0, 0, 0, 0, 0, 0, 1000.0), r=0.1,
+                       jit=not args.no_jit)
     t0 = time.perf_counter()
     c67 = QuarterCarNMPC(model67, force, F_MAX, scales67, s67)
     build = time.perf_counter() - t0
@@ -132,7 +144,7 @@ def main() -> None:
     print(f"\nFig. 6.7 case: 1 ms single-rate, N_p = 500 (0.5 s preview), 10 moves, "
           f"{args.fig67_window} s window from t = {t_start:.2f} s")
     print(HEADER)
-    print(row("single-rate N_p=500 (1 ms) GN", rec, build))
+    print(row("single-rate N_p=500 (1 ms) GN" + ("" if args.no_jit else " jit"), rec, build))
     print(f"extrapolated wall time for 3 s: {wall_3s:.0f} s ({wall_3s / 60:.1f} min); thesis "
           f">= {THESIS_FIG67_WALL_S:.0f} s (several days): factor >= "
           f"{THESIS_FIG67_WALL_S / wall_3s:.0f} faster")

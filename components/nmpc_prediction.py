@@ -282,3 +282,20 @@ def prediction_function(
     Y, X, F = predict_outputs(model, damper_force, f_max_N, x0, cur, road)
     return ca.Function("qc_prediction", [x0, cur, road], [Y, X, F],
                        ["state0", "currents_A", "road_m"], ["Y", "X", "F"])
+
+
+def step_function(model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
+                  f_max_N: float) -> ca.Function:
+    """One Fig. 6.5 sample as a casadi Function (for ``mapaccum`` / JIT code generation).
+
+    ``qc_step(z[7], i_cmd, z_r) -> (z_next[7], zf[5])`` with ``zf = [Z_s, Zdot_s, Z_us,
+    Zdot_us, F_d]`` at the start of the sample.  Built from :func:`predict_outputs` with one
+    sample, so chaining it reproduces the unrolled prediction exactly (the carried
+    ``accel_sign`` entry is the one used at the next sample, which the sign rule keeps).
+    """
+    z = ca.SX.sym("z", N_STATE)
+    i_cmd = ca.SX.sym("i_cmd")
+    z_r = ca.SX.sym("z_r")
+    _, X, F = predict_outputs(model, damper_force, f_max_N, z, i_cmd, z_r)
+    return ca.Function("qc_step", [z, i_cmd, z_r], [X[:, 1], ca.vertcat(X[0:4, 0], F[0, 0])],
+                       ["z", "i_cmd", "z_r"], ["z_next", "zf"])

@@ -43,6 +43,7 @@ import numpy as np
 
 from components.nmpc_prediction import (
     N_STATE,
+    step_function,
     OUTPUT_NAMES,
     STATE_NAMES,
     CoupledDiscreteQuarterCar,
@@ -71,7 +72,11 @@ class NMPCSettings:
     far below any physical effect of the current); ``rtol_cost``: stop when an iteration lowers
     the cost by less than this fraction (the late moves of the horizon are weakly determined
     and would otherwise drift for many iterations at no benefit); ipopt/sqpmethod use their
-    own tolerances.
+    own tolerances.  ``jit``: build the horizon as a casadi ``mapaccum`` of one sample and
+    compile it with the system C compiler (a few seconds per controller; about 3x faster
+    solves, measured in benchmarks/nmpc_speed.py); off by default.  ``horizon_form``:
+    ``"unrolled"`` (one SX expression, fastest without JIT) or ``"mapaccum"`` (implied by
+    ``jit``).
     """
 
     n_p: int = 10
@@ -87,6 +92,8 @@ class NMPCSettings:
     method: str = "gauss-newton"
     tol: float = 1e-5
     rtol_cost: float = 1e-6
+    jit: bool = False
+    horizon_form: str = "unrolled"
 
     def __post_init__(self) -> None:
         for name in ("n_p", "hold_samples", "n_moves_max"):
@@ -108,6 +115,9 @@ class NMPCSettings:
         if not (self.i_min_A <= self.i_passive_A <= self.i_max_A):
             raise ValueError(f"i_passive_A: expected within [{self.i_min_A}, {self.i_max_A}] A, "
                              f"got {self.i_passive_A}")
+        if self.horizon_form not in ("unrolled", "mapaccum"):
+            raise ValueError(f"horizon_form: expected 'unrolled' or 'mapaccum', got "
+                             f"{self.horizon_form!r}")
         if self.method not in METHODS:
             raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
 
@@ -233,32 +243,13 @@ class QuarterCarNMPC:
         self.output_scales = scales
         n_u, n_s = s.n_moves, s.n_samples
 
-        U = ca.SX.sym("U", n_u)
-        x0 = ca.SX.sym("state0", N_STATE)
-        road = ca.SX.sym("road", n_s)
-        P = ca.vertcat(x0, road)
-        _, X, F = predict_outputs(model, damper_force, f_max_N, x0,
-                                  move_to_sample_currents(U, s), road)
-        # The outputs are linear in z = [Z_s, Zdot_s, Z_us, Zdot_us, F_d] (Eq. 6.10):
-        # y = M z, so sum_j Q_j (y_j/s_j)^2 = |L z|^2 with L^T L = M^T diag(Q/s^2) M.
-        # Using L (rank <= 5 rows) instead of the 7 weighted outputs gives the same cost
-        # and Gauss-Newton matrices with fewer residual rows.
         self._output_map = output_map(model)
         self._output_factor = weighted_output_factor(model, s.q, scales)
-        Z = ca.vertcat(X[0:4, 1:], F[:, 1:])
-        resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(self._output_factor), Z)), np.sqrt(s.r) * U)
-        J = ca.sumsqr(resid)
-        self._n_u, self._n_p = n_u, int(P.numel())
-        self._cost = ca.Function("nmpc_cost", [U, P], [J])
-        # residual and its exact forward-mode Jacobian in SX; the Gauss-Newton products
-        # J_r^T J_r, J_r^T r are dense matrix products in an MX wrapper (far fewer
-        # instructions than expanding them element by element in SX).
-        rj = ca.Function("nmpc_residual", [U, P], [resid, ca.jacobian(resid, U)])
-        Um, Pm = ca.MX.sym("U", n_u), ca.MX.sym("P", P.numel())
-        r_mx, jr_mx = rj(Um, Pm)
-        self._gn = ca.Function("nmpc_gn", [Um, Pm],
-                               [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx),
-                                2.0 * ca.mtimes(jr_mx.T, r_mx)])
+        self._n_u = n_u
+        if s.jit or s.horizon_form == "mapaccum":
+            self._build_mapaccum(model, damper_force, f_max_N)
+        else:
+            self._build_sx(model, damper_force, f_max_N)
         self._lb = np.full(n_u, s.i_min_A)
         self._ub = np.full(n_u, s.i_max_A)
         if s.method in ("gauss-newton", "rti"):
@@ -267,6 +258,7 @@ class QuarterCarNMPC:
                                 {"print_iter": False, "print_header": False,
                                  "print_info": False, "error_on_fail": False})
         else:
+            U, P, J = self._nlp_parts
             nlp = {"x": U, "p": P, "f": J}
             if s.method == "ipopt":
                 opts = {"print_time": False, "error_on_fail": False,
@@ -280,6 +272,58 @@ class QuarterCarNMPC:
                                           "print_info": False, "error_on_fail": False}}
             self._nlp = ca.nlpsol("nmpc_nlp", s.method, nlp, opts)
         self.reset()
+
+    def _build_sx(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
+                  f_max_N: float) -> None:
+        """Unrolled SX prediction (fastest in casadi's virtual machine)."""
+        s = self.settings
+        U = ca.SX.sym("U", self._n_u)
+        x0 = ca.SX.sym("state0", N_STATE)
+        road = ca.SX.sym("road", s.n_samples)
+        P = ca.vertcat(x0, road)
+        _, X, F = predict_outputs(model, damper_force, f_max_N, x0,
+                                  move_to_sample_currents(U, s), road)
+        # The outputs are linear in z = [Z_s, Zdot_s, Z_us, Zdot_us, F_d] (Eq. 6.10):
+        # y = M z, so sum_j Q_j (y_j/s_j)^2 = |L z|^2 with L^T L = M^T diag(Q/s^2) M.
+        # Using L (rank <= 5 rows) instead of the 7 weighted outputs gives the same cost
+        # and Gauss-Newton matrices with fewer residual rows.
+        Z = ca.vertcat(X[0:4, 1:], F[:, 1:])
+        self._finish(U, P, Z, {})
+
+    def _build_mapaccum(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
+                        f_max_N: float) -> None:
+        """MX ``mapaccum`` of one SX sample, JIT-compiled (small code, compiles in seconds)."""
+        s = self.settings
+        n_s = s.n_samples
+        step = step_function(model, damper_force, f_max_N)
+        u_sx = ca.SX.sym("u", self._n_u)
+        currents = ca.Function("repelem", [u_sx], [move_to_sample_currents(u_sx, s)])
+        U = ca.MX.sym("U", self._n_u)
+        P = ca.MX.sym("P", N_STATE + n_s)
+        z_all, zf = step.mapaccum("qc_horizon", n_s)(P[:N_STATE], currents(U).T,
+                                                     P[N_STATE:].T)
+        _, zf_last = step(z_all[:, -1], 0.0, 0.0)  # force and states at sample k+N
+        Z = ca.horzcat(zf[:, 1:], zf_last)
+        opts = ({"jit": True, "compiler": "shell",
+                 "jit_options": {"flags": ["-O1"], "verbose": False}} if s.jit else {})
+        self._finish(U, P, Z, opts)
+
+    def _finish(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, Z: ca.SX | ca.MX,
+                opts: dict) -> None:
+        s = self.settings
+        resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(self._output_factor), Z)), np.sqrt(s.r) * U)
+        J = ca.sumsqr(resid)
+        self._cost = ca.Function("nmpc_cost", [U, P], [J], opts)
+        self._nlp_parts = (U, P, J)
+        # residual and its exact forward-mode Jacobian; the Gauss-Newton products
+        # J_r^T J_r, J_r^T r are dense matrix products in an MX wrapper (far fewer
+        # instructions than expanding them element by element in SX).
+        rj = ca.Function("nmpc_residual", [U, P], [resid, ca.jacobian(resid, U)], opts)
+        Um, Pm = ca.MX.sym("U", U.numel()), ca.MX.sym("P", P.numel())
+        r_mx, jr_mx = rj(Um, Pm)
+        self._gn = ca.Function("nmpc_gn", [Um, Pm],
+                               [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx),
+                                2.0 * ca.mtimes(jr_mx.T, r_mx)])
 
     # ------------------------------------------------------------------ state handling
     def reset(self) -> None:

@@ -283,3 +283,15 @@ def test_closed_loop_nmpc_beats_mr_passive(closed_loop_runs):
     assert np.all(np.isfinite(i)) and i.min() >= 0.0 and i.max() <= 1.1
     # energy (Eq. 8.2) between soft (0 J) and always-hard
     assert 0.0 < nmpc.energy_J < hard.energy_J
+
+
+def test_mapaccum_horizon_equals_unrolled(setup, model):
+    """The JIT-able mapaccum form of the horizon gives the same cost and GN matrices."""
+    _, force, x_eq, scales = setup
+    a = QuarterCarNMPC(model, force, F_MAX, scales, NMPCSettings(n_p=5, hold_samples=10))
+    b = QuarterCarNMPC(model, force, F_MAX, scales,
+                       NMPCSettings(n_p=5, hold_samples=10, horizon_form="mapaccum"))
+    p = np.concatenate([x_eq, BUMP.height(0.37 + DT * np.arange(50))])
+    u = np.linspace(0.0, 1.1, 5)
+    for xa, xb in zip(a._gn(u, p), b._gn(u, p)):
+        np.testing.assert_allclose(np.asarray(xa), np.asarray(xb), rtol=1e-9, atol=1e-9)
