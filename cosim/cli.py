@@ -23,6 +23,7 @@ COMMANDS: tuple[str, ...] = (
     "export",
     "fit_damper",
     "sweep",
+    "report",
     "tune",
 )
 
