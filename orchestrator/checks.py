@@ -197,6 +197,10 @@ def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
                                     "(canGetAndSetFMUstate=false); it cannot be re-stepped"))
         if len(ratios) > 1:
             issues.append(Issue("$.algorithm.group", "every group member must have the same communication step"))
+    if isinstance(alg, IterativeSpec):
+        for j, n in enumerate(alg.unblended):
+            if n not in infos:
+                issues.append(Issue(f"$.algorithm.unblended[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}"))
     if issues:
         raise ScenarioError(scenario_file, issues)
     return warnings

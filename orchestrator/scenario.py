@@ -131,6 +131,11 @@ class IterativeSpec(_Strict):
         description="Group members step with inputs blend*end + (1-blend)*start of step (1 = implicit "
         "end-of-step value, 0.5 = trapezoidal); end-of-step values are set again before outputs are read.",
     )
+    unblended: list[str] = Field(
+        default_factory=list,
+        description="Group members that always get end-of-step inputs (quasi-static FMUs whose outputs "
+        "are algebraic in their held inputs, e.g. a sinkage lookup).",
+    )
     predictor: Literal["constant", "linear"] = Field(
         default="linear", description="Initial interface guess: hold, or extrapolate the last two steps."
     )

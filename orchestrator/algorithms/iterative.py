@@ -103,7 +103,7 @@ class Iterative(MasterAlgorithm):
             ports, bsrc = [], []
             for kind, port in m.inputs:
                 idx = port.index.copy()
-                if kind == "Real" and blend < 1.0:
+                if kind == "Real" and blend < 1.0 and m.name not in spec.unblended:
                     for j, inp in enumerate(port.names):
                         s_ = int(idx[j])
                         if _owner(system, s_) in blend_sources:
