@@ -202,3 +202,22 @@ def test_results_files_and_metadata(toys, tmp_path):
     kpis = json.loads(paths["kpis"].read_text())["kpis"]
     assert kpis["x1_rms"] == pytest.approx(float(np.sqrt(np.mean(pq["m1.x"] ** 2))))
     assert list((tmp_path / "res" / "plots").glob("*.png"))
+
+
+def test_settle_phase_reaches_static_equilibrium_before_t0(toys):
+    """A damped mass under a constant force starts the recorded run at x = F / k0."""
+    k0, c0, m, force = 400.0, 40.0, 1.0, 2.0   # zeta = 1 (critically damped), tau = 2m/c0 = 0.05 s
+    data = {
+        "stop_time": 0.05, "step": 0.001,
+        "components": {"m": {"fmu": "ToyMass.fmu", "parameters": {"m": m, "k0": k0, "c0": c0, "F": force}}},
+        "initialisation": {"settle": {"duration": 1.0}},
+    }
+    r, _ = _run(toys, "settle", data)
+    f = r.frame
+    assert f["time"].iloc[0] == 0.0 and len(f) == 51
+    assert r.statistics["macro_steps"] == 50
+    # after 20 time constants the transient (1 + t/tau) e^{-t/tau} is below 1e-7
+    assert np.allclose(f["m.x"], force / k0, rtol=1e-6)
+    assert np.all(np.abs(f["m.v"]) < 1e-6)
+    no_settle, _ = _run(toys, "nosettle", {**data, "initialisation": {}})
+    assert no_settle.frame["m.x"].iloc[0] == 0.0
