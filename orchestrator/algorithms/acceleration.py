@@ -69,18 +69,19 @@ class IQNILS(Relaxation):
             self.V.append(rs - self.r_prev)
             self.W.append(hx - self.hx_prev)
         self.r_prev, self.hx_prev = rs, hx.copy()
-        V = list(reversed(self.V))
-        W = list(reversed(self.W))
+        V = self.V[::-1]
+        W = self.W[::-1]
         if self.reuse_steps:
             for v_old, w_old in reversed(self.old):
+                if len(V) >= self.size:
+                    break
                 V += v_old
                 W += w_old
         if not V:
             return x + self.omega0 * r
         V, W = V[: self.size], W[: self.size]
-        Vm = np.column_stack(V)
-        c, *_ = np.linalg.lstsq(Vm, -rs, rcond=1e-12)
-        return hx + np.column_stack(W) @ c
+        c, *_ = np.linalg.lstsq(np.array(V).T, -rs, rcond=1e-12)
+        return hx + np.array(W).T @ c
 
     def end_step(self) -> None:
         if self.reuse_steps and self.V:

@@ -112,6 +112,7 @@ class Iterative(MasterAlgorithm):
                 ports.append(idx)
             self.overrides.append(ports)
             self.blend_src.append(np.array(sorted(set(bsrc)), dtype=np.intp))
+        self.blend_dst = [ny + b for b in self.blend_src]  # their slots in the extended vector w
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -162,10 +163,10 @@ class Iterative(MasterAlgorithm):
                     for m, s_ in zip(members, states):
                         m.set_state(s_)
                 y[cidx] = x
-                for m, ov, bsrc in zip(members, self.overrides, self.blend_src):
+                for m, ov, bsrc, bdst in zip(members, self.overrides, self.blend_src, self.blend_dst):
                     w[:ny] = y
                     if len(bsrc):
-                        w[ny + bsrc] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
+                        w[bdst] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
                     m.set_inputs(w, ov)
                     m.do_step(t, no_set_prior=False)
                     if len(bsrc):
