@@ -1,0 +1,218 @@
+"""Write the scenario files of the thesis's simulation studies (Chapter 8, Section 5.6).
+
+``python scenarios/studies/make_studies.py`` regenerates every ``scenarios/studies/*.json`` (and
+``scenarios/offroad_slope_passive.json``) from the templates below, so the cases of one study
+differ only in what the study varies.  Which cases exist and which are still missing (the NMPC
+cases need an NMPC controller FMU) is listed in ``docs/studies.md``.
+
+Common settings: plant step 1 ms, controllers at 10 ms with ZOH (dual rate, Eq. 6.8), plant damper
+modNVEP (the thesis's plant model, Section 8.3.1), bump 0.02 m from 0.4 s (Eq. 8.1), quarter car
+Table 8.1, full car Table 8.2, KPIs of Eqs. 6.1/6.2, energy Eq. 8.2, 2 % settling time.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+SCENARIOS = HERE.parent
+MPH30, MPH50, KMH90 = 13.4112, 22.352, 25.0
+OMEGA_PROFILE_1 = 20.8325  # rad/s, Section 5.2
+CORNERS = ("FL", "FR", "RL", "RR")
+ITERATIVE = {"name": "iterative", "acceleration": "iqn-ils", "rtol": 1e-6, "atol": 1e-9, "max_iterations": 20}
+
+#: Controller parameters per case label.  PID gains are the controller engineer's untuned
+#: defaults of scenarios/controllers/ (no tuned Eq. 6.3 gains are shipped yet).
+QC_CONTROLLERS: dict[str, dict[str, Any]] = {
+    "mrpassive": {"mode": "passive_soft"},
+    "pid": {"mode": "pid", "K_P": 0.3, "K_I": 0.5, "K_D": 0.0},
+}
+FC_CONTROLLERS: dict[str, dict[str, Any]] = {
+    "mrpassive": {"mode": "passive_soft"},
+    "pid": {"mode": "pid", "K_P": 0.05, "K_I": 0.4, "K_D": 0.005},
+}
+LABELS = {"mrpassive": "MRPassive", "pid": "PID"}
+
+
+def _c(a: str, b: str) -> dict[str, str]:
+    return {"from": a, "to": b}
+
+
+def quarter_car(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
+                stop_time: float = 5.0) -> dict[str, Any]:
+    """On-road quarter car (Fig. 4.3) with a QuarterCarController at 10 ms."""
+    return {
+        "$schema": "../scenario.schema.json", "name": name, "description": description,
+        "start_time": 0.0, "stop_time": stop_time, "step": 0.001,
+        "components": {
+            "road": {"fmu": "RoadSource", "parameters": road},
+            "wheel": {"fmu": "Wheel"},
+            "body": {"fmu": "SprungBody"},
+            "damper": {"fmu": "MRDamper", "parameters": {"model": "modNVEP"}},
+            "ctl": {"fmu": "QuarterCarController", "step": 0.01, "parameters": controller},
+        },
+        "connections": [
+            _c("road.Z_r", "wheel.Z_r"), _c("body.Z_s", "wheel.Z_s"), _c("wheel.Z_us", "body.Z_us"),
+            _c("wheel.Zdot_us", "body.Zdot_us"), _c("body.x_rel", "damper.x_rel"), _c("body.v_rel", "damper.v_rel"),
+            _c("damper.F_d", "body.F_d"), _c("damper.F_d", "wheel.F_d"), _c("body.Zdd_s", "ctl.Zdd_s"),
+            _c("body.Zdot_s", "ctl.Zdot_s"), _c("wheel.Zdot_us", "ctl.Zdot_us"), _c("body.x_rel", "ctl.x_rel"),
+            _c("body.v_rel", "ctl.v_rel"), _c("ctl.I_cmd", "damper.I_cmd"),
+        ],
+        "algorithm": ITERATIVE,
+        "recording": {"signals": ["road.Z_r", "body.Z_s", "body.Zdd_s", "wheel.Z_us", "body.x_rel", "damper.F_d",
+                                  "damper.I_eff", "ctl.I_cmd"]},
+        "kpis": [
+            {"name": "KPI1", "kind": "kpi1", "signal": "body.Zdd_s"},
+            {"name": "KPI2", "kind": "kpi2", "signal": "body.Zdd_s"},
+            {"name": "settling_time", "kind": "settling_time", "signal": "body.Z_s", "options": {"t_start_s": 0.4}},
+            {"name": "energy", "kind": "energy", "signal": "damper.I_eff"},
+            {"name": "Zdd_s_rms", "kind": "rms", "signal": "body.Zdd_s"},
+            {"name": "Zdd_s_peak", "kind": "peak", "signal": "body.Zdd_s"},
+            {"name": "Wk_rms", "kind": "wk_rms", "signal": "body.Zdd_s"},
+            {"name": "x_rel_peak", "kind": "peak", "signal": "body.x_rel"},
+        ],
+        "plots": [{"title": "sprung acceleration", "signals": ["body.Zdd_s"], "fft": True},
+                  {"title": "displacements", "signals": ["road.Z_r", "body.Z_s", "wheel.Z_us"], "fft": False},
+                  {"title": "current", "signals": ["ctl.I_cmd", "damper.I_eff"], "fft": False}],
+    }
+
+
+def full_car(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
+             stop_time: float = 5.0) -> dict[str, Any]:
+    """7-DoF full car (Fig. 4.6): FullCarBody, four Wheels and MRDampers, FullCarController at 10 ms."""
+    masses = {"FL": 35.0, "FR": 35.0, "RL": 32.0, "RR": 32.0}
+    springs = {"FL": 130e3, "FR": 130e3, "RL": 123e3, "RR": 123e3}
+    comps: dict[str, Any] = {"road": {"fmu": "RoadSource", "parameters": road}, "body": {"fmu": "FullCarBody"}}
+    conns = []
+    for c in CORNERS:
+        comps[f"wheel_{c}"] = {"fmu": "Wheel", "parameters": {"m_us": masses[c], "K_c": springs[c], "K_t": 270e3,
+                                                             "spring_ratio": 0.65, "damper_ratio": 0.65}}
+        comps[f"damper_{c}"] = {"fmu": "MRDamper", "parameters": {"model": "modNVEP"}}
+        road_out = "road.Z_r" if c.startswith("F") else "road.Z_r_rear"
+        conns += [_c(road_out, f"wheel_{c}.Z_r"), _c(f"body.z_corner_{c}", f"wheel_{c}.Z_s"),
+                  _c(f"wheel_{c}.Z_us", f"body.Z_w_{c}"), _c(f"wheel_{c}.Zdot_us", f"body.Zdot_w_{c}"),
+                  _c(f"body.x_rel_{c}", f"damper_{c}.x_rel"), _c(f"body.v_rel_{c}", f"damper_{c}.v_rel"),
+                  _c(f"damper_{c}.F_d", f"body.F_d_{c}"), _c(f"damper_{c}.F_d", f"wheel_{c}.F_d")]
+    comps["ctl"] = {"fmu": "FullCarController", "step": 0.01, "parameters": controller}
+    conns += [_c("body.Zdd_b", "ctl.Zdd_b"), _c("body.phidd", "ctl.phidd"), _c("body.thetadd", "ctl.thetadd")]
+    for c in CORNERS:
+        conns += [_c(f"body.x_rel_{c}", f"ctl.x_rel_{c}"), _c(f"body.v_rel_{c}", f"ctl.v_rel_{c}"),
+                  _c(f"ctl.I_cmd_{c}", f"damper_{c}.I_cmd")]
+    return {
+        "$schema": "../scenario.schema.json", "name": name, "description": description,
+        "start_time": 0.0, "stop_time": stop_time, "step": 0.001,
+        "components": comps, "connections": conns, "algorithm": ITERATIVE,
+        "recording": {"signals": ["road.Z_r", "road.Z_r_rear", "body.Z_b", "body.phi", "body.theta", "body.Zdd_b",
+                                  "body.phidd", "body.thetadd"] + [f"damper_{c}.I_eff" for c in CORNERS]},
+        "kpis": [
+            {"name": "KPI1", "kind": "kpi1", "signal": "body.Zdd_b"},
+            {"name": "KPI2", "kind": "kpi2", "signal": "body.Zdd_b"},
+            {"name": "settling_time", "kind": "settling_time", "signal": "body.Z_b", "options": {"t_start_s": 0.4}},
+        ] + [{"name": f"energy_{c}", "kind": "energy", "signal": f"damper_{c}.I_eff"} for c in CORNERS] + [
+            {"name": "Zdd_b_rms", "kind": "rms", "signal": "body.Zdd_b"},
+            {"name": "Zdd_b_peak", "kind": "peak", "signal": "body.Zdd_b"},
+            {"name": "phidd_peak", "kind": "peak", "signal": "body.phidd"},
+        ],
+        "plots": [{"title": "body accelerations", "signals": ["body.Zdd_b", "body.phidd", "body.thetadd"], "fft": True},
+                  {"title": "body heave and pitch", "signals": ["body.Z_b", "body.phi"], "fft": False}],
+    }
+
+
+def offroad(name: str, description: str, soil: str, slope_rad: float, controller: dict[str, Any],
+            stop_time: float = 20.0) -> dict[str, Any]:
+    """Off-road quarter car (Fig. 5.12): TyreSoil replaces the Wheel; flat terrain profile, wheel
+    angular velocity profile 1 from standstill; QuarterCarController at 10 ms."""
+    return {
+        "$schema": "../scenario.schema.json", "name": name, "description": description,
+        "start_time": 0.0, "stop_time": stop_time, "step": 0.001,
+        "components": {
+            "terrain": {"fmu": "RoadSource", "parameters": {"road_type": "flat"}},
+            "tyre": {"fmu": "TyreSoil", "parameters": {"soil": soil, "slope": slope_rad, "omega": OMEGA_PROFILE_1,
+                                                       "V_x0": 0.0}},
+            "body": {"fmu": "SprungBody"},
+            "damper": {"fmu": "MRDamper", "parameters": {"model": "modNVEP"}},
+            "controller": {"fmu": "QuarterCarController", "step": 0.01, "parameters": controller},
+        },
+        "connections": [
+            _c("terrain.Z_r", "tyre.Z_r"), _c("body.Z_s", "tyre.Z_s"), _c("damper.F_d", "tyre.F_d"),
+            _c("tyre.Z_us", "body.Z_us"), _c("tyre.Zdot_us", "body.Zdot_us"), _c("damper.F_d", "body.F_d"),
+            _c("body.x_rel", "damper.x_rel"), _c("body.v_rel", "damper.v_rel"), _c("body.Zdd_s", "controller.Zdd_s"),
+            _c("body.Zdot_s", "controller.Zdot_s"), _c("tyre.Zdot_us", "controller.Zdot_us"),
+            _c("body.x_rel", "controller.x_rel"), _c("body.v_rel", "controller.v_rel"),
+            _c("controller.I_cmd", "damper.I_cmd"),
+        ],
+        "algorithm": ITERATIVE,
+        "recording": {"signals": ["body.Z_s", "body.Zdd_s", "tyre.Z_us", "tyre.z0", "tyre.F_x", "tyre.V_x",
+                                  "tyre.slip", "body.x_rel", "damper.F_d", "damper.I_eff", "controller.I_cmd"]},
+        "kpis": [
+            {"name": "KPI1", "kind": "kpi1", "signal": "body.Zdd_s"},
+            {"name": "KPI2", "kind": "kpi2", "signal": "body.Zdd_s"},
+            {"name": "energy", "kind": "energy", "signal": "damper.I_eff"},
+            {"name": "Zdd_s_rms", "kind": "rms", "signal": "body.Zdd_s"},
+            {"name": "Zdd_s_peak", "kind": "peak", "signal": "body.Zdd_s"},
+            {"name": "Wk_rms", "kind": "wk_rms", "signal": "body.Zdd_s"},
+            {"name": "Z_us_peak", "kind": "peak", "signal": "tyre.Z_us"},
+            {"name": "sinkage_final", "kind": "final", "signal": "tyre.z0"},
+            {"name": "slip_final", "kind": "final", "signal": "tyre.slip"},
+            {"name": "speed_final", "kind": "final", "signal": "tyre.V_x"},
+        ],
+        "plots": [{"title": "sprung acceleration", "signals": ["body.Zdd_s"], "fft": True},
+                  {"title": "vertical motion", "signals": ["body.Z_s", "tyre.Z_us"], "fft": False},
+                  {"title": "longitudinal", "signals": ["tyre.V_x", "tyre.slip"], "fft": False}],
+    }
+
+
+def study_files() -> dict[Path, dict[str, Any]]:
+    files: dict[Path, dict[str, Any]] = {}
+    tests = {
+        "test1_step30": ("Test 1: 0.02 m step bump at 30 mph", {"road_type": "step_bump", "height": 0.02, "start": 0.4, "speed": MPH30}),
+        "test2_step50": ("Test 2: 0.02 m step bump at 50 mph", {"road_type": "step_bump", "height": 0.02, "start": 0.4, "speed": MPH50}),
+        "test3_round30": ("Test 3: 0.02 m round bump at 30 mph", {"road_type": "round_bump", "height": 0.02, "start": 0.4, "speed": MPH30}),
+    }
+    for key, (title, road) in tests.items():
+        for ctl, params in QC_CONTROLLERS.items():
+            files[HERE / f"study1_qc_{key}_{ctl}.json"] = quarter_car(
+                f"Study 1 quarter car, {title}, {LABELS[ctl]}",
+                f"Thesis Section 8.3.1 {title}: quarter car (Table 8.1, Method 2) with the modNVEP MR damper "
+                f"plant, controller {LABELS[ctl]} at 10 ms (ZOH), 5 s.", road, params)
+    fc_road = {"road_type": "step_bump", "height": 0.02, "start": 0.4, "speed": KMH90, "wheelbase": 2.7}
+    for ctl, params in FC_CONTROLLERS.items():
+        files[HERE / f"study1_fc_step90_{ctl}.json"] = full_car(
+            f"Study 1/2 full car, 0.02 m step bump at 90 km/h, {LABELS[ctl]}",
+            "Thesis Sections 8.3.2 and 8.4.2: 7-DoF full car (Table 8.2; l_f = 1.2 m, l_r = 1.5 m, half "
+            "tracks 0.8 m) over a 0.02 m step on both tracks (rear axle delayed by wheelbase/speed), modNVEP "
+            f"dampers, controller {LABELS[ctl]} at 10 ms, 5 s.", fc_road, params)
+    soils = {"dry_sand": "dry sand (Soil 1)", "upland_sandy_loam": "Upland sandy loam (Soil 2)"}
+    for soil, title in soils.items():
+        files[HERE / f"study3_offroad_{soil}_mrpassive.json"] = offroad(
+            f"Study 3 off-road quarter car on {title}, MRPassive",
+            f"Thesis Section 8.5: quarter car on {title} (Table 5.1), flat terrain, no further disturbance; the "
+            "wheel driven at angular-velocity profile 1 (20.8325 rad/s) from standstill, so slip and sinkage "
+            "change as the vehicle speeds up; MRPassive - Soft (0 A) at 10 ms, 20 s.", soil, 0.0,
+            QC_CONTROLLERS["mrpassive"])
+    slopes = {"plus4": 4.0, "minus4": -4.0, "zero": 0.0}
+    for key, deg in slopes.items():
+        path = SCENARIOS / "offroad_slope_passive.json" if key == "plus4" else HERE / f"offroad_slope_{key}_passive.json"
+        doc = offroad(
+            f"off-road quarter car, dry sand, {deg:+g} deg slope, MRPassive (0 A)",
+            f"Section 5.6/5.7.1 and Study 3: quarter car on dry sand (Table 5.1) on a {deg:+g} deg slope (uphill "
+            "positive), wheel angular velocity profile 1 (20.8325 rad/s) from standstill, TyreSoil (P-LUT "
+            "sinkage, Eq. 5.24 wheel-centre load) <-> SprungBody <-> MRDamper (modNVEP), QuarterCarController "
+            "MRPassive - Soft (0 A) at 10 ms, 20 s. Passive stand-in for the NMPC (dual rate, 10 preview steps) "
+            "case until an NMPC controller FMU exists.", "dry_sand", math.radians(deg), QC_CONTROLLERS["mrpassive"])
+        if key == "plus4":
+            doc["$schema"] = "scenario.schema.json"
+        files[path] = doc
+    return files
+
+
+def main() -> None:
+    for path, doc in study_files().items():
+        path.write_text(json.dumps(doc, indent=2) + "\n")
+        print(path.relative_to(SCENARIOS.parent))
+
+
+if __name__ == "__main__":
+    main()
