@@ -57,7 +57,6 @@ Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
 R_TABLE_8_1: float = 0.01
 
 Method = Literal["gauss-newton", "rti", "ipopt", "sqpmethod"]
-METHODS: tuple[str, ...] = ("gauss-newton", "rti", "ipopt", "sqpmethod")
 
 
 @dataclass(frozen=True)
@@ -250,27 +249,6 @@ class QuarterCarNMPC:
             self._build_mapaccum(model, damper_force, f_max_N)
         else:
             self._build_sx(model, damper_force, f_max_N)
-        self._lb = np.full(n_u, s.i_min_A)
-        self._ub = np.full(n_u, s.i_max_A)
-        if s.method in ("gauss-newton", "rti"):
-            self._qp = ca.conic("nmpc_qp", "qrqp",
-                                {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity(0, n_u)},
-                                {"print_iter": False, "print_header": False,
-                                 "print_info": False, "error_on_fail": False})
-        else:
-            U, P, J = self._nlp_parts
-            nlp = {"x": U, "p": P, "f": J}
-            if s.method == "ipopt":
-                opts = {"print_time": False, "error_on_fail": False,
-                        "ipopt": {"print_level": 0, "sb": "yes", "max_iter": s.max_iter,
-                                  "tol": 1e-6, "warm_start_init_point": "yes"}}
-            else:
-                opts = {"print_time": False, "print_header": False, "print_iteration": False,
-                        "print_status": False, "error_on_fail": False, "qpsol": "qrqp",
-                        "max_iter": s.max_iter, "tol_du": 1e-6,
-                        "qpsol_options": {"print_iter": False, "print_header": False,
-                                          "print_info": False, "error_on_fail": False}}
-            self._nlp = ca.nlpsol("nmpc_nlp", s.method, nlp, opts)
         self.reset()
 
     def _build_sx(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
@@ -304,26 +282,16 @@ class QuarterCarNMPC:
                                                      P[N_STATE:].T)
         _, zf_last = step(z_all[:, -1], 0.0, 0.0)  # force and states at sample k+N
         Z = ca.horzcat(zf[:, 1:], zf_last)
-        opts = ({"jit": True, "compiler": "shell",
-                 "jit_options": {"flags": ["-O1"], "verbose": False}} if s.jit else {})
-        self._finish(U, P, Z, opts)
+        self._finish(U, P, Z, JIT_OPTIONS if s.jit else {})
 
     def _finish(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, Z: ca.SX | ca.MX,
                 opts: dict) -> None:
         s = self.settings
         resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(self._output_factor), Z)), np.sqrt(s.r) * U)
-        J = ca.sumsqr(resid)
-        self._cost = ca.Function("nmpc_cost", [U, P], [J], opts)
-        self._nlp_parts = (U, P, J)
-        # residual and its exact forward-mode Jacobian; the Gauss-Newton products
-        # J_r^T J_r, J_r^T r are dense matrix products in an MX wrapper (far fewer
-        # instructions than expanding them element by element in SX).
-        rj = ca.Function("nmpc_residual", [U, P], [resid, ca.jacobian(resid, U)], opts)
-        Um, Pm = ca.MX.sym("U", U.numel()), ca.MX.sym("P", P.numel())
-        r_mx, jr_mx = rj(Um, Pm)
-        self._gn = ca.Function("nmpc_gn", [Um, Pm],
-                               [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx),
-                                2.0 * ca.mtimes(jr_mx.T, r_mx)])
+        self.solver = BoxLeastSquaresSolver(
+            U, P, resid, np.full(self._n_u, s.i_min_A), np.full(self._n_u, s.i_max_A),
+            s.method, s.max_iter, s.tol, s.rtol_cost, opts)
+        self._lb, self._ub = self.solver.lb, self.solver.ub
 
     # ------------------------------------------------------------------ state handling
     def reset(self) -> None:
@@ -344,7 +312,7 @@ class QuarterCarNMPC:
     def cost(self, moves_A: np.ndarray, state0: np.ndarray, preview_m: np.ndarray) -> float:
         """Eq. 6.20 cost of ``moves_A`` from ``state0`` with ``preview_m`` (for tests/diagnostics)."""
         p = self._params(state0, preview_m)
-        return float(self._cost(np.asarray(moves_A, dtype=float), p))
+        return self.solver.cost(np.asarray(moves_A, dtype=float), p)
 
     def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:
         x0 = np.asarray(state0, dtype=float).ravel()
@@ -370,10 +338,7 @@ class QuarterCarNMPC:
         status, iters, cost, moves = "failed_hold", 0, float("nan"), guess
         if np.all(np.isfinite(p)):
             try:
-                if self.settings.method in ("gauss-newton", "rti"):
-                    moves, cost, iters, converged = self._gauss_newton(guess, p)
-                else:
-                    moves, cost, iters, converged = self._nlpsol(guess, p)
+                moves, cost, iters, converged = self.solver.solve(guess, p)
                 if np.all(np.isfinite(moves)) and np.isfinite(cost):
                     status = "optimal" if converged else "max_iter"
             except RuntimeError:
@@ -388,50 +353,3 @@ class QuarterCarNMPC:
         self._moves = moves
         self._last_current = current
         return NMPCStep(current, status, iters, dt, float(cost), moves.copy())
-
-    def _gauss_newton(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float, int, bool]:
-        s = self.settings
-        max_iter = 1 if s.method == "rti" else s.max_iter
-        u = np.clip(u, self._lb, self._ub)
-        converged = False
-        it = 0
-        cost = float("nan")
-        for it in range(1, max_iter + 1):
-            J, H, g = self._gn(u, p)
-            cost = float(J)
-            sol = self._qp(h=H, g=g, lbx=self._lb - u, ubx=self._ub - u)
-            d = np.asarray(sol["x"]).ravel()
-            if not np.all(np.isfinite(d)):
-                raise RuntimeError("QP returned a non-finite step")
-            slope = float(np.dot(np.asarray(g).ravel(), d))
-            alpha = 1.0
-            while True:  # Armijo backtracking on the true cost
-                trial = np.clip(u + alpha * d, self._lb, self._ub)
-                c_trial = float(self._cost(trial, p))
-                if c_trial <= cost + 1e-4 * alpha * slope or alpha < 1e-3:
-                    break
-                alpha *= 0.5
-            if not c_trial <= cost:  # no descent along the Gauss-Newton step: stationary
-                converged = True
-                break
-            step_norm = float(np.max(np.abs(trial - u)))
-            decrease = cost - c_trial
-            u, cost = trial, c_trial
-            if (step_norm <= s.tol or float(np.max(np.abs(d))) <= s.tol
-                    or decrease <= s.rtol_cost * abs(cost)):
-                converged = True
-                break
-        if s.method == "rti":
-            converged = True  # one iteration per step is the method, not a cap
-        return u, cost, it, converged
-
-    def _nlpsol(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float, int, bool]:
-        sol = self._nlp(x0=u, p=p, lbx=self._lb, ubx=self._ub)
-        stats = self._nlp.stats()
-        iters = int(stats.get("iter_count", 0))
-        ret = str(stats.get("return_status", ""))
-        moves = np.asarray(sol["x"]).ravel()
-        cost = float(sol["f"])
-        if not stats.get("success", False) and "Maximum" not in ret and "max" not in ret.lower():
-            raise RuntimeError(f"NLP failed: {ret}")
-        return moves, cost, iters, bool(stats.get("success", False))

@@ -293,5 +293,5 @@ def test_mapaccum_horizon_equals_unrolled(setup, model):
                        NMPCSettings(n_p=5, hold_samples=10, horizon_form="mapaccum"))
     p = np.concatenate([x_eq, BUMP.height(0.37 + DT * np.arange(50))])
     u = np.linspace(0.0, 1.1, 5)
-    for xa, xb in zip(a._gn(u, p), b._gn(u, p)):
+    for xa, xb in zip(a.solver.gauss_newton_terms(u, p), b.solver.gauss_newton_terms(u, p)):
         np.testing.assert_allclose(np.asarray(xa), np.asarray(xb), rtol=1e-9, atol=1e-9)
