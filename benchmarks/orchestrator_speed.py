@@ -12,13 +12,16 @@ Master overhead per macro step = (stepping wall time − time inside the FMUs' C
 steps; the FMI time is measured by wrapping each raw fmi2DoStep/fmi2Set*/fmi2Get*/state call
 with ``perf_counter`` in a separate instrumented run (the wrapper's own cost is counted as
 overhead, so the figure is an upper bound).  All numbers come from one invocation and are
-printed side by side.
+printed side by side.  Each figure is the best of ``--repeat`` runs, with Python's cyclic
+garbage collector paused during the timed part of every run (ours and libcosim's alike), so
+collection pauses caused by the Python FMUs' garbage are attributed to neither master.
 
 Run: ``python benchmarks/orchestrator_speed.py [--t-end 5]``
 """
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 import tempfile
@@ -64,6 +67,18 @@ class FmiTimer:
         return timed
 
 
+def _paused_gc(fn):  # noqa: ANN001, ANN202
+    def inner(*a, **k):  # noqa: ANN002, ANN003, ANN202
+        gc.collect()
+        gc.disable()
+        try:
+            return fn(*a, **k)
+        finally:
+            gc.enable()
+    return inner
+
+
+@_paused_gc
 def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
     timer = FmiTimer()
     if instrument:
@@ -91,6 +106,7 @@ def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
             "iterations": r.statistics["iterations_mean"]}, timer.total
 
 
+@_paused_gc
 def run_libcosim(sc, infos, tmp: Path) -> dict:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -110,6 +126,7 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--t-end", type=float, default=5.0)
+    ap.add_argument("--repeat", type=int, default=2, help="runs per case; the fastest counts")
     args = ap.parse_args(argv)
     base = scenario(None, args.t_end)
     infos = load_component_infos(base, SCENARIO, builtin_fmu)
@@ -120,13 +137,15 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     for label, alg in cases.items():
         sc = scenario(alg, args.t_end)
-        timing, _ = run_ours(sc, infos)
-        _, fmi = run_ours(sc, infos, instrument=True)
-        timing["fmi"] = fmi
+        timing = min((run_ours(sc, infos)[0] for _ in range(args.repeat)), key=lambda t: t["stepping"])
+        # overhead from the instrumented runs: stepping time minus FMI time, best of the repeats
+        inst = [run_ours(sc, infos, instrument=True) for _ in range(args.repeat)]
+        timing["fmi"], timing["master"] = min(((f, t["stepping"] - f) for t, f in inst), key=lambda p: p[1])
         results[label] = timing
         print(f"# ours {label}: {timing['stepping']:.2f} s stepping", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        lib = run_libcosim(scenario({"name": "jacobi"}, args.t_end), infos, Path(tmp))
+        lib = min((run_libcosim(scenario({"name": "jacobi"}, args.t_end), infos, Path(tmp))
+                   for _ in range(args.repeat)), key=lambda t: t["stepping"])
     print(f"# libcosim: {lib['stepping']:.2f} s stepping", flush=True)
 
     print(f"\nquarter car, 4 FMUs, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
@@ -134,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s}")
     for label, r in results.items():
         fmi_us = r["fmi"] / n * 1e6
-        master_us = max(r["stepping"] - r["fmi"], 0.0) / n * 1e6
+        master_us = max(r["master"], 0.0) / n * 1e6
         print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping']:13.2f} {r['stepping'] / lib['stepping']:11.2f}x "
               f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
               f"{r['iterations']:6.2f}")
