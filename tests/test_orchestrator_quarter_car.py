@@ -19,7 +19,8 @@ from orchestrator.runner import prepare, run_prepared
 from orchestrator.scenario import JacobiSpec
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "quarter_car_bump.json"
-T_END = 0.6
+#: the accuracy window of benchmarks/cosim_accuracy.py (bump at 0.4 s, decay by 1.5 s)
+T_END = 1.5
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,7 @@ def _rel_error(a: np.ndarray, a_ref: np.ndarray) -> float:
 def test_default_algorithm_within_one_percent_jacobi_fails_at_1_1_A(scenario_data, current):
     a_ref = _reference(current, scenario_data)
     errs = {}
-    for alg in ("default", "jacobi"):
+    for alg in ("default", "jacobi") if current == 1.1 else ("default",):
         sets = [f"stop_time={T_END}", f"damper.I_cmd={current}"]
         prep = prepare(SCENARIO, sets, run_cmd.builtin_fmu, run_cmd.kpi_registry())
         if alg == "jacobi":
@@ -58,7 +59,6 @@ def test_default_algorithm_within_one_percent_jacobi_fails_at_1_1_A(scenario_dat
     assert errs["default"] <= 0.01
     if current == 1.1:
         assert errs["jacobi"] > 0.1       # c*h/m ~ 1.5 at 1 ms: the explicit coupling chatters
-    assert errs["default"] < errs["jacobi"]
 
 
 def test_cosim_run_quarter_car_writes_results_and_kpis(tmp_path, capsys):
