@@ -33,7 +33,8 @@ def test_published_schema_is_up_to_date():
 
 def test_shipped_scenarios_match_the_schema():
     schema = json.loads(SCHEMA.read_text())
-    files = [p for p in (ROOT / "scenarios").glob("*.json") if p != SCHEMA]
+    files = [p for p in (ROOT / "scenarios").rglob("*.json") if p != SCHEMA]
+    assert len(files) >= 2
     for path in files:
         data = json.loads(path.read_text())
         jsonschema.validate(data, schema)
