@@ -7,7 +7,7 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class Issue:
-    """One problem in a scenario: the JSON path (``$.components.body.step``) and the message."""
+    """One problem in a scenario: the JSON path (``$.components.m1.step``) and the message."""
 
     json_path: str
     message: str
