@@ -76,6 +76,8 @@ def main() -> None:
                     help="simulated window of the N_p = 500 single-rate case [s] (< 3 s)")
     ap.add_argument("--skip-methods", action="store_true", help="skip the method comparison")
     ap.add_argument("--no-jit", action="store_true", help="skip the JIT-compiled variants")
+    ap.add_argument("--full-car-sweep", action="store_true",
+                    help="also run the full-car N_p = 2 ... 10 preview sweep (Table 8.10 trend)")
     args = ap.parse_args()
 
     table = default_damper_table("modNVEP")
@@ -148,6 +150,62 @@ def main() -> None:
     print(f"extrapolated wall time for 3 s: {wall_3s:.0f} s ({wall_3s / 60:.1f} min); thesis "
           f">= {THESIS_FIG67_WALL_S:.0f} s (several days): factor >= "
           f"{THESIS_FIG67_WALL_S / wall_3s:.0f} faster")
+
+    if args.full_car_sweep:
+        full_car_sweep(table, force)
+
+
+def full_car_sweep(table, force) -> None:
+    """Full car, 0.02 m step bump at 90 km/h (rear delayed), dual-rate N_p = 2 ... 10."""
+    from components.full_car import BODY_OUTPUTS, FullCarParams
+    from components.nmpc_full_car import (
+        Q_SECTION_7_3_2,
+        FullCarNMPC,
+        FullCarNMPCSettings,
+        FullCarPlant,
+        discretise_full_car,
+        full_car_output_scales,
+        simulate_full_car,
+    )
+    from components.road import FullCarRoad
+
+    p = FullCarParams()
+    road = FullCarRoad(StepBump.for_speed(SPEED_90KPH_MPS), p.wheelbase, SPEED_90KPH_MPS)
+    flat = FullCarRoad(FlatRoad(), p.wheelbase, SPEED_90KPH_MPS)
+    model = discretise_full_car(p, DT)
+
+    def plant():
+        pl = FullCarPlant(tuple(MRDamper("modNVEP", table) for _ in range(4)), p, DT)
+        simulate_full_car(pl, flat, 2.0)
+        return pl
+
+    def kpis(res):
+        a = res["Y"][BODY_OUTPUTS.index("Zdd_b")]
+        lo = rm.kpi_filtered_acceleration(a, 1.0 / DT, "low")
+        return float(np.sqrt(np.mean(lo**2))), rm.kpi1(a), rm.kpi2(a)
+
+    t_end = 2.0
+    scales = full_car_output_scales(simulate_full_car(plant(), road, 3.0)["Y"][:25],
+                                    Q_SECTION_7_3_2)
+    print(f"\nfull car (Table 8.2), 0.02 m step bump at 90 km/h, {t_end} s, dual-rate, "
+          "Q(7)=1000, R=diag(1,1,1,1)")
+    print(f"{'case':<26s} {'rmsKPI1':>8s} {'KPI1':>6s} {'KPI2':>6s} {'E J':>7s} "
+          f"{'med ms':>8s} {'p95 ms':>8s} {'RTF':>6s}")
+    for name, cur in (("MRPassive soft 0 A", 0.0), ("MRPassive hard 1 A", 1.0)):
+        res = simulate_full_car(plant(), road, t_end, constant_current_A=cur)
+        r, k1, k2 = kpis(res)
+        print(f"{name:<26s} {r:8.4f} {k1:6.3f} {k2:6.3f} {res['energy_J']:7.2f}")
+    for n_p in (2, 4, 6, 8, 10):
+        c = FullCarNMPC(model, force, F_MAX, scales, FullCarNMPCSettings(n_p=n_p))
+        pl = plant()
+        t0 = time.perf_counter()
+        res = simulate_full_car(pl, road, t_end, controller=c)
+        wall = time.perf_counter() - t0
+        r, k1, k2 = kpis(res)
+        st = res["solve_time_s"] * 1e3
+        print(f"{'NMPC N_p=' + str(n_p) + ' (' + str(10 * n_p) + ' ms)':<26s} {r:8.4f} {k1:6.3f} "
+              f"{k2:6.3f} {res['energy_J']:7.2f} {np.median(st):8.2f} "
+              f"{np.percentile(st, 95):8.2f} {t_end / wall:6.2f}", flush=True)
 
 
 if __name__ == "__main__":
