@@ -51,12 +51,18 @@ class CaseResult:
     thesis: dict[str, float] = field(default_factory=dict)
 
     def kpi_by_kind(self, kind: str) -> float:
-        """Value of the first KPI of ``kind`` (NaN when the run has none or it failed)."""
-        for spec in self.metadata.get("resolved", {}).get("kpis", []):
-            if spec.get("kind") == kind:
-                v = self.kpis.get(spec["name"])
-                return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
-        return math.nan
+        """A KPI by name, or by kind: the first KPI of that kind, except ``energy``, which is the
+        sum over every damper (the full car has one energy KPI per corner).  NaN when absent/failed."""
+        def num(v: Any) -> float:
+            return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
+
+        if kind in self.kpis:
+            return num(self.kpis[kind])
+        values = [num(self.kpis.get(spec["name"])) for spec in self.metadata.get("resolved", {}).get("kpis", [])
+                  if spec.get("kind") == kind]
+        if not values:
+            return math.nan
+        return float(sum(values)) if kind == "energy" else values[0]
 
     def signal_of_kind(self, kind: str) -> str | None:
         for spec in self.metadata.get("resolved", {}).get("kpis", []):

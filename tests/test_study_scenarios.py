@@ -1,0 +1,85 @@
+"""Every scenario in scenarios/ (recursively) matches the published schema and runs at a shortened
+stop time; the study generator reproduces the committed study files; sweep files expand."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim import sweep as sw
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = ROOT / "scenarios" / "scenario.schema.json"
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").rglob("*.json") if p != SCHEMA)
+SWEEPS = sorted((ROOT / "sweeps").glob("*.json"))
+#: Shortened stop time [s]: long enough for several 10 ms controller steps, short enough for CI.
+STOP_S = 0.05
+
+
+def _rel(p: Path) -> str:
+    return str(p.relative_to(ROOT))
+
+
+@pytest.fixture(scope="module")
+def coarse_pluts(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Coarse P-LUTs (same soils, a few loads/slips) so off-road scenarios start in seconds.
+
+    The full thesis grid is generated (1-2 min per soil) on the first full-length run instead."""
+    from components.plut import generate_plut
+    from components.soil import get_soil
+    from cosim.datafiles import save_plut
+
+    d = tmp_path_factory.mktemp("pluts")
+    loads = np.concatenate([np.linspace(100.0, 10_000.0, 34)])
+    slips = np.linspace(-0.5, 0.99, 16)
+    out = {}
+    for name in ("dry_sand", "upland_sandy_loam"):
+        table = generate_plut(get_soil(name), loads_N=loads, slips=slips, workers=1, progress=False)
+        out[name] = save_plut(d / f"plut_{name}.npz", table)
+    return out
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=_rel)
+def test_scenario_matches_schema(path: Path) -> None:
+    schema = json.loads(SCHEMA.read_text())
+    jsonschema.validate(json.loads(path.read_text()), schema)
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=_rel)
+def test_scenario_runs_shortened(path: Path, coarse_pluts: dict[str, Path], tmp_path: Path) -> None:
+    data = json.loads(path.read_text())
+    overrides = [f"stop_time={STOP_S}"]
+    for name, comp in data["components"].items():
+        if comp["fmu"] == "TyreSoil":
+            soil = comp.get("parameters", {}).get("soil", "dry_sand")
+            overrides.append(f"{name}.plut_file={json.dumps(str(coarse_pluts[soil]))}")
+    if data.get("initialisation", {}).get("settle"):
+        overrides.append("initialisation.settle.duration=0.01")
+    payload = sw.run_case(str(path), overrides, str(tmp_path / "out"))
+    frame = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    interval = data.get("recording", {}).get("interval") or data["step"]
+    assert len(frame) == round(STOP_S / interval) + 1
+    assert frame["time"].iloc[-1] == pytest.approx(STOP_S)
+    assert np.isfinite(frame.drop(columns="time").to_numpy(dtype=float)).all()
+    assert payload["simulated_time_s"] == pytest.approx(STOP_S)
+
+
+def test_study_generator_matches_committed_files() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_studies", ROOT / "scenarios" / "studies" / "make_studies.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for path, doc in mod.study_files().items():
+        assert json.loads(path.read_text()) == json.loads(json.dumps(doc)), f"{path} is stale: run make_studies.py"
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=_rel)
+def test_sweep_files_expand_to_existing_scenarios(path: Path) -> None:
+    cases = sw.expand_cases(sw.load_sweep(path), path)
+    assert cases and all(c.scenario.is_file() for c in cases)
+    assert len({c.label for c in cases}) == len(cases)
