@@ -23,9 +23,14 @@ for every model, reproducibly:
    ``x = X sin(2 pi f t)``, ``X = 10 mm``, ``f = 1 Hz``, sampled every 1 ms (thesis test
    protocol, Section 3.4.1) by :class:`components.mr_damper.MRDamper` at constant current;
    the second cycle is kept (the first settles the acceleration-sign / Bouc-Wen states).
-4. **NVEP, modNVEP, Bouc-Wen** (:func:`fit_model_to_loop`): ``scipy.optimize.least_squares``
+4. **NVEP, modNVEP, Bouc-Wen** (:func:`fit_model_to_loops`): ``scipy.optimize.least_squares``
    of Eq. 3.18 per table current, starting values after Table 3.1 at 0 A and warm-started
-   from the previous current above it. These are PROVISIONAL until the project's damper
+   from the previous current above it. Fitted to the 1 Hz loop (the protocol; its RMSE is
+   the reported ``fit_rmse_N``) together with 6 Hz and 15 Hz loops of the same amplitude
+   (:data:`FIT_FREQUENCIES_HZ`) for NVEP/modNVEP: the 1 Hz loop never exceeds 63 mm/s, so
+   alone it leaves the post-yield slope (the sheet's high-speed damping) unidentified, while
+   vehicle bumps reach ~1 m/s. Bouc-Wen is fitted to the 1 Hz loop only (:data:`FIT_LOOPS_HZ`).
+   RMSE on all three loops is stored for every fitted model. These are PROVISIONAL until the project's damper
    identification tool (components/damper_fit.py) refits them.
 
 Sign mapping of the sheet. The sheet prints its "compression" rows with positive force at
@@ -55,7 +60,7 @@ import scipy
 from scipy.linalg import lstsq
 from scipy.optimize import least_squares
 
-from components.damper_models import mod_nonlin_hbv_force, nonlin_hbv_force
+from components.damper_models import mod_nonlin_hbv_force, mod_nvep_force, nonlin_hbv_force, nvep_force
 from components.damper_table import PARAM_SPECS, DamperTable, param_names
 from components.mr_damper import BW_MAX_SUBSTEP_S, MRDamper
 
@@ -73,9 +78,13 @@ __all__ = [
     "derive_hbv_parameters",
     "tech_sheet_residuals",
     "hbv_table",
+    "FIT_FREQUENCIES_HZ",
+    "FIT_LOOPS_HZ",
     "reference_loop",
+    "reference_loops",
     "simulate_loop",
-    "fit_model_to_loop",
+    "loop_rmse",
+    "fit_model_to_loops",
     "fit_table",
     "build_damper_data",
     "main",
@@ -109,6 +118,21 @@ TABLE_CURRENTS_A: tuple[float, ...] = tuple(round(0.1 * k, 10) for k in range(12
 LOOP_FREQUENCY_HZ: float = 1.0
 LOOP_AMPLITUDE_M: float = 0.010
 LOOP_DT_S: float = 0.001
+#: Frequencies of the 10 mm reference loops the fitted models are fitted to [Hz]: 1 Hz is the
+#: thesis protocol (Section 3.4.1) and the reported fit RMSE; 6 Hz (the thesis's highest test
+#: frequency, |v| <= 0.38 m/s) and 15 Hz (|v| <= 0.94 m/s, the vehicle bump range) pin the
+#: post-yield slope, which the 1 Hz loop (|v| <= 63 mm/s) leaves unidentified: fitted to 1 Hz
+#: alone, NVEP's C_vi at 1.1 A came out at 435 N*s/m against the sheet's 4075 N*s/m, i.e. the
+#: force at 0.94 m/s was ~64 % low.
+FIT_FREQUENCIES_HZ: tuple[float, ...] = (1.0, 6.0, 15.0)
+#: Loops each fitted model is fitted to. Bouc-Wen keeps the 1 Hz protocol only: its
+#: displacement-driven hysteresis cannot follow the reference's velocity-shift (V_0)
+#: hysteresis over a 15x frequency range (fitted jointly, its 1 Hz RMSE rose to ~14 % of the
+#: peak at every current above 0.2 A, whatever the start), so it is fitted where the thesis
+#: compares it (Section 3.4.2) and its 6/15 Hz RMSE is reported as extrapolation.
+FIT_LOOPS_HZ: Mapping[str, tuple[float, ...]] = {
+    "NVEP": FIT_FREQUENCIES_HZ, "modNVEP": FIT_FREQUENCIES_HZ, "BoucWen": (1.0,),
+}
 
 DATA_FORMAT: str = "mr-cosim-damper-tables"
 DATA_FORMAT_VERSION: int = 1
@@ -253,13 +277,12 @@ def hbv_table(model: str, currents_A: Sequence[float] = TABLE_CURRENTS_A) -> Dam
 def simulate_loop(model: str, params: Mapping[str, float], *, frequency_Hz: float = LOOP_FREQUENCY_HZ,
                   amplitude_m: float = LOOP_AMPLITUDE_M, dt_s: float = LOOP_DT_S,
                   n_cycles: int = 2, keep_last: int = 1,
-                  bw_max_substep_s: float = BW_MAX_SUBSTEP_S
-                  ) -> dict[str, np.ndarray]:
+                  bw_max_substep_s: float = BW_MAX_SUBSTEP_S) -> dict[str, Any]:
     """Drive ``model`` with constant parameters through ``x = X sin(2 pi f t)`` at step ``dt_s``.
 
     Uses :class:`MRDamper` (state-based acceleration sign, Bouc-Wen backward Euler with
     sub-steps <= ``bw_max_substep_s``) with an unsaturated force limit, constant current.
-    Returns ``t_s, x_m, v_mps, F_N`` of the last ``keep_last`` cycles.
+    Returns ``t_s, x_m, v_mps, F_N`` of the last ``keep_last`` cycles and ``frequency_Hz``.
     """
     table = DamperTable.constant(model, params)
     d = MRDamper(model, table, f_max_N=1e300, bw_max_substep_s=bw_max_substep_s)
@@ -272,14 +295,26 @@ def simulate_loop(model: str, params: Mapping[str, float], *, frequency_Hz: floa
     f = np.empty(n)
     step = d.step
     for k in range(n):
-        f[k] = step(x[k], v[k], 0.0, dt_s)
+        f[k] = step(float(x[k]), float(v[k]), 0.0, dt_s)
     sl = slice(n - n_per * keep_last, n)
-    return {"t_s": t[sl], "x_m": x[sl], "v_mps": v[sl], "F_N": f[sl]}
+    return {"t_s": t[sl], "x_m": x[sl], "v_mps": v[sl], "F_N": f[sl], "frequency_Hz": frequency_Hz}
 
 
-def reference_loop(current_A: float, **kw: Any) -> dict[str, np.ndarray]:
+def reference_loop(current_A: float, **kw: Any) -> dict[str, Any]:
     """Reference force loop of the modNonlinHBV default table at ``current_A`` (1 Hz, 10 mm, 1 ms)."""
     return simulate_loop("modNonlinHBV", hbv_table("modNonlinHBV").at_scalar(current_A), **kw)
+
+
+def reference_loops(hbv_params: Mapping[str, float], model: str = "modNonlinHBV",
+                    frequencies_Hz: Sequence[float] = FIT_FREQUENCIES_HZ) -> list[dict[str, Any]]:
+    """Reference loops (10 mm, 1 ms sampling, second cycle) at each of ``frequencies_Hz``."""
+    return [simulate_loop(model, hbv_params, frequency_Hz=f) for f in frequencies_Hz]
+
+
+def loop_rmse(model: str, params: Mapping[str, float], loop: Mapping[str, Any]) -> float:
+    """RMSE [N] of ``model`` against a reference loop (same motion, same sampling)."""
+    sim = simulate_loop(model, params, frequency_Hz=float(loop["frequency_Hz"]))
+    return float(np.sqrt(np.mean((sim["F_N"] - loop["F_N"]) ** 2)))
 
 
 # ---------------------------------------------------------------------- fitting
@@ -309,18 +344,18 @@ def _bounds(model: str, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
     for n in names:
         s = specs[n]
         lo.append(s.lower + (1e-9 if s.strict else 0.0) if math.isfinite(s.lower) else -np.inf)
-    if model == "BoucWen":  # keep beta + gamma > 0 simply: both >= 0
-        lo = [0.0 if n in ("gamma", "beta") else v for n, v in zip(names, lo)]
+    if model == "BoucWen":  # beta >= 0 too, so beta + gamma > 0 cannot be left by the fit
+        lo = [0.0 if n == "beta" else v for n, v in zip(names, lo)]
     return np.array(lo), np.full(len(names), np.inf)
 
 
-def fit_model_to_loop(model: str, loop: Mapping[str, np.ndarray], start: Mapping[str, float],
-                      max_nfev: int | None = None) -> tuple[dict[str, float], float]:
-    """Least-squares fit (Eq. 3.18) of ``model`` to a force loop; returns ``(params, rmse_N)``.
+def fit_model_to_loops(model: str, loops: Sequence[Mapping[str, Any]], start: Mapping[str, float],
+                       max_nfev: int | None = None) -> tuple[dict[str, float], list[float]]:
+    """Least-squares fit (Eq. 3.18 summed over all loops' samples) of ``model``.
 
-    NVEP/modNVEP are evaluated algebraically on ``(x, v)``; BoucWen is simulated with
-    :func:`simulate_loop` over two cycles and compared on the second, so the fitted
-    parameters are those of the stepped model the plant uses.
+    Returns ``(params, rmse_N per loop)``. NVEP/modNVEP are evaluated algebraically on
+    ``(x, v)``; BoucWen is simulated with :func:`simulate_loop` (two cycles, compared on the
+    second), so the fitted parameters are those of the stepped model the plant uses.
     """
     names = _fit_names(model)
     fixed = {n: float(start[n]) for n in param_names(model) if n not in names}
@@ -328,58 +363,80 @@ def fit_model_to_loop(model: str, loop: Mapping[str, np.ndarray], start: Mapping
     lo, hi = _bounds(model, names)
     x0 = np.where(np.isfinite(lo), np.maximum(x0, lo + 1e-9 * np.maximum(np.abs(x0), 1.0)), x0)
     scale = np.maximum(np.abs(x0), 1e-6)
-    f_ref = loop["F_N"]
+    sizes = [len(lp["F_N"]) for lp in loops]
+    f_ref = np.concatenate([lp["F_N"] for lp in loops])
 
     def params_of(theta: np.ndarray) -> dict[str, float]:
         return {**dict(zip(names, (float(t) for t in theta))), **fixed}
 
     if model in ("NVEP", "modNVEP"):
-        from components.damper_models import mod_nvep_force, nvep_force
-
         law = nvep_force if model == "NVEP" else mod_nvep_force
+        xs = np.concatenate([lp["x_m"] for lp in loops])
+        vs = np.concatenate([lp["v_mps"] for lp in loops])
 
         def resid(theta: np.ndarray) -> np.ndarray:
-            return law(loop["x_m"], loop["v_mps"], params_of(theta)) - f_ref
+            return law(xs, vs, params_of(theta)) - f_ref
     elif model == "BoucWen":
         def resid(theta: np.ndarray) -> np.ndarray:
-            sim = simulate_loop("BoucWen", params_of(theta))
-            return sim["F_N"] - f_ref
+            p = params_of(theta)
+            sims = [simulate_loop("BoucWen", p, frequency_Hz=float(lp["frequency_Hz"]))["F_N"]
+                    for lp in loops]
+            return np.concatenate(sims) - f_ref
     else:
-        raise ValueError(f"model: fit_model_to_loop fits NVEP, modNVEP or BoucWen, got {model!r}")
+        raise ValueError(f"model: fit_model_to_loops fits NVEP, modNVEP or BoucWen, got {model!r}")
     sol = least_squares(resid, x0, bounds=(lo, hi), x_scale=scale, method="trf",
                         max_nfev=max_nfev, xtol=1e-10, ftol=1e-10)
-    p = params_of(sol.x)
-    return p, float(np.sqrt(np.mean(resid(sol.x) ** 2)))
+    r = resid(sol.x)
+    parts = np.split(r, np.cumsum(sizes)[:-1])
+    return params_of(sol.x), [float(np.sqrt(np.mean(q ** 2))) for q in parts]
 
 
 def fit_table(model: str, hbv_reference: DamperTable, max_nfev: int | None = None,
-              progress: bool = False) -> tuple[DamperTable, list[float]]:
-    """Fit ``model`` at every current of ``hbv_reference`` to its reference loop.
+              progress: bool = False) -> tuple[DamperTable, dict[float, list[float]]]:
+    """Fit ``model`` at every current of ``hbv_reference`` to its reference loops.
 
-    The lowest current starts from :func:`_initial_guess`; each next current starts from
-    the previous solution (the tables then vary smoothly with current). Returns the table
-    and the RMSE [N] per current.
+    The lowest current starts from :func:`_initial_guess` (modNVEP: from the NVEP optimum
+    with zero shifts, Table 3.1); each next current starts from the previous solution (the
+    tables then vary smoothly with current). Returns the table and ``{frequency_Hz: RMSE [N]
+    per current}``.
     """
-    rows, rmse = [], []
+    rows: list[dict[str, float]] = []
+    rmse: dict[float, list[float]] = {f: [] for f in FIT_FREQUENCIES_HZ}
     start: dict[str, float] | None = None
+    fit_hz = FIT_LOOPS_HZ[model]
     for i in hbv_reference.current_A:
         hbv = hbv_reference.at_scalar(float(i))
-        loop = simulate_loop(hbv_reference.model, hbv)
+        loops = reference_loops(hbv, hbv_reference.model)  # at every FIT_FREQUENCIES_HZ
+        fit_loops = [lp for lp in loops if lp["frequency_Hz"] in fit_hz]
         if start is None:
             start = _initial_guess(model, hbv)
-            if model == "modNVEP":  # start from the nested NVEP optimum (shifts 0, Table 3.1)
-                p_nvep, _ = fit_model_to_loop("NVEP", loop, _initial_guess("NVEP", hbv), max_nfev)
+            if model == "modNVEP":
+                p_nvep, _ = fit_model_to_loops("NVEP", fit_loops, _initial_guess("NVEP", hbv), max_nfev)
                 start = {**p_nvep, "v_i": 0.0, "c_i": 0.0}
         t0 = time.perf_counter()
-        p, e = fit_model_to_loop(model, loop, start, max_nfev)
+        p, _ = fit_model_to_loops(model, fit_loops, start, max_nfev)
+        errs = [loop_rmse(model, p, lp) for lp in loops]
         if progress:
-            print(f"  {model:8s} I={i:4.2f} A  RMSE={e:8.3f} N  ({time.perf_counter() - t0:5.1f} s)",
+            txt = "  ".join(f"{f:g} Hz {e:7.2f} N" for f, e in zip(FIT_FREQUENCIES_HZ, errs))
+            print(f"  {model:8s} I={i:4.2f} A  RMSE {txt}  ({time.perf_counter() - t0:5.1f} s)",
                   flush=True)
         rows.append(p)
-        rmse.append(e)
+        for f, e in zip(FIT_FREQUENCIES_HZ, errs):
+            rmse[f].append(e)
         start = p
     params = {n: np.array([r[n] for r in rows]) for n in param_names(model)}
     return DamperTable(model, hbv_reference.current_A, params, LOOP_FREQUENCY_HZ), rmse
+
+
+def _at_lower_bound(table: DamperTable) -> list[str]:
+    """Parameters that sit at their lower bound 0 in some row (not identifiable from the loops)."""
+    specs = {s.name: s for s in PARAM_SPECS[table.model]}
+    out = []
+    for n in table.names:
+        vals = np.asarray(table.params[n])
+        if specs[n].lower == 0.0 and np.any(vals < 1e-6 * max(1.0, float(np.max(np.abs(vals))))):
+            out.append(n)
+    return out
 
 
 def _units(model: str) -> dict[str, str]:
@@ -424,18 +481,29 @@ def build_damper_data(max_nfev: int | None = None, progress: bool = False) -> di
                      "3 ms current lag; f0 = -k1*x0. Simulated with MRDamper stepping at 1 ms "
                      f"(backward Euler, sub-steps <= {BW_MAX_SUBSTEP_S:g} s), fitted on the "
                      "second cycle.")
+        at_bound = _at_lower_bound(tab)
+        if at_bound:
+            extra += (f" Parameters at their lower bound 0 in some rows: {', '.join(at_bound)} "
+                      "(the reference loops carry no information that needs them).")
+        freqs = ", ".join(f"{f:g}" for f in FIT_LOOPS_HZ[m])
         models[m] = {
             **tab.to_dict(),
             "units": _units(m),
             "status": "provisional",
             "provenance": (
                 "PROVISIONAL: scipy.optimize.least_squares (Eq. 3.18, plain squares) per current "
-                "to reference force loops of the modNonlinHBV default table (1 Hz, 10 mm, 1 ms "
-                "sampling, second cycle), Table 3.1-style start at 0 A, warm start upward. To be "
-                "replaced by the project's damper identification tool (components/damper_fit.py)."
-                + extra
+                "to reference force loops of the modNonlinHBV default table (10 mm amplitude, 1 ms "
+                f"sampling, second cycle) at {freqs} Hz: 1 Hz is the thesis protocol (fit_rmse_N); "
+                + ("the faster loops pin the post-yield slope to the sheet's high-speed damping "
+                   "(the 1 Hz loop reaches only 63 mm/s). " if len(FIT_LOOPS_HZ[m]) > 1 else
+                   "RMSE on the 6 and 15 Hz loops is extrapolation (see FIT_LOOPS_HZ). ")
+                + "Table 3.1-style start at 0 A, warm start "
+                "upward. To be replaced by the project's damper identification tool "
+                "(components/damper_fit.py)." + extra
             ),
-            "fit_rmse_N": rmse,
+            "fit_rmse_N": rmse[LOOP_FREQUENCY_HZ],
+            "fit_rmse_N_by_frequency_Hz": {f"{f:g}": v for f, v in rmse.items()},
+            "fitted_to_frequencies_Hz": list(FIT_LOOPS_HZ[m]),
         }
     for m in models:
         tab = DamperTable.from_dict(models[m])  # validate what is written
@@ -452,6 +520,7 @@ def build_damper_data(max_nfev: int | None = None, progress: bool = False) -> di
             "(SHEET_TO_PROJECT_SIGN = +1, see components/damper_defaults.py)."
         ),
         "reference_loops": {"model": "modNonlinHBV", "frequency_Hz": LOOP_FREQUENCY_HZ,
+                            "fit_frequencies_Hz": list(FIT_FREQUENCIES_HZ),
                             "amplitude_m": LOOP_AMPLITUDE_M, "dt_s": LOOP_DT_S,
                             "cycles_simulated": 2, "cycles_compared": 1},
         "current_rule": "parameters linear in current between the 0 A and 1.1 A tech-sheet fits",

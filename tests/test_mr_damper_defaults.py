@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from components.damper_defaults import (
+    FIT_FREQUENCIES_HZ,
     TABLE_CURRENTS_A,
     TECH_SHEET,
     derive_hbv_parameters,
     hbv_table,
+    loop_rmse,
     simulate_loop,
     tech_sheet_residuals,
 )
@@ -22,6 +24,17 @@ from cosim.datafiles import (
     load_damper_tables,
     save_damper_tables,
 )
+
+
+#: Largest RMSE of a provisional fit, as a fraction of the reference loop's peak force, per
+#: loop frequency. Thesis Table 3.2 reports 4-15 N RMSE on measured loops of roughly
+#: +-200 N (0 A) to +-1 kN (1 A), i.e. up to ~7 % of the peak: every loop a model is fitted
+#: to is held to that. Bouc-Wen is fitted to 1 Hz only; on the 6/15 Hz loops it extrapolates
+#: (its displacement-driven hysteresis differs from the reference's velocity shift V_0) and
+#: is held to 25 %, a regression guard rather than a quality claim.
+FIT_QUALITY = {"NVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
+               "modNVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
+               "BoucWen": {1.0: 0.07, 6.0: 0.25, 15.0: 0.25}}
 
 
 def _sheet_inconsistency_bounds(current: float) -> tuple[float, float]:
@@ -138,15 +151,16 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
     for m in ("NVEP", "modNVEP", "BoucWen"):
         part = doc["models"][m]
         assert part["status"] == "provisional" and "PROVISIONAL" in part["provenance"]
+        assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]
         for k in (0, 5, 11):
             i = float(tables[m].current_A[k])
-            loop_ref = simulate_loop("modNonlinHBV", ref.at_scalar(i))
-            loop = simulate_loop(m, tables[m].at_scalar(i))
-            rmse = float(np.sqrt(np.mean((loop["F_N"] - loop_ref["F_N"]) ** 2)))
-            assert rmse == pytest.approx(part["fit_rmse_N"][k], rel=1e-6, abs=1e-9)
-            # fit quality: thesis Table 3.2 reports RMSE 4-15 N on ~+-200 N loops (up to ~7 %);
-            # allow 5 % of the reference loop's peak force
-            assert rmse < 0.05 * np.max(np.abs(loop_ref["F_N"])), (m, i, rmse)
+            for f in FIT_FREQUENCIES_HZ:
+                loop_ref = simulate_loop("modNonlinHBV", ref.at_scalar(i), frequency_Hz=f)
+                rmse = loop_rmse(m, tables[m].at_scalar(i), loop_ref)
+                assert rmse == pytest.approx(part["fit_rmse_N_by_frequency_Hz"][f"{f:g}"][k],
+                                             rel=1e-6, abs=1e-9)
+                peak = np.max(np.abs(loop_ref["F_N"]))
+                assert rmse < FIT_QUALITY[m][f] * peak, (m, i, f, rmse, peak)
     # writer/loader round trip
     out = save_damper_tables(tmp_path / "d.json", doc)
     assert load_damper_tables(out) == doc
@@ -170,3 +184,20 @@ def test_knee_speed_is_reported_not_fitted() -> None:
         p = derive_hbv_parameters(i)
         knee = p["F_y"] / (p["C_pr"] - p["C_po"]) * 1e3
         assert math.isfinite(knee) and 0.5 * TECH_SHEET[i]["knee_speed_mm_s"] < knee < 1.5 * TECH_SHEET[i]["knee_speed_mm_s"]
+
+
+def test_fitted_nvep_models_follow_the_sheet_at_vehicle_speeds() -> None:
+    """At 0.3-1 m/s (bumps) NVEP/modNVEP must give the sheet's post-yield line within 5 %.
+
+    The reference there is C_po (v - v_i) +- F_y + c_i from the tech sheet's high-speed damping
+    and 50 mm/s forces; 5 % is the sheet's own compression/rebound high-speed damping spread
+    (1003 vs 833.7 N s/m is +-9 % about the mean; half of it).
+    """
+    ref = hbv_table("modNonlinHBV")
+    v = np.array([-1.0, -0.6, -0.3, 0.3, 0.6, 1.0])
+    for m in ("NVEP", "modNVEP"):
+        table = default_damper_table(m)
+        for i in TABLE_CURRENTS_A:
+            f_ref = model_force("modNonlinHBV", 0.0, v, ref.at_scalar(i), accel_sign=1.0)
+            f = model_force(m, 0.0, v, table.at_scalar(i))
+            np.testing.assert_allclose(f, f_ref, rtol=0.05, err_msg=f"{m} at {i} A")
