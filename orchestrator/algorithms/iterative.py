@@ -99,8 +99,9 @@ class Iterative(MasterAlgorithm):
         blend_sources = gset | {u for u in upstream if system.by_name[u].ratio == g_ratio}
         self.overrides = []
         self.blend_src = []  # per member: source slots whose blended value it reads
+        self.refresh = []  # per member: must the end-of-step inputs be set before reading outputs?
         for m in self.members:
-            ports, bsrc = [], []
+            ports, bsrc, blended = [], [], set()
             for kind, port in m.inputs:
                 idx = port.index.copy()
                 if kind == "Real" and blend < 1.0 and m.name not in spec.unblended:
@@ -109,8 +110,12 @@ class Iterative(MasterAlgorithm):
                         if _owner(system, s_) in blend_sources:
                             idx[j] = ny + s_
                             bsrc.append(s_)
+                            blended.add(inp)
                 ports.append(idx)
             self.overrides.append(ports)
+            override = scenario.components[m.name].feedthrough
+            used = {c.source[1] for c in scenario.connections if c.source[0] == m.name}
+            self.refresh.append(any(m.info.has_feedthrough(o, inp, override) for o in used for inp in blended))
             self.blend_src.append(np.array(sorted(set(bsrc)), dtype=np.intp))
         self.blend_dst = [ny + b for b in self.blend_src]  # their slots in the extended vector w
         m_if = len(inter)
@@ -163,13 +168,14 @@ class Iterative(MasterAlgorithm):
                     for m, s_ in zip(members, states):
                         m.set_state(s_)
                 y[cidx] = x
-                for m, ov, bsrc, bdst in zip(members, self.overrides, self.blend_src, self.blend_dst):
+                for m, ov, bsrc, bdst, refresh in zip(members, self.overrides, self.blend_src, self.blend_dst,
+                                                      self.refresh):
                     w[:ny] = y
                     if len(bsrc):
                         w[bdst] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
                     m.set_inputs(w, ov)
                     m.do_step(t, no_set_prior=False)
-                    if len(bsrc):
+                    if refresh:
                         m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
                     m.get_outputs(y)
                 hx = y[cidx]
