@@ -43,13 +43,14 @@ import numpy as np
 
 from components.nmpc_prediction import (
     N_STATE,
-    step_function,
     OUTPUT_NAMES,
     STATE_NAMES,
     CoupledDiscreteQuarterCar,
     DamperForce,
     predict_outputs,
+    step_function,
 )
+from components.nmpc_solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 
 #: Table 8.1 output weights for OUTPUT_NAMES.
 Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
