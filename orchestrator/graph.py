@@ -98,9 +98,12 @@ def strongly_connected(nodes: list[str], edges: list[tuple[str, str]]) -> list[l
     return list(groups.values())
 
 
-def _ordered_toposort(nodes: list[str], edges: set[tuple[str, str]]) -> list[str]:
-    """Kahn's algorithm, ties broken by the declaration order of ``nodes``; raises on cycles."""
-    rank = {n: i for i, n in enumerate(nodes)}
+def _ordered_toposort(nodes: list[str], edges: set[tuple[str, str]],
+                      ratios: dict[str, int] | None = None) -> list[str]:
+    """Kahn's algorithm; ties go to slower components first (they sample at the start of their
+    step), then to the declaration order of ``nodes``; raises graphlib.CycleError on cycles."""
+    ratios = ratios or {}
+    rank = {n: (-ratios.get(n, 1), i) for i, n in enumerate(nodes)}
     ts = graphlib.TopologicalSorter({n: set() for n in nodes})
     for a, b in edges:
         ts.add(b, a)
@@ -123,8 +126,12 @@ def _ordered_toposort(nodes: list[str], edges: set[tuple[str, str]]) -> list[str
     return order
 
 
-def stepping_order(nodes: list[str], edges: list[Edge]) -> tuple[list[str], list[Edge]]:
-    """Order ``nodes`` for sequential stepping; returns the order and the edges dropped to get it."""
+def stepping_order(nodes: list[str], edges: list[Edge],
+                   ratios: dict[str, int] | None = None) -> tuple[list[str], list[Edge]]:
+    """Order ``nodes`` for sequential stepping; returns the order and the edges dropped to get it.
+
+    ``ratios``: communication step of each node in base steps (slower nodes first on ties).
+    """
     dropped: list[Edge] = [e for e in edges if e.broken]
     live = [e for e in edges if not e.broken and e.src != e.dst]
     for tier in ("into_slower", "no_feedthrough"):
@@ -138,7 +145,7 @@ def stepping_order(nodes: list[str], edges: list[Edge]) -> tuple[list[str], list
             (dropped if drop else keep).append(e)
         live = keep
     try:
-        order = _ordered_toposort(nodes, {(e.src, e.dst) for e in live})
+        order = _ordered_toposort(nodes, {(e.src, e.dst) for e in live}, ratios)
     except graphlib.CycleError as err:
         cycle = list(err.args[1])
         pairs = set(zip(cycle[1:], cycle[:-1])) | set(zip(cycle[:-1], cycle[1:]))

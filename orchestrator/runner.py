@@ -35,7 +35,8 @@ def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Reso
     check_kpi_kinds(scenario, kpi_registry or GENERIC_KPIS, str(path))
     if isinstance(scenario.algorithm, GaussSeidelSpec) and scenario.algorithm.order is None:
         try:
-            stepping_order(list(scenario.components), coupling_edges(scenario, infos, scenario.algorithm.break_connections))
+            stepping_order(list(scenario.components),
+                           coupling_edges(scenario, infos, scenario.algorithm.break_connections))
         except AlgebraicLoopError as err:
             raise ScenarioError(path, [Issue("$.algorithm", str(err))]) from None
     return Prepared(str(path), scenario, raw, infos, warnings)

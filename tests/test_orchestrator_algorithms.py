@@ -221,3 +221,13 @@ def test_settle_phase_reaches_static_equilibrium_before_t0(toys):
     assert np.all(np.abs(f["m.v"]) < 1e-6)
     no_settle, _ = _run(toys, "nosettle", {**data, "initialisation": {}})
     assert no_settle.frame["m.x"].iloc[0] == 0.0
+
+
+def test_slower_component_steps_first_whatever_the_declaration_order(toys):
+    data = _dual_rate("gauss_seidel")
+    data["components"] = dict(reversed(list(data["components"].items())))   # plant declared first
+    r, _ = _run(toys, "dual_rev", data)
+    assert r.algorithm["order"] == ["ctl", "m"]
+    f = r.frame
+    for j in range(9):   # the controller samples x at its own step instant t_k = 10 j ms
+        assert f["ctl.u"].iloc[1 + 10 * j] == pytest.approx(-50.0 * f["m.x"].iloc[10 * j], rel=1e-12, abs=1e-15)

@@ -21,7 +21,7 @@ class GaussSeidel(MasterAlgorithm):
             self.dropped = []
         else:
             edges = coupling_edges(system.scenario, system.infos, spec.break_connections)
-            self.order, self.dropped = stepping_order(names, edges)
+            self.order, self.dropped = stepping_order(names, edges, {i.name: i.ratio for i in self.instances})
         ordered = [system.by_name[n] for n in self.order]
         self._due = self.due(ordered)
 

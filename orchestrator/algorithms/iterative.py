@@ -62,7 +62,10 @@ class Iterative(MasterAlgorithm):
             if src != dst:
                 edges.append(replace(e, src=src, dst=dst))
         unit_names = [n for n in names if n not in gset] + ([_GROUP] if group else [])
-        order, self.dropped = stepping_order(unit_names, edges)
+        ratios = {i.name: i.ratio for i in self.instances}
+        if group:
+            ratios[_GROUP] = system.by_name[group[0]].ratio
+        order, self.dropped = stepping_order(unit_names, edges, ratios)
         self.group_unit = _GroupUnit(system.by_name[group[0]].ratio) if group else None
         units = [self.group_unit if n == _GROUP else system.by_name[n] for n in order]
         self.order = order
