@@ -169,23 +169,35 @@ def thesis_comparison(cases: list[CaseResult]) -> Table | None:
 
 
 def check_finding(cases: list[CaseResult], finding: dict[str, Any]) -> list[Any]:
-    """One row: claim, KPI, our values and ``agrees`` / ``DISAGREES`` / ``cannot check``."""
+    """One row: claim, KPI, our values and the verdict on the pairs we ran.
+
+    ``agrees`` / ``DISAGREES: a not better than b`` over the (better, than) pairs whose both cases
+    have the KPI, followed by ``not run: …`` for the cases that are missing; ``cannot check`` when
+    no pair is available.
+    """
     by_label = {c.label: c for c in cases}
     kind = finding["kpi"]
     sign = 1.0 if finding.get("better", "higher") == "higher" else -1.0
-    names = finding["cases"] + finding["than"]
-    missing = [n for n in names if n not in by_label or math.isnan(by_label[n].kpi_by_kind(kind))]
-    ours = ", ".join(f"{n}: {by_label[n].kpi_by_kind(kind):.4g}" for n in names if n in by_label)
-    if missing:
-        return [finding["claim"], kind, ours, f"cannot check (no {kind} for {', '.join(missing)})"]
+
+    def have(n: str) -> bool:
+        return n in by_label and not math.isnan(by_label[n].kpi_by_kind(kind))
+
+    names = list(dict.fromkeys(finding["cases"] + finding["than"]))
+    missing = [n for n in names if not have(n)]
+    ours = ", ".join(f"{n}: {by_label[n].kpi_by_kind(kind):.4g}" for n in names if have(n))
     if finding.get("mode", "all") == "each":
         pairs = list(zip(finding["cases"], finding["than"]))
     else:
         pairs = [(a, b) for a in finding["cases"] for b in finding["than"]]
+    pairs = [(a, b) for a, b in pairs if have(a) and have(b)]
+    note = f"; not run: {', '.join(missing)}" if missing else ""
+    if not pairs:
+        return [finding["claim"], kind, ours, f"cannot check{note}"]
     bad = [(a, b) for a, b in pairs
            if not sign * (by_label[a].kpi_by_kind(kind) - by_label[b].kpi_by_kind(kind)) > 0]
     verdict = "agrees" if not bad else "DISAGREES: " + "; ".join(f"{a} not better than {b}" for a, b in bad)
-    return [finding["claim"], kind, ours, verdict]
+    checked = ", ".join(f"{a} vs {b}" for a, b in pairs)
+    return [finding["claim"], kind, ours, f"{verdict} ({checked}){note}"]
 
 
 def all_kpis_table(cases: list[CaseResult]) -> Table:

@@ -107,7 +107,7 @@ def to_html(report: Report) -> str:
                 tds = []
                 for c in row:
                     text = cell(c)
-                    cls = " class='bad'" if text.startswith("DISAGREES") else (" class='good'" if text == "agrees" else "")
+                    cls = " class='bad'" if text.startswith("DISAGREES") else (" class='good'" if text.startswith("agrees") else "")
                     tds.append(f"<td{cls}>{html.escape(text)}</td>")
                 out.append("<tr>" + "".join(tds) + "</tr>")
             out.append("</table>")
