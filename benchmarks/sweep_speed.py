@@ -1,0 +1,67 @@
+"""Sweep speed: 8 quarter-car cases on a 2-worker Dask LocalCluster vs the same 8 in series.
+
+    python benchmarks/sweep_speed.py [--stop-time 1.0] [--workers 2]
+
+Cases: the Study 1 Test 1 quarter car (MRPassive - Hard) at 30 and 50 mph with a constant
+current of 0, 0.25, 0.5 and 1 A (``sweeps/speed_current_grid.json``).  "Series" runs the very
+same case function one case after another in this process (no Dask); "Dask" runs them with
+``cosim sweep``'s scheduler loop on ``--workers`` single-threaded worker processes, cluster
+start-up included.  Prints both wall times, their ratio, and checks that every case's recorded
+results are bit-identical between the two.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from cosim import sweep as sw
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEP = ROOT / "sweeps" / "speed_current_grid.json"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--stop-time", type=float, default=1.0, help="simulated time per case [s]")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    spec = sw.load_sweep(SWEEP)
+    spec.set["stop_time"] = args.stop_time
+    cases = sw.expand_cases(spec, SWEEP)
+    assert len(cases) == 8, len(cases)
+    sw.prepare_resources(cases)
+    with tempfile.TemporaryDirectory() as tmp:
+        out_serial, out_dask = Path(tmp) / "serial", Path(tmp) / "dask"
+        t0 = time.perf_counter()
+        serial = sw.run_cases_serial(cases, out_serial)
+        t_serial = time.perf_counter() - t0
+
+        from distributed import Client
+
+        t0 = time.perf_counter()
+        cluster = sw.local_cluster(args.workers)
+        with Client(cluster) as client:
+            parallel = sw.run_cases_dask(cases, out_dask, client)
+        cluster.close()
+        t_dask = time.perf_counter() - t0
+
+        identical = True
+        for a, b in zip(serial, parallel):
+            assert a.status == b.status == "complete", (a.error, b.error)
+            fa = pd.read_parquet(out_serial / "cases" / a.case.case_id / "results.parquet")
+            fb = pd.read_parquet(out_dask / "cases" / b.case.case_id / "results.parquet")
+            identical &= fa.equals(fb) and a.payload["kpis"] == b.payload["kpis"]
+        workers = {oc.payload["worker"] for oc in parallel}
+    print(f"8 cases x {args.stop_time:g} s simulated (quarter car, 1 ms plant, 10 ms controller)")
+    print(f"{'series (this process)':<32}{t_serial:8.1f} s")
+    print(f"{f'Dask LocalCluster, {args.workers} workers':<32}{t_dask:8.1f} s   (worker processes used: {len(workers)})")
+    print(f"{'speed-up series / Dask':<32}{t_serial / t_dask:8.2f} x")
+    print(f"per-case results identical: {identical}")
+
+
+if __name__ == "__main__":
+    main()
