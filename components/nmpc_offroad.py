@@ -24,6 +24,16 @@ from its own equilibrium (slip ``sr_eq`` of its QuasiStaticUnsprung).  A rigid w
 wheel centre and the body together, so ``Z_s,corr = Z_us,corr = z_eq(plant) - z_eq(controller)``:
 Eqs. 6.21-6.22 shift the measured displacements, Eqs. 6.25-6.26 the predicted output rows 1-2,
 and the deflection row (Eq. 6.27) is unchanged.  Units SI.
+
+Known limitation (measured, not hidden): the plant helper couples the damper explicitly --
+``F_d`` uses ``Zdot_us`` of the previous step, which is the backward difference of a sinkage
+that responds algebraically to ``F_d``.  The loop gain is about ``C_damper / dt * dz/dF``
+(~1e2 at 1 ms with the RD-8041 pre-yield damping ~1e4 N s/m and dz/dF ~ 1e-5 m/N), so with
+the shipped damper tables this quasi-static off-road plant chatters (``Zdot_us`` ~ 90 m/s) even
+at rest; only damping below ~1e2 N s/m is stable.  The prediction reproduces the plant either
+way (tested with a weak damper), but a usable off-road closed loop needs the damper force,
+load and sinkage solved together in the step (an implicit coupling in the plant and the
+same in the prediction), which is not built yet.
 """
 
 from __future__ import annotations
