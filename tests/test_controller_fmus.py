@@ -17,7 +17,6 @@ from fmu_support.harness import FMI_ERROR, FMI_OK, FMI_WARNING, Instance, close,
 from components.controllers import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
                                     FullCarPID, HookController)
 from components.full_car import CORNERS
-from cosim.datafiles import default_damper_table
 
 NAMES = ("QuarterCarController", "FullCarController")
 STEPS = [0.01] * 20 + [0.004] * 10 + [0.013] * 10
@@ -79,12 +78,9 @@ def test_model_description_is_valid_with_feedthrough(fmus, name):
 
 
 def _quarter_cases(data_file):
-    table = default_damper_table("modNVEP") if data_file.endswith("damper_rd8041.json") else None
-    if table is None:
-        from fmus.mr_damper_fmu import load_damper_table
+    from fmus.mr_damper_fmu import load_damper_table
 
-        table = load_damper_table(data_file, "modNVEP")
-    mapper = ForceToCurrent("modNVEP", table)
+    mapper = ForceToCurrent("modNVEP", load_damper_table(data_file, "modNVEP"))
     return {
         "pid": ({"mode": "pid", "K_P": 0.4, "K_I": 1.5, "K_D": 0.01, "T_f": 0.015},
                 lambda: PID(0.4, 1.5, 0.01, tf_s=0.015)),
