@@ -13,8 +13,9 @@ t + h (FMI 2.0 requires such outputs to follow the inputs set after fmi2DoStep).
 same-rate components stepped before the group are blended too; slower components' outputs are
 held (ZOH).  Components outside the group step Gauss–Seidel around it.
 
-After ``max_iterations`` the last iterate is accepted and counted (``on_nonconvergence:
-accept``) or the run stops with a :class:`SimulationError` (``fail``).
+After ``max_iterations`` the iterate with the smallest residual is stepped once more and
+accepted, counted and reported (``on_nonconvergence: accept``), or the run stops with a
+:class:`SimulationError` naming the worst interface variable (``fail``).
 """
 from __future__ import annotations
 
@@ -149,9 +150,8 @@ class Iterative(MasterAlgorithm):
 
     def _step_group(self, n: int, t: float) -> int:
         spec = self.spec
-        y, w, cidx, ny = self.y, self.w, self.cidx, self.ny
+        y, cidx = self.y, self.cidx
         members = self.members
-        y_start = self.y_start
         x_n = y[cidx]
         np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
         scale = spec.atol + spec.rtol * self.nominal
@@ -159,35 +159,32 @@ class Iterative(MasterAlgorithm):
             x = 2.0 * x_n - self.x_prev
         else:
             x = x_n.copy()
-        blend = spec.input_blend
         states = [m.get_state() for m in members]
         self.accel.start_step(scale)
         res = np.inf
         scaled = np.zeros(0)
+        best_res, best_x, best_scaled = np.inf, x, scaled
+        converged = False
         k = 0
         try:
             for k in range(1, spec.max_iterations + 1):
-                if k > 1:
-                    for m, s_ in zip(members, states):
-                        m.set_state(s_)
-                y[cidx] = x
-                for m, ov, bsrc, bdst, refresh in zip(members, self.overrides, self.blend_src, self.blend_dst,
-                                                      self.refresh):
-                    w[:ny] = y
-                    if len(bsrc):
-                        w[bdst] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
-                    m.set_inputs(w, ov)
-                    m.do_step(t, no_set_prior=False)
-                    if refresh:
-                        m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
-                    m.get_outputs(y)
-                hx = y[cidx]
+                hx = self._sweep(x, t, states if k > 1 else None)
                 r = hx - x
                 scaled = np.abs(r) / scale
                 res = float(scaled.max()) if len(scaled) else 0.0
-                if res <= 1.0 or not np.isfinite(res):
-                    break  # non-finite: the master's finiteness check names the variable
+                if not np.isfinite(res):
+                    break  # the master's finiteness check names the variable
+                if res < best_res:
+                    best_res, best_x, best_scaled = res, x, scaled
+                if res <= 1.0:
+                    converged = True
+                    break
                 x = self.accel.update(x, hx, r)
+            if not converged and np.isfinite(res) and best_x is not x:
+                # fallback: re-step with the iterate that had the smallest residual
+                k += 1
+                self._sweep(best_x, t, states)
+                res, scaled = best_res, best_scaled
         finally:
             for m, s_ in zip(members, states):
                 m.free_state(s_)
@@ -205,6 +202,26 @@ class Iterative(MasterAlgorithm):
                 raise SimulationError(comp, t, f"interface did not converge in {spec.max_iterations} "
                                       f"iterations (scaled residual {res:.3g})", var)
         return k
+
+    def _sweep(self, x: np.ndarray, t: float, states: list | None) -> np.ndarray:
+        """One Gauss–Seidel pass over the members with interface guess ``x`` (from ``states``)."""
+        y, w, ny, y_start = self.y, self.w, self.ny, self.y_start
+        blend = self.spec.input_blend
+        if states is not None:
+            for m, s_ in zip(self.members, states):
+                m.set_state(s_)
+        y[self.cidx] = x
+        for m, ov, bsrc, bdst, refresh in zip(self.members, self.overrides, self.blend_src, self.blend_dst,
+                                              self.refresh):
+            w[:ny] = y
+            if len(bsrc):
+                w[bdst] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
+            m.set_inputs(w, ov)
+            m.do_step(t, no_set_prior=False)
+            if refresh:
+                m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
+            m.get_outputs(y)
+        return y[self.cidx]
 
     def describe(self) -> dict:
         return {"name": self.name, "group": self.group_names, "order": self.order,
