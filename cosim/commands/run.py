@@ -102,7 +102,7 @@ def main(args: argparse.Namespace, resolver: Callable[[str], Path] = builtin_fmu
           f"{result.algorithm.get('name')} mean iterations {st.get('iterations_mean', 0):.3g}")
     if st.get("nonconverged_steps"):
         print(f"warning: {st['nonconverged_steps']} macro steps did not converge "
-              f"(max scaled residual {st['max_final_residual_scaled']:.3g}); last iterate accepted",
+              f"(max scaled residual {st['max_final_residual_scaled']:.3g}); the smallest-residual iterate was accepted",
               file=sys.stderr)
     print(f"results: {out}")
     if not result.complete:
