@@ -231,3 +231,19 @@ def test_slower_component_steps_first_whatever_the_declaration_order(toys):
     f = r.frame
     for j in range(9):   # the controller samples x at its own step instant t_k = 10 j ms
         assert f["ctl.u"].iloc[1 + 10 * j] == pytest.approx(-50.0 * f["m.x"].iloc[10 * j], rel=1e-12, abs=1e-15)
+
+
+def test_variable_level_algebraic_loops(toys):
+    from orchestrator.checks import load_component_infos
+    from orchestrator.graph import algebraic_loops
+    from orchestrator.scenario import scenario_from_dict
+
+    data = two_mass()
+    path = write(toys, "loops", data)
+    sc = scenario_from_dict(data, path)
+    assert algebraic_loops(sc, load_component_infos(sc, path)) == []   # masses declared state-output
+    for c in data["components"].values():
+        c.pop("feedthrough", None)
+    sc = scenario_from_dict(data, path)
+    loops = algebraic_loops(sc, load_component_infos(sc, path))
+    assert len(loops) == 1 and {"spring.F1", "m1.F", "m1.x", "spring.x1"} <= set(loops[0])
