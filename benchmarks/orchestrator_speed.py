@@ -8,10 +8,12 @@ MRDamper; 1 ms; ``--t-end`` s) is run
 * by libcosim (libcosimpy, the package exported with ``cosim export --ssp``, its fixed-step
   algorithm).
 
-Master overhead per macro step = (stepping wall time − time inside the FMUs' C functions) /
-steps; the FMI time is measured by wrapping each raw fmi2DoStep/fmi2Set*/fmi2Get*/state call
-with ``perf_counter`` in a separate instrumented run (the wrapper's own cost is counted as
-overhead, so the figure is an upper bound).  All numbers come from one invocation and are
+Times are CPU times of this process (``time.process_time``, all threads, so libcosim's worker
+threads count too): on a shared, loaded machine wall times swing by 2-3x while CPU times stay
+put; wall times are printed as well.  Master overhead per macro step = (stepping CPU time −
+CPU time inside the FMUs' C functions) / steps; the FMI time is measured by wrapping each raw
+fmi2DoStep/fmi2Set*/fmi2Get*/state call with ``process_time`` in a separate instrumented run
+(the wrapper's own cost is counted as overhead, so the figure is an upper bound).  All numbers come from one invocation and are
 printed side by side.  Each figure is the best of ``--repeat`` runs, with Python's cyclic
 garbage collector paused during the timed part of every run (ours and libcosim's alike), so
 collection pauses caused by the Python FMUs' garbage are attributed to neither master.
@@ -57,7 +59,7 @@ class FmiTimer:
         self.total = 0.0
 
     def wrap(self, fn):  # noqa: ANN001, ANN201
-        clock = time.perf_counter
+        clock = time.process_time
 
         def timed(*args):  # noqa: ANN002, ANN202
             t0 = clock()
@@ -102,7 +104,8 @@ def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
         r = simulate(sc, infos, progress=False)
     if not r.complete:
         raise RuntimeError(r.error)
-    return {"wall": r.wall_time_s, "stepping": r.statistics["stepping_wall_time_s"],
+    return {"wall": r.wall_time_s, "stepping_wall": r.statistics["stepping_wall_time_s"],
+            "stepping": r.statistics["stepping_cpu_time_s"],
             "iterations": r.statistics["iterations_mean"]}, timer.total
 
 
@@ -115,12 +118,12 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
     ssp = export_ssp(sc, infos, tmp / "quarter_car.ssp")
     t0 = time.perf_counter()
     ex = CosimExecution.from_ssp_file(str(ssp))
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     ok = ex.simulate_until(int(round(sc.stop_time * 1e9)))
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     if not ok:
         raise RuntimeError("libcosim simulate_until failed")
-    return {"wall": t2 - t0, "stepping": t2 - t1}
+    return {"wall": t2 - t0, "stepping_wall": t2 - t1, "stepping": c2 - c1}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -149,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# libcosim: {lib['stepping']:.2f} s stepping", flush=True)
 
     print(f"\nquarter car, 4 FMUs, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
-    print(f"{'run':24s} {'wall [s]':>9s} {'stepping [s]':>13s} {'vs libcosim':>12s} {'RTF':>7s} "
+    print(f"{'run':24s} {'wall [s]':>9s} {'step CPU [s]':>13s} {'vs libcosim':>12s} {'RTF':>7s} "
           f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s}")
     for label, r in results.items():
         fmi_us = r["fmi"] / n * 1e6
@@ -159,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['iterations']:6.2f}")
     print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping']:13.2f} {1.0:11.2f}x "
           f"{args.t_end / lib['stepping']:7.2f}")
-    print("\nRTF = simulated seconds per stepping wall second; overhead = master time / FMI call time; "
+    print("\nwall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
+          "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time; "
           "'vs libcosim' = our stepping time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
           "default RTF >= 5).")
     return 0

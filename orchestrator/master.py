@@ -152,6 +152,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     complete, exit_code, error, failure = False, 1, None, None
     n_done = 0
     loop0: float | None = None
+    cpu0 = 0.0
     bar = _Progress(n_main + n_settle, progress)
     interrupted = _InterruptFlag()
     try:
@@ -164,6 +165,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         y = system.y
         step = alg.step
         loop0 = time.perf_counter()
+        cpu0 = time.process_time()
         for n in range(n_settle + n_main):
             t = t_init + n * h
             clock["t"] = t
@@ -193,6 +195,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         exit_code = 130
     finally:
         loop_end = time.perf_counter()
+        cpu_end = time.process_time()
         interrupted.restore()
         bar.close()
         system.close()
@@ -203,6 +206,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     stats = alg.stats.summary(n_done) if alg else {}
     if loop0 is not None:
         stats["stepping_wall_time_s"] = loop_end - loop0
+        stats["stepping_cpu_time_s"] = cpu_end - cpu0
         stats["stepping_real_time_factor"] = (n_done * h / (loop_end - loop0)) if loop_end > loop0 else math.inf
     return RunResult(
         frame=frame, complete=complete, exit_code=exit_code, error=error, failure=failure,
