@@ -161,8 +161,8 @@ class FullCarNMPCSettings:
     i_passive_A: float = 0.0
     max_iter: int = 35
     method: str = "gauss-newton"
-    tol: float = 1e-5
-    rtol_cost: float = 1e-6
+    tol: float = 1e-4
+    rtol_cost: float = 1e-4
     jit: bool = False
 
     def __post_init__(self) -> None:

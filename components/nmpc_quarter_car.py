@@ -68,11 +68,13 @@ class NMPCSettings:
     horizon is ``n_p * hold_samples`` samples of ``dt_s``.  ``hold_samples``: samples each
     move is held (10 = dual-rate, 1 = single-rate).  ``n_moves_max``: control-horizon cap
     (thesis: 10).  ``max_iter``: NLP iteration cap (thesis: 35 fmincon iterations).
-    ``tol``: convergence tolerance on the Gauss-Newton current step [A] (10 uA by default,
+    ``tol``: convergence tolerance on the Gauss-Newton current step [A] (0.1 mA by default,
     far below any physical effect of the current); ``rtol_cost``: stop when an iteration lowers
     the cost by less than this fraction (the late moves of the horizon are weakly determined
-    and would otherwise drift for many iterations at no benefit); ipopt/sqpmethod use their
-    own tolerances.  ``jit``: build the horizon as a casadi ``mapaccum`` of one sample and
+    and would otherwise drift for many iterations at no benefit).  Measured on the 30 mph
+    bump, dual-rate N_p = 10: ``rtol_cost = 1e-4`` gives median/p95 solve 1.2/7.8 ms and RMS
+    KPI1-filtered acceleration 0.3457 m/s^2 against 5.7/21 ms and 0.3439 m/s^2 with 1e-6.
+    ipopt/sqpmethod use their own tolerances.  ``jit``: build the horizon as a casadi ``mapaccum`` of one sample and
     compile it with the system C compiler (a few seconds per controller; about 3x faster
     solves, measured in benchmarks/nmpc_speed.py); off by default.  ``horizon_form``:
     ``"unrolled"`` (one SX expression, fastest without JIT) or ``"mapaccum"`` (implied by
@@ -90,8 +92,8 @@ class NMPCSettings:
     i_passive_A: float = 0.0
     max_iter: int = 35
     method: str = "gauss-newton"
-    tol: float = 1e-5
-    rtol_cost: float = 1e-6
+    tol: float = 1e-4
+    rtol_cost: float = 1e-4
     jit: bool = False
     horizon_form: str = "unrolled"
 

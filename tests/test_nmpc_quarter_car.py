@@ -166,7 +166,7 @@ def test_optimum_beats_alternatives_and_respects_bounds(setup, model):
     plant = settled_plant(table)
     simulate_closed_loop(plant, BUMP, 0.42, constant_current_A=0.3)
     x0 = plant.nmpc_state()
-    s = NMPCSettings(n_p=10, hold_samples=10, max_iter=100)
+    s = NMPCSettings(n_p=10, hold_samples=10, max_iter=100, tol=1e-8, rtol_cost=1e-10)
     preview = BUMP.height(0.42 + DT * np.arange(s.n_samples))
     gn = QuarterCarNMPC(model, force, F_MAX, scales, s)
     res = gn.step(x0, preview)
