@@ -50,7 +50,7 @@ from components.full_car import (
     make_wheel_steppers,
 )
 from components.mr_damper import MRDamper
-from components.nmpc_prediction import DamperForce, _accel_sign_next
+from components.nmpc_prediction import DamperForce, accel_sign_next
 from components.nmpc_solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 
 #: The 25 weighted body outputs (Eq. 4.29, the thesis's Q has 25 entries).
@@ -125,7 +125,7 @@ def predict_full_car(model: CoupledDiscreteFullCar, damper_force: DamperForce, f
         forces = []
         for c in range(4):
             v_rel = y0[_I_VREL[c]]
-            sg[c] = _accel_sign_next(v_rel, vp[c], sg[c])
+            sg[c] = accel_sign_next(v_rel, vp[c], sg[c])
             forces.append(saturate_force(damper_force(y0[_I_XREL[c]], v_rel, ie[c], sg[c]),
                                          f_max_N, xp=ca))
         F = ca.vertcat(*forces)

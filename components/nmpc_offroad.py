@@ -51,7 +51,7 @@ from components.nmpc_prediction import (
     N_STATE,
     CoupledDiscreteQuarterCar,
     DamperForce,
-    _accel_sign_next,
+    accel_sign_next,
 )
 from components.nmpc_quarter_car import NMPCSettings, NMPCStep
 from components.nmpc_solver import JIT_OPTIONS, BoxLeastSquaresSolver
@@ -115,7 +115,7 @@ def predict_offroad(model: CoupledDiscreteQuarterCar, loop: SinkageLoop,
     ys, xh, fs = [], [], []
     for k in range(n + 1):
         v_rel = xs[1] - xu[1]
-        sign = _accel_sign_next(v_rel, v_prev, sign)
+        sign = accel_sign_next(v_rel, v_prev, sign)
         f_d = saturate_force(damper_force(xs[0] - xu[0], v_rel, xm, sign), f_max_N, xp=ca)
         ys.append(ca.mtimes(C_d, xs) + D_d * f_d + ca.mtimes(G_d1, xu))
         xh.append(ca.vertcat(xs, xu, xm, v_prev, sign))

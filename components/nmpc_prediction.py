@@ -105,7 +105,7 @@ def prediction_damper_force(model: str, table: DamperTable) -> DamperForce:
     * NonlinHBV / modNonlinHBV (hysteretic, Eqs. 3.1-3.8): the acceleration sign is carried
       through the horizon as a prediction state and updated with the plant's rule (``+1`` if
       the predicted deflection rate rises, ``-1`` if it falls, else kept;
-      :func:`_accel_sign_next`), so the prediction reproduces the plant exactly.  The force is
+      :func:`accel_sign_next`), so the prediction reproduces the plant exactly.  The force is
       piecewise linear with jumps where the branch changes; the optimiser sees exact
       derivatives inside each branch and none across a switch (casadi ``if_else``), so with
       these models the NMPC converges to a branch-consistent local optimum.
@@ -125,7 +125,7 @@ def prediction_damper_force(model: str, table: DamperTable) -> DamperForce:
     return force
 
 
-def _accel_sign_next(v: object, v_prev: object, sign_prev: object) -> object:
+def accel_sign_next(v: object, v_prev: object, sign_prev: object) -> object:
     """casadi form of :func:`components.damper_models.accel_sign_update` (same rule)."""
     return ca.if_else(v > v_prev, 1.0, ca.if_else(v < v_prev, -1.0,
                                                   ca.if_else(sign_prev >= 0, 1.0, -1.0)))
@@ -245,7 +245,7 @@ def predict_outputs(
     for k in range(n + 1):
         i_eff = xm  # Eq. 6.14 with C_m = 1, D_m = 0
         v_rel = xs[1] - xu[1]
-        sign = _accel_sign_next(v_rel, v_prev, sign)
+        sign = accel_sign_next(v_rel, v_prev, sign)
         f_raw = damper_force(xs[0] - xu[0], v_rel, i_eff, sign)
         f_d = saturate_force(f_raw, f_max_N, xp=ca)  # Section 6.6.1
         ys.append(ca.mtimes(C_d, xs) + D_d * f_d + ca.mtimes(G_d1, xu))  # Eq. 6.10

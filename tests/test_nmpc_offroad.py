@@ -15,7 +15,7 @@ from components.nmpc_offroad import (
     predict_offroad,
 )
 from components.nmpc_prediction import N_STATE, discretise_quarter_car, prediction_damper_force
-from components.nmpc_quarter_car import NMPCSettings, output_scales
+from components.nmpc_quarter_car import NMPCSettings
 from components.offroad_quarter_car import QuasiStaticUnsprung, static_equilibrium
 from components.plut import generate_plut
 from components.quarter_car import QuarterCarParams
