@@ -13,7 +13,8 @@ threads count too): on a shared, loaded machine wall times swing by 2-3x while C
 put; wall times are printed as well.  Master overhead per macro step = (stepping CPU time −
 CPU time inside the FMUs' C functions) / steps; the FMI time is measured by wrapping each raw
 fmi2DoStep/fmi2Set*/fmi2Get*/state call with ``process_time`` in a separate instrumented run
-(the wrapper's own cost is counted as overhead, so the figure is an upper bound).  All numbers come from one invocation and are
+(the wrapper's own cost, calibrated on a no-op, is removed; the ctypes argument conversion
+stays inside the FMI time).  All numbers come from one invocation and are
 printed side by side.  Each figure is the best of ``--repeat`` runs, with Python's cyclic
 garbage collector paused during the timed part of every run (ours and libcosim's alike), so
 collection pauses caused by the Python FMUs' garbage are attributed to neither master.
@@ -40,6 +41,7 @@ from orchestrator.scenario import scenario_from_dict  # noqa: E402
 from orchestrator.ssp import export_ssp  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "quarter_car_bump.json"
+WRAPPER_COST_S = 0.0
 
 
 def scenario(algorithm: dict | None, t_end: float):
@@ -57,6 +59,7 @@ class FmiTimer:
 
     def __init__(self) -> None:
         self.total = 0.0
+        self.calls = 0
 
     def wrap(self, fn):  # noqa: ANN001, ANN201
         clock = time.process_time
@@ -65,8 +68,25 @@ class FmiTimer:
             t0 = clock()
             r = fn(*args)
             self.total += clock() - t0
+            self.calls += 1
             return r
         return timed
+
+
+def wrapper_cost_s(n: int = 200_000) -> float:
+    """CPU cost of one timed-wrapper call around a no-op (subtracted from the master time)."""
+    timer = FmiTimer()
+    f = timer.wrap(lambda *a: 0)
+    t0 = time.process_time()
+    for _ in range(n):
+        f(1, 2, 3)
+    wrapped = time.process_time() - t0
+    g = lambda *a: 0  # noqa: E731
+    t0 = time.process_time()
+    for _ in range(n):
+        g(1, 2, 3)
+    bare = time.process_time() - t0
+    return max(wrapped - bare, 0.0) / n
 
 
 def _paused_gc(fn):  # noqa: ANN001, ANN202
@@ -100,6 +120,7 @@ def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
             r = simulate(sc, infos, progress=False)
         finally:
             fi.FmuInstance.__init__ = original
+        timer.total += timer.calls * WRAPPER_COST_S   # the wrapper's own cost is not the master's
     else:
         r = simulate(sc, infos, progress=False)
     if not r.complete:
@@ -131,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--t-end", type=float, default=5.0)
     ap.add_argument("--repeat", type=int, default=2, help="runs per case; the fastest counts")
     args = ap.parse_args(argv)
+    global WRAPPER_COST_S
+    WRAPPER_COST_S = wrapper_cost_s()
     base = scenario(None, args.t_end)
     infos = load_component_infos(base, SCENARIO, builtin_fmu)
     check_scenario(base, infos, SCENARIO)
@@ -152,15 +175,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# libcosim: {lib['stepping']:.2f} s stepping", flush=True)
 
     print(f"\nquarter car, 4 FMUs, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
-    print(f"{'run':24s} {'wall [s]':>9s} {'step CPU [s]':>13s} {'vs libcosim':>12s} {'RTF':>7s} "
+    print(f"timed-wrapper cost subtracted: {WRAPPER_COST_S * 1e6:.2f} us per FMI call")
+    print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} {'RTF':>7s} "
           f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s}")
     for label, r in results.items():
         fmi_us = r["fmi"] / n * 1e6
         master_us = max(r["master"], 0.0) / n * 1e6
-        print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping']:13.2f} {r['stepping'] / lib['stepping']:11.2f}x "
+        print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} {r['stepping'] / lib['stepping']:11.2f}x "
               f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
               f"{r['iterations']:6.2f}")
-    print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping']:13.2f} {1.0:11.2f}x "
+    print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} {1.0:11.2f}x "
           f"{args.t_end / lib['stepping']:7.2f}")
     print("\nwall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
           "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time; "

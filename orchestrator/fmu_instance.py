@@ -88,6 +88,9 @@ class FmuInstance:
         self._set = {"Real": f["fmi2SetReal"], "Integer": f["fmi2SetInteger"], "Boolean": f["fmi2SetBoolean"]}
         self.inputs: list[tuple[str, _Port]] = []
         self.outputs: list[tuple[str, _Port]] = []
+        # hot-loop views: (raw C setter/getter, port)
+        self._in_fast: list[tuple[object, _Port]] = []
+        self._out_fast: list[tuple[object, _Port]] = []
         self.time = 0.0
         self._terminated = False
         #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
@@ -115,29 +118,45 @@ class FmuInstance:
             return
         kind = "Integer" if fmi_type == "Enumeration" else fmi_type
         port = _Port(vrs, index, kind == "Real", names)
-        (self.inputs if direction == "in" else self.outputs).append((kind, port))
+        port.kind = kind
+        if direction == "in":
+            self.inputs.append((kind, port))
+            self._in_fast.append((self._set[kind], port))
+        else:
+            self.outputs.append((kind, port))
+            self._out_fast.append((self._get[kind], port))
 
     # -- hot loop -----------------------------------------------------------------------
     def set_inputs(self, y: np.ndarray, index_override: list[np.ndarray] | None = None) -> None:
-        """Gather this instance's connected inputs from the signal vector ``y`` and set them."""
+        """Gather this instance's connected inputs from the signal vector ``y`` and set them
+        (``index_override``: per input port, indices into ``y`` replacing the port's own)."""
         c = self.c
-        for k, (kind, port) in enumerate(self.inputs):
-            idx = port.index if index_override is None else index_override[k]
+        if index_override is None:
+            for setter, port in self._in_fast:
+                if port.is_real:
+                    np.take(y, port.index, out=port.view)
+                else:
+                    port.view[:] = y[port.index]
+                status = setter(c, port.vr, port.n, port.ptr)
+                if status > 1:
+                    self._fail(f"fmi2Set{port.kind}", status, self.time)
+            return
+        for (setter, port), idx in zip(self._in_fast, index_override):
             if port.is_real:
                 np.take(y, idx, out=port.view)
             else:
                 port.view[:] = y[idx]
-            status = self._set[kind](c, port.vr, port.n, port.ptr)
+            status = setter(c, port.vr, port.n, port.ptr)
             if status > 1:
-                self._fail(f"fmi2Set{kind}", status, self.time)
+                self._fail(f"fmi2Set{port.kind}", status, self.time)
 
     def get_outputs(self, y: np.ndarray) -> None:
         """Read this instance's outputs into their slots of ``y``."""
         c = self.c
-        for kind, port in self.outputs:
-            status = self._get[kind](c, port.vr, port.n, port.ptr)
+        for getter, port in self._out_fast:
+            status = getter(c, port.vr, port.n, port.ptr)
             if status > 1:
-                self._fail(f"fmi2Get{kind}", status, self.time)
+                self._fail(f"fmi2Get{port.kind}", status, self.time)
             y[port.index] = port.view
 
     def do_step(self, t: float, no_set_prior: bool = True) -> None:
