@@ -6,12 +6,14 @@ Cases: the Study 1 Test 1 quarter car (MRPassive - Hard) at 30 and 50 mph with a
 current of 0, 0.25, 0.5 and 1 A (``sweeps/speed_current_grid.json``).  "Series" runs the very
 same case function one case after another in this process (no Dask); "Dask" runs them with
 ``cosim sweep``'s scheduler loop on ``--workers`` single-threaded worker processes, cluster
-start-up included.  Prints both wall times, their ratio, and checks that every case's recorded
-results are bit-identical between the two.
+start-up included.  Prints both wall times, their ratio, the summed per-case CPU time (so a
+machine shared with other processes shows how many cores the cases really got), and checks that
+every case's recorded results are bit-identical between the two.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -56,10 +58,16 @@ def main() -> None:
             fb = pd.read_parquet(out_dask / "cases" / b.case.case_id / "results.parquet")
             identical &= fa.equals(fb) and a.payload["kpis"] == b.payload["kpis"]
         workers = {oc.payload["worker"] for oc in parallel}
+        cpu_serial = sum(oc.payload["cpu_time_s"] for oc in serial)
+        cpu_dask = sum(oc.payload["cpu_time_s"] for oc in parallel)
     print(f"8 cases x {args.stop_time:g} s simulated (quarter car, 1 ms plant, 10 ms controller)")
-    print(f"{'series (this process)':<32}{t_serial:8.1f} s")
-    print(f"{f'Dask LocalCluster, {args.workers} workers':<32}{t_dask:8.1f} s   (worker processes used: {len(workers)})")
-    print(f"{'speed-up series / Dask':<32}{t_serial / t_dask:8.2f} x")
+    print(f"{'':<32}{'wall':>8}  {'case CPU':>9}  {'CPU/wall':>8}")
+    print(f"{'series (this process)':<32}{t_serial:7.1f}s  {cpu_serial:8.1f}s  {cpu_serial / t_serial:8.2f}")
+    print(f"{f'Dask LocalCluster, {args.workers} workers':<32}{t_dask:7.1f}s  {cpu_dask:8.1f}s  {cpu_dask / t_dask:8.2f}"
+          f"   (worker processes used: {len(workers)})")
+    print(f"{'speed-up series / Dask (wall)':<32}{t_serial / t_dask:8.2f} x")
+    print(f"load average (1 min) {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs: other processes share the cores; "
+          "CPU/wall is the number of cores the cases actually got")
     print(f"per-case results identical: {identical}")
 
 

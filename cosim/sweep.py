@@ -27,7 +27,7 @@ affected; at most one task per worker thread is in flight) and is retried once t
 are recorded, never lose the other cases.  The table ``OUT/results.parquet`` (+ ``.csv``) has a
 row per case: ``case_id``, ``label``, ``scenario``, one column per varied key, ``status``
 (``complete`` | ``failed``), ``error``, ``attempts``, ``wall_time_s`` (case wall time in the
-worker), ``simulated_time_s``, ``worker``, ``result_dir`` and one column per KPI of the scenario.
+worker), ``cpu_time_s`` (CPU time of the worker process over the case), ``simulated_time_s``, ``worker``, ``result_dir`` and one column per KPI of the scenario.
 """
 from __future__ import annotations
 
@@ -52,7 +52,8 @@ ParamValue = Union[bool, int, float, str]
 
 #: Columns every results table has, in this order (KPI and varied-parameter columns follow/precede).
 BASE_COLUMNS = ("case_id", "label", "scenario")
-STATUS_COLUMNS = ("status", "error", "attempts", "wall_time_s", "simulated_time_s", "worker", "result_dir")
+STATUS_COLUMNS = ("status", "error", "attempts", "wall_time_s", "cpu_time_s", "simulated_time_s", "worker",
+                  "result_dir")
 
 
 class _Strict(BaseModel):
@@ -227,7 +228,7 @@ def run_case(scenario: str, overrides: list[str], out_dir: str, plots: bool = Fa
     from cosim.commands.run import builtin_fmu, kpi_registry
     from orchestrator.runner import prepare, run_prepared
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     registry = kpi_registry()
     try:
         prep = prepare(scenario, list(overrides), builtin_fmu, registry)
@@ -241,7 +242,7 @@ def run_case(scenario: str, overrides: list[str], out_dir: str, plots: bool = Fa
     kpis: dict[str, Any] = {}
     if "kpis" in paths:
         kpis = json.loads(Path(paths["kpis"]).read_text())["kpis"]
-    return {"kpis": kpis, "wall_time_s": time.perf_counter() - t0,
+    return {"kpis": kpis, "wall_time_s": time.perf_counter() - t0, "cpu_time_s": time.process_time() - c0,
             "simulated_time_s": float(result.simulated_time_s), "worker": f"pid {os.getpid()}"}
 
 
@@ -424,6 +425,7 @@ def results_table(outcomes: list[Outcome], out: Path) -> pd.DataFrame:
                     errors.append(f"KPI {k}: {v}")
         row.update({"status": oc.status, "error": "; ".join(errors), "attempts": oc.attempts,
                     "wall_time_s": oc.payload.get("wall_time_s", float("nan")),
+                    "cpu_time_s": oc.payload.get("cpu_time_s", float("nan")),
                     "simulated_time_s": oc.payload.get("simulated_time_s", float("nan")),
                     "worker": oc.payload.get("worker", ""),
                     "result_dir": str(Path("cases") / oc.case.case_id)})
