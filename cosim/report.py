@@ -82,6 +82,7 @@ class Group:
     cases: list[CaseResult]
     description: str = ""
     findings: list[dict[str, Any]] = field(default_factory=list)
+    code_version: str = ""
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -111,7 +112,8 @@ def load_sweep_group(folder: Path) -> Group:
         cases.append(CaseResult(row["label"], case_dir, meta, kpis if status == "complete" else {}, status,
                                 row.get("error") or "", by_id.get(row["case_id"], {}).get("thesis", {})))
     sweep = manifest.get("sweep", {})
-    return Group(sweep.get("name", folder.name), folder, cases, sweep.get("description", ""), sweep.get("findings", []))
+    return Group(sweep.get("name", folder.name), folder, cases, sweep.get("description", ""), sweep.get("findings", []),
+                 manifest.get("code_version", ""))
 
 
 def collect(folders: list[Path]) -> list[Group]:
@@ -291,6 +293,8 @@ def build_report(groups: list[Group], title: str = "mr-cosim study report") -> R
         for fig in group_figures(g, i):
             rep.add(fig)
         rep.add(Heading(f"Provenance: {g.title}", 3))
+        if g.code_version:
+            rep.add(Para(f"Code version (git describe) of the sweep: {g.code_version}."))
         rep.add(provenance_table(g.cases))
         rep.add(versions_table(g.cases))
     return rep

@@ -449,13 +449,25 @@ def write_table(frame: pd.DataFrame, out: Path) -> dict[str, Path]:
 
 def write_manifest(sweep: SweepFile, sweep_file: Path, cases: list[Case], out: Path) -> Path:
     """``OUT/sweep.json``: the sweep file as given plus every expanded case (read by ``cosim report``)."""
-    doc = {"format": "mr-cosim-sweep", "version": 1, "sweep_file": str(sweep_file),
+    doc = {"format": "mr-cosim-sweep", "version": 1, "sweep_file": str(sweep_file), "code_version": code_version(),
            "sweep": sweep.model_dump(mode="json", by_alias=True, exclude_none=True),
            "cases": [{"case_id": c.case_id, "label": c.label, "scenario": str(c.scenario),
                       "overrides": list(c.overrides), "varied": c.varied, "thesis": c.thesis} for c in cases]}
     path = out / "sweep.json"
     path.write_text(json.dumps(doc, indent=2) + "\n")
     return path
+
+
+def code_version() -> str:
+    """``git describe --always --dirty`` of the checkout this module runs from, or ``unknown``."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
+                             capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
 
 
 def safe_name(text: str) -> str:
