@@ -1,22 +1,26 @@
 """Default NVEP / modNVEP / Bouc–Wen tables identified with the project's fitting tool (SPEC §4).
 
-SPEC §4 asks for the default NVEP, modNVEP and Bouc–Wen tables of the RD-8041 to come from the
-project's own identification tool fitted to force loops generated from the tech-sheet
-reference. This module does exactly that and nothing else:
+The project's one pipeline for the shipped RD-8041 data file. SPEC §4 and issue 9 ask for the
+default NVEP, modNVEP and Bouc–Wen tables to come out of the identification tool fitted to
+force loops generated from the tech-sheet reference; this module does exactly that:
 
-* the reference — the tech-sheet-derived modNonlinHBV table and its 1 Hz, 10 mm, 1 ms force
-  loops — is taken unchanged from :mod:`components.damper_defaults` (the damper engineer's
-  derivation: :func:`~components.damper_defaults.hbv_table`,
-  :func:`~components.damper_defaults.reference_loop`);
+* the reference — the tech-sheet-derived modNonlinHBV table and its 10 mm, 1 ms force loops
+  at 1, 6 and 15 Hz — comes unchanged from :mod:`components.damper_defaults`
+  (:func:`~components.damper_defaults.hbv_table`,
+  :func:`~components.damper_defaults.reference_loops`), as does the fit protocol
+  :data:`~components.damper_defaults.FIT_LOOPS_HZ`: NVEP and modNVEP are fitted **jointly** to
+  the 1, 6 and 15 Hz loops of a current (one parameter set, Eq. 3.18 summed over all their
+  samples; the 1 Hz loop alone reaches only 63 mm/s and leaves the post-yield slope
+  unidentified), Bouc–Wen to the 1 Hz loop (thesis protocol, Section 3.4.1);
 * every table current is fitted **independently** with
-  :func:`components.damper_fit.fit_damper_model` (Fourier-smoothed kinematics, Eq. 3.18,
-  Table 3.1 starting values, plain least squares by default). Independence means any single
-  row can be re-derived and checked on its own (the tests do), and the table inherits no
-  ordering artefacts from warm starts.
+  :func:`components.damper_fit.fit_damper_model` (Fourier-smoothed kinematics, Table 3.1
+  starting values from a NonlinHBV/modNonlinHBV seed fit, plain least squares by default), so
+  any row can be regenerated on its own and compared with the shipped file (the tests do);
+* the RMSE of every fitted row on each of the three loops is recorded; for Bouc–Wen the 6 and
+  15 Hz values are extrapolation (not fitted), for NVEP/modNVEP all three are fitted loops.
 
-The NonlinHBV / modNonlinHBV parts of the document are the tech-sheet derivation of
-:mod:`components.damper_defaults`, reassembled here in the same layout so the whole data file
-can be written by one command::
+The NonlinHBV / modNonlinHBV parts are the tech-sheet derivation of
+:mod:`components.damper_defaults`. The whole data file is written by one command::
 
     cosim fit-damper --defaults --out cosim/data/damper_rd8041.json
 
@@ -25,6 +29,7 @@ Pure: returns the JSON-ready document; the CLI writes it with
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any, Callable, Mapping, Sequence
 
 import casadi
@@ -32,14 +37,16 @@ import numpy as np
 import scipy
 
 from components import damper_defaults as dd
-from components.damper_fit import BOUC_WEN_FIXED, DamperTestCase, ModelFit, fit_damper_model
+from components.damper_fit import BOUC_WEN_FIXED, DamperTestCase, ModelFit, fit_damper_model, predict_force, smooth_test_case
 from components.damper_table import PARAM_SPECS, DamperTable, param_names
 
 __all__ = [
     "FITTED_MODELS",
     "DEFAULTS_COMMAND",
+    "reference_cases",
     "reference_case",
     "fit_default_row",
+    "rmse_by_frequency",
     "fit_default_table",
     "build_fitted_damper_data",
 ]
@@ -50,35 +57,66 @@ FITTED_MODELS: tuple[str, ...] = ("NVEP", "modNVEP", "BoucWen")
 DEFAULTS_COMMAND: str = "cosim fit-damper --defaults --out cosim/data/damper_rd8041.json"
 
 
-def reference_case(current_A: float) -> DamperTestCase:
-    """Reference test case at ``current_A``: the modNonlinHBV default loop (1 Hz, 10 mm, 1 ms)."""
-    loop = dd.reference_loop(float(current_A))
-    return DamperTestCase(loop["t_s"], loop["x_m"], loop["F_N"], float(current_A),
-                          dd.LOOP_FREQUENCY_HZ, label=f"reference {current_A:g} A")
+@lru_cache(maxsize=16)
+def reference_cases(current_A: float) -> tuple[DamperTestCase, ...]:
+    """Reference test cases at ``current_A``: the modNonlinHBV default table's 10 mm, 1 ms loops
+    at each of :data:`~components.damper_defaults.FIT_FREQUENCIES_HZ` (second simulated cycle)."""
+    i = float(current_A)
+    loops = dd.reference_loops(dd.hbv_table("modNonlinHBV").at_scalar(i))
+    return tuple(DamperTestCase(lp["t_s"], lp["x_m"], lp["F_N"], i, float(lp["frequency_Hz"]),
+                                label=f"reference {i:g} A, {lp['frequency_Hz']:g} Hz") for lp in loops)
+
+
+def reference_case(current_A: float, frequency_Hz: float = dd.LOOP_FREQUENCY_HZ) -> DamperTestCase:
+    """One reference case at ``current_A`` and ``frequency_Hz`` (default: the 1 Hz protocol)."""
+    for c in reference_cases(float(current_A)):
+        if c.frequency_Hz == frequency_Hz:
+            return c
+    raise ValueError(f"frequency_Hz: reference loops exist at {dd.FIT_FREQUENCIES_HZ} Hz, got {frequency_Hz!r}")
 
 
 def fit_default_row(model: str, current_A: float, robust: str = "off") -> ModelFit:
-    """Fit ``model`` to the reference loop at ``current_A`` (one table row)."""
+    """Fit ``model`` at ``current_A`` (one table row) to the loops of its fit protocol
+    (:data:`~components.damper_defaults.FIT_LOOPS_HZ`: jointly for NVEP/modNVEP)."""
     if model not in FITTED_MODELS:
         raise ValueError(f"model: expected one of {FITTED_MODELS}, got {model!r}")
-    return fit_damper_model(model, reference_case(current_A), robust=robust)
+    cases = [c for c in reference_cases(float(current_A)) if c.frequency_Hz in dd.FIT_LOOPS_HZ[model]]
+    return fit_damper_model(model, cases, robust=robust)
+
+
+def rmse_by_frequency(model: str, params: Mapping[str, float], current_A: float) -> dict[float, float]:
+    """RMSE [N] of ``model`` with ``params`` on each reference loop at ``current_A``, evaluated as
+    the fit evaluates it (:func:`components.damper_fit.predict_force` on smoothed kinematics)."""
+    out = {}
+    for c in reference_cases(float(current_A)):
+        f = predict_force(model, params, smooth_test_case(c))
+        out[float(c.frequency_Hz)] = float(np.sqrt(np.mean((f - c.f_N) ** 2)))
+    return out
 
 
 def fit_default_table(
     model: str, currents_A: Sequence[float] = dd.TABLE_CURRENTS_A, robust: str = "off",
-    progress: Callable[[ModelFit], None] | None = None,
-) -> tuple[DamperTable, list[ModelFit]]:
-    """Fit every row of ``model``'s default table; returns the table and the per-row fits."""
-    fits = []
+    progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
+) -> tuple[DamperTable, list[ModelFit], dict[float, list[float]]]:
+    """Fit every row of ``model``'s default table independently.
+
+    Returns the table, the per-row fits and ``{frequency_Hz: RMSE [N] per row}`` on all
+    reference loops. ``progress(fit, rmse_by_frequency)`` is called after each row.
+    """
+    fits: list[ModelFit] = []
+    rmse: dict[float, list[float]] = {f: [] for f in dd.FIT_FREQUENCIES_HZ}
     for i in currents_A:
         ft = fit_default_row(model, i, robust)
+        errs = rmse_by_frequency(model, ft.params, i)
         if progress is not None:
-            progress(ft)
+            progress(ft, errs)
         fits.append(ft)
+        for f in rmse:
+            rmse[f].append(errs[f])
     table = DamperTable(model=model, current_A=np.array([f.current_A for f in fits]),
                         params={n: np.array([f.params[n] for f in fits]) for n in param_names(model)},
                         frequency_Hz=dd.LOOP_FREQUENCY_HZ)
-    return table, fits
+    return table, fits, rmse
 
 
 def _units(model: str) -> dict[str, str]:
@@ -111,45 +149,62 @@ def _hbv_part(model: str) -> dict[str, Any]:
     }
 
 
-def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit], robust: str) -> dict[str, Any]:
+def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
+                 rmse: Mapping[float, Sequence[float]], robust: str) -> dict[str, Any]:
+    fit_hz = dd.FIT_LOOPS_HZ[model]
+    freqs = ", ".join(f"{f:g}" for f in fit_hz)
+    if len(fit_hz) > 1:
+        how = (f"one parameter set per current fitted jointly to the {freqs} Hz loops (Eq. 3.18 "
+               "summed over the samples of all of them; the 1 Hz loop alone reaches only 63 mm/s "
+               "and leaves the post-yield slope unidentified)")
+    else:
+        how = (f"each current fitted to the {freqs} Hz loop (thesis protocol); its RMSE on the "
+               "other loops in fit_rmse_N_by_frequency_Hz is extrapolation")
     extra = ""
     if model == "BoucWen":
         extra = (f" n = {BOUC_WEN_FIXED['n']:g} and A = {BOUC_WEN_FIXED['A']:g} held fixed (Spencer "
                  "1997; (alpha, A, beta, gamma) -> (alpha/s, sA, beta/s, gamma/s) leaves the force "
                  "unchanged); f0 = -k1*x0 of Spencer; internal states by fixed-step RK4 "
                  "(components/bouc_wen_simulation.py) after one warm-up period.")
+    # (kept independent of which rows were fitted, so a partial run writes the same text)
+    extra += (" fit_params_at_bound lists, per row, fitted parameters that ended on a bound "
+              "(the reference loops carry no information that needs them).")
     return {
         **table.to_dict(),
         "units": _units(model),
         "status": "fitted",
         "provenance": (
-            f"components/damper_fit.py (thesis Section 3.4, Eq. 3.18, robust={robust!r}): each "
-            "current fitted independently to the reference force loop of the modNonlinHBV default "
-            "table (1 Hz, 10 mm amplitude, 1 ms sampling, second simulated cycle; "
-            "components/damper_defaults.reference_loop) after first-order Fourier smoothing of "
-            "the displacement (Section 3.4.1); starting values after Table 3.1 from a NonlinHBV "
-            "seed fit." + extra
+            f"{DEFAULTS_COMMAND}: components/damper_fit.py (thesis Section 3.4, Eq. 3.18, "
+            f"robust={robust!r}) on the reference force loops of the modNonlinHBV default table "
+            "(10 mm amplitude, 1 ms sampling, second simulated cycle; "
+            f"components/damper_defaults.reference_loops), {how}; every current fitted "
+            "independently after first-order Fourier smoothing of the displacement "
+            "(Section 3.4.1), starting values after Table 3.1 from a NonlinHBV seed fit to the "
+            "same loops. fit_rmse_N is the 1 Hz RMSE (Table 3.2 layout)." + extra
         ),
-        "fit_rmse_N": [f.rmse_N for f in fits],
+        "fitted_to_frequencies_Hz": list(fit_hz),
+        "fit_rmse_N": list(rmse[dd.LOOP_FREQUENCY_HZ]),
+        "fit_rmse_N_by_frequency_Hz": {f"{f:g}": list(v) for f, v in rmse.items()},
         "fit_converged": [bool(f.converged) for f in fits],
         "fit_params_at_bound": [list(f.at_bound) for f in fits],
     }
 
 
 def build_fitted_damper_data(
-    robust: str = "off", progress: Callable[[ModelFit], None] | None = None,
+    robust: str = "off", progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
     currents_A: Sequence[float] = dd.TABLE_CURRENTS_A,
 ) -> dict[str, Any]:
     """The complete damper data document (format ``mr-cosim-damper-tables`` v1), no file I/O.
 
     HBV models from the tech sheet (:mod:`components.damper_defaults`), NVEP / modNVEP /
     Bouc–Wen fitted by :func:`fit_default_table` at ``currents_A`` (default: the table
-    currents 0, 0.1, …, 1.1 A; a subset gives a quick partial document with the same rows).
+    currents 0, 0.1, …, 1.1 A; a subset gives a partial document whose rows equal the
+    corresponding rows of the full one, since every row is fitted independently).
     """
     models: dict[str, Any] = {m: _hbv_part(m) for m in ("NonlinHBV", "modNonlinHBV")}
     for m in FITTED_MODELS:
-        table, fits = fit_default_table(m, currents_A, robust=robust, progress=progress)
-        models[m] = _fitted_part(m, table, fits, robust)
+        table, fits, rmse = fit_default_table(m, currents_A, robust=robust, progress=progress)
+        models[m] = _fitted_part(m, table, fits, rmse, robust)
     for m in models:
         DamperTable.from_dict(models[m])  # validate what will be written
     return {
@@ -164,6 +219,8 @@ def build_fitted_damper_data(
             "(SHEET_TO_PROJECT_SIGN = +1, see components/damper_defaults.py)."
         ),
         "reference_loops": {"model": "modNonlinHBV", "frequency_Hz": dd.LOOP_FREQUENCY_HZ,
+                            "fit_frequencies_Hz": list(dd.FIT_FREQUENCIES_HZ),
+                            "fitted_loops_Hz": {m: list(dd.FIT_LOOPS_HZ[m]) for m in FITTED_MODELS},
                             "amplitude_m": dd.LOOP_AMPLITUDE_M, "dt_s": dd.LOOP_DT_S,
                             "cycles_simulated": 2, "cycles_compared": 1},
         "current_rule": ("HBV: parameters linear in current between the 0 A and 1.1 A tech-sheet "

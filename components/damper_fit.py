@@ -9,10 +9,13 @@ The thesis's Model Fitting Application, re-implemented on the project's own forc
 2. fit NonlinHBV, modNonlinHBV, NVEP, modNVEP or the modified Bouc–Wen model by nonlinear least
    squares of Eq. 3.18, optionally robust (LAR or bisquare, Table A.1,
    :mod:`components.robust_least_squares`), returning parameters, RMSE and 95 % confidence
-   intervals;
+   intervals — to one test case, or jointly to several cases of one current (e.g. loops at
+   several frequencies: their residual vectors are stacked, so one parameter set minimises
+   Eq. 3.18 summed over all their samples);
 3. batch over a test matrix (currents × frequencies) into per-parameter current tables
    (:class:`~components.damper_table.DamperTable`, one per frequency; Section 3.5), with the
-   thesis's leave-one-out check of table interpolation (the 0.5 A, 1 Hz case of Fig. 3.6).
+   thesis's leave-one-out check of table interpolation (the 0.5 A, 1 Hz case of Fig. 3.6);
+   optionally one joint fit per current over all its frequencies.
 
 Starting values (Table 3.1 and what the thesis leaves open)
 ------------------------------------------------------------
@@ -172,7 +175,11 @@ def hbv_graphical_start(kin: Kinematics, f_N: np.ndarray, shifted: bool) -> dict
     See the module docstring. ``shifted`` adds ``c_i`` (the post-yield regression's common
     offset) and ``v_i = 0``.
     """
-    v, f, sgn = kin.v_mps, np.asarray(f_N, float), kin.accel_sign
+    return _graphical_start(kin.v_mps, kin.accel_sign, np.asarray(f_N, float), shifted)
+
+
+def _graphical_start(v: np.ndarray, sgn: np.ndarray, f: np.ndarray, shifted: bool) -> dict[str, float]:
+    """:func:`hbv_graphical_start` on sample arrays (one loop, or several loops stacked)."""
     vmax = float(np.max(np.abs(v)))
     post = np.abs(v) > 0.6 * vmax
     cols = [v[post], np.sign(v[post])] + ([np.ones(int(post.sum()))] if shifted else [])
@@ -266,22 +273,25 @@ def _bounds_and_scale(model: str, names: Sequence[str], start: Mapping[str, floa
 # ---------------------------------------------------------------------------- fits
 @dataclass(frozen=True)
 class ModelFit:
-    """Identified parameters of one model on one test case.
+    """Identified parameters of one model on one test case, or on several cases jointly.
 
     Attributes:
         model: model name.
         params: all model parameters (fitted and fixed) [SI units of ``PARAM_SPECS``].
         ci_low, ci_high: confidence bounds of the fitted parameters (fixed ones omitted).
         confidence: level of the bounds (0.95).
-        rmse_N: root-mean-square force error of the fit [N] (Table 3.2).
+        rmse_N: root-mean-square force error of the fit over all fitted samples [N] (Table 3.2).
         robust: ``"off"``, ``"lar"`` or ``"bisquare"``.
         current_A, frequency_Hz: test conditions (``frequency_Hz`` from the Fourier fit when the
-            test did not state it).
-        label: the test case's label.
-        n_samples: number of samples fitted.
+            test did not state it; for a joint fit the lowest of ``case_frequencies_Hz``, the
+            frequency the resulting table row is filed under).
+        label: the test case's label (joint fit: the labels joined by ``" + "``).
+        n_samples: number of samples fitted (all cases).
         converged: the solver reported convergence.
         at_bound: fitted parameters that ended on a bound.
         start: starting values used.
+        case_rmse_N: RMSE [N] on each fitted case, in input order (one entry for a single case).
+        case_frequencies_Hz: frequency [Hz] of each fitted case, in input order.
     """
 
     model: str
@@ -298,26 +308,47 @@ class ModelFit:
     converged: bool
     at_bound: tuple[str, ...]
     start: dict[str, float] = field(default_factory=dict)
+    case_rmse_N: tuple[float, ...] = ()
+    case_frequencies_Hz: tuple[float, ...] = ()
+
+
+def _as_cases(case: DamperTestCase | Sequence[DamperTestCase]) -> list[DamperTestCase]:
+    """One case or a non-empty sequence of cases at one current (joint fit)."""
+    cases = [case] if isinstance(case, DamperTestCase) else list(case)
+    if not cases:
+        raise ValueError("case: need at least one test case")
+    bad = [type(c).__name__ for c in cases if not isinstance(c, DamperTestCase)]
+    if bad:
+        raise ValueError(f"case: expected DamperTestCase objects, got {bad}")
+    currents = sorted({c.current_A for c in cases})
+    if len(currents) > 1:
+        raise ValueError(f"case: a joint fit identifies one parameter set at one current; "
+                         f"the cases have currents {currents} A")
+    return cases
 
 
 def fit_damper_model(
     model: str,
-    case: DamperTestCase,
+    case: DamperTestCase | Sequence[DamperTestCase],
     *,
     robust: str = "off",
     start: Mapping[str, float] | None = None,
-    kinematics: Kinematics | None = None,
+    kinematics: Kinematics | Sequence[Kinematics] | None = None,
     confidence: float = 0.95,
 ) -> ModelFit:
-    """Fit ``model`` to one test case by (robust) nonlinear least squares of Eq. 3.18.
+    """Fit ``model`` to one test case, or jointly to several, by (robust) least squares of Eq. 3.18.
+
+    A joint fit (``case`` a sequence, e.g. the 1, 6 and 15 Hz loops at one current) identifies
+    one parameter set minimising Eq. 3.18 summed over the samples of all cases: the residual
+    vectors of the cases are stacked. The cases must share one current.
 
     Args:
         model: one of :data:`MODEL_NAMES`.
-        case: the test data.
+        case: the test data (one :class:`DamperTestCase` or a sequence at one current).
         robust: ``"off"`` (plain Eq. 3.18), ``"lar"`` or ``"bisquare"`` (Table A.1).
         start: starting values (all free parameters of ``model``); default Table 3.1 via a
-            NonlinHBV/modNonlinHBV seed fit (see module docstring).
-        kinematics: pre-computed :func:`smooth_test_case` result (saves the Fourier fit).
+            NonlinHBV/modNonlinHBV seed fit to the same case(s) (see module docstring).
+        kinematics: pre-computed :func:`smooth_test_case` result(s), one per case.
         confidence: level of the returned confidence intervals.
 
     Returns:
@@ -327,10 +358,16 @@ def fit_damper_model(
         raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
     if robust not in ROBUST_OPTIONS:
         raise ValueError(f"robust: expected one of {ROBUST_OPTIONS}, got {robust!r}")
-    kin = smooth_test_case(case) if kinematics is None else kinematics
-    f = case.f_N
+    cases = _as_cases(case)
+    if kinematics is None:
+        kins = [smooth_test_case(c) for c in cases]
+    else:
+        kins = [kinematics] if isinstance(kinematics, Kinematics) else list(kinematics)
+        if len(kins) != len(cases):
+            raise ValueError(f"kinematics: expected one per case ({len(cases)}), got {len(kins)}")
+    fs = [c.f_N for c in cases]
     if start is None:
-        start_d = _default_start(model, kin, f, robust)
+        start_d = _default_start(model, kins, fs)
     else:
         start_d = {k: float(v) for k, v in start.items()}
         if model == "BoucWen":
@@ -340,19 +377,23 @@ def fit_damper_model(
     if missing:
         raise ValueError(f"start: missing starting values for {model} parameters {missing}")
     fixed = {n: float(start_d[n]) for n in param_names(model) if n not in names}
-    vmax = float(np.max(np.abs(kin.v_mps)))
-    fscale = float(np.max(np.abs(f))) or 1.0
+    vmax = max(float(np.max(np.abs(k.v_mps))) for k in kins)
+    fscale = max(float(np.max(np.abs(f))) for f in fs) or 1.0
     lo, hi, sc = _bounds_and_scale(model, names, start_d, vmax, fscale)
+    f_all = np.concatenate(fs)
 
     def residual(p: np.ndarray) -> np.ndarray:
         params = dict(zip(names, p.tolist()), **fixed)
-        return predict_force(model, params, kin) - f
+        return np.concatenate([predict_force(model, params, k) for k in kins]) - f_all
 
     res: RobustFitResult = robust_least_squares(
         residual, [start_d[n] for n in names], lower=lo, upper=hi, scale=sc,
         robust=robust, confidence=confidence,  # type: ignore[arg-type]
     )
     params = dict(zip(names, res.params.tolist()), **fixed)
+    parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
+    freqs = tuple(float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz)
+                  for c, k in zip(cases, kins))
     return ModelFit(
         model=model,
         params={n: float(params[n]) for n in param_names(model)},
@@ -361,43 +402,54 @@ def fit_damper_model(
         confidence=confidence,
         rmse_N=res.rmse,
         robust=robust,
-        current_A=case.current_A,
-        frequency_Hz=float(case.frequency_Hz if case.frequency_Hz is not None else kin.fourier.frequency_Hz),
-        label=case.label,
-        n_samples=int(f.size),
+        current_A=cases[0].current_A,
+        frequency_Hz=min(freqs),
+        label=" + ".join(c.label for c in cases),
+        n_samples=int(f_all.size),
         converged=res.converged,
         at_bound=tuple(n for n, b in zip(names, res.at_bound) if b),
         start={n: float(start_d[n]) for n in param_names(model)},
+        case_rmse_N=tuple(float(np.sqrt(np.mean(r ** 2))) for r in parts),
+        case_frequencies_Hz=freqs,
     )
 
 
-def _default_start(model: str, kin: Kinematics, f: np.ndarray, robust: str) -> dict[str, float]:
-    omega = kin.fourier.omega_rad_s
+def _default_start(model: str, kins: Sequence[Kinematics], fs: Sequence[np.ndarray]) -> dict[str, float]:
+    """Table 3.1 start from the graphical HBV estimate of the (stacked) loops and an HBV seed fit."""
+    omega = kins[0].fourier.omega_rad_s
+    v = np.concatenate([k.v_mps for k in kins])
+    sgn = np.concatenate([k.accel_sign for k in kins])
+    f = np.concatenate(fs)
     if model in ("NonlinHBV", "modNonlinHBV"):
-        return hbv_graphical_start(kin, f, shifted=model == "modNonlinHBV")
+        return _graphical_start(v, sgn, f, shifted=model == "modNonlinHBV")
     seed_model = "modNonlinHBV" if model == "BoucWen" else "NonlinHBV"
-    seed_case_start = hbv_graphical_start(kin, f, shifted=seed_model == "modNonlinHBV")
+    seed_start = _graphical_start(v, sgn, f, shifted=seed_model == "modNonlinHBV")
     # the seed fit is plain least squares (Table 3.1 seeds from the NHBV result; a robust seed
     # only moves the start, and a poor one can lead NVEP into a degenerate local minimum)
-    seed = _fit_with_kinematics(seed_model, kin, f, "off", seed_case_start)
+    cases = [DamperTestCase(k.t_s, k.x_m, fk, 0.0, k.fourier.frequency_Hz) for k, fk in zip(kins, fs)]
+    seed = fit_damper_model(seed_model, cases, robust="off", start=seed_start, kinematics=kins).params
     return starting_values(model, seed, omega)
-
-
-def _fit_with_kinematics(model: str, kin: Kinematics, f: np.ndarray, robust: str,
-                         start: Mapping[str, float]) -> dict[str, float]:
-    case = DamperTestCase(kin.t_s, kin.x_m, f, 0.0, kin.fourier.frequency_Hz)
-    return fit_damper_model(model, case, robust=robust, start=start, kinematics=kin).params
 
 
 # ---------------------------------------------------------------------------- batch
 def fit_test_matrix(
     cases: Sequence[DamperTestCase], model: str, *, robust: str = "off",
-    confidence: float = 0.95,
+    confidence: float = 0.95, joint_frequencies: bool = False,
 ) -> list[ModelFit]:
-    """Fit ``model`` to every case of a test matrix (currents × frequencies), in order."""
+    """Fit ``model`` to every case of a test matrix (currents × frequencies), in order.
+
+    ``joint_frequencies=True`` fits one parameter set per current jointly to all of that
+    current's cases (frequencies), see :func:`fit_damper_model`; the fits are returned in
+    order of first appearance of each current.
+    """
     if not cases:
         raise ValueError("cases: need at least one test case")
-    return [fit_damper_model(model, c, robust=robust, confidence=confidence) for c in cases]
+    if not joint_frequencies:
+        return [fit_damper_model(model, c, robust=robust, confidence=confidence) for c in cases]
+    groups: dict[float, list[DamperTestCase]] = {}
+    for c in cases:
+        groups.setdefault(c.current_A, []).append(c)
+    return [fit_damper_model(model, g, robust=robust, confidence=confidence) for g in groups.values()]
 
 
 def _frequency_key(f_Hz: float) -> float:

@@ -10,6 +10,8 @@ from __future__ import annotations
 #   {"format", "format_version", "damper", "units", "sign_convention", "provenance"...,
 #    "models": {model: {"model", "frequency_Hz", "current_A", "params": {name: [..]},
 #                       "units", "status", "provenance", "fit_rmse_N" (fitted models)}}}
+# The shipped default file is written by `cosim fit-damper --defaults --out
+# cosim/data/damper_rd8041.json` (components/damper_defaults_fit.py) and nothing else.
 import json
 import math
 from functools import lru_cache
@@ -17,7 +19,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 DAMPER_DATA_DIR: Path = Path(__file__).resolve().parent / "data"
-#: Default damper data file (LORD RD-8041, thesis Appendix B; see components/damper_defaults.py).
+#: Default damper data file (LORD RD-8041, thesis Appendix B; derivation in
+#: components/damper_defaults.py, fitted parts by components/damper_defaults_fit.py).
 DEFAULT_DAMPER_FILE: Path = DAMPER_DATA_DIR / "damper_rd8041.json"
 DAMPER_FORMAT = "mr-cosim-damper-tables"
 DAMPER_FORMAT_VERSIONS = (1,)
@@ -34,7 +37,7 @@ def _json_safe(obj: Any, where: str = "document") -> Any:
 
 
 def save_damper_tables(path: str | Path, doc: Mapping[str, Any]) -> Path:
-    """Write a damper-table document (as built by ``components.damper_defaults``) as JSON."""
+    """Write a damper-table document (as built by ``components.damper_defaults_fit``) as JSON."""
     if doc.get("format") != DAMPER_FORMAT:
         raise ValueError(f"doc['format']: expected {DAMPER_FORMAT!r}, got {doc.get('format')!r}")
     out = Path(path)

@@ -1,87 +1,101 @@
-"""Default RD-8041 tables from the identification tool (SPEC §4, issue item 4).
+"""The shipped RD-8041 data file is what the documented command produces (issue 9 Must-show).
 
-``cosim fit-damper --defaults --out FILE`` rebuilds the whole data file (about a minute);
-``--currents`` restricts the fitted rows, and since every current is fitted independently a
-single-row run checks exactly what the full run would write for that row.
+``cosim fit-damper --defaults --out cosim/data/damper_rd8041.json`` rebuilds the whole file
+(about 75 s on the 2-core test machine, too slow for the suite); ``--currents`` restricts the
+fitted rows, and since every current is fitted independently (fixed Table 3.1 starts, no warm
+start, no random numbers) a partial run computes exactly what the full run computed for those
+rows. The pipeline is deterministic, so the comparison is bit-for-bit: any difference means the
+shipped file is stale (regenerate it with the command above) or the numerics of the
+environment changed.
+
+Rows checked: 0.5 A (an interpolated row of the linear current rule, not a tech-sheet current)
+and 1.1 A (the tech-sheet current where the joint 1/6/15 Hz fit matters most).
 """
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from components.damper_defaults_fit import DEFAULTS_COMMAND, reference_case
-from components.damper_fit import predict_force, smooth_test_case
+from components.damper_defaults import FIT_FREQUENCIES_HZ, FIT_LOOPS_HZ, TABLE_CURRENTS_A
+from components.damper_defaults_fit import DEFAULTS_COMMAND, FITTED_MODELS, fit_default_row
 from cosim.cli import main
 from cosim.datafiles import DEFAULT_DAMPER_FILE, damper_tables_from_doc, load_damper_tables
 
-ROW_CURRENT_A = 0.5
+ROWS_A = (0.5, 1.1)
+#: Row-indexed fields of a fitted model part (one entry per table current).
+ROW_FIELDS = ("fit_rmse_N", "fit_converged", "fit_params_at_bound")
 
 
 @pytest.fixture(scope="module")
 def regenerated(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("defaults") / "damper_rd8041.json"
-    assert main(["fit-damper", "--defaults", "--currents", f"{ROW_CURRENT_A}", "--out", str(out)]) == 0
+    assert main(["fit-damper", "--defaults", "--currents", ",".join(f"{i:g}" for i in ROWS_A),
+                 "--out", str(out)]) == 0
     return load_damper_tables(out)
 
 
-def _rmse(model: str, params: dict, current_A: float) -> float:
-    case = reference_case(current_A)
-    f = predict_force(model, params, smooth_test_case(case))
-    return float(np.sqrt(np.mean((f - case.f_N) ** 2)))
+@pytest.fixture(scope="module")
+def shipped() -> dict:
+    return load_damper_tables(DEFAULT_DAMPER_FILE)
 
 
-def test_regenerated_document_is_valid_and_self_consistent(regenerated: dict) -> None:
-    tables = damper_tables_from_doc(regenerated)
-    assert set(tables) == {"NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen"}
-    assert regenerated["generated_by"]["code"] == DEFAULTS_COMMAND
-    for m in ("NVEP", "modNVEP", "BoucWen"):
-        part = regenerated["models"][m]
-        assert part["status"] == "fitted" and "components/damper_fit.py" in part["provenance"]
-        assert part["current_A"] == [ROW_CURRENT_A]
-        assert part["fit_converged"] == [True]
-        # the recorded RMSE is what the written parameters achieve on the reference loop
-        assert part["fit_rmse_N"][0] == pytest.approx(_rmse(m, tables[m].row(0), ROW_CURRENT_A), rel=1e-9)
-        # fit quality: below 5 % of the loop's peak force (Table 3.2: 4-15 N on ~±200 N loops)
-        peak = float(np.max(np.abs(reference_case(ROW_CURRENT_A).f_N)))
-        assert part["fit_rmse_N"][0] < 0.05 * peak
+def _rows(doc_part: dict, idx: list[int]) -> dict:
+    """The row-indexed content of a fitted part restricted to rows ``idx``."""
+    return {
+        "current_A": [doc_part["current_A"][k] for k in idx],
+        "params": {n: [v[k] for k in idx] for n, v in doc_part["params"].items()},
+        "fit_rmse_N_by_frequency_Hz": {f: [v[k] for k in idx]
+                                       for f, v in doc_part["fit_rmse_N_by_frequency_Hz"].items()},
+        **{f: [doc_part[f][k] for k in idx] for f in ROW_FIELDS},
+    }
 
 
-def test_hbv_tables_match_the_shipped_file_exactly(regenerated: dict) -> None:
-    shipped = load_damper_tables(DEFAULT_DAMPER_FILE)
+def test_shipped_rows_are_reproduced_bit_for_bit(regenerated: dict, shipped: dict) -> None:
+    idx = [TABLE_CURRENTS_A.index(i) for i in ROWS_A]
+    for m in FITTED_MODELS:
+        mine, ship = regenerated["models"][m], shipped["models"][m]
+        assert _rows(mine, [0, 1]) == _rows(ship, idx), m
+        # everything that is not per row (status, provenance, units, frequency...) is identical
+        fixed = {k: v for k, v in mine.items() if k not in ("current_A", "params", "fit_rmse_N_by_frequency_Hz") + ROW_FIELDS}
+        assert fixed == {k: ship[k] for k in fixed}, m
+        assert set(mine) == set(ship), m
+
+
+def test_shipped_derived_parts_and_metadata_are_reproduced(regenerated: dict, shipped: dict) -> None:
     for m in ("NonlinHBV", "modNonlinHBV"):
         assert regenerated["models"][m] == shipped["models"][m]
-    assert regenerated["tech_sheet"] == shipped["tech_sheet"]
+    assert {k: v for k, v in regenerated.items() if k != "models"} == {k: v for k, v in shipped.items() if k != "models"}
+    assert shipped["generated_by"]["code"] == DEFAULTS_COMMAND
+    assert shipped["models"]["NVEP"]["current_A"] == list(TABLE_CURRENTS_A)
 
 
-def test_shipped_nvep_tables_are_reproduced_by_the_tool(regenerated: dict) -> None:
-    """The shipped NVEP/modNVEP rows minimise the same Eq. 3.18 on the same loops: the tool's
-    refit must give the same force loop (to 1e-3 N RMS on a ~500 N loop)."""
-    shipped = damper_tables_from_doc(load_damper_tables(DEFAULT_DAMPER_FILE))
-    mine = damper_tables_from_doc(regenerated)
-    kin = smooth_test_case(reference_case(ROW_CURRENT_A))
+def test_shipped_fitted_parts_say_how_they_were_made(shipped: dict) -> None:
+    for m in FITTED_MODELS:
+        part = shipped["models"][m]
+        assert part["status"] == "fitted"
+        assert DEFAULTS_COMMAND in part["provenance"] and "components/damper_fit.py" in part["provenance"]
+        assert part["fitted_to_frequencies_Hz"] == list(FIT_LOOPS_HZ[m])
+        assert set(part["fit_rmse_N_by_frequency_Hz"]) == {f"{f:g}" for f in FIT_FREQUENCIES_HZ}
+        assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]
+        assert all(part["fit_converged"]), m
+    assert shipped["models"]["NVEP"]["fitted_to_frequencies_Hz"] == [1.0, 6.0, 15.0]
+    assert shipped["models"]["BoucWen"]["fitted_to_frequencies_Hz"] == [1.0]
+
+
+def test_row_fit_is_deterministic_in_process(regenerated: dict) -> None:
+    """A second fit of the same row in this process writes the same JSON text (NVEP rows are
+    fast; the Bouc–Wen row is covered by the fixture's comparison with the shipped file)."""
     for m in ("NVEP", "modNVEP"):
-        f_ship = predict_force(m, shipped[m].at_scalar(ROW_CURRENT_A), kin)
-        f_mine = predict_force(m, mine[m].row(0), kin)
-        assert float(np.sqrt(np.mean((f_ship - f_mine) ** 2))) < 1e-3, m
+        again = fit_default_row(m, ROWS_A[0])
+        want = {n: v[0] for n, v in regenerated["models"][m]["params"].items()}
+        assert json.dumps(again.params) == json.dumps(want)
 
 
-def test_tool_bouc_wen_fit_is_no_worse_than_the_shipped_table(regenerated: dict) -> None:
-    """Bouc–Wen: the tool fits the continuous-time model; its optimum can be no worse than the
-    shipped row evaluated the same way (equal once the shipped file is regenerated)."""
-    shipped = damper_tables_from_doc(load_damper_tables(DEFAULT_DAMPER_FILE))
-    mine = regenerated["models"]["BoucWen"]["fit_rmse_N"][0]
-    assert mine <= _rmse("BoucWen", shipped["BoucWen"].at_scalar(ROW_CURRENT_A), ROW_CURRENT_A) * (1 + 1e-6)
-
-
-def test_defaults_command_output_is_deterministic(tmp_path: Path, regenerated: dict) -> None:
-    """Byte-for-byte: writing the same rows twice gives the same file (NVEP-only rows are fast,
-    so the check reuses the module fixture for the slow Bouc–Wen row)."""
-    from components.damper_defaults_fit import fit_default_row
-
-    for m in ("NVEP", "modNVEP"):
-        again = fit_default_row(m, ROW_CURRENT_A)
-        want = regenerated["models"][m]["params"]
-        assert json.dumps({k: [v] for k, v in again.params.items()}) == json.dumps(want)
+def test_regenerated_tables_load_and_interpolate(regenerated: dict) -> None:
+    tables = damper_tables_from_doc(regenerated)
+    for m in FITTED_MODELS:
+        np.testing.assert_array_equal(tables[m].current_A, ROWS_A)
+        p = tables[m].at(0.8)
+        assert all(np.isfinite(v) for v in p.values()), m

@@ -12,10 +12,10 @@ from components.damper_defaults import (
     TECH_SHEET,
     derive_hbv_parameters,
     hbv_table,
-    loop_rmse,
     simulate_loop,
     tech_sheet_residuals,
 )
+from components.damper_defaults_fit import reference_case, rmse_by_frequency
 from components.mr_damper import F_MAX_N, MODEL_NAMES, MRDamper, model_force
 from cosim.datafiles import (
     DEFAULT_DAMPER_FILE,
@@ -26,7 +26,7 @@ from cosim.datafiles import (
 )
 
 
-#: Largest RMSE of a provisional fit, as a fraction of the reference loop's peak force, per
+#: Largest RMSE of a fitted default, as a fraction of the reference loop's peak force, per
 #: loop frequency. Thesis Table 3.2 reports 4-15 N RMSE on measured loops of roughly
 #: +-200 N (0 A) to +-1 kN (1 A), i.e. up to ~7 % of the peak: every loop a model is fitted
 #: to is held to that. Bouc-Wen is fitted to 1 Hz only; on the 6/15 Hz loops it extrapolates
@@ -146,21 +146,21 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
         for k in want.names:
             np.testing.assert_allclose(tables[m].params[k], want.params[k], rtol=1e-12, atol=1e-15)
         assert doc["models"][m]["status"] == "derived"
-    # fitted tables: provisional, and their stored RMSE is what they achieve on the reference loops
-    ref = hbv_table("modNonlinHBV")
+    # fitted tables (components.damper_defaults_fit via components.damper_fit): their stored
+    # RMSE is what the stored parameters achieve on the reference loops, evaluated as the fit
+    # evaluates them; fit quality per loop as FIT_QUALITY says
     for m in ("NVEP", "modNVEP", "BoucWen"):
         part = doc["models"][m]
-        assert part["status"] == "provisional" and "PROVISIONAL" in part["provenance"]
+        assert part["status"] == "fitted" and "components/damper_fit.py" in part["provenance"]
         assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]
         for k in (0, 5, 11):
             i = float(tables[m].current_A[k])
+            rmse = rmse_by_frequency(m, tables[m].at_scalar(i), i)
             for f in FIT_FREQUENCIES_HZ:
-                loop_ref = simulate_loop("modNonlinHBV", ref.at_scalar(i), frequency_Hz=f)
-                rmse = loop_rmse(m, tables[m].at_scalar(i), loop_ref)
-                assert rmse == pytest.approx(part["fit_rmse_N_by_frequency_Hz"][f"{f:g}"][k],
-                                             rel=1e-6, abs=1e-9)
-                peak = np.max(np.abs(loop_ref["F_N"]))
-                assert rmse < FIT_QUALITY[m][f] * peak, (m, i, f, rmse, peak)
+                assert rmse[f] == pytest.approx(part["fit_rmse_N_by_frequency_Hz"][f"{f:g}"][k],
+                                                rel=1e-9, abs=1e-9)
+                peak = np.max(np.abs(reference_case(i, f).f_N))
+                assert rmse[f] < FIT_QUALITY[m][f] * peak, (m, i, f, rmse[f], peak)
     # writer/loader round trip
     out = save_damper_tables(tmp_path / "d.json", doc)
     assert load_damper_tables(out) == doc

@@ -47,10 +47,12 @@ folder and moved into place only when everything succeeded:
 current ``I`` is removed, its parameters interpolated from the other currents of the same
 frequency, and the interpolated model's RMSE compared with the best fit's.
 
-``--defaults`` regenerates the project's default RD-8041 data file: HBV tables from the tech
-sheet (components/damper_defaults.py) and NVEP, modNVEP, Bouc–Wen tables fitted with this tool
-to the tech-sheet reference loops (components/damper_defaults_fit.py). It takes about a
-minute.
+``--defaults`` regenerates the project's default RD-8041 data file, the one documented way to
+rebuild ``cosim/data/damper_rd8041.json``: HBV tables from the tech sheet
+(components/damper_defaults.py) and NVEP, modNVEP, Bouc–Wen tables fitted with this tool to the
+tech-sheet reference loops (components/damper_defaults_fit.py; NVEP/modNVEP jointly to the 1, 6
+and 15 Hz loops of each current, Bouc–Wen to the 1 Hz loop). ``--currents`` fits only some
+table rows (each row is fitted independently, so they equal the full run's rows).
 """
 from __future__ import annotations
 
@@ -447,8 +449,10 @@ def _run_defaults(args: argparse.Namespace) -> int:
             raise InputError(f"--currents: expected increasing table currents from {list(TABLE_CURRENTS_A)}, "
                              f"got {args.currents!r}")
 
-    def progress(ft: Any) -> None:
-        print(f"  {ft.model:8s} I={ft.current_A:4.2f} A  RMSE={ft.rmse_N:8.4f} N", flush=True)
+    def progress(ft: Any, rmse_by_hz: Any) -> None:
+        txt = "  ".join(f"{f:g} Hz {e:8.3f} N" for f, e in rmse_by_hz.items())
+        print(f"  {ft.model:8s} I={ft.current_A:4.2f} A  RMSE {txt}"
+              f"{'' if ft.converged else '  (not converged)'}", flush=True)
 
     doc = build_fitted_damper_data(robust=args.robust, progress=progress, currents_A=currents)
     out: Path = args.out
