@@ -23,17 +23,23 @@ OMEGA_PROFILE_1 = 20.8325  # rad/s, Section 5.2
 CORNERS = ("FL", "FR", "RL", "RR")
 ITERATIVE = {"name": "iterative", "acceleration": "iqn-ils", "rtol": 1e-6, "atol": 1e-9, "max_iterations": 20}
 
-#: Controller parameters per case label.  PID gains are the controller engineer's untuned
-#: defaults of scenarios/controllers/ (no tuned Eq. 6.3 gains are shipped yet).
+#: Controller parameters per case label.  PID and adaptive PID gains are the ones ``cosim tune``
+#: found for the quarter car (Eqs. 6.3 and 6.7, seed 0), copied from
+#: scenarios/controllers/quarter_car_pid.json and quarter_car_adaptive_pid.json; the full-car PID
+#: starts from the same gains (as scenarios/controllers/full_car_pid.json does).
+PID_GAINS = {"K_P": 0.07327, "K_I": 2.933116, "K_D": 0.018434}
+ADAPTIVE_PID_GAINS = {"P1": 0.0141047, "P2": 0.0167976, "P3": 0.131891, "I1": 0.133176, "I2": 1.5636,
+                      "I3": 2.86986, "D1": 0.0198935, "D2": 0.00802943, "D3": 0.0187864}
 QC_CONTROLLERS: dict[str, dict[str, Any]] = {
     "mrpassive": {"mode": "passive_soft"},
-    "pid": {"mode": "pid", "K_P": 0.3, "K_I": 0.5, "K_D": 0.0},
+    "pid": {"mode": "pid", **PID_GAINS},
+    "adaptive_pid": {"mode": "adaptive_pid", **ADAPTIVE_PID_GAINS},
 }
 FC_CONTROLLERS: dict[str, dict[str, Any]] = {
     "mrpassive": {"mode": "passive_soft"},
-    "pid": {"mode": "pid", "K_P": 0.05, "K_I": 0.4, "K_D": 0.005},
+    "pid": {"mode": "pid", **PID_GAINS},
 }
-LABELS = {"mrpassive": "MRPassive", "pid": "PID"}
+LABELS = {"mrpassive": "MRPassive", "pid": "PID", "adaptive_pid": "Adaptive PID"}
 
 
 def _c(a: str, b: str) -> dict[str, str]:
