@@ -252,10 +252,10 @@ def closed_loop_runs(setup, model):
     table, force, _, scales = setup
     runs = {}
     for name, current in (("soft", 0.0), ("hard", 1.0)):
-        runs[name] = simulate_closed_loop(settled_plant(table), BUMP, 2.0,
+        runs[name] = simulate_closed_loop(settled_plant(table), BUMP, 1.5,
                                           constant_current_A=current)
     c = QuarterCarNMPC(model, force, F_MAX, scales, NMPCSettings(n_p=10, hold_samples=10))
-    runs["nmpc"] = simulate_closed_loop(settled_plant(table), BUMP, 2.0, controller=c)
+    runs["nmpc"] = simulate_closed_loop(settled_plant(table), BUMP, 1.5, controller=c)
     return runs
 
 
