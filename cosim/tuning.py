@@ -49,6 +49,7 @@ class ControllerSpec:
     currents: tuple[str, ...]  # variables of the controller component averaged in Eq. 6.7
     current_weight: float = 0.0  # w_i of Eq. 6.7 (0: Eq. 6.3)
     description: str = ""
+    mode: str = ""  # the controller FMU's ``mode`` parameter these gains belong to
 
 
 _ADAPTIVE_BOUNDS = ((0.0, 0.5), (0.0, 0.5), (0.0, 0.5), (0.0, 3.0), (0.0, 3.0), (0.0, 3.0),
@@ -57,20 +58,20 @@ _FULL_CURRENTS = ("I_cmd_FL", "I_cmd_FR", "I_cmd_RL", "I_cmd_RR")
 
 CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
     ControllerSpec("pid", ("K_P", "K_I", "K_D"), ((0.0, 0.5), (0.0, 3.0), (0.0, 0.02)), "body.Zdd_s",
-                   ("I_cmd",), 0.0, "quarter-car PID on Zdd_s, Eq. 6.3 (Section 6.3.1)"),
+                   ("I_cmd",), 0.0, "quarter-car PID on Zdd_s, Eq. 6.3 (Section 6.3.1)", mode="pid"),
     ControllerSpec("adaptive_pid", COMPONENT_NAMES, _ADAPTIVE_BOUNDS, "body.Zdd_s", ("I_cmd",), 1.0,
-                   "quarter-car adaptive PID, Eq. 6.7 (Section 6.4.1)"),
-    ControllerSpec("skyhook", ("c_sky",), ((0.0, 20000.0),), "body.Zdd_s", ("I_cmd",), 0.0,
-                   "skyhook damping, Eq. 6.3 objective"),
-    ControllerSpec("groundhook", ("c_gnd",), ((0.0, 20000.0),), "body.Zdd_s", ("I_cmd",), 0.0,
-                   "groundhook damping, Eq. 6.3 objective"),
-    ControllerSpec("hybrid", ("c_sky", "c_gnd", "mu"), ((0.0, 20000.0), (0.0, 20000.0), (0.0, 1.0)), "body.Zdd_s",
-                   ("I_cmd",), 0.0, "hybrid skyhook/groundhook, Eq. 6.3 objective"),
+                   "quarter-car adaptive PID, Eq. 6.7 (Section 6.4.1)", mode="adaptive_pid"),
+    ControllerSpec("skyhook", ("c_sky",), ((0.0, 60000.0),), "body.Zdd_s", ("I_cmd",), 0.0,
+                   "skyhook damping, Eq. 6.3 objective", mode="skyhook"),
+    ControllerSpec("groundhook", ("c_gnd",), ((0.0, 60000.0),), "body.Zdd_s", ("I_cmd",), 0.0,
+                   "groundhook damping, Eq. 6.3 objective", mode="groundhook"),
+    ControllerSpec("hybrid", ("c_sky", "c_gnd", "mu"), ((0.0, 60000.0), (0.0, 60000.0), (0.0, 1.0)), "body.Zdd_s",
+                   ("I_cmd",), 0.0, "hybrid skyhook/groundhook, Eq. 6.3 objective", mode="hybrid"),
     ControllerSpec("full_car_pid", ("K_P", "K_I", "K_D"), ((0.0, 0.5), (0.0, 3.0), (0.0, 0.02)), "body.Zdd_b",
-                   _FULL_CURRENTS, 0.0, "full-car PID on the heave acceleration (Section 7.2.3)"),
+                   _FULL_CURRENTS, 0.0, "full-car PID on the heave acceleration (Section 7.2.3)", mode="pid"),
     ControllerSpec("cascade", ("K_P_pitch", "K_I_pitch", "K_D_pitch", *COMPONENT_NAMES),
                    ((0.0, 2.0), (0.0, 2.0), (0.0, 0.02), *_ADAPTIVE_BOUNDS), "body.Zdd_b", _FULL_CURRENTS, 1.0,
-                   "adaptive cascade PID, heave gains fixed from the full-car PID (Section 7.2.3), Eq. 6.7"),
+                   "adaptive cascade PID, heave gains fixed from the full-car PID (Section 7.2.3), Eq. 6.7", mode="cascade"),
 )}
 
 
@@ -238,6 +239,18 @@ class _Evaluator:
             self.pool.shutdown()
 
 
+def check_scenario(problem: TuningProblem, scenario: Any) -> None:
+    """The controller component exists and runs the ``mode`` the tuned gains belong to."""
+    comp = scenario.components.get(problem.component)
+    if comp is None:
+        raise ValueError(f"component: the scenario has no component {problem.component!r} "
+                         f"(components: {sorted(scenario.components)})")
+    mode = comp.parameters.get("mode")
+    if problem.controller.mode and mode != problem.controller.mode:
+        raise ValueError(f"components.{problem.component}.parameters.mode: tuning {problem.controller.name!r} "
+                         f"needs mode {problem.controller.mode!r}, the scenario has {mode!r}")
+
+
 def tune(problem: TuningProblem, *, seed: int = 0, maxiter: int = 5, popsize: int = 4, local_maxfev: int = 30,
          workers: int = 2, tol: float = 1e-3, progress: bool = True) -> TuningResult:
     """Differential evolution (global) then bounded Nelder-Mead (local); see the module docstring."""
@@ -257,7 +270,8 @@ def tune(problem: TuningProblem, *, seed: int = 0, maxiter: int = 5, popsize: in
     from cosim.commands.run import kpi_registry
     from orchestrator.runner import prepare
 
-    prepare(problem.scenario, list(problem.overrides), cached_builtin_fmu, kpi_registry())  # build/resolve the FMUs once, here
+    prep = prepare(problem.scenario, list(problem.overrides), cached_builtin_fmu, kpi_registry())  # builds once, here
+    check_scenario(problem, prep.scenario)
     ev = _Evaluator(problem, workers, bar.update if bar else None)
     try:
         de = differential_evolution(ev.objective, bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=tol,
