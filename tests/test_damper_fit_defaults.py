@@ -4,9 +4,10 @@
 (about 75 s on the 2-core test machine, too slow for the suite); ``--currents`` restricts the
 fitted rows, and since every current is fitted independently (fixed Table 3.1 starts, no warm
 start, no random numbers) a partial run computes exactly what the full run computed for those
-rows. The pipeline is deterministic, so the comparison is bit-for-bit: any difference means the
-shipped file is stale (regenerate it with the command above) or the numerics of the
-environment changed.
+rows. The pipeline is deterministic (bit-identical here, run after run), but another BLAS or
+compiler may move the converged optimum by the solver's own tolerances (``least_squares``
+xtol/ftol, ~1e-8 relative), so parameters are compared to rtol 1e-5 and RMSE to rtol 1e-6: a
+stale file (any change of data, protocol or model) differs by orders of magnitude more.
 
 Rows checked: 0.5 A (an interpolated row of the linear current rule, not a tech-sheet current)
 and 1.1 A (the tech-sheet current where the joint 1/6/15 Hz fit matters most).
@@ -52,11 +53,22 @@ def _rows(doc_part: dict, idx: list[int]) -> dict:
     }
 
 
-def test_shipped_rows_are_reproduced_bit_for_bit(regenerated: dict, shipped: dict) -> None:
+def test_shipped_rows_are_reproduced(regenerated: dict, shipped: dict) -> None:
     idx = [TABLE_CURRENTS_A.index(i) for i in ROWS_A]
     for m in FITTED_MODELS:
+        mine, ship = _rows(regenerated["models"][m], [0, 1]), _rows(shipped["models"][m], idx)
+        assert mine["current_A"] == ship["current_A"], m
+        assert set(mine["params"]) == set(ship["params"]), m
+        for name in mine["params"]:
+            np.testing.assert_allclose(mine["params"][name], ship["params"][name], rtol=1e-5,
+                                       atol=1e-12, err_msg=f"{m}.{name}")
+        for f, v in mine["fit_rmse_N_by_frequency_Hz"].items():
+            np.testing.assert_allclose(v, ship["fit_rmse_N_by_frequency_Hz"][f], rtol=1e-6,
+                                       err_msg=f"{m} RMSE at {f} Hz")
+        np.testing.assert_allclose(mine["fit_rmse_N"], ship["fit_rmse_N"], rtol=1e-6)
+        assert mine["fit_converged"] == ship["fit_converged"], m
+        assert mine["fit_params_at_bound"] == ship["fit_params_at_bound"], m
         mine, ship = regenerated["models"][m], shipped["models"][m]
-        assert _rows(mine, [0, 1]) == _rows(ship, idx), m
         # everything that is not per row (status, provenance, units, frequency...) is identical
         fixed = {k: v for k, v in mine.items() if k not in ("current_A", "params", "fit_rmse_N_by_frequency_Hz") + ROW_FIELDS}
         assert fixed == {k: ship[k] for k in fixed}, m
