@@ -127,25 +127,30 @@ class FmuInstance:
             self._out_fast.append((self._get[kind], port))
 
     # -- hot loop -----------------------------------------------------------------------
-    def set_inputs(self, y: np.ndarray, index_override: list[np.ndarray] | None = None) -> None:
-        """Gather this instance's connected inputs from the signal vector ``y`` and set them
-        (``index_override``: per input port, indices into ``y`` replacing the port's own)."""
+    def set_inputs(self, y: np.ndarray) -> None:
+        """Gather this instance's connected inputs from the signal vector ``y`` and set them."""
         c = self.c
-        if index_override is None:
-            for setter, port in self._in_fast:
-                if port.is_real:
-                    np.take(y, port.index, out=port.view)
-                else:
-                    port.view[:] = y[port.index]
-                status = setter(c, port.vr, port.n, port.ptr)
-                if status > 1:
-                    self._fail(f"fmi2Set{port.kind}", status, self.time)
-            return
-        for (setter, port), idx in zip(self._in_fast, index_override):
+        for setter, port in self._in_fast:
             if port.is_real:
-                np.take(y, idx, out=port.view)
+                y.take(port.index, out=port.view)
             else:
-                port.view[:] = y[idx]
+                port.view[:] = y[port.index]
+            status = setter(c, port.vr, port.n, port.ptr)
+            if status > 1:
+                self._fail(f"fmi2Set{port.kind}", status, self.time)
+
+    def set_inputs_blended(self, y: np.ndarray, y_start: np.ndarray, blend: float,
+                           plan: list[tuple[np.ndarray | None, np.ndarray | None]]) -> None:
+        """Like :meth:`set_inputs`, but the inputs at positions ``plan[k][0]`` of Real port ``k``
+        get ``blend * y[src] + (1 - blend) * y_start[src]`` (``src = plan[k][1]``)."""
+        c = self.c
+        for (setter, port), (pos, src) in zip(self._in_fast, plan):
+            if port.is_real:
+                y.take(port.index, out=port.view)
+                if pos is not None:
+                    port.view[pos] = blend * port.view[pos] + (1.0 - blend) * y_start.take(src)
+            else:
+                port.view[:] = y[port.index]
             status = setter(c, port.vr, port.n, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Set{port.kind}", status, self.time)

@@ -93,7 +93,6 @@ class Iterative(MasterAlgorithm):
         inter = sorted(back)
         self.cidx = np.array(inter, dtype=np.intp)
         self.ny = ny
-        self.w = np.zeros(2 * ny)
         self.y_start = np.zeros(ny)
         blend = spec.input_blend
         # blended sources: group members and same-rate components stepped before the group
@@ -101,27 +100,22 @@ class Iterative(MasterAlgorithm):
         g_ratio = self.group_unit.ratio if group else 0
         upstream = set(order[:order.index(_GROUP)]) if group else set()
         blend_sources = gset | {u for u in upstream if system.by_name[u].ratio == g_ratio}
-        self.overrides = []
-        self.blend_src = []  # per member: source slots whose blended value it reads
+        self.plans = []  # per member: per input port (positions blended, their source slots) or None
         self.refresh = []  # per member: must the end-of-step inputs be set before reading outputs?
         for m in self.members:
-            ports, bsrc, blended = [], [], set()
+            plan, blended = [], set()
             for kind, port in m.inputs:
-                idx = port.index.copy()
+                pos = []
                 if kind == "Real" and blend < 1.0 and m.name not in spec.unblended:
                     for j, inp in enumerate(port.names):
-                        s_ = int(idx[j])
-                        if _owner(system, s_) in blend_sources:
-                            idx[j] = ny + s_
-                            bsrc.append(s_)
+                        if _owner(system, int(port.index[j])) in blend_sources:
+                            pos.append(j)
                             blended.add(inp)
-                ports.append(idx)
-            self.overrides.append(ports)
+                plan.append((np.array(pos, dtype=np.intp), port.index[pos].copy()) if pos else (None, None))
+            self.plans.append(plan if blended else None)
             override = scenario.components[m.name].feedthrough
             used = {c.source[1] for c in scenario.connections if c.source[0] == m.name}
             self.refresh.append(any(m.info.has_feedthrough(o, inp, override) for o in used for inp in blended))
-            self.blend_src.append(np.array(sorted(set(bsrc)), dtype=np.intp))
-        self.blend_dst = [ny + b for b in self.blend_src]  # their slots in the extended vector w
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -205,18 +199,17 @@ class Iterative(MasterAlgorithm):
 
     def _sweep(self, x: np.ndarray, t: float, states: list | None) -> np.ndarray:
         """One Gauss–Seidel pass over the members with interface guess ``x`` (from ``states``)."""
-        y, w, ny, y_start = self.y, self.w, self.ny, self.y_start
+        y, y_start = self.y, self.y_start
         blend = self.spec.input_blend
         if states is not None:
             for m, s_ in zip(self.members, states):
                 m.set_state(s_)
         y[self.cidx] = x
-        for m, ov, bsrc, bdst, refresh in zip(self.members, self.overrides, self.blend_src, self.blend_dst,
-                                              self.refresh):
-            w[:ny] = y
-            if len(bsrc):
-                w[bdst] = blend * y[bsrc] + (1.0 - blend) * y_start[bsrc]
-            m.set_inputs(w, ov)
+        for m, plan, refresh in zip(self.members, self.plans, self.refresh):
+            if plan is None:
+                m.set_inputs(y)
+            else:
+                m.set_inputs_blended(y, y_start, blend, plan)
             m.do_step(t, no_set_prior=False)
             if refresh:
                 m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
