@@ -192,12 +192,13 @@ def study_files() -> dict[Path, dict[str, Any]]:
             f"dampers, controller {LABELS[ctl]} at 10 ms, 5 s.", fc_road, params)
     soils = {"dry_sand": "dry sand (Soil 1)", "upland_sandy_loam": "Upland sandy loam (Soil 2)"}
     for soil, title in soils.items():
-        files[HERE / f"study3_offroad_{soil}_mrpassive.json"] = offroad(
-            f"Study 3 off-road quarter car on {title}, MRPassive",
-            f"Thesis Section 8.5: quarter car on {title} (Table 5.1), flat terrain, no further disturbance; the "
-            "wheel driven at angular-velocity profile 1 (20.8325 rad/s) from standstill, so slip and sinkage "
-            "change as the vehicle speeds up; MRPassive - Soft (0 A) at 10 ms, 20 s.", soil, 0.0,
-            QC_CONTROLLERS["mrpassive"])
+        for ctl in ("mrpassive", "pid"):
+            files[HERE / f"study3_offroad_{soil}_{ctl}.json"] = offroad(
+                f"Study 3 off-road quarter car on {title}, {LABELS[ctl]}",
+                f"Thesis Section 8.5: quarter car on {title} (Table 5.1), flat terrain, no further disturbance; "
+                "the wheel driven at angular-velocity profile 1 (20.8325 rad/s) from standstill, so slip and "
+                f"sinkage change as the vehicle speeds up; controller {LABELS[ctl]} at 10 ms, 20 s.", soil, 0.0,
+                QC_CONTROLLERS[ctl])
     slopes = {"plus4": 4.0, "minus4": -4.0, "zero": 0.0}
     for key, deg in slopes.items():
         path = SCENARIOS / "offroad_slope_passive.json" if key == "plus4" else HERE / f"offroad_slope_{key}_passive.json"
