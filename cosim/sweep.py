@@ -157,20 +157,25 @@ def load_sweep(path: str | Path) -> SweepFile:
         return SweepFile.model_validate(data)
     except ValidationError as err:
         issues = []
-        for e in err.errors(include_url=False):
+        errors = err.errors(include_url=False)
+        clean_locs = [tuple(p for p in e["loc"] if not _is_type_tag(p)) for e in errors]
+        for e, loc in zip(errors, clean_locs):
+            # a union (list | range) reports both branches: keep the branch that matched the input's type
+            if e["type"] == "list_type" and any(o != loc and o[:len(loc)] == loc for o in clean_locs):
+                continue
             msg = e["msg"].removeprefix("Value error, ")
             if e["type"] == "extra_forbidden":
                 msg = f"unknown key; expected one of {sorted(SweepFile.model_fields)} (see cosim/sweep.py)"
             elif e["type"] != "missing" and not isinstance(e.get("input"), (dict, list)):
                 msg = f"{msg} (got {e.get('input')!r})"
-            loc = tuple(p for p in e["loc"] if not _is_type_tag(p))
             issues.append(Issue(json_path(loc), msg))
         raise SweepError(path, issues) from None
 
 
 def _is_type_tag(part: Any) -> bool:
     """pydantic puts union member names ('list[...]', 'RangeSpec', 'int') into error locations."""
-    return isinstance(part, str) and (part in ("RangeSpec", "bool", "int", "float", "str") or part.startswith("list["))
+    return isinstance(part, str) and (part in ("RangeSpec", "bool", "int", "float", "str")
+                                      or part.startswith(("list[", "function-")))
 
 
 @dataclass(frozen=True)
@@ -269,6 +274,12 @@ def prepare_resources(cases: list[Case]) -> None:
     from orchestrator.runner import prepare
     from orchestrator.scenario import load_scenario
 
+    for case in cases:
+        try:
+            load_scenario(case.scenario, list(case.overrides))
+        except ScenarioError as err:
+            raise ScenarioError(err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message)
+                                           for i in err.issues]) from None
     names = builtin_fmu_names(cases)
     if names:
         from fmus.builder import ensure_built

@@ -87,7 +87,14 @@ def test_bad_sweep_file_names_file_and_json_path(tmp_path: Path) -> None:
     f = write_sweep(tmp_path / "bad3.json", {"grid": {"a.b": [1]}})
     with pytest.raises(sw.SweepError, match="base 'scenario'"):
         sw.load_sweep(f)
+    f = write_sweep(tmp_path / "bad4.json", {"scenario": "x.json", "grid": {"a.b": {"start": 0, "stop": 1, "num": 0}}})
+    with pytest.raises(sw.SweepError) as info:  # only the range branch of list | range is reported
+        sw.load_sweep(f)
+    assert [i.json_path for i in info.value.issues] == ["$.grid.a.b.num"]
     assert cli_main(["sweep", str(tmp_path / "missing.json")]) == 2
+    f = write_sweep(tmp_path / "nofile.json", {"scenario": "nope.json", "grid": {"a.b": [1]}})
+    with pytest.raises(sw.ScenarioError, match=r"case_000 \(a.b=1\) \$: cannot read the scenario file"):
+        sw.prepare_resources(sw.expand_cases(sw.load_sweep(f), f))
 
 
 def test_expansion_crosses_cases_with_grid_and_scales_ranges(tmp_path: Path) -> None:
