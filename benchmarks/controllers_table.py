@@ -28,6 +28,14 @@ ORDER = ("passive_soft", "passive_hard", "skyhook", "skyhook_continuous", "groun
 
 
 def run_one(path: str) -> dict:
+    """One scenario's row; a scenario that cannot run gives a row with its error message."""
+    try:
+        return _run_one(path)
+    except Exception as err:  # noqa: BLE001 - report the scenario, keep the table going
+        return {"scenario": Path(path).stem, "error": f"{type(err).__name__}: {err}"}
+
+
+def _run_one(path: str) -> dict:
     sys.path.insert(0, str(ROOT))
     from components import ride_metrics as rm
     from cosim.commands.run import builtin_fmu, kpi_registry
@@ -68,6 +76,9 @@ def table(rows: list[dict], title: str) -> str:
             "settling time [s] | peak acc. [m/s²] | max current [A] |\n|---|---|---|---|---|---|---|---|")
     lines = [head]
     for r in rows:
+        if "error" in r:
+            lines.append(f"| {_label(r['scenario'])} | failed: {r['error'].splitlines()[0]} |||||||")
+            continue
         settle = "not settled" if not math.isfinite(r["settling_s"]) else f"{r['settling_s']:.3f}"
         flag = "" if r["complete"] else " (incomplete run)"
         lines.append(f"| {_label(r['scenario'])}{flag} | {r['kpi1']:.4f} | {r['kpi2']:.4f} | {r['kpi1_rms']:.4f} | "
