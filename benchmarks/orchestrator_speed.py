@@ -6,7 +6,7 @@ MRDamper; 1 ms; ``--t-end`` s) is run
 * by our master with Jacobi (the algorithm libcosim implements), Gauss–Seidel and the
   scenario default, and
 * by libcosim (libcosimpy, the package exported with ``cosim export --ssp``, its fixed-step
-  algorithm).
+  algorithm), recording the same two signals every step with a time-series observer.
 
 Times are CPU times of this process (``time.process_time``, all threads, so libcosim's worker
 threads count too): on a shared, loaded machine wall times swing by 2-3x while CPU times stay
@@ -132,13 +132,22 @@ def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
 
 @_paused_gc
 def run_libcosim(sc, infos, tmp: Path) -> dict:
+    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
     ssp = export_ssp(sc, infos, tmp / "quarter_car.ssp")
     t0 = time.perf_counter()
     ex = CosimExecution.from_ssp_file(str(ssp))
+    # record the same signals as our runs, every step (a time-series observer)
+    observer = CosimObserver.create_time_series(buffer_size=sc.n_steps() + 1)
+    ex.add_observer(observer)
+    for sig in sc.recording.signals:
+        comp, var = sig.split(".", 1)
+        observer.start_time_series(ex.slave_index_from_instance_name(comp),
+                                   infos[comp].variables[var].valueReference, CosimVariableType.REAL)
     t1, c1 = time.perf_counter(), time.process_time()
     ok = ex.simulate_until(int(round(sc.stop_time * 1e9)))
     t2, c2 = time.perf_counter(), time.process_time()
@@ -176,19 +185,22 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"\nquarter car, 4 FMUs, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
     print(f"timed-wrapper cost subtracted: {WRAPPER_COST_S * 1e6:.2f} us per FMI call")
-    print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} {'RTF':>7s} "
+    print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
+          f"{'(wall)':>7s} {'RTF':>7s} "
           f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s}")
     for label, r in results.items():
         fmi_us = r["fmi"] / n * 1e6
         master_us = max(r["master"], 0.0) / n * 1e6
-        print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} {r['stepping'] / lib['stepping']:11.2f}x "
+        print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} "
+              f"{r['stepping'] / lib['stepping']:11.2f}x {r['stepping_wall'] / lib['stepping_wall']:6.2f}x "
               f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
               f"{r['iterations']:6.2f}")
-    print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} {1.0:11.2f}x "
+    print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} "
+          f"{1.0:11.2f}x {1.0:6.2f}x "
           f"{args.t_end / lib['stepping']:7.2f}")
     print("\nwall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
           "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time; "
-          "'vs libcosim' = our stepping time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
+          "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
           "default RTF >= 5).")
     return 0
 
