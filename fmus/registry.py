@@ -30,6 +30,7 @@ FMU_SPECS: tuple[FmuSpec, ...] = (
     FmuSpec("FullCarBody", "fmus.full_car_body_fmu"),
     FmuSpec("RoadSource", "fmus.road_source_fmu"),
     FmuSpec("TyreSoil", "fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
+    FmuSpec("QuarterCarNMPCController", "fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
 )
 
 #: Controller FMUs (thesis Chapters 6-7; tests in tests/test_controller_fmus.py).  Resolvable by

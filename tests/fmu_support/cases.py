@@ -225,8 +225,63 @@ def tyre_soil_case(plut_file: str) -> Case:
                  ("m_s", -561.0)], exact_zoh=False)
 
 
+# ----------------------------------------------------------------------------- NMPC controller
+#: Small on-road NMPC for the conformance runs: 3 moves of 4 ms over 1 ms samples (a 4 ms controller
+#: grid, so every grid point is a step boundary in the variable-step test), explicit Eq. 6.20 scales.
+NMPC_CASE_SCALES = (0.02, 0.01, 0.02, 0.2, 0.4, 0.5, 5.0)
+
+
+def _nmpc_inputs(t: float) -> dict[str, float]:
+    w = 2 * math.pi * 3.0
+    road = lambda tau: 0.01 * (1 - math.cos(2 * math.pi * 4.0 * tau)) / 2  # noqa: E731
+    out = {"Z_s": 0.004 * math.sin(w * t), "Zdot_s": 0.004 * w * math.cos(w * t),
+           "Z_us": 0.006 * math.sin(2 * w * t + 0.3), "Zdot_us": 0.012 * w * math.cos(2 * w * t + 0.3),
+           "I_eff": 0.3 + 0.2 * math.sin(2 * math.pi * 5.0 * t), "accel_sign": 1.0, "Z_r": road(t)}
+    out.update({f"preview[{k}]": road(t + k * 0.004) for k in range(1, 31)})
+    return out
+
+
+def nmpc_quarter_car_case(data_file: str) -> Case:
+    from components.nmpc_prediction import discretise_quarter_car, prediction_damper_force
+    from components.nmpc_quarter_car import NMPCSettings, QuarterCarNMPC
+    from fmus.mr_damper_fmu import load_damper_table
+
+    params: dict[str, Any] = {"N_p": 3, "hold_samples": 4, "preview_spacing": 0.004, "data_file": data_file,
+                              **{f"y_scale[{i}]": v for i, v in enumerate(NMPC_CASE_SCALES, start=1)}}
+    record = ["I_cmd", "status", "iterations", "cost", "n_solves", "n_failed"]
+
+    def reference(case: Case, steps: list[float]) -> np.ndarray:
+        p = case.parameters
+        table = load_damper_table(p["data_file"], "modNVEP")
+        settings = NMPCSettings(n_p=p["N_p"], hold_samples=p["hold_samples"])
+        nmpc = QuarterCarNMPC(discretise_quarter_car(dt_s=1e-3), prediction_damper_force("modNVEP", table),
+                              8896.0, np.array(NMPC_CASE_SCALES), settings)
+        period, sample_t = settings.control_period_s, 1e-3 * np.arange(settings.n_samples)
+        t, t_next, rows, named = 0.0, 0.0, [], {n: 0.0 for n in record}
+        for dt in steps:
+            if t >= t_next - 1e-9 * period:  # the documented controller grid (fmus/nmpc_quarter_car_fmu.py)
+                while t_next <= t + 1e-9 * period:
+                    t_next += period
+                u = case.inputs(t)
+                state = [u["Z_s"], u["Zdot_s"], u["Z_us"], u["Zdot_us"], u["I_eff"], u["Zdot_s"] - u["Zdot_us"], 1.0]
+                knots = [u["Z_r"]] + [u[f"preview[{k}]"] for k in range(1, 31)]
+                road = np.interp(sample_t, 0.004 * np.arange(31), knots)
+                res = nmpc.step(np.array(state), road)
+                named["n_solves"] += 1
+                named.update({"I_cmd": res.current_A, "status": {"optimal": 0, "max_iter": 1}[res.status],
+                              "iterations": res.iterations, "cost": res.cost})
+            rows.append([float(named[n]) for n in record])
+            t += dt
+        return np.array(rows)
+
+    return Case("QuarterCarNMPCController", params, _nmpc_inputs, record, reference,
+                [("prediction", "maglev"), ("N_p", 0), ("I_passive", 2.0), ("y_scale[3]", -1.0),
+                 ("model", "BoucWen"), ("N_p", 40)], exact_zoh=False)
+
+
 #: FMUs with a dedicated case (components reference, invalid parameters, exact-ZOH claim).
-DEDICATED_CASES: tuple[str, ...] = ("SprungBody", "Wheel", "FullCarBody", "MRDamper", "RoadSource", "TyreSoil")
+DEDICATED_CASES: tuple[str, ...] = ("SprungBody", "Wheel", "FullCarBody", "MRDamper", "RoadSource", "TyreSoil",
+                                  "QuarterCarNMPCController")
 
 
 def generic_case(name: str) -> Case:
@@ -248,5 +303,7 @@ def all_cases(data_file: str, plut_file: str | None = None, names: tuple[str, ..
     cases = [sprung_body_case(), wheel_case(), full_car_body_case(), mr_damper_case(data_file), road_source_case()]
     if plut_file is not None:
         cases.append(tyre_soil_case(plut_file))
+    if "QuarterCarNMPCController" in names:
+        cases.append(nmpc_quarter_car_case(data_file))
     cases += [generic_case(n) for n in names if n not in DEDICATED_CASES]
     return {c.name: c for c in cases}

@@ -1,0 +1,330 @@
+"""Quarter-car NMPC controller FMU (thesis Sections 6.6.1-6.6.4): the MR-damper current with preview.
+
+A thin wrapper over :class:`components.nmpc_quarter_car.QuarterCarNMPC` (on-road prediction,
+Fig. 6.5, Eqs. 6.9-6.14 and 6.20) and :class:`components.nmpc_offroad.OffroadQuarterCarNMPC`
+(off-road prediction, Section 6.6.4: P-LUT sinkage at a held slip, Eqs. 6.21-6.27), chosen by the
+``prediction`` parameter (``on_road`` / ``off_road``).  The casadi solver is built once per
+instance in ``exitInitializationMode`` (and again only if ``setFMUstate`` restores different
+parameters); JIT compilation is the optional ``jit`` parameter (off: compiling costs seconds).
+
+**Inputs** (measurements, SI): ``Z_s``, ``Zdot_s`` (SprungBody), ``Z_us``, ``Zdot_us`` (Wheel or
+TyreSoil), ``I_eff`` (MRDamper: the effective, lagged current -- the controller knows what it
+commanded, so its copy of the lag model equals the damper's), ``accel_sign`` (MRDamper; used by
+the hysteretic NonlinHBV prediction models only), ``Z_r`` (road under the wheel now) and the
+preview ``preview[1]`` ... ``preview[30]`` = road at ``t + k * preview_spacing`` (RoadSource's
+``preview[k]``, ``first_index = 1``).  Always 30 preview inputs (RoadSource's count); the NMPC reads
+the first ``ceil(horizon / preview_spacing)`` of them -- with the defaults (dual rate, N_p = 10,
+1 ms samples, 10 ms spacing) ``preview[1]`` ... ``preview[10]``, i.e. one per controller step,
+the thesis's 10 preview steps.
+
+**Road samples of the prediction.**  The prediction runs at ``dt`` (1 ms) over
+``N = N_p * hold_samples`` samples; its road inputs are the preview knots
+``[Z_r, preview[1], ...]`` at ``[0, spacing, ...]`` interpolated linearly (``numpy.interp``) to
+the sample times: ``t + j dt, j = 0 ... N-1`` on road (road at samples k ... k+N-1, Fig. 6.5 ZOH
+inputs) and ``t + j dt, j = 1 ... N`` off road (:func:`components.nmpc_offroad.predict_offroad`
+takes the road at samples k+1 ... k+N).  With 10 ms spacing the last off-road sample is exactly
+``preview[N_p]``.
+
+**Hysteresis memory.**  The prediction state ``v_prev`` (previous deflection rate) is taken as
+the present ``Zdot_s - Zdot_us``, so the acceleration sign at the first sample is the measured
+``accel_sign``; exact for NVEP/modNVEP (they ignore it), one-sample approximate for NonlinHBV.
+
+**Normalisation (Eq. 6.20).**  ``y_scale[1..7]`` (for
+``[Z_s, Z_us, Z_s - Z_us, Zdot_s, Zdot_us, Zdot_s - Zdot_us, Zddot_s]``); all 0 (default) = twice
+the absolute maxima of the MRPassive (``I_passive``) on-road quarter-car response to the thesis's
+0.02 m step bump at ``scale_speed`` (30 mph), from the settled static equilibrium
+(:func:`components.nmpc_closed_loop.passive_output_scales`); the off-road prediction uses the
+same scales unless set.
+
+**Step semantics (dual rate, Eq. 6.8).**  The controller samples on the grid
+``t_start + m * hold_samples * dt``: ``doStep(t, h)`` solves the NMPC when ``t`` is at or past the
+next grid point (inputs at ``t``), and ``I_cmd`` after the step is the first optimal move, held
+until the next solve; a communication step equal to the controller period (10 ms, the
+orchestrator's ``step`` for this component) solves every step, a finer one (e.g. 1 ms) solves
+every ``hold_samples``-th.  ``I_cmd`` has no direct feed-through (it changes only in
+``doStep``), so the master samples the measurements at the start of the controller step, as for a
+slower component.  Before the first solve ``I_cmd = I_passive`` (MRPassive, 0 A).
+
+**Failure.**  On a solver failure or non-finite data the component holds the last applied current
+(MRPassive before the first success): ``I_cmd`` is always finite and inside ``[I_min, I_max]``;
+``status`` = 2 reports it and ``n_failed`` counts it.  Non-finite *inputs* are an fmi2Error
+(:mod:`fmus.slave_base`).  The full controller state (warm-start moves, last current, next
+solve time, statistics) is part of the FMU state.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
+from components.damper_models import F_MAX_N
+from components.mr_damper import HYSTERETIC_SIGN_MODELS, SMOOTH_MODELS
+from components.mr_damper import MRDamper as DamperComponent
+from components.nmpc_closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
+from components.nmpc_offroad import OffroadQuarterCarNMPC
+from components.nmpc_prediction import OUTPUT_NAMES, discretise_quarter_car, prediction_damper_force
+from components.nmpc_quarter_car import Q_TABLE_8_1, R_TABLE_8_1, NMPCSettings, QuarterCarNMPC
+from components.nmpc_solver import METHODS
+from components.quarter_car import QuarterCarParams
+from components.road import FlatRoad, StepBump
+from components.soil import soil_names
+from cosim.datafiles import cached_plut, load_plut
+from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
+from fmus.slave_base import ParameterError, SubsystemSlave
+from fmus.variables import array_names, input_, output, parameter
+
+PREDICTIONS = ("on_road", "off_road")
+#: Damper models the prediction can use (BoucWen's implicit states have no casadi form).
+NMPC_MODELS = SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS
+#: Number of preview inputs (= RoadSource's preview outputs).
+N_PREVIEW_MAX = 30
+#: ``status`` output codes.
+STATUS_CODES = {"optimal": 0.0, "max_iter": 1.0, "failed_hold": 2.0}
+THIRTY_MPH_MPS = 13.4112
+_DEFAULT = QuarterCarParams()
+_SCALE_NAMES = array_names("y_scale", len(OUTPUT_NAMES))
+_Q_NAMES = array_names("Q", len(OUTPUT_NAMES))
+PREVIEW_NAMES = array_names("preview", N_PREVIEW_MAX)
+STATE_INPUTS = ("Z_s", "Zdot_s", "Z_us", "Zdot_us", "I_eff", "accel_sign")
+
+
+def preview_sample_times(n_samples: int, dt_s: float, off_road: bool) -> np.ndarray:
+    """Times [s] after the sampling instant of the prediction's road inputs (module docstring)."""
+    return dt_s * (np.arange(n_samples) + (1 if off_road else 0))
+
+
+def road_samples(z_r_m: float, preview_m: np.ndarray, spacing_s: float, times_s: np.ndarray) -> np.ndarray:
+    """Preview knots ``[Z_r, preview[1], ...]`` at ``k * spacing_s`` interpolated to ``times_s``."""
+    knots = np.concatenate([[z_r_m], np.asarray(preview_m, dtype=float)])
+    return np.interp(times_s, spacing_s * np.arange(knots.size), knots)
+
+
+def knots_needed(n_samples: int, dt_s: float, spacing_s: float, off_road: bool) -> int:
+    """Number of preview inputs the prediction horizon reaches into."""
+    last = float(preview_sample_times(n_samples, dt_s, off_road)[-1])
+    return max(1, int(math.ceil(last / spacing_s - 1e-9)))
+
+
+def passive_bump_scales(damper: DamperComponent, params: QuarterCarParams, dt_s: float, speed_mps: float,
+                        current_A: float) -> np.ndarray:
+    """Eq. 6.20 scales from the MRPassive on-road response to the 0.02 m step bump (Section 8.3):
+    1 s settling on a flat road at ``current_A``, then 3 s over the bump."""
+    plant = QuarterCarPlant(damper, params, dt_s=dt_s)
+    simulate_closed_loop(plant, FlatRoad(), 1.0, constant_current_A=current_A)
+    return passive_output_scales(plant, StepBump.for_speed(speed_mps), 3.0, current_A=current_A)
+
+
+class QuarterCarNMPCController(SubsystemSlave):
+    """Quarter-car NMPC of the MR-damper current with road preview (on-road or off-road prediction)."""
+
+    DESCRIPTION = "Quarter-car NMPC of the MR damper current with road preview, dual rate (thesis Sec. 6.6)"
+    DEFAULT_STEP_S = 0.01
+    DEFAULT_STOP_S = 3.0
+    VARIABLES = (
+        parameter("prediction", "on_road", "1", f"prediction model, one of {', '.join(PREDICTIONS)} "
+                  "(off_road: Section 6.6.4 P-LUT sinkage)", type="String"),
+        parameter("N_p", 10, "1", f"prediction steps at the controller rate (thesis N_p); horizon = "
+                  f"N_p * hold_samples * dt, within the {N_PREVIEW_MAX} preview inputs", type="Integer"),
+        parameter("hold_samples", 10, "1", "prediction samples each move is held: 10 = dual rate (10 ms "
+                  "controller, 1 ms prediction), 1 = single rate (Section 6.6.2)", type="Integer"),
+        parameter("n_moves_max", 10, "1", "control-horizon cap (optimised moves = min(N_p, n_moves_max); "
+                  "MRPassive beyond)", type="Integer"),
+        parameter("dt", 1e-3, "s", "prediction sample time (plant step)"),
+        *(parameter(n, float(q), "1", f"output weight Q of {OUTPUT_NAMES[i]} (Eq. 6.20, Table 8.1)")
+          for i, (n, q) in enumerate(zip(_Q_NAMES, Q_TABLE_8_1))),
+        parameter("R", R_TABLE_8_1, "1", "move weight R [1/A2] (Eq. 6.20, Table 8.1)"),
+        *(parameter(n, 0.0, "1", f"normalisation of {OUTPUT_NAMES[i]} in Eq. 6.20 (SI unit of the "
+                    f"output); all 0 = twice the passive bump-response maxima")
+          for i, n in enumerate(_SCALE_NAMES)),
+        parameter("scale_speed", THIRTY_MPH_MPS, "m/s", "vehicle speed of the bump response that sets the "
+                  "automatic normalisation"),
+        parameter("I_min", CURRENT_MIN_A, "A", "lowest current (bound of the moves)"),
+        parameter("I_max", CURRENT_MAX_A, "A", "highest current (bound of the moves)"),
+        parameter("I_passive", CURRENT_MIN_A, "A", "MRPassive current beyond the control horizon and "
+                  "before the first solve"),
+        parameter("max_iter", 35, "1", "NLP iteration cap (thesis: 35 fmincon iterations)", type="Integer"),
+        parameter("method", "gauss-newton", "1", f"NLP method, one of {', '.join(METHODS)}", type="String"),
+        parameter("tol", 1e-4, "A", "Gauss-Newton stopping tolerance on the current step"),
+        parameter("rtol_cost", 1e-4, "1", "Gauss-Newton stop when the relative cost decrease is below this"),
+        parameter("jit", False, "1", "JIT-compile the horizon with the system C compiler (seconds per "
+                  "instance, faster solves)", type="Boolean"),
+        parameter("preview_spacing", 0.01, "s", "time between the preview inputs (RoadSource preview_spacing)"),
+        parameter("model", DEFAULT_MODEL, "1", f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
+                  type="String"),
+        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON): a name shipped in "
+                  "resources/data or an absolute path", type="String"),
+        parameter("tau", TAU_S, "s", "current-lag time constant (Eqs. 6.13-6.14)"),
+        parameter("f_max", F_MAX_N, "N", "damper force saturation (Section 6.6.1)"),
+        parameter("m_s", _DEFAULT.m_s, "kg", "sprung (quarter body) mass, Table 4.1"),
+        parameter("m_us", _DEFAULT.m_us, "kg", "unsprung (wheel) mass, Table 4.1"),
+        parameter("K_c", _DEFAULT.K_c, "N/m", "suspension spring stiffness, Table 4.1"),
+        parameter("K_t", _DEFAULT.K_t, "N/m", "tyre vertical stiffness, Table 4.1 (on-road prediction)"),
+        parameter("soil", "dry_sand", "1", f"off-road: soil, one of {', '.join(soil_names())}", type="String"),
+        parameter("plut_file", "", "1", "off-road: P-LUT file (.npz), name in resources/data or absolute path; "
+                  "empty = the cached thesis-grid table of the soil", type="String"),
+        parameter("slip", 0.2, "1", "off-road: slip ratio held over the horizon (Section 6.6.4)"),
+        parameter("sr_eq_plant", 0.0, "1", "off-road: slip of the plant's static equilibrium (TyreSoil sr_eq)"),
+        parameter("sr_eq_controller", 0.2, "1", "off-road: slip of the controller's linearisation "
+                  "equilibrium (Eqs. 6.21-6.27)"),
+        input_("Z_s", 0.0, "m", "sprung-mass displacement from static equilibrium"),
+        input_("Zdot_s", 0.0, "m/s", "sprung-mass velocity"),
+        input_("Z_us", 0.0, "m", "unsprung-mass displacement from static equilibrium"),
+        input_("Zdot_us", 0.0, "m/s", "unsprung-mass velocity"),
+        input_("I_eff", 0.0, "A", "effective (lagged) damper current"),
+        input_("accel_sign", 1.0, "1", "damper acceleration sign +1/-1 (NonlinHBV prediction only)"),
+        input_("Z_r", 0.0, "m", "road height under the wheel now"),
+        *(input_(n, 0.0, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
+          for k, n in enumerate(PREVIEW_NAMES, start=1)),
+        output("I_cmd", "A", "commanded damper current: first optimal move, held until the next solve, "
+               "in [I_min, I_max]"),
+        output("status", "1", "solver status of the last solve: 0 optimal, 1 iteration cap, 2 failed "
+               "(holding the last feasible current)"),
+        output("iterations", "1", "NLP iterations of the last solve"),
+        output("solve_time", "s", "wall-clock time of the last solve"),
+        output("cost", "1", "Eq. 6.20 cost of the last solution (0 after a failure)"),
+        output("n_solves", "1", "number of controller solves since the start"),
+        output("n_failed", "1", "number of failed solves (current held) since the start"),
+    )
+
+    # ------------------------------------------------------------------ parameters
+    def _integer(self, name: str, low: int, high: int) -> int:
+        value = self.values[name]
+        if isinstance(value, bool) or int(value) != value or not (low <= int(value) <= high):
+            raise ParameterError(name, f"an integer in [{low}, {high}]", value)
+        return int(value)
+
+    def _settings(self) -> NMPCSettings:
+        i_min = self.positive("I_min", allow_zero=True)
+        i_max = self.positive("I_max")
+        if i_max <= i_min:
+            raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
+        return NMPCSettings(
+            n_p=self._integer("N_p", 1, 3000), hold_samples=self._integer("hold_samples", 1, 1000),
+            dt_s=self.positive("dt"), n_moves_max=self._integer("n_moves_max", 1, 10),
+            q=tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES), r=self.positive("R", allow_zero=True),
+            i_min_A=i_min, i_max_A=i_max, i_passive_A=self.in_range("I_passive", i_min, i_max),
+            max_iter=self._integer("max_iter", 1, 10_000), method=self.choice("method", METHODS),
+            tol=self.positive("tol"), rtol_cost=self.positive("rtol_cost", allow_zero=True),
+            jit=bool(self.values["jit"]))
+
+    def _scales(self, damper_table: Any, model: str, params: QuarterCarParams, s: NMPCSettings,
+                tau: float, f_max: float) -> np.ndarray:
+        given = np.array([self.positive(n, allow_zero=True) for n in _SCALE_NAMES])
+        if np.all(given == 0.0):
+            damper = DamperComponent(model, damper_table, tau_s=tau, f_max_N=f_max, i_min_A=s.i_min_A,
+                                     i_max_A=s.i_max_A, warn_on_clip=False)
+            return passive_bump_scales(damper, params, s.dt_s, self.positive("scale_speed"), s.i_passive_A)
+        bad = [n for n, v in zip(_SCALE_NAMES, given) if not v > 0.0]
+        if bad:
+            raise ParameterError(bad[0], "a normalisation > 0 (or every y_scale 0 for the automatic one)",
+                                 self.values[bad[0]])
+        return given
+
+    def initialise(self) -> None:
+        prediction = self.choice("prediction", PREDICTIONS)
+        s = self._settings()
+        model = self.choice("model", NMPC_MODELS)
+        table = load_damper_table(self.data_file("data_file"), model)
+        tau, f_max = self.positive("tau"), self.positive("f_max")
+        params = QuarterCarParams(m_s=self.positive("m_s"), m_us=self.positive("m_us"),
+                                  K_c=self.positive("K_c"), K_t=self.positive("K_t"))
+        self.spacing_s = self.positive("preview_spacing")
+        self.off_road = prediction == "off_road"
+        need = knots_needed(s.n_samples, s.dt_s, self.spacing_s, self.off_road)
+        if need > N_PREVIEW_MAX:
+            raise ParameterError("N_p", f"a horizon N_p * hold_samples * dt = {s.n_samples * s.dt_s:g} s within "
+                                        f"{N_PREVIEW_MAX} preview inputs of preview_spacing = {self.spacing_s:g} s",
+                                 self.values["N_p"])
+        self._preview_used = PREVIEW_NAMES[:need]
+        self._sample_times = preview_sample_times(s.n_samples, s.dt_s, self.off_road)
+        scales = self._scales(table, model, params, s, tau, f_max)
+        discrete = discretise_quarter_car(params, s.dt_s, tau)
+        force = prediction_damper_force(model, table)
+        if self.off_road:
+            plut = self._plut()
+            self.nmpc: Any = OffroadQuarterCarNMPC(
+                discrete, plut, params, force, f_max, scales, self.in_range("slip", -1.0, 1.0), s,
+                sr_eq_plant=self.in_range("sr_eq_plant", -1.0, 1.0),
+                sr_eq_controller=self.in_range("sr_eq_controller", -1.0, 1.0))
+        else:
+            self.nmpc = QuarterCarNMPC(discrete, force, f_max, scales, s)
+        self.settings = s
+        self.output_scales = np.asarray(scales, dtype=float)
+        self.period_s = s.control_period_s
+        self.next_solve_s = self._time
+        self.n_solves = 0
+        self.n_failed = 0
+        self.values.update({"I_cmd": s.i_passive_A, "status": 0.0, "iterations": 0.0, "solve_time": 0.0,
+                            "cost": 0.0, "n_solves": 0.0, "n_failed": 0.0})
+
+    def _plut(self) -> Any:
+        soil = str(self.values["soil"])
+        if soil not in soil_names():
+            raise ParameterError("soil", f"one of {list(soil_names())}", soil)
+        if str(self.values["plut_file"]):
+            path = self.data_file("plut_file")
+            try:
+                return load_plut(path, expected_soil=soil)
+            except (OSError, ValueError) as exc:
+                raise ParameterError("plut_file", f"a P-LUT file for soil {soil!r} ({exc})", path) from None
+        return cached_plut(soil, progress=False)
+
+    # ------------------------------------------------------------------ stepping
+    def measured_state(self) -> np.ndarray:
+        """Prediction state ``[Z_s, Zdot_s, Z_us, Zdot_us, i_eff, v_prev, accel_sign]`` from the inputs."""
+        v = self.values
+        zs, vs, zus, vus = (float(v[n]) for n in ("Z_s", "Zdot_s", "Z_us", "Zdot_us"))
+        sign = 1.0 if float(v["accel_sign"]) >= 0.0 else -1.0
+        return np.array([zs, vs, zus, vus, float(v["I_eff"]), vs - vus, sign])
+
+    def preview_samples(self) -> np.ndarray:
+        """Road at the prediction samples (module docstring) from ``Z_r`` and the preview inputs."""
+        ahead = np.array([float(self.values[n]) for n in self._preview_used])
+        return road_samples(float(self.values["Z_r"]), ahead, self.spacing_s, self._sample_times)
+
+    def step(self, t: float, dt: float) -> None:
+        if t < self.next_solve_s - 1e-9 * self.period_s:
+            return
+        while self.next_solve_s <= t + 1e-9 * self.period_s:
+            self.next_solve_s += self.period_s
+        t0 = time.perf_counter()
+        res = self.nmpc.step(self.measured_state(), self.preview_samples())
+        elapsed = time.perf_counter() - t0
+        self.n_solves += 1
+        self.n_failed += int(not res.success)
+        current = float(np.clip(res.current_A, self.settings.i_min_A, self.settings.i_max_A))
+        self.values.update({"I_cmd": current, "status": STATUS_CODES[res.status], "iterations": float(res.iterations),
+                            "solve_time": float(elapsed), "cost": float(res.cost) if res.success else 0.0,
+                            "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
+
+    # ------------------------------------------------------------------ state
+    def get_internal_state(self) -> Any:
+        moves, last = nmpc_memory(self.nmpc)
+        return {"moves": moves.copy(), "last_current": last, "next_solve_s": self.next_solve_s,
+                "n_solves": self.n_solves, "n_failed": self.n_failed}
+
+    def set_internal_state(self, state: Any) -> None:
+        set_nmpc_memory(self.nmpc, np.asarray(state["moves"], dtype=float), float(state["last_current"]))
+        self.next_solve_s = float(state["next_solve_s"])
+        self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])
+
+
+def nmpc_memory(nmpc: Any) -> tuple[np.ndarray, float]:
+    """Warm-start moves and last applied current of a component NMPC (adapter: the component classes
+    keep them as private attributes and have no get/set state)."""
+    last = nmpc._last_current if isinstance(nmpc, QuarterCarNMPC) else nmpc._last
+    return np.asarray(nmpc._moves, dtype=float), float(last)
+
+
+def set_nmpc_memory(nmpc: Any, moves: np.ndarray, last_current_A: float) -> None:
+    """Restore what :func:`nmpc_memory` returned."""
+    if moves.shape != np.shape(nmpc._moves):
+        raise ValueError(f"NMPC state: expected {np.shape(nmpc._moves)} moves, got {moves.shape}")
+    nmpc._moves = moves.copy()
+    if isinstance(nmpc, QuarterCarNMPC):
+        nmpc._last_current = last_current_A
+    else:
+        nmpc._last = last_current_A
