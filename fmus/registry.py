@@ -31,17 +31,11 @@ FMU_SPECS: tuple[FmuSpec, ...] = (
     FmuSpec("RoadSource", "fmus.road_source_fmu"),
     FmuSpec("TyreSoil", "fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
     FmuSpec("QuarterCarNMPCController", "fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
-)
-
-#: Controller FMUs (thesis Chapters 6-7; tests in tests/test_controller_fmus.py).  Resolvable by
-#: name (``cosim run``, ``ensure_built([name])``) but kept out of ``fmu_names()`` until the
-#: conformance suite's case table (tests/fmu_support/cases.py) has cases for them.
-CONTROLLER_FMU_SPECS: tuple[FmuSpec, ...] = (
     FmuSpec("QuarterCarController", "fmus.controller_quarter_car_fmu", ("damper_*.json",)),
     FmuSpec("FullCarController", "fmus.controller_full_car_fmu"),
 )
 
-FMUS: dict[str, FmuSpec] = {spec.name: spec for spec in (*FMU_SPECS, *CONTROLLER_FMU_SPECS)}
+FMUS: dict[str, FmuSpec] = {spec.name: spec for spec in FMU_SPECS}
 
 
 def fmu_names() -> tuple[str, ...]:
