@@ -7,6 +7,14 @@ Fig. 6.5, Eqs. 6.9-6.14 and 6.20) and :class:`components.nmpc_offroad.OffroadQua
 instance in ``exitInitializationMode`` (and again only if ``setFMUstate`` restores different
 parameters); JIT compilation is the optional ``jit`` parameter (off: compiling costs seconds).
 
+**Known limitation of ``off_road``** (of the component, measured): the Section 6.6.4 prediction
+couples the damper explicitly to the quasi-static sinkage, and with the shipped RD-8041 tables its
+horizon chatters from rest (predicted ``Zdot_us`` about 87 m/s, damper force at the 8896 N
+saturation; see :mod:`components.nmpc_offroad`), so the optimum it finds is 0 A at every step.
+The off-road scenarios (``scenarios/offroad_slope*.json``) therefore use ``on_road``.  The slip of
+the off-road prediction is the fixed parameter ``slip`` (the component builds its sinkage loop for
+one slip); it is not the measured slip.
+
 **Inputs** (measurements, SI): ``Z_s``, ``Zdot_s`` (SprungBody), ``Z_us``, ``Zdot_us`` (Wheel or
 TyreSoil), ``I_eff`` (MRDamper: the effective, lagged current -- the controller knows what it
 commanded, so its copy of the lag model equals the damper's), ``accel_sign`` (MRDamper; used by
