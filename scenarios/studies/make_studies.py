@@ -21,6 +21,7 @@ SCENARIOS = HERE.parent
 MPH30, MPH50, KMH90 = 13.4112, 22.352, 25.0
 OMEGA_PROFILE_1 = 20.8325  # rad/s, Section 5.2
 CORNERS = ("FL", "FR", "RL", "RR")
+NMPC_MODELS = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")
 ITERATIVE = {"name": "iterative", "acceleration": "iqn-ils", "rtol": 1e-6, "atol": 1e-9, "max_iterations": 20}
 
 #: Controller parameters per case label.  PID and adaptive PID gains are the ones ``cosim tune``
@@ -46,9 +47,21 @@ def _c(a: str, b: str) -> dict[str, str]:
     return {"from": a, "to": b}
 
 
+def nmpc_controller(model: str, n_p: int, hold_samples: int) -> dict[str, Any]:
+    """QuarterCarNMPCController parameters: on-road prediction (Fig. 6.5), ``model`` in the
+    prediction, N_p steps each held ``hold_samples`` plant samples (1 = millisecond NMPC,
+    10 = dual rate), preview one point per controller step, 35 iterations (Section 6.6)."""
+    return {"prediction": "on_road", "N_p": n_p, "hold_samples": hold_samples, "dt": 0.001, "max_iter": 35,
+            "model": model, "preview_spacing": 0.001 * hold_samples}
+
+
 def quarter_car(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
                 stop_time: float = 5.0) -> dict[str, Any]:
-    """On-road quarter car (Fig. 4.3) with a QuarterCarController at 10 ms."""
+    """On-road quarter car (Fig. 4.3) with a QuarterCarController at 10 ms, or (``controller``
+    with ``prediction``) a QuarterCarNMPCController stepped every ``hold_samples`` ms with the
+    road preview wired (``no_preview``: every preview input sees the road under the wheel now)."""
+    if "prediction" in controller:
+        return _qc_nmpc(name, description, road, controller, stop_time)
     return {
         "$schema": "../scenario.schema.json", "name": name, "description": description,
         "start_time": 0.0, "stop_time": stop_time, "step": 0.001,
@@ -83,6 +96,23 @@ def quarter_car(name: str, description: str, road: dict[str, Any], controller: d
                   {"title": "displacements", "signals": ["road.Z_r", "body.Z_s", "wheel.Z_us"], "fft": False},
                   {"title": "current", "signals": ["ctl.I_cmd", "damper.I_eff"], "fft": False}],
     }
+
+
+def _qc_nmpc(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
+             stop_time: float) -> dict[str, Any]:
+    params = dict(controller)
+    no_preview = params.pop("no_preview", False)
+    doc = quarter_car(name, description, {**road, "preview_spacing": params["preview_spacing"]},
+                      {"mode": "passive_soft"}, stop_time)
+    doc["components"]["ctl"] = {"fmu": "QuarterCarNMPCController", "step": 0.001 * params["hold_samples"],
+                                "parameters": params}
+    conns = [c for c in doc["connections"] if not c["to"].startswith("ctl.")]
+    conns += [_c("body.Z_s", "ctl.Z_s"), _c("body.Zdot_s", "ctl.Zdot_s"), _c("wheel.Z_us", "ctl.Z_us"),
+              _c("wheel.Zdot_us", "ctl.Zdot_us"), _c("damper.I_eff", "ctl.I_eff"),
+              _c("damper.accel_sign", "ctl.accel_sign"), _c("road.Z_r", "ctl.Z_r")]
+    conns += [_c("road.Z_r" if no_preview else f"road.preview[{k}]", f"ctl.preview[{k}]") for k in range(1, 31)]
+    doc["connections"] = conns
+    return doc
 
 
 def full_car(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
@@ -183,6 +213,23 @@ def study_files() -> dict[Path, dict[str, Any]]:
                 f"Study 1 quarter car, {title}, {LABELS[ctl]}",
                 f"Thesis Section 8.3.1 {title}: quarter car (Table 8.1, Method 2) with the modNVEP MR damper "
                 f"plant, controller {LABELS[ctl]} at 10 ms (ZOH), 5 s.", road, params)
+    for key, (title, road) in tests.items():
+        for model in NMPC_MODELS:
+            files[HERE / f"study1_qc_{key}_nmpc_{model.lower()}.json"] = quarter_car(
+                f"Study 1 quarter car, {title}, NMPC {model}",
+                f"Thesis Section 8.3.1 {title}: quarter car (Table 8.1) with the modNVEP MR damper plant and the "
+                f"NMPC with the {model} damper model in its prediction; N_p = 10 steps of 1 ms (millisecond "
+                "NMPC, controller step 1 ms, preview every 1 ms), Q and R of Table 8.1, 35 iterations, 5 s.",
+                road, nmpc_controller(model, 10, 1))
+    test1_road = tests["test1_step30"][1]
+    for key, no_preview in (("preview", False), ("no_preview", True)):
+        ctl = {**nmpc_controller("modNVEP", 10, 10), **({"no_preview": True} if no_preview else {})}
+        files[HERE / f"study2_qc_test1_nmpc_dual_{key}.json"] = quarter_car(
+            f"Study 2 quarter car, Test 1 road, NMPC modNVEP dual rate {'without' if no_preview else 'with'} preview",
+            "Thesis Section 8.4.1 (Fig. 8.12): quarter car over the 30 mph 0.02 m step, NMPC (modNVEP prediction) "
+            "dual rate, N_p = 10 moves of 10 ms, "
+            + ("no preview: every preview input is the road under the wheel now (the controller sees a flat road "
+               "ahead)" if no_preview else "10 preview points 10 ms apart") + ", 5 s.", test1_road, ctl)
     fc_road = {"road_type": "step_bump", "height": 0.02, "start": 0.4, "speed": KMH90, "wheelbase": 2.7}
     for ctl, params in FC_CONTROLLERS.items():
         files[HERE / f"study1_fc_step90_{ctl}.json"] = full_car(
