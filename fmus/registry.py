@@ -31,6 +31,7 @@ FMU_SPECS: tuple[FmuSpec, ...] = (
     FmuSpec("RoadSource", "fmus.road_source_fmu"),
     FmuSpec("TyreSoil", "fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
     FmuSpec("QuarterCarNMPCController", "fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
+    FmuSpec("FullCarNMPCController", "fmus.nmpc_full_car_fmu", ("damper_*.json",)),
     FmuSpec("QuarterCarController", "fmus.controller_quarter_car_fmu", ("damper_*.json",)),
     FmuSpec("FullCarController", "fmus.controller_full_car_fmu"),
 )

@@ -279,9 +279,72 @@ def nmpc_quarter_car_case(data_file: str) -> Case:
                  ("model", "BoucWen"), ("N_p", 40)], exact_zoh=False)
 
 
+def _nmpc_full_car_inputs(t: float) -> dict[str, float]:
+    from components.full_car import CORNERS
+
+    w = 2 * math.pi * 2.5
+    out = {"Z_b": 0.004 * math.sin(w * t), "phi": 0.002 * math.sin(w * t + 1.0), "theta": 0.001 * math.cos(w * t),
+           "Zdot_b": 0.004 * w * math.cos(w * t), "phidot": 0.002 * w * math.cos(w * t + 1.0),
+           "thetadot": -0.001 * w * math.sin(w * t)}
+    for i, c in enumerate(CORNERS):
+        road = lambda tau, i=i: 0.01 * (1 - math.cos(2 * math.pi * (3.0 + i) * tau)) / 2  # noqa: E731
+        out.update({f"Z_w_{c}": 0.003 * math.sin(2 * w * t + i), f"Zdot_w_{c}": 0.006 * w * math.cos(2 * w * t + i),
+                    f"I_eff_{c}": 0.2 + 0.1 * i, f"accel_sign_{c}": 1.0,
+                    f"v_rel_{c}": 0.004 * w * math.cos(w * t) - 0.006 * w * math.cos(2 * w * t + i),
+                    f"Z_r_{c}": road(t)})
+        out.update({f"preview_{c}[{k}]": road(t + k * 0.004) for k in range(1, 31)})
+    return out
+
+
+def nmpc_full_car_case(data_file: str) -> Case:
+    from components.full_car import CORNERS
+    from components.nmpc_full_car import FullCarNMPC, FullCarNMPCSettings, discretise_full_car
+    from components.nmpc_prediction import prediction_damper_force
+    from fmus.mr_damper_fmu import load_damper_table
+
+    scales = np.ones(25)
+    scales[6] = 3.0  # Zdd_b, the only weighted output (Q of Section 7.3.2)
+    params: dict[str, Any] = {"N_p": 2, "hold_samples": 4, "preview_spacing": 0.004, "data_file": data_file,
+                              **{f"y_scale[{i}]": float(v) for i, v in enumerate(scales, start=1)}}
+    record = [f"I_cmd_{c}" for c in CORNERS] + ["status", "iterations", "cost", "n_solves"]
+
+    def reference(case: Case, steps: list[float]) -> np.ndarray:
+        p = case.parameters
+        table = load_damper_table(p["data_file"], "modNVEP")
+        settings = FullCarNMPCSettings(n_p=p["N_p"], hold_samples=p["hold_samples"])
+        nmpc = FullCarNMPC(discretise_full_car(dt_s=1e-3), prediction_damper_force("modNVEP", table), 8896.0,
+                           scales, settings)
+        period, sample_t = 4e-3, 1e-3 * np.arange(settings.n_samples)
+        t, t_next, rows, named = 0.0, 0.0, [], {n: 0.0 for n in record}
+        for dt in steps:
+            if t >= t_next - 1e-9 * period:
+                while t_next <= t + 1e-9 * period:
+                    t_next += period
+                u = case.inputs(t)
+                state = [u[n] for n in ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")]
+                for base in ("Z_w", "Zdot_w", "I_eff", "v_rel"):
+                    state += [u[f"{base}_{c}"] for c in CORNERS]
+                state += [1.0] * 4
+                road = np.vstack([np.interp(sample_t, 0.004 * np.arange(31),
+                                            [u[f"Z_r_{c}"]] + [u[f"preview_{c}[{k}]"] for k in range(1, 31)])
+                                  for c in CORNERS])
+                res = nmpc.step(np.array(state), road)
+                named["n_solves"] += 1
+                named.update({f"I_cmd_{c}": res.currents_A[i] for i, c in enumerate(CORNERS)})
+                named.update({"status": {"optimal": 0, "max_iter": 1}[res.status], "iterations": res.iterations,
+                              "cost": res.cost})
+            rows.append([float(named[n]) for n in record])
+            t += dt
+        return np.array(rows)
+
+    return Case("FullCarNMPCController", params, _nmpc_full_car_inputs, record, reference,
+                [("N_p", 0), ("model", "BoucWen"), ("Q[7]", -1.0), ("R_RL", math.nan), ("y_scale[2]", -1.0)],
+                exact_zoh=False)
+
+
 #: FMUs with a dedicated case (components reference, invalid parameters, exact-ZOH claim).
 DEDICATED_CASES: tuple[str, ...] = ("SprungBody", "Wheel", "FullCarBody", "MRDamper", "RoadSource", "TyreSoil",
-                                  "QuarterCarNMPCController")
+                                  "QuarterCarNMPCController", "FullCarNMPCController")
 
 
 def generic_case(name: str) -> Case:
@@ -305,5 +368,7 @@ def all_cases(data_file: str, plut_file: str | None = None, names: tuple[str, ..
         cases.append(tyre_soil_case(plut_file))
     if "QuarterCarNMPCController" in names:
         cases.append(nmpc_quarter_car_case(data_file))
+    if "FullCarNMPCController" in names:
+        cases.append(nmpc_full_car_case(data_file))
     cases += [generic_case(n) for n in names if n not in DEDICATED_CASES]
     return {c.name: c for c in cases}

@@ -1,0 +1,233 @@
+"""Full-car NMPC controller FMU (thesis Section 7.3): four MR-damper currents with road preview.
+
+A thin wrapper over :class:`components.nmpc_full_car.FullCarNMPC` (prediction of Fig. 7.3,
+Eqs. 7.2-7.3 with the plant's damper law and current lag per corner; cost Eq. 6.20 over the 25
+body outputs of Eq. 4.29 with Q of Section 7.3.2 (1000 on the heave acceleration) and
+R = diag(1, 1, 1, 1)).  Built once per instance in ``exitInitializationMode``.  Corners are
+``FL, FR, RL, RR`` (:data:`components.full_car.CORNERS`).
+
+**Inputs**: body states ``Z_b, phi, theta, Zdot_b, phidot, thetadot`` (FullCarBody), per corner
+``Z_w_<c>``, ``Zdot_w_<c>`` (Wheel ``Z_us``/``Zdot_us``), ``I_eff_<c>``, ``accel_sign_<c>``
+(MRDamper), ``v_rel_<c>`` (FullCarBody; taken as the hysteresis memory ``v_prev``, see
+:mod:`fmus.nmpc_quarter_car_fmu`), the road under each wheel ``Z_r_<c>`` and its preview
+``preview_<c>[1]`` ... ``preview_<c>[30]`` at ``k * preview_spacing`` ahead (front corners from a
+RoadSource, rear ones from a RoadSource with ``rear_axle = true``).  The prediction's road samples
+at ``t + j dt, j = 0 ... N-1`` (on-road ZOH inputs, as :func:`components.nmpc_full_car.simulate_full_car`)
+are the preview knots interpolated linearly (:func:`fmus.nmpc_quarter_car_fmu.road_samples`).
+
+**Normalisation**: ``y_scale[1..25]`` for the 25 outputs; all 0 (default) = twice the passive
+(``I_passive``) maxima of the plant's response to the thesis's 0.02 m step bump at ``scale_speed``
+(90 km/h) on both tracks (:func:`components.nmpc_full_car.full_car_output_scales`: unweighted
+outputs that never move get 1).
+
+**Step semantics, failure, state**: as :mod:`fmus.nmpc_quarter_car_fmu` -- a controller grid of
+``hold_samples * dt``, outputs ``I_cmd_<c>`` held between solves and without direct feed-through,
+failures hold the last feasible currents (``status`` = 2), always finite and in bounds; the warm
+start, last currents and grid time are part of the FMU state.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
+from components.damper_models import F_MAX_N
+from components.full_car import CORNERS, FullCarParams
+from components.mr_damper import MRDamper as DamperComponent
+from components.nmpc_full_car import (FC_OUTPUT_NAMES, Q_SECTION_7_3_2, R_SECTION_7_3_2, FullCarNMPC,
+                                      FullCarNMPCSettings, FullCarPlant, discretise_full_car,
+                                      full_car_output_scales, simulate_full_car)
+from components.nmpc_prediction import prediction_damper_force
+from components.nmpc_solver import METHODS
+from components.road import FlatRoad, FullCarRoad, StepBump
+from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
+from fmus.nmpc_quarter_car_fmu import (N_PREVIEW_MAX, NMPC_MODELS, STATUS_CODES, knots_needed,
+                                       preview_sample_times, road_samples)
+from fmus.slave_base import ParameterError, SubsystemSlave
+from fmus.variables import array_names, input_, output, parameter
+
+BODY_INPUTS = ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")
+_BODY_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
+_Q_NAMES = array_names("Q", len(FC_OUTPUT_NAMES))
+_SCALE_NAMES = array_names("y_scale", len(FC_OUTPUT_NAMES))
+PREVIEW_NAMES = {c: array_names(f"preview_{c}", N_PREVIEW_MAX) for c in CORNERS}
+NINETY_KMH_MPS = 25.0
+
+
+def _corner_inputs() -> list[Any]:
+    out = []
+    for c in CORNERS:
+        out += [input_(f"Z_w_{c}", 0.0, "m", f"wheel {c} displacement from static equilibrium"),
+                input_(f"Zdot_w_{c}", 0.0, "m/s", f"wheel {c} velocity"),
+                input_(f"I_eff_{c}", 0.0, "A", f"effective (lagged) damper current {c}"),
+                input_(f"accel_sign_{c}", 1.0, "1", f"damper {c} acceleration sign (NonlinHBV prediction only)"),
+                input_(f"v_rel_{c}", 0.0, "m/s", f"damper {c} deflection rate (hysteresis memory)"),
+                input_(f"Z_r_{c}", 0.0, "m", f"road height under wheel {c} now")]
+        out += [input_(n, 0.0, "m", f"previewed road height under wheel {c}, {k} preview_spacing ahead")
+                for k, n in enumerate(PREVIEW_NAMES[c], start=1)]
+    return out
+
+
+class FullCarNMPCController(SubsystemSlave):
+    """Full-car NMPC of the four MR-damper currents with road preview (thesis Section 7.3)."""
+
+    DESCRIPTION = "Full-car NMPC of the four MR damper currents with road preview, dual rate (thesis Sec. 7.3)"
+    DEFAULT_STEP_S = 0.01
+    DEFAULT_STOP_S = 3.0
+    VARIABLES = (
+        parameter("N_p", 3, "1", "prediction steps at the controller rate (thesis N_p, Table 8.10: 2 ... 5)",
+                  type="Integer"),
+        parameter("hold_samples", 10, "1", "prediction samples each move is held (10 = dual rate)", type="Integer"),
+        parameter("n_moves_max", 10, "1", "control-horizon cap per corner", type="Integer"),
+        parameter("dt", 1e-3, "s", "prediction sample time (plant step)"),
+        *(parameter(n, float(q), "1", f"output weight Q of {FC_OUTPUT_NAMES[i]} (Section 7.3.2)")
+          for i, (n, q) in enumerate(zip(_Q_NAMES, Q_SECTION_7_3_2))),
+        *(parameter(f"R_{c}", float(r), "1", f"move weight R of corner {c} [1/A2] (Section 7.3.2)")
+          for c, r in zip(CORNERS, R_SECTION_7_3_2)),
+        *(parameter(n, 0.0, "1", f"normalisation of {FC_OUTPUT_NAMES[i]} in Eq. 6.20 (SI unit of the output); "
+                    "all 0 = twice the passive bump-response maxima") for i, n in enumerate(_SCALE_NAMES)),
+        parameter("scale_speed", NINETY_KMH_MPS, "m/s", "vehicle speed of the bump response that sets the "
+                  "automatic normalisation"),
+        parameter("I_min", CURRENT_MIN_A, "A", "lowest current (bound of the moves)"),
+        parameter("I_max", CURRENT_MAX_A, "A", "highest current (bound of the moves)"),
+        parameter("I_passive", CURRENT_MIN_A, "A", "MRPassive current beyond the control horizon and before "
+                  "the first solve"),
+        parameter("max_iter", 35, "1", "NLP iteration cap (thesis: 35)", type="Integer"),
+        parameter("method", "gauss-newton", "1", f"NLP method, one of {', '.join(METHODS)}", type="String"),
+        parameter("tol", 1e-4, "A", "Gauss-Newton stopping tolerance on the current step"),
+        parameter("rtol_cost", 1e-4, "1", "Gauss-Newton stop when the relative cost decrease is below this"),
+        parameter("jit", False, "1", "JIT-compile the prediction (seconds per instance)", type="Boolean"),
+        parameter("preview_spacing", 0.01, "s", "time between the preview inputs (RoadSource preview_spacing)"),
+        parameter("wheelbase", 2.7, "m", "axle distance of the automatic-normalisation bump response"),
+        parameter("model", DEFAULT_MODEL, "1", f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
+                  type="String"),
+        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON): a name shipped in "
+                  "resources/data or an absolute path", type="String"),
+        parameter("tau", TAU_S, "s", "current-lag time constant (Eq. 7.1, Section 3.5)"),
+        parameter("f_max", F_MAX_N, "N", "damper force saturation (Section 6.6.1)"),
+        *(input_(n, 0.0, u, f"body state {n}") for n, u in zip(BODY_INPUTS, _BODY_UNITS)),
+        *_corner_inputs(),
+        *(output(f"I_cmd_{c}", "A", f"commanded damper current {c}: first optimal move, held until the next "
+                 "solve, in [I_min, I_max]") for c in CORNERS),
+        output("status", "1", "solver status of the last solve: 0 optimal, 1 iteration cap, 2 failed (holding)"),
+        output("iterations", "1", "NLP iterations of the last solve"),
+        output("solve_time", "s", "wall-clock time of the last solve"),
+        output("cost", "1", "Eq. 6.20 cost of the last solution (0 after a failure)"),
+        output("n_solves", "1", "number of controller solves since the start"),
+        output("n_failed", "1", "number of failed solves (currents held) since the start"),
+    )
+
+    def _integer(self, name: str, low: int, high: int) -> int:
+        value = self.values[name]
+        if isinstance(value, bool) or int(value) != value or not (low <= int(value) <= high):
+            raise ParameterError(name, f"an integer in [{low}, {high}]", value)
+        return int(value)
+
+    def _settings(self) -> FullCarNMPCSettings:
+        i_min = self.positive("I_min", allow_zero=True)
+        i_max = self.positive("I_max")
+        if i_max <= i_min:
+            raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
+        q = tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES)
+        if not any(w > 0 for w in q):
+            raise ParameterError("Q[7]", "at least one output weight Q[1..25] > 0", 0.0)
+        return FullCarNMPCSettings(
+            n_p=self._integer("N_p", 1, 3000), hold_samples=self._integer("hold_samples", 1, 1000),
+            dt_s=self.positive("dt"), n_moves_max=self._integer("n_moves_max", 1, 10), q=q,
+            r=tuple(self.positive(f"R_{c}", allow_zero=True) for c in CORNERS), i_min_A=i_min, i_max_A=i_max,
+            i_passive_A=self.in_range("I_passive", i_min, i_max), max_iter=self._integer("max_iter", 1, 10_000),
+            method=self.choice("method", METHODS), tol=self.positive("tol"),
+            rtol_cost=self.positive("rtol_cost", allow_zero=True), jit=bool(self.values["jit"]))
+
+    def _scales(self, table: Any, model: str, s: FullCarNMPCSettings, tau: float, f_max: float) -> np.ndarray:
+        given = np.array([self.positive(n, allow_zero=True) for n in _SCALE_NAMES])
+        if np.any(given != 0.0):
+            bad = [n for n, v in zip(_SCALE_NAMES, given) if not v > 0.0]
+            if bad:
+                raise ParameterError(bad[0], "a normalisation > 0 (or every y_scale 0 for the automatic one)",
+                                     self.values[bad[0]])
+            return given
+        dampers = tuple(DamperComponent(model, table, tau_s=tau, f_max_N=f_max, i_min_A=s.i_min_A,
+                                        i_max_A=s.i_max_A, warn_on_clip=False) for _ in CORNERS)
+        plant = FullCarPlant(dampers, FullCarParams(), dt_s=s.dt_s)
+        wheelbase = self.positive("wheelbase")
+        speed = self.positive("scale_speed")
+        simulate_full_car(plant, FullCarRoad(FlatRoad(), wheelbase, speed), 1.0, constant_current_A=s.i_passive_A)
+        run = simulate_full_car(plant, FullCarRoad(StepBump.for_speed(speed), wheelbase, speed), 3.0,
+                                constant_current_A=s.i_passive_A)
+        return full_car_output_scales(run["Y"][: len(FC_OUTPUT_NAMES)], s.q)
+
+    def initialise(self) -> None:
+        s = self._settings()
+        model = self.choice("model", NMPC_MODELS)
+        table = load_damper_table(self.data_file("data_file"), model)
+        tau, f_max = self.positive("tau"), self.positive("f_max")
+        self.spacing_s = self.positive("preview_spacing")
+        need = knots_needed(s.n_samples, s.dt_s, self.spacing_s, False)
+        if need > N_PREVIEW_MAX:
+            raise ParameterError("N_p", f"a horizon N_p * hold_samples * dt = {s.n_samples * s.dt_s:g} s within "
+                                        f"{N_PREVIEW_MAX} preview inputs of preview_spacing = {self.spacing_s:g} s",
+                                 self.values["N_p"])
+        self._need = need
+        self._sample_times = preview_sample_times(s.n_samples, s.dt_s, False)
+        scales = self._scales(table, model, s, tau, f_max)
+        self.nmpc = FullCarNMPC(discretise_full_car(FullCarParams(), s.dt_s, tau),
+                                prediction_damper_force(model, table), f_max, scales, s)
+        self.settings = s
+        self.output_scales = np.asarray(scales, dtype=float)
+        self.period_s = s.hold_samples * s.dt_s
+        self.next_solve_s = self._time
+        self.n_solves = 0
+        self.n_failed = 0
+        self.values.update({f"I_cmd_{c}": s.i_passive_A for c in CORNERS})
+        self.values.update({"status": 0.0, "iterations": 0.0, "solve_time": 0.0, "cost": 0.0, "n_solves": 0.0,
+                            "n_failed": 0.0})
+
+    def measured_state(self) -> np.ndarray:
+        """The 26 prediction states (:data:`components.nmpc_full_car.FC_STATE_NAMES`) from the inputs."""
+        v = self.values
+        corner = lambda base: [float(v[f"{base}_{c}"]) for c in CORNERS]  # noqa: E731
+        signs = [1.0 if x >= 0.0 else -1.0 for x in corner("accel_sign")]
+        return np.array([*(float(v[n]) for n in BODY_INPUTS), *corner("Z_w"), *corner("Zdot_w"),
+                         *corner("I_eff"), *corner("v_rel"), *signs])
+
+    def preview_samples(self) -> np.ndarray:
+        """4 x N road samples of the prediction (corners FL, FR, RL, RR)."""
+        rows = []
+        for c in CORNERS:
+            ahead = np.array([float(self.values[n]) for n in PREVIEW_NAMES[c][: self._need]])
+            rows.append(road_samples(float(self.values[f"Z_r_{c}"]), ahead, self.spacing_s, self._sample_times))
+        return np.vstack(rows)
+
+    def step(self, t: float, dt: float) -> None:
+        if t < self.next_solve_s - 1e-9 * self.period_s:
+            return
+        while self.next_solve_s <= t + 1e-9 * self.period_s:
+            self.next_solve_s += self.period_s
+        t0 = time.perf_counter()
+        res = self.nmpc.step(self.measured_state(), self.preview_samples())
+        elapsed = time.perf_counter() - t0
+        self.n_solves += 1
+        self.n_failed += int(not res.success)
+        cur = np.clip(np.asarray(res.currents_A, dtype=float), self.settings.i_min_A, self.settings.i_max_A)
+        self.values.update({f"I_cmd_{c}": float(i) for c, i in zip(CORNERS, cur)})
+        self.values.update({"status": STATUS_CODES[res.status], "iterations": float(res.iterations),
+                            "solve_time": float(elapsed), "cost": float(res.cost) if res.success else 0.0,
+                            "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
+
+    def get_internal_state(self) -> Any:
+        # adapter: FullCarNMPC keeps its warm start and last currents as private attributes
+        return {"moves": np.asarray(self.nmpc._moves, dtype=float).copy(),
+                "last": np.asarray(self.nmpc._last, dtype=float).copy(), "next_solve_s": self.next_solve_s,
+                "n_solves": self.n_solves, "n_failed": self.n_failed}
+
+    def set_internal_state(self, state: Any) -> None:
+        moves = np.asarray(state["moves"], dtype=float)
+        if moves.shape != np.shape(self.nmpc._moves):
+            raise ValueError(f"NMPC state: expected {np.shape(self.nmpc._moves)} moves, got {moves.shape}")
+        self.nmpc._moves = moves.copy()
+        self.nmpc._last = np.asarray(state["last"], dtype=float).copy()
+        self.next_solve_s = float(state["next_solve_s"])
+        self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])
