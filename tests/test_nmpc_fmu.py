@@ -177,3 +177,37 @@ def test_offroad_bad_parameter_is_an_error_naming_it(fmu, data_file, plut_file, 
         assert any(bad[0] in m for m in inst.errors()), inst.messages
     finally:
         inst.free()
+
+
+def test_full_car_automatic_scales_and_rear_preview(tmp_path_factory, data_file):
+    """Full-car FMU: y_scale all 0 = full_car_output_scales of the passive plant over the 0.02 m step at
+    90 km/h (equal to passing them explicitly); a bump previewed under the rear wheels only enters the cost."""
+    from fmus.builder import ensure_built
+    from components.full_car import CORNERS
+    from components.nmpc_full_car import FullCarPlant, full_car_output_scales, simulate_full_car, Q_SECTION_7_3_2
+    from components.road import FullCarRoad
+
+    path = ensure_built(["FullCarNMPCController"], tmp_path_factory.mktemp("fc_fmu"))["FullCarNMPCController"]
+    table = load_damper_table(data_file, "modNVEP")
+    plant = FullCarPlant(tuple(MRDamper("modNVEP", table, warn_on_clip=False) for _ in CORNERS))
+    simulate_full_car(plant, FullCarRoad(FlatRoad(), 2.7, 25.0), 1.0)
+    run_ = simulate_full_car(plant, FullCarRoad(StepBump.for_speed(25.0), 2.7, 25.0), 3.0)
+    scales = full_car_output_scales(run_["Y"][:25], Q_SECTION_7_3_2)
+    explicit = {f"y_scale[{i}]": float(v) for i, v in enumerate(scales, start=1)}
+    record = ["I_cmd_FL", "I_cmd_RR", "status", "cost"]
+
+    def go(params, inputs, name):
+        inst = Instance(path, name)
+        try:
+            assert inst.initialise(params) == FMI_OK, inst.messages
+            return inst.run(inputs, [0.01] * 2, record)
+        finally:
+            inst.free()
+
+    rear_bump = {f"preview_{c}[{k}]": 0.02 for c in ("RL", "RR") for k in range(2, 31)}
+    auto = go({"data_file": data_file}, lambda t: rear_bump, "auto")
+    given = go({"data_file": data_file, **explicit}, lambda t: rear_bump, "given")
+    flat = go({"data_file": data_file, **explicit}, lambda t: {}, "flat")
+    assert np.array_equal(auto, given)
+    assert given[0, 3] > 10.0 * flat[0, 3] + 1e-6
+    assert np.all((given[:, :2] >= 0.0) & (given[:, :2] <= 1.1))
