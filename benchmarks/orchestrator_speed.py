@@ -113,7 +113,10 @@ def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
             self._do_step = timer.wrap(self._do_step)
             self._get = {k2: timer.wrap(v) for k2, v in self._get.items()}
             self._set = {k2: timer.wrap(v) for k2, v in self._set.items()}
-            for name in ("getFMUstate", "setFMUstate", "freeFMUstate"):
+            for name in ("_get_state", "_set_state", "_free_state"):  # raw fmi2Get/Set/FreeFMUstate
+                if getattr(self, name, None) is not None:
+                    setattr(self, name, timer.wrap(getattr(self, name)))
+            for name in ("getFMUstate", "setFMUstate", "freeFMUstate"):  # fallback path via fmpy
                 setattr(self.slave, name, timer.wrap(getattr(self.slave, name)))
         fi.FmuInstance.__init__ = patched
         try:

@@ -156,6 +156,29 @@ class WheelState(NamedTuple):
     status: int
 
 
+class _ForcesMemo:
+    """:class:`RigidWheelModel` stand-in for :func:`static_sinkage_scalar` that remembers the
+    seed evaluation and the latest one, so the P-LUT fallback never evaluates the same
+    ``(z, sr)`` twice (the force model is a pure function: the floats are the same)."""
+
+    __slots__ = ("wheel", "_model", "_seed", "_last")
+
+    def __init__(self, model: RigidWheelModel, z_m: float, sr: float, forces: tuple[float, float, float]) -> None:
+        self.wheel = model.wheel
+        self._model = model
+        self._seed = (z_m, sr, forces)
+        self._last = self._seed
+
+    def forces_scalar(self, z_m: float, sr: float) -> tuple[float, float, float]:
+        """(W [N], F_x [N], T [N m]) of :meth:`RigidWheelModel.forces_scalar`."""
+        for zc, sc, forces in (self._last, self._seed):
+            if zc == z_m and sc == sr:
+                return forces
+        forces = self._model.forces_scalar(z_m, sr)
+        self._last = (z_m, sr, forces)
+        return forces
+
+
 @dataclass(eq=False)
 class PLUT:
     """Static-sinkage table z_static(F_z, sr) with the model it was generated for.
@@ -281,10 +304,13 @@ class PLUT:
         dF = max(1e-3 * F, 1e-3)
         dzdF = (self.sinkage_scalar(F + dF, s) - z) / dF
         step = 1.5 * abs(res) * dzdF if dzdF > 0.0 else 0.0
+        # the bisection re-evaluates its seed and the final forces are those of its last trial:
+        # both come from the memo instead of new force evaluations (same floats)
+        memo = _ForcesMemo(self._model, z, s, (W, Fx, T))
         z, res, _, status = static_sinkage_scalar(
-            self._model, F, s, tol_N=tol_N, z_start_m=z, first_step_m=step if step > 1e-12 else None
+            memo, F, s, tol_N=tol_N, z_start_m=z, first_step_m=step if step > 1e-12 else None
         )
-        W, Fx, T = self._model.forces_scalar(z, s)
+        W, Fx, T = memo.forces_scalar(z, s)
         return WheelState(z, W, Fx, T, res, True, status)
 
     # ------------------------------------------------------------ persistence

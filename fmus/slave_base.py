@@ -99,6 +99,19 @@ class SubsystemSlave(Fmi2Slave):
             self._declare(var)
         self._real_inputs = [v.name for v in cls.VARIABLES if v.causality == "input" and v.type == "Real"]
         self._real_outputs = [v.name for v in cls.VARIABLES if v.causality == "output" and v.type == "Real"]
+        # hot-loop lookups (value reference -> name), built once from the registered variables:
+        # every Real; the Real inputs (set without any further check, see set_real); the outputs
+        self._real_vr_names: dict[int, str] = {}
+        self._real_input_vrs: dict[int, str] = {}
+        for vr, sv in self.vars.items():
+            var = self.spec.get(sv.name)
+            if var is None or var.type != "Real":
+                continue
+            self._real_vr_names[vr] = var.name
+            if var.causality == "input" and var.resolved_variability != "constant":
+                self._real_input_vrs[vr] = var.name
+        self._output_names = frozenset(v.name for v in cls.VARIABLES if v.causality == "output")
+        self._parameter_names = tuple(n for n, v in self.spec.items() if v.causality == "parameter")
 
     # ------------------------------------------------------------------ declaration
     def _declare(self, var: FmuVariable) -> None:
@@ -273,9 +286,8 @@ class SubsystemSlave(Fmi2Slave):
                     f"{self._time!r} s (restore a saved FMU state to step from another time)"
                 )
                 return False
-            for name in self._real_inputs:
-                if not self._check_finite(name, "input", "doStep"):
-                    return False
+            if not self._all_finite(self._real_inputs, "input", "doStep"):
+                return False
             self.step(float(current_time), float(step_size))
             self._outputs_stale = False
             self._time = float(current_time) + float(step_size)
@@ -287,7 +299,8 @@ class SubsystemSlave(Fmi2Slave):
         return False
 
     def _parameter_values(self) -> dict[str, Value]:
-        return {n: v for n, v in self.values.items() if self.spec[n].causality == "parameter"}
+        values = self.values
+        return {n: values[n] for n in self._parameter_names}
 
     def _initialise_from_parameters(self) -> None:
         self._built_parameters = None
@@ -297,6 +310,17 @@ class SubsystemSlave(Fmi2Slave):
     def terminate(self) -> None:
         self._phase = "terminated"
 
+    def _all_finite(self, names: list[str], kind: str, where: str) -> bool:
+        """:meth:`_check_finite` over ``names`` (one pass; the message names the first bad one)."""
+        values = self.values
+        isfinite = math.isfinite
+        try:
+            if all(isfinite(values[n]) for n in names):
+                return True
+        except TypeError:
+            pass
+        return all(self._check_finite(n, kind, where) for n in names)
+
     def _check_finite(self, name: str, kind: str, where: str) -> bool:
         value = self.values[name]
         if not math.isfinite(float(value)):
@@ -305,10 +329,7 @@ class SubsystemSlave(Fmi2Slave):
         return True
 
     def _check_outputs(self, where: str) -> bool:
-        for name in self._real_outputs:
-            if not self._check_finite(name, "output", where):
-                return False
-        return True
+        return self._all_finite(self._real_outputs, "output", where)
 
     # ------------------------------------------------------------------ get/set overrides
     def get_integer(self, vrs: list[int]) -> list[int]:
@@ -337,6 +358,17 @@ class SubsystemSlave(Fmi2Slave):
         return out
 
     def get_real(self, vrs: list[int]) -> list[float]:
+        # fast path (same values as pythonfmu's per-variable getters): names by value reference,
+        # the lazy feed-through refresh run once if any output is read
+        try:
+            table = self._real_vr_names
+            names = [table[vr] for vr in vrs]
+            if self._outputs_stale and not self._output_names.isdisjoint(names):
+                self._get_output(names[0])
+            values = self.values
+            return [float(values[n]) for n in names]
+        except Exception:  # noqa: BLE001 - unknown reference or bad value: the checked path below
+            pass
         try:
             return super().get_real(vrs)
         except Exception:  # noqa: BLE001 - fall back per reference to name the bad one
@@ -348,6 +380,14 @@ class SubsystemSlave(Fmi2Slave):
         return [v for vr in vrs for v in self._safe_get(getter, vr, False)]
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
+        table = self._real_input_vrs
+        if all(vr in table for vr in vrs):  # inputs only (the hot loop): what _set_value does for them
+            store = self.values
+            for vr, value in zip(vrs, values):
+                store[table[vr]] = value
+            if vrs:
+                self._outputs_stale = True
+            return
         for vr, value in zip(vrs, values):
             self._safe_set(super().set_real, vr, value)
 
@@ -394,7 +434,8 @@ class SubsystemSlave(Fmi2Slave):
             if "values" not in snapshot:
                 self._fail(f"setFMUstate: not a state of this FMU ({snapshot.get('error')})")
                 return
-            unknown = set(snapshot["values"]) - set(self.values)
+            saved = snapshot["values"]
+            unknown = () if saved.keys() == self.values.keys() else set(saved) - set(self.values)
             if unknown:
                 self._fail(f"setFMUstate: state holds unknown variables {sorted(unknown)}")
                 return

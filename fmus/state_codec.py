@@ -55,8 +55,35 @@ def _decode(obj: Any) -> Any:
     return obj
 
 
+_IMMUTABLE = (float, int, str, bool, type(None))
+_NUMERIC_KINDS = frozenset("biuf")
+
+
 def copy_state(state: Any) -> Any:
-    """A deep copy through the codec (so a saved state never aliases live arrays)."""
+    """A deep copy equal to a round trip through the codec (so a saved state never aliases live
+    arrays): numpy scalars become Python scalars, arrays are copied with their dtype and shape,
+    and anything the codec cannot serialise raises the same ``TypeError``.
+
+    Fast path of ``_decode(_encode(state))`` (called on every fmi2GetFMUstate/SetFMUstate of
+    the iterative master, so it is on the hot loop): plain scalars are shared (immutable), only
+    containers and arrays are rebuilt.
+    """
+    t = type(state)
+    if t in _IMMUTABLE:
+        return state
+    if t is dict:
+        out = {}
+        for key, value in state.items():
+            if type(key) is not str:
+                raise TypeError(f"FMU state keys must be strings, got {key!r}")
+            out[key] = value if type(value) in _IMMUTABLE else copy_state(value)
+        return out
+    if t is list:
+        return [v if type(v) in _IMMUTABLE else copy_state(v) for v in state]
+    if t is tuple:
+        return tuple(v if type(v) in _IMMUTABLE else copy_state(v) for v in state)
+    if t is np.ndarray and state.dtype.kind in _NUMERIC_KINDS and state.dtype.byteorder in "=|":
+        return state.copy()
     return _decode(_encode(state))
 
 

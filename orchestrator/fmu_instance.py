@@ -86,11 +86,16 @@ class FmuInstance:
         self._do_step = f["fmi2DoStep"]
         self._get = {"Real": f["fmi2GetReal"], "Integer": f["fmi2GetInteger"], "Boolean": f["fmi2GetBoolean"]}
         self._set = {"Real": f["fmi2SetReal"], "Integer": f["fmi2SetInteger"], "Boolean": f["fmi2SetBoolean"]}
+        # state functions, raw (called per macro step by the iterative scheme); optional in FMI 2.0
+        self._get_state = f.get("fmi2GetFMUstate")
+        self._set_state = f.get("fmi2SetFMUstate")
+        self._free_state = f.get("fmi2FreeFMUstate")
         self.inputs: list[tuple[str, _Port]] = []
         self.outputs: list[tuple[str, _Port]] = []
         # hot-loop views: (raw C setter/getter, port)
         self._in_fast: list[tuple[object, _Port]] = []
         self._out_fast: list[tuple[object, _Port]] = []
+        self._plans: dict[int, tuple[list, list]] = {}  # blend plans prepared by set_inputs_blended
         self.time = 0.0
         self._terminated = False
         #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
@@ -144,16 +149,39 @@ class FmuInstance:
         """Like :meth:`set_inputs`, but the inputs at positions ``plan[k][0]`` of Real port ``k``
         get ``blend * y[src] + (1 - blend) * y_start[src]`` (``src = plan[k][1]``)."""
         c = self.c
-        for (setter, port), (pos, src) in zip(self._in_fast, plan):
+        prepared = self._plans.get(id(plan))
+        if prepared is None or prepared[0] is not plan:
+            prepared = self._plans[id(plan)] = (plan, self._prepare_plan(plan))
+        w0 = 1.0 - blend
+        for (setter, port), (pos, src), small in zip(self._in_fast, plan, prepared[1]):
             if port.is_real:
-                y.take(port.index, out=port.view)
-                if pos is not None:
-                    port.view[pos] = blend * port.view[pos] + (1.0 - blend) * y_start.take(src)
+                if small is not None:  # a few values: scalar Python indexing beats numpy fancy indexing
+                    buf = port.buf
+                    for j, s_ in small:
+                        buf[j] = blend * y[s_] + w0 * y_start[s_]
+                else:
+                    y.take(port.index, out=port.view)
+                    if pos is not None:
+                        port.view[pos] = blend * port.view[pos] + w0 * y_start.take(src)
             else:
                 port.view[:] = y[port.index]
             status = setter(c, port.vr, port.n, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Set{port.kind}", status, self.time)
+
+    #: ports with at most this many values set their blended inputs element by element
+    SMALL_PORT = 8
+
+    def _prepare_plan(self, plan: list) -> list:
+        """Per input port: None (vectorised path) or [(position, source slot)] for a small Real port
+        whose every value is blended (the common case of a coupled group's interface)."""
+        out = []
+        for (_setter, port), (pos, src) in zip(self._in_fast, plan):
+            if port.is_real and pos is not None and port.n <= self.SMALL_PORT and len(pos) == port.n:
+                out.append(list(zip(pos.tolist(), src.tolist())))
+            else:
+                out.append(None)
+        return out
 
     def get_outputs(self, y: np.ndarray) -> None:
         """Read this instance's outputs into their slots of ``y``."""
@@ -214,13 +242,32 @@ class FmuInstance:
             self._fail(err.function, err.status, self.time)
 
     def get_state(self) -> ctypes.c_void_p:
-        return self.call("getFMUstate")
+        """fmi2GetFMUstate (a new state; free it with :meth:`free_state`)."""
+        if self._get_state is None:
+            return self.call("getFMUstate")
+        state = ctypes.c_void_p()
+        status = self._get_state(self.c, ctypes.byref(state))
+        if status > 1:
+            self._fail("fmi2GetFMUstate", status, self.time)
+        return state
 
     def set_state(self, state: ctypes.c_void_p) -> None:
-        self.call("setFMUstate", state)
+        """fmi2SetFMUstate."""
+        if self._set_state is None:
+            self.call("setFMUstate", state)
+            return
+        status = self._set_state(self.c, state)
+        if status > 1:
+            self._fail("fmi2SetFMUstate", status, self.time)
 
     def free_state(self, state: ctypes.c_void_p) -> None:
-        self.call("freeFMUstate", state)
+        """fmi2FreeFMUstate (the handle is cleared)."""
+        if self._free_state is None:
+            self.call("freeFMUstate", state)
+            return
+        status = self._free_state(self.c, ctypes.byref(state))
+        if status > 1:
+            self._fail("fmi2FreeFMUstate", status, self.time)
 
     def close(self, fatal: bool = False) -> None:
         """Terminate and free the instance as far as FMI 2.0 allows; never raises.
