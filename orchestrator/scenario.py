@@ -136,8 +136,9 @@ class IterativeSpec(_Strict):
         description="Group members that always get end-of-step inputs (quasi-static FMUs whose outputs "
         "are algebraic in their held inputs, e.g. a sinkage lookup).",
     )
-    predictor: Literal["constant", "linear"] = Field(
-        default="linear", description="Initial interface guess: hold, or extrapolate the last two steps."
+    predictor: Literal["constant", "linear", "quadratic"] = Field(
+        default="linear", description="Initial interface guess: hold, or extrapolate the last two "
+        "(linear) or three (quadratic) steps' start values."
     )
     on_nonconvergence: Literal["accept", "fail"] = Field(
         default="accept", description="After max_iterations: accept the last iterate (counted and "

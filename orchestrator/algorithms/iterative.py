@@ -13,6 +13,10 @@ t + h (FMI 2.0 requires such outputs to follow the inputs set after fmi2DoStep).
 same-rate components stepped before the group are blended too; slower components' outputs are
 held (ZOH).  Components outside the group step Gauss–Seidel around it.
 
+The first guess of ``x`` is the ``predictor``: the start-of-step values (constant), or their
+linear or quadratic extrapolation from the last two or three macro steps; a step whose first
+residual is already within tolerance takes one sweep and never restores a state.
+
 After ``max_iterations`` the iterate with the smallest residual is stepped once more and
 accepted, counted and reported (``on_nonconvergence: accept``), or the run stops with a
 :class:`SimulationError` naming the worst interface variable (``fail``).
@@ -124,7 +128,8 @@ class Iterative(MasterAlgorithm):
         else:
             self.accel = Relaxation(spec.relaxation)
         self.nominal = np.zeros(len(inter))
-        self.x_prev: np.ndarray | None = None
+        self.x_prev: np.ndarray | None = None  # interface values at the start of the last step
+        self.x_prev2: np.ndarray | None = None  # ... and of the one before
         self.interface_names = [_slot_name(system, s) for s in inter]
 
     def step(self, n: int, t: float) -> None:
@@ -149,7 +154,9 @@ class Iterative(MasterAlgorithm):
         x_n = y[cidx]
         np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
         scale = spec.atol + spec.rtol * self.nominal
-        if spec.predictor == "linear" and self.x_prev is not None:
+        if spec.predictor == "quadratic" and self.x_prev2 is not None:
+            x = 3.0 * (x_n - self.x_prev) + self.x_prev2  # parabola through the last three values
+        elif spec.predictor != "constant" and self.x_prev is not None:
             x = 2.0 * x_n - self.x_prev
         else:
             x = x_n.copy()
@@ -183,6 +190,7 @@ class Iterative(MasterAlgorithm):
             for m, s_ in zip(members, states):
                 m.free_state(s_)
         self.accel.end_step()
+        self.x_prev2 = self.x_prev
         self.x_prev = x_n
         if res > 1.0 and np.isfinite(res):
             st = self.stats
