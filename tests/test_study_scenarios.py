@@ -49,23 +49,50 @@ def test_scenario_matches_schema(path: Path) -> None:
     jsonschema.validate(json.loads(path.read_text()), schema)
 
 
-@pytest.mark.parametrize("path", SCENARIOS, ids=_rel)
-def test_scenario_runs_shortened(path: Path, coarse_pluts: dict[str, Path], tmp_path: Path) -> None:
-    data = json.loads(path.read_text())
+def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     overrides = [f"stop_time={STOP_S}"]
     for name, comp in data["components"].items():
         if comp["fmu"] == "TyreSoil":
             soil = comp.get("parameters", {}).get("soil", "dry_sand")
-            overrides.append(f"{name}.plut_file={json.dumps(str(coarse_pluts[soil]))}")
+            overrides.append(f"{name}.plut_file={json.dumps(str(pluts[soil]))}")
     if data.get("initialisation", {}).get("settle"):
         overrides.append("initialisation.settle.duration=0.01")
-    payload = sw.run_case(str(path), overrides, str(tmp_path / "out"))
-    frame = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    return overrides
+
+
+@pytest.fixture(scope="module")
+def shortened_runs(coarse_pluts: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """Every scenario at STOP_S, run as one sweep on 2 Dask workers (the cosim sweep machinery;
+    halves the wall time of ~50 short runs whose cost is mostly FMU set-up)."""
+    from distributed import Client
+
+    out = tmp_path_factory.mktemp("shortened")
+    cases = [sw.Case(f"case_{i:03d}", _rel(p), p, tuple(_overrides(json.loads(p.read_text()), coarse_pluts)), {})
+             for i, p in enumerate(SCENARIOS)]
+    from fmus.builder import ensure_built
+
+    ensure_built(sorted(sw.builtin_fmu_names(cases)))
+    cluster = sw.local_cluster(2)
+    try:
+        with Client(cluster) as client:
+            outcomes = sw.run_cases_dask(cases, out, client, retries=0)
+    finally:
+        cluster.close()
+    return out, {oc.case.label: oc for oc in outcomes}
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=_rel)
+def test_scenario_runs_shortened(path: Path, shortened_runs: tuple[Path, dict]) -> None:
+    out, outcomes = shortened_runs
+    oc = outcomes[_rel(path)]
+    assert oc.status == "complete", oc.error
+    data = json.loads(path.read_text())
+    frame = pd.read_parquet(out / "cases" / oc.case.case_id / "results.parquet")
     interval = data.get("recording", {}).get("interval") or data["step"]
     assert len(frame) == round(STOP_S / interval) + 1
     assert frame["time"].iloc[-1] == pytest.approx(STOP_S)
     assert np.isfinite(frame.drop(columns="time").to_numpy(dtype=float)).all()
-    assert payload["simulated_time_s"] == pytest.approx(STOP_S)
+    assert oc.payload["simulated_time_s"] == pytest.approx(STOP_S)
 
 
 def test_study_generator_matches_committed_files() -> None:
