@@ -51,8 +51,9 @@ class LtiSubsystemSlave(SubsystemSlave):
         return np.array([float(self.values[n]) for n in self.INPUTS])
 
     def _write_outputs(self, y: np.ndarray) -> None:
-        for name, value in zip(self.OUTPUTS, y[self._out_idx]):
-            self.values[name] = float(value)
+        values = self.values
+        for name, value in zip(self.OUTPUTS, y[self._out_idx].tolist()):  # Python floats
+            values[name] = value
 
     def step(self, t: float, dt: float) -> None:
         self._write_outputs(self.lti.step(self._inputs(), dt))

@@ -23,6 +23,7 @@ accepted, counted and reported (``on_nonconvergence: accept``), or the run stops
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -173,7 +174,7 @@ class Iterative(MasterAlgorithm):
                 r = hx - x
                 scaled = np.abs(r) / scale
                 res = float(scaled.max()) if len(scaled) else 0.0
-                if not np.isfinite(res):
+                if not math.isfinite(res):
                     break  # the master's finiteness check names the variable
                 if res < best_res:
                     best_res, best_x, best_scaled = res, x, scaled
@@ -181,7 +182,7 @@ class Iterative(MasterAlgorithm):
                     converged = True
                     break
                 x = self.accel.update(x, hx, r)
-            if not converged and np.isfinite(res) and best_x is not x:
+            if not converged and math.isfinite(res) and best_x is not x:
                 # fallback: re-step with the iterate that had the smallest residual
                 k += 1
                 self._sweep(best_x, t, states)
@@ -192,7 +193,7 @@ class Iterative(MasterAlgorithm):
         self.accel.end_step()
         self.x_prev2 = self.x_prev
         self.x_prev = x_n
-        if res > 1.0 and np.isfinite(res):
+        if res > 1.0 and math.isfinite(res):
             st = self.stats
             st.nonconverged_steps += 1
             st.max_residual = max(st.max_residual, res)
