@@ -96,6 +96,7 @@ class FmuInstance:
         self._in_fast: list[tuple[object, _Port]] = []
         self._out_fast: list[tuple[object, _Port]] = []
         self._plans: dict[int, tuple[list, list]] = {}  # blend plans prepared by set_inputs_blended
+        self._scratch = np.zeros(1)  # input comparison buffer of set_inputs_if_changed
         self.time = 0.0
         self._terminated = False
         #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
@@ -127,6 +128,8 @@ class FmuInstance:
         if direction == "in":
             self.inputs.append((kind, port))
             self._in_fast.append((self._set[kind], port))
+            if len(self._scratch) < port.n:
+                self._scratch = np.zeros(port.n)
         else:
             self.outputs.append((kind, port))
             self._out_fast.append((self._get[kind], port))
@@ -143,6 +146,21 @@ class FmuInstance:
             status = setter(c, port.vr, port.n, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Set{port.kind}", status, self.time)
+
+    def set_inputs_if_changed(self, y: np.ndarray) -> bool:
+        """:meth:`set_inputs` unless every (Real) input already holds its value in ``y`` (the
+        buffers keep the values set last), so the FMU is not marked stale for nothing (pythonfmu
+        FMUs re-evaluate feed-through outputs after any set).  Returns whether it set them."""
+        if self._in_fast and all(port.is_real for _s, port in self._in_fast):
+            scratch = self._scratch
+            for _setter, port in self._in_fast:
+                y.take(port.index, out=scratch[: port.n])
+                if not np.array_equal(scratch[: port.n], port.view):
+                    break
+            else:
+                return False
+        self.set_inputs(y)
+        return True
 
     def set_inputs_blended(self, y: np.ndarray, y_start: np.ndarray, blend: float,
                            plan: list[tuple[np.ndarray | None, np.ndarray | None]]) -> None:

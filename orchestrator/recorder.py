@@ -55,8 +55,8 @@ class Recorder:
         self.time[i] = self.t0 + n * self.h
         row = self.data[i]
         row[self.cols_y] = self._y[self.idx_y]
-        for inst in self._refresh_insts:
-            inst.set_inputs(self._y)
+        for inst in self._refresh_insts:  # outputs consistent with the inputs as they are now
+            inst.set_inputs_if_changed(self._y)
         for inst, kind, port, cols in self.extra:
             row[cols] = inst.read_port(kind, port)
         self.rows = i + 1
