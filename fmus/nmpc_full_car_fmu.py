@@ -3,7 +3,8 @@
 A thin wrapper over :class:`components.nmpc_full_car.FullCarNMPC` (prediction of Fig. 7.3,
 Eqs. 7.2-7.3 with the plant's damper law and current lag per corner; cost Eq. 6.20 over the 25
 body outputs of Eq. 4.29 with Q of Section 7.3.2 (1000 on the heave acceleration) and
-R = diag(1, 1, 1, 1)).  Built once per instance in ``exitInitializationMode``.  Corners are
+R = diag(1, 1, 1, 1)).  Built in ``exitInitializationMode`` once per process and parameter set
+(:func:`fmus.nmpc_quarter_car_fmu.built_controller`).  Corners are
 ``FL, FR, RL, RR`` (:data:`components.full_car.CORNERS`).
 
 **Inputs**: body states ``Z_b, phi, theta, Zdot_b, phidot, thetadot`` (FullCarBody), per corner
@@ -43,7 +44,7 @@ from components.nmpc_prediction import prediction_damper_force
 from components.nmpc_solver import METHODS
 from components.road import FlatRoad, FullCarRoad, StepBump
 from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
-from fmus.nmpc_quarter_car_fmu import (N_PREVIEW_MAX, NMPC_MODELS, STATUS_CODES, knots_needed,
+from fmus.nmpc_quarter_car_fmu import (N_PREVIEW_MAX, NMPC_MODELS, STATUS_CODES, built_controller, knots_needed,
                                        preview_sample_times, road_samples)
 from fmus.slave_base import ParameterError, SubsystemSlave
 from fmus.variables import array_names, input_, output, parameter
@@ -172,11 +173,14 @@ class FullCarNMPCController(SubsystemSlave):
                                  self.values["N_p"])
         self._need = need
         self._sample_times = preview_sample_times(s.n_samples, s.dt_s, False)
-        scales = self._scales(table, model, s, tau, f_max)
-        self.nmpc = FullCarNMPC(discretise_full_car(FullCarParams(), s.dt_s, tau),
-                                prediction_damper_force(model, table), f_max, scales, s)
+
+        def build() -> FullCarNMPC:
+            scales = self._scales(table, model, s, tau, f_max)
+            return FullCarNMPC(discretise_full_car(FullCarParams(), s.dt_s, tau),
+                               prediction_damper_force(model, table), f_max, scales, s)
+
+        self.nmpc = built_controller(self, (self.data_file("data_file"),), build)
         self.settings = s
-        self.output_scales = np.asarray(scales, dtype=float)
         self.period_s = s.hold_samples * s.dt_s
         self.next_solve_s = self._time
         self.n_solves = 0

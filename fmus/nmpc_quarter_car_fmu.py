@@ -3,9 +3,9 @@
 A thin wrapper over :class:`components.nmpc_quarter_car.QuarterCarNMPC` (on-road prediction,
 Fig. 6.5, Eqs. 6.9-6.14 and 6.20) and :class:`components.nmpc_offroad.OffroadQuarterCarNMPC`
 (off-road prediction, Section 6.6.4: P-LUT sinkage at a held slip, Eqs. 6.21-6.27), chosen by the
-``prediction`` parameter (``on_road`` / ``off_road``).  The casadi solver is built once per
-instance in ``exitInitializationMode`` (and again only if ``setFMUstate`` restores different
-parameters); JIT compilation is the optional ``jit`` parameter (off: compiling costs seconds).
+``prediction`` parameter (``on_road`` / ``off_road``).  The casadi solver is built in ``exitInitializationMode``
+once per process and parameter set (:func:`built_controller`: later instances, fmi2Reset and
+``setFMUstate`` re-initialisations reuse it with their own warm start); JIT compilation is the optional ``jit`` parameter (off: compiling costs seconds).
 
 **Known limitation of ``off_road``** (of the component, measured): the Section 6.6.4 prediction
 couples the damper explicitly to the quasi-static sinkage, and with the shipped RD-8041 tables its
@@ -61,9 +61,12 @@ solve time, statistics) is part of the FMU state.
 """
 from __future__ import annotations
 
+import copy
 import math
+import os
 import time
-from typing import Any
+from collections import OrderedDict
+from typing import Any, Callable
 
 import numpy as np
 
@@ -97,6 +100,31 @@ _SCALE_NAMES = array_names("y_scale", len(OUTPUT_NAMES))
 _Q_NAMES = array_names("Q", len(OUTPUT_NAMES))
 PREVIEW_NAMES = array_names("preview", N_PREVIEW_MAX)
 STATE_INPUTS = ("Z_s", "Zdot_s", "Z_us", "Zdot_us", "I_eff", "accel_sign")
+
+
+#: Built controllers per process, keyed by the FMU class, its parameter values and the data files
+#: they read (:func:`built_controller`).  Small: a process rarely holds more than a few configurations.
+_BUILT: "OrderedDict[tuple, Any]" = OrderedDict()
+_BUILT_MAX = 8
+
+
+def built_controller(slave: SubsystemSlave, files: tuple[str, ...], build: Callable[[], Any]) -> Any:
+    """A component NMPC for ``slave``'s present parameters: built by ``build()`` once per process and
+    configuration, then handed out as a shallow copy with its own (reset) warm start and last
+    current.  The copies share only the casadi solver, whose calls hold no state; re-initialising
+    (fmi2Reset, a second instance, setFMUstate with other parameters) then costs no rebuild.
+    ``files``: data files read by ``build`` (their size and mtime are part of the key)."""
+    stamps = tuple((f, os.stat(f).st_size, os.stat(f).st_mtime_ns) for f in files)
+    key = (type(slave).__name__, tuple(sorted((k, repr(v)) for k, v in slave._parameter_values().items())),
+           slave.resources, stamps)
+    if key not in _BUILT:
+        _BUILT[key] = build()
+        while len(_BUILT) > _BUILT_MAX:
+            _BUILT.popitem(last=False)
+    _BUILT.move_to_end(key)
+    nmpc = copy.copy(_BUILT[key])
+    nmpc.reset()
+    return nmpc
 
 
 def preview_sample_times(n_samples: int, dt_s: float, off_road: bool) -> np.ndarray:
@@ -248,19 +276,26 @@ class QuarterCarNMPCController(SubsystemSlave):
                                  self.values["N_p"])
         self._preview_used = PREVIEW_NAMES[:need]
         self._sample_times = preview_sample_times(s.n_samples, s.dt_s, self.off_road)
-        scales = self._scales(table, model, params, s, tau, f_max)
-        discrete = discretise_quarter_car(params, s.dt_s, tau)
-        force = prediction_damper_force(model, table)
+        files = [self.data_file("data_file")]
         if self.off_road:
+            slip = self.in_range("slip", -1.0, 1.0)
+            sr_eq_plant = self.in_range("sr_eq_plant", -1.0, 1.0)
+            sr_eq_controller = self.in_range("sr_eq_controller", -1.0, 1.0)
             plut = self._plut()
-            self.nmpc: Any = OffroadQuarterCarNMPC(
-                discrete, plut, params, force, f_max, scales, self.in_range("slip", -1.0, 1.0), s,
-                sr_eq_plant=self.in_range("sr_eq_plant", -1.0, 1.0),
-                sr_eq_controller=self.in_range("sr_eq_controller", -1.0, 1.0))
-        else:
-            self.nmpc = QuarterCarNMPC(discrete, force, f_max, scales, s)
+            if str(self.values["plut_file"]):
+                files.append(self.data_file("plut_file"))
+
+        def build() -> Any:
+            scales = self._scales(table, model, params, s, tau, f_max)
+            discrete = discretise_quarter_car(params, s.dt_s, tau)
+            force = prediction_damper_force(model, table)
+            if self.off_road:
+                return OffroadQuarterCarNMPC(discrete, plut, params, force, f_max, scales, slip, s,
+                                             sr_eq_plant=sr_eq_plant, sr_eq_controller=sr_eq_controller)
+            return QuarterCarNMPC(discrete, force, f_max, scales, s)
+
+        self.nmpc: Any = built_controller(self, tuple(files), build)
         self.settings = s
-        self.output_scales = np.asarray(scales, dtype=float)
         self.period_s = s.control_period_s
         self.next_solve_s = self._time
         self.n_solves = 0
