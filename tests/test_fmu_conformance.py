@@ -295,20 +295,37 @@ def test_simulate_fmu_with_structured_input(fmus, cases, name):
 @pytest.mark.parametrize("name", NAMES_WITH_INPUTS)
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
 def test_non_finite_input_is_fmi2error_naming_the_input(fmus, cases, name, bad):
+    """Every input: a non-finite value makes doStep return fmi2Error naming that input.
+
+    The first input is followed by terminate + reset + a fresh initialisation (the instance is
+    usable again after reset); the others recover by restoring the state saved before the bad
+    step (FMI 2.0 allows fmi2SetFMUstate after fmi2Error), which keeps FMUs with many inputs and
+    an expensive initialisation (the NMPC controllers build their solver there) fast.
+    """
     case = cases[name]
     inst = Instance(fmus[name], "bad")
     try:
         names = inst.inputs()
         assert names
-        for target in names:
-            assert inst.initialise(case.parameters) == FMI_OK
-            inst.run(case.inputs, STEPS[:3], case.record)
+        for k, target in enumerate(names):
+            if k <= 1:
+                assert inst.initialise(case.parameters) == FMI_OK
+                inst.run(case.inputs, STEPS[:3], case.record)
+                t0, saved = inst.time, inst.slave.getFMUstate()
             inst.set(**{**case.inputs(inst.time), target: bad})
             assert inst.step(1e-3) == expected_error_status(fmus[name])
             assert any(f"input '{target}'" in m for m in inst.errors()), inst.messages
-            inst.slave.terminate()
-            inst.slave.reset()  # the instance is usable again after reset
             inst.messages.clear()
+            if k == 0:
+                inst.slave.freeFMUstate(saved)
+                inst.slave.terminate()
+                inst.slave.reset()  # the instance is usable again after reset
+            else:
+                inst.slave.setFMUstate(saved)
+                inst.time = t0
+        inst.set(**case.inputs(inst.time))
+        assert inst.step(1e-3) == FMI_OK  # and it steps normally after the last recovery
+        inst.slave.freeFMUstate(saved)
     finally:
         inst.free()
 
