@@ -323,9 +323,12 @@ def test_non_finite_input_is_fmi2error_naming_the_input(fmus, cases, name, bad):
             else:
                 inst.slave.setFMUstate(saved)
                 inst.time = t0
+        if len(names) == 1:  # the only recovery was the reset
+            assert inst.initialise(case.parameters) == FMI_OK
+        else:
+            inst.slave.freeFMUstate(saved)
         inst.set(**case.inputs(inst.time))
         assert inst.step(1e-3) == FMI_OK  # and it steps normally after the last recovery
-        inst.slave.freeFMUstate(saved)
     finally:
         inst.free()
 
