@@ -263,12 +263,27 @@ class QuasiStaticUnsprung:
         s = float(sr)
         j = min(max(bisect.bisect_right(ys, s) - 1, 0), len(ys) - 2)
         u = (s - ys[j]) / (ys[j + 1] - ys[j])
-        zcol = (1.0 - u) * P.z_m[:, j] + u * P.z_m[:, j + 1]
-        g = P.loads_N + p.K_c * zcol
-        i = min(max(int(np.searchsorted(g, a, side="right")) - 1, 0), g.size - 2)
-        F0, F1 = P.loads_N[i], P.loads_N[i + 1]
-        slope = (zcol[i + 1] - zcol[i]) / (F1 - F0)
-        F = F0 + (a - g[i]) / (1.0 + p.K_c * slope)
+        w0, K = 1.0 - u, p.K_c
+        rows, loads = P._z_rows, P._loads_list
+
+        def zcol(k: int) -> float:  # the sinkage column at slip s, row k (same floats as vectorised)
+            r = rows[k]
+            return w0 * r[j] + u * r[j + 1]
+
+        # g_k = F_k + K_c z_k increases with k: binary search for the first g_k > a (only the
+        # ~log2(n) rows visited are interpolated)
+        lo, hi = 0, len(loads)
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if a < loads[mid] + K * zcol(mid):
+                hi = mid
+            else:
+                lo = mid + 1
+        i = min(max(lo - 1, 0), len(loads) - 2)
+        F0, F1 = loads[i], loads[i + 1]
+        z0, z1 = zcol(i), zcol(i + 1)
+        slope = (z1 - z0) / (F1 - F0)
+        F = F0 + (a - (F0 + K * z0)) / (1.0 + K * slope)
         if F <= 0.0 or P.sinkage_scalar(F, s) <= 0.0:
             # below the first grid load the sinkage may extrapolate to 0: solve F + K_c z(F) = a there
             F = brentq(lambda f: f - a + p.K_c * P.sinkage_scalar(f, s), 0.0, a, xtol=1e-12)
