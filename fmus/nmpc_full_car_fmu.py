@@ -120,12 +120,6 @@ class FullCarNMPCController(SubsystemSlave):
         output("n_failed", "1", "number of failed solves (currents held) since the start"),
     )
 
-    def _integer(self, name: str, low: int, high: int) -> int:
-        value = self.values[name]
-        if isinstance(value, bool) or int(value) != value or not (low <= int(value) <= high):
-            raise ParameterError(name, f"an integer in [{low}, {high}]", value)
-        return int(value)
-
     def _settings(self) -> FullCarNMPCSettings:
         i_min = self.positive("I_min", allow_zero=True)
         i_max = self.positive("I_max")
@@ -135,10 +129,10 @@ class FullCarNMPCController(SubsystemSlave):
         if not any(w > 0 for w in q):
             raise ParameterError("Q[7]", "at least one output weight Q[1..25] > 0", 0.0)
         return FullCarNMPCSettings(
-            n_p=self._integer("N_p", 1, 3000), hold_samples=self._integer("hold_samples", 1, 1000),
-            dt_s=self.positive("dt"), n_moves_max=self._integer("n_moves_max", 1, 10), q=q,
+            n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
+            dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10), q=q,
             r=tuple(self.positive(f"R_{c}", allow_zero=True) for c in CORNERS), i_min_A=i_min, i_max_A=i_max,
-            i_passive_A=self.in_range("I_passive", i_min, i_max), max_iter=self._integer("max_iter", 1, 10_000),
+            i_passive_A=self.in_range("I_passive", i_min, i_max), max_iter=self.integer("max_iter", 1, 10_000),
             method=self.choice("method", METHODS), tol=self.positive("tol"),
             rtol_cost=self.positive("rtol_cost", allow_zero=True), jit=bool(self.values["jit"]))
 

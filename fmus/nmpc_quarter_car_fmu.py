@@ -226,23 +226,17 @@ class QuarterCarNMPCController(SubsystemSlave):
     )
 
     # ------------------------------------------------------------------ parameters
-    def _integer(self, name: str, low: int, high: int) -> int:
-        value = self.values[name]
-        if isinstance(value, bool) or int(value) != value or not (low <= int(value) <= high):
-            raise ParameterError(name, f"an integer in [{low}, {high}]", value)
-        return int(value)
-
     def _settings(self) -> NMPCSettings:
         i_min = self.positive("I_min", allow_zero=True)
         i_max = self.positive("I_max")
         if i_max <= i_min:
             raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
         return NMPCSettings(
-            n_p=self._integer("N_p", 1, 3000), hold_samples=self._integer("hold_samples", 1, 1000),
-            dt_s=self.positive("dt"), n_moves_max=self._integer("n_moves_max", 1, 10),
+            n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
+            dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10),
             q=tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES), r=self.positive("R", allow_zero=True),
             i_min_A=i_min, i_max_A=i_max, i_passive_A=self.in_range("I_passive", i_min, i_max),
-            max_iter=self._integer("max_iter", 1, 10_000), method=self.choice("method", METHODS),
+            max_iter=self.integer("max_iter", 1, 10_000), method=self.choice("method", METHODS),
             tol=self.positive("tol"), rtol_cost=self.positive("rtol_cost", allow_zero=True),
             jit=bool(self.values["jit"]))
 

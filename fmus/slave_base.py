@@ -196,6 +196,14 @@ class SubsystemSlave(Fmi2Slave):
             raise ParameterError(name, f"a value in [{low}, {high}]", value)
         return value
 
+    def integer(self, name: str, low: int, high: int) -> int:
+        """A whole-number parameter within [low, high]; :class:`ParameterError` otherwise."""
+        value = self.values[name]
+        number = float(value) if not isinstance(value, bool) else math.nan
+        if not (math.isfinite(number) and number == int(number) and low <= int(number) <= high):
+            raise ParameterError(name, f"an integer in [{low}, {high}]", value)
+        return int(number)
+
     def choice(self, name: str, choices: tuple[str, ...]) -> str:
         """A string parameter out of ``choices``; :class:`ParameterError` otherwise."""
         value = str(self.values[name])
