@@ -19,7 +19,7 @@ from components.controllers.adaptive_pid import COMPONENT_NAMES, V_NORM_MPS, X_N
 from components.controllers.passive import HARD_CURRENT_A, HARD_LIMIT_S
 from components.controllers.pid import DEFAULT_TF_S
 from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
-from fmus.slave_base import ParameterError, SubsystemSlave
+from fmus.slave_base import SubsystemSlave
 from fmus.variables import FmuVariable, output, parameter
 
 _GAIN_UNITS = {"P": "A/(m/s2)", "I": "A/(m/s2 s)", "D": "A s/(m/s2)"}
@@ -60,11 +60,7 @@ def status_outputs() -> tuple[FmuVariable, ...]:
 
 
 def current_bounds(slave: SubsystemSlave) -> tuple[float, float]:
-    i_min = slave.positive("I_min", allow_zero=True)
-    i_max = slave.positive("I_max")
-    if i_max <= i_min:
-        raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
-    return i_min, i_max
+    return slave.current_bounds()
 
 
 def adaptive_gains(slave: SubsystemSlave) -> AdaptiveGains:

@@ -87,10 +87,7 @@ class MRDamper(SubsystemSlave):
     def initialise(self) -> None:
         model = self.choice("model", MODEL_NAMES)
         table = load_damper_table(self.data_file("data_file"), model)
-        i_min = self.positive("I_min", allow_zero=True)
-        i_max = self.positive("I_max")
-        if i_max <= i_min:
-            raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
+        i_min, i_max = self.current_bounds()
         i_eff0 = self.in_range("I_eff0", i_min, i_max)
         self.damper = damper_model.MRDamper(
             model, table, tau_s=self.positive("tau"), f_max_N=self.positive("f_max"),
@@ -111,11 +108,10 @@ class MRDamper(SubsystemSlave):
         self._write_state_outputs()
 
     def step(self, t: float, dt: float) -> None:
-        clipped_before = self.damper.get_state()["n_current_clipped"]
         self.values["F_d"] = self.damper.step(float(self.values["x_rel"]), float(self.values["v_rel"]),
                                               float(self.values["I_cmd"]), dt)
         self._write_state_outputs()
-        if clipped_before == 0.0 and self.values["n_current_clipped"] > 0.0:
+        if self.damper.last_current_clipped and self.values["n_current_clipped"] == 1.0:  # first clip
             self.log(f"I_cmd = {self.values['I_cmd']!r} A outside [{self.damper.i_min_A}, "
                      f"{self.damper.i_max_A}] A was clipped (counted in n_current_clipped; logged once)",
                      Fmi2Status.warning)

@@ -121,13 +121,10 @@ class FullCarNMPCController(SubsystemSlave):
     )
 
     def _settings(self) -> FullCarNMPCSettings:
-        i_min = self.positive("I_min", allow_zero=True)
-        i_max = self.positive("I_max")
-        if i_max <= i_min:
-            raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
+        i_min, i_max = self.current_bounds()
         q = tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES)
         if not any(w > 0 for w in q):
-            raise ParameterError("Q[7]", "at least one output weight Q[1..25] > 0", 0.0)
+            raise ParameterError("Q", "at least one output weight Q[1..25] > 0", 0.0)
         return FullCarNMPCSettings(
             n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
             dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10), q=q,

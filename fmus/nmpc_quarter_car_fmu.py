@@ -227,10 +227,7 @@ class QuarterCarNMPCController(SubsystemSlave):
 
     # ------------------------------------------------------------------ parameters
     def _settings(self) -> NMPCSettings:
-        i_min = self.positive("I_min", allow_zero=True)
-        i_max = self.positive("I_max")
-        if i_max <= i_min:
-            raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
+        i_min, i_max = self.current_bounds()
         return NMPCSettings(
             n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
             dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10),

@@ -196,6 +196,14 @@ class SubsystemSlave(Fmi2Slave):
             raise ParameterError(name, f"a value in [{low}, {high}]", value)
         return value
 
+    def current_bounds(self) -> tuple[float, float]:
+        """``(I_min, I_max)`` [A] from the parameters of those names, with ``0 <= I_min < I_max``."""
+        i_min = self.positive("I_min", allow_zero=True)
+        i_max = self.positive("I_max")
+        if i_max <= i_min:
+            raise ParameterError("I_max", f"a current above I_min = {i_min} A", i_max)
+        return i_min, i_max
+
     def integer(self, name: str, low: int, high: int) -> int:
         """A whole-number parameter within [low, high]; :class:`ParameterError` otherwise."""
         value = self.values[name]
