@@ -164,11 +164,6 @@ class SubsystemSlave(Fmi2Slave):
         if not self._shim_present:
             self.log(full, Fmi2Status.error)
 
-    @property
-    def error_message(self) -> str | None:
-        """The recorded error, or ``None``."""
-        return self._error
-
     # ------------------------------------------------------------------ parameter helpers
     def param(self, name: str) -> Any:
         """Current value of a declared variable (raises KeyError for unknown names)."""

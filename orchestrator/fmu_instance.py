@@ -229,14 +229,6 @@ class FmuInstance:
         return port.view
 
     # -- setup / state ------------------------------------------------------------------
-    def get_values(self, fmi_type: str, vrs: list[int]) -> np.ndarray:
-        kind = "Integer" if fmi_type == "Enumeration" else fmi_type
-        port = _Port(vrs, np.zeros(len(vrs)), kind == "Real")
-        status = self._get[kind](self.c, port.vr, port.n, port.ptr)
-        if status > 1:
-            self._fail(f"fmi2Get{kind}", status, self.time)
-        return port.buf[:port.n].astype(np.float64)
-
     def set_start_value(self, variable: str, value: object) -> None:
         v = self.info.variables[variable]
         vr = [v.valueReference]

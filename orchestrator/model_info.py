@@ -63,12 +63,6 @@ class FmuInfo:
         deps = self.dependencies.get(output)
         return True if deps is None else input_name in deps
 
-    def input_has_feedthrough(self, input_name: str, override: bool | None = None) -> bool:
-        """Does any output depend directly on ``input_name``?"""
-        if override is not None:
-            return override
-        return any(self.has_feedthrough(o.name, input_name) for o in self.outputs)
-
 
 def load_fmu_info(path: str | Path) -> FmuInfo:
     """Read an FMU's model description; a description fmpy rejects is read leniently with warnings."""

@@ -44,10 +44,6 @@ class Recorder:
         self._refresh_insts = [system.by_name[c] for c in self.refresh]
         self._y = system.y
 
-    def maybe_record(self, n: int) -> None:
-        if n % self.every == 0:
-            self.record(n)
-
     def record(self, n: int) -> None:
         i = self.rows
         if i >= len(self.time):
