@@ -12,6 +12,14 @@ the rear axle (the same track delayed by ``wheelbase / speed``, Section 8.2) and
 ``first_index = 1``: strictly ahead of ``Z_r``).  With ``rear_axle = true`` the primary outputs
 and the preview refer to the rear axle (a rear-corner quarter car).  There is no internal
 state: outputs are exact functions of time, so any communication step size is exact.
+
+Outputs are evaluated on demand: ``Z_r``, ``Zdot_r``, ``Z_r_rear``, ``Zdot_r_rear`` and the
+preview block are each computed at ``fmi2DoStep`` only once the master has read them (a master
+that reads only ``Z_r`` pays one road evaluation per step, not 4 + 30); an output not read
+since the step is computed, for the FMU's present time, when it is read.  The values are the
+same as eager evaluation; finiteness is checked where they are computed (``fmi2DoStep`` for
+outputs already read, else the ``fmi2GetReal`` that first reads them, which then records an
+error naming the output).
 """
 from __future__ import annotations
 
@@ -35,6 +43,9 @@ ROAD_CLASSES = tuple("ABCDEFGH")
 #: Number of preview outputs preview[1] ... preview[N].
 N_PREVIEW = 30
 THIRTY_MPH_MPS = 13.4112
+#: Outputs evaluated one by one (the preview block is evaluated as one vectorised group).
+SCALAR_OUTPUTS = ("Z_r", "Zdot_r", "Z_r_rear", "Zdot_r_rear")
+_PREVIEW = "preview"
 
 
 class RoadSource(SubsystemSlave):
@@ -63,6 +74,10 @@ class RoadSource(SubsystemSlave):
         *(output(name, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
           for k, name in enumerate(array_names("preview", N_PREVIEW), start=1)),
     )
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._stale: set[str] = set()  # output groups not evaluated at the present time
 
     def _road_spec(self) -> dict[str, Any]:
         kind = self.choice("road_type", ROAD_TYPES)
@@ -95,24 +110,74 @@ class RoadSource(SubsystemSlave):
         self.spacing_s = self.positive("preview_spacing")
         self.lag_s = self.rear_delay_s if bool(self.values["rear_axle"]) else 0.0
         self._preview_names = array_names("preview", N_PREVIEW)
-        self._write_outputs(self._time)
+        #: output group -> its output names; value reference -> group (built once)
+        self._group_names: dict[str, tuple[str, ...]] = {n: (n,) for n in SCALAR_OUTPUTS}
+        self._group_names[_PREVIEW] = tuple(self._preview_names)
+        group_of = {n: g for g, names in self._group_names.items() for n in names}
+        self._group_of_vr = {vr: group_of[sv.name] for vr, sv in self.vars.items() if sv.name in group_of}
+        self._subscribed: list[str] = []  # groups read by the master: evaluated at every step
+        self._checked: list[str] = []  # their output names (finiteness-checked at every step)
+        self._t_out = self._time
+        for group in self._group_names:  # everything at t0 (exitInitializationMode checks all)
+            self._evaluate(group)
+        self._stale = set()
 
-    def _write_outputs(self, t: float) -> None:
-        t_axle = t - self.lag_s
-        t_rear = t - self.rear_delay_s
-        self.values["Z_r"] = float(self.road.height(t_axle))
-        self.values["Zdot_r"] = float(self.road.rate(t_axle))
-        self.values["Z_r_rear"] = float(self.road.height(t_rear))
-        self.values["Zdot_r_rear"] = float(self.road.rate(t_rear))
-        ahead = preview_heights(self.road, t_axle, N_PREVIEW, self.spacing_s, first_index=1)
-        for name, value in zip(self._preview_names, np.asarray(ahead, dtype=float)):
-            self.values[name] = float(value)
+    def _evaluate(self, group: str) -> None:
+        """Write the outputs of ``group`` for the present time ``self._t_out``."""
+        values = self.values
+        t_axle = self._t_out - self.lag_s
+        if group == "Z_r":
+            values["Z_r"] = float(self.road.height(t_axle))
+        elif group == "Zdot_r":
+            values["Zdot_r"] = float(self.road.rate(t_axle))
+        elif group == "Z_r_rear":
+            values["Z_r_rear"] = float(self.road.height(self._t_out - self.rear_delay_s))
+        elif group == "Zdot_r_rear":
+            values["Zdot_r_rear"] = float(self.road.rate(self._t_out - self.rear_delay_s))
+        else:
+            ahead = preview_heights(self.road, t_axle, N_PREVIEW, self.spacing_s, first_index=1)
+            for name, value in zip(self._preview_names, np.asarray(ahead, dtype=float).tolist()):
+                values[name] = value
 
     def step(self, t: float, dt: float) -> None:
-        self._write_outputs(t + dt)
+        self._t_out = t + dt
+        for group in self._subscribed:
+            self._evaluate(group)
+        self._stale = set(self._group_names).difference(self._subscribed)
+
+    def _check_outputs(self, where: str) -> bool:
+        if self._phase == "stepping" and where == "doStep":
+            return self._all_finite(self._checked, "output", where)  # the ones evaluated
+        return super()._check_outputs(where)
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        if self._stale and self._error is None:
+            group_of = self._group_of_vr
+            wanted = self._stale.intersection([group_of.get(vr) for vr in vrs])
+            if wanted:
+                self._evaluate_on_demand(wanted)
+        return super().get_real(vrs)
+
+    def _evaluate_on_demand(self, groups: set[str]) -> None:
+        """Evaluate groups read for the first time since the last step and subscribe them."""
+        for group in sorted(groups):
+            try:
+                self._evaluate(group)
+            except Exception as exc:  # noqa: BLE001 - must never reach pythonfmu's C++ layer
+                self._fail(f"getReal: evaluating {group} at t={self._t_out!r} s failed: "
+                           f"{type(exc).__name__}: {exc}")
+                return
+            self._stale.discard(group)
+            if group not in self._subscribed:
+                self._subscribed.append(group)
+                self._checked.extend(self._group_names[group])
+            if not self._all_finite(list(self._group_names[group]), "output", "getReal"):
+                return
 
     def get_internal_state(self) -> Any:
         return {}  # outputs are functions of the communication time, which the base saves
 
     def set_internal_state(self, state: Any) -> None:
-        return None
+        # the restored values may predate a subscription: re-evaluate every group on demand
+        self._t_out = self._time
+        self._stale = set(self._group_names)
