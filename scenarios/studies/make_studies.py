@@ -55,6 +55,13 @@ def nmpc_controller(model: str, n_p: int, hold_samples: int) -> dict[str, Any]:
             "model": model, "preview_spacing": 0.001 * hold_samples}
 
 
+def full_car_nmpc(model: str, n_p: int) -> dict[str, Any]:
+    """FullCarNMPCController parameters of Sections 8.3.2/8.4.2: dual rate (each of the N_p moves held
+    10 plant samples of 1 ms), preview every 10 ms, ``model`` in the prediction, 35 iterations; Q, R
+    (Section 7.3.2) and the automatic output normalisation are the FMU's defaults."""
+    return {"N_p": n_p, "hold_samples": 10, "dt": 0.001, "max_iter": 35, "model": model, "preview_spacing": 0.01}
+
+
 def quarter_car(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
                 stop_time: float = 5.0) -> dict[str, Any]:
     """On-road quarter car (Fig. 4.3) with a QuarterCarController at 10 ms, or (``controller``
@@ -117,7 +124,10 @@ def _qc_nmpc(name: str, description: str, road: dict[str, Any], controller: dict
 
 def full_car(name: str, description: str, road: dict[str, Any], controller: dict[str, Any],
              stop_time: float = 5.0) -> dict[str, Any]:
-    """7-DoF full car (Fig. 4.6): FullCarBody, four Wheels and MRDampers, FullCarController at 10 ms."""
+    """7-DoF full car (Fig. 4.6): FullCarBody, four Wheels and MRDampers, FullCarController at 10 ms, or
+    (``controller`` with ``N_p``) a FullCarNMPCController (Section 7.3) stepped every ``hold_samples`` ms
+    with the road preview of each axle (front corners from ``road``, rear ones from ``road_rear``, a
+    second RoadSource with ``rear_axle = true``; the plant's rear wheels keep ``road.Z_r_rear``)."""
     masses = {"FL": 35.0, "FR": 35.0, "RL": 32.0, "RR": 32.0}
     springs = {"FL": 130e3, "FR": 130e3, "RL": 123e3, "RR": 123e3}
     comps: dict[str, Any] = {"road": {"fmu": "RoadSource", "parameters": road}, "body": {"fmu": "FullCarBody"}}
@@ -131,11 +141,25 @@ def full_car(name: str, description: str, road: dict[str, Any], controller: dict
                   _c(f"wheel_{c}.Z_us", f"body.Z_w_{c}"), _c(f"wheel_{c}.Zdot_us", f"body.Zdot_w_{c}"),
                   _c(f"body.x_rel_{c}", f"damper_{c}.x_rel"), _c(f"body.v_rel_{c}", f"damper_{c}.v_rel"),
                   _c(f"damper_{c}.F_d", f"body.F_d_{c}"), _c(f"damper_{c}.F_d", f"wheel_{c}.F_d")]
-    comps["ctl"] = {"fmu": "FullCarController", "step": 0.01, "parameters": controller}
-    conns += [_c("body.Zdd_b", "ctl.Zdd_b"), _c("body.phidd", "ctl.phidd"), _c("body.thetadd", "ctl.thetadd")]
-    for c in CORNERS:
-        conns += [_c(f"body.x_rel_{c}", f"ctl.x_rel_{c}"), _c(f"body.v_rel_{c}", f"ctl.v_rel_{c}"),
-                  _c(f"ctl.I_cmd_{c}", f"damper_{c}.I_cmd")]
+    if "N_p" in controller:
+        comps["road"]["parameters"] = {**road, "preview_spacing": controller["preview_spacing"]}
+        comps["road_rear"] = {"fmu": "RoadSource", "parameters": {**comps["road"]["parameters"], "rear_axle": True}}
+        comps["ctl"] = {"fmu": "FullCarNMPCController", "step": 0.001 * controller["hold_samples"],
+                        "parameters": controller}
+        conns += [_c(f"body.{n}", f"ctl.{n}") for n in ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")]
+        for c in CORNERS:
+            src = "road" if c.startswith("F") else "road_rear"
+            conns += [_c(f"wheel_{c}.Z_us", f"ctl.Z_w_{c}"), _c(f"wheel_{c}.Zdot_us", f"ctl.Zdot_w_{c}"),
+                      _c(f"damper_{c}.I_eff", f"ctl.I_eff_{c}"), _c(f"damper_{c}.accel_sign", f"ctl.accel_sign_{c}"),
+                      _c(f"body.v_rel_{c}", f"ctl.v_rel_{c}"), _c(f"{src}.Z_r", f"ctl.Z_r_{c}"),
+                      _c(f"ctl.I_cmd_{c}", f"damper_{c}.I_cmd")]
+            conns += [_c(f"{src}.preview[{k}]", f"ctl.preview_{c}[{k}]") for k in range(1, 31)]
+    else:
+        comps["ctl"] = {"fmu": "FullCarController", "step": 0.01, "parameters": controller}
+        conns += [_c("body.Zdd_b", "ctl.Zdd_b"), _c("body.phidd", "ctl.phidd"), _c("body.thetadd", "ctl.thetadd")]
+        for c in CORNERS:
+            conns += [_c(f"body.x_rel_{c}", f"ctl.x_rel_{c}"), _c(f"body.v_rel_{c}", f"ctl.v_rel_{c}"),
+                      _c(f"ctl.I_cmd_{c}", f"damper_{c}.I_cmd")]
     return {
         "$schema": "../scenario.schema.json", "name": name, "description": description,
         "start_time": 0.0, "stop_time": stop_time, "step": 0.001,
@@ -237,6 +261,20 @@ def study_files() -> dict[Path, dict[str, Any]]:
             "Thesis Sections 8.3.2 and 8.4.2: 7-DoF full car (Table 8.2; l_f = 1.2 m, l_r = 1.5 m, half "
             "tracks 0.8 m) over a 0.02 m step on both tracks (rear axle delayed by wheelbase/speed), modNVEP "
             f"dampers, controller {LABELS[ctl]} at 10 ms, 5 s.", fc_road, params)
+    for model in NMPC_MODELS:
+        files[HERE / f"study1_fc_step90_nmpc_{model.lower()}.json"] = full_car(
+            f"Study 1 full car, 0.02 m step bump at 90 km/h, NMPC {model}",
+            "Thesis Section 8.3.2 (Table 8.9): 7-DoF full car (Table 8.2; l_f = 1.2 m, l_r = 1.5 m, half tracks "
+            "0.8 m) over a 0.02 m step on both tracks, modNVEP dampers, full-car NMPC (Section 7.3) with the "
+            f"{model} damper model in its prediction, dual rate: N_p = 2 moves of 10 ms, 2 preview steps 0.01 s "
+            "apart, Q and R of Section 7.3.2, 35 iterations, 5 s.", fc_road, full_car_nmpc(model, 2))
+    for n_p in (3, 4, 5):
+        files[HERE / f"study2_fc_step90_nmpc_modnvep_np{n_p}.json"] = full_car(
+            f"Study 2 full car, 0.02 m step bump at 90 km/h, NMPC modNVEP N_p = {n_p}",
+            "Thesis Section 8.4.2 (Table 8.10): 7-DoF full car (Table 8.2) over a 0.02 m step on both tracks, "
+            f"modNVEP dampers, full-car NMPC (modNVEP prediction) dual rate with N_p = {n_p} moves of 10 ms and "
+            f"{n_p} preview steps 0.01 s apart, Q and R of Section 7.3.2, 35 iterations, 5 s (N_p = 2 is "
+            "study1_fc_step90_nmpc_modnvep.json).", fc_road, full_car_nmpc("modNVEP", n_p))
     soils = {"dry_sand": "dry sand (Soil 1)", "upland_sandy_loam": "Upland sandy loam (Soil 2)"}
     for soil, title in soils.items():
         for ctl in ("mrpassive", "pid"):
