@@ -7,13 +7,16 @@ Fig. 6.5, Eqs. 6.9-6.14 and 6.20) and :class:`components.nmpc_offroad.OffroadQua
 once per process and parameter set (:func:`built_controller`: later instances, fmi2Reset and
 ``setFMUstate`` re-initialisations reuse it with their own warm start); JIT compilation is the optional ``jit`` parameter (off: compiling costs seconds).
 
-**Known limitation of ``off_road``** (of the component, measured): the Section 6.6.4 prediction
-couples the damper explicitly to the quasi-static sinkage, and with the shipped RD-8041 tables its
-horizon chatters from rest (predicted ``Zdot_us`` about 87 m/s, damper force at the 8896 N
-saturation; see :mod:`components.nmpc_offroad`), so the optimum it finds is 0 A at every step.
-The off-road scenarios (``scenarios/offroad_slope*.json``) therefore use ``on_road``.  The slip of
-the off-road prediction is the fixed parameter ``slip`` (the component builds its sinkage loop for
-one slip); it is not the measured slip.
+**Off-road prediction** (``off_road``, :mod:`components.nmpc_offroad`): each 1 ms prediction
+sample solves the damper force, wheel load and P-LUT sinkage together (implicit, the fixed point
+the iterative master converges to in one macro step of TyreSoil + SprungBody + MRDamper), with
+the slip held constant over the horizon (Section 6.6.4).  ``slip_source = measured`` (default)
+takes the slip from the input ``sr_measured`` (connect TyreSoil's ``slip``
+output; unconnected it keeps its start value, 0.2); ``slip_source = parameter`` uses the
+parameter ``slip``.  ``slope`` is the terrain slope of the sinkage geometry (set it equal to
+TyreSoil's ``slope``), ``sr_eq_plant`` TyreSoil's ``sr_eq`` and ``sr_eq_controller`` the
+linearisation slip of Eqs. 6.21-6.27 (thesis 0.2).  ``n_knots`` P-LUT knots around the present
+load enter the solver (the sinkage is the table exactly inside that window).
 
 **Inputs** (measurements, SI): ``Z_s``, ``Zdot_s`` (SprungBody), ``Z_us``, ``Zdot_us`` (Wheel or
 TyreSoil), ``I_eff`` (MRDamper: the effective, lagged current -- the controller knows what it
@@ -75,12 +78,13 @@ from components.damper_models import F_MAX_N
 from components.mr_damper import HYSTERETIC_SIGN_MODELS, SMOOTH_MODELS
 from components.mr_damper import MRDamper as DamperComponent
 from components.nmpc_closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
-from components.nmpc_offroad import OffroadQuarterCarNMPC
+from components.nmpc_offroad import N_KNOTS_DEFAULT, OffroadQuarterCarNMPC
 from components.nmpc_prediction import OUTPUT_NAMES, discretise_quarter_car, prediction_damper_force
 from components.nmpc_quarter_car import Q_TABLE_8_1, R_TABLE_8_1, NMPCSettings, QuarterCarNMPC
 from components.nmpc_solver import METHODS
 from components.quarter_car import QuarterCarParams
 from components.road import FlatRoad, StepBump
+from components.slope import check_slope
 from components.soil import soil_names
 from cosim.datafiles import cached_plut, load_plut
 from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
@@ -88,6 +92,8 @@ from fmus.slave_base import ParameterError, SubsystemSlave
 from fmus.variables import array_names, input_, output, parameter
 
 PREDICTIONS = ("on_road", "off_road")
+#: Where the off-road prediction takes its held slip from.
+SLIP_SOURCES = ("measured", "parameter")
 #: Damper models the prediction can use (BoucWen's implicit states have no casadi form).
 NMPC_MODELS = SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS
 #: Number of preview inputs (= RoadSource's preview outputs).
@@ -201,7 +207,12 @@ class QuarterCarNMPCController(SubsystemSlave):
         parameter("soil", "dry_sand", "1", f"off-road: soil, one of {', '.join(soil_names())}", type="String"),
         parameter("plut_file", "", "1", "off-road: P-LUT file (.npz), name in resources/data or absolute path; "
                   "empty = the cached thesis-grid table of the soil", type="String"),
-        parameter("slip", 0.2, "1", "off-road: slip ratio held over the horizon (Section 6.6.4)"),
+        parameter("slip_source", "measured", "1", "off-road: slip held over the horizon (Section 6.6.4), "
+                  f"one of {', '.join(SLIP_SOURCES)} (measured: input sr_measured; parameter: slip)", type="String"),
+        parameter("slip", 0.2, "1", "off-road: slip ratio held over the horizon when slip_source = parameter"),
+        parameter("slope", 0.0, "rad", "off-road: terrain slope of the sinkage geometry (TyreSoil slope)"),
+        parameter("n_knots", N_KNOTS_DEFAULT, "1", "off-road: P-LUT load knots around the present load given "
+                  "to the solver", type="Integer"),
         parameter("sr_eq_plant", 0.0, "1", "off-road: slip of the plant's static equilibrium (TyreSoil sr_eq)"),
         parameter("sr_eq_controller", 0.2, "1", "off-road: slip of the controller's linearisation "
                   "equilibrium (Eqs. 6.21-6.27)"),
@@ -212,6 +223,8 @@ class QuarterCarNMPCController(SubsystemSlave):
         input_("I_eff", 0.0, "A", "effective (lagged) damper current"),
         input_("accel_sign", 1.0, "1", "damper acceleration sign +1/-1 (NonlinHBV prediction only)"),
         input_("Z_r", 0.0, "m", "road height under the wheel now"),
+        input_("sr_measured", 0.2, "1", "off-road: measured slip ratio (TyreSoil slip), held over the horizon "
+               "when slip_source = measured"),
         *(input_(n, 0.0, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
           for k, n in enumerate(PREVIEW_NAMES, start=1)),
         output("I_cmd", "A", "commanded damper current: first optimal move, held until the next solve, "
@@ -270,6 +283,13 @@ class QuarterCarNMPCController(SubsystemSlave):
         files = [self.data_file("data_file")]
         if self.off_road:
             slip = self.in_range("slip", -1.0, 1.0)
+            self.slip_measured = self.choice("slip_source", SLIP_SOURCES) == "measured"
+            try:
+                slope = check_slope(float(self.values["slope"]))
+            except ValueError as exc:
+                raise ParameterError("slope", f"a slope within the TyreSoil limits ({exc})",
+                                     self.values["slope"]) from None
+            n_knots = self.integer("n_knots", 2, 100_000)
             sr_eq_plant = self.in_range("sr_eq_plant", -1.0, 1.0)
             sr_eq_controller = self.in_range("sr_eq_controller", -1.0, 1.0)
             plut = self._plut()
@@ -282,7 +302,8 @@ class QuarterCarNMPCController(SubsystemSlave):
             force = prediction_damper_force(model, table)
             if self.off_road:
                 return OffroadQuarterCarNMPC(discrete, plut, params, force, f_max, scales, slip, s,
-                                             sr_eq_plant=sr_eq_plant, sr_eq_controller=sr_eq_controller)
+                                             sr_eq_plant=sr_eq_plant, sr_eq_controller=sr_eq_controller,
+                                             slope_rad=slope, n_knots=n_knots)
             return QuarterCarNMPC(discrete, force, f_max, scales, s)
 
         self.nmpc: Any = built_controller(self, tuple(files), build)
@@ -325,7 +346,10 @@ class QuarterCarNMPCController(SubsystemSlave):
         while self.next_solve_s <= t + 1e-9 * self.period_s:
             self.next_solve_s += self.period_s
         t0 = time.perf_counter()
-        res = self.nmpc.step(self.measured_state(), self.preview_samples())
+        if self.off_road and self.slip_measured:
+            res = self.nmpc.step(self.measured_state(), self.preview_samples(), float(self.values["sr_measured"]))
+        else:
+            res = self.nmpc.step(self.measured_state(), self.preview_samples())
         elapsed = time.perf_counter() - t0
         self.n_solves += 1
         self.n_failed += int(not res.success)

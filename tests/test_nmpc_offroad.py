@@ -1,18 +1,20 @@
-"""Off-road quarter-car NMPC (thesis Section 6.6.4): P-LUT prediction = soft-soil plant."""
+"""Off-road quarter-car NMPC (thesis Section 6.6.4): implicit P-LUT prediction = soft-soil plant."""
 
 from __future__ import annotations
 
-import casadi as ca
+import math
+
 import numpy as np
 import pytest
 
-from components.damper_table import DamperTable
 from components.mr_damper import MRDamper
 from components.nmpc_offroad import (
+    ImplicitCoupling,
+    OffroadPrediction,
     OffroadQuarterCarNMPC,
     OffroadQuarterCarPlant,
-    SinkageLoop,
-    predict_offroad,
+    column_window,
+    sinkage_column,
 )
 from components.nmpc_prediction import N_STATE, discretise_quarter_car, prediction_damper_force
 from components.nmpc_quarter_car import NMPCSettings
@@ -32,62 +34,105 @@ def parts():
     loads = np.r_[np.arange(100.0, 1000.0, 100.0), np.arange(1000.0, 12001.0, 250.0)]
     plut = generate_plut(get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]),
                          progress=False, workers=1)
-    table = default_damper_table("modNVEP")
+    table = default_damper_table("modNVEP")  # the shipped RD-8041 table
     return plut, table, prediction_damper_force("modNVEP", table), discretise_quarter_car(PARAMS, DT)
 
 
-def weak_damper_table():
-    """A weak modNVEP damper (~50 N s/m): the explicit damper-sinkage coupling of the plant
-    helper is only stable at 1 ms for damping below dt / (dz/dF) ~ 1e2 N s/m (see the module
-    docstring of components.nmpc_offroad); the prediction algebra is the same for any table."""
-    p = {"K_ve": [0.0, 0.0], "C_ve": [40.0, 60.0], "v_y": [0.02, 0.02], "eps_y": [0.002, 0.002],
-         "F_c": [5.0, 10.0], "eps_c": [0.01, 0.01], "C_vi": [30.0, 50.0], "v_i": [0.0, 0.0],
-         "c_i": [0.0, 0.0]}
-    return DamperTable("modNVEP", np.array([0.0, 1.1]), {k: np.array(v) for k, v in p.items()})
+def run_plant(plant, cur, road, sr=None):
+    rec, loads = [plant.nmpc_state()], [plant.load_N]
+    for k in range(cur.size):
+        plant.step(cur[k], road[k], sr)
+        rec.append(plant.nmpc_state())
+        loads.append(plant.load_N)
+    return np.array(rec).T, np.array(loads)
 
 
-def make_plant(plut, table, sr_eq):
-    # tol_N huge: the plant uses the pure P-LUT path (no bisection fallback), i.e. Eq. 6.23
-    unsprung = QuasiStaticUnsprung(plut, PARAMS, sr_eq=sr_eq, tol_N=1e12)
-    plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table), unsprung, SR, DT)
-    plant.step(0.0, 0.0)  # start the backward difference of Zdot_us
-    return plant
-
-
-@pytest.mark.parametrize("sr_eq_ctrl", [0.2, 0.0])
-def test_offroad_prediction_reproduces_plant(parts, sr_eq_ctrl):
-    plut, _, _, model = parts
-    table = weak_damper_table()
-    force = prediction_damper_force("modNVEP", table)
-    plant = make_plant(plut, table, sr_eq=SR)
+@pytest.mark.parametrize("sr_eq_ctrl, slope_deg", [(0.2, 0.0), (0.0, 4.0)])
+def test_offroad_prediction_reproduces_plant_shipped_damper(parts, sr_eq_ctrl, slope_deg):
+    """Same implicit sample (damper force, load and sinkage solved together) in the casadi
+    prediction (6 safeguarded Newton steps) and in the plant helper (brentq on the table): the
+    states agree to 1e-6 over 150 samples with the shipped modNVEP table, random dual-rate
+    currents and a 0.03 m road ramp (1 m/s road rate)."""
+    plut, table, force, model = parts
+    theta = math.radians(slope_deg)
+    plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table), plut, PARAMS, SR, DT, sr_eq=SR,
+                                   slope_rad=theta)
     n = 150
     rng = np.random.default_rng(2)
     cur = np.repeat(rng.uniform(0.0, 1.1, n // 10), 10)
     road = 0.03 * np.clip((np.arange(1, n + 1) - 20) / 30.0, 0.0, 1.0)  # samples k+1 ...
     x0 = plant.nmpc_state()
-    rec = []
-    for k in range(n):
-        rec.append(plant.nmpc_state())
-        plant.step(cur[k], road[k])
-    rec = np.array(rec).T
-    assert np.max(np.abs(rec[3])) < 2.0  # a smooth, physical wheel motion (no chatter)
+    rec, loads = run_plant(plant, cur, road)
+    # no chatter: the massless wheel follows the 1 m/s road ramp plus the sinkage change of a
+    # few hundred N of load change per ms at dz/dF ~ 1e-5 m/N, i.e. well below 2 m/s
+    assert np.max(np.abs(rec[3])) < 2.0
+    assert np.ptp(rec[2]) > 0.01  # the wheel rode the ramp
     z_c = static_equilibrium(plut, PARAMS, sr_eq_ctrl).z_eq_m
     corr = static_equilibrium(plut, PARAMS, SR).z_eq_m - z_c  # Eqs. 6.21-6.22
-    loop = SinkageLoop.build(plut, PARAMS, SR, z_c)
-    xs, cs, rs = ca.SX.sym("x", N_STATE), ca.SX.sym("c", n), ca.SX.sym("r", n)
-    fn = ca.Function("p", [xs, cs, rs], list(predict_offroad(model, loop, force, 8896.0, xs, cs, rs)))
+    cp = ImplicitCoupling.build(model, PARAMS, z_c, theta)
+    pred = OffroadPrediction(cp, force, 8896.0, n_knots=plut.loads_N.size)  # whole column
     x0c = x0.copy()
     x0c[[0, 2]] -= corr
-    Y, X, F = (np.asarray(a) for a in fn(x0c, cur, road))
-    np.testing.assert_allclose(X[0, :n] + corr, rec[0], atol=1e-6)
-    np.testing.assert_allclose(X[2, :n] + corr, rec[2], atol=1e-6)
-    np.testing.assert_allclose(X[1, :n], rec[1], atol=1e-6)
-    np.testing.assert_allclose(X[3, :n], rec[3], atol=1e-5)  # backward difference / dt
-    np.testing.assert_allclose(Y[2, :n], rec[0] - rec[2], atol=1e-6)  # Eq. 6.27 unchanged
-    assert np.ptp(rec[2]) > 0.02  # the wheel rode the 0.03 m ramp
+    X, F, L, R = (np.asarray(a) for a in pred.function(n)(x0c, cur, road, pred.window(plut, SR, x0c)))
+    np.testing.assert_allclose(X[0] + corr, rec[0], atol=1e-6)
+    np.testing.assert_allclose(X[2] + corr, rec[2], atol=1e-6)
+    np.testing.assert_allclose(X[1], rec[1], atol=1e-6)
+    np.testing.assert_allclose(X[3], rec[3], atol=1e-6)
+    np.testing.assert_allclose(X[4], rec[4], atol=1e-12)  # current lag
+    np.testing.assert_allclose(L[0], loads, rtol=1e-9)
+    assert np.max(np.abs(R)) < 1e-6  # the Newton iterations converged in every sample
 
 
-def test_offroad_nmpc_builds_solves_and_holds(parts):
+def test_window_is_the_table_inside_and_reproduces_the_plant(parts):
+    """With 16 knots around the load the prediction equals the whole-column one while the
+    predicted loads stay inside the window (a gentle 5 mm ramp)."""
+    plut, table, force, model = parts
+    plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table), plut, PARAMS, SR, DT, sr_eq=SR)
+    n = 100
+    cur = np.repeat([0.0, 0.5, 1.1, 0.2, 0.0, 0.8, 0.3, 0.0, 1.0, 0.4], 10)
+    road = 0.005 * np.clip((np.arange(1, n + 1) - 20) / 50.0, 0.0, 1.0)
+    x0 = plant.nmpc_state()
+    rec, loads = run_plant(plant, cur, road)
+    cp = ImplicitCoupling.build(model, PARAMS, static_equilibrium(plut, PARAMS, SR).z_eq_m)
+    pred = OffroadPrediction(cp, force, 8896.0, n_knots=16)
+    win = pred.window(plut, SR, x0)
+    assert win[0] < loads.min() and loads.max() < win[15]
+    X, _, L, _ = (np.asarray(a) for a in pred.function(n)(x0, cur, road, win))
+    np.testing.assert_allclose(X[2], rec[2], atol=1e-6)
+    np.testing.assert_allclose(X[3], rec[3], atol=1e-6)
+    np.testing.assert_allclose(L[0], loads, rtol=1e-9)
+
+
+def test_column_window_and_sinkage_column(parts):
+    plut = parts[0]
+    loads, col = sinkage_column(plut, 0.15)
+    np.testing.assert_allclose(col, 0.5 * (plut.z_m[:, 1] + plut.z_m[:, 2]), rtol=1e-12)
+    w = column_window(loads, col, 3600.0, 8)
+    assert w.size == 16 and w[0] < 3600.0 < w[7]
+    assert column_window(loads, col, 1e9, 8)[7] == loads[-1]  # clamped at the table end
+    with pytest.raises(ValueError, match="sr"):
+        sinkage_column(plut, float("nan"))
+
+
+def test_rest_gives_zero_current_and_a_still_horizon(parts):
+    """At the controller's equilibrium (plant and controller slip 0.2, flat road) the optimum
+    is near 0 A (measured 0.022 A: the modNVEP force at rest is not zero, c_i + F_c
+    tanh(-v_i / 4 eps_c) = -21 N at 0 A, so the body drifts by micrometres and the optimiser
+    answers with a few per cent of the 1.1 A range) and the predicted wheel stays still."""
+    plut, table, force, model = parts
+    s = NMPCSettings(n_p=10, hold_samples=10)
+    c = OffroadQuarterCarNMPC(model, plut, PARAMS, force, 8896.0, np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 5.0]),
+                              SR, s, sr_eq_plant=SR, sr_eq_controller=SR)
+    x = np.zeros(N_STATE)
+    x[6] = 1.0
+    res = c.step(x, np.zeros(s.n_samples))
+    assert res.success and 0.0 <= res.current_A < 0.05
+    X = np.asarray(c.prediction.function(s.n_samples)(x, np.zeros(s.n_samples), np.zeros(s.n_samples),
+                                                      c.prediction.window(plut, SR, x))[0])
+    assert np.max(np.abs(X[2])) < 1e-4 and np.max(np.abs(X[3])) < 0.01
+
+
+def test_offroad_nmpc_measured_slip_bounds_and_hold(parts):
     plut, table, force, model = parts
     s = NMPCSettings(n_p=3, hold_samples=10)
     c = OffroadQuarterCarNMPC(model, plut, PARAMS, force, 8896.0, np.ones(7), SR, s,
@@ -96,7 +141,29 @@ def test_offroad_nmpc_builds_solves_and_holds(parts):
                                        - static_equilibrium(plut, PARAMS, 0.2).z_eq_m)
     x = np.zeros(N_STATE)
     x[6] = 1.0
-    res = c.step(x, np.full(s.n_samples, 0.01))
-    assert res.success and 0.0 <= res.current_A <= 1.1
+    bump = np.full(s.n_samples, 0.01)
+    res = c.step(x, bump)
+    assert res.success and 0.0 <= res.current_A <= 1.1 and np.all((res.moves_A >= 0) & (res.moves_A <= 1.1))
+    # the held slip is a solver parameter: another measured slip changes the sinkage column
+    p02, p00 = c.parameters(x, bump, 0.2), c.parameters(x, bump, 0.0)
+    assert np.max(np.abs(p02 - p00)) > 1e-4
+    c.reset()
+    other = c.step(x, bump, 0.0)
+    assert other.success and other.cost != res.cost
     bad = c.step(x, np.full(s.n_samples, np.nan))
-    assert bad.status == "failed_hold" and bad.current_A == res.current_A
+    assert bad.status == "failed_hold" and bad.current_A == other.current_A
+    bad_slip = c.step(x, bump, float("nan"))
+    assert bad_slip.status == "failed_hold" and bad_slip.current_A == other.current_A
+
+
+def test_plant_helper_matches_quasi_static_unsprung_loop(parts):
+    """The helper's end-of-step pair (Z_s, F_d) closes the tyre-soil engineer's load-sinkage loop
+    (QuasiStaticUnsprung.solve_load) at the same load."""
+    plut, table, _, _ = parts
+    plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table), plut, PARAMS, SR, DT, sr_eq=0.0)
+    qs = QuasiStaticUnsprung(plut, PARAMS, sr_eq=0.0, tol_N=1e12)
+    for k in range(30):
+        plant.step(0.3 if k < 15 else 0.9, 0.0)
+        L = qs.solve_load(float(plant.xs[0]), plant.F_d_N, SR, 0.0)
+        assert L == pytest.approx(plant.load_N, rel=1e-9)
+        assert abs(plant.residual_N) < 1e-6
