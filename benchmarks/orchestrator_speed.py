@@ -1,7 +1,10 @@
 """Orchestrator speed: ours vs libcosim on the same FMUs, master overhead, real-time factor.
 
 The on-road quarter car (``scenarios/quarter_car_bump.json``: RoadSource, Wheel, SprungBody,
-MRDamper; 1 ms; ``--t-end`` s) is run
+MRDamper; 1 ms; ``--t-end`` s) is run, and the 5-FMU configuration of the issue: the same
+scenario plus the passive quarter-car controller FMU (``QuarterCarController``, mode
+``passive_soft`` = 0 A, the scenarios' controller wiring) stepped every 10 ms and driving the
+damper current (``--fmus 4``, ``5`` or ``both``, the default).  Each is run
 
 * by our master with Jacobi (the algorithm libcosim implements), Gauss–Seidel and the
   scenario default, and
@@ -44,8 +47,20 @@ SCENARIO = ROOT / "scenarios" / "quarter_car_bump.json"
 WRAPPER_COST_S = 0.0
 
 
-def scenario(algorithm: dict | None, t_end: float):
+#: The passive controller FMU of the 5-FMU configuration and its wiring (as in
+#: scenarios/controllers/quarter_car_passive_soft.json).
+CONTROLLER = {"fmu": "QuarterCarController", "step": 0.01, "parameters": {"mode": "passive_soft"}}
+CONTROLLER_CONNECTIONS = [("body.Zdd_s", "ctl.Zdd_s"), ("body.Zdot_s", "ctl.Zdot_s"),
+                          ("wheel.Zdot_us", "ctl.Zdot_us"), ("body.x_rel", "ctl.x_rel"),
+                          ("body.v_rel", "ctl.v_rel"), ("ctl.I_cmd", "damper.I_cmd")]
+
+
+def scenario(algorithm: dict | None, t_end: float, controller: bool = False):
     data = json.loads(SCENARIO.read_text())
+    if controller:
+        data["components"]["ctl"] = CONTROLLER
+        data["components"]["damper"]["parameters"].pop("I_cmd", None)
+        data["connections"] += [{"from": a, "to": b} for a, b in CONTROLLER_CONNECTIONS]
     data["stop_time"] = t_end
     data["kpis"], data["plots"] = [], []
     data["recording"] = {"signals": ["body.Zdd_s", "body.Z_s"]}
@@ -159,14 +174,9 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
     return {"wall": t2 - t0, "stepping_wall": t2 - t1, "stepping": c2 - c1}
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--t-end", type=float, default=5.0)
-    ap.add_argument("--repeat", type=int, default=2, help="runs per case; the fastest counts")
-    args = ap.parse_args(argv)
-    global WRAPPER_COST_S
-    WRAPPER_COST_S = wrapper_cost_s()
-    base = scenario(None, args.t_end)
+def measure(args: argparse.Namespace, controller: bool) -> None:
+    """Run and print one configuration (4 FMUs, or 5 with the 10 ms controller)."""
+    base = scenario(None, args.t_end, controller)
     infos = load_component_infos(base, SCENARIO, builtin_fmu)
     check_scenario(base, infos, SCENARIO)
     n = base.n_steps()
@@ -174,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
              f"default ({base.algorithm.name})": None}
     results = {}
     for label, alg in cases.items():
-        sc = scenario(alg, args.t_end)
+        sc = scenario(alg, args.t_end, controller)
         timing = min((run_ours(sc, infos)[0] for _ in range(args.repeat)), key=lambda t: t["stepping"])
         # overhead from the instrumented runs: stepping time minus FMI time, best of the repeats
         inst = [run_ours(sc, infos, instrument=True) for _ in range(args.repeat)]
@@ -182,11 +192,13 @@ def main(argv: list[str] | None = None) -> int:
         results[label] = timing
         print(f"# ours {label}: {timing['stepping']:.2f} s stepping", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        lib = min((run_libcosim(scenario({"name": "jacobi"}, args.t_end), infos, Path(tmp))
+        lib = min((run_libcosim(scenario({"name": "jacobi"}, args.t_end, controller), infos, Path(tmp))
                    for _ in range(args.repeat)), key=lambda t: t["stepping"])
     print(f"# libcosim: {lib['stepping']:.2f} s stepping", flush=True)
 
-    print(f"\nquarter car, 4 FMUs, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
+    what = ("5 FMUs (+ passive controller QuarterCarController at 10 ms)" if controller
+            else "4 FMUs (scenarios/quarter_car_bump.json)")
+    print(f"\nquarter car, {what}, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
     print(f"timed-wrapper cost subtracted: {WRAPPER_COST_S * 1e6:.2f} us per FMI call")
     print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
           f"{'(wall)':>7s} {'RTF':>7s} "
@@ -200,8 +212,21 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['iterations']:6.2f}")
     print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} "
           f"{1.0:11.2f}x {1.0:6.2f}x "
-          f"{args.t_end / lib['stepping']:7.2f}")
-    print("\nwall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
+          f"{args.t_end / lib['stepping']:7.2f}\n", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--t-end", type=float, default=5.0)
+    ap.add_argument("--repeat", type=int, default=2, help="runs per case; the fastest counts")
+    ap.add_argument("--fmus", choices=("4", "5", "both"), default="both",
+                    help="4: the scenario as is; 5: plus the passive controller FMU at 10 ms")
+    args = ap.parse_args(argv)
+    global WRAPPER_COST_S
+    WRAPPER_COST_S = wrapper_cost_s()
+    for controller in {"4": (False,), "5": (True,), "both": (False, True)}[args.fmus]:
+        measure(args, controller)
+    print("wall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
           "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time; "
           "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
           "default RTF >= 5).")

@@ -95,6 +95,7 @@ class MRDamper(SubsystemSlave):
             bw_max_substep_s=self.positive("bw_max_substep"), warn_on_clip=False, i_eff0_A=i_eff0,
         )
         self.refresh_outputs()
+        self._write_state_outputs()
 
     def _write_state_outputs(self) -> None:
         state = self.damper.get_state()
@@ -104,8 +105,8 @@ class MRDamper(SubsystemSlave):
         self.values["n_current_clipped"] = state["n_current_clipped"]
 
     def refresh_outputs(self) -> None:
+        # only F_d feeds through (x_rel, v_rel); the state outputs are unchanged by new inputs
         self.values["F_d"] = self.damper.force(float(self.values["x_rel"]), float(self.values["v_rel"]))
-        self._write_state_outputs()
 
     def step(self, t: float, dt: float) -> None:
         self.values["F_d"] = self.damper.step(float(self.values["x_rel"]), float(self.values["v_rel"]),

@@ -149,7 +149,8 @@ class SubsystemSlave(Fmi2Slave):
         if self._outputs_stale and self._phase == "stepping" and self._error is None:
             self._outputs_stale = False
             try:
-                if all(math.isfinite(float(self.values[n])) for n in self._real_inputs):
+                names = self._real_inputs
+                if self._finite_sum(names) or all(math.isfinite(float(self.values[n])) for n in names):
                     self.refresh_outputs()
             except Exception as exc:  # noqa: BLE001
                 self._fail(f"output evaluation failed: {type(exc).__name__}: {exc}")
@@ -321,15 +322,20 @@ class SubsystemSlave(Fmi2Slave):
     def terminate(self) -> None:
         self._phase = "terminated"
 
-    def _all_finite(self, names: list[str], kind: str, where: str) -> bool:
-        """:meth:`_check_finite` over ``names`` (one pass; the message names the first bad one)."""
+    def _finite_sum(self, names: list[str]) -> bool:
+        """True if the values of ``names`` are all finite numbers (a finite sum implies it: a NaN
+        or infinity makes the sum non-finite); False if not, or if the sum overflowed."""
         values = self.values
-        isfinite = math.isfinite
         try:
-            if all(isfinite(values[n]) for n in names):
-                return True
+            return math.isfinite(sum([values[n] for n in names]))
         except TypeError:
-            pass
+            return False
+
+    def _all_finite(self, names: list[str], kind: str, where: str) -> bool:
+        """:meth:`_check_finite` over ``names`` (one fast pass; on doubt a per-name pass whose
+        message names the first bad one)."""
+        if self._finite_sum(names):
+            return True
         return all(self._check_finite(n, kind, where) for n in names)
 
     def _check_finite(self, name: str, kind: str, where: str) -> bool:

@@ -3,7 +3,10 @@
 The hot-loop methods (:meth:`FmuInstance.set_inputs`, :meth:`do_step`, :meth:`get_outputs`)
 call the FMU's C functions directly with value-reference arrays and numpy buffers built once,
 so a macro step costs one fmi2Set*/fmi2DoStep/fmi2Get* call per FMU and type — no per-signal
-Python objects.  Status codes above fmi2Warning raise :class:`SimulationError`.
+Python objects.  A Real output port whose slots in the signal vector are contiguous (the usual
+case, see :func:`orchestrator.system.build_system`) is read by fmi2GetReal straight into the
+signal vector (:meth:`FmuInstance.bind_signal_vector`).  Status codes above fmi2Warning raise
+:class:`SimulationError`.
 """
 from __future__ import annotations
 
@@ -42,6 +45,9 @@ class _Port:
         self.ptr = self.buf.ctypes.data_as(_DOUBLE_P if is_real else _INT_P)
         self.view = self.buf[: self.n]  # exact-size view, made once
         self.is_real = is_real
+        #: pointer into the signal vector at this port's first slot when the slots are contiguous
+        #: (fmi2GetReal then writes the values in place), else None (copy through ``buf``)
+        self.direct: object | None = None
 
 
 class FmuInstance:
@@ -90,13 +96,16 @@ class FmuInstance:
         self._get_state = f.get("fmi2GetFMUstate")
         self._set_state = f.get("fmi2SetFMUstate")
         self._free_state = f.get("fmi2FreeFMUstate")
+        # the one checkpoint of save_checkpoint / restore_checkpoint / discard_checkpoint
+        self._checkpoint = ctypes.c_void_p()
+        self._checkpoint_ref = ctypes.byref(self._checkpoint)
         self.inputs: list[tuple[str, _Port]] = []
         self.outputs: list[tuple[str, _Port]] = []
         # hot-loop views: (raw C setter/getter, port)
         self._in_fast: list[tuple[object, _Port]] = []
         self._out_fast: list[tuple[object, _Port]] = []
         self._plans: dict[int, tuple[list, list]] = {}  # blend plans prepared by set_inputs_blended
-        self._scratch = np.zeros(1)  # input comparison buffer of set_inputs_if_changed
+        self._all_real_inputs = True
         self.time = 0.0
         self._terminated = False
         #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
@@ -128,11 +137,22 @@ class FmuInstance:
         if direction == "in":
             self.inputs.append((kind, port))
             self._in_fast.append((self._set[kind], port))
-            if len(self._scratch) < port.n:
-                self._scratch = np.zeros(port.n)
+            port.scratch = np.zeros(port.n)  # comparison buffer of set_inputs_if_changed
+            self._all_real_inputs = all(p.is_real for _s, p in self._in_fast)
         else:
             self.outputs.append((kind, port))
             self._out_fast.append((self._get[kind], port))
+
+    def bind_signal_vector(self, y: np.ndarray) -> None:
+        """Let fmi2GetReal write each Real output port with contiguous slots straight into ``y``
+        (which must stay the same array for the instance's life: the algorithms update it in place)."""
+        base = y.ctypes.data
+        for _getter, port in self._out_fast:
+            idx = port.index
+            if (port.is_real and y.dtype == np.float64 and y.flags.c_contiguous and port.n
+                    and int(idx[-1]) - int(idx[0]) == port.n - 1 and np.all(np.diff(idx) == 1)):
+                port.direct = ctypes.cast(base + 8 * int(idx[0]), _DOUBLE_P)
+                port.view = y[int(idx[0]): int(idx[0]) + port.n]  # what read-back sees
 
     # -- hot loop -----------------------------------------------------------------------
     def set_inputs(self, y: np.ndarray) -> None:
@@ -151,11 +171,11 @@ class FmuInstance:
         """:meth:`set_inputs` unless every (Real) input already holds its value in ``y`` (the
         buffers keep the values set last), so the FMU is not marked stale for nothing (pythonfmu
         FMUs re-evaluate feed-through outputs after any set).  Returns whether it set them."""
-        if self._in_fast and all(port.is_real for _s, port in self._in_fast):
-            scratch = self._scratch
+        if self._in_fast and self._all_real_inputs:
             for _setter, port in self._in_fast:
-                y.take(port.index, out=scratch[: port.n])
-                if not np.array_equal(scratch[: port.n], port.view):
+                scratch = port.scratch
+                y.take(port.index, out=scratch)
+                if not (scratch == port.view).all():
                     break
             else:
                 return False
@@ -205,14 +225,18 @@ class FmuInstance:
         """Read this instance's outputs into their slots of ``y``."""
         c = self.c
         for getter, port in self._out_fast:
-            status = getter(c, port.vr, port.n, port.ptr)
+            direct = port.direct
+            if direct is not None:
+                status = getter(c, port.vr, port.n, direct)
+            else:
+                status = getter(c, port.vr, port.n, port.ptr)
+                y[port.index] = port.view
             if status > 1:
                 self._fail(f"fmi2Get{port.kind}", status, self.time)
-            y[port.index] = port.view
 
     def do_step(self, t: float, no_set_prior: bool = True) -> None:
         self.time = t
-        status = self._do_step(self.c, t, self.step_size, 1 if no_set_prior else 0)
+        status = self._do_step(self.c, t, self.step_size, no_set_prior)
         if status > 1:
             self._fail("fmi2DoStep", status, t)
         self.time = t + self.step_size
@@ -276,6 +300,31 @@ class FmuInstance:
             self.call("freeFMUstate", state)
             return
         status = self._free_state(self.c, ctypes.byref(state))
+        if status > 1:
+            self._fail("fmi2FreeFMUstate", status, self.time)
+
+    def save_checkpoint(self) -> None:
+        """fmi2GetFMUstate into this instance's one checkpoint (discard the previous one first)."""
+        if self._get_state is None:
+            self._checkpoint = self.call("getFMUstate")
+            return
+        status = self._get_state(self.c, self._checkpoint_ref)
+        if status > 1:
+            self._fail("fmi2GetFMUstate", status, self.time)
+
+    def restore_checkpoint(self) -> None:
+        """fmi2SetFMUstate from the checkpoint (it stays saved)."""
+        self.set_state(self._checkpoint)
+
+    def discard_checkpoint(self) -> None:
+        """fmi2FreeFMUstate of the checkpoint, if one is saved."""
+        if not self._checkpoint:
+            return
+        if self._free_state is None:
+            self.call("freeFMUstate", self._checkpoint)
+            self._checkpoint = ctypes.c_void_p()
+            return
+        status = self._free_state(self.c, self._checkpoint_ref)
         if status > 1:
             self._fail("fmi2FreeFMUstate", status, self.time)
 

@@ -60,9 +60,14 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
     extracted: dict[Path, str] = {}
     slot: dict[str, int] = {}
     for name, info in infos.items():
-        for v in info.outputs:
-            if v.type in NUMERIC_TYPES:
-                slot[f"{name}.{v.name}"] = len(slot)
+        # per component and type, the outputs read every step get consecutive slots first, so
+        # a Real port is read straight into y (FmuInstance.bind_signal_vector)
+        numeric = [v for v in info.outputs if v.type in NUMERIC_TYPES]
+        read = [v for v in numeric if needed is None or f"{name}.{v.name}" in needed]
+        read.sort(key=lambda v: _TYPES.index(v.type))  # stable: model-description order per type
+        read_names = {v.name for v in read}
+        for v in read + [v for v in numeric if v.name not in read_names]:
+            slot[f"{name}.{v.name}"] = len(slot)
     y = np.zeros(len(slot))
     instances: list[FmuInstance] = []
     sources: dict[str, list[tuple[str, int]]] = {}
@@ -88,6 +93,7 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
                               [c.target[1] for c in mine])
                 ordered += [(c.target[1], slot[c.from_]) for c in mine]
             sources[name] = ordered
+            inst.bind_signal_vector(y)
     except Exception:
         for inst in instances:
             inst.close()

@@ -161,7 +161,6 @@ class Iterative(MasterAlgorithm):
             x = 2.0 * x_n - self.x_prev
         else:
             x = x_n.copy()
-        states = [m.get_state() for m in members]
         self.accel.start_step(scale)
         res = np.inf
         scaled = np.zeros(0)
@@ -169,8 +168,10 @@ class Iterative(MasterAlgorithm):
         converged = False
         k = 0
         try:
+            for m in members:
+                m.save_checkpoint()
             for k in range(1, spec.max_iterations + 1):
-                hx = self._sweep(x, t, states if k > 1 else None)
+                hx = self._sweep(x, t, k > 1)
                 r = hx - x
                 scaled = np.abs(r) / scale
                 res = float(scaled.max()) if len(scaled) else 0.0
@@ -185,11 +186,11 @@ class Iterative(MasterAlgorithm):
             if not converged and math.isfinite(res) and best_x is not x:
                 # fallback: re-step with the iterate that had the smallest residual
                 k += 1
-                self._sweep(best_x, t, states)
+                self._sweep(best_x, t, True)
                 res, scaled = best_res, best_scaled
         finally:
-            for m, s_ in zip(members, states):
-                m.free_state(s_)
+            for m in members:
+                m.discard_checkpoint()
         self.accel.end_step()
         self.x_prev2 = self.x_prev
         self.x_prev = x_n
@@ -206,13 +207,14 @@ class Iterative(MasterAlgorithm):
                                       f"iterations (scaled residual {res:.3g})", var)
         return k
 
-    def _sweep(self, x: np.ndarray, t: float, states: list | None) -> np.ndarray:
-        """One Gauss–Seidel pass over the members with interface guess ``x`` (from ``states``)."""
+    def _sweep(self, x: np.ndarray, t: float, restore: bool) -> np.ndarray:
+        """One Gauss–Seidel pass over the members with interface guess ``x`` (from the saved
+        start-of-step checkpoints if ``restore``)."""
         y, y_start = self.y, self.y_start
         blend = self.spec.input_blend
-        if states is not None:
-            for m, s_ in zip(self.members, states):
-                m.set_state(s_)
+        if restore:
+            for m in self.members:
+                m.restore_checkpoint()
         y[self.cidx] = x
         for m, plan, refresh in zip(self.members, self.plans, self.refresh):
             if plan is None:
