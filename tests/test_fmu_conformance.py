@@ -432,3 +432,37 @@ def test_tyre_soil_fmu_slope_physics(fmus, cases):
             inst.free()
         speeds[slope] = rows[-1, 0]
     assert speeds[0.1] < speeds[0.0] < speeds[-0.1]
+
+
+def test_road_source_outputs_read_late_equal_the_road_at_the_fmu_time(fmus, cases):
+    """RoadSource evaluates an output group only once it is read: a master reading only Z_r for
+    a while, then everything (also after restoring a state saved before the first read of the
+    preview), gets exactly the components road's values at the FMU time (Eq. 8.1 round bump)."""
+    case = cases["RoadSource"]
+    names = case.record  # Z_r, Zdot_r, Z_r_rear, Zdot_r_rear and three preview points
+    steps = [1e-3] * 60
+    eager = case.reference(case, steps)  # every output after every step
+    inst = Instance(fmus["RoadSource"], "lazy")
+    try:
+        assert inst.initialise(case.parameters) == FMI_OK
+        z_r = []
+        for k, dt in enumerate(steps[:30]):
+            assert inst.step(dt) == FMI_OK
+            z_r.append(inst.get(["Z_r"])[0])
+            if k == 14:
+                state = inst.slave.getFMUstate()  # the preview has not been read yet
+                t_saved = inst.time
+        assert np.array_equal(z_r, eager[:30, 0])
+        assert np.array_equal(inst.get(names), eager[29])  # read late: evaluated at t = 30 ms
+        for k in range(30, 40):  # now evaluated at every step
+            assert inst.step(steps[k]) == FMI_OK
+            assert np.array_equal(inst.get(names), eager[k])
+        inst.slave.setFMUstate(state)  # back to t = 15 ms
+        inst.time = t_saved
+        assert np.array_equal(inst.get(names), eager[14])
+        assert inst.step(1e-3) == FMI_OK
+        assert np.array_equal(inst.get(names[4:]), eager[15, 4:])
+        assert np.ptp(eager[:40, 4]) > 0.0  # the preview moves over the bump in this window
+        inst.slave.freeFMUstate(state)
+    finally:
+        inst.free()

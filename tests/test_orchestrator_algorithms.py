@@ -247,3 +247,28 @@ def test_variable_level_algebraic_loops(toys):
     sc = scenario_from_dict(data, path)
     loops = algebraic_loops(sc, load_component_infos(sc, path))
     assert len(loops) == 1 and {"spring.F1", "m1.F", "m1.x", "spring.x1"} <= set(loops[0])
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "iterative"])
+def test_outputs_read_straight_into_the_signal_vector_equal_the_copy_path(toys, monkeypatch, algorithm):
+    """Real output ports with contiguous slots are read by fmi2GetReal in place into the signal
+    vector; the run is bit-identical to copying through the port buffers (binding disabled)."""
+    from orchestrator.fmu_instance import FmuInstance
+    from orchestrator.system import build_system
+
+    data = two_mass({"name": algorithm}, stop_time=0.05)
+    prep = prepare(write(toys, f"direct_{algorithm}", data))
+    system = build_system(prep.scenario, prep.infos, needed=set(prep.scenario.recording.signals))
+    try:  # the read outputs own consecutive slots: every instance's Real port is bound
+        for inst in system.instances:
+            for _getter, port in inst._out_fast:
+                assert port.direct is not None, (inst.name, port.names)
+                assert np.array_equal(np.diff(port.index), np.ones(port.n - 1))
+    finally:
+        system.close()
+    direct, _ = run_prepared(prep, None, progress=False, plots=False)
+    monkeypatch.setattr(FmuInstance, "bind_signal_vector", lambda self, y: None)
+    copied, _ = run_prepared(prepare(write(toys, f"copy_{algorithm}", data)), None, progress=False, plots=False)
+    assert direct.complete and copied.complete
+    pd.testing.assert_frame_equal(direct.frame, copied.frame, check_exact=True)
+    assert np.ptp(direct.frame["m1.x"]) > 0.0
