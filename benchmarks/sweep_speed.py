@@ -1,87 +1,112 @@
-"""Sweep speed: 8 quarter-car cases on a 2-worker Dask LocalCluster vs the same 8 in series.
+"""Sweep speed: 8 real study cases with ``cosim sweep --workers 2`` against ``cosim sweep --serial``.
 
-    python benchmarks/sweep_speed.py [--stop-time 2.0] [--workers 2]
+    python benchmarks/sweep_speed.py [--workers 2] [--repeat 1] [--stop-time 5.0]
 
-Cases: the Study 1 Test 1 quarter car (MRPassive - Hard) at 30 and 50 mph with a constant
-current of 0.1, 0.25, 0.5 and 1 A (``sweeps/speed_current_grid.json``).  "Series" runs the same
-case function one case after another in this process (no Dask); "Dask" runs them with
-``cosim sweep``'s scheduler loop on ``--workers`` single-threaded worker processes.  Every process
-(this one too) first runs one 0.05 s case, so imports and FMU loading are not in the timed part;
-the cluster start + warm-up time is printed separately and in a second ratio.  Prints the wall
-times, their ratio, the summed per-case CPU time (on a machine shared with other processes,
-CPU/wall shows how many cores the cases really got) and checks that every case's recorded
-results are bit-identical between the two.
+Cases: Study 1 quarter car, Test 1 (0.02 m step at 30 mph) and Test 3 (round bump at 30 mph),
+each with MRPassive, PID, Adaptive PID and the millisecond NMPC (modNVEP), 5 s simulated as in
+the study (``scenarios/studies/study1_qc_test{1,3}_*``).  Both modes are run as a user runs them:
+a fresh ``cosim sweep`` process each, timed from process start to exit ("end to end": imports,
+validating the cases and resolving/building the FMUs, starting the LocalCluster, running, writing
+the table, shutting down).  The "cases only" ratio uses the ``cases_s`` phase each run writes to
+``OUT/timing.json`` (from the first case submitted to the last result).  CPU is the CPU time of
+the ``cosim sweep`` process and its children (workers included); "case CPU" sums the CPU time
+each case's process spent inside the case (``cpu_time_s`` of the results table).  Every case's recorded results
+and KPIs are compared between the two modes (must be bit-identical).
+
+On a machine shared with other jobs the parallel ratios fall: the two workers then get less than
+two cores (compare CPU/wall with the worker count and the printed load average).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import pandas as pd
 
-from cosim import sweep as sw
-
 ROOT = Path(__file__).resolve().parents[1]
-SWEEP = ROOT / "sweeps" / "speed_current_grid.json"
+STUDIES = ROOT / "scenarios" / "studies"
+CASES = [(f"Test {n} {label}", STUDIES / f"study1_qc_{test}_{stem}.json")
+         for n, test in ((1, "test1_step30"), (3, "test3_round30"))
+         for label, stem in (("MRPassive", "mrpassive"), ("PID", "pid"), ("Adaptive PID", "adaptive_pid"),
+                             ("NMPC modNVEP", "nmpc_modnvep"))]
+COSIM = [sys.executable, "-m", "cosim.cli"]
+
+
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_sweep(sweep_file: Path, out: Path, mode: list[str]) -> dict[str, float]:
+    """One ``cosim sweep`` process; its end-to-end wall and CPU time plus its timing.json."""
+    c0, t0 = _children_cpu_s(), time.perf_counter()
+    proc = subprocess.run([*COSIM, "sweep", str(sweep_file), "--out", str(out), "--no-progress", *mode],
+                          cwd=ROOT, capture_output=True, text=True)
+    wall, cpu = time.perf_counter() - t0, _children_cpu_s() - c0
+    if proc.returncode != 0:
+        raise SystemExit(f"cosim sweep {' '.join(mode)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    timing = json.loads((out / "timing.json").read_text())
+    case_cpu = float(pd.read_parquet(out / "results.parquet")["cpu_time_s"].sum())
+    return {"wall_s": wall, "cpu_s": cpu, "case_cpu_s": case_cpu,
+            **{k: v for k, v in timing.items() if k.endswith("_s")}}
+
+
+def identical(a: Path, b: Path) -> bool:
+    ta, tb = pd.read_parquet(a / "results.parquet"), pd.read_parquet(b / "results.parquet")
+    same = True
+    for (_, ra), (_, rb) in zip(ta.iterrows(), tb.iterrows()):
+        fa = pd.read_parquet(a / ra["result_dir"] / "results.parquet")
+        fb = pd.read_parquet(b / rb["result_dir"] / "results.parquet")
+        ka = json.loads((a / ra["result_dir"] / "kpis.json").read_text())["kpis"]
+        kb = json.loads((b / rb["result_dir"] / "kpis.json").read_text())["kpis"]
+        same &= ra["status"] == rb["status"] == "complete" and fa.equals(fb) and ka == kb
+    return bool(same and len(ta) == len(tb) == len(CASES))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--stop-time", type=float, default=2.0, help="simulated time per case [s]")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=1, help="serial/parallel pairs to run")
+    ap.add_argument("--stop-time", type=float, default=5.0, help="simulated time per case [s] (study: 5)")
     args = ap.parse_args()
-    spec = sw.load_sweep(SWEEP)
-    spec.set["stop_time"] = args.stop_time
-    cases = sw.expand_cases(spec, SWEEP)
-    assert len(cases) == 8, len(cases)
-    sw.prepare_resources(cases)
-    with tempfile.TemporaryDirectory() as tmp:
-        out_serial, out_dask = Path(tmp) / "serial", Path(tmp) / "dask"
-        warm_case = (str(cases[0].scenario), list(cases[0].overrides) + ["stop_time=0.05"])
-
-        def warm_up() -> None:  # imports + FMU loading once per process, as the first case would pay
-            sw.run_case(*warm_case, str(Path(tmp) / f"warm_{os.getpid()}"))
-
-        warm_up()
-        t0 = time.perf_counter()
-        serial = sw.run_cases_serial(cases, out_serial)
-        t_serial = time.perf_counter() - t0
-
-        from distributed import Client
-
-        t0 = time.perf_counter()
-        cluster = sw.local_cluster(args.workers)
-        with Client(cluster) as client:
-            client.run(warm_up)
-            t_ready = time.perf_counter() - t0
-            parallel = sw.run_cases_dask(cases, out_dask, client)
-        cluster.close()
-        t_dask_total = time.perf_counter() - t0
-        t_dask = t_dask_total - t_ready
-
-        identical = True
-        for a, b in zip(serial, parallel):
-            assert a.status == b.status == "complete", (a.error, b.error)
-            fa = pd.read_parquet(out_serial / "cases" / a.case.case_id / "results.parquet")
-            fb = pd.read_parquet(out_dask / "cases" / b.case.case_id / "results.parquet")
-            identical &= fa.equals(fb) and a.payload["kpis"] == b.payload["kpis"]
-        workers = {oc.payload["worker"] for oc in parallel}
-        cpu_serial = sum(oc.payload["cpu_time_s"] for oc in serial)
-        cpu_dask = sum(oc.payload["cpu_time_s"] for oc in parallel)
-    print(f"8 cases x {args.stop_time:g} s simulated (quarter car, 1 ms plant, 10 ms controller)")
-    print(f"{'':<32}{'wall':>8}  {'case CPU':>9}  {'CPU/wall':>8}")
-    print(f"{'series (this process)':<32}{t_serial:7.1f}s  {cpu_serial:8.1f}s  {cpu_serial / t_serial:8.2f}")
-    print(f"{f'Dask LocalCluster, {args.workers} workers':<32}{t_dask:7.1f}s  {cpu_dask:8.1f}s  {cpu_dask / t_dask:8.2f}"
-          f"   (worker processes used: {len(workers)})")
-    print(f"{'  + cluster start and warm-up':<32}{t_ready:7.1f}s  (total {t_dask_total:.1f} s)")
-    print(f"{'speed-up series / Dask (wall)':<32}{t_serial / t_dask:8.2f} x   "
-          f"(with cluster start and warm-up: {t_serial / t_dask_total:.2f} x)")
-    print(f"load average (1 min) {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs: other processes share the cores; "
-          "CPU/wall is the number of cores the cases actually got")
-    print(f"per-case results identical: {identical}")
+    with tempfile.TemporaryDirectory(prefix="sweep_speed_") as tmp:
+        sweep_file = Path(tmp) / "eight_study_cases.json"
+        sweep_file.write_text(json.dumps({
+            "name": "8 Study 1 quarter-car cases", "set": {"stop_time": args.stop_time},
+            "cases": [{"label": label, "scenario": str(path)} for label, path in CASES]}, indent=2))
+        print(f"{len(CASES)} cases x {args.stop_time:g} s simulated: Study 1 quarter car Tests 1 and 3 x "
+              "(MRPassive, PID, Adaptive PID, NMPC modNVEP)")
+        print(f"{'run':<5}{'mode':<22}{'end-to-end wall':>16}{'CPU':>8}{'CPU/wall':>9}{'validate+build':>15}"
+              f"{'wait workers':>13}{'cases':>8}{'case CPU':>9}")
+        ratios = []
+        for r in range(args.repeat):
+            load = os.getloadavg()[0]
+            rows = {}
+            for name, mode in (("serial", ["--serial"]), (f"Dask, {args.workers} workers",
+                                                          ["--workers", str(args.workers)])):
+                out = Path(tmp) / f"{r}_{mode[0].strip('-')}"
+                rows[name] = (run_sweep(sweep_file, out, mode), out)
+                t = rows[name][0]
+                print(f"{r:<5}{name:<22}{t['wall_s']:15.1f}s{t['cpu_s']:7.1f}s{t['cpu_s'] / t['wall_s']:9.2f}"
+                      f"{t['prepare_s']:14.1f}s{t['wait_for_workers_s']:12.1f}s{t['cases_s']:7.1f}s"
+                      f"{t['case_cpu_s']:8.1f}s")
+            (s, s_out), (d, d_out) = rows.values()
+            same = identical(s_out, d_out)
+            ratios.append((s["wall_s"] / d["wall_s"], s["cases_s"] / d["cases_s"]))
+            print(f"     speed-up serial / Dask: end to end {ratios[-1][0]:.2f} x, cases only {ratios[-1][1]:.2f} x; "
+                  f"per-case results identical: {same}; load average (1 min) at start {load:.1f} "
+                  f"on {os.cpu_count()} CPUs")
+        if args.repeat > 1:
+            e2e, warm = zip(*ratios)
+            print(f"range over {args.repeat} runs: end to end {min(e2e):.2f} ... {max(e2e):.2f} x, "
+                  f"cases only {min(warm):.2f} ... {max(warm):.2f} x")
 
 
 if __name__ == "__main__":

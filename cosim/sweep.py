@@ -39,7 +39,7 @@ import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Union
+from typing import Any, Callable, Iterable, Mapping, Union
 
 import numpy as np
 import pandas as pd
@@ -224,19 +224,41 @@ class CaseFailed(RuntimeError):
     """A case raised, could not be prepared, or stopped early (message says which)."""
 
 
-def run_case(scenario: str, overrides: list[str], out_dir: str, plots: bool = False) -> dict[str, Any]:
+def fmu_resolver(fmu_paths: Mapping[str, str] | None = None) -> Callable[[str], Path]:
+    """Built-in FMU name -> path: the path in ``fmu_paths`` when that file exists here, else
+    ``cosim run``'s resolver (which hashes the FMU's source closure to find or build it).
+
+    The client resolves every FMU of a sweep once (:func:`prepare_resources`); the cases then
+    skip the ~0.3 s source hash per FMU and component type.  On a remote worker where the
+    client's path does not exist the worker resolves (and if need be builds) it itself.
+    """
+    from cosim.commands.run import builtin_fmu
+
+    known = dict(fmu_paths or {})
+
+    def resolve(name: str) -> Path:
+        path = known.get(name)
+        return Path(path) if path is not None and os.path.isfile(path) else builtin_fmu(name)
+
+    return resolve
+
+
+def run_case(scenario: str, overrides: list[str], out_dir: str, plots: bool = False,
+             fmu_paths: Mapping[str, str] | None = None) -> dict[str, Any]:
     """Run one case exactly as ``cosim run`` does and return its KPIs and timings.
 
-    Raises :class:`CaseFailed` (a plain, picklable exception) when the scenario is invalid, an
-    FMU fails, or the run stops early; partial results stay in ``out_dir``.
+    ``fmu_paths``: built-in FMU name -> built FMU file, as :func:`prepare_resources` returns
+    (see :func:`fmu_resolver`).  Raises :class:`CaseFailed` (a plain, picklable exception)
+    when the scenario is invalid, an FMU fails, or the run stops early; partial results stay
+    in ``out_dir``.
     """
-    from cosim.commands.run import builtin_fmu, kpi_registry
+    from cosim.commands.run import kpi_registry
     from orchestrator.runner import prepare, run_prepared
 
     t0, c0 = time.perf_counter(), time.process_time()
     registry = kpi_registry()
     try:
-        prep = prepare(scenario, list(overrides), builtin_fmu, registry)
+        prep = prepare(scenario, list(overrides), fmu_resolver(fmu_paths), registry)
         result, paths = run_prepared(prep, out_dir, registry, progress=False, plots=plots)
     except ScenarioError as err:
         raise CaseFailed(f"scenario error: {err}") from None
@@ -264,13 +286,14 @@ def builtin_fmu_names(cases: Iterable[Case]) -> set[str]:
     return names
 
 
-def prepare_resources(cases: list[Case]) -> None:
+def prepare_resources(cases: list[Case]) -> dict[str, str]:
     """Validate every case, build the built-in FMUs and the P-LUTs they need, once, here.
 
-    Done before any worker starts so workers never race to build the same file.  Raises
+    Done before any case runs so workers never race to build the same file.  Returns the
+    built-in FMU name -> FMU file map to hand to :func:`run_case` (``fmu_paths``).  Raises
     :class:`ScenarioError` naming the case when one does not validate.
     """
-    from cosim.commands.run import builtin_fmu, kpi_registry
+    from cosim.commands.run import kpi_registry
     from orchestrator.runner import prepare
     from orchestrator.scenario import load_scenario
 
@@ -281,15 +304,17 @@ def prepare_resources(cases: list[Case]) -> None:
             raise ScenarioError(err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message)
                                            for i in err.issues]) from None
     names = builtin_fmu_names(cases)
+    paths: dict[str, str] = {}
     if names:
         from fmus.builder import ensure_built
 
-        ensure_built(sorted(names))
+        paths = {n: str(p) for n, p in ensure_built(sorted(names)).items()}
+    resolver = fmu_resolver(paths)
     soils: set[str] = set()
     registry = kpi_registry()
     for case in cases:
         try:
-            prepare(case.scenario, list(case.overrides), builtin_fmu, registry)
+            prepare(case.scenario, list(case.overrides), resolver, registry)
         except ScenarioError as err:
             raise ScenarioError(err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message)
                                            for i in err.issues]) from None
@@ -302,6 +327,7 @@ def prepare_resources(cases: list[Case]) -> None:
 
         for soil in sorted(soils):
             cached_plut(soil, progress=False)
+    return paths
 
 
 @dataclass
@@ -324,7 +350,8 @@ def _error_text(err: BaseException) -> str:
 
 
 def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool = False,
-                     progress: Callable[[Outcome], None] | None = None) -> list[Outcome]:
+                     progress: Callable[[Outcome], None] | None = None,
+                     fmu_paths: Mapping[str, str] | None = None) -> list[Outcome]:
     """Run the cases one after another in this process (no isolation: a crash ends the sweep)."""
     outcomes = []
     for case in cases:
@@ -332,7 +359,8 @@ def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool
         while oc.attempts <= retries:
             oc.attempts += 1
             try:
-                oc.payload = run_case(str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id), plots)
+                oc.payload = run_case(str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id), plots,
+                                      fmu_paths)
                 oc.status, oc.error = "complete", ""
                 break
             except CaseFailed as err:
@@ -344,12 +372,13 @@ def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool
 
 
 def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, plots: bool = False,
-                   progress: Callable[[Outcome], None] | None = None, poll_s: float = 0.5) -> list[Outcome]:
+                   progress: Callable[[Outcome], None] | None = None, poll_s: float = 0.5,
+                   fmu_paths: Mapping[str, str] | None = None) -> list[Outcome]:
     """Run the cases on a ``distributed.Client``.
 
     At most one case per *live* worker thread is in flight (re-counted every ``poll_s``), so a
     worker that dies only takes its own case with it, also while the nanny restarts it; a retry
-    goes to the front of the queue.
+    goes to the front of the queue.  ``fmu_paths`` as for :func:`run_case`.
     """
     from distributed import TimeoutError as DaskTimeout
     from distributed import wait
@@ -362,7 +391,7 @@ def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, 
         oc = outcomes[case.case_id]
         oc.attempts += 1
         fut = client.submit(run_case, str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id),
-                            plots, key=f"{case.case_id}-attempt{oc.attempts}-{time.time_ns()}", pure=False)
+                            plots, fmu_paths, key=f"{case.case_id}-attempt{oc.attempts}-{time.time_ns()}", pure=False)
         in_flight[fut] = case.case_id
 
     while queue or in_flight:
@@ -400,7 +429,8 @@ def local_cluster(n_workers: int) -> Any:
 
     ``allowed-failures = 0``: a task running on a worker that dies fails at once with
     ``KilledWorker`` (our own retry re-runs it once); workers are not daemons so a case may use
-    process pools (P-LUT generation).
+    process pools (P-LUT generation).  Each worker preloads this module, whose
+    :func:`dask_setup` imports what every case needs while the worker starts.
     """
     import logging
 
@@ -409,7 +439,53 @@ def local_cluster(n_workers: int) -> Any:
 
     with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.worker.daemon": False}):
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                            dashboard_address=None, silence_logs=logging.ERROR)
+                            dashboard_address=None, silence_logs=logging.ERROR, preload=[__name__])
+
+
+def start_local_cluster(n_workers: int) -> "concurrent.futures.Future[Any]":
+    """Start :func:`local_cluster` in a background thread; ``.result()`` is the cluster.
+
+    ``cosim sweep`` starts the cluster this way before it validates the cases and builds the
+    FMUs, so worker spawn and imports overlap with that client-side work.
+    """
+    import concurrent.futures
+
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="cosim-cluster")
+    future = pool.submit(local_cluster, n_workers)
+    pool.shutdown(wait=False)
+    return future
+
+
+def discard_cluster(future: "concurrent.futures.Future[Any]") -> None:
+    """Close a cluster from :func:`start_local_cluster` (waits for it to finish starting)."""
+    try:
+        future.result().close()
+    except Exception:  # noqa: BLE001 - a cluster that failed to start has nothing to close
+        pass
+
+
+def preload_case_modules() -> None:
+    """Import what every case imports: the master, ``cosim run``'s resolver and KPIs, and every
+    built-in FMU's slave module (numpy/scipy/casadi/fmpy and the components behind them).
+
+    The built-in FMUs run in-process and import the same modules, so a worker that has imported
+    them pays no imports in its first case."""
+    import importlib
+
+    import cosim.commands.run  # noqa: F401
+    import orchestrator.runner  # noqa: F401
+    from fmus.registry import FMU_SPECS
+
+    for spec in FMU_SPECS:
+        try:
+            importlib.import_module(spec.module)
+        except ImportError:  # an FMU missing from this checkout; a case using it reports that
+            pass
+
+
+def dask_setup(worker: Any) -> None:  # noqa: ARG001 - the Dask preload hook's signature
+    """Dask worker preload hook (:func:`local_cluster`): :func:`preload_case_modules`."""
+    preload_case_modules()
 
 
 def results_table(outcomes: list[Outcome], out: Path) -> pd.DataFrame:

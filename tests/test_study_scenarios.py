@@ -71,11 +71,12 @@ def shortened_runs(coarse_pluts: dict[str, Path], tmp_path_factory: pytest.TempP
              for i, p in enumerate(SCENARIOS)]
     from fmus.builder import ensure_built
 
-    ensure_built(sorted(sw.builtin_fmu_names(cases)))
-    cluster = sw.local_cluster(2)
+    starting = sw.start_local_cluster(2)  # workers start (and preload) while the FMUs are resolved
+    fmu_paths = {n: str(p) for n, p in ensure_built(sorted(sw.builtin_fmu_names(cases))).items()}
+    cluster = starting.result()
     try:
         with Client(cluster) as client:
-            outcomes = sw.run_cases_dask(cases, out, client, retries=0)
+            outcomes = sw.run_cases_dask(cases, out, client, retries=0, fmu_paths=fmu_paths)
     finally:
         cluster.close()
     return out, {oc.case.label: oc for oc in outcomes}

@@ -146,6 +146,9 @@ def test_dask_sweep_retries_records_a_killed_worker_and_matches_serial(toy_dir: 
         assert row.loc[label, "y_final"] == pytest.approx(rate * STOP_S, rel=1e-12)
     assert math.isnan(row.loc["toy crash", "y_final"])
     assert set(row["toy.rate"].dropna()) == {2.0, 3.0}
+    timing = json.loads((out / "timing.json").read_text())
+    phases = [timing[k] for k in ("prepare_s", "wait_for_workers_s", "cases_s")]
+    assert min(phases) >= 0.0 and sum(phases) <= timing["total_s"] and timing["mode"] == "local 2 workers"
     # both worker processes were used
     assert row.loc[row["status"] == "complete", "worker"].nunique() >= 2
     # hard damper dissipates more: energy > 0 only with current (Eq. 8.2: 12 V * ~1 A * time)
@@ -158,3 +161,36 @@ def test_dask_sweep_retries_records_a_killed_worker_and_matches_serial(toy_dir: 
         a = pd.read_parquet(out / "cases" / c["case_id"] / "results.parquet")
         b = pd.read_parquet(serial_dir / "results.parquet")
         pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_fmu_resolver_uses_the_clients_paths_and_falls_back_to_the_builder(tmp_path: Path) -> None:
+    """A path from prepare_resources is used as given when it exists here; a missing one (remote
+    worker) or an unmapped name goes to cosim run's resolver; an unknown name is an error naming it."""
+    given = tmp_path / "RoadSource.fmu"
+    given.write_bytes(b"stand-in")
+    assert sw.fmu_resolver({"RoadSource": str(given)})("RoadSource") == given
+    built = sw.fmu_resolver({"RoadSource": str(tmp_path / "gone.fmu")})("RoadSource")
+    assert built != given and built.suffix == ".fmu" and built.is_file()
+    assert sw.fmu_resolver(None)("RoadSource") == built
+    with pytest.raises(LookupError, match="NoSuchFmu"):
+        sw.fmu_resolver({})("NoSuchFmu")
+
+
+def test_local_cluster_starts_in_the_background_with_case_modules_preloaded() -> None:
+    """start_local_cluster returns at once; its workers have imported the master, cosim run's
+    resolver and the FMU slave modules before any case arrives (dask_setup preload)."""
+    import sys
+
+    from distributed import Client
+
+    starting = sw.start_local_cluster(1)
+    try:
+        with Client(starting.result()) as client:
+            client.wait_for_workers(1)
+            loaded = client.run(lambda: [m for m in ("orchestrator.runner", "cosim.commands.run",
+                                                     "fmus.mr_damper_fmu", "fmus.nmpc_quarter_car_fmu")
+                                         if m in sys.modules])
+    finally:
+        sw.discard_cluster(starting)
+    assert list(loaded.values()) == [["orchestrator.runner", "cosim.commands.run", "fmus.mr_damper_fmu",
+                                      "fmus.nmpc_quarter_car_fmu"]]

@@ -2,8 +2,8 @@
 
 ``python scenarios/studies/make_studies.py`` regenerates every ``scenarios/studies/*.json`` (and
 ``scenarios/offroad_slope_passive.json``) from the templates below, so the cases of one study
-differ only in what the study varies.  Which cases exist and which are still missing (the NMPC
-cases need an NMPC controller FMU) is listed in ``docs/studies.md``.
+differ only in what the study varies.  Which cases exist and which are still missing is listed
+in ``docs/studies.md``.
 
 Common settings: plant step 1 ms, controllers at 10 ms with ZOH (dual rate, Eq. 6.8), plant damper
 modNVEP (the thesis's plant model, Section 8.3.1), bump 0.02 m from 0.4 s (Eq. 8.1), quarter car
@@ -50,9 +50,10 @@ def _c(a: str, b: str) -> dict[str, str]:
 def nmpc_controller(model: str, n_p: int, hold_samples: int) -> dict[str, Any]:
     """QuarterCarNMPCController parameters: on-road prediction (Fig. 6.5), ``model`` in the
     prediction, N_p steps each held ``hold_samples`` plant samples (1 = millisecond NMPC,
-    10 = dual rate), preview one point per controller step, 35 iterations (Section 6.6)."""
+    10 = dual rate), preview one point per controller step, 35 iterations (Section 6.6).
+    ``sr_measured`` (the off-road prediction's measured-slip input) is unused on the road: a constant 0."""
     return {"prediction": "on_road", "N_p": n_p, "hold_samples": hold_samples, "dt": 0.001, "max_iter": 35,
-            "model": model, "preview_spacing": 0.001 * hold_samples}
+            "model": model, "preview_spacing": 0.001 * hold_samples, "sr_measured": 0.0}
 
 
 def full_car_nmpc(model: str, n_p: int) -> dict[str, Any]:
