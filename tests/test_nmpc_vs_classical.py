@@ -25,8 +25,8 @@ round, 30 mph 0.368 / 1.463   0.172 / 0.895   0.171 / 1.077   0.1100 / 0.609   0
 
 Energy (Eq. 8.2) [J]: step 0 / 10.8 / 2.6 / 9.5 / 9.6, round 0 / 2.2 / 0.9 / 1.9 / 2.3.  The
 NMPC with preview beats MRPassive, PID and adaptive PID on both numbers on both roads; against
-the NMPC without preview it is equal on the step and mixed on the round bump (faster settling,
-slightly higher RMS).  The co-simulation of the same scenarios (``python
+the NMPC without preview it is equal on the step, and on the round bump its RMS is slightly
+higher (the settling time there swings with small preview details).  The co-simulation of the same scenarios (``python
 benchmarks/controllers_table.py``, FMUs and the iterative master) gives the same ranking; see
 README "Controllers on the thesis bumps".
 """
@@ -184,13 +184,16 @@ def test_preview_is_no_worse_than_no_preview_on_the_step(runs):
     assert with_p["settling"] <= without["settling"] + 0.01
 
 
-def test_preview_on_the_round_bump_settles_faster_but_does_not_lower_the_rms(runs):
-    """Round bump: preview settles clearly faster (measured 0.474 against 0.609 s) but its RMS is
-    slightly *higher* (0.1123 against 0.1100 m/s^2, +2.1 %; +3.4 % with 1000x tighter solver
-    tolerances) -- the 100 ms receding horizon with MRPassive beyond it is myopic, and the extra
-    information does not lower even its own closed-loop Eq. 6.20 cost here (111.2 against 110.8).
-    Asserted: settling at least 0.05 s shorter; RMS not more than 5 % above no preview (a
-    regression bound on the measured shortfall, not a claim that preview helps the RMS)."""
+def test_preview_on_the_round_bump_does_not_lower_the_rms(runs):
+    """Round bump: preview does *not* lower the RMS.  Measured RMS with / without preview
+    0.1123 / 0.1100 m/s^2 here (+2.1 %), 0.1196 / 0.1094 in the FMU co-simulation (+9.3 %, its
+    preview is 10 ms knots interpolated linearly); the settling time swings either way with such
+    details (0.474 / 0.609 s here, 0.622 / 0.477 s in the co-simulation), so it is not asserted.
+    The bump lasts about 75 ms: the preview changes only the few controller steps before it, after
+    it both variants see the same flat road, and during the impact 0 A is best either way (the
+    damper can only dissipate).  With N_p = 20 or 30 (200/300 ms) the difference stays within
+    2.5 % of either sign, and the closed-loop Eq. 6.20 cost is equal too (111.2 / 110.8).
+    Asserted: a regression bound on the measured shortfall -- RMS with preview within 15 % of
+    the RMS without it -- not a claim that preview helps."""
     with_p, without = runs["round"]["nmpc_preview"], runs["round"]["nmpc_no_preview"]
-    assert with_p["settling"] < without["settling"] - 0.05
-    assert with_p["rms"] < 1.05 * without["rms"]
+    assert with_p["rms"] < 1.15 * without["rms"]
