@@ -12,8 +12,9 @@ sample solves the damper force, wheel load and P-LUT sinkage together (implicit,
 the iterative master converges to in one macro step of TyreSoil + SprungBody + MRDamper), with
 the slip held constant over the horizon (Section 6.6.4).  ``slip_source = measured`` (default)
 takes the slip from the input ``sr_measured`` (connect TyreSoil's ``slip``
-output; unconnected it keeps its start value, 0.2); ``slip_source = parameter`` uses the
-parameter ``slip``.  ``slope`` is the terrain slope of the sinkage geometry (set it equal to
+output), sampled at each solve; ``slip_source = parameter`` uses the parameter ``slip`` (the
+input is then unused -- as with ``on_road``, where scenarios give it a constant, since the
+master requires every input to be connected or set).  ``slope`` is the terrain slope of the sinkage geometry (set it equal to
 TyreSoil's ``slope``), ``sr_eq_plant`` TyreSoil's ``sr_eq`` and ``sr_eq_controller`` the
 linearisation slip of Eqs. 6.21-6.27 (thesis 0.2).  ``n_knots`` P-LUT knots around the present
 load enter the solver (the sinkage is the table exactly inside that window).

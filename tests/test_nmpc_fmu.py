@@ -211,3 +211,29 @@ def test_full_car_automatic_scales_and_rear_preview(tmp_path_factory, data_file)
     assert np.array_equal(auto, given)
     assert given[0, 3] > 10.0 * flat[0, 3] + 1e-6
     assert np.all((given[:, :2] >= 0.0) & (given[:, :2] <= 1.1))
+
+
+def test_offroad_takes_the_measured_slip_or_the_parameter(data_file, plut_file, tmp_path):
+    """Off-road prediction (in process): the held slip of each solve is the input sr_measured with
+    slip_source = measured (default) and the parameter slip with slip_source = parameter."""
+    from fmus.nmpc_quarter_car_fmu import QuarterCarNMPCController
+
+    seen: list = []
+
+    def solve_with(source: str, sr_in: float) -> float:
+        slave = QuarterCarNMPCController(instance_name=f"off_{source}", resources=str(tmp_path))
+        slave.values.update({"prediction": "off_road", "plut_file": plut_file, "data_file": data_file,
+                             "N_p": 3, "slip": 0.2, "slip_source": source, **SCALE_PARAMS})
+        slave.initialise()
+        step = slave.nmpc.step
+        slave.nmpc.step = lambda *a: seen.append(a[2:]) or step(*a)  # record the held-slip argument
+        slave.values.update(quiet_inputs(sr_measured=sr_in, **{f"preview[{k}]": 0.01 for k in range(1, 31)}))
+        slave.step(0.0, 0.01)
+        assert 0.0 <= slave.values["I_cmd"] <= 1.1 and slave.values["status"] == 0.0
+        return float(slave.values["cost"])
+
+    c_meas = solve_with("measured", 0.0)
+    assert seen[-1] == (0.0,)
+    c_par = solve_with("parameter", 0.0)
+    assert seen[-1] == ()
+    assert c_meas != c_par  # slip 0.0 vs 0.2 changes the predicted sinkage
