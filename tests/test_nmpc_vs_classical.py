@@ -12,8 +12,8 @@ thesis's 0.02 m step bump (Test 1) and round bump (Test 3) at 30 mph, 2.9 s (bum
   Table 8.1, 35 iterations), with the road preview and without it (every preview sample = the
   road under the wheel now).
 
-Measured on this code (``python -m pytest tests/test_nmpc_vs_classical.py``, the numbers the
-margins below are set from; RMS of the KPI1-filtered sprung acceleration [m/s^2] / 2 % settling
+Measured on this code (``python tests/test_nmpc_vs_classical.py`` prints them; the margins below
+are set from them; RMS of the KPI1-filtered sprung acceleration [m/s^2] / 2 % settling
 time of Z_s from 0.4 s [s]):
 
 ============  ==============  ==============  ==============  ===============  ===============
@@ -165,7 +165,7 @@ def test_nmpc_preview_settles_faster(runs, road):
 
 def test_preview_acts_before_the_bump_and_no_preview_does_not(runs):
     """The two variants differ only in what the controller sees: with preview the current rises
-    before the bump reaches the wheel (measured up to 0.55 A at 0.36 s), without it the road ahead
+    before the bump reaches the wheel (measured up to 0.55 A), without it the road ahead
     looks flat and the plant is at equilibrium, so the optimum stays 0 A until the bump arrives."""
     t_bump = ROADS["step"].start_s
     for road in ROADS:
@@ -177,8 +177,8 @@ def test_preview_acts_before_the_bump_and_no_preview_does_not(runs):
 
 def test_preview_is_no_worse_than_no_preview_on_the_step(runs):
     """Step bump: preview and no preview are measured equal within solver accuracy (RMS 0.2363
-    against 0.2364 m/s^2, settling 0.760 against 0.759 s; with tolerances 1000x tighter 0.2362 /
-    0.2364 and 0.7595 / 0.7595 s).  Asserted: preview no worse by more than 0.5 % RMS / 10 ms."""
+    against 0.2364 m/s^2, settling 0.760 against 0.759 s; 0.2355 / 0.2368 and 0.765 / 0.764 s in
+    the FMU co-simulation).  Asserted: preview no worse by more than 0.5 % RMS / 10 ms."""
     with_p, without = runs["step"]["nmpc_preview"], runs["step"]["nmpc_no_preview"]
     assert with_p["rms"] <= 1.005 * without["rms"]
     assert with_p["settling"] <= without["settling"] + 0.01
@@ -191,9 +191,24 @@ def test_preview_on_the_round_bump_does_not_lower_the_rms(runs):
     details (0.474 / 0.609 s here, 0.622 / 0.477 s in the co-simulation), so it is not asserted.
     The bump lasts about 75 ms: the preview changes only the few controller steps before it, after
     it both variants see the same flat road, and during the impact 0 A is best either way (the
-    damper can only dissipate).  With N_p = 20 or 30 (200/300 ms) the difference stays within
-    2.5 % of either sign, and the closed-loop Eq. 6.20 cost is equal too (111.2 / 110.8).
-    Asserted: a regression bound on the measured shortfall -- RMS with preview within 15 % of
+    damper can only dissipate).  Asserted: a regression bound on the measured shortfall -- RMS with preview within 15 % of
     the RMS without it -- not a claim that preview helps."""
     with_p, without = runs["round"]["nmpc_preview"], runs["round"]["nmpc_no_preview"]
     assert with_p["rms"] < 1.15 * without["rms"]
+
+
+def main() -> None:
+    """Print the measured numbers of the module docstring: ``python tests/test_nmpc_vs_classical.py``."""
+    out = runs.__wrapped__() if hasattr(runs, "__wrapped__") else runs._fixture_function()
+    t_bump = ROADS["step"].start_s
+    print("| road | controller | RMS KPI1-filt. [m/s²] | settling [s] | peak [m/s²] | energy [J] | "
+          "max current before the bump [A] |\n|---|---|---|---|---|---|---|")
+    for road in ROADS:
+        for name, r in out[road].items():
+            before = np.max(r["current"][np.arange(r["current"].size) * DT_S < t_bump])
+            print(f"| {road} | {name} | {r['rms']:.4f} | {r['settling']:.3f} | {r['peak']:.3f} | "
+                  f"{r['energy']:.3f} | {before:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
