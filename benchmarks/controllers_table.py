@@ -100,7 +100,8 @@ def check(rows: list[dict]) -> str:
         base = by[key]
         rms_ok = nmpc["kpi1_rms"] < base["kpi1_rms"]
         settle_ok = nmpc["settling_s"] < base["settling_s"]
-        parts.append(f"{_label(nmpc['scenario'].replace('nmpc_preview', key))}: RMS x{nmpc['kpi1_rms'] / base['kpi1_rms']:.3f} "
+        name = _label(nmpc["scenario"].replace("nmpc_preview", key))
+        parts.append(f"{name}: RMS x{nmpc['kpi1_rms'] / base['kpi1_rms']:.3f} "
                      f"({'lower' if rms_ok else 'NOT lower'}), settling {nmpc['settling_s']:.3f} vs "
                      f"{base['settling_s']:.3f} s ({'shorter' if settle_ok else 'NOT shorter'})")
     return "NMPC with preview against " + "; ".join(parts) + "."
@@ -152,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
             ("full", "step", "Full car, 0.02 m step bump at 90 km/h (body heave acceleration)")):
         if group not in groups:
             continue
-        sel = [r for r in rows if r["road"] == road and r["scenario"].startswith("full" if group == "full" else "quarter")]
+        car = "full" if group == "full" else "quarter"
+        sel = [r for r in rows if r["road"] == road and r["scenario"].startswith(car)]
         out.append(table(sel, title) + ("\n\n" + check(sel) if group != "full" else ""))
     print("\n\n".join(out))
     print(f"\n_{len(rows)} co-simulations (3 s each, modNVEP dampers, controllers at 10 ms) in "

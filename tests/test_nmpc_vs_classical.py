@@ -26,9 +26,9 @@ round, 30 mph 0.368 / 1.463   0.172 / 0.895   0.171 / 1.077   0.1100 / 0.609   0
 Energy (Eq. 8.2) [J]: step 0 / 10.8 / 2.6 / 9.5 / 9.6, round 0 / 2.2 / 0.9 / 1.9 / 2.3.  The
 NMPC with preview beats MRPassive, PID and adaptive PID on both numbers on both roads; against
 the NMPC without preview it is equal on the step, and on the round bump its RMS is slightly
-higher (the settling time there swings with small preview details).  The co-simulation of the same scenarios (``python
-benchmarks/controllers_table.py``, FMUs and the iterative master) gives the same ranking; see
-README "Controllers on the thesis bumps".
+higher (the settling time there swings with small preview details).  The co-simulation of
+the same scenarios (``python benchmarks/controllers_table.py``, FMUs and the iterative master)
+gives the same ranking; see README "Controllers on the thesis bumps".
 """
 from __future__ import annotations
 
@@ -190,9 +190,9 @@ def test_preview_on_the_round_bump_does_not_lower_the_rms(runs):
     preview is 10 ms knots interpolated linearly); the settling time swings either way with such
     details (0.474 / 0.609 s here, 0.622 / 0.477 s in the co-simulation), so it is not asserted.
     The bump lasts about 75 ms: the preview changes only the few controller steps before it, after
-    it both variants see the same flat road, and during the impact 0 A is best either way (the
-    damper can only dissipate).  Asserted: a regression bound on the measured shortfall -- RMS with preview within 15 % of
-    the RMS without it -- not a claim that preview helps."""
+    it both variants see the same flat road, and during the impact both choose 0 A (the
+    damper can only dissipate).  Asserted: a regression bound on the measured shortfall -- RMS
+    with preview within 15 % of the RMS without it -- not a claim that preview helps."""
     with_p, without = runs["round"]["nmpc_preview"], runs["round"]["nmpc_no_preview"]
     assert with_p["rms"] < 1.15 * without["rms"]
 

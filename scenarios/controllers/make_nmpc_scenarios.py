@@ -85,7 +85,8 @@ def full_car() -> dict:
     conns += [{"from": f"body.{n}", "to": f"ctl.{n}"} for n in ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")]
     for c in ("FL", "FR", "RL", "RR"):
         src = "road" if c[0] == "F" else "road_rear"
-        conns += [{"from": f"wheel_{c}.Z_us", "to": f"ctl.Z_w_{c}"}, {"from": f"wheel_{c}.Zdot_us", "to": f"ctl.Zdot_w_{c}"},
+        conns += [{"from": f"wheel_{c}.Z_us", "to": f"ctl.Z_w_{c}"},
+                  {"from": f"wheel_{c}.Zdot_us", "to": f"ctl.Zdot_w_{c}"},
                   {"from": f"damper_{c}.I_eff", "to": f"ctl.I_eff_{c}"},
                   {"from": f"damper_{c}.accel_sign", "to": f"ctl.accel_sign_{c}"},
                   {"from": f"body.v_rel_{c}", "to": f"ctl.v_rel_{c}"}, {"from": f"{src}.Z_r", "to": f"ctl.Z_r_{c}"},
