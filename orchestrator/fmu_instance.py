@@ -33,11 +33,25 @@ def _vr_array(vrs: list[int]) -> ctypes.Array:
     return (ctypes.c_uint * max(len(vrs), 1))(*vrs)
 
 
+#: Prototype without argument conversion: the hot-loop calls pass ctypes objects of the exact
+#: FMI 2.0 types (fmi2Component = c_void_p, value-reference array, size_t count, value pointer),
+#: which saves fmpy's per-argument ``argtypes`` conversion (about 0.5 us per call here).
+_RAW = ctypes.CFUNCTYPE(ctypes.c_int)
+
+
+def _raw(function: object) -> object | None:
+    """The same C function as ``function`` (an fmpy-typed ctypes function), untyped."""
+    if function is None:
+        return None
+    return _RAW(ctypes.cast(function, ctypes.c_void_p).value)
+
+
 class _Port:
     """Value references of one FMI type and where their values live in the signal vector."""
 
     def __init__(self, vrs: list[int], index: np.ndarray, is_real: bool, names: list[str] = ()):
         self.n = len(vrs)
+        self.cn = ctypes.c_size_t(self.n)  # the count as passed to the untyped C functions
         self.names = list(names)
         self.vr = _vr_array(vrs)
         self.index = np.asarray(index, dtype=np.intp)
@@ -78,7 +92,7 @@ class FmuInstance:
             pass
         self._callbacks = cb
         self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
-        self.c = self.slave.component
+        self.c = ctypes.c_void_p(self.slave.component)  # fmi2Component, as the raw calls need it
         if not logging_on:
             # keep warnings and errors (cheap: no debug traffic), per the FMU's log categories
             wanted = [c.name for c in info.md.logCategories
@@ -89,13 +103,13 @@ class FmuInstance:
                 except Exception:  # noqa: BLE001 - optional for the FMU
                     pass
         f = self.slave._functions  # raw ctypes functions: status is checked here, not by fmpy
-        self._do_step = f["fmi2DoStep"]
-        self._get = {"Real": f["fmi2GetReal"], "Integer": f["fmi2GetInteger"], "Boolean": f["fmi2GetBoolean"]}
-        self._set = {"Real": f["fmi2SetReal"], "Integer": f["fmi2SetInteger"], "Boolean": f["fmi2SetBoolean"]}
+        self._do_step = f["fmi2DoStep"]  # typed: its two doubles are converted fastest by ctypes
+        self._get = {k: _raw(f[f"fmi2Get{k}"]) for k in ("Real", "Integer", "Boolean")}
+        self._set = {k: _raw(f[f"fmi2Set{k}"]) for k in ("Real", "Integer", "Boolean")}
         # state functions, raw (called per macro step by the iterative scheme); optional in FMI 2.0
-        self._get_state = f.get("fmi2GetFMUstate")
-        self._set_state = f.get("fmi2SetFMUstate")
-        self._free_state = f.get("fmi2FreeFMUstate")
+        self._get_state = _raw(f.get("fmi2GetFMUstate"))
+        self._set_state = _raw(f.get("fmi2SetFMUstate"))
+        self._free_state = _raw(f.get("fmi2FreeFMUstate"))
         # the one checkpoint of save_checkpoint / restore_checkpoint / discard_checkpoint
         self._checkpoint = ctypes.c_void_p()
         self._checkpoint_ref = ctypes.byref(self._checkpoint)
@@ -163,7 +177,7 @@ class FmuInstance:
                 y.take(port.index, out=port.view)
             else:
                 port.view[:] = y[port.index]
-            status = setter(c, port.vr, port.n, port.ptr)
+            status = setter(c, port.vr, port.cn, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Set{port.kind}", status, self.time)
 
@@ -172,13 +186,20 @@ class FmuInstance:
         buffers keep the values set last), so the FMU is not marked stale for nothing (pythonfmu
         FMUs re-evaluate feed-through outputs after any set).  Returns whether it set them."""
         if self._in_fast and self._all_real_inputs:
+            changed = False
             for _setter, port in self._in_fast:
-                scratch = port.scratch
-                y.take(port.index, out=scratch)
-                if not (scratch == port.view).all():
-                    break
-            else:
+                y.take(port.index, out=port.scratch)
+                if not changed and not (port.scratch == port.view).all():
+                    changed = True
+            if not changed:
                 return False
+            c = self.c
+            for setter, port in self._in_fast:  # the values gathered above
+                port.view[:] = port.scratch
+                status = setter(c, port.vr, port.cn, port.ptr)
+                if status > 1:
+                    self._fail(f"fmi2Set{port.kind}", status, self.time)
+            return True
         self.set_inputs(y)
         return True
 
@@ -203,7 +224,7 @@ class FmuInstance:
                         port.view[pos] = blend * port.view[pos] + w0 * y_start.take(src)
             else:
                 port.view[:] = y[port.index]
-            status = setter(c, port.vr, port.n, port.ptr)
+            status = setter(c, port.vr, port.cn, port.ptr)
             if status > 1:
                 self._fail(f"fmi2Set{port.kind}", status, self.time)
 
@@ -227,9 +248,9 @@ class FmuInstance:
         for getter, port in self._out_fast:
             direct = port.direct
             if direct is not None:
-                status = getter(c, port.vr, port.n, direct)
+                status = getter(c, port.vr, port.cn, direct)
             else:
-                status = getter(c, port.vr, port.n, port.ptr)
+                status = getter(c, port.vr, port.cn, port.ptr)
                 y[port.index] = port.view
             if status > 1:
                 self._fail(f"fmi2Get{port.kind}", status, self.time)
@@ -247,7 +268,7 @@ class FmuInstance:
 
     def read_port(self, kind: str, port: _Port) -> np.ndarray:
         """Batched fmi2Get of a port made by :meth:`make_port` (values as float64)."""
-        status = self._get[kind](self.c, port.vr, port.n, port.ptr)
+        status = self._get[kind](self.c, port.vr, port.cn, port.ptr)
         if status > 1:
             self._fail(f"fmi2Get{kind}", status, self.time)
         return port.view

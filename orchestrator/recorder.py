@@ -43,6 +43,8 @@ class Recorder:
             self.extra.append((inst, kind, port, np.array([j for j, _ in items], dtype=np.intp)))
         self._refresh_insts = [system.by_name[c] for c in self.refresh]
         self._y = system.y
+        #: the signals held in y are the first columns (the usual case): one take into the row
+        self._cols_leading = bool(np.array_equal(self.cols_y, np.arange(len(self.cols_y))))
 
     def record(self, n: int) -> None:
         i = self.rows
@@ -50,7 +52,10 @@ class Recorder:
             return
         self.time[i] = self.t0 + n * self.h
         row = self.data[i]
-        row[self.cols_y] = self._y[self.idx_y]
+        if self._cols_leading:
+            self._y.take(self.idx_y, out=row[: len(self.idx_y)])
+        else:
+            row[self.cols_y] = self._y[self.idx_y]
         for inst in self._refresh_insts:  # outputs consistent with the inputs as they are now
             inst.set_inputs_if_changed(self._y)
         for inst, kind, port, cols in self.extra:

@@ -62,6 +62,11 @@ class MasterAlgorithm:
     def step(self, n: int, t: float) -> None:
         raise NotImplementedError
 
+    def one_sweep_per_step(self) -> None:
+        """For algorithms that never iterate: every macro step counts 1 sweep (set once here,
+        instead of per step)."""
+        self.stats.iterations[:] = 1
+
     def record_iterations(self, n: int, k: int) -> None:
         j = n - self.stats_offset
         if 0 <= j < len(self.stats.iterations):

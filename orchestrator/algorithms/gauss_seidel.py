@@ -24,14 +24,15 @@ class GaussSeidel(MasterAlgorithm):
             self.order, self.dropped = stepping_order(names, edges, {i.name: i.ratio for i in self.instances})
         ordered = [system.by_name[n] for n in self.order]
         self._due = self.due(ordered)
+        self.one_sweep_per_step()
 
     def step(self, n: int, t: float) -> None:
         y = self.y
         for inst in self._due[n % self.period]:
-            inst.set_inputs(y)
+            if inst.inputs:
+                inst.set_inputs(y)
             inst.do_step(t)
             inst.get_outputs(y)
-        self.record_iterations(n, 1)
 
     def describe(self) -> dict:
         return {"name": self.name, "order": self.order,

@@ -10,14 +10,16 @@ class Jacobi(MasterAlgorithm):
     def __init__(self, system, n_steps: int):  # noqa: ANN001
         super().__init__(system, n_steps)
         self._due = self.due(self.instances)
+        self._due_with_inputs = [[i for i in due if i.inputs] for due in self._due]
+        self.one_sweep_per_step()
 
     def step(self, n: int, t: float) -> None:
-        due = self._due[n % self.period]
+        phase = n % self.period
+        due = self._due[phase]
         y = self.y
-        for inst in due:
+        for inst in self._due_with_inputs[phase]:
             inst.set_inputs(y)
         for inst in due:
             inst.do_step(t)
         for inst in due:
             inst.get_outputs(y)
-        self.record_iterations(n, 1)
