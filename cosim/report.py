@@ -171,7 +171,8 @@ def thesis_comparison(cases: list[CaseResult]) -> Table | None:
 
 
 def check_finding(cases: list[CaseResult], finding: dict[str, Any]) -> list[Any]:
-    """One row: claim, KPI, our values and the verdict on the pairs we ran.
+    """One row: claim, KPI, our values and the verdict on the pairs we ran (mode ``gain``: on the
+    two differences, see :class:`cosim.sweep.FindingSpec`).
 
     ``agrees`` / ``DISAGREES: a not better than b`` over the (better, than) pairs whose both cases
     have the KPI, followed by ``not run: …`` for the cases that are missing; ``cannot check`` when
@@ -187,6 +188,8 @@ def check_finding(cases: list[CaseResult], finding: dict[str, Any]) -> list[Any]
     names = list(dict.fromkeys(finding["cases"] + finding["than"]))
     missing = [n for n in names if not have(n)]
     ours = ", ".join(f"{n}: {by_label[n].kpi_by_kind(kind):.4g}" for n in names if have(n))
+    if finding.get("mode", "all") == "gain":
+        return _check_gain(finding, by_label, kind, sign, ours, missing)
     if finding.get("mode", "all") == "each":
         pairs = list(zip(finding["cases"], finding["than"]))
     else:
@@ -200,6 +203,19 @@ def check_finding(cases: list[CaseResult], finding: dict[str, Any]) -> list[Any]
     verdict = "agrees" if not bad else "DISAGREES: " + "; ".join(f"{a} not better than {b}" for a, b in bad)
     checked = ", ".join(f"{a} vs {b}" for a, b in pairs)
     return [finding["claim"], kind, ours, f"{verdict} ({checked}){note}"]
+
+
+def _check_gain(finding: dict[str, Any], by_label: dict[str, CaseResult], kind: str, sign: float, ours: str,
+                missing: list[str]) -> list[Any]:
+    """Mode ``gain``: (cases[0] - cases[1]) better than (than[0] - than[1]) on ``kind``."""
+    if missing:
+        return [finding["claim"], kind, ours, f"cannot check; not run: {', '.join(missing)}"]
+    (a, a0), (b, b0) = finding["cases"], finding["than"]
+    ga = by_label[a].kpi_by_kind(kind) - by_label[a0].kpi_by_kind(kind)
+    gb = by_label[b].kpi_by_kind(kind) - by_label[b0].kpi_by_kind(kind)
+    what = f"{a} − {a0} = {ga:+.4g} vs {b} − {b0} = {gb:+.4g}"
+    verdict = "agrees" if sign * (ga - gb) > 0 else f"DISAGREES: gain {a} − {a0} not better than {b} − {b0}"
+    return [finding["claim"], kind, ours, f"{verdict} ({what})"]
 
 
 def all_kpis_table(cases: list[CaseResult]) -> Table:

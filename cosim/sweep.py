@@ -104,9 +104,17 @@ class FindingSpec(_Strict):
     better: str = Field(pattern="^(higher|lower)$")
     cases: list[str] = Field(min_length=1, description="case labels that should be better")
     than: list[str] = Field(min_length=1, description="case labels they should beat")
-    mode: str = Field(default="all", pattern="^(all|each)$",
+    mode: str = Field(default="all", pattern="^(all|each|gain)$",
                       description="'all': every case beats every 'than'; 'each': pairwise in order "
-                      "(cases[i] beats than[i], e.g. a monotone trend)")
+                      "(cases[i] beats than[i], e.g. a monotone trend); 'gain': cases = [A, A0] and "
+                      "than = [B, B0], the gain A - A0 beats the gain B - B0 (e.g. a controller's gain over "
+                      "MRPassive on the road against off the road)")
+
+    @model_validator(mode="after")
+    def _gain_pairs(self) -> "FindingSpec":
+        if self.mode == "gain" and not len(self.cases) == len(self.than) == 2:
+            raise ValueError("mode 'gain' needs cases = [case, its baseline] and than = [case, its baseline]")
+        return self
 
 
 class SweepFile(_Strict):
@@ -466,10 +474,13 @@ def discard_cluster(future: "concurrent.futures.Future[Any]") -> None:
 
 def preload_case_modules() -> None:
     """Import what every case imports: the master, ``cosim run``'s resolver and KPIs, and every
-    built-in FMU's slave module (numpy/scipy/casadi/fmpy and the components behind them).
+    built-in FMU's slave module with the libraries behind them (numpy, scipy, pandas, casadi,
+    fmpy, pythonfmu).
 
-    The built-in FMUs run in-process and import the same modules, so a worker that has imported
-    them pays no imports in its first case."""
+    The built-in FMUs run in-process and import their own bundled copy of ``fmus``/``components``
+    (under a per-FMU package name) at their first instantiation, but share these third-party
+    libraries.  Measured on the quarter-car NMPC case: 0.8 s CPU here saves 0.25 s CPU of the
+    worker's first case; done while the client validates, it is off the critical path."""
     import importlib
 
     import cosim.commands.run  # noqa: F401

@@ -63,7 +63,12 @@ def sweep_dir(tmp_path: Path) -> tuple[Path, dict[str, dict[str, float]]]:
     findings = [{"claim": "controllers settle faster", "kpi": "settling_time", "better": "lower",
                  "cases": ["soft ctl", "firm ctl", "NMPC"], "than": ["MRPassive"]},
                 {"claim": "the passive damper uses more energy", "kpi": "energy", "better": "higher",
-                 "cases": ["MRPassive"], "than": ["firm ctl"]}]
+                 "cases": ["MRPassive"], "than": ["firm ctl"]},
+                {"claim": "firm control gains more settling time over soft than soft over passive", "mode": "gain",
+                 "kpi": "settling_time", "better": "lower", "cases": ["firm ctl", "soft ctl"],
+                 "than": ["soft ctl", "MRPassive"]},
+                {"claim": "gain with a case not run", "mode": "gain", "kpi": "kpi1", "better": "higher",
+                 "cases": ["NMPC", "MRPassive"], "than": ["soft ctl", "MRPassive"]}]
     (out / "sweep.json").write_text(json.dumps({"sweep": {"name": "toy study", "findings": findings}, "cases": cases}))
     return out, kpis
 
@@ -85,6 +90,11 @@ def test_tables_follow_the_thesis_layout_and_findings_are_checked(sweep_dir, tmp
     assert "agrees (soft ctl vs MRPassive, firm ctl vs MRPassive); not run: NMPC" in md
     # the passive case has zero current: the second claim is false for our numbers and the report says so
     assert "DISAGREES: MRPassive not better than firm ctl" in md
+    # mode gain compares the two differences; 'better' sets the sign (lower settling time: more negative)
+    g_firm, g_soft = st["firm ctl"] - st["soft ctl"], st["soft ctl"] - st["MRPassive"]
+    verdict = "agrees" if g_firm < g_soft else "DISAGREES: gain firm ctl − soft ctl not better than soft ctl − MRPassive"
+    assert f"{verdict} (firm ctl − soft ctl = {g_firm:+.4g} vs soft ctl − MRPassive = {g_soft:+.4g})" in md
+    assert "cannot check; not run: NMPC" in md.split("gain with a case not run")[1].split("\n")[0]
     assert "crashed: failed — worker process died" in md
     html = paths["html"].read_text()
     imgs = re.findall(r"<img [^>]*src='([^']+)'", html)

@@ -52,8 +52,10 @@ def test_scenario_matches_schema(path: Path) -> None:
 def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     overrides = [f"stop_time={STOP_S}"]
     for name, comp in data["components"].items():
-        if comp["fmu"] == "TyreSoil":
-            soil = comp.get("parameters", {}).get("soil", "dry_sand")
+        params = comp.get("parameters", {})
+        if comp["fmu"] == "TyreSoil" or (comp["fmu"] == "QuarterCarNMPCController"
+                                         and params.get("prediction") == "off_road"):
+            soil = params.get("soil", "dry_sand")
             overrides.append(f"{name}.plut_file={json.dumps(str(pluts[soil]))}")
     if data.get("initialisation", {}).get("settle"):
         overrides.append("initialisation.settle.duration=0.01")

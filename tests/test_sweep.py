@@ -91,6 +91,10 @@ def test_bad_sweep_file_names_file_and_json_path(tmp_path: Path) -> None:
     with pytest.raises(sw.SweepError) as info:  # only the range branch of list | range is reported
         sw.load_sweep(f)
     assert [i.json_path for i in info.value.issues] == ["$.grid.a.b.num"]
+    f = write_sweep(tmp_path / "bad5.json", {"scenario": "x.json", "grid": {"a.b": [1]}, "findings": [
+        {"claim": "c", "kpi": "kpi1", "better": "higher", "mode": "gain", "cases": ["A"], "than": ["B", "B0"]}]})
+    with pytest.raises(sw.SweepError, match=r"\$\.findings\[0\].*mode 'gain' needs cases = \[case, its baseline\]"):
+        sw.load_sweep(f)
     assert cli_main(["sweep", str(tmp_path / "missing.json")]) == 2
     f = write_sweep(tmp_path / "nofile.json", {"scenario": "nope.json", "grid": {"a.b": [1]}})
     with pytest.raises(sw.ScenarioError, match=r"case_000 \(a.b=1\) \$: cannot read the scenario file"):

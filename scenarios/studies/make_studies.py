@@ -23,6 +23,10 @@ OMEGA_PROFILE_1 = 20.8325  # rad/s, Section 5.2
 CORNERS = ("FL", "FR", "RL", "RR")
 NMPC_MODELS = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")
 ITERATIVE = {"name": "iterative", "acceleration": "iqn-ils", "rtol": 1e-6, "atol": 1e-9, "max_iterations": 20}
+#: Off-road coupling of scenarios/offroad_slope*.json (the NMPC slope runs): the quasi-static tyre
+#: unblended, no IQN-ILS secant reuse across macro steps, 30 iterations -- used for every off-road
+#: case here so the passive, PID and NMPC runs differ only in the controller.
+ITERATIVE_OFFROAD = {**ITERATIVE, "max_iterations": 30, "reuse_steps": 0, "unblended": ["tyre"]}
 
 #: Controller parameters per case label.  PID and adaptive PID gains are the ones ``cosim tune``
 #: found for the quarter car (Eqs. 6.3 and 6.7, seed 0), copied from
@@ -181,10 +185,35 @@ def full_car(name: str, description: str, road: dict[str, Any], controller: dict
     }
 
 
+def offroad_nmpc(soil: str, slope_rad: float) -> dict[str, Any]:
+    """QuarterCarNMPCController of scenarios/offroad_slope.json (Study 3, Section 6.6.4): off-road
+    prediction on ``soil`` (its P-LUT), dual rate (N_p = 10 moves of 10 ms, 10 preview steps 10 ms
+    apart), modNVEP, 35 iterations, the sinkage geometry on the terrain slope; the measured slip
+    comes from tyre.slip."""
+    return {"prediction": "off_road", "N_p": 10, "hold_samples": 10, "dt": 0.001, "max_iter": 35,
+            "model": "modNVEP", "preview_spacing": 0.01, "slope": slope_rad,
+            **({} if soil == "dry_sand" else {"soil": soil})}
+
+
 def offroad(name: str, description: str, soil: str, slope_rad: float, controller: dict[str, Any],
             stop_time: float = 20.0) -> dict[str, Any]:
     """Off-road quarter car (Fig. 5.12): TyreSoil replaces the Wheel; flat terrain profile, wheel
-    angular velocity profile 1 from standstill; QuarterCarController at 10 ms."""
+    angular velocity profile 1 from standstill; QuarterCarController at 10 ms, or (``controller``
+    with ``prediction``) the off-road NMPC wired as scenarios/offroad_slope.json (state, current,
+    road, measured slip ``tyre.slip -> controller.sr_measured`` and the terrain preview)."""
+    if "prediction" in controller:
+        doc = offroad(name, description, soil, slope_rad, QC_CONTROLLERS["mrpassive"], stop_time)
+        doc["components"]["terrain"]["parameters"]["preview_spacing"] = controller["preview_spacing"]
+        doc["components"]["controller"] = {"fmu": "QuarterCarNMPCController", "step": 0.01, "parameters": controller}
+        conns = [c for c in doc["connections"] if not c["to"].startswith("controller.")]
+        conns += [_c("body.Z_s", "controller.Z_s"), _c("body.Zdot_s", "controller.Zdot_s"),
+                  _c("tyre.Z_us", "controller.Z_us"), _c("tyre.Zdot_us", "controller.Zdot_us"),
+                  _c("damper.I_eff", "controller.I_eff"), _c("damper.accel_sign", "controller.accel_sign"),
+                  _c("terrain.Z_r", "controller.Z_r"), _c("tyre.slip", "controller.sr_measured")]
+        conns += [_c(f"terrain.preview[{k}]", f"controller.preview[{k}]") for k in range(1, 31)]
+        doc["connections"] = conns
+        doc["recording"]["signals"] += ["controller.status", "controller.solve_time"]
+        return doc
     return {
         "$schema": "../scenario.schema.json", "name": name, "description": description,
         "start_time": 0.0, "stop_time": stop_time, "step": 0.001,
@@ -204,7 +233,7 @@ def offroad(name: str, description: str, soil: str, slope_rad: float, controller
             _c("body.x_rel", "controller.x_rel"), _c("body.v_rel", "controller.v_rel"),
             _c("controller.I_cmd", "damper.I_cmd"),
         ],
-        "algorithm": ITERATIVE,
+        "algorithm": ITERATIVE_OFFROAD,
         "recording": {"signals": ["body.Z_s", "body.Zdd_s", "tyre.Z_us", "tyre.z0", "tyre.F_x", "tyre.V_x",
                                   "tyre.slip", "body.x_rel", "damper.F_d", "damper.I_eff", "controller.I_cmd"]},
         "kpis": [
@@ -277,14 +306,16 @@ def study_files() -> dict[Path, dict[str, Any]]:
             f"{n_p} preview steps 0.01 s apart, Q and R of Section 7.3.2, 35 iterations, 5 s (N_p = 2 is "
             "study1_fc_step90_nmpc_modnvep.json).", fc_road, full_car_nmpc("modNVEP", n_p))
     soils = {"dry_sand": "dry sand (Soil 1)", "upland_sandy_loam": "Upland sandy loam (Soil 2)"}
+    nmpc_title = "NMPC (off-road prediction, dual rate, 10 preview steps)"
     for soil, title in soils.items():
-        for ctl in ("mrpassive", "pid"):
+        for ctl in ("mrpassive", "pid", "nmpc"):
+            label = nmpc_title if ctl == "nmpc" else LABELS[ctl]
             files[HERE / f"study3_offroad_{soil}_{ctl}.json"] = offroad(
-                f"Study 3 off-road quarter car on {title}, {LABELS[ctl]}",
+                f"Study 3 off-road quarter car on {title}, {label}",
                 f"Thesis Section 8.5: quarter car on {title} (Table 5.1), flat terrain, no further disturbance; "
                 "the wheel driven at angular-velocity profile 1 (20.8325 rad/s) from standstill, so slip and "
-                f"sinkage change as the vehicle speeds up; controller {LABELS[ctl]} at 10 ms, 20 s.", soil, 0.0,
-                QC_CONTROLLERS[ctl])
+                f"sinkage change as the vehicle speeds up; controller {label} at 10 ms, 20 s.", soil, 0.0,
+                offroad_nmpc(soil, 0.0) if ctl == "nmpc" else QC_CONTROLLERS[ctl])
     slopes = {"plus4": 4.0, "minus4": -4.0, "zero": 0.0}
     for key, deg in slopes.items():
         path = SCENARIOS / "offroad_slope_passive.json" if key == "plus4" else HERE / f"offroad_slope_{key}_passive.json"
@@ -293,8 +324,9 @@ def study_files() -> dict[Path, dict[str, Any]]:
             f"Section 5.6/5.7.1 and Study 3: quarter car on dry sand (Table 5.1) on a {deg:+g} deg slope (uphill "
             "positive), wheel angular velocity profile 1 (20.8325 rad/s) from standstill, TyreSoil (P-LUT "
             "sinkage, Eq. 5.24 wheel-centre load) <-> SprungBody <-> MRDamper (modNVEP), QuarterCarController "
-            "MRPassive - Soft (0 A) at 10 ms, 20 s. Passive stand-in for the NMPC (dual rate, 10 preview steps) "
-            "case until an NMPC controller FMU exists.", "dry_sand", math.radians(deg), QC_CONTROLLERS["mrpassive"])
+            "MRPassive - Soft (0 A) at 10 ms, 20 s. The MRPassive counterpart of the NMPC (dual rate, 10 preview "
+            "steps) slope runs scenarios/offroad_slope{,_minus4,_flat}.json, with the same co-simulation settings.",
+            "dry_sand", math.radians(deg), QC_CONTROLLERS["mrpassive"])
         if key == "plus4":
             doc["$schema"] = "scenario.schema.json"
         files[path] = doc
