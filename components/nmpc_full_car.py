@@ -31,7 +31,6 @@ acceleration signs (4 each): 26 values.  Units SI (m, rad, m/s, rad/s, N, A).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -51,7 +50,7 @@ from components.full_car import (
 )
 from components.mr_damper import MRDamper
 from components.nmpc_prediction import DamperForce, accel_sign_next
-from components.nmpc_solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
+from components.nmpc_solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver, SolveOrHold
 
 #: The 25 weighted body outputs (Eq. 4.29, the thesis's Q has 25 entries).
 FC_OUTPUT_NAMES: tuple[str, ...] = BODY_OUTPUTS[:25]
@@ -254,13 +253,12 @@ class FullCarNMPC:
         self.reset()
 
     def reset(self) -> None:
-        s = self.settings
-        self._moves = np.full(self._n_u, s.i_passive_A)
-        self._last = np.full(4, s.i_passive_A)
+        """Forget the warm start; hold MRPassive (a new SolveOrHold, so copies keep their own)."""
+        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A, group=4)
 
     def shifted_guess(self) -> np.ndarray:
         """Warm start: previous moves shifted by one move (all corners), last repeated."""
-        return np.concatenate([self._moves[4:], self._moves[-4:]])
+        return self.memory.shifted_guess()
 
     def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:
         x0 = np.asarray(state0, dtype=float).ravel()
@@ -278,25 +276,8 @@ class FullCarNMPC:
 
     def step(self, state0: np.ndarray, preview_m: np.ndarray) -> FullCarNMPCStep:
         """Optimise the four currents; on failure hold the last feasible ones (or MRPassive)."""
-        p = self._params(state0, preview_m)
-        t0 = time.perf_counter()
-        status, iters, cost = "failed_hold", 0, float("nan")
-        moves = self.shifted_guess()
-        if np.all(np.isfinite(p)):
-            try:
-                moves, cost, iters, conv = self.solver.solve(moves, p)
-                if np.all(np.isfinite(moves)) and np.isfinite(cost):
-                    status = "optimal" if conv else "max_iter"
-            except RuntimeError:
-                status = "failed_hold"
-        dt = time.perf_counter() - t0
-        if status == "failed_hold":
-            moves = np.tile(self._last, self._n_u // 4)
-        else:
-            moves = np.clip(moves, self.solver.lb, self.solver.ub)
-        self._moves = moves
-        self._last = moves[:4].copy()
-        return FullCarNMPCStep(self._last.copy(), status, iters, dt, float(cost), moves.copy())
+        moves, status, iters, dt, cost = self.memory.solve(self._params(state0, preview_m))
+        return FullCarNMPCStep(moves[:4].copy(), status, iters, dt, cost, moves)
 
 
 class FullCarPlant:

@@ -55,7 +55,6 @@ Units SI.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -79,7 +78,7 @@ from components.nmpc_quarter_car import (
     move_to_sample_currents,
     weighted_output_factor,
 )
-from components.nmpc_solver import JIT_OPTIONS, BoxLeastSquaresSolver
+from components.nmpc_solver import JIT_OPTIONS, BoxLeastSquaresSolver, SolveOrHold
 from components.offroad_quarter_car import static_equilibrium
 from components.plut import PLUT
 from components.quarter_car import QuarterCarParams
@@ -406,8 +405,8 @@ class OffroadQuarterCarNMPC:
         self.reset()
 
     def reset(self) -> None:
-        self._moves = np.full(self.settings.n_moves, self.settings.i_passive_A)
-        self._last = self.settings.i_passive_A
+        """Forget the warm start; hold MRPassive (a new SolveOrHold, so copies keep their own)."""
+        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A)
 
     def corrected_state(self, state0: np.ndarray) -> np.ndarray:
         """Eqs. 6.21-6.22: measured displacements in the controller's coordinates."""
@@ -432,22 +431,7 @@ class OffroadQuarterCarNMPC:
         """``state0`` in plant coordinates (:meth:`OffroadQuarterCarPlant.nmpc_state`),
         ``preview_next_m`` = road at samples k+1 ... k+N (plant coordinates), ``sr`` the
         measured slip held over the horizon (default: the constructor's)."""
-        t0 = time.perf_counter()
-        guess = np.concatenate([self._moves[1:], self._moves[-1:]])
-        status, iters, cost, moves = "failed_hold", 0, float("nan"), guess
         slip = self.sr if sr is None else float(sr)
         p = self.parameters(state0, preview_next_m, slip) if math.isfinite(slip) else None
-        if p is not None and np.all(np.isfinite(p)):
-            try:
-                moves, cost, iters, conv = self.solver.solve(guess, p)
-                if np.all(np.isfinite(moves)) and np.isfinite(cost):
-                    status = "optimal" if conv else "max_iter"
-            except RuntimeError:
-                status = "failed_hold"
-        dt = time.perf_counter() - t0
-        if status == "failed_hold":
-            moves = np.full(self.settings.n_moves, self._last)
-        else:
-            moves = np.clip(moves, self.solver.lb, self.solver.ub)
-        self._moves, self._last = moves, float(moves[0])
-        return NMPCStep(self._last, status, iters, dt, float(cost), moves.copy())
+        moves, status, iters, dt, cost = self.memory.solve(p)
+        return NMPCStep(float(moves[0]), status, iters, dt, cost, moves)

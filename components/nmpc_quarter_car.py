@@ -29,12 +29,13 @@ parameters.
 
 On failure (non-finite data, a solver exception, or a non-finite result) the controller holds
 the last applied current (MRPassive before the first success) and reports
-``status = "failed_hold"``; the output is always finite and inside the current bounds.
+``status = "failed_hold"``; the output is always finite and inside the current bounds
+(:class:`components.nmpc_solver.SolveOrHold`, shared with the off-road and full-car NMPCs;
+its ``get_state``/``set_state`` are the memory the FMUs save).
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -50,7 +51,7 @@ from components.nmpc_prediction import (
     predict_outputs,
     step_function,
 )
-from components.nmpc_solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
+from components.nmpc_solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver, SolveOrHold
 
 #: Table 8.1 output weights for OUTPUT_NAMES.
 Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
@@ -298,18 +299,17 @@ class QuarterCarNMPC:
 
     # ------------------------------------------------------------------ state handling
     def reset(self) -> None:
-        """Forget the warm start; hold MRPassive until the first successful solve."""
-        s = self.settings
-        self._moves = np.full(self._n_u, s.i_passive_A)
-        self._last_current = s.i_passive_A
+        """Forget the warm start; hold MRPassive until the first successful solve (a new
+        :class:`components.nmpc_solver.SolveOrHold`, so shallow copies keep their own memory)."""
+        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A)
 
     @property
     def last_current_A(self) -> float:
-        return self._last_current
+        return float(self.memory.last[0])
 
     def shifted_guess(self) -> np.ndarray:
         """Warm start: previous moves shifted by one move, last move repeated."""
-        return np.concatenate([self._moves[1:], self._moves[-1:]])
+        return self.memory.shifted_guess()
 
     # ------------------------------------------------------------------ evaluation
     def cost(self, moves_A: np.ndarray, state0: np.ndarray, preview_m: np.ndarray) -> float:
@@ -335,24 +335,5 @@ class QuarterCarNMPC:
         current-lag state and the damper's hysteresis memory),
         ``preview_m`` = road heights at the next ``n_samples`` samples (k ... k+N-1).
         """
-        p = self._params(state0, preview_m)
-        t0 = time.perf_counter()
-        guess = self.shifted_guess()
-        status, iters, cost, moves = "failed_hold", 0, float("nan"), guess
-        if np.all(np.isfinite(p)):
-            try:
-                moves, cost, iters, converged = self.solver.solve(guess, p)
-                if np.all(np.isfinite(moves)) and np.isfinite(cost):
-                    status = "optimal" if converged else "max_iter"
-            except RuntimeError:
-                status = "failed_hold"
-        dt = time.perf_counter() - t0
-        if status == "failed_hold":
-            current = self._last_current
-            moves = np.full(self._n_u, current)
-        else:
-            moves = np.clip(moves, self._lb, self._ub)
-            current = float(moves[0])
-        self._moves = moves
-        self._last_current = current
-        return NMPCStep(current, status, iters, dt, float(cost), moves.copy())
+        moves, status, iters, dt, cost = self.memory.solve(self._params(state0, preview_m))
+        return NMPCStep(float(moves[0]), status, iters, dt, cost, moves)

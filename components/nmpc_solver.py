@@ -19,6 +19,8 @@ failure the caller must handle (hold the last feasible current).
 
 from __future__ import annotations
 
+import time
+
 import casadi as ca
 import numpy as np
 
@@ -140,3 +142,81 @@ class BoxLeastSquaresSolver:
         if not stats.get("success", False) and "max" not in ret.lower():
             raise RuntimeError(f"NLP failed: {ret}")
         return moves, cost, iters, bool(stats.get("success", False))
+
+
+class SolveOrHold:
+    """Warm start and failure rule shared by the NMPC components (quarter car, off-road, full car).
+
+    Keeps the previous optimal moves (warm start: shifted by one move, last move repeated) and
+    the currents last applied.  :meth:`solve` runs ``solver`` from the shifted guess; on
+    non-finite parameters, a solver ``RuntimeError`` or a non-finite result it *holds*: every
+    move is the last applied current (MRPassive ``passive_A`` before the first success) and
+    the status is ``"failed_hold"``; otherwise the moves are clipped to the solver's bounds and
+    the status is ``"optimal"`` or ``"max_iter"``.  The applied currents are always finite and
+    within the bounds.  ``group``: currents per move (1 quarter car, 4 full car; moves are
+    move-major).  :meth:`get_state` / :meth:`set_state` are the memory an FMU saves.
+    """
+
+    def __init__(self, solver: BoxLeastSquaresSolver, passive_A: float, group: int = 1) -> None:
+        if not (isinstance(group, int) and group >= 1 and solver.n_u % group == 0):
+            raise ValueError(f"group: expected an integer >= 1 dividing {solver.n_u} moves, got {group!r}")
+        if not (np.all(solver.lb <= passive_A) and np.all(passive_A <= solver.ub)):
+            raise ValueError(f"passive_A: expected a current within the bounds, got {passive_A!r}")
+        self.solver, self.passive_A, self.group = solver, float(passive_A), group
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the warm start; hold MRPassive until the first successful solve."""
+        self._moves = np.full(self.solver.n_u, self.passive_A)
+        self._last = np.full(self.group, self.passive_A)
+
+    @property
+    def moves(self) -> np.ndarray:
+        """Moves of the last step (copy)."""
+        return self._moves.copy()
+
+    @property
+    def last(self) -> np.ndarray:
+        """Currents applied at the last step (copy, ``group`` values)."""
+        return self._last.copy()
+
+    def shifted_guess(self) -> np.ndarray:
+        """Warm start: previous moves shifted by one move, last move repeated."""
+        g = self.group
+        return np.concatenate([self._moves[g:], self._moves[-g:]])
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {"moves": self.moves, "last": self.last}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` (shapes and bounds checked)."""
+        moves = np.asarray(state["moves"], dtype=float).ravel()
+        last = np.asarray(state["last"], dtype=float).ravel()
+        if moves.shape != self._moves.shape or last.shape != self._last.shape:
+            raise ValueError(f"NMPC state: expected {self._moves.size} moves and {self._last.size} "
+                             f"last currents, got {moves.size} and {last.size}")
+        lo, hi = float(np.min(self.solver.lb)), float(np.max(self.solver.ub))
+        if not (np.all(np.isfinite(moves)) and np.all(np.isfinite(last))
+                and np.all((last >= lo) & (last <= hi))):
+            raise ValueError("NMPC state: moves and last currents must be finite and within the bounds")
+        self._moves, self._last = moves.copy(), last.copy()
+
+    def solve(self, p: np.ndarray | None) -> tuple[np.ndarray, str, int, float, float]:
+        """``(moves, status, iterations, solve_time_s, cost)``; ``p = None`` means invalid data."""
+        t0 = time.perf_counter()
+        guess = self.shifted_guess()
+        status, iters, cost, moves = "failed_hold", 0, float("nan"), guess
+        if p is not None and np.all(np.isfinite(p)):
+            try:
+                moves, cost, iters, converged = self.solver.solve(guess, p)
+                if np.all(np.isfinite(moves)) and np.isfinite(cost):
+                    status = "optimal" if converged else "max_iter"
+            except RuntimeError:
+                status = "failed_hold"
+        dt = time.perf_counter() - t0
+        if status == "failed_hold":
+            moves = np.tile(self._last, self.solver.n_u // self.group)
+        else:
+            moves = np.clip(moves, self.solver.lb, self.solver.ub)
+        self._moves, self._last = moves, moves[:self.group].copy()
+        return moves.copy(), status, int(iters), dt, float(cost)

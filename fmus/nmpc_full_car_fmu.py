@@ -213,16 +213,10 @@ class FullCarNMPCController(SubsystemSlave):
                             "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
 
     def get_internal_state(self) -> Any:
-        # adapter: FullCarNMPC keeps its warm start and last currents as private attributes
-        return {"moves": np.asarray(self.nmpc._moves, dtype=float).copy(),
-                "last": np.asarray(self.nmpc._last, dtype=float).copy(), "next_solve_s": self.next_solve_s,
+        return {"memory": self.nmpc.memory.get_state(), "next_solve_s": self.next_solve_s,
                 "n_solves": self.n_solves, "n_failed": self.n_failed}
 
     def set_internal_state(self, state: Any) -> None:
-        moves = np.asarray(state["moves"], dtype=float)
-        if moves.shape != np.shape(self.nmpc._moves):
-            raise ValueError(f"NMPC state: expected {np.shape(self.nmpc._moves)} moves, got {moves.shape}")
-        self.nmpc._moves = moves.copy()
-        self.nmpc._last = np.asarray(state["last"], dtype=float).copy()
+        self.nmpc.memory.set_state(state["memory"])
         self.next_solve_s = float(state["next_solve_s"])
         self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])

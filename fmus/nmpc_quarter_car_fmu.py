@@ -361,29 +361,10 @@ class QuarterCarNMPCController(SubsystemSlave):
 
     # ------------------------------------------------------------------ state
     def get_internal_state(self) -> Any:
-        moves, last = nmpc_memory(self.nmpc)
-        return {"moves": moves.copy(), "last_current": last, "next_solve_s": self.next_solve_s,
+        return {"memory": self.nmpc.memory.get_state(), "next_solve_s": self.next_solve_s,
                 "n_solves": self.n_solves, "n_failed": self.n_failed}
 
     def set_internal_state(self, state: Any) -> None:
-        set_nmpc_memory(self.nmpc, np.asarray(state["moves"], dtype=float), float(state["last_current"]))
+        self.nmpc.memory.set_state(state["memory"])
         self.next_solve_s = float(state["next_solve_s"])
         self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])
-
-
-def nmpc_memory(nmpc: Any) -> tuple[np.ndarray, float]:
-    """Warm-start moves and last applied current of a component NMPC (adapter: the component classes
-    keep them as private attributes and have no get/set state)."""
-    last = nmpc._last_current if isinstance(nmpc, QuarterCarNMPC) else nmpc._last
-    return np.asarray(nmpc._moves, dtype=float), float(last)
-
-
-def set_nmpc_memory(nmpc: Any, moves: np.ndarray, last_current_A: float) -> None:
-    """Restore what :func:`nmpc_memory` returned."""
-    if moves.shape != np.shape(nmpc._moves):
-        raise ValueError(f"NMPC state: expected {np.shape(nmpc._moves)} moves, got {moves.shape}")
-    nmpc._moves = moves.copy()
-    if isinstance(nmpc, QuarterCarNMPC):
-        nmpc._last_current = last_current_A
-    else:
-        nmpc._last = last_current_A

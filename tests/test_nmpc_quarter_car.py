@@ -198,8 +198,15 @@ def test_zero_road_gives_zero_current(setup, model):
 def test_warm_start_is_shifted_solution(setup, model):
     _, force, x_eq, scales = setup
     c = QuarterCarNMPC(model, force, F_MAX, scales, NMPCSettings(n_p=10))
-    c._moves = np.arange(10.0) / 10.0
+    c.memory.set_state({"moves": np.arange(10.0) / 10.0, "last": [0.0]})
     np.testing.assert_allclose(c.shifted_guess(), [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.9])
+    with pytest.raises(ValueError, match="moves"):
+        c.memory.set_state({"moves": np.zeros(9), "last": [0.0]})
+    with pytest.raises(ValueError, match="bounds"):
+        c.memory.set_state({"moves": np.zeros(10), "last": [2.0]})
+    copy_ = __import__("copy").copy(c)
+    copy_.reset()  # a shallow copy (as the FMU hands out) gets its own memory
+    assert copy_.memory is not c.memory and c.shifted_guess()[0] == pytest.approx(0.1)
 
 
 @pytest.mark.parametrize("method", ["gauss-newton", "ipopt"])
