@@ -121,6 +121,7 @@ class Iterative(MasterAlgorithm):
             override = scenario.components[m.name].feedthrough
             used = {c.source[1] for c in scenario.connections if c.source[0] == m.name}
             self.refresh.append(any(m.info.has_feedthrough(o, inp, override) for o in used for inp in blended))
+        self._sweep_plan = list(zip(self.members, self.plans, self.refresh))
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -152,7 +153,7 @@ class Iterative(MasterAlgorithm):
         spec = self.spec
         y, cidx = self.y, self.cidx
         members = self.members
-        x_n = y[cidx]
+        x_n = y.take(cidx)
         np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
         scale = spec.atol + spec.rtol * self.nominal
         if spec.predictor == "quadratic" and self.x_prev2 is not None:
@@ -173,7 +174,8 @@ class Iterative(MasterAlgorithm):
             for k in range(1, spec.max_iterations + 1):
                 hx = self._sweep(x, t, k > 1)
                 r = hx - x
-                scaled = np.abs(r) / scale
+                scaled = np.abs(r)
+                scaled /= scale
                 res = float(scaled.max()) if len(scaled) else 0.0
                 if not math.isfinite(res):
                     break  # the master's finiteness check names the variable
@@ -216,7 +218,7 @@ class Iterative(MasterAlgorithm):
             for m in self.members:
                 m.restore_checkpoint()
         y[self.cidx] = x
-        for m, plan, refresh in zip(self.members, self.plans, self.refresh):
+        for m, plan, refresh in self._sweep_plan:
             if plan is None:
                 m.set_inputs(y)
             else:
@@ -225,7 +227,7 @@ class Iterative(MasterAlgorithm):
             if refresh:
                 m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
             m.get_outputs(y)
-        return y[self.cidx]
+        return y.take(self.cidx)
 
     def describe(self) -> dict:
         return {"name": self.name, "group": self.group_names, "order": self.order,
