@@ -17,27 +17,43 @@ TyreSoil gets the end-of-step ``Z_s`` and ``F_d`` (``unblended``), MRDamper give
 ``F_d(t+h)`` at the end-of-step ``x_rel``/``v_rel`` and effective current, and SprungBody's
 exact ZOH sees its inputs ``[F_d, Z_us, Zdot_us]`` blended ``(1 - b) * start + b * end``
 (``input_blend`` b = 0.5 by default).  Both the prediction and the component plant
-:class:`OffroadQuarterCarPlant` define sample ``k -> k+1`` the same way, with one unknown, the
-load ``L = F_z|k+1`` [N]; every other end-of-sample quantity is an explicit function of it
-(:func:`implicit_sample`, one code for numpy floats and casadi SX):
+:class:`OffroadQuarterCarPlant` define sample ``k -> k+1`` the same way
+(:func:`implicit_sample`, one code for numpy floats and casadi SX): for a trial end-of-sample
+load ``L = F_z|k+1`` [N]
 
 * ``z(L) = z_tab(L cos theta, sr) / cos theta`` (normal-load table on a slope ``theta``, as
-  :class:`components.offroad_quarter_car.TyreSoilCorner`; 0 for ``L <= 0``, lift-off),
-  ``Z_us = Z_r|k+1 - (z - z_eq)``, ``Zdot_us = (Z_us - Z_us|k) / dt``;
+  :class:`components.offroad_quarter_car.TyreSoilCorner`), ``Z_us = Z_r|k+1 - (z - z_eq)``,
+  ``Zdot_us = (Z_us - Z_us|k) / dt``;
 * the sprung ZOH step (Eq. 6.9) with blended inputs is affine in the end-of-sample force, and
   Eq. 5.24 then gives ``F_d`` in closed form;
-* residual ``r(L) = F_d - sat(F_damper(x_rel, v_rel, i_eff|k+1))`` with the plant's damper law
+* residual ``r = F_d - sat(F_damper(x_rel, v_rel, i_eff|k+1))`` with the plant's damper law
   (:func:`components.nmpc_prediction.prediction_damper_force`, saturated at ``f_max``).
 
 ``r`` is strictly decreasing in ``L`` (more load: more sinkage, faster compression, larger
 damper force), so the root is unique.  The plant helper finds it with ``scipy.optimize.brentq``
-and the table lookup :meth:`components.plut.PLUT.sinkage_scalar`; the prediction unrolls
-``n_newton`` Newton steps from the previous sample's load, with the sinkage column at the held
-slip passed as solver parameters and written in hinge form (exactly the table's linear
-interpolation / extrapolation, clipped to ``[0, R]``).  Derivatives through the unrolled
-iterations are exact casadi AD (at convergence they equal the implicit-function derivatives).
-The number of Newton steps is chosen by measurement (tests/test_nmpc_offroad.py checks the
-prediction against the brentq plant helper to 1e-6 with the shipped RD-8041 modNVEP table).
+on ``L`` and the table lookup :meth:`components.plut.PLUT.sinkage_scalar` (0 for ``L <= 0``,
+lift-off).  In ``L`` the root is badly conditioned for Newton: ``dv_rel/dL = (dz/dF)/dt`` is
+about 0.03 m/s per N on dry sand at 1 ms, so the RD-8041 pre-yield transition (~0.01 m/s wide)
+spans about 1 N of load and ``r(L)`` is nearly a step of ~2 F_c; plain Newton from the previous
+load falls into 2-cycles (measured: +-380 N residual, forever, from rest).  The prediction
+therefore iterates on ``v_rel|k+1``: ``v_rel`` is affine in ``(L, z)``, so along the
+piecewise-linear table ``L`` and ``z`` are piecewise linear in ``v_rel`` with the table knots
+mapped to ``v_rel`` knots (hinge form, :func:`hinge_pwl`), and the damper law is smooth in
+``v_rel``.  :meth:`OffroadPrediction.solve_rate` takes ``n_iter`` Newton steps from
+``v_rel|k`` inside a bracket tightened by every iterate (regula falsi when a step leaves it).
+Derivatives are exact casadi AD through the unrolled iterations (at convergence the
+implicit-function derivatives).  Measured against the brentq helper with the shipped modNVEP
+table over 100 samples of random dual-rate currents and a 0.03 m ramp (whole P-LUT column):
+largest residual 9e-3 / 2.5e-7 / 1.4e-9 N and largest ``Z_us`` error 7e-10 / 2e-14 / 8e-16 m
+with 4 / 5 / 6 iterations; the default is 6 (:data:`N_ITER_DEFAULT`).
+
+The sinkage column at the held slip enters as solver parameters: ``n_knots`` consecutive table
+knots centred on the present load (:func:`column_window`; the prediction is the table exactly
+inside the window and its linear extrapolation outside, and it does not model lift-off).  The
+solve cost grows with the window (measured, 10 ms moves, N_p = 10, dry sand at rest, one shared
+2-core machine: median solve 41 ms with 40 knots, 23 ms with 24 knots and 5 iterations, same
+currents); the default 40 knots cover +-1000 N around the load on the thesis grid (50 N
+spacing between 1 and 7 kN).
 
 The hysteretic NonlinHBV models take the acceleration sign ``+1/-1`` from the end-of-sample
 rate against the previous one (as the plant helper); the co-simulated MRDamper compares with
@@ -304,6 +320,13 @@ class OffroadQuarterCarPlant:
     end-of-step deflection and rate) and the P-LUT sinkage at slip ``sr`` (table lookup,
     :meth:`PLUT.sinkage_scalar`); the load is the root of ``r(L)`` (``brentq``).  Displacements
     from the static equilibrium at ``sr_eq`` (the TyreSoil FMU's ``sr_eq``).
+
+    Against the co-simulated FMU plant (``scenarios/offroad_slope.json``, +4 deg, measured by
+    replaying 0.4 s from the recorded state at t = 0.5 s and 1.0 s with the recorded current
+    commands and slip): ``Z_s`` within 4.7e-5 m, ``Z_us`` within 4.1e-5 m and ``F_d`` within
+    1.7 N (range 1143 N); the co-simulation stops iterating at rtol 1e-6 and its TyreSoil
+    corrects the table sinkage by the bisection fallback (8e-6 m at slip 1).  The first step
+    from rest differs: TyreSoil reports ``Zdot_us = 0`` on its first step.
     """
 
     def __init__(self, damper: MRDamper, plut: PLUT, params: QuarterCarParams, sr: float,
