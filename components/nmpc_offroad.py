@@ -53,7 +53,8 @@ inside the window and its linear extrapolation outside, and it does not model li
 solve cost grows with the window (measured, 10 ms moves, N_p = 10, dry sand at rest, one shared
 2-core machine: median solve 41 ms with 40 knots, 23 ms with 24 knots and 5 iterations, same
 currents); the default 40 knots cover +-1000 N around the load on the thesis grid (50 N
-spacing between 1 and 7 kN).
+spacing between 1 and 7 kN).  In the +4 deg slope run (first 1.5 s, from standstill) the load
+moved by at most 1191 N within a 100 ms horizon (median 278 N).
 
 The hysteretic NonlinHBV models take the acceleration sign ``+1/-1`` from the end-of-sample
 rate against the previous one (as the plant helper); the co-simulated MRDamper compares with
