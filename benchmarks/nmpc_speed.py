@@ -12,8 +12,14 @@ Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump 
   weights, 25 m/s): a short window around the bump, extrapolated to the 3 s the thesis
   simulated "over several days" (taken as 2 days = 172 800 s, the smallest "several").
 
+* with ``--offroad``: the off-road NMPC (Section 6.6.4, implicit P-LUT sample, dry sand) in
+  closed loop with :class:`components.nmpc_offroad.OffroadQuarterCarPlant` (slip 0.2, plant
+  equilibrium at slip 0, i.e. the body sinks towards the slip-0.2 equilibrium), dual rate
+  N_p = 10, for several P-LUT windows / iteration counts: solve times and real-time factor.
+
 Run:  /tmp/venv/bin/python benchmarks/nmpc_speed.py [--t-end 2.0] [--fig67-window 0.3]
-      [--no-jit] [--skip-methods]   (JIT variants need the system C compiler)
+      [--no-jit] [--skip-methods] [--offroad] [--offroad-only]
+      (JIT variants need the system C compiler)
 Timings depend on the machine load (the numbers are measured, not asserted).
 """
 
@@ -78,7 +84,13 @@ def main() -> None:
     ap.add_argument("--no-jit", action="store_true", help="skip the JIT-compiled variants")
     ap.add_argument("--full-car-sweep", action="store_true",
                     help="also run the full-car N_p = 2 ... 10 preview sweep (Table 8.10 trend)")
+    ap.add_argument("--offroad", action="store_true", help="also run the off-road NMPC cases")
+    ap.add_argument("--offroad-only", action="store_true", help="run only the off-road NMPC cases")
     args = ap.parse_args()
+    if args.offroad or args.offroad_only:
+        offroad_cases(args.t_end)
+        if args.offroad_only:
+            return
 
     table = default_damper_table("modNVEP")
     params = QuarterCarParams()
@@ -206,6 +218,42 @@ def full_car_sweep(table, force) -> None:
         print(f"{'NMPC N_p=' + str(n_p) + ' (' + str(10 * n_p) + ' ms)':<26s} {r:8.4f} {k1:6.3f} "
               f"{k2:6.3f} {res['energy_J']:7.2f} {np.median(st):8.2f} "
               f"{np.percentile(st, 95):8.2f} {t_end / wall:6.2f}", flush=True)
+
+
+def offroad_cases(t_end: float) -> None:
+    """Off-road NMPC closed loop on dry sand (module docstring)."""
+    from components.nmpc_offroad import OffroadQuarterCarNMPC, OffroadQuarterCarPlant
+    from cosim.datafiles import cached_plut
+
+    table = default_damper_table("modNVEP")
+    params = QuarterCarParams()
+    plut = cached_plut("dry_sand", progress=False)
+    model = discretise_quarter_car(params, DT)
+    force = prediction_damper_force("modNVEP", table)
+    scales = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 5.0])
+    s = NMPCSettings(n_p=10, hold_samples=10)
+    print(f"\noff-road NMPC (Section 6.6.4), dry sand, slip 0.2, plant from its slip-0 equilibrium, "
+          f"dual rate N_p = 10, {t_end} s")
+    print(f"{'case':<26s} {'build s':>8s} {'med ms':>8s} {'p95 ms':>8s} {'RTF':>6s} {'mean I':>7s}")
+    for n_knots, n_iter in ((40, 6), (24, 6), (24, 5)):
+        t0 = time.perf_counter()
+        c = OffroadQuarterCarNMPC(model, plut, params, force, F_MAX, scales, 0.2, s, sr_eq_plant=0.0,
+                                  sr_eq_controller=0.2, n_knots=n_knots, n_iter=n_iter)
+        build = time.perf_counter() - t0
+        plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table, warn_on_clip=False), plut, params, 0.2, DT,
+                                       sr_eq=0.0)
+        solves, currents, current = [], [], 0.0
+        t0 = time.perf_counter()
+        for k in range(int(round(t_end / DT))):
+            if k % s.hold_samples == 0:
+                res = c.step(plant.nmpc_state(), np.zeros(s.n_samples), 0.2)
+                solves.append(res.solve_time_s * 1e3)
+                current = res.current_A
+            currents.append(current)
+            plant.step(current, 0.0)
+        wall = time.perf_counter() - t0
+        print(f"{f'{n_knots} knots, {n_iter} iterations':<26s} {build:8.2f} {np.median(solves):8.2f} "
+              f"{np.percentile(solves, 95):8.2f} {t_end / wall:6.3f} {np.mean(currents):7.3f}", flush=True)
 
 
 if __name__ == "__main__":
