@@ -167,3 +167,62 @@ def test_plant_helper_matches_quasi_static_unsprung_loop(parts):
         L = qs.solve_load(float(plant.xs[0]), plant.F_d_N, SR, 0.0)
         assert L == pytest.approx(plant.load_N, rel=1e-9)
         assert abs(plant.residual_N) < 1e-6
+
+
+@pytest.mark.slow
+def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
+    """A short co-simulation of scenarios/offroad_slope.json (TyreSoil + SprungBody + MRDamper
+    under its iterative master, off-road NMPC, +4 deg), TyreSoil on the pure table path
+    (tol huge, as the helper): replaying 0.2 s from the recorded state at t = 0.2 s with the
+    recorded commands and slip, the helper stays within 5e-5 m (Z_s, Z_us) and 5 N (F_d) of the
+    co-simulation (it iterates to rtol 1e-6; measured with the full table and fallback: 4.7e-5 m,
+    1.7 N)."""
+    import json
+    from pathlib import Path
+
+    from cosim.commands.run import kpi_registry
+    from cosim.datafiles import load_plut
+    from fmu_support.cases import plut_test_file
+    from fmus.builder import ensure_built
+    from orchestrator.runner import prepare, run_prepared
+
+    plut_file = plut_test_file(tmp_path)
+    sc = json.loads((Path(__file__).resolve().parents[1] / "scenarios" / "offroad_slope.json").read_text())
+    sc.pop("$schema", None)
+    sc["stop_time"] = 0.4
+    sc["components"]["tyre"]["parameters"].update({"plut_file": plut_file, "tol": 1e12})
+    sc["components"]["ctl"]["parameters"]["plut_file"] = plut_file
+    sc["recording"]["signals"] += ["body.Zdot_s", "tyre.Zdot_us", "tyre.F_z", "damper.accel_sign"]
+    sc["kpis"], sc["plots"] = [], []
+    path = tmp_path / "offroad_short.json"
+    path.write_text(json.dumps(sc))
+    prep = prepare(path, None, lambda n: ensure_built([n])[n], kpi_registry())
+    result, _ = run_prepared(prep, None, progress=False, plots=False)
+    assert result.complete, result.error
+    df = result.frame
+    assert df["ctl.I_cmd"].max() > 0.05  # the off-road NMPC acts
+    plut = load_plut(plut_file)
+    table = default_damper_table("modNVEP")
+    k0, n = 200, 200
+    r = df.iloc[k0]
+    damper = MRDamper("modNVEP", table, warn_on_clip=False)
+    st = damper.get_state()
+    st.update(i_eff_A=float(r["damper.I_eff"]), v_prev_mps=float(r["body.Zdot_s"] - r["tyre.Zdot_us"]),
+              accel_sign=float(r["damper.accel_sign"]))
+    damper.set_state(st)
+    plant = OffroadQuarterCarPlant(damper, plut, PARAMS, 0.0, DT, sr_eq=0.0,
+                                   slope_rad=sc["components"]["tyre"]["parameters"]["slope"])
+    plant.xs = np.array([r["body.Z_s"], r["body.Zdot_s"]])
+    plant.Z_us_m, plant.Zdot_us_m_s = float(r["tyre.Z_us"]), float(r["tyre.Zdot_us"])
+    plant.F_d_N, plant.load_N = float(r["damper.F_d"]), float(r["tyre.F_z"])
+    I_cmd, slip = df["ctl.I_cmd"].to_numpy(), df["tyre.slip"].to_numpy()
+    got = []
+    for k in range(k0, k0 + n):
+        # the recorder samples the command at the end of the macro step that used it
+        plant.step(I_cmd[k + 1], 0.0, slip[k + 1])
+        got.append([plant.xs[0], plant.Z_us_m, plant.F_d_N])
+    got = np.array(got)
+    ref = df[["body.Z_s", "tyre.Z_us", "damper.F_d"]].to_numpy()[k0 + 1:k0 + n + 1]
+    err = np.max(np.abs(got - ref), axis=0)
+    assert err[0] < 5e-5 and err[1] < 5e-5 and err[2] < 5.0, err
+    assert np.ptp(ref[:, 2]) > 50.0  # the damper force moved over the window
