@@ -12,8 +12,9 @@ damper current (``--fmus 4``, ``5`` or ``both``, the default).  Each is run
   algorithm), recording the same two signals every step with a time-series observer.
 
 Times are CPU times of this process (``time.process_time``, all threads, so libcosim's worker
-threads count too): on a shared, loaded machine wall times swing by 2-3x while CPU times stay
-put; wall times are printed as well.  Master overhead per macro step = (stepping CPU time −
+threads count too): on a shared, loaded machine wall times swing by 2-3x while CPU times swing
+less (though up to 2x between runs minutes apart here, so compare the ratios of one run and
+rerun for a range); wall times are printed as well.  Master overhead per macro step = (stepping CPU time −
 CPU time inside the FMUs' C functions) / steps; the FMI time is measured by wrapping each raw
 fmi2DoStep/fmi2Set*/fmi2Get*/state call with ``process_time`` in a separate instrumented run
 (the wrapper's own cost, calibrated on a no-op, is removed; the ctypes argument conversion
