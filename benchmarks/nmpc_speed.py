@@ -235,7 +235,7 @@ def offroad_cases(t_end: float) -> None:
     print(f"\noff-road NMPC (Section 6.6.4), dry sand, slip 0.2, plant from its slip-0 equilibrium, "
           f"dual rate N_p = 10, {t_end} s")
     print(f"{'case':<26s} {'build s':>8s} {'med ms':>8s} {'p95 ms':>8s} {'RTF':>6s} {'mean I':>7s}")
-    for n_knots, n_iter in ((40, 6), (24, 6), (24, 5)):
+    for n_knots, n_iter in ((40, 6), (40, 5), (24, 6), (24, 5)):
         t0 = time.perf_counter()
         c = OffroadQuarterCarNMPC(model, plut, params, force, F_MAX, scales, 0.2, s, sr_eq_plant=0.0,
                                   sr_eq_controller=0.2, n_knots=n_knots, n_iter=n_iter)

@@ -45,15 +45,17 @@ Derivatives are exact casadi AD through the unrolled iterations (at convergence 
 implicit-function derivatives).  Measured against the brentq helper with the shipped modNVEP
 table over 100 samples of random dual-rate currents and a 0.03 m ramp (whole P-LUT column):
 largest residual 9e-3 / 2.5e-7 / 1.4e-9 N and largest ``Z_us`` error 7e-10 / 2e-14 / 8e-16 m
-with 4 / 5 / 6 iterations; the default is 6 (:data:`N_ITER_DEFAULT`).
+with 4 / 5 / 6 iterations; the default is 5 (:data:`N_ITER_DEFAULT`: its residual is far
+below the co-simulation's own interface tolerance, rtol 1e-6 of ~1e3 N, and the solves are
+30 % faster than with 6).
 
 The sinkage column at the held slip enters as solver parameters: ``n_knots`` consecutive table
 knots centred on the present load (:func:`column_window`; the prediction is the table exactly
 inside the window and its linear extrapolation outside, and it does not model lift-off).  The
-solve cost grows with the window (measured, 10 ms moves, N_p = 10, dry sand at rest, one shared
-2-core machine: median solve 41 ms with 40 knots, 23 ms with 24 knots and 5 iterations, same
-currents); the default 40 knots cover +-1000 N around the load on the thesis grid (50 N
-spacing between 1 and 7 kN).  In the +4 deg slope run (first 1.5 s, from standstill) the load
+solve cost grows with the window and the iterations (``benchmarks/nmpc_speed.py --offroad-only
+--t-end 1``, 10 ms moves, N_p = 10, dry sand: median solve 19.7 / 13.8 / 12.1 / 9.9 ms with 40
+knots and 6 iterations / 40 and 5 / 24 and 6 / 24 and 5, the same currents); the default 40
+knots cover +-1000 N around the load on the thesis grid (50 N spacing between 1 and 7 kN).  In the +4 deg slope run (first 1.5 s, from standstill) the load
 moved by at most 1191 N within a 100 ms horizon (median 278 N).
 
 The hysteretic NonlinHBV models take the acceleration sign ``+1/-1`` from the end-of-sample
@@ -102,7 +104,7 @@ from components.quarter_car import QuarterCarParams
 from components.slope import check_slope
 
 #: Safeguarded Newton iterations per prediction sample (chosen by measurement, module docstring).
-N_ITER_DEFAULT = 6
+N_ITER_DEFAULT = 5
 #: P-LUT knots of the held-slip sinkage column given to the solver (module docstring).
 N_KNOTS_DEFAULT = 40
 #: Blend of start- and end-of-sample sprung inputs (the iterative master's default input_blend).

@@ -50,7 +50,7 @@ def run_plant(plant, cur, road, sr=None):
 @pytest.mark.parametrize("sr_eq_ctrl, slope_deg", [(0.2, 0.0), (0.0, 4.0)])
 def test_offroad_prediction_reproduces_plant_shipped_damper(parts, sr_eq_ctrl, slope_deg):
     """Same implicit sample (damper force, load and sinkage solved together) in the casadi
-    prediction (6 safeguarded Newton steps) and in the plant helper (brentq on the table): the
+    prediction (5 safeguarded Newton steps, the default) and in the plant helper (brentq on the table): the
     states agree to 1e-6 over 150 samples with the shipped modNVEP table, random dual-rate
     currents and a 0.03 m road ramp (1 m/s road rate)."""
     plut, table, force, model = parts
