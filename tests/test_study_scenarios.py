@@ -62,15 +62,29 @@ def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     return overrides
 
 
+def _expected_cost(data: dict) -> int:
+    """Rough set-up cost rank of a shortened run (the NMPC FMUs build their controller first), so
+    the two workers start the slow cases first and finish together (longest first)."""
+    fmus = {(c["fmu"], c.get("parameters", {}).get("prediction")) for c in data["components"].values()}
+    if ("QuarterCarNMPCController", "off_road") in fmus or any(f == "FullCarNMPCController" for f, _ in fmus):
+        return 3
+    if any(f == "QuarterCarNMPCController" for f, _ in fmus):
+        return 2
+    return 1 if any(f == "TyreSoil" for f, _ in fmus) else 0
+
+
 @pytest.fixture(scope="module")
 def shortened_runs(coarse_pluts: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     """Every scenario at STOP_S, run as one sweep on 2 Dask workers (the cosim sweep machinery;
-    halves the wall time of ~50 short runs whose cost is mostly FMU set-up)."""
+    halves the wall time of ~60 short runs whose cost is mostly FMU set-up), slow cases first,
+    each case given the FMU paths resolved here (no per-case source hash)."""
     from distributed import Client
 
     out = tmp_path_factory.mktemp("shortened")
-    cases = [sw.Case(f"case_{i:03d}", _rel(p), p, tuple(_overrides(json.loads(p.read_text()), coarse_pluts)), {})
-             for i, p in enumerate(SCENARIOS)]
+    docs = {p: json.loads(p.read_text()) for p in SCENARIOS}
+    order = sorted(SCENARIOS, key=lambda p: -_expected_cost(docs[p]))
+    cases = [sw.Case(f"case_{i:03d}", _rel(p), p, tuple(_overrides(docs[p], coarse_pluts)), {})
+             for i, p in enumerate(order)]
     from fmus.builder import ensure_built
 
     starting = sw.start_local_cluster(2)  # workers start (and preload) while the FMUs are resolved
