@@ -6,8 +6,8 @@ The thesis's Model Fitting Application, re-implemented on the project's own forc
 1. smooth the measured displacement with a first-order Fourier model and differentiate it
    analytically for velocity and acceleration (Section 3.4.1,
    :mod:`components.fourier_smoothing`);
-2. fit NonlinHBV, modNonlinHBV, NVEP, modNVEP or the modified Bouc–Wen model by nonlinear least
-   squares of Eq. 3.18, optionally robust (LAR or bisquare, Table A.1,
+2. fit NonlinHBV, modNonlinHBV, NVEP, modNVEP, the modified Bouc–Wen model or the linear
+   (equivalent viscous) damper ``F = C_d v`` by least squares of Eq. 3.18, optionally robust (LAR or bisquare, Table A.1,
    :mod:`components.robust_least_squares`), returning parameters, RMSE and 95 % confidence
    intervals — to one test case, or jointly to several cases of one current (e.g. loops at
    several frequencies: their residual vectors are stacked, so one parameter set minimises
@@ -36,6 +36,11 @@ Starting values (Table 3.1 and what the thesis leaves open)
   envelope ``z_max = √(A / (β + γ))`` (yield force), ``c1 = C_pr`` (pre-yield slope),
   ``f0 = c_i`` (offset), ``k0 = C_pr · ω``-scaled Spencer stiffness and ``k1 = 0``.
   Fitted: ``c0, c1, k0, k1, f0, alpha, gamma, beta``.
+
+* Linear (``F = C_d v``, the thesis's Linear Damping model): Eq. 3.18 is linear in ``C_d``, so
+  its start is already the closed-form least-squares slope ``C_d = Σ F v / Σ v²`` (clipped at
+  0; :func:`linear_start`); the solver then only adds the robust weights and the confidence
+  interval. From an HBV seed (:func:`starting_values`) it starts at the post-yield slope ``C_po``.
 
 Bouc–Wen is simulated by :mod:`components.bouc_wen_simulation` (fixed-step RK4 of
 :func:`components.mr_damper.bouc_wen_state_derivative`, driven by the analytic Fourier
@@ -68,6 +73,7 @@ __all__ = [
     "smooth_test_case",
     "predict_force",
     "hbv_graphical_start",
+    "linear_start",
     "starting_values",
     "fit_damper_model",
     "fit_test_matrix",
@@ -157,7 +163,7 @@ def predict_force(model: str, params: Mapping[str, float], kin: Kinematics) -> n
     """Model force [N] along the smoothed test kinematics, using :mod:`components.mr_damper`.
 
     NonlinHBV/modNonlinHBV take the branch from the sign of the analytic acceleration;
-    NVEP/modNVEP are algebraic in (x, v); BoucWen integrates its internal states (see module doc).
+    NVEP/modNVEP/Linear are algebraic in (x, v); BoucWen integrates its internal states (see module doc).
     """
     if model not in MODEL_NAMES:
         raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
@@ -204,6 +210,16 @@ def _graphical_start(v: np.ndarray, sgn: np.ndarray, f: np.ndarray, shifted: boo
     return out
 
 
+def linear_start(v_mps: np.ndarray, f_N: np.ndarray) -> dict[str, float]:
+    """Closed-form least-squares slope ``C_d = Σ F v / Σ v²`` [N s/m] of ``F = C_d v``, >= 0."""
+    v = np.asarray(v_mps, float)
+    f = np.asarray(f_N, float)
+    vv = float(np.dot(v, v))
+    if not vv > 0.0:
+        raise ValueError("v_mps: the test has no velocity, the linear damping is unidentifiable")
+    return {"C_d": max(float(np.dot(f, v)) / vv, 0.0)}
+
+
 def starting_values(model: str, seed: Mapping[str, float], omega_rad_s: float) -> dict[str, float]:
     """Start of ``model``'s fit from a (mod)NonlinHBV parameter set ``seed`` (Table 3.1)."""
     if model in ("NonlinHBV", "modNonlinHBV"):
@@ -224,6 +240,8 @@ def starting_values(model: str, seed: Mapping[str, float], omega_rad_s: float) -
                 "k0": 4690.0, "k1": 0.0, "f0": float(seed.get("c_i", 0.0)),
                 "alpha": float(seed["F_y"]) / z_env, "gamma": _BW_BETA_GAMMA0,
                 "beta": _BW_BETA_GAMMA0, **BOUC_WEN_FIXED}
+    if model == "Linear":
+        return {"C_d": float(seed["C_po"])}
     raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
 
 
@@ -422,6 +440,8 @@ def _default_start(model: str, kins: Sequence[Kinematics], fs: Sequence[np.ndarr
     f = np.concatenate(fs)
     if model in ("NonlinHBV", "modNonlinHBV"):
         return _graphical_start(v, sgn, f, shifted=model == "modNonlinHBV")
+    if model == "Linear":
+        return linear_start(v, f)
     seed_model = "modNonlinHBV" if model == "BoucWen" else "NonlinHBV"
     seed_start = _graphical_start(v, sgn, f, shifted=seed_model == "modNonlinHBV")
     # the seed fit is plain least squares (Table 3.1 seeds from the NHBV result; a robust seed

@@ -15,6 +15,9 @@ the *unsaturated* model force; :func:`saturate_force` applies the +-8896 N limit
   (``accel_sign >= 0`` selects Eq. 3.7, ``< 0`` Eq. 3.8; see :func:`accel_sign_update`).
 * NVEP (Snyder et al. 2001) and modNVEP (Eqs. 3.9-3.17): smooth (tanh) in ``x`` and ``v``;
   work unchanged on numpy arrays and casadi SX/MX (``xp``: see :mod:`components.backend`).
+* Linear (the *Linear Damping* case of thesis Section 8.3, Tables 8.3 and 8.6):
+  ``F = C_d v`` with ``C_d = K_d = 3035 N s/m``, "the linear damping of the damper when there
+  is no current supplied" (Tables 8.1 and 8.2); independent of current and deflection.
 * Modified Bouc-Wen (Spencer et al. 1997, thesis Section 3.4.2)::
 
       F     = c1 ydot + k1 x + f0                       (f0 = -k1 x0 of the paper)
@@ -44,6 +47,8 @@ __all__ = [
     "mod_nonlin_hbv_force",
     "nvep_force",
     "mod_nvep_force",
+    "linear_force",
+    "THESIS_LINEAR_DAMPING_NSPM",
     "bouc_wen_ydot",
     "bouc_wen_zdot",
     "bouc_wen_state_derivative",
@@ -56,6 +61,10 @@ __all__ = [
 
 #: Force saturation [N]: maximum tensile strength of the RD-8041 (thesis Section 6.6.1).
 F_MAX_N: float = 8896.0
+
+#: Linear damping coefficient K_d [N s/m] of thesis Tables 8.1 (quarter car) and 8.2 (full car,
+#: 3035 I_4x4): "the linear damping of the damper when there is no current supplied".
+THESIS_LINEAR_DAMPING_NSPM: float = 3035.0
 
 Params = Mapping[str, Any]
 
@@ -173,6 +182,18 @@ def mod_nvep_force(x: Any, v: Any, p: Params, xp: Backend | None = None) -> Any:
     f_po = s_vi * (p["C_vi"] * u)
     f_c = p["F_c"] * b.tanh(u / (4.0 * p["eps_c"]))
     return f_pr + f_po + f_c + p["c_i"]
+
+
+# ------------------------------------------------------------------------ Linear
+def linear_force(v: Any, p: Params, xp: Backend | None = None) -> Any:
+    """Linear viscous damper force ``F = C_d v`` [N] (Linear Damping case, thesis Section 8.3).
+
+    Args: ``v`` piston velocity [m/s]; ``p`` with ``C_d`` [N s/m] (Tables 8.1/8.2: K_d = 3035
+    N s/m). Elementwise on floats, numpy arrays and casadi SX/MX alike: a product needs no
+    backend function, so ``xp`` is accepted only for the signature the other laws share.
+    Unsaturated like the other laws (:func:`saturate_force` applies the limit).
+    """
+    return p["C_d"] * v
 
 
 # --------------------------------------------------------------------- Bouc-Wen

@@ -33,8 +33,9 @@ __all__ = [
     "param_names",
 ]
 
-#: Damper models implemented (thesis Chapter 3; Spencer et al. 1997 for BoucWen).
-MODEL_NAMES: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen")
+#: Damper models implemented (thesis Chapter 3; Spencer et al. 1997 for BoucWen; "Linear" is
+#: the Linear Damping case of thesis Section 8.3, F = K_d v with K_d of Tables 8.1/8.2).
+MODEL_NAMES: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen", "Linear")
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,9 @@ _BW = _specs(
     ParamSpec("A", "-", 0.0, True, "Bouc-Wen parameter A"),
     ParamSpec("n", "-", 1.0, False, "Bouc-Wen exponent n"),
 )
+_LINEAR = _specs(
+    ParamSpec("C_d", "N*s/m", 0.0, False, "linear damping coefficient (K_d of Tables 8.1/8.2)"),
+)
 
 #: Parameters of each model, in a fixed order (the order of fitted parameter vectors).
 PARAM_SPECS: Mapping[str, tuple[ParamSpec, ...]] = MappingProxyType({
@@ -91,6 +95,7 @@ PARAM_SPECS: Mapping[str, tuple[ParamSpec, ...]] = MappingProxyType({
     "NVEP": _NVEP,
     "modNVEP": _NVEP + _SHIFT,
     "BoucWen": _BW,
+    "Linear": _LINEAR,
 })
 
 

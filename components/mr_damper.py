@@ -5,8 +5,8 @@ This module is the damper's public face. It re-exports the pure force laws
 the current lag (:mod:`components.current_lag`), and adds
 
 * :func:`model_force` - force of any model from ``(x, v, accel_sign | (y, z), params)``;
-* :func:`smooth_force_function` - ``f(x, v, i_eff)`` for NVEP/modNVEP on numpy or casadi,
-  table interpolation included (what the NMPC prediction calls);
+* :func:`smooth_force_function` - ``f(x, v, i_eff)`` for NVEP/modNVEP/Linear on numpy or
+  casadi, table interpolation included (what the NMPC prediction calls);
 * :class:`MRDamper` - the stateful damper used by FMUs, the reference simulator and the
   benchmarks: first-order current lag (exact ZOH), current clipping (flagged and warned),
   acceleration sign from the previous velocity, Bouc-Wen internal states (backward Euler),
@@ -22,6 +22,12 @@ returns the step's force.
 
 Sign convention: ``x_rel = Z_s - Z_us`` [m], ``v_rel = Zdot_s - Zdot_us`` [m/s] (extension
 positive), ``F_d`` [N] positive when resisting extension (docs/ARCHITECTURE.md).
+
+The ``"Linear"`` model (``F = C_d v``, the thesis's *Linear Damping* case, Section 8.3) has a
+current-independent one-row table: the commanded current changes neither its parameters nor
+its force, but :class:`MRDamper` still lags, clips and counts that current in the energy of
+Eq. 8.2 (the coil would still draw it). The thesis's Linear Damping case commands 0 A, so its
+energy is 0 J.
 
 No file I/O here: tables are passed in. The shipped default tables are loaded by
 ``cosim.datafiles.default_damper_table(model)`` / ``cosim.datafiles.default_mr_damper(model)``.
@@ -54,6 +60,7 @@ from components.damper_models import (
     bouc_wen_state_derivative,
     bouc_wen_ydot,
     bouc_wen_zdot,
+    linear_force,
     mod_nonlin_hbv_force,
     mod_nvep_force,
     nonlin_hbv_force,
@@ -85,6 +92,7 @@ __all__ = [
     "mod_nonlin_hbv_force",
     "nvep_force",
     "mod_nvep_force",
+    "linear_force",
     "bouc_wen_force",
     "bouc_wen_ydot",
     "bouc_wen_zdot",
@@ -100,7 +108,9 @@ __all__ = [
 ]
 
 #: Models whose force is a smooth function of (x, v, params): usable with casadi symbols.
-SMOOTH_MODELS: tuple[str, ...] = ("NVEP", "modNVEP")
+#: "Linear" is smooth too, so the NMPC prediction accepts it, but its force does not depend on
+#: the current: an NMPC predicting with it has no control authority (dF/di = 0).
+SMOOTH_MODELS: tuple[str, ...] = ("NVEP", "modNVEP", "Linear")
 #: Models that need the sign of the piston acceleration (from state).
 HYSTERETIC_SIGN_MODELS: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV")
 
@@ -130,7 +140,7 @@ def model_force(model: str, x: Any, v: Any, p: Mapping[str, Any], *, accel_sign:
     """Force [N] of ``model`` at deflection ``x`` [m], rate ``v`` [m/s] and parameters ``p``.
 
     ``accel_sign`` is used by NonlinHBV/modNonlinHBV (Eqs. 3.7/3.8), ``y``/``z`` [m] by
-    BoucWen; the others ignore them. With ``f_max_N`` the force is saturated (Section 6.6.1).
+    BoucWen; the others ignore them (Linear also ignores ``x``). With ``f_max_N`` the force is saturated (Section 6.6.1).
     This is the right-hand side a continuous-time reference needs, together with
     :func:`bouc_wen_state_derivative` and :func:`components.current_lag.lag_derivative`.
     """
@@ -144,6 +154,8 @@ def model_force(model: str, x: Any, v: Any, p: Mapping[str, Any], *, accel_sign:
         f = mod_nvep_force(x, v, p, xp=xp)
     elif model == "BoucWen":
         f = bouc_wen_force(x, v, y, z, p)
+    elif model == "Linear":
+        f = linear_force(v, p, xp=xp)
     else:
         raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
     if f_max_N is not None:
@@ -156,18 +168,19 @@ def smooth_force_function(table: DamperTable, f_max_N: float | None = F_MAX_N
     """``f(x, v, i_eff) -> F_d`` [N] for a smooth model's table, numpy or casadi alike.
 
     The table is interpolated at ``i_eff`` (clipped to its range) with
-    :meth:`DamperTable.at`, then the NVEP/modNVEP law is applied and the force saturated at
-    ``f_max_N`` (``None``: unsaturated). The same code serves plant and NMPC prediction.
+    :meth:`DamperTable.at`, then the model's law (NVEP, modNVEP or Linear, dispatched by
+    :func:`model_force`) is applied and the force saturated at ``f_max_N`` (``None``:
+    unsaturated). The same code serves plant and NMPC prediction.
     """
     if table.model not in SMOOTH_MODELS:
         raise ValueError(
             f"table.model: smooth_force_function needs one of {SMOOTH_MODELS}, got {table.model!r}"
         )
-    law = nvep_force if table.model == "NVEP" else mod_nvep_force
+    model = table.model
 
     def force(x: Any, v: Any, i_eff: Any) -> Any:
         b = resolve_backend(None, x, v, i_eff)
-        f = law(x, v, table.at(i_eff, xp=b), xp=b)
+        f = model_force(model, x, v, table.at(i_eff, xp=b), xp=b)
         return f if f_max_N is None else saturate_force(f, f_max_N, xp=b)
 
     return force

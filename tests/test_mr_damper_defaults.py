@@ -125,7 +125,13 @@ def _cycle_energy(model: str, current: float) -> tuple[float, float]:
     return float(np.sum(f * v) * dt), float(np.max(np.abs(f)))
 
 
-@pytest.mark.parametrize("model", MODEL_NAMES)
+#: Models whose force depends on the current. "Linear" (the thesis's Linear Damping case,
+#: F = K_d v) is current-independent by definition: its loop cannot grow with current, and
+#: it is not fitted to the modNonlinHBV reference loops; its own test follows.
+MR_MODELS = tuple(m for m in MODEL_NAMES if m != "Linear")
+
+
+@pytest.mark.parametrize("model", MR_MODELS)
 def test_loop_energy_positive_and_growing_with_current(model: str) -> None:
     energies = [_cycle_energy(model, i)[0] for i in TABLE_CURRENTS_A[::2] + (1.1,)]
     assert energies[0] > 0.0
@@ -134,6 +140,21 @@ def test_loop_energy_positive_and_growing_with_current(model: str) -> None:
     ref = [_cycle_energy("modNonlinHBV", i)[0] for i in (0.0, 1.1)]
     assert energies[0] == pytest.approx(ref[0], rel=0.15)
     assert energies[-1] == pytest.approx(ref[1], rel=0.15)
+
+
+def test_linear_loop_energy_is_the_viscous_ellipse_at_every_current() -> None:
+    """Linear: per 1 Hz, 10 mm cycle E = pi C_d omega X^2 (ellipse area), same at 0 and 1.1 A.
+
+    The rectangle sum of F v dt over one sampled period of cos^2 is exact (a discrete
+    orthogonality identity), so 1e-12 relative is rounding only.
+    """
+    c_d = default_damper_table("Linear").at_scalar(0.0)["C_d"]
+    assert c_d == 3035.0  # thesis Tables 8.1/8.2: K_d = 3035 N s/m
+    want = math.pi * c_d * (2 * math.pi * 1.0) * 0.01 ** 2
+    for i in (0.0, 0.55, 1.1):
+        e, peak = _cycle_energy("Linear", i)
+        assert e == pytest.approx(want, rel=1e-12), i
+        assert peak == pytest.approx(c_d * 2 * math.pi * 0.01, rel=1e-9)  # cos = 1 is sampled
 
 
 def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
@@ -161,6 +182,10 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
                                                 rel=1e-9, abs=1e-9)
                 peak = np.max(np.abs(reference_case(i, f).f_N))
                 assert rmse[f] < FIT_QUALITY[m][f] * peak, (m, i, f, rmse[f], peak)
+    # the Linear part is the thesis's coefficient, current-independent, not a fit
+    lin = doc["models"]["Linear"]
+    assert lin["status"] == "thesis" and "Tables 8.1" in lin["provenance"]
+    assert lin["current_A"] == [0.0] and lin["params"] == {"C_d": [3035.0]}
     # writer/loader round trip
     out = save_damper_tables(tmp_path / "d.json", doc)
     assert load_damper_tables(out) == doc

@@ -126,7 +126,8 @@ def test_casadi_symbolic_equals_numpy(model: str) -> None:
     n = 400
     x = RNG.uniform(-0.06, 0.06, n)
     v = np.concatenate([RNG.uniform(-1.5, 1.5, n - 6), [0.0, 1e3, -1e3, 0.02, -0.02, 1e-9]])
-    i = np.concatenate([RNG.uniform(-0.3, 1.4, n - 6), table.current_A[:6]])  # ends, nodes, outside
+    nodes = np.resize(table.current_A, 6)  # first table nodes (repeated for a one-row table)
+    i = np.concatenate([RNG.uniform(-0.3, 1.4, n - 6), nodes])  # ends, nodes, outside
     ref = f_np(x, v, i)
     for sym in (ca.SX, ca.MX):
         xs, vs, is_ = sym.sym("x"), sym.sym("v"), sym.sym("i")

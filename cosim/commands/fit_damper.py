@@ -52,7 +52,14 @@ rebuild ``cosim/data/damper_rd8041.json``: HBV tables from the tech sheet
 (components/damper_defaults.py) and NVEP, modNVEP, Bouc–Wen tables fitted with this tool to the
 tech-sheet reference loops (components/damper_defaults_fit.py; NVEP/modNVEP jointly to the 1, 6
 and 15 Hz loops of each current, Bouc–Wen to the 1 Hz loop). ``--currents`` fits only some
-table rows (each row is fitted independently, so they equal the full run's rows).
+table rows (each row is fitted independently, so they equal the full run's rows). The
+``Linear`` part is not fitted: it is the thesis's K_d = 3035 N s/m (Tables 8.1/8.2, the
+Linear Damping case of Section 8.3) as a one-row, current-independent table
+(:func:`linear_damper_part`).
+
+``--model Linear`` (and ``--model all``, which includes it) fits the linear (equivalent
+viscous) damper ``F = C_d v`` to each case: Eq. 3.18 is linear in ``C_d``, so the closed-form
+least-squares slope is the start and the fit (components/damper_fit.py).
 """
 from __future__ import annotations
 
@@ -90,7 +97,8 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     )
     p.add_argument("csv", nargs="?", type=Path, help="test data CSV (see the column table above)")
     p.add_argument("--model", action="append", choices=MODEL_NAMES + ("all",), default=None,
-                   help="model to fit; repeat for several, 'all' for every model (default: modNVEP)")
+                   help="model to fit; repeat for several, 'all' for every model including Linear "
+                        "(F = C_d v, linear least squares) (default: modNVEP)")
     p.add_argument("--robust", choices=ROBUST_OPTIONS, default="off",
                    help="robust option of Table A.1: off (plain Eq. 3.18), lar, bisquare (default: %(default)s)")
     p.add_argument("--out", type=Path, default=None,
@@ -427,6 +435,29 @@ def _run_csv(args: argparse.Namespace) -> int:
     return 0
 
 
+def linear_damper_part() -> dict[str, Any]:
+    """The ``Linear`` part of the default data file: the thesis's K_d, not a fit.
+
+    One row at 0 A (``DamperTable`` clips every current to it, so the force ``C_d v`` does not
+    depend on the current); validated as a :class:`~components.damper_table.DamperTable`.
+    """
+    from components.damper_models import THESIS_LINEAR_DAMPING_NSPM
+    from components.damper_table import PARAM_SPECS, DamperTable
+
+    table = DamperTable.constant("Linear", {"C_d": THESIS_LINEAR_DAMPING_NSPM}, current_A=0.0)
+    return {
+        **table.to_dict(),
+        "units": {s.name: s.unit for s in PARAM_SPECS["Linear"]},
+        "status": "thesis",
+        "provenance": ("Linear Damping case of thesis Section 8.3 (Tables 8.3, 8.6, 8.8): K_d = 3035 "
+                       "N s/m of Tables 8.1 (quarter car) and 8.2 (full car, 3035 I_4x4), 'the linear "
+                       "damping of the damper when there is no current supplied to the MR Damper'; "
+                       "F = C_d v (components/damper_models.linear_force), independent of current "
+                       "(one row at 0 A). Not fitted: cosim fit-damper --defaults copies it "
+                       "(components.damper_models.THESIS_LINEAR_DAMPING_NSPM)."),
+    }
+
+
 def _run_defaults(args: argparse.Namespace) -> int:
     from components.damper_defaults import TABLE_CURRENTS_A
     from components.damper_defaults_fit import build_fitted_damper_data
@@ -437,7 +468,8 @@ def _run_defaults(args: argparse.Namespace) -> int:
     if args.out is None:
         raise InputError("--defaults needs --out FILE (the shipped file is cosim/data/damper_rd8041.json)")
     if args.model is not None or args.leave_one_out is not None:
-        raise InputError("--defaults fits NVEP, modNVEP and BoucWen itself; drop --model/--leave-one-out")
+        raise InputError("--defaults fits NVEP, modNVEP and BoucWen itself (and adds the thesis's "
+                         "Linear K_d); drop --model/--leave-one-out")
     currents: Sequence[float] = TABLE_CURRENTS_A
     if args.currents is not None:
         try:
@@ -455,6 +487,7 @@ def _run_defaults(args: argparse.Namespace) -> int:
               f"{'' if ft.converged else '  (not converged)'}", flush=True)
 
     doc = build_fitted_damper_data(robust=args.robust, progress=progress, currents_A=currents)
+    doc["models"]["Linear"] = linear_damper_part()
     out: Path = args.out
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp_dir = Path(tempfile.mkdtemp(prefix=".fit-damper-", dir=out.parent))
