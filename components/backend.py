@@ -33,6 +33,7 @@ __all__ = [
     "NUMPY",
     "MATH",
     "CASADI",
+    "detect_backend_by_scan",
     "is_symbolic",
     "resolve_backend",
 ]
@@ -99,6 +100,27 @@ def is_symbolic(value: Any) -> bool:
     return bool(_SYMBOLIC_TYPES) and isinstance(value, _SYMBOLIC_TYPES)
 
 
+def detect_backend_by_scan(*args: Any) -> Backend:
+    """The general detection of :func:`resolve_backend` (``xp=None``) by ``isinstance`` scans.
+
+    casadi if any argument is a casadi object, :data:`MATH` if all are real Python/numpy
+    scalars (``int``/``float`` instances), else numpy.  :func:`resolve_backend` returns the
+    same result; it only settles all-plain-float argument lists by exact type first.
+    """
+    if any(is_symbolic(a) for a in args):
+        if CASADI is None:  # pragma: no cover
+            raise ImportError("casadi is required for symbolic arguments")
+        return CASADI
+    if all(isinstance(a, (int, float)) for a in args):
+        return MATH
+    return NUMPY
+
+
+#: Exact argument types that settle detection at once (:data:`MATH`): a plain ``float``/``int``
+#: or a numpy ``float64`` (a ``float`` subclass) can be neither symbolic nor an array.
+_PLAIN_SCALAR_TYPES: frozenset[type] = frozenset((float, int, np.float64))
+
+
 def resolve_backend(xp: Backend | ModuleType | None, *args: Any) -> Backend:
     """Return the :class:`Backend` for an explicit ``xp`` or, if ``None``, for the arguments.
 
@@ -110,17 +132,22 @@ def resolve_backend(xp: Backend | ModuleType | None, *args: Any) -> Backend:
         :class:`Backend`.
     *args:
         The values the caller is about to combine (only inspected when ``xp is None``).
+
+    The per-step plant calls pass a dozen Python floats (the damper law's inputs and table
+    parameters); those are recognised by one exact-type look-up per argument before the
+    general ``isinstance`` scan (same result, ~1.3 us instead of ~7 us for 12 floats,
+    ``python benchmarks/quarter_car_step.py``).
     """
     if isinstance(xp, Backend):
         return xp
     if xp is None:
-        if any(is_symbolic(a) for a in args):
-            if CASADI is None:  # pragma: no cover
-                raise ImportError("casadi is required for symbolic arguments")
-            return CASADI
-        if all(isinstance(a, (int, float)) for a in args):
+        plain = _PLAIN_SCALAR_TYPES
+        for a in args:
+            if type(a) not in plain:
+                break
+        else:
             return MATH
-        return NUMPY
+        return detect_backend_by_scan(*args)
     if xp is np:
         return NUMPY
     if xp is math:

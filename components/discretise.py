@@ -161,6 +161,17 @@ class ZohCache:
         return len(self._cache)
 
 
+def _all_finite(values: FloatArray) -> bool:
+    """True if every entry of the small 1-D array ``values`` is finite.
+
+    One Python ``sum`` over ``values.tolist()`` (a NaN or infinity makes the sum non-finite;
+    ~0.5 us for a handful of entries against ~3 us for ``np.isfinite(values).all()``); only
+    when the sum is not finite (a non-finite entry, or an overflow of finite ones) is the exact
+    elementwise test run.  Same answer as ``np.isfinite(values).all()``.
+    """
+    return math.isfinite(sum(values.tolist())) or bool(np.isfinite(values).all())
+
+
 class DiscreteLTI:
     """A :class:`StateSpace` advanced exactly over steps of any length with ZOH inputs.
 
@@ -168,6 +179,11 @@ class DiscreteLTI:
     ``step(u, dt)`` holds ``u`` constant over ``dt`` and returns the outputs at the end of
     the step, ``y = C x(t + dt) + D u``.  Per step length one stacked matrix
     ``[[Ad, Bd], [C Ad, C Bd + D]]`` is cached, so a step is a single matrix-vector product.
+    :meth:`output` evaluates ``C x + D u`` with ``C x`` kept from the first call at the
+    present state (the state only changes in :meth:`step` and the ``state`` setter), so a
+    master that re-reads the feed-through outputs for new inputs pays one ``D u`` product.
+    Both methods give exactly the values of the plain expressions (the same floating-point
+    operations); the finiteness checks run on Python floats (:func:`_all_finite`).
     """
 
     def __init__(self, system: StateSpace, x0: ArrayLike | None = None, maxsize: int = 64):
@@ -177,14 +193,17 @@ class DiscreteLTI:
         self._maxsize = int(maxsize)
         self._n = system.n_states
         self._m = system.n_inputs
+        self._u_shape = (self._m,)
         self._xu = np.zeros(self._n + self._m)
+        self._x = self._xu[: self._n]  # view: the state part of [x, u]
+        self._cx: FloatArray | None = None  # C x at the present state, once computed
         if x0 is not None:
             self.state = x0
 
     @property
     def state(self) -> FloatArray:
         """Copy of the current state vector (ordering ``system.state_names``)."""
-        return self._xu[: self._n].copy()
+        return self._x.copy()
 
     @state.setter
     def state(self, x: ArrayLike) -> None:
@@ -196,10 +215,13 @@ class DiscreteLTI:
             )
         _check_finite("state", x)
         self._xu[: self._n] = x
+        self._cx = None
 
     def _input(self, u: ArrayLike) -> FloatArray:
+        if type(u) is np.ndarray and u.shape == self._u_shape and u.dtype == np.float64:
+            return u  # already what the conversion below would return (a float64 1-D array)
         u = np.asarray(u, dtype=float).reshape(-1)
-        if u.shape != (self._m,):
+        if u.shape != self._u_shape:
             raise ValueError(
                 f"input must have {self._m} entries "
                 f"{self.system.input_names}, got shape {u.shape}"
@@ -218,10 +240,14 @@ class DiscreteLTI:
         return M
 
     def output(self, u: ArrayLike) -> FloatArray:
-        """Outputs at the current state for input ``u`` (no time advance)."""
+        """Outputs ``C x + D u`` at the current state for input ``u`` (no time advance)."""
         u = self._input(u)
-        _check_finite("input", u)
-        return self.system.C @ self._xu[: self._n] + self.system.D @ u
+        if not _all_finite(u):
+            _check_finite("input", u)
+        cx = self._cx
+        if cx is None:
+            cx = self._cx = self.system.C @ self._x
+        return cx + self.system.D @ u
 
     def step(self, u: ArrayLike, dt: float) -> FloatArray:
         """Advance the state over ``dt`` [s] with ``u`` held (ZOH); return end-of-step outputs."""
@@ -230,10 +256,11 @@ class DiscreteLTI:
         xu = self._xu
         xu[self._n:] = u
         r = M @ xu
-        if not np.isfinite(r).all():
+        if not _all_finite(r):
             _check_finite("input", u)
             raise FloatingPointError(
                 f"state became non-finite after a step of dt={dt} s with input {u!r}"
             )
         xu[: self._n] = r[: self._n]
+        self._cx = None
         return r[self._n:]

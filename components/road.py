@@ -8,7 +8,12 @@ speeds [m/s].  Every road object is a small frozen dataclass with the same duck-
 * ``rate(t)``   -> ``dZ_r/dt(t)`` [m/s] (analytic, for wheel models that use ``Zdot_r``),
 
 both vectorised over numpy arrays (a scalar in gives a numpy scalar out, an array in gives an
-array of the same shape out).  Spatial profiles (:class:`ISO8608Profile`) have
+array of the same shape out).  The bumps and the flat road evaluate a plain scalar time (a
+Python ``float``/``int`` or numpy ``float64``, as an FMU passes every step) with ``math`` on
+floats instead of numpy on a 0-d array: the same operations in the same order, hence the same
+values (numpy >= 2 evaluates float64 ``cos``/``sin`` with the C library, as ``math`` does;
+``tests/test_road.py`` checks scalar against array evaluation), ~10x cheaper per call
+(``python benchmarks/quarter_car_step.py``).  Spatial profiles (:class:`ISO8608Profile`) have
 ``height_at_distance(s)`` and ``slope_at_distance(s)`` instead; :class:`ProfileAtSpeed` drives
 one at a constant speed and then has all four methods.
 
@@ -139,6 +144,38 @@ def _as_time(t: ArrayLike, name: str = "t") -> np.ndarray:
     return arr
 
 
+#: Exact types of a scalar time evaluated on the plain-float path (bool is excluded: not a time).
+_SCALAR_TIME_TYPES: frozenset[type] = frozenset((float, int, np.float64))
+
+
+def _scalar_time(t: Any) -> float | None:
+    """``t`` as a finite Python float if it is a plain scalar time, else ``None``.
+
+    ``None`` (array-like input, or a non-finite scalar) sends the caller down the array path,
+    which also raises the error for a non-finite time.
+    """
+    if type(t) in _SCALAR_TIME_TYPES:
+        v = float(t)
+        if math.isfinite(v):
+            return v
+    return None
+
+
+def _step_height(height_m: float, start_s: float, rise_time_s: float, t: float) -> float:
+    """Eq. 8.1 at one time ``t`` [s] in plain floats (the array path's operations, in order)."""
+    tau = (t - start_s) / rise_time_s
+    tau = 0.0 if tau < 0.0 else (1.0 if tau > 1.0 else tau)  # np.clip(tau, 0, 1)
+    return 0.5 * height_m * (1.0 - math.cos(math.pi * tau))
+
+
+def _step_rate(height_m: float, start_s: float, rise_time_s: float, t: float) -> float:
+    """dZ_r/dt of Eq. 8.1 at one time ``t`` [s] in plain floats (0 outside the rise)."""
+    tau = (t - start_s) / rise_time_s
+    if 0.0 < tau < 1.0:
+        return 0.5 * height_m * math.pi / rise_time_s * math.sin(math.pi * tau)
+    return 0.0
+
+
 def _out(arr: np.ndarray) -> np.ndarray:
     """0-d arrays become numpy scalars, everything else is returned as is."""
     return arr[()] if arr.ndim == 0 else arr
@@ -182,10 +219,14 @@ class FlatRoad:
 
     def height(self, t: ArrayLike) -> np.ndarray:
         """Z_r(t) = 0 [m]."""
+        if _scalar_time(t) is not None:
+            return np.float64(0.0)
         return _out(np.zeros_like(_as_time(t)))
 
     def rate(self, t: ArrayLike) -> np.ndarray:
         """dZ_r/dt = 0 [m/s]."""
+        if _scalar_time(t) is not None:
+            return np.float64(0.0)
         return _out(np.zeros_like(_as_time(t)))
 
     def height_at_distance(self, s: ArrayLike) -> np.ndarray:
@@ -238,11 +279,17 @@ class StepBump:
 
     def height(self, t: ArrayLike) -> np.ndarray:
         """Z_r(t) of Eq. 8.1 [m]."""
+        ts = _scalar_time(t)
+        if ts is not None:
+            return np.float64(_step_height(self.height_m, self.start_s, self.rise_time_s, ts))
         tau = self._phase(_as_time(t))
         return _out(0.5 * self.height_m * (1.0 - np.cos(np.pi * tau)))
 
     def rate(self, t: ArrayLike) -> np.ndarray:
         """dZ_r/dt [m/s]: A/2 * pi/t_e * sin(pi (t - t_b)/t_e) during the rise, 0 elsewhere."""
+        ts = _scalar_time(t)
+        if ts is not None:
+            return np.float64(_step_rate(self.height_m, self.start_s, self.rise_time_s, ts))
         tt = _as_time(t)
         tau = (tt - self.start_s) / self.rise_time_s
         inside = (tau > 0.0) & (tau < 1.0)
@@ -317,11 +364,21 @@ class RoundBump:
 
     def height(self, t: ArrayLike) -> np.ndarray:
         """Z_r(t) [m]: step(t) - step(t - fall_delay_s), both Eq. 8.1."""
+        ts = _scalar_time(t)
+        if ts is not None:
+            a, t_b, t_e = self.height_m, self.start_s, self.rise_time_s
+            return np.float64(_step_height(a, t_b, t_e, ts)
+                              - _step_height(a, t_b + self.fall_delay_s, t_e, ts))
         tt = _as_time(t)
         return _out(np.asarray(self._rise.height(tt) - self._fall.height(tt)))
 
     def rate(self, t: ArrayLike) -> np.ndarray:
         """dZ_r/dt [m/s]."""
+        ts = _scalar_time(t)
+        if ts is not None:
+            a, t_b, t_e = self.height_m, self.start_s, self.rise_time_s
+            return np.float64(_step_rate(a, t_b, t_e, ts)
+                              - _step_rate(a, t_b + self.fall_delay_s, t_e, ts))
         tt = _as_time(t)
         return _out(np.asarray(self._rise.rate(tt) - self._fall.rate(tt)))
 
