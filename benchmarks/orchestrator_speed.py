@@ -18,7 +18,12 @@ rerun for a range); wall times are printed as well.  Master overhead per macro s
 CPU time inside the FMUs' C functions) / steps; the FMI time is measured by wrapping each raw
 fmi2DoStep/fmi2Set*/fmi2Get*/state call with ``process_time`` in a separate instrumented run
 (the wrapper's own cost, calibrated on a no-op, is removed; the ctypes argument conversion
-stays inside the FMI time).  All numbers come from one invocation and are
+stays inside the FMI time).  In situ the wrapper costs more than on the no-op (measured 2-3 us
+against 0.7-1.1 us per call), so that figure over-states the master time of algorithms making
+many FMI calls; the last three columns repeat it with the wrapper cost measured in situ (one
+more run per case with every FMI call wrapped twice: outer minus inner timer = the inner
+wrapper's cost) less the part of it inside its own timing window (from the no-op), which the
+FMI time already holds.  All numbers come from one invocation and are
 printed side by side.  Each figure is the best of ``--repeat`` runs, with Python's cyclic
 garbage collector paused during the timed part of every run (ours and libcosim's alike), so
 collection pauses caused by the Python FMUs' garbage are attributed to neither master.
@@ -46,6 +51,8 @@ from orchestrator.ssp import export_ssp  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "quarter_car_bump.json"
 WRAPPER_COST_S = 0.0
+#: the part of the wrapper's cost inside its own timing window (counted as FMI time), from a no-op
+WRAPPER_INSIDE_S = 0.0
 
 
 #: The passive controller FMU of the 5-FMU configuration and its wiring (as in
@@ -97,6 +104,8 @@ def wrapper_cost_s(n: int = 200_000) -> float:
     for _ in range(n):
         f(1, 2, 3)
     wrapped = time.process_time() - t0
+    global WRAPPER_INSIDE_S
+    WRAPPER_INSIDE_S = timer.total / timer.calls  # a no-op "FMI call": all of it is wrapper
     g = lambda *a: 0  # noqa: E731
     t0 = time.process_time()
     for _ in range(n):
@@ -117,36 +126,44 @@ def _paused_gc(fn):  # noqa: ANN001, ANN202
 
 
 @_paused_gc
-def run_ours(sc, infos, instrument: bool = False) -> tuple[dict, float]:
+def run_ours(sc, infos, instrument: bool = False, nested: bool = False) -> tuple[dict, float]:
+    """One run; ``instrument``: FMI time (wrapper cost calibrated on a no-op removed);
+    ``nested``: every FMI call wrapped twice, the timing dict then holds both raw totals."""
     timer = FmiTimer()
-    if instrument:
+    outer = FmiTimer()
+    if instrument or nested:
         import orchestrator.fmu_instance as fi
 
         original = fi.FmuInstance.__init__
+        wrap = (lambda fn: outer.wrap(timer.wrap(fn))) if nested else timer.wrap
 
         def patched(self, *a, **k):  # noqa: ANN001, ANN002, ANN003, ANN202
             original(self, *a, **k)
-            self._do_step = timer.wrap(self._do_step)
-            self._get = {k2: timer.wrap(v) for k2, v in self._get.items()}
-            self._set = {k2: timer.wrap(v) for k2, v in self._set.items()}
+            self._do_step = wrap(self._do_step)
+            self._get = {k2: wrap(v) for k2, v in self._get.items()}
+            self._set = {k2: wrap(v) for k2, v in self._set.items()}
             for name in ("_get_state", "_set_state", "_free_state"):  # raw fmi2Get/Set/FreeFMUstate
                 if getattr(self, name, None) is not None:
-                    setattr(self, name, timer.wrap(getattr(self, name)))
+                    setattr(self, name, wrap(getattr(self, name)))
             for name in ("getFMUstate", "setFMUstate", "freeFMUstate"):  # fallback path via fmpy
-                setattr(self.slave, name, timer.wrap(getattr(self.slave, name)))
+                setattr(self.slave, name, wrap(getattr(self.slave, name)))
         fi.FmuInstance.__init__ = patched
         try:
             r = simulate(sc, infos, progress=False)
         finally:
             fi.FmuInstance.__init__ = original
+        raw, calls = timer.total, timer.calls
         timer.total += timer.calls * WRAPPER_COST_S   # the wrapper's own cost is not the master's
     else:
         r = simulate(sc, infos, progress=False)
     if not r.complete:
         raise RuntimeError(r.error)
-    return {"wall": r.wall_time_s, "stepping_wall": r.statistics["stepping_wall_time_s"],
-            "stepping": r.statistics["stepping_cpu_time_s"],
-            "iterations": r.statistics["iterations_mean"]}, timer.total
+    out = {"wall": r.wall_time_s, "stepping_wall": r.statistics["stepping_wall_time_s"],
+           "stepping": r.statistics["stepping_cpu_time_s"],
+           "iterations": r.statistics["iterations_mean"]}
+    if instrument or nested:
+        out.update(fmi_raw=raw, calls=calls, outer_raw=outer.total)
+    return out, timer.total
 
 
 @_paused_gc
@@ -190,6 +207,12 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
         # overhead from the instrumented runs: stepping time minus FMI time, best of the repeats
         inst = [run_ours(sc, infos, instrument=True) for _ in range(args.repeat)]
         timing["fmi"], timing["master"] = min(((f, t["stepping"] - f) for t, f in inst), key=lambda p: p[1])
+        # the same with the wrapper cost measured in situ: every FMI call wrapped twice, the outer
+        # timer minus the inner one is the inner wrapper's full cost per call in this workload
+        nest = run_ours(sc, infos, nested=True)[0]
+        timing["w_situ"] = (nest["outer_raw"] - nest["fmi_raw"]) / nest["calls"]
+        timing["master_situ"] = min(t["stepping"] - t["fmi_raw"] + t["calls"] * (WRAPPER_INSIDE_S - timing["w_situ"])
+                                    for t, _f in inst)
         results[label] = timing
         print(f"# ours {label}: {timing['stepping']:.2f} s stepping", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -200,17 +223,20 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
     what = ("5 FMUs (+ passive controller QuarterCarController at 10 ms)" if controller
             else "4 FMUs (scenarios/quarter_car_bump.json)")
     print(f"\nquarter car, {what}, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
-    print(f"timed-wrapper cost subtracted: {WRAPPER_COST_S * 1e6:.2f} us per FMI call")
+    print(f"timed-wrapper cost subtracted: {WRAPPER_COST_S * 1e6:.2f} us per FMI call (calibrated on a no-op; "
+          f"{WRAPPER_INSIDE_S * 1e6:.2f} us of it inside the timing window)")
     print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
           f"{'(wall)':>7s} {'RTF':>7s} "
-          f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s}")
+          f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s} "
+          f"{'wrapper in situ [us]':>21s} {'master':>7s} {'overhead':>9s}")
     for label, r in results.items():
         fmi_us = r["fmi"] / n * 1e6
         master_us = max(r["master"], 0.0) / n * 1e6
         print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} "
               f"{r['stepping'] / lib['stepping']:11.2f}x {r['stepping_wall'] / lib['stepping_wall']:6.2f}x "
               f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
-              f"{r['iterations']:6.2f}")
+              f"{r['iterations']:6.2f} {r['w_situ'] * 1e6:21.2f} {max(r['master_situ'], 0.0) / n * 1e6:7.1f} "
+              f"{max(r['master_situ'], 0.0) / n * 1e6 / fmi_us:8.1%}")
     print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} "
           f"{1.0:11.2f}x {1.0:6.2f}x "
           f"{args.t_end / lib['stepping']:7.2f}\n", flush=True)
@@ -228,7 +254,10 @@ def main(argv: list[str] | None = None) -> int:
     for controller in {"4": (False,), "5": (True,), "both": (False, True)}[args.fmus]:
         measure(args, controller)
     print("wall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
-          "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time; "
+          "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time "
+          "(FMI time from the instrumented runs, wrapper cost calibrated on a no-op; the last three columns: "
+          "the same with the wrapper cost measured in situ by a run with every FMI call wrapped twice, less its "
+          "part inside the timing window, which the FMI time already holds); "
           "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
           "default RTF >= 5).")
     return 0
