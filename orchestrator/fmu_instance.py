@@ -189,8 +189,11 @@ class FmuInstance:
             changed = False
             for _setter, port in self._in_fast:
                 y.take(port.index, out=port.scratch)
-                if not changed and not (port.scratch == port.view).all():
-                    changed = True
+                if not changed:  # (a NaN never equals itself: it counts as changed)
+                    if port.n <= self.SMALL_PORT:  # a few values: Python lists compare faster
+                        changed = port.scratch.tolist() != port.view.tolist()
+                    else:
+                        changed = not (port.scratch == port.view).all()
             if not changed:
                 return False
             c = self.c
