@@ -164,10 +164,10 @@ class ZohCache:
 def _all_finite(values: FloatArray) -> bool:
     """True if every entry of the small 1-D array ``values`` is finite.
 
-    One Python ``sum`` over ``values.tolist()`` (a NaN or infinity makes the sum non-finite;
-    ~0.5 us for a handful of entries against ~3 us for ``np.isfinite(values).all()``); only
-    when the sum is not finite (a non-finite entry, or an overflow of finite ones) is the exact
-    elementwise test run.  Same answer as ``np.isfinite(values).all()``.
+    One Python ``sum`` over ``values.tolist()`` (a NaN or infinity makes the sum non-finite),
+    cheaper than ``np.isfinite(values).all()`` on a handful of entries; only when the sum is
+    not finite (a non-finite entry, or an overflow of finite ones) is the exact elementwise
+    test run.  Same answer as ``np.isfinite(values).all()``.
     """
     return math.isfinite(sum(values.tolist())) or bool(np.isfinite(values).all())
 
@@ -183,7 +183,10 @@ class DiscreteLTI:
     present state (the state only changes in :meth:`step` and the ``state`` setter), so a
     master that re-reads the feed-through outputs for new inputs pays one ``D u`` product.
     Both methods give exactly the values of the plain expressions (the same floating-point
-    operations); the finiteness checks run on Python floats (:func:`_all_finite`).
+    operations); the finiteness checks run on Python floats (:func:`_all_finite`).  CPU time
+    per call on the quarter-car sprung subsystem: ``step`` 3.0 us (4.2 us with the previous
+    numpy checks), ``output`` 2.1 us (6.2 us), ``state = x`` 1.1 us (3.7 us)
+    (``python benchmarks/quarter_car_step.py --hot-only``).
     """
 
     def __init__(self, system: StateSpace, x0: ArrayLike | None = None, maxsize: int = 64):
@@ -213,7 +216,8 @@ class DiscreteLTI:
                 f"state must have {self._n} entries "
                 f"{self.system.state_names}, got shape {x.shape}"
             )
-        _check_finite("state", x)
+        if not _all_finite(x):
+            _check_finite("state", x)
         self._xu[: self._n] = x
         self._cx = None
 
