@@ -6,7 +6,7 @@ differ only in what the study varies.  Which cases exist and which are still mis
 in ``docs/studies.md``.
 
 Common settings: plant step 1 ms, controllers at 10 ms with ZOH (dual rate, Eq. 6.8), plant damper
-modNVEP (the thesis's plant model, Section 8.3.1), bump 0.02 m from 0.4 s (Eq. 8.1), quarter car
+modNVEP (the thesis's plant model, Section 8.3.1; the Linear Damping cases use the linear damper), bump 0.02 m from 0.4 s (Eq. 8.1), quarter car
 Table 8.1, full car Table 8.2, KPIs of Eqs. 6.1/6.2, energy Eq. 8.2, 2 % settling time.
 """
 from __future__ import annotations
@@ -267,6 +267,15 @@ def study_files() -> dict[Path, dict[str, Any]]:
                 f"Study 1 quarter car, {title}, {LABELS[ctl]}",
                 f"Thesis Section 8.3.1 {title}: quarter car (Table 8.1, Method 2) with the modNVEP MR damper "
                 f"plant, controller {LABELS[ctl]} at 10 ms (ZOH), 5 s.", road, params)
+    for key, (title, road) in tests.items():
+        doc = quarter_car(
+            f"Study 1 quarter car, {title}, Linear Damping",
+            f"Thesis Section 8.3.1 {title} (Tables 8.3, 8.6, 8.8), Linear Damping case: quarter car (Table 8.1, "
+            "Method 2) with the linear damper F = K_d v, K_d = 3035 N s/m (Tables 8.1/8.2, 'the linear damping "
+            "of the damper when there is no current supplied'; MRDamper model 'Linear'), commanded 0 A like "
+            "MRPassive (the current has no effect on the linear force), 5 s.", road, QC_CONTROLLERS["mrpassive"])
+        doc["components"]["damper"]["parameters"]["model"] = "Linear"
+        files[HERE / f"study1_qc_{key}_linear.json"] = doc
     for key, (title, road) in tests.items():
         for model in NMPC_MODELS:
             files[HERE / f"study1_qc_{key}_nmpc_{model.lower()}.json"] = quarter_car(
