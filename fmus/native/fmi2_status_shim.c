@@ -298,7 +298,11 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
 typedef fmi2Status (*dostep_t)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     INNER(dostep_t, fmi2DoStep);
-    return checked(S(c), fmi2DoStep_p(S(c)->inner, t, h, noSetPrior));
+    const fmi2Status status = fmi2DoStep_p(S(c)->inner, t, h, noSetPrior);
+    /* The slaves' do_step returns False (-> not fmi2OK) whenever they record an error, so an
+     * fmi2OK step needs no status query (saves one fmi2GetInteger round trip per step). */
+    if (status == fmi2OK) return status;
+    return checked(S(c), status);
 }
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c) {
     INNER(plain_t, fmi2CancelStep);
