@@ -54,6 +54,8 @@ class CurrentClippedWarning(UserWarning):
 
 
 def _check_tau_dt(tau_s: float, dt_s: Any) -> None:
+    if type(tau_s) is float and type(dt_s) is float and 0.0 < tau_s < math.inf and 0.0 <= dt_s < math.inf:
+        return  # the per-step case (two valid Python floats; NaN fails the comparisons)
     if not (isinstance(tau_s, (int, float)) and math.isfinite(tau_s) and tau_s > 0.0):
         raise ValueError(f"tau_s: expected a finite time constant > 0 s, got {tau_s!r}")
     if isinstance(dt_s, (int, float)):
@@ -145,7 +147,7 @@ def clip_current(i_cmd_A: Any, i_min_A: float = CURRENT_MIN_A, i_max_A: float = 
     ``name``); clipping is never silent: the flag is returned and, with ``warn=True``, a
     :class:`CurrentClippedWarning` is issued.
     """
-    if not (math.isfinite(i_min_A) and math.isfinite(i_max_A) and i_min_A <= i_max_A):
+    if not (-math.inf < i_min_A <= i_max_A < math.inf):  # finite, ordered (NaN fails)
         raise ValueError(
             f"current bounds: expected finite i_min_A <= i_max_A, got {i_min_A!r}, {i_max_A!r}"
         )
