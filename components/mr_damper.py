@@ -109,7 +109,9 @@ __all__ = [
 
 #: Models whose force is a smooth function of (x, v, params): usable with casadi symbols.
 #: "Linear" is smooth too, so the NMPC prediction accepts it, but its force does not depend on
-#: the current: an NMPC predicting with it has no control authority (dF/di = 0).
+#: the current: an NMPC predicting with it has no control authority (dF/di = 0) and commands
+#: 0 A throughout (measured: ``cosim run scenarios/studies/study1_qc_test1_step30_nmpc_modnvep.json
+#: --set ctl.model='"Linear"' --set stop_time=0.6``).
 SMOOTH_MODELS: tuple[str, ...] = ("NVEP", "modNVEP", "Linear")
 #: Models that need the sign of the piston acceleration (from state).
 HYSTERETIC_SIGN_MODELS: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV")
