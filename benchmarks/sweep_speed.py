@@ -10,7 +10,9 @@ validating the cases and resolving/building the FMUs, starting the LocalCluster,
 the table, shutting down).  The "cases only" ratio uses the ``cases_s`` phase each run writes to
 ``OUT/timing.json`` (from the first case submitted to the last result).  CPU is the CPU time of
 the ``cosim sweep`` process and its children (workers included); "case CPU" sums the CPU time
-each case's process spent inside the case (``cpu_time_s`` of the results table).  Every case's recorded results
+each case's process spent inside the case (``cpu_time_s`` of the results table); the CPU-time
+view divides the serial case CPU by the case CPU of the busiest Dask worker (the speed-up the
+case split allows when each process gets a core; start-up not included).  Every case's recorded results
 and KPIs are compared between the two modes (must be bit-identical).
 
 On a machine shared with other jobs the parallel ratios fall: the two workers then get less than
@@ -32,10 +34,12 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "scenarios" / "studies"
+#: slowest first (the NMPC cases), as a sweep file should list them: the cases start in this order,
+#: so the two workers finish together (the serial run does the same work in the same order)
 CASES = [(f"Test {n} {label}", STUDIES / f"study1_qc_{test}_{stem}.json")
-         for n, test in ((1, "test1_step30"), (3, "test3_round30"))
-         for label, stem in (("MRPassive", "mrpassive"), ("PID", "pid"), ("Adaptive PID", "adaptive_pid"),
-                             ("NMPC modNVEP", "nmpc_modnvep"))]
+         for label, stem in (("NMPC modNVEP", "nmpc_modnvep"), ("MRPassive", "mrpassive"), ("PID", "pid"),
+                             ("Adaptive PID", "adaptive_pid"))
+         for n, test in ((1, "test1_step30"), (3, "test3_round30"))]
 COSIM = [sys.executable, "-m", "cosim.cli"]
 
 
@@ -53,8 +57,10 @@ def run_sweep(sweep_file: Path, out: Path, mode: list[str]) -> dict[str, float]:
     if proc.returncode != 0:
         raise SystemExit(f"cosim sweep {' '.join(mode)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     timing = json.loads((out / "timing.json").read_text())
-    case_cpu = float(pd.read_parquet(out / "results.parquet")["cpu_time_s"].sum())
-    return {"wall_s": wall, "cpu_s": cpu, "case_cpu_s": case_cpu,
+    table = pd.read_parquet(out / "results.parquet")
+    case_cpu = float(table["cpu_time_s"].sum())
+    busiest = float(table.groupby("worker")["cpu_time_s"].sum().max())
+    return {"wall_s": wall, "cpu_s": cpu, "case_cpu_s": case_cpu, "busiest_worker_cpu_s": busiest,
             **{k: v for k, v in timing.items() if k.endswith("_s")}}
 
 
@@ -103,6 +109,9 @@ def main() -> None:
             print(f"     speed-up serial / Dask: end to end {ratios[-1][0]:.2f} x, cases only {ratios[-1][1]:.2f} x; "
                   f"per-case results identical: {same}; load average (1 min) at start {load:.1f} "
                   f"on {os.cpu_count()} CPUs")
+            print(f"     CPU-time view (less sensitive to other jobs): serial cases {s['case_cpu_s']:.1f} s of CPU; "
+                  f"Dask busiest worker {d['busiest_worker_cpu_s']:.1f} s of case CPU, i.e. "
+                  f"{s['case_cpu_s'] / d['busiest_worker_cpu_s']:.2f} x if every process had a core")
         if args.repeat > 1:
             e2e, warm = zip(*ratios)
             print(f"range over {args.repeat} runs: end to end {min(e2e):.2f} ... {max(e2e):.2f} x, "

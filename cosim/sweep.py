@@ -439,15 +439,39 @@ def local_cluster(n_workers: int) -> Any:
     ``KilledWorker`` (our own retry re-runs it once); workers are not daemons so a case may use
     process pools (P-LUT generation).  Each worker preloads this module, whose
     :func:`dask_setup` imports what every case needs while the worker starts.
+
+    The workers are started with the ``forkserver`` method, the server preloading those modules
+    once (:func:`_forkserver_preload`): each worker is a fork that has them imported already,
+    instead of a fresh interpreter importing them (measured under a load average of 6.5 on 2
+    cores: 2 workers ready in 3.6-4.0 s against 7.6-8.3 s with ``spawn``).  A worker the nanny
+    restarts after a crash is spawned with Dask's default method.
     """
     import logging
 
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.worker.daemon": False}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.worker.daemon": False,
+                          "distributed.worker.multiprocessing-method": "forkserver"}):
+        _forkserver_preload()
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                             dashboard_address=None, silence_logs=logging.ERROR, preload=[__name__])
+
+
+def _forkserver_preload() -> None:
+    """Make the forkserver import Dask and the case modules before it forks the workers.
+
+    Dask sets its own forkserver preload list the first time it asks for the context; asking first
+    and then replacing the list keeps ours (it takes effect when the forkserver starts, i.e. for
+    the first forkserver cluster of this process)."""
+    from distributed.utils import get_mp_context
+
+    from fmus.registry import FMU_SPECS
+
+    ctx = get_mp_context()
+    if hasattr(ctx, "set_forkserver_preload"):
+        ctx.set_forkserver_preload(["distributed", __name__, "orchestrator.runner", "cosim.commands.run",
+                                    *(spec.module for spec in FMU_SPECS)])
 
 
 def start_local_cluster(n_workers: int) -> "concurrent.futures.Future[Any]":
