@@ -135,8 +135,9 @@ def resolve_backend(xp: Backend | ModuleType | None, *args: Any) -> Backend:
 
     The per-step plant calls pass a dozen Python floats (the damper law's inputs and table
     parameters); those are recognised by one exact-type look-up per argument before the
-    general ``isinstance`` scan of :func:`detect_backend_by_scan` (same result; 0.8 us instead
-    of 3.9 us CPU for 12 floats, ``python benchmarks/quarter_car_step.py --hot-only``).
+    general ``isinstance`` scan of :func:`detect_backend_by_scan` (same result; 0.7-0.8 us
+    instead of 3.7-3.9 us CPU for 12 floats in two runs of
+    ``python benchmarks/quarter_car_step.py --hot-only``).
     """
     if isinstance(xp, Backend):
         return xp

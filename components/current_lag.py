@@ -54,7 +54,8 @@ class CurrentClippedWarning(UserWarning):
 
 
 def _check_tau_dt(tau_s: float, dt_s: Any) -> None:
-    if type(tau_s) is float and type(dt_s) is float and 0.0 < tau_s < math.inf and 0.0 <= dt_s < math.inf:
+    if (type(tau_s) is float and type(dt_s) is float
+            and 0.0 < tau_s < math.inf and 0.0 <= dt_s < math.inf):
         return  # the per-step case (two valid Python floats; NaN fails the comparisons)
     if not (isinstance(tau_s, (int, float)) and math.isfinite(tau_s) and tau_s > 0.0):
         raise ValueError(f"tau_s: expected a finite time constant > 0 s, got {tau_s!r}")

@@ -184,9 +184,9 @@ class DiscreteLTI:
     master that re-reads the feed-through outputs for new inputs pays one ``D u`` product.
     Both methods give exactly the values of the plain expressions (the same floating-point
     operations); the finiteness checks run on Python floats (:func:`_all_finite`).  CPU time
-    per call on the quarter-car sprung subsystem: ``step`` 3.0 us (4.2 us with the previous
-    numpy checks), ``output`` 2.1 us (6.2 us), ``state = x`` 1.1 us (3.7 us)
-    (``python benchmarks/quarter_car_step.py --hot-only``).
+    per call on the quarter-car sprung subsystem, two runs: ``step`` 2.9-3.0 us (4.2-4.6 us
+    with the previous numpy checks), ``output`` 2.1-2.7 us (6.2-6.6 us), ``state = x``
+    1.1 us (3.7-4.8 us) (``python benchmarks/quarter_car_step.py --hot-only``).
     """
 
     def __init__(self, system: StateSpace, x0: ArrayLike | None = None, maxsize: int = 64):

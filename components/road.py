@@ -11,11 +11,13 @@ both vectorised over numpy arrays (a scalar in gives a numpy scalar out, an arra
 array of the same shape out).  The bumps and the flat road evaluate a plain scalar time (a
 Python ``float``/``int`` or numpy ``float64``, as an FMU passes every step) with ``math`` on
 floats instead of numpy on a 0-d array: the same operations in the same order, hence the same
-values (numpy >= 2 evaluates float64 ``cos``/``sin`` with the C library, as ``math`` does;
-``tests/test_road.py`` checks scalar against array evaluation); ``StepBump.height`` costs
-0.45 us CPU per call instead of 9.6 us, ``RoundBump.height`` 0.65 us instead of 35 us
-(``python benchmarks/quarter_car_step.py --hot-only``).  Spatial profiles (:class:`ISO8608Profile`) have
-``height_at_distance(s)`` and ``slope_at_distance(s)`` instead; :class:`ProfileAtSpeed` drives
+values where numpy's float64 ``cos``/``sin`` round as the C library's do (numpy 2.4 here: the
+same bits on 2.1 million points; ``tests/test_road_scalar.py`` checks scalar against array
+evaluation bit for bit).  ``StepBump.height`` costs 0.45-0.48 us CPU per call instead of
+9.5-9.6 us, ``RoundBump.height`` 0.65 us instead of 33-35 us, in two runs of
+``python benchmarks/quarter_car_step.py --hot-only``.  Spatial profiles
+(:class:`ISO8608Profile`) have ``height_at_distance(s)`` and ``slope_at_distance(s)``
+instead; :class:`ProfileAtSpeed` drives
 one at a constant speed and then has all four methods.
 
 Thesis bumps (Section 8.2)
