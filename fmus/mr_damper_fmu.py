@@ -1,7 +1,7 @@
 """MRDamper FMU: the magnetorheological damper of thesis Chapter 3 over :class:`MRDamper`.
 
-Models NonlinHBV / modNonlinHBV (Eqs. 3.1-3.8), NVEP / modNVEP (Eqs. 3.9-3.17) and modified
-Bouc-Wen (Section 3.4.2) with current-dependent parameter tables (Section 3.5, read from the
+Models NonlinHBV / modNonlinHBV (Eqs. 3.1-3.8), NVEP / modNVEP (Eqs. 3.9-3.17), modified
+Bouc-Wen (Section 3.4.2) and Linear (F = C_d v, the thesis's K_d of Tables 8.1/8.2) with current-dependent parameter tables (Section 3.5, read from the
 ``data_file`` parameter: the shipped ``damper_rd8041.json`` or any file of the same format),
 the first-order current lag (tau = 3 ms, exact ZOH), current bounds 0 ... 1.1 A, force
 saturation +-8896 N (Section 6.6.1) and the electrical energy E = int V i dt (Eq. 8.2).
@@ -60,7 +60,7 @@ def load_damper_table(path: str, model: str, parameter_name: str = "data_file") 
 class MRDamper(SubsystemSlave):
     """MR damper (thesis Chapter 3): force from deflection, rate and commanded current."""
 
-    DESCRIPTION = "MR damper: NonlinHBV/modNonlinHBV/NVEP/modNVEP/Bouc-Wen with current lag (thesis Ch. 3)"
+    DESCRIPTION = "MR damper: NonlinHBV/modNonlinHBV/NVEP/modNVEP/Bouc-Wen/Linear with current lag (thesis Ch. 3)"
     VARIABLES = (
         parameter("model", DEFAULT_MODEL, "1", f"damper model, one of {', '.join(MODEL_NAMES)}",
                   type="String"),

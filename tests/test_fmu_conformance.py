@@ -18,9 +18,8 @@ from fmu_support.cases import DEDICATED_CASES, Case, all_cases, plut_test_file
 from fmu_support.harness import (FMI_ERROR, FMI_OK, Instance, built_fmus, close, damper_data_file,
                                  expected_error_status, has_status_shim)
 
-from fmus.builder import _compiler
-
-from fmus.builder import slave_class
+from components.mr_damper import MODEL_NAMES
+from fmus.builder import _compiler, slave_class
 from fmus.registry import fmu_names
 
 NAMES = [n for n in fmu_names()]
@@ -259,7 +258,7 @@ def test_matches_components_model(fmus, cases, name):
     assert np.ptp(ref, axis=0).max() > 0.0  # the run is not trivially constant
 
 
-@pytest.mark.parametrize("model", ["NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen"])
+@pytest.mark.parametrize("model", MODEL_NAMES)
 def test_damper_fmu_every_model_matches_component(fmus, cases, model):
     from fmu_support.cases import mr_damper_case
 
