@@ -8,22 +8,21 @@ the study (``scenarios/studies/study1_qc_test{1,3}_*``).  Both modes are run as 
 a fresh ``cosim sweep`` process each, timed from process start to exit ("end to end": imports,
 validating the cases and resolving/building the FMUs, starting the LocalCluster, running, writing
 the table, shutting down).  The "cases only" ratio uses the ``cases_s`` phase each run writes to
-``OUT/timing.json`` (from the first case submitted to the last result).  CPU is the CPU time of
-the ``cosim sweep`` process and its children (workers included); "case CPU" sums the CPU time
-each case's process spent inside the case (``cpu_time_s`` of the results table); the CPU-time
+``OUT/timing.json`` (from the first case submitted to the last result).  "case CPU" sums the CPU
+time each case's process spent inside the case (``cpu_time_s`` of the results table), and
+"cores" = case CPU / cases wall is how many cores the cases actually got; the CPU-time
 view divides the serial case CPU by the case CPU of the busiest Dask worker (the speed-up the
 case split allows when each process gets a core; start-up not included).  Every case's recorded results
 and KPIs are compared between the two modes (must be bit-identical).
 
 On a machine shared with other jobs the parallel ratios fall: the two workers then get less than
-two cores (compare CPU/wall with the worker count and the printed load average).
+two cores (compare "cores" with the worker count and the printed load average).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -43,24 +42,22 @@ CASES = [(f"Test {n} {label}", STUDIES / f"study1_qc_{test}_{stem}.json")
 COSIM = [sys.executable, "-m", "cosim.cli"]
 
 
-def _children_cpu_s() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
 def run_sweep(sweep_file: Path, out: Path, mode: list[str]) -> dict[str, float]:
-    """One ``cosim sweep`` process; its end-to-end wall and CPU time plus its timing.json."""
-    c0, t0 = _children_cpu_s(), time.perf_counter()
+    """One ``cosim sweep`` process: its end-to-end wall time, its timing.json and the case CPU.
+
+    (The process CPU of the workers is not measurable from here: they are forked by Dask's
+    forkserver, not children of this process.)"""
+    t0 = time.perf_counter()
     proc = subprocess.run([*COSIM, "sweep", str(sweep_file), "--out", str(out), "--no-progress", *mode],
                           cwd=ROOT, capture_output=True, text=True)
-    wall, cpu = time.perf_counter() - t0, _children_cpu_s() - c0
+    wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"cosim sweep {' '.join(mode)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     timing = json.loads((out / "timing.json").read_text())
     table = pd.read_parquet(out / "results.parquet")
     case_cpu = float(table["cpu_time_s"].sum())
     busiest = float(table.groupby("worker")["cpu_time_s"].sum().max())
-    return {"wall_s": wall, "cpu_s": cpu, "case_cpu_s": case_cpu, "busiest_worker_cpu_s": busiest,
+    return {"wall_s": wall, "case_cpu_s": case_cpu, "busiest_worker_cpu_s": busiest,
             **{k: v for k, v in timing.items() if k.endswith("_s")}}
 
 
@@ -89,8 +86,8 @@ def main() -> None:
             "cases": [{"label": label, "scenario": str(path)} for label, path in CASES]}, indent=2))
         print(f"{len(CASES)} cases x {args.stop_time:g} s simulated: Study 1 quarter car Tests 1 and 3 x "
               "(MRPassive, PID, Adaptive PID, NMPC modNVEP)")
-        print(f"{'run':<5}{'mode':<22}{'end-to-end wall':>16}{'CPU':>8}{'CPU/wall':>9}{'validate+build':>15}"
-              f"{'wait workers':>13}{'cases':>8}{'case CPU':>9}")
+        print(f"{'run':<5}{'mode':<22}{'end-to-end wall':>16}{'validate+build':>15}{'wait workers':>13}"
+              f"{'cases':>8}{'case CPU':>9}{'cores':>7}")
         ratios = []
         for r in range(args.repeat):
             load = os.getloadavg()[0]
@@ -100,9 +97,8 @@ def main() -> None:
                 out = Path(tmp) / f"{r}_{mode[0].strip('-')}"
                 rows[name] = (run_sweep(sweep_file, out, mode), out)
                 t = rows[name][0]
-                print(f"{r:<5}{name:<22}{t['wall_s']:15.1f}s{t['cpu_s']:7.1f}s{t['cpu_s'] / t['wall_s']:9.2f}"
-                      f"{t['prepare_s']:14.1f}s{t['wait_for_workers_s']:12.1f}s{t['cases_s']:7.1f}s"
-                      f"{t['case_cpu_s']:8.1f}s")
+                print(f"{r:<5}{name:<22}{t['wall_s']:15.1f}s{t['prepare_s']:14.1f}s{t['wait_for_workers_s']:12.1f}s"
+                      f"{t['cases_s']:7.1f}s{t['case_cpu_s']:8.1f}s{t['case_cpu_s'] / t['cases_s']:7.2f}")
             (s, s_out), (d, d_out) = rows.values()
             same = identical(s_out, d_out)
             ratios.append((s["wall_s"] / d["wall_s"], s["cases_s"] / d["cases_s"]))
