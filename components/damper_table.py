@@ -186,6 +186,7 @@ class DamperTable:
         object.__setattr__(self, "current_A", cur)
         object.__setattr__(self, "params", MappingProxyType(arrays))
         # plain-float copies for the fast scalar path used once per simulation step
+        object.__setattr__(self, "_names", names)
         object.__setattr__(self, "_cur_list", cur.tolist())
         object.__setattr__(self, "_rows_list", [[float(arrays[n][k]) for n in names]
                                                 for k in range(cur.size)])
@@ -194,7 +195,7 @@ class DamperTable:
     @property
     def names(self) -> tuple[str, ...]:
         """Parameter names in table order."""
-        return param_names(self.model)
+        return self._names  # type: ignore[attr-defined]
 
     @property
     def current_range_A(self) -> tuple[float, float]:
@@ -236,7 +237,7 @@ class DamperTable:
         """Fast path of :meth:`at` for one finite float current [A] (``np.interp``'s formula)."""
         cur = self._cur_list  # type: ignore[attr-defined]
         rows = self._rows_list  # type: ignore[attr-defined]
-        names = self.names
+        names = self._names  # type: ignore[attr-defined]
         if i_eff_A <= cur[0]:
             return dict(zip(names, rows[0]))
         if i_eff_A >= cur[-1]:

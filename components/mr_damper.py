@@ -40,7 +40,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from components.backend import Backend, resolve_backend
+from components.backend import MATH, Backend, resolve_backend
 from components.current_lag import (
     CURRENT_MAX_A,
     CURRENT_MIN_A,
@@ -286,7 +286,8 @@ class MRDamper:
     # ------------------------------------------------------------------ physics
     def _force(self, x: float, v: float, p: Mapping[str, float], accel_sign: float,
                y: float, z: float) -> float:
-        f = float(model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z))
+        # x, v and the table row are floats (checked by the callers): plain math, no detection
+        f = float(model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z, xp=MATH))
         return min(max(f, -self.f_max_N), self.f_max_N)
 
     def force(self, x_rel: float, v_rel: float) -> float:
