@@ -30,6 +30,7 @@ import numpy as np
 
 from orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
 from orchestrator.algorithms.base import MasterAlgorithm
+from orchestrator.algorithms.fused import FusedMember, GenericMember, double_view
 from orchestrator.errors import Issue, ScenarioError, SimulationError
 from orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
 
@@ -121,7 +122,17 @@ class Iterative(MasterAlgorithm):
             override = scenario.components[m.name].feedthrough
             used = {c.source[1] for c in scenario.connections if c.source[0] == m.name}
             self.refresh.append(any(m.info.has_feedthrough(o, inp, override) for o in used for inp in blended))
-        self._sweep_plan = list(zip(self.members, self.plans, self.refresh))
+        # the hot path works on Python floats: y read/written through a ctypes view of it
+        self.yc = double_view(y)
+        self.cidx_list = [int(s_) for s_ in inter]
+        self.blend_slots = sorted({int(s_) for plan in self.plans if plan is not None
+                                   for pos, src in plan if pos is not None for s_ in src.tolist()})
+        blend_pos = {s_: i for i, s_ in enumerate(self.blend_slots)}
+        self.sweepers = [FusedMember(m, plan, refresh, self.yc, blend, blend_pos) if FusedMember.eligible(m)
+                         else GenericMember(m, plan, refresh, y, self.y_start, blend)
+                         for m, plan, refresh in zip(self.members, self.plans, self.refresh)]
+        self._need_y_start = any(isinstance(s_, GenericMember) for s_ in self.sweepers)
+        self.w0ys: list[float] = []  # (1 - blend) * start-of-step value per blended source slot
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -129,9 +140,9 @@ class Iterative(MasterAlgorithm):
             self.accel = Aitken(spec.relaxation)
         else:
             self.accel = Relaxation(spec.relaxation)
-        self.nominal = np.zeros(len(inter))
-        self.x_prev: np.ndarray | None = None  # interface values at the start of the last step
-        self.x_prev2: np.ndarray | None = None  # ... and of the one before
+        self.nominal = [0.0] * len(inter)  # largest |x| seen per interface value
+        self.x_prev: list[float] | None = None  # interface values at the start of the last step
+        self.x_prev2: list[float] | None = None  # ... and of the one before
         self.interface_names = [_slot_name(system, s) for s in inter]
 
     def step(self, n: int, t: float) -> None:
@@ -139,7 +150,11 @@ class Iterative(MasterAlgorithm):
         k = 1
         due = self._due[n % self.period]
         if self.group_unit is not None and self.group_unit in due:
-            self.y_start[:] = y  # start-of-step values, before any unit steps
+            # start-of-step values, before any unit steps
+            if self._need_y_start:
+                self.y_start[:] = y
+            yc, w0 = self.yc, 1.0 - self.spec.input_blend
+            self.w0ys = [w0 * yc[s_] for s_ in self.blend_slots]
         for unit in due:
             if unit is self.group_unit:
                 k = self._step_group(n, t)
@@ -150,22 +165,27 @@ class Iterative(MasterAlgorithm):
         self.record_iterations(n, k)
 
     def _step_group(self, n: int, t: float) -> int:
+        """One macro step of the group; interface vectors are Python float lists (tiny), the
+        same IEEE operations as elementwise numpy, so results do not depend on the choice."""
         spec = self.spec
-        y, cidx = self.y, self.cidx
+        yc, cidx = self.yc, self.cidx_list
         members = self.members
-        x_n = y.take(cidx)
-        np.maximum(self.nominal, np.abs(x_n), out=self.nominal)
-        scale = spec.atol + spec.rtol * self.nominal
-        if spec.predictor == "quadratic" and self.x_prev2 is not None:
-            x = 3.0 * (x_n - self.x_prev) + self.x_prev2  # parabola through the last three values
-        elif spec.predictor != "constant" and self.x_prev is not None:
-            x = 2.0 * x_n - self.x_prev
+        x_n = [yc[i] for i in cidx]
+        nominal = self.nominal = [a if a >= b else b for a, b in zip(self.nominal, map(abs, x_n))]
+        atol, rtol = spec.atol, spec.rtol
+        scale = [atol + rtol * a for a in nominal]
+        x_prev, x_prev2 = self.x_prev, self.x_prev2
+        if spec.predictor == "quadratic" and x_prev2 is not None:
+            # parabola through the last three values
+            x = [3.0 * (a - b) + c for a, b, c in zip(x_n, x_prev, x_prev2)]
+        elif spec.predictor != "constant" and x_prev is not None:
+            x = [2.0 * a - b for a, b in zip(x_n, x_prev)]
         else:
-            x = x_n.copy()
-        self.accel.start_step(scale)
-        res = np.inf
-        scaled = np.zeros(0)
-        best_res, best_x, best_scaled = np.inf, x, scaled
+            x = list(x_n)
+        accel_started = False
+        res = math.inf
+        scaled: list[float] = []
+        best_res, best_x, best_scaled = math.inf, x, scaled
         converged = False
         k = 0
         try:
@@ -173,10 +193,9 @@ class Iterative(MasterAlgorithm):
                 m.save_checkpoint()
             for k in range(1, spec.max_iterations + 1):
                 hx = self._sweep(x, t, k > 1)
-                r = hx - x
-                scaled = np.abs(r)
-                scaled /= scale
-                res = float(scaled.max()) if len(scaled) else 0.0
+                r = [a - b for a, b in zip(hx, x)]
+                scaled = [abs(a) / b for a, b in zip(r, scale)]
+                res = _max_finite(scaled)
                 if not math.isfinite(res):
                     break  # the master's finiteness check names the variable
                 if res < best_res:
@@ -184,7 +203,10 @@ class Iterative(MasterAlgorithm):
                 if res <= 1.0:
                     converged = True
                     break
-                x = self.accel.update(x, hx, r)
+                if not accel_started:  # a step converging in its first pass needs no update state
+                    self.accel.start_step(np.array(scale))
+                    accel_started = True
+                x = self.accel.update(np.array(x), np.array(hx), np.array(r)).tolist()
             if not converged and math.isfinite(res) and best_x is not x:
                 # fallback: re-step with the iterate that had the smallest residual
                 k += 1
@@ -193,8 +215,9 @@ class Iterative(MasterAlgorithm):
         finally:
             for m in members:
                 m.discard_checkpoint()
-        self.accel.end_step()
-        self.x_prev2 = self.x_prev
+        if accel_started:
+            self.accel.end_step()
+        self.x_prev2 = x_prev
         self.x_prev = x_n
         if res > 1.0 and math.isfinite(res):
             st = self.stats
@@ -209,31 +232,35 @@ class Iterative(MasterAlgorithm):
                                       f"iterations (scaled residual {res:.3g})", var)
         return k
 
-    def _sweep(self, x: np.ndarray, t: float, restore: bool) -> np.ndarray:
+    def _sweep(self, x: list[float], t: float, restore: bool) -> list[float]:
         """One Gauss–Seidel pass over the members with interface guess ``x`` (from the saved
-        start-of-step checkpoints if ``restore``)."""
-        y, y_start = self.y, self.y_start
-        blend = self.spec.input_blend
+        start-of-step checkpoints if ``restore``); returns the new interface values."""
+        yc, cidx = self.yc, self.cidx_list
         if restore:
             for m in self.members:
                 m.restore_checkpoint()
-        y[self.cidx] = x
-        for m, plan, refresh in self._sweep_plan:
-            if plan is None:
-                m.set_inputs(y)
-            else:
-                m.set_inputs_blended(y, y_start, blend, plan)
-            m.do_step(t, no_set_prior=False)
-            if refresh:
-                m.set_inputs(y)  # end-of-step inputs: feedthrough outputs consistent at t + h
-            m.get_outputs(y)
-        return y.take(self.cidx)
+        for i, v in zip(cidx, x):
+            yc[i] = v
+        w0ys = self.w0ys
+        for sweeper in self.sweepers:
+            sweeper.step(t, w0ys)
+        return [yc[i] for i in cidx]
 
     def describe(self) -> dict:
         return {"name": self.name, "group": self.group_names, "order": self.order,
                 "inner_order": self.inner_order,
                 "interface": self.interface_names, "acceleration": self.spec.acceleration,
                 "delayed_connections": sorted({e.connection.label() for e in self.dropped})}
+
+
+def _max_finite(values: list[float]) -> float:
+    """max(values) (0 for none), or inf if any value is not finite (as numpy's max would be)."""
+    if not values:
+        return 0.0
+    top = max(values)
+    if math.isfinite(top) and all(map(math.isfinite, values)):
+        return top
+    return math.inf
 
 
 def _owner(system, slot: int) -> str:  # noqa: ANN001
