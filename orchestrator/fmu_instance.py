@@ -29,6 +29,14 @@ _INT_P = ctypes.POINTER(ctypes.c_int)
 LogSink = Callable[[str, str, str, str], None]
 
 
+def double_view(array: np.ndarray) -> ctypes.Array:
+    """A ctypes double array sharing the memory of the float64 C-contiguous ``array`` (indexing it
+    gives Python floats, much cheaper than numpy scalars for a few values)."""
+    if array.dtype != np.float64 or not array.flags.c_contiguous:
+        raise ValueError("double_view needs a C-contiguous float64 array")
+    return (ctypes.c_double * max(len(array), 1)).from_address(array.ctypes.data)
+
+
 def _vr_array(vrs: list[int]) -> ctypes.Array:
     return (ctypes.c_uint * max(len(vrs), 1))(*vrs)
 
@@ -120,6 +128,8 @@ class FmuInstance:
         self._out_fast: list[tuple[object, _Port]] = []
         self._plans: dict[int, tuple[list, list]] = {}  # blend plans prepared by set_inputs_blended
         self._all_real_inputs = True
+        self._all_small_inputs = True
+        self._yc: ctypes.Array | None = None  # ctypes view of the bound signal vector
         self.time = 0.0
         self._terminated = False
         #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
@@ -153,13 +163,21 @@ class FmuInstance:
             self._in_fast.append((self._set[kind], port))
             port.scratch = np.zeros(port.n)  # comparison buffer of set_inputs_if_changed
             self._all_real_inputs = all(p.is_real for _s, p in self._in_fast)
+            self._all_small_inputs = all(p.n <= self.SMALL_PORT for _s, p in self._in_fast)
         else:
             self.outputs.append((kind, port))
             self._out_fast.append((self._get[kind], port))
 
     def bind_signal_vector(self, y: np.ndarray) -> None:
         """Let fmi2GetReal write each Real output port with contiguous slots straight into ``y``
-        (which must stay the same array for the instance's life: the algorithms update it in place)."""
+        (which must stay the same array for the instance's life: the algorithms update it in place),
+        and let :meth:`set_inputs_if_changed` read ``y`` through a ctypes view (Python floats)."""
+        if y.dtype == np.float64 and y.flags.c_contiguous:
+            self._yc = double_view(y)
+            for _setter, port in self._in_fast:
+                if port.is_real:
+                    port.cbuf = double_view(port.buf)
+                    port.slots = port.index.tolist()
         base = y.ctypes.data
         for _getter, port in self._out_fast:
             idx = port.index
@@ -185,6 +203,24 @@ class FmuInstance:
         """:meth:`set_inputs` unless every (Real) input already holds its value in ``y`` (the
         buffers keep the values set last), so the FMU is not marked stale for nothing (pythonfmu
         FMUs re-evaluate feed-through outputs after any set).  Returns whether it set them."""
+        yc = self._yc
+        if yc is not None and self._in_fast and self._all_real_inputs and self._all_small_inputs:
+            # a few values per port: Python floats through the ctypes views (same comparison:
+            # a NaN never equals itself, so it counts as changed)
+            for _setter, port in self._in_fast:
+                if [yc[s] for s in port.slots] != port.cbuf[: port.n]:
+                    break
+            else:
+                return False
+            c = self.c
+            for setter, port in self._in_fast:
+                cbuf = port.cbuf
+                for j, s in enumerate(port.slots):
+                    cbuf[j] = yc[s]
+                status = setter(c, port.vr, port.cn, port.ptr)
+                if status > 1:
+                    self._fail(f"fmi2Set{port.kind}", status, self.time)
+            return True
         if self._in_fast and self._all_real_inputs:
             changed = False
             for _setter, port in self._in_fast:

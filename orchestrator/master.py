@@ -164,13 +164,14 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
             rec.record(0)
         y = system.y
         step = alg.step
+        total = np.add.reduce  # = y.sum(), without the method's Python-level dispatch
         loop0 = time.perf_counter()
         cpu0 = time.process_time()
         for n in range(n_settle + n_main):
             t = t_init + n * h
             clock["t"] = t
             step(n, t)
-            if not math.isfinite(y.sum()):
+            if not math.isfinite(total(y)):
                 _check_finite(system, t + h)
             m = n + 1 - n_settle
             if m == 0:

@@ -18,17 +18,10 @@ import ctypes
 
 import numpy as np
 
-from orchestrator.fmu_instance import FmuInstance
+from orchestrator.fmu_instance import FmuInstance, double_view
 
 #: input ports up to this many values are set element by element
 SMALL_PORT = FmuInstance.SMALL_PORT
-
-
-def double_view(array: np.ndarray) -> ctypes.Array:
-    """A ctypes double array sharing the memory of the float64 C-contiguous ``array``."""
-    if array.dtype != np.float64 or not array.flags.c_contiguous:
-        raise ValueError("double_view needs a C-contiguous float64 array")
-    return (ctypes.c_double * max(len(array), 1)).from_address(array.ctypes.data)
 
 
 class GenericMember:

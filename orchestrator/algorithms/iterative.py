@@ -30,8 +30,9 @@ import numpy as np
 
 from orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
 from orchestrator.algorithms.base import MasterAlgorithm
-from orchestrator.algorithms.fused import FusedMember, GenericMember, double_view
+from orchestrator.algorithms.fused import FusedMember, GenericMember
 from orchestrator.errors import Issue, ScenarioError, SimulationError
+from orchestrator.fmu_instance import double_view
 from orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
 
 _GROUP = "<group>"
@@ -133,6 +134,12 @@ class Iterative(MasterAlgorithm):
                          for m, plan, refresh in zip(self.members, self.plans, self.refresh)]
         self._need_y_start = any(isinstance(s_, GenericMember) for s_ in self.sweepers)
         self.w0ys: list[float] = []  # (1 - blend) * start-of-step value per blended source slot
+        # the members' checkpoints through the raw fmi2Get/FreeFMUstate (save_checkpoint and
+        # discard_checkpoint inlined), when every member has them
+        self._raw_checkpoints = None
+        if all(m._get_state is not None and m._free_state is not None for m in self.members):
+            self._raw_checkpoints = [(m._get_state, m.c, m._checkpoint_ref, m._free_state, m._checkpoint, m)
+                                     for m in self.members]
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -189,12 +196,17 @@ class Iterative(MasterAlgorithm):
         converged = False
         k = 0
         try:
-            for m in members:
-                m.save_checkpoint()
+            if self._raw_checkpoints is None:
+                for m in members:
+                    m.save_checkpoint()
+            else:
+                for get_state, c, ref, _free, _ckpt, m in self._raw_checkpoints:
+                    status = get_state(c, ref)
+                    if status > 1:
+                        m._fail("fmi2GetFMUstate", status, m.time)
             for k in range(1, spec.max_iterations + 1):
                 hx = self._sweep(x, t, k > 1)
-                r = [a - b for a, b in zip(hx, x)]
-                scaled = [abs(a) / b for a, b in zip(r, scale)]
+                scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]  # |r| / s
                 res = _max_finite(scaled)
                 if not math.isfinite(res):
                     break  # the master's finiteness check names the variable
@@ -206,15 +218,23 @@ class Iterative(MasterAlgorithm):
                 if not accel_started:  # a step converging in its first pass needs no update state
                     self.accel.start_step(np.array(scale))
                     accel_started = True
-                x = self.accel.update(np.array(x), np.array(hx), np.array(r)).tolist()
+                xa, hxa = np.array(x), np.array(hx)
+                x = self.accel.update(xa, hxa, hxa - xa).tolist()
             if not converged and math.isfinite(res) and best_x is not x:
                 # fallback: re-step with the iterate that had the smallest residual
                 k += 1
                 self._sweep(best_x, t, True)
                 res, scaled = best_res, best_scaled
         finally:
-            for m in members:
-                m.discard_checkpoint()
+            if self._raw_checkpoints is None:
+                for m in members:
+                    m.discard_checkpoint()
+            else:
+                for _get, c, ref, free_state, ckpt, m in self._raw_checkpoints:
+                    if ckpt.value:
+                        status = free_state(c, ref)
+                        if status > 1:
+                            m._fail("fmi2FreeFMUstate", status, m.time)
         if accel_started:
             self.accel.end_step()
         self.x_prev2 = x_prev
@@ -257,9 +277,9 @@ def _max_finite(values: list[float]) -> float:
     """max(values) (0 for none), or inf if any value is not finite (as numpy's max would be)."""
     if not values:
         return 0.0
-    top = max(values)
-    if math.isfinite(top) and all(map(math.isfinite, values)):
-        return top
+    total = sum(values)  # the values are >= 0: a finite sum means every value is finite
+    if math.isfinite(total) or all(map(math.isfinite, values)):  # (or the sum overflowed)
+        return max(values)
     return math.inf
 
 
