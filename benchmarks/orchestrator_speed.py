@@ -27,6 +27,9 @@ FMI time already holds.  All numbers come from one invocation and are
 printed side by side.  Each figure is the best of ``--repeat`` runs, with Python's cyclic
 garbage collector paused during the timed part of every run (ours and libcosim's alike), so
 collection pauses caused by the Python FMUs' garbage are attributed to neither master.
+Both masters run with the BLAS thread pool limited to one thread (ours in
+``orchestrator.master.simulate``, libcosim's here), since the Python FMUs' idle OpenBLAS workers
+otherwise spin on the other core and add their CPU time to whichever master is running.
 
 Run: ``python benchmarks/orchestrator_speed.py [--t-end 5]``
 """
@@ -39,6 +42,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from threadpoolctl import threadpool_limits
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -184,9 +189,12 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
         comp, var = sig.split(".", 1)
         observer.start_time_series(ex.slave_index_from_instance_name(comp),
                                    infos[comp].variables[var].valueReference, CosimVariableType.REAL)
-    t1, c1 = time.perf_counter(), time.process_time()
-    ok = ex.simulate_until(int(round(sc.stop_time * 1e9)))
-    t2, c2 = time.perf_counter(), time.process_time()
+    # the same BLAS thread-pool limit as our master applies to its runs (orchestrator.master):
+    # the in-process Python FMUs' idle OpenBLAS workers would otherwise spin on the other core
+    with threadpool_limits(limits=1, user_api="blas"):
+        t1, c1 = time.perf_counter(), time.process_time()
+        ok = ex.simulate_until(int(round(sc.stop_time * 1e9)))
+        t2, c2 = time.perf_counter(), time.process_time()
     if not ok:
         raise RuntimeError("libcosim simulate_until failed")
     return {"wall": t2 - t0, "stepping_wall": t2 - t1, "stepping": c2 - c1}

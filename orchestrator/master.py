@@ -11,6 +11,12 @@ never reached the connected inputs before the first step):
 4. optional settle phase: the chosen algorithm runs for ``settle.duration`` before start_time
    (not recorded), so the system starts from its static equilibrium.
 
+The master steps in one thread, and in-process (Python) FMUs make many tiny numpy calls: with
+OpenBLAS's default thread pool its idle workers spin after such calls and burn CPU on the other
+core (measured: stepping CPU 25 % above wall time for Jacobi on quarter_car_bump).  ``simulate``
+therefore limits the BLAS thread pool to ``blas_threads`` (default 1, via threadpoolctl) for the
+run and restores it afterwards; results are the same (bit-identical frames on quarter_car_bump).
+
 A failing FMU (discard/error/fatal), a non-finite output or Ctrl-C ends the run early with the
 samples recorded so far; :class:`RunResult` says why and where.
 """
@@ -26,6 +32,7 @@ from typing import IO
 
 import numpy as np
 import pandas as pd
+from threadpoolctl import threadpool_limits
 
 from orchestrator.algorithms import make_algorithm
 from orchestrator.errors import SimulationError
@@ -128,8 +135,10 @@ class _Progress:
 
 
 def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None = None,
-             progress: bool = True) -> RunResult:
-    """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive."""
+             progress: bool = True, blas_threads: int | None = 1) -> RunResult:
+    """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive.
+
+    ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is)."""
     log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
     clock = {"t": scenario.start_time}
 
@@ -155,6 +164,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     cpu0 = 0.0
     bar = _Progress(n_main + n_settle, progress)
     interrupted = _InterruptFlag()
+    blas = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else None
     try:
         alg = make_algorithm(system, n_main)
         alg.stats_offset = n_settle
@@ -198,6 +208,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         loop_end = time.perf_counter()
         cpu_end = time.process_time()
         interrupted.restore()
+        if blas is not None:
+            blas.restore_original_limits()
         bar.close()
         system.close()
         if log is not None:
