@@ -23,7 +23,12 @@ against 0.7-1.1 us per call), so that figure over-states the master time of algo
 many FMI calls; the last three columns repeat it with the wrapper cost measured in situ (one
 more run per case with every FMI call wrapped twice: outer minus inner timer = the inner
 wrapper's cost) less the part of it inside its own timing window (from the no-op), which the
-FMI time already holds.  All numbers come from one invocation and are
+FMI time already holds.  The calibrated "master" column subtracts the in-window part of the
+wrapper twice (it is in the raw FMI total and again in the calibrated cost added to it), so it
+under-states the master time by (calls per step) x (in-window part), about 21 x 0.5 us for the
+iterative default; it is kept for comparison with earlier runs, and the last two columns repeat it
+with that part subtracted once.  The in-situ columns use the right split but a wrapper cost from a
+different (nested) run.  All numbers come from one invocation and are
 printed side by side.  Each figure is the best of ``--repeat`` runs, with Python's cyclic
 garbage collector paused during the timed part of every run (ours and libcosim's alike), so
 collection pauses caused by the Python FMUs' garbage are attributed to neither master.
@@ -215,6 +220,10 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
         # overhead from the instrumented runs: stepping time minus FMI time, best of the repeats
         inst = [run_ours(sc, infos, instrument=True) for _ in range(args.repeat)]
         timing["fmi"], timing["master"] = min(((f, t["stepping"] - f) for t, f in inst), key=lambda p: p[1])
+        # the same without counting the in-window part of the wrapper twice: the raw FMI total
+        # already holds it, and the calibrated cost added to it holds it again
+        timing["master_win"] = min(t["stepping"] - t["fmi_raw"] - t["calls"] * (WRAPPER_COST_S - WRAPPER_INSIDE_S)
+                                   for t, _f in inst)
         # the same with the wrapper cost measured in situ: every FMI call wrapped twice, the outer
         # timer minus the inner one is the inner wrapper's full cost per call in this workload
         nest = run_ours(sc, infos, nested=True)[0]
@@ -236,7 +245,7 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
     print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
           f"{'(wall)':>7s} {'RTF':>7s} "
           f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s} "
-          f"{'wrapper in situ [us]':>21s} {'master':>7s} {'overhead':>9s}")
+          f"{'wrapper in situ [us]':>21s} {'master':>7s} {'overhead':>9s} {'master (cal., window once)':>27s} {'overhead':>9s}")
     for label, r in results.items():
         fmi_us = r["fmi"] / n * 1e6
         master_us = max(r["master"], 0.0) / n * 1e6
@@ -244,7 +253,8 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
               f"{r['stepping'] / lib['stepping']:11.2f}x {r['stepping_wall'] / lib['stepping_wall']:6.2f}x "
               f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
               f"{r['iterations']:6.2f} {r['w_situ'] * 1e6:21.2f} {max(r['master_situ'], 0.0) / n * 1e6:7.1f} "
-              f"{max(r['master_situ'], 0.0) / n * 1e6 / fmi_us:8.1%}")
+              f"{max(r['master_situ'], 0.0) / n * 1e6 / fmi_us:8.1%} "
+              f"{max(r['master_win'], 0.0) / n * 1e6:27.1f} {max(r['master_win'], 0.0) / n * 1e6 / fmi_us:8.1%}")
     print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} "
           f"{1.0:11.2f}x {1.0:6.2f}x "
           f"{args.t_end / lib['stepping']:7.2f}\n", flush=True)
@@ -263,9 +273,10 @@ def main(argv: list[str] | None = None) -> int:
         measure(args, controller)
     print("wall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
           "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time "
-          "(FMI time from the instrumented runs, wrapper cost calibrated on a no-op; the last three columns: "
+          "(FMI time from the instrumented runs, wrapper cost calibrated on a no-op; wrapper in situ .. overhead: "
           "the same with the wrapper cost measured in situ by a run with every FMI call wrapped twice, less its "
-          "part inside the timing window, which the FMI time already holds); "
+          "part inside the timing window, which the FMI time already holds; 'window once': the calibrated figure "
+          "without subtracting that in-window part twice); "
           "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
           "default RTF >= 5).")
     return 0
