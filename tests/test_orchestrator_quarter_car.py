@@ -74,3 +74,23 @@ def test_cosim_run_quarter_car_writes_results_and_kpis(tmp_path, capsys):
     assert set(meta["fmus"]) == {"road", "wheel", "body", "damper"}
     assert meta["algorithm"]["group"] == ["wheel", "body", "damper"]
     assert len(list((tmp_path / "qc" / "plots").glob("*.png"))) == 3
+
+
+def test_fused_member_path_matches_generic_fmu_instance_path(monkeypatch):
+    """The iterative sweep's fused Python-float member step (orchestrator.algorithms.fused) and the
+    vectorised FmuInstance methods compute the same IEEE operations: bit-identical frames and
+    iteration counts at 1.1 A (1.5 iterations per step, so restores and IQN-ILS updates run)."""
+    from orchestrator.algorithms import fused
+
+    def run():
+        prep = prepare(SCENARIO, ["stop_time=0.6", "damper.I_cmd=1.1"], run_cmd.builtin_fmu, run_cmd.kpi_registry())
+        r, _ = run_prepared(prep, None, progress=False)
+        assert r.complete, r.error
+        return r
+
+    fast = run()
+    monkeypatch.setattr(fused.FusedMember, "eligible", staticmethod(lambda inst: False))
+    generic = run()
+    assert fast.iterations.mean() > 1.2  # the re-stepping path is exercised
+    assert np.array_equal(fast.iterations, generic.iterations)
+    assert fast.frame.equals(generic.frame)
