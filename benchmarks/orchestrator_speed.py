@@ -36,6 +36,14 @@ Both masters run with the BLAS thread pool limited to one thread (ours in
 ``orchestrator.master.simulate``, libcosim's here), since the Python FMUs' idle OpenBLAS workers
 otherwise spin on the other core and add their CPU time to whichever master is running.
 
+Each case runs with both stepping loops: the compiled loop (``orchestrator/native_loop.py``, the
+default) and the Python loop (``native=False``); their results are bit-identical
+(tests/test_native_loop.py).  For the compiled loop the FMI time is measured inside the kernel
+(CLOCK_MONOTONIC around each FMI call it makes, ~40 ns per reading) plus the Python-side FMI calls
+of the group steps it hands back to Python (wrapped as above, with ``perf_counter``); its master
+time is the stepping *wall* time minus that FMI wall time, which charges the timer readings outside
+the windows to the master (conservative).
+
 Run: ``python benchmarks/orchestrator_speed.py [--t-end 5]``
 """
 from __future__ import annotations
@@ -88,14 +96,16 @@ def scenario(algorithm: dict | None, t_end: float, controller: bool = False):
 
 
 class FmiTimer:
-    """Wraps the raw ctypes FMI functions of every instance to accumulate their wall time."""
+    """Wraps the raw ctypes FMI functions of every instance to accumulate their time
+    (``clock``: time.process_time, or time.perf_counter for the compiled loop's wall-time split)."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock=time.process_time) -> None:  # noqa: ANN001
         self.total = 0.0
         self.calls = 0
+        self.clock = clock
 
     def wrap(self, fn):  # noqa: ANN001, ANN201
-        clock = time.process_time
+        clock = self.clock
 
         def timed(*args):  # noqa: ANN002, ANN202
             t0 = clock()
@@ -106,22 +116,25 @@ class FmiTimer:
         return timed
 
 
-def wrapper_cost_s(n: int = 200_000) -> float:
-    """CPU cost of one timed-wrapper call around a no-op (subtracted from the master time)."""
-    timer = FmiTimer()
+def wrapper_cost_s(n: int = 200_000, clock=time.process_time) -> tuple[float, float]:  # noqa: ANN001
+    """(cost of one timed-wrapper call around a no-op, the part of it inside its timing window)."""
+    timer = FmiTimer(clock)
     f = timer.wrap(lambda *a: 0)
-    t0 = time.process_time()
+    t0 = clock()
     for _ in range(n):
         f(1, 2, 3)
-    wrapped = time.process_time() - t0
-    global WRAPPER_INSIDE_S
-    WRAPPER_INSIDE_S = timer.total / timer.calls  # a no-op "FMI call": all of it is wrapper
+    wrapped = clock() - t0
+    inside = timer.total / timer.calls  # a no-op "FMI call": all of it is wrapper
     g = lambda *a: 0  # noqa: E731
-    t0 = time.process_time()
+    t0 = clock()
     for _ in range(n):
         g(1, 2, 3)
-    bare = time.process_time() - t0
-    return max(wrapped - bare, 0.0) / n
+    bare = clock() - t0
+    return max(wrapped - bare, 0.0) / n, inside
+
+
+#: the same for the perf_counter wrappers of the compiled loop's Python-side FMI calls
+WRAPPER_WALL_S = WRAPPER_WALL_INSIDE_S = 0.0
 
 
 def _paused_gc(fn):  # noqa: ANN001, ANN202
@@ -136,11 +149,14 @@ def _paused_gc(fn):  # noqa: ANN001, ANN202
 
 
 @_paused_gc
-def run_ours(sc, infos, instrument: bool = False, nested: bool = False) -> tuple[dict, float]:
+def run_ours(sc, infos, instrument: bool = False, nested: bool = False, native: bool = False) -> tuple[dict, float]:
     """One run; ``instrument``: FMI time (wrapper cost calibrated on a no-op removed);
-    ``nested``: every FMI call wrapped twice, the timing dict then holds both raw totals."""
-    timer = FmiTimer()
-    outer = FmiTimer()
+    ``nested``: every FMI call wrapped twice, the timing dict then holds both raw totals;
+    ``native``: the compiled loop (instrumented: its kernel times its own FMI calls, the
+    Python-side ones are wrapped with perf_counter)."""
+    clock = time.perf_counter if native else time.process_time
+    timer = FmiTimer(clock)
+    outer = FmiTimer(clock)
     if instrument or nested:
         import orchestrator.fmu_instance as fi
 
@@ -159,20 +175,25 @@ def run_ours(sc, infos, instrument: bool = False, nested: bool = False) -> tuple
                 setattr(self.slave, name, wrap(getattr(self.slave, name)))
         fi.FmuInstance.__init__ = patched
         try:
-            r = simulate(sc, infos, progress=False)
+            r = simulate(sc, infos, progress=False, native=native, time_fmi_calls=native)
         finally:
             fi.FmuInstance.__init__ = original
         raw, calls = timer.total, timer.calls
-        timer.total += timer.calls * WRAPPER_COST_S   # the wrapper's own cost is not the master's
+        timer.total += timer.calls * (WRAPPER_WALL_S if native else WRAPPER_COST_S)  # not the master's
     else:
-        r = simulate(sc, infos, progress=False)
+        r = simulate(sc, infos, progress=False, native=native)
     if not r.complete:
         raise RuntimeError(r.error)
+    loop = r.statistics["stepping_loop"]
+    if loop != ("native" if native else "python"):
+        raise RuntimeError(f"expected the {'compiled' if native else 'Python'} loop, got {loop}")
     out = {"wall": r.wall_time_s, "stepping_wall": r.statistics["stepping_wall_time_s"],
            "stepping": r.statistics["stepping_cpu_time_s"],
            "iterations": r.statistics["iterations_mean"]}
     if instrument or nested:
         out.update(fmi_raw=raw, calls=calls, outer_raw=outer.total)
+    if native and instrument:
+        out.update(kernel_fmi=r.statistics["native_fmi_wall_time_s"], kernel_calls=r.statistics["native_fmi_calls"])
     return out, timer.total
 
 
@@ -205,6 +226,43 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
     return {"wall": t2 - t0, "stepping_wall": t2 - t1, "stepping": c2 - c1}
 
 
+def _python_loop(sc, infos, repeat: int) -> dict:  # noqa: ANN001
+    """The Python loop: timing, and its master time by the wrapper methods above."""
+    timing = min((run_ours(sc, infos)[0] for _ in range(repeat)), key=lambda t: t["stepping"])
+    # overhead from the instrumented runs: stepping time minus FMI time, best of the repeats
+    inst = [run_ours(sc, infos, instrument=True) for _ in range(repeat)]
+    timing["fmi"], timing["master"] = min(((f, t["stepping"] - f) for t, f in inst), key=lambda p: p[1])
+    # the same without counting the in-window part of the wrapper twice: the raw FMI total
+    # already holds it, and the calibrated cost added to it holds it again
+    timing["master_win"] = min(t["stepping"] - t["fmi_raw"] - t["calls"] * (WRAPPER_COST_S - WRAPPER_INSIDE_S)
+                               for t, _f in inst)
+    # the same with the wrapper cost measured in situ: every FMI call wrapped twice, the outer
+    # timer minus the inner one is the inner wrapper's full cost per call in this workload
+    nest = run_ours(sc, infos, nested=True)[0]
+    timing["w_situ"] = (nest["outer_raw"] - nest["fmi_raw"]) / nest["calls"]
+    timing["master_situ"] = min(t["stepping"] - t["fmi_raw"] + t["calls"] * (WRAPPER_INSIDE_S - timing["w_situ"])
+                                for t, _f in inst)
+    timing["fmi_situ"] = min(t["fmi_raw"] - t["calls"] * WRAPPER_INSIDE_S for t, _f in inst)
+    return timing
+
+
+def _native_loop(sc, infos, repeat: int) -> dict:  # noqa: ANN001
+    """The compiled loop: timing, and its master time from the kernel's own FMI timer (wall)."""
+    timing = min((run_ours(sc, infos, native=True)[0] for _ in range(repeat)), key=lambda t: t["stepping"])
+    best = None
+    for _ in range(repeat):
+        t, _f = run_ours(sc, infos, instrument=True, native=True)
+        # FMI wall time: the kernel's calls plus the Python-side calls of the handed-back group
+        # steps (their wrapper's cost outside its window removed from the stepping time)
+        fmi = t["kernel_fmi"] + t["fmi_raw"] - t["calls"] * WRAPPER_WALL_INSIDE_S
+        master = t["stepping_wall"] - t["fmi_raw"] - t["calls"] * (WRAPPER_WALL_S - WRAPPER_WALL_INSIDE_S) \
+            - t["kernel_fmi"]
+        if best is None or master < best[1]:
+            best = (fmi, master, t["kernel_calls"] + t["calls"], t["calls"])
+    timing["fmi"], timing["master"], timing["calls"], timing["python_calls"] = best
+    return timing
+
+
 def measure(args: argparse.Namespace, controller: bool) -> None:
     """Run and print one configuration (4 FMUs, or 5 with the 10 ms controller)."""
     base = scenario(None, args.t_end, controller)
@@ -216,22 +274,10 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
     results = {}
     for label, alg in cases.items():
         sc = scenario(alg, args.t_end, controller)
-        timing = min((run_ours(sc, infos)[0] for _ in range(args.repeat)), key=lambda t: t["stepping"])
-        # overhead from the instrumented runs: stepping time minus FMI time, best of the repeats
-        inst = [run_ours(sc, infos, instrument=True) for _ in range(args.repeat)]
-        timing["fmi"], timing["master"] = min(((f, t["stepping"] - f) for t, f in inst), key=lambda p: p[1])
-        # the same without counting the in-window part of the wrapper twice: the raw FMI total
-        # already holds it, and the calibrated cost added to it holds it again
-        timing["master_win"] = min(t["stepping"] - t["fmi_raw"] - t["calls"] * (WRAPPER_COST_S - WRAPPER_INSIDE_S)
-                                   for t, _f in inst)
-        # the same with the wrapper cost measured in situ: every FMI call wrapped twice, the outer
-        # timer minus the inner one is the inner wrapper's full cost per call in this workload
-        nest = run_ours(sc, infos, nested=True)[0]
-        timing["w_situ"] = (nest["outer_raw"] - nest["fmi_raw"]) / nest["calls"]
-        timing["master_situ"] = min(t["stepping"] - t["fmi_raw"] + t["calls"] * (WRAPPER_INSIDE_S - timing["w_situ"])
-                                    for t, _f in inst)
-        results[label] = timing
-        print(f"# ours {label}: {timing['stepping']:.2f} s stepping", flush=True)
+        results[(label, "compiled")] = _native_loop(sc, infos, args.repeat)
+        results[(label, "python")] = _python_loop(sc, infos, args.repeat)
+        print(f"# ours {label}: {results[(label, 'compiled')]['stepping']:.2f} s stepping (compiled loop), "
+              f"{results[(label, 'python')]['stepping']:.2f} s (Python loop)", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         lib = min((run_libcosim(scenario({"name": "jacobi"}, args.t_end, controller), infos, Path(tmp))
                    for _ in range(args.repeat)), key=lambda t: t["stepping"])
@@ -240,24 +286,33 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
     what = ("5 FMUs (+ passive controller QuarterCarController at 10 ms)" if controller
             else "4 FMUs (scenarios/quarter_car_bump.json)")
     print(f"\nquarter car, {what}, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
-    print(f"timed-wrapper cost subtracted: {WRAPPER_COST_S * 1e6:.2f} us per FMI call (calibrated on a no-op; "
-          f"{WRAPPER_INSIDE_S * 1e6:.2f} us of it inside the timing window)")
-    print(f"{'run':24s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
-          f"{'(wall)':>7s} {'RTF':>7s} "
-          f"{'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} {'iters':>6s} "
-          f"{'wrapper in situ [us]':>21s} {'master':>7s} {'overhead':>9s} {'master (cal., window once)':>27s} {'overhead':>9s}")
-    for label, r in results.items():
-        fmi_us = r["fmi"] / n * 1e6
-        master_us = max(r["master"], 0.0) / n * 1e6
-        print(f"{'ours ' + label:24s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} "
+    print(f"{'run':24s} {'loop':9s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
+          f"{'(wall)':>7s} {'RTF':>7s} {'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} "
+          f"{'FMI calls/step':>15s} {'iters':>6s}")
+    for (label, loop), r in results.items():
+        if loop == "compiled":
+            fmi_us, master_us, calls = r["fmi"] / n * 1e6, max(r["master"], 0.0) / n * 1e6, r["calls"] / n
+        else:  # the in-situ wrapper correction (the other corrections are in the table below)
+            fmi_us, master_us, calls = (r["fmi_situ"] / n * 1e6, max(r["master_situ"], 0.0) / n * 1e6,
+                                        float("nan"))
+        print(f"{'ours ' + label:24s} {loop:9s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} "
               f"{r['stepping'] / lib['stepping']:11.2f}x {r['stepping_wall'] / lib['stepping_wall']:6.2f}x "
               f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
-              f"{r['iterations']:6.2f} {r['w_situ'] * 1e6:21.2f} {max(r['master_situ'], 0.0) / n * 1e6:7.1f} "
-              f"{max(r['master_situ'], 0.0) / n * 1e6 / fmi_us:8.1%} "
-              f"{max(r['master_win'], 0.0) / n * 1e6:27.1f} {max(r['master_win'], 0.0) / n * 1e6 / fmi_us:8.1%}")
-    print(f"{'libcosim (fixed step)':24s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} {lib['stepping']:13.2f} "
-          f"{1.0:11.2f}x {1.0:6.2f}x "
-          f"{args.t_end / lib['stepping']:7.2f}\n", flush=True)
+              f"{calls:15.1f} {r['iterations']:6.2f}")
+    print(f"{'libcosim (fixed step)':24s} {'':9s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} "
+          f"{lib['stepping']:13.2f} {1.0:11.2f}x {1.0:6.2f}x {args.t_end / lib['stepping']:7.2f}")
+    print(f"\nPython loop, master time by the other wrapper-cost corrections (wrapper calibrated on a no-op: "
+          f"{WRAPPER_COST_S * 1e6:.2f} us per call, {WRAPPER_INSIDE_S * 1e6:.2f} us of it inside the timing window)")
+    print(f"{'run':24s} {'FMI [us/step]':>14s} {'master (cal.)':>14s} {'overhead':>9s} {'wrapper in situ [us]':>21s} "
+          f"{'master (cal., window once)':>27s} {'overhead':>9s}")
+    for (label, loop), r in results.items():
+        if loop != "python":
+            continue
+        fmi_us = r["fmi"] / n * 1e6
+        m_cal, m_win = max(r["master"], 0.0) / n * 1e6, max(r["master_win"], 0.0) / n * 1e6
+        print(f"{'ours ' + label:24s} {fmi_us:14.1f} {m_cal:14.1f} {m_cal / fmi_us:8.1%} {r['w_situ'] * 1e6:21.2f} "
+              f"{m_win:27.1f} {m_win / fmi_us:8.1%}")
+    print(flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -267,18 +322,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fmus", choices=("4", "5", "both"), default="both",
                     help="4: the scenario as is; 5: plus the passive controller FMU at 10 ms")
     args = ap.parse_args(argv)
-    global WRAPPER_COST_S
-    WRAPPER_COST_S = wrapper_cost_s()
+    global WRAPPER_COST_S, WRAPPER_INSIDE_S, WRAPPER_WALL_S, WRAPPER_WALL_INSIDE_S
+    WRAPPER_COST_S, WRAPPER_INSIDE_S = wrapper_cost_s()
+    WRAPPER_WALL_S, WRAPPER_WALL_INSIDE_S = wrapper_cost_s(clock=time.perf_counter)
     for controller in {"4": (False,), "5": (True,), "both": (False, True)}[args.fmus]:
         measure(args, controller)
     print("wall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
-          "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time "
-          "(FMI time from the instrumented runs, wrapper cost calibrated on a no-op; wrapper in situ .. overhead: "
-          "the same with the wrapper cost measured in situ by a run with every FMI call wrapped twice, less its "
-          "part inside the timing window, which the FMI time already holds; 'window once': the calibrated figure "
-          "without subtracting that in-window part twice); "
-          "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, overhead <= 10 %, "
-          "default RTF >= 5).")
+          "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time. "
+          "Compiled loop: FMI wall time timed in the kernel (+ the Python-side calls of handed-back group "
+          "steps), master = stepping wall time - FMI wall time. Python loop (first table): FMI time from "
+          "wrapped calls, wrapper cost measured in situ (every call wrapped twice) less its part inside "
+          "the timing window; second table: the wrapper cost calibrated on a no-op. "
+          "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, "
+          "overhead <= 10 %, default RTF >= 5).")
     return 0
 
 

@@ -22,6 +22,7 @@ samples recorded so far; :class:`RunResult` says why and where.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import signal
 import threading
@@ -37,6 +38,7 @@ from threadpoolctl import threadpool_limits
 from orchestrator.algorithms import make_algorithm
 from orchestrator.errors import SimulationError
 from orchestrator.model_info import FmuInfo
+from orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLoop
 from orchestrator.recorder import Recorder
 from orchestrator.scenario import Scenario
 from orchestrator.system import System, build_system
@@ -135,16 +137,20 @@ class _Progress:
 
 
 def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None = None,
-             progress: bool = True, blas_threads: int | None = 1) -> RunResult:
+             progress: bool = True, blas_threads: int | None = 1, native: bool | None = None,
+             time_fmi_calls: bool = False) -> RunResult:
     """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive.
 
-    ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is)."""
+    ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is).
+    ``native``: step with the compiled loop (:mod:`orchestrator.native_loop`; same results):
+    None = when available, False = never, True = required (``RuntimeError`` if it cannot run).
+    ``time_fmi_calls``: the compiled loop times its FMI calls (statistics ``native_fmi_*``)."""
     log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
-    clock = {"t": scenario.start_time}
+    clock = (ctypes.c_double * 1)(scenario.start_time)  # the macro-step time (the kernel writes it too)
 
     def sink(instance: str, status: str, category: str, message: str) -> None:
         if log is not None:
-            log.write(f"t={clock['t']:.6f} [{instance}] {status} {category}: {message.rstrip()}\n")
+            log.write(f"t={clock[0]:.6f} [{instance}] {status} {category}: {message.rstrip()}\n")
 
     h = scenario.step
     n_main = scenario.n_steps()
@@ -165,35 +171,58 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     bar = _Progress(n_main + n_settle, progress)
     interrupted = _InterruptFlag()
     blas = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else None
+    kernel: NativeLoop | None = None
+    loop_note = "python"
     try:
         alg = make_algorithm(system, n_main)
         alg.stats_offset = n_settle
+        if native is not False:
+            try:
+                kernel = NativeLoop.create(system, alg, rec, t_init, h, n_settle, clock, interrupted.flag,
+                                           timing=time_fmi_calls)
+                loop_note = "native"
+            except KernelUnavailable as why:
+                if native:
+                    raise RuntimeError(f"compiled stepping loop unavailable: {why}") from why
+                loop_note = f"python ({why})"
         init_info = initialise(system, t_init)
         _check_finite(system, t_init)
         if n_settle == 0:
             rec.record(0)
-        y = system.y
-        step = alg.step
-        total = np.add.reduce  # = y.sum(), without the method's Python-level dispatch
+        n_total = n_settle + n_main
         loop0 = time.perf_counter()
         cpu0 = time.process_time()
-        for n in range(n_settle + n_main):
-            t = t_init + n * h
-            clock["t"] = t
-            step(n, t)
-            if not math.isfinite(total(y)):
-                _check_finite(system, t + h)
-            m = n + 1 - n_settle
-            if m == 0:
-                rec.record(0)
-            elif m > 0:
-                n_done = m
-                if m % rec.every == 0:
-                    rec.record(m)
-            if interrupted.set:
-                raise KeyboardInterrupt
-            if n & 255 == 255:
-                bar.update(n + 1)
+        if kernel is not None:
+            n = 0
+            try:
+                while n < n_total:
+                    n_next = min(n + CHUNK, n_total)
+                    kernel.run(n, n_next)  # checks Ctrl-C (interrupted.flag) after every step
+                    n = n_next
+                    bar.update(n)
+            finally:
+                n_done = max(kernel.completed - n_settle, 0)
+        else:
+            y = system.y
+            step = alg.step
+            total = np.add.reduce  # = y.sum(), without the method's Python-level dispatch
+            for n in range(n_total):
+                t = t_init + n * h
+                clock[0] = t
+                step(n, t)
+                if not math.isfinite(total(y)):
+                    _check_finite(system, t + h)
+                m = n + 1 - n_settle
+                if m == 0:
+                    rec.record(0)
+                elif m > 0:
+                    n_done = m
+                    if m % rec.every == 0:
+                        rec.record(m)
+                if interrupted.set:
+                    raise KeyboardInterrupt
+                if n & 255 == 255:
+                    bar.update(n + 1)
         complete, exit_code = True, 0
     except SimulationError as err:
         error = str(err)
@@ -201,8 +230,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                    "message": err.detail}
         exit_code = err.exit_code
     except KeyboardInterrupt:
-        error = f"interrupted (Ctrl-C) at t = {clock['t']:.6g} s"
-        failure = {"component": None, "time_s": clock["t"], "variable": None, "message": "KeyboardInterrupt"}
+        error = f"interrupted (Ctrl-C) at t = {clock[0]:.6g} s"
+        failure = {"component": None, "time_s": clock[0], "variable": None, "message": "KeyboardInterrupt"}
         exit_code = 130
     finally:
         loop_end = time.perf_counter()
@@ -221,6 +250,10 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         stats["stepping_wall_time_s"] = loop_end - loop0
         stats["stepping_cpu_time_s"] = cpu_end - cpu0
         stats["stepping_real_time_factor"] = (n_done * h / (loop_end - loop0)) if loop_end > loop0 else math.inf
+    stats["stepping_loop"] = loop_note
+    if kernel is not None and time_fmi_calls:
+        stats["native_fmi_wall_time_s"] = kernel.fmi_seconds
+        stats["native_fmi_calls"] = kernel.fmi_calls
     return RunResult(
         frame=frame, complete=complete, exit_code=exit_code, error=error, failure=failure,
         algorithm=alg.describe() if alg else {"name": scenario.algorithm.name},
@@ -239,6 +272,7 @@ class _InterruptFlag:
 
     def __init__(self) -> None:
         self.set = False
+        self.flag = ctypes.c_int32(0)  # the same, for the compiled loop
         self._old = None
         if threading.current_thread() is threading.main_thread():
             self._old = signal.signal(signal.SIGINT, self._handler)
@@ -247,6 +281,7 @@ class _InterruptFlag:
         if self.set:  # second Ctrl-C: stop immediately
             raise KeyboardInterrupt
         self.set = True
+        self.flag.value = 1
 
     def restore(self) -> None:
         if self._old is not None:

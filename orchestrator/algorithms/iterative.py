@@ -171,24 +171,33 @@ class Iterative(MasterAlgorithm):
                 unit.get_outputs(y)
         self.record_iterations(n, k)
 
-    def _step_group(self, n: int, t: float) -> int:
+    def _step_group(self, n: int, t: float,
+                    first: tuple[list[float], list[float], list[float], list[float]] | None = None) -> int:
         """One macro step of the group; interface vectors are Python float lists (tiny), the
-        same IEEE operations as elementwise numpy, so results do not depend on the choice."""
+        same IEEE operations as elementwise numpy, so results do not depend on the choice.
+
+        ``first``: ``(x_n, scale, x, hx)`` of a first sweep already made from checkpoints saved
+        this step (by the compiled loop, :mod:`orchestrator.native_loop`, which does the part up
+        to the first residual exactly as here); the step continues from there.
+        """
         spec = self.spec
         yc, cidx = self.yc, self.cidx_list
         members = self.members
-        x_n = [yc[i] for i in cidx]
-        nominal = self.nominal = [a if a >= b else b for a, b in zip(self.nominal, map(abs, x_n))]
-        atol, rtol = spec.atol, spec.rtol
-        scale = [atol + rtol * a for a in nominal]
         x_prev, x_prev2 = self.x_prev, self.x_prev2
-        if spec.predictor == "quadratic" and x_prev2 is not None:
-            # parabola through the last three values
-            x = [3.0 * (a - b) + c for a, b, c in zip(x_n, x_prev, x_prev2)]
-        elif spec.predictor != "constant" and x_prev is not None:
-            x = [2.0 * a - b for a, b in zip(x_n, x_prev)]
+        if first is None:
+            x_n = [yc[i] for i in cidx]
+            nominal = self.nominal = [a if a >= b else b for a, b in zip(self.nominal, map(abs, x_n))]
+            atol, rtol = spec.atol, spec.rtol
+            scale = [atol + rtol * a for a in nominal]
+            if spec.predictor == "quadratic" and x_prev2 is not None:
+                # parabola through the last three values
+                x = [3.0 * (a - b) + c for a, b, c in zip(x_n, x_prev, x_prev2)]
+            elif spec.predictor != "constant" and x_prev is not None:
+                x = [2.0 * a - b for a, b in zip(x_n, x_prev)]
+            else:
+                x = list(x_n)
         else:
-            x = list(x_n)
+            x_n, scale, x, hx = first
         accel_started = False
         res = math.inf
         scaled: list[float] = []
@@ -196,7 +205,9 @@ class Iterative(MasterAlgorithm):
         converged = False
         k = 0
         try:
-            if self._raw_checkpoints is None:
+            if first is not None:
+                pass  # the checkpoints are saved, the first sweep is done
+            elif self._raw_checkpoints is None:
                 for m in members:
                     m.save_checkpoint()
             else:
@@ -205,7 +216,8 @@ class Iterative(MasterAlgorithm):
                     if status > 1:
                         m._fail("fmi2GetFMUstate", status, m.time)
             for k in range(1, spec.max_iterations + 1):
-                hx = self._sweep(x, t, k > 1)
+                if k > 1 or first is None:
+                    hx = self._sweep(x, t, k > 1)
                 scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]  # |r| / s
                 res = _max_finite(scaled)
                 if not math.isfinite(res):

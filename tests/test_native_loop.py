@@ -1,0 +1,209 @@
+"""The compiled stepping loop (orchestrator/native_loop.py) against the Python loop.
+
+The kernel repeats the Python algorithms operation by operation in IEEE double, so every case
+must give *bit-identical* frames, iteration counts and statistics — on the project's quarter car
+(4 FMUs; 5 with the 10 ms controller), on third-party toy FMUs with a settle phase and a
+recording interval, through the iterative scheme's hand-back to Python (group steps that need
+more than one sweep, non-convergence), and on every failure path (same message, same partial
+results).  Systems it does not cover fall back to the Python loop and say why.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.commands.run import builtin_fmu
+from orchestrator import native_loop
+from orchestrator.master import simulate
+from orchestrator.runner import prepare
+from orchestrator_toys.build import build_toys
+from orchestrator_toys.scenarios import two_mass, write
+
+ROOT = Path(__file__).resolve().parent.parent
+QUARTER_CAR = ROOT / "scenarios" / "quarter_car_bump.json"
+#: statistics that are measurements of the run, not results
+_TIMING = {"stepping_wall_time_s", "stepping_cpu_time_s", "stepping_real_time_factor", "stepping_loop"}
+
+
+@pytest.fixture(scope="module")
+def toys(tmp_path_factory):
+    paths = build_toys(tmp_path_factory.getbasetemp() / "orchestrator_toys")
+    return next(iter(paths.values())).parent
+
+
+def _both(scenario, infos):
+    """(python, native) results of the same scenario."""
+    py = simulate(scenario, infos, progress=False, native=False)
+    nat = simulate(scenario, infos, progress=False, native=True)
+    assert py.statistics["stepping_loop"] == "python"
+    assert nat.statistics["stepping_loop"] == "native"
+    return py, nat
+
+
+def _assert_identical(py, nat) -> None:
+    assert nat.complete == py.complete and nat.exit_code == py.exit_code
+    assert nat.error == py.error and nat.failure == py.failure
+    assert nat.frame.shape == py.frame.shape
+    # bit for bit (NaN-aware: padding rows of a partial run are NaN in both)
+    assert np.array_equal(nat.frame.to_numpy(), py.frame.to_numpy(), equal_nan=True)
+    assert list(nat.frame.columns) == list(py.frame.columns)
+    assert np.array_equal(nat.iterations, py.iterations)
+    assert nat.simulated_time_s == py.simulated_time_s
+    assert {k: v for k, v in nat.statistics.items() if k not in _TIMING} == \
+        {k: v for k, v in py.statistics.items() if k not in _TIMING}
+
+
+def _quarter_car(algorithm: dict | None, controller: bool, stop_time: float = 1.0):
+    data = json.loads(QUARTER_CAR.read_text())
+    data["stop_time"] = stop_time
+    data["kpis"], data["plots"] = [], []
+    if controller:  # a skyhook controller FMU at 10 ms driving the damper current
+        data["components"]["ctl"] = {"fmu": "QuarterCarController", "step": 0.01,
+                                     "parameters": {"mode": "skyhook"}}
+        data["components"]["damper"]["parameters"].pop("I_cmd", None)
+        data["connections"] += [{"from": a, "to": b} for a, b in [
+            ("body.Zdd_s", "ctl.Zdd_s"), ("body.Zdot_s", "ctl.Zdot_s"), ("wheel.Zdot_us", "ctl.Zdot_us"),
+            ("body.x_rel", "ctl.x_rel"), ("body.v_rel", "ctl.v_rel"), ("ctl.I_cmd", "damper.I_cmd")]]
+        data["recording"]["signals"].append("ctl.I_cmd")
+    if algorithm is not None:
+        data["algorithm"] = algorithm
+    path = QUARTER_CAR.parent / "_native_test.json"  # resolved relative to scenarios/ (not written)
+    from orchestrator.checks import check_scenario, load_component_infos
+    from orchestrator.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(data, path)
+    infos = load_component_infos(sc, path, builtin_fmu)
+    check_scenario(sc, infos, path)
+    return sc, infos
+
+
+@pytest.mark.parametrize("algorithm", [None, {"name": "jacobi"}, {"name": "gauss_seidel"}],
+                         ids=["default-iterative", "jacobi", "gauss_seidel"])
+@pytest.mark.parametrize("controller", [False, True], ids=["4fmus", "5fmus-dual-rate"])
+def test_quarter_car_bit_identical(algorithm, controller):
+    sc, infos = _quarter_car(algorithm, controller)
+    py, nat = _both(sc, infos)
+    _assert_identical(py, nat)
+    assert py.complete
+    if algorithm is None:
+        # the step bump makes some group steps take more than one sweep: the hand-back to the
+        # Python accelerator is exercised, not only the kernel's first-sweep path
+        assert (nat.iterations > 1).sum() >= 5
+
+
+def test_toys_settle_interval_and_multi_rate_bit_identical(toys):
+    data = two_mass({"name": "iterative", "acceleration": "aitken", "predictor": "linear"}, stop_time=0.2)
+    data["initialisation"] = {"settle": {"duration": 0.013}}
+    data["recording"]["interval"] = 0.003
+    sc = prepare(write(toys, "native_settle", data)).scenario
+    infos = prepare(write(toys, "native_settle", data)).infos
+    py, nat = _both(sc, infos)
+    _assert_identical(py, nat)
+    assert py.complete and len(py.frame) == 0.2 / 0.003 // 1 + 1
+    # a 5 ms controller (Real ports only) over a 1 ms mass, Gauss-Seidel and Jacobi
+    for alg in ("gauss_seidel", "jacobi"):
+        dual = {
+            "stop_time": 0.1, "step": 0.001,
+            "components": {
+                "ctl": {"fmu": "ToyController.fmu", "step": 0.005, "parameters": {"gain": 50.0}},
+                "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False}},
+            "connections": [{"from": "m.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m.F"}],
+            "algorithm": {"name": alg},
+            "recording": {"signals": ["ctl.t_step", "ctl.u", "m.x", "m.F"]},
+        }
+        prep = prepare(write(toys, f"native_dual_{alg}", dual))
+        _assert_identical(*_both(prep.scenario, prep.infos))
+
+
+def test_nonconvergence_fail_raised_from_the_hand_back(toys):
+    data = two_mass({"name": "iterative", "max_iterations": 1, "on_nonconvergence": "fail",
+                     "acceleration": "none"}, stop_time=0.05)
+    prep = prepare(write(toys, "native_nonconv", data))
+    py, nat = _both(prep.scenario, prep.infos)
+    assert not py.complete and "did not converge" in py.error
+    _assert_identical(py, nat)
+
+
+@pytest.mark.parametrize("mode", [1, 2, 3, 4], ids=["nan", "discard", "exception", "ctrl-c"])
+def test_failure_paths_identical(toys, mode):
+    data = {
+        "stop_time": 0.2, "step": 0.001,
+        "components": {
+            "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": 0.05, "u": 2.0}},
+            "m": {"fmu": "ToyMass.fmu", "feedthrough": False},
+        },
+        "connections": [{"from": "f.y", "to": "m.F"}],
+        "algorithm": {"name": "gauss_seidel"},
+    }
+    prep = prepare(write(toys, f"native_fail{mode}", data))
+    py, nat = _both(prep.scenario, prep.infos)
+    assert not py.complete and py.simulated_time_s < 0.1
+    _assert_identical(py, nat)
+
+
+def test_falls_back_to_python_and_says_why(toys, monkeypatch):
+    # Boolean ports (the relay/heater loop): the Python loop runs, the reason is recorded
+    data = {
+        "stop_time": 1.0, "step": 0.01,
+        "components": {"relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
+                       "heater": {"fmu": "ToyHeater.fmu"}},
+        "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "heater.on"}],
+        "algorithm": {"name": "gauss_seidel", "break_connections": ["relay.on -> heater.on"]},
+    }
+    prep = prepare(write(toys, "native_bool", data))
+    r = simulate(prep.scenario, prep.infos, progress=False)
+    assert r.complete and r.statistics["stepping_loop"].startswith("python (component ")
+    assert "non-Real" in r.statistics["stepping_loop"]
+    with pytest.raises(RuntimeError, match="compiled stepping loop unavailable"):
+        simulate(prep.scenario, prep.infos, progress=False, native=True)
+    # switched off by the environment
+    monkeypatch.setenv("COSIM_NATIVE", "0")
+    sc, infos = _quarter_car(None, False, stop_time=0.05)
+    r = simulate(sc, infos, progress=False)
+    assert r.complete and r.statistics["stepping_loop"] == "python (disabled by COSIM_NATIVE)"
+
+
+def test_no_compiler_is_a_clear_unavailability(tmp_path, monkeypatch):
+    monkeypatch.setenv("MR_COSIM_CACHE", str(tmp_path))  # nothing cached there
+    monkeypatch.setattr(native_loop, "find_c_compiler", lambda: None)
+    with pytest.raises(native_loop.KernelUnavailable, match="no C compiler"):
+        native_loop._build_and_load()
+    assert not list(tmp_path.rglob("*.so"))
+
+
+def test_compile_failure_names_the_source(tmp_path, monkeypatch):
+    bad = tmp_path / "step_kernel.c"
+    bad.write_text("this is not C\n")
+    monkeypatch.setenv("MR_COSIM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(native_loop, "SOURCE", bad)
+    with pytest.raises(native_loop.KernelUnavailable, match="compiling step_kernel.c into .* failed"):
+        native_loop._build_and_load()
+    assert not list((tmp_path / "cache").rglob("*.so"))  # nothing half-written is left as a kernel
+
+
+def test_kernel_timing_counts_every_fmi_call():
+    sc, infos = _quarter_car({"name": "jacobi"}, False, stop_time=0.2)
+    r = simulate(sc, infos, progress=False, native=True, time_fmi_calls=True)
+    n = 200
+    # Jacobi, 4 FMUs: 3 with inputs set, 4 stepped, 4 read per step; the recorder reads the
+    # unconnected recorded outputs of body, damper and wheel (3 reads) after setting their inputs
+    # to the published values where those changed (at most 3 sets)
+    calls = r.statistics["native_fmi_calls"]
+    assert 14 * n <= calls <= 17 * n
+    assert 0 < r.statistics["native_fmi_wall_time_s"] < r.statistics["stepping_wall_time_s"]
+
+
+def test_unusable_cache_directory_is_a_clear_unavailability(tmp_path, monkeypatch):
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("")
+    monkeypatch.setenv("MR_COSIM_CACHE", str(blocker))
+    monkeypatch.setattr(native_loop, "SOURCE", native_loop.SOURCE)  # the real source
+    # a source variant never built before, so nothing cached elsewhere is found
+    variant = tmp_path / "step_kernel.c"
+    variant.write_text(native_loop.SOURCE.read_text() + "\n/* variant */\n")
+    monkeypatch.setattr(native_loop, "SOURCE", variant)
+    with pytest.raises(native_loop.KernelUnavailable, match="not_a_directory"):
+        native_loop._build_and_load()
