@@ -135,7 +135,10 @@ def _build_and_load() -> ctypes.CDLL:
             subprocess.run(cmd, check=True, capture_output=True, text=True)
             os.replace(tmp, target)  # atomic: concurrent builders (sweep workers) agree
         except (OSError, subprocess.CalledProcessError) as err:
-            tmp.unlink(missing_ok=True)
+            try:
+                tmp.unlink()  # nothing half-written stays behind
+            except OSError:
+                pass
             detail = getattr(err, "stderr", "") or str(err)
             raise KernelUnavailable(f"compiling {SOURCE.name} into {target.parent} failed: "
                                     f"{detail.strip()[:500]}") from err

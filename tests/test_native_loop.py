@@ -200,7 +200,6 @@ def test_unusable_cache_directory_is_a_clear_unavailability(tmp_path, monkeypatc
     blocker = tmp_path / "not_a_directory"
     blocker.write_text("")
     monkeypatch.setenv("MR_COSIM_CACHE", str(blocker))
-    monkeypatch.setattr(native_loop, "SOURCE", native_loop.SOURCE)  # the real source
     # a source variant never built before, so nothing cached elsewhere is found
     variant = tmp_path / "step_kernel.c"
     variant.write_text(native_loop.SOURCE.read_text() + "\n/* variant */\n")
