@@ -42,7 +42,9 @@ default) and the Python loop (``native=False``); their results are bit-identical
 (CLOCK_MONOTONIC around each FMI call it makes, ~40 ns per reading) plus the Python-side FMI calls
 of the group steps it hands back to Python (wrapped as above, with ``perf_counter``); its master
 time is the stepping *wall* time minus that FMI wall time, which charges the timer readings outside
-the windows to the master (conservative).
+the windows to the master (conservative).  The wrapped Python-side total also holds the few FMI
+calls of the initialisation before the stepping loop (a few dozen calls, about 0.01 us per macro
+step of a 5 s run), which slightly under-state the master time of both loops.
 
 Run: ``python benchmarks/orchestrator_speed.py [--t-end 5]``
 """

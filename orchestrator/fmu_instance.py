@@ -360,6 +360,7 @@ class FmuInstance:
             self.call("freeFMUstate", state)
             return
         status = self._free_state(self.c, ctypes.byref(state))
+        state.value = None  # (pythonfmu leaves the freed handle in place)
         if status > 1:
             self._fail("fmi2FreeFMUstate", status, self.time)
 
@@ -385,6 +386,7 @@ class FmuInstance:
             self._checkpoint = ctypes.c_void_p()
             return
         status = self._free_state(self.c, self._checkpoint_ref)
+        self._checkpoint.value = None  # (pythonfmu leaves the freed handle in place)
         if status > 1:
             self._fail("fmi2FreeFMUstate", status, self.time)
 

@@ -199,6 +199,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                     n_next = min(n + CHUNK, n_total)
                     kernel.run(n, n_next)  # checks Ctrl-C (interrupted.flag) after every step
                     n = n_next
+                    if interrupted.set:  # (a handler that ran only once the kernel returned:
+                        raise KeyboardInterrupt  # FMUs that never run Python code)
                     bar.update(n)
             finally:
                 n_done = max(kernel.completed - n_settle, 0)

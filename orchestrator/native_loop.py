@@ -28,6 +28,7 @@ import ctypes
 import hashlib
 import logging
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -121,37 +122,69 @@ def _build_and_load() -> ctypes.CDLL:
         raise KernelUnavailable(f"no compiled loop on {sys.platform}")
     if not SOURCE.is_file():
         raise KernelUnavailable(f"kernel source {SOURCE} is missing (package data not installed)")
-    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
+    key = "\0".join([SOURCE.read_text(encoding="utf-8"), " ".join(_FLAGS), sys.platform, platform.machine(),
+                     platform.python_implementation()])
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     target = _cache_dir() / f"step_kernel_{digest}.so"
-    if not target.is_file():
-        cc = find_c_compiler()
-        if cc is None:
-            raise KernelUnavailable("no C compiler found (set CC)")
-        tmp = target.with_suffix(f".{os.getpid()}.tmp")
-        cmd = [cc, "-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-ffp-contract=off", "-fno-fast-math",
-               "-shared", "-fPIC", "-o", str(tmp), str(SOURCE), "-lm"]
+    if target.is_file():
         try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            subprocess.run(cmd, check=True, capture_output=True, text=True)
-            os.replace(tmp, target)  # atomic: concurrent builders (sweep workers) agree
-        except (OSError, subprocess.CalledProcessError) as err:
+            return _load(target)
+        except KernelUnavailable:
             try:
-                tmp.unlink()  # nothing half-written stays behind
+                target.unlink()  # a broken cache entry: build it again
             except OSError:
                 pass
-            detail = getattr(err, "stderr", "") or str(err)
-            raise KernelUnavailable(f"compiling {SOURCE.name} into {target.parent} failed: "
-                                    f"{detail.strip()[:500]}") from err
+    _compile(target)
+    return _load(target)
+
+
+#: -ffp-contract=off: no fused multiply-add may change a rounding (bit-identical to Python)
+_FLAGS = ("-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-ffp-contract=off", "-fno-fast-math",
+          "-shared", "-fPIC")
+
+
+def _compile(target: Path) -> None:
+    cc = find_c_compiler()
+    if cc is None:
+        raise KernelUnavailable("no C compiler found (set CC)")
+    tmp = target.with_suffix(f".{os.getpid()}.tmp")
+    cmd = [cc, *_FLAGS, "-o", str(tmp), str(SOURCE), "-lm"]
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        os.replace(tmp, target)  # atomic: concurrent builders (sweep workers) agree
+    except (OSError, subprocess.CalledProcessError) as err:
+        try:
+            tmp.unlink()  # nothing half-written stays behind
+        except OSError:
+            pass
+        detail = getattr(err, "stderr", "") or str(err)
+        raise KernelUnavailable(f"compiling {SOURCE.name} into {target.parent} failed: "
+                                f"{detail.strip()[:500]}") from err
+
+
+class _Field(ctypes.Structure):
+    _fields_ = [("name", ctypes.c_char_p), ("offset", _I)]
+
+
+def _load(target: Path) -> ctypes.CDLL:
+    """Load the kernel and check its structures against the ctypes mirrors field by field."""
     try:
         lib = ctypes.PyDLL(str(target))
-    except OSError as err:
+        for name, args in (("cosim_run", [_P, _I, _I]), ("cosim_finish_step", [_P, _I, _I]),
+                           ("cosim_layout", [_I, _P, _P])):
+            fn = getattr(lib, name)
+            fn.argtypes, fn.restype = args, _I
+    except (OSError, AttributeError) as err:
         raise KernelUnavailable(f"loading {target} failed: {err}") from err
-    for name, args in (("cosim_run", [_P, _I, _I]), ("cosim_finish_step", [_P, _I, _I]),
-                       ("cosim_plan_size", []), ("cosim_inst_size", [])):
-        fn = getattr(lib, name)
-        fn.argtypes, fn.restype = args, _I
-    if lib.cosim_plan_size() != ctypes.sizeof(_Plan) or lib.cosim_inst_size() != ctypes.sizeof(_Inst):
-        raise KernelUnavailable("kernel structure layout does not match orchestrator/native_loop.py")
+    for which, mirror in ((0, _Plan), (1, _Inst)):
+        fields, size = ctypes.POINTER(_Field)(), _I()
+        n = lib.cosim_layout(which, ctypes.byref(fields), ctypes.byref(size))
+        c_layout = [(fields[i].name.decode(), fields[i].offset) for i in range(n)]
+        py_layout = [(name, getattr(mirror, name).offset) for name, _t in mirror._fields_]
+        if c_layout != py_layout or size.value != ctypes.sizeof(mirror):
+            raise KernelUnavailable(f"kernel structure {mirror.__name__[1:]} does not match its ctypes "
+                                    "mirror in orchestrator/native_loop.py")
     return lib
 
 
@@ -334,10 +367,12 @@ class NativeLoop:
         lib, plan = self.lib, self.plan
         ref = ctypes.byref(plan)
         self.rows[0] = self.rec.rows  # (the master records the first row itself)
+        self._sync_times_to_c()  # (initialisation set them)
         try:
             rc = lib.cosim_run(ref, n0, n1)
             while rc == _NEED_GROUP:  # Python finishes the group step, the kernel the rest of it
                 n = plan.stop_n
+                self.completed = n  # (if the group step raises)
                 self._finish_group(n, self.t_init + n * self.h)
                 rc = lib.cosim_finish_step(ref, n, plan.stop_pos + 1)
                 if rc == _DONE and n + 1 < n1:
@@ -400,22 +435,14 @@ class NativeLoop:
             raise SimulationError(comp, (self.t_init + p.stop_n * self.h) + self.h, f"output is not finite{others}", var)
         if rc == _FMI_ERROR:
             inst = system.instances[p.err_inst]
-            self._release_checkpoints(exclude=inst)
-            inst._fail(_FUNCTIONS[p.err_func], int(p.err_status), p.err_time)
+            try:
+                inst._fail(_FUNCTIONS[p.err_func], int(p.err_status), p.err_time)
+            finally:
+                # as the Python group step's ``finally``: free the checkpoints still saved (none
+                # outside a group step: freed handles are cleared), unless freeing them failed
+                if isinstance(self.alg, Iterative) and _FUNCTIONS[p.err_func] != "fmi2FreeFMUstate":
+                    self.alg.free_checkpoints()
         raise RuntimeError(f"step kernel returned {rc}")
-
-    def _release_checkpoints(self, exclude: FmuInstance) -> None:
-        """Free the group's checkpoints after a failure mid-step (best effort, like the Python
-        loop's ``finally``), except on the failed instance."""
-        alg = self.alg
-        if not isinstance(alg, Iterative):
-            return
-        for m in alg.members:
-            if m is not exclude and m.worst_status < 3:
-                try:
-                    m.discard_checkpoint()
-                except SimulationError:
-                    pass
 
 
 def _instance_obstacle(inst: FmuInstance) -> str | None:

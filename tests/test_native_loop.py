@@ -127,20 +127,108 @@ def test_nonconvergence_fail_raised_from_the_hand_back(toys):
     _assert_identical(py, nat)
 
 
-@pytest.mark.parametrize("mode", [1, 2, 3, 4], ids=["nan", "discard", "exception", "ctrl-c"])
-def test_failure_paths_identical(toys, mode):
+_FAILURES = [(mode, alg, ft) for mode in (1, 2, 3, 4, 5) for alg in ("gauss_seidel", "iterative")
+             for ft in (0.05, 0.3) if not (mode == 5 and alg == "iterative")]
+
+
+@pytest.mark.parametrize("mode, algorithm, fail_time", _FAILURES,
+                         ids=[f"{['', 'nan', 'discard', 'exception', 'ctrl-c', 'recorder-read'][m]}-{a}-{f}"
+                              for m, a, f in _FAILURES])
+def test_failure_paths_identical(toys, mode, algorithm, fail_time):
+    """NaN output, doStep discard, exception, Ctrl-C and a failing read of a recorded output, in
+    the first kernel chunk and after it (256 steps); Gauss–Seidel and inside an iterative group
+    (where the failure can come from the kernel's first sweep or from the Python hand-back)."""
+    if algorithm == "gauss_seidel":
+        data = {
+            "stop_time": 0.4, "step": 0.001,
+            "components": {
+                "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": fail_time, "u": 2.0}},
+                "m": {"fmu": "ToyMass.fmu", "feedthrough": False},
+            },
+            "connections": [{"from": "f.y", "to": "m.F"}],
+            "algorithm": {"name": "gauss_seidel"},
+        }
+    else:
+        data = {
+            "stop_time": 0.4, "step": 0.001,
+            "components": {
+                "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": fail_time}},
+                "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}},
+            },
+            "connections": [{"from": "f.y", "to": "m.F"}, {"from": "m.x", "to": "f.u"}],
+            "algorithm": {"name": "iterative", "group": ["f", "m"]},
+            "recording": {"signals": ["f.y", "m.x", "m.v"]},
+        }
+    prep = prepare(write(toys, f"native_fail{mode}_{algorithm}_{fail_time}", data))
+    py, nat = _both(prep.scenario, prep.infos)
+    assert not py.complete and py.simulated_time_s <= fail_time + 0.0015
+    _assert_identical(py, nat)
+
+
+def test_late_nonconvergence_failure_from_the_hand_back_counts_steps_alike():
+    """The quarter car with 3 iterations allowed fails past the first kernel chunk, inside the
+    Python accelerator: steps, iterations and statistics must match the Python loop's."""
+    sc, infos = _quarter_car({"name": "iterative", "max_iterations": 3, "on_nonconvergence": "fail",
+                              "rtol": 1e-3, "atol": 1e-9, "predictor": "quadratic"}, False)
+    py, nat = _both(sc, infos)
+    assert not py.complete and "did not converge" in py.error and py.simulated_time_s > 0.256
+    _assert_identical(py, nat)
+
+
+def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
+    """fmi2SetReal failing before any fmi2DoStep, with start_time 2 s: both loops name t = 2 s."""
+    import orchestrator.master as master
+
     data = {
-        "stop_time": 0.2, "step": 0.001,
+        "start_time": 2.0, "stop_time": 2.1, "step": 0.001,
         "components": {
-            "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": 0.05, "u": 2.0}},
+            "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": 0, "u": 2.0}},
             "m": {"fmu": "ToyMass.fmu", "feedthrough": False},
         },
         "connections": [{"from": "f.y", "to": "m.F"}],
         "algorithm": {"name": "gauss_seidel"},
     }
-    prep = prepare(write(toys, f"native_fail{mode}", data))
-    py, nat = _both(prep.scenario, prep.infos)
-    assert not py.complete and py.simulated_time_s < 0.1
+    prep = prepare(write(toys, "native_first_step", data))
+    armed = {"on": False}
+    real_set = {}
+
+    @native_loop.ctypes.CFUNCTYPE(native_loop.ctypes.c_int, native_loop.ctypes.c_void_p,
+                                  native_loop.ctypes.c_void_p, native_loop.ctypes.c_size_t,
+                                  native_loop.ctypes.c_void_p)
+    def failing_set(c, vr, n, v):  # fmi2Error once armed (after initialisation)
+        if armed["on"]:
+            return 3
+        return real_set["fn"](native_loop.ctypes.c_void_p(c), native_loop.ctypes.c_void_p(vr),
+                              native_loop.ctypes.c_size_t(n), native_loop.ctypes.c_void_p(v))
+
+    build, init, fill = master.build_system, master.initialise, native_loop.NativeLoop._fill_inst
+
+    def build_failing(*a, **k):
+        system = build(*a, **k)
+        m = system.by_name["m"]
+        real_set["fn"], port = m._in_fast[0]
+        m._in_fast[0] = (failing_set, port)
+        return system
+
+    def init_then_arm(system, t):
+        out = init(system, t)
+        armed["on"] = True
+        return out
+
+    def fill_failing(self, s, inst):
+        fill(self, s, inst)
+        if inst.name == "m":
+            s.set_real = native_loop.ctypes.cast(failing_set, native_loop.ctypes.c_void_p).value
+
+    monkeypatch.setattr(master, "build_system", build_failing)
+    monkeypatch.setattr(master, "initialise", init_then_arm)
+    monkeypatch.setattr(native_loop.NativeLoop, "_fill_inst", fill_failing)
+    results = []
+    for native in (False, True):
+        armed["on"] = False
+        results.append(simulate(prep.scenario, prep.infos, progress=False, native=native))
+    py, nat = results
+    assert py.failure == {"component": "m", "time_s": 2.0, "variable": None, "message": "fmi2SetReal returned Error"}
     _assert_identical(py, nat)
 
 
@@ -159,6 +247,19 @@ def test_falls_back_to_python_and_says_why(toys, monkeypatch):
     assert "non-Real" in r.statistics["stepping_loop"]
     with pytest.raises(RuntimeError, match="compiled stepping loop unavailable"):
         simulate(prep.scenario, prep.infos, progress=False, native=True)
+    # a recorded Integer output (read by the Python recorder)
+    dual = {
+        "stop_time": 0.05, "step": 0.001,
+        "components": {
+            "ctl": {"fmu": "ToyController.fmu", "step": 0.01, "parameters": {"gain": 50.0}},
+            "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False}},
+        "connections": [{"from": "m.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m.F"}],
+        "algorithm": {"name": "jacobi"},
+        "recording": {"signals": ["ctl.n", "m.x"]},
+    }
+    prep = prepare(write(toys, "native_int_recorded", dual))
+    r = simulate(prep.scenario, prep.infos, progress=False)
+    assert r.complete and "non-Real" in r.statistics["stepping_loop"]
     # switched off by the environment
     monkeypatch.setenv("COSIM_NATIVE", "0")
     sc, infos = _quarter_car(None, False, stop_time=0.05)

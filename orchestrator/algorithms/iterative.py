@@ -238,15 +238,7 @@ class Iterative(MasterAlgorithm):
                 self._sweep(best_x, t, True)
                 res, scaled = best_res, best_scaled
         finally:
-            if self._raw_checkpoints is None:
-                for m in members:
-                    m.discard_checkpoint()
-            else:
-                for _get, c, ref, free_state, ckpt, m in self._raw_checkpoints:
-                    if ckpt.value:
-                        status = free_state(c, ref)
-                        if status > 1:
-                            m._fail("fmi2FreeFMUstate", status, m.time)
+            self.free_checkpoints()
         if accel_started:
             self.accel.end_step()
         self.x_prev2 = x_prev
@@ -263,6 +255,20 @@ class Iterative(MasterAlgorithm):
                 raise SimulationError(comp, t, f"interface did not converge in {spec.max_iterations} "
                                       f"iterations (scaled residual {res:.3g})", var)
         return k
+
+    def free_checkpoints(self) -> None:
+        """fmi2FreeFMUstate of every member's saved checkpoint (the handle is then cleared:
+        pythonfmu leaves a freed handle in place, and freeing it again would be a double free)."""
+        if self._raw_checkpoints is None:
+            for m in self.members:
+                m.discard_checkpoint()
+            return
+        for _get, c, ref, free_state, ckpt, m in self._raw_checkpoints:
+            if ckpt.value:
+                status = free_state(c, ref)
+                ckpt.value = None
+                if status > 1:
+                    m._fail("fmi2FreeFMUstate", status, m.time)
 
     def _sweep(self, x: list[float], t: float, restore: bool) -> list[float]:
         """One Gauss–Seidel pass over the members with interface guess ``x`` (from the saved

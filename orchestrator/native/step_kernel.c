@@ -220,6 +220,7 @@ static int free_checkpoints(Plan *p) {
         Inst *m = &p->inst[p->members[k]];
         if (*m->checkpoint) {
             FMI(p, status, m->free_state(m->c, m->checkpoint));
+            *m->checkpoint = NULL;  /* pythonfmu leaves the freed handle in place */
             if (status > 1) return fail(p, p->members[k], F_FREE_STATE, status, m->time);
         }
     }
@@ -392,6 +393,47 @@ int64_t cosim_finish_step(Plan *p, int64_t n, int64_t from) {
     return after_step(p, n);
 }
 
-/* sizeof(Plan) and sizeof(Inst), so the Python side can check its ctypes layout */
-int64_t cosim_plan_size(void) { return (int64_t)sizeof(Plan); }
-int64_t cosim_inst_size(void) { return (int64_t)sizeof(Inst); }
+/* The structures' layout (field names and offsets in declaration order), checked field by field
+   against the ctypes mirror in orchestrator/native_loop.py when the kernel is loaded. */
+typedef struct {
+    const char *name;
+    int64_t offset;
+} Field;
+#define FIELD(S, f) {#f, (int64_t)offsetof(S, f)}
+static const Field inst_fields[] = {
+    FIELD(Inst, c), FIELD(Inst, set_real), FIELD(Inst, get_real), FIELD(Inst, do_step),
+    FIELD(Inst, get_state), FIELD(Inst, set_state), FIELD(Inst, free_state),
+    FIELD(Inst, checkpoint), FIELD(Inst, step_size), FIELD(Inst, n_in), FIELD(Inst, in_vr),
+    FIELD(Inst, in_slot), FIELD(Inst, in_buf), FIELD(Inst, in_blend), FIELD(Inst, n_out),
+    FIELD(Inst, out_vr), FIELD(Inst, out_ptr), FIELD(Inst, time)
+};
+static const Field plan_fields[] = {
+    FIELD(Plan, algorithm), FIELD(Plan, n_inst), FIELD(Plan, inst), FIELD(Plan, period),
+    FIELD(Plan, due_start), FIELD(Plan, due_units), FIELD(Plan, y), FIELD(Plan, ny),
+    FIELD(Plan, t_init), FIELD(Plan, h), FIELD(Plan, n_settle), FIELD(Plan, n_members),
+    FIELD(Plan, members), FIELD(Plan, member_refresh), FIELD(Plan, n_if), FIELD(Plan, cidx),
+    FIELD(Plan, nominal), FIELD(Plan, x_prev), FIELD(Plan, x_prev2), FIELD(Plan, n_prev),
+    FIELD(Plan, predictor), FIELD(Plan, atol), FIELD(Plan, rtol), FIELD(Plan, blend),
+    FIELD(Plan, w0), FIELD(Plan, n_blend), FIELD(Plan, blend_slots), FIELD(Plan, w0ys),
+    FIELD(Plan, x_n), FIELD(Plan, scale), FIELD(Plan, x), FIELD(Plan, hx), FIELD(Plan, iterations),
+    FIELD(Plan, n_iterations), FIELD(Plan, stats_offset), FIELD(Plan, rec_time),
+    FIELD(Plan, rec_data), FIELD(Plan, rec_capacity), FIELD(Plan, rec_ncols),
+    FIELD(Plan, rec_rows), FIELD(Plan, rec_every), FIELD(Plan, rec_t0), FIELD(Plan, rec_h),
+    FIELD(Plan, n_rec_y), FIELD(Plan, rec_cols_y), FIELD(Plan, rec_idx_y), FIELD(Plan, n_refresh),
+    FIELD(Plan, refresh_inst), FIELD(Plan, n_extra), FIELD(Plan, extra_inst),
+    FIELD(Plan, extra_start), FIELD(Plan, extra_vr), FIELD(Plan, extra_cols),
+    FIELD(Plan, extra_buf), FIELD(Plan, clock), FIELD(Plan, interrupt), FIELD(Plan, timing),
+    FIELD(Plan, fmi_seconds), FIELD(Plan, fmi_calls), FIELD(Plan, stop_n), FIELD(Plan, stop_pos),
+    FIELD(Plan, err_inst), FIELD(Plan, err_func), FIELD(Plan, err_status), FIELD(Plan, err_time)
+};
+
+int64_t cosim_layout(int64_t which, const Field **fields, int64_t *size) {
+    if (which == 0) {
+        *fields = plan_fields;
+        *size = (int64_t)sizeof(Plan);
+        return (int64_t)(sizeof plan_fields / sizeof plan_fields[0]);
+    }
+    *fields = inst_fields;
+    *size = (int64_t)sizeof(Inst);
+    return (int64_t)(sizeof inst_fields / sizeof inst_fields[0]);
+}
