@@ -118,6 +118,24 @@ def test_toys_settle_interval_and_multi_rate_bit_identical(toys):
         _assert_identical(*_both(prep.scenario, prep.infos))
 
 
+@pytest.mark.parametrize("options", [
+    {"predictor": "constant", "input_blend": 1.0},
+    {"predictor": "linear", "unblended": ["spring"], "reuse_steps": 2},
+    {"acceleration": "none", "relaxation": 0.7, "predictor": "quadratic"},
+    {"acceleration": "aitken", "rtol": 1e-8, "atol": 1e-14},
+    {"group": []},
+], ids=["constant-unblended-inputs", "linear-unblended-member", "relaxation", "aitken-tight", "no-group"])
+def test_iterative_variants_bit_identical(toys, options):
+    """Predictors, input blending, unblended members, accelerators, a tight tolerance (many
+    hand-backs) and no group at all, on the stiff two-mass toy system."""
+    prep = prepare(write(toys, "native_variant", two_mass({"name": "iterative", **options}, stop_time=0.3)))
+    py, nat = _both(prep.scenario, prep.infos)
+    assert py.complete
+    if options.get("rtol") == 1e-8:
+        assert (nat.iterations > 1).mean() > 0.5  # most steps go through the Python accelerator
+    _assert_identical(py, nat)
+
+
 def test_nonconvergence_fail_raised_from_the_hand_back(toys):
     data = two_mass({"name": "iterative", "max_iterations": 1, "on_nonconvergence": "fail",
                      "acceleration": "none"}, stop_time=0.05)
