@@ -53,6 +53,7 @@ from components.tyre_soil import RigidWheelModel
 
 __all__ = [
     "THESIS_SLIPS",
+    "DEFAULT_SLIPS",
     "THESIS_LOADS_N",
     "thesis_load_zones",
     "thesis_slips",
@@ -90,6 +91,12 @@ def thesis_load_zones() -> tuple[NDArray[np.float64], ...]:
 
 
 THESIS_SLIPS: NDArray[np.float64] = thesis_slips()
+#: The default slip grid: the thesis grid plus sr = 1.  The slip of Eq. 5.3 is clipped to 1 (a
+#: spinning wheel that does not advance, e.g. starting from rest or sliding back uphill, the
+#: main job's +4 deg dry-sand case), where the thesis grid (ending at 0.99) only extrapolates:
+#: there every online evaluation missed the 0.1 N tolerance and fell back to bisection (measured:
+#: 100 % fallback and 134 us per evaluation at sr = 1 against 0 % and 34-52 us on the grid).
+DEFAULT_SLIPS: NDArray[np.float64] = np.append(THESIS_SLIPS, 1.0)
 THESIS_LOADS_N: NDArray[np.float64] = np.concatenate(thesis_load_zones())
 
 
@@ -442,7 +449,7 @@ def generate_plut(
     Args:
         soil, wheel: the soil/wheel pair the table is for.
         loads_N: load grid [N]; default the five thesis zones (:data:`THESIS_LOADS_N`).
-        slips: slip grid; default -5 … 0.99 step 0.01 (:data:`THESIS_SLIPS`).
+        slips: slip grid; default -5 … 0.99 step 0.01 and 1 (:data:`DEFAULT_SLIPS`).
         tol_N: bisection load tolerance [N].
         workers: processes (``concurrent.futures.ProcessPoolExecutor``); default all cores;
             1 solves in this process (vectorised numpy over the whole chunk either way).
@@ -450,7 +457,7 @@ def generate_plut(
         progress: show a tqdm progress bar over the chunks.
     """
     loads = _check_grid("loads_N", THESIS_LOADS_N if loads_N is None else loads_N)
-    sl = _check_grid("slips", THESIS_SLIPS if slips is None else slips)
+    sl = _check_grid("slips", DEFAULT_SLIPS if slips is None else slips)
     if loads[0] <= 0.0:
         raise ValueError("loads_N must be positive")
     if int(rows_per_chunk) < 1:

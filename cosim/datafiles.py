@@ -18,6 +18,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 DAMPER_DATA_DIR: Path = Path(__file__).resolve().parent / "data"
 #: Default damper data file (LORD RD-8041, thesis Appendix B; derivation in
 #: components/damper_defaults.py, fitted parts by components/damper_defaults_fit.py).
@@ -206,7 +208,8 @@ def plut_cache_dir() -> Path:
 
 def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = None, progress: bool = True,
                 **generate_kwargs: Any) -> Any:
-    """P-LUT for a soil on the thesis grid, loaded from the cache or generated once and saved.
+    """P-LUT for a soil on the default grid (the thesis grid plus sr = 1,
+    ``components.plut.DEFAULT_SLIPS``), loaded from the cache or generated once and saved.
 
     Args:
         soil: a ``components.soil.Soil`` or a catalogue name.
@@ -220,7 +223,7 @@ def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = Non
     """
     import hashlib
 
-    from components.plut import generate_plut
+    from components.plut import DEFAULT_SLIPS, THESIS_LOADS_N, generate_plut
     from components.soil import DEFAULT_WHEEL, Soil, Wheel, get_soil
 
     s = get_soil(soil) if isinstance(soil, str) else soil
@@ -229,7 +232,10 @@ def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = Non
     w = DEFAULT_WHEEL if wheel is None else wheel
     if not isinstance(w, Wheel):
         raise TypeError(f"wheel must be a Wheel, got {type(wheel).__name__}")
+    # the resolved grid is part of the key, so a change of the default grid regenerates
+    grid = {"loads_N": generate_kwargs.get("loads_N", THESIS_LOADS_N), "slips": generate_kwargs.get("slips", DEFAULT_SLIPS)}
     key = json.dumps({"soil": s.to_dict(), "wheel": w.to_dict(),
+                      "grid": {k: hashlib.sha1(np.asarray(v, dtype=float).tobytes()).hexdigest() for k, v in grid.items()},
                       "kw": {k: (list(map(float, v)) if hasattr(v, "__len__") else v) for k, v in sorted(generate_kwargs.items())}},
                      sort_keys=True, default=str)
     digest = hashlib.sha1(key.encode()).hexdigest()[:12]

@@ -231,3 +231,38 @@ def test_cached_plut_generates_once_then_loads(tmp_path) -> None:
     np.testing.assert_array_equal(a.z_m, b.z_m)
     c = cached_plut("lete_sand", cache_dir=tmp_path, progress=False, **{**kw, "tol_N": 0.001})
     assert len(list(tmp_path.glob("plut_lete_sand_v*.npz"))) == 2 and c.tol_N == 0.001
+
+
+def test_default_grid_covers_the_clipped_slip_of_a_spinning_wheel() -> None:
+    """The slip of Eq. 5.3 is clipped to 1 (a wheel spinning without advancing); the default grid
+    is the thesis grid plus sr = 1, so the table answers there within the online tolerance
+    instead of extrapolating from 0.98/0.99 and falling back to bisection at every call."""
+    from components.plut import DEFAULT_SLIPS
+
+    np.testing.assert_array_equal(DEFAULT_SLIPS[:-1], THESIS_SLIPS)
+    assert DEFAULT_SLIPS[-1] == 1.0 and DEFAULT_SLIPS.size == 601
+    loads = THESIS_LOADS_N[(THESIS_LOADS_N >= 3000.0) & (THESIS_LOADS_N <= 5000.0)]
+    rng = np.random.default_rng(1)
+    F = rng.uniform(3000.0, 5000.0, 200)
+    for slips, expect_fallback in ((DEFAULT_SLIPS[-4:], False), (THESIS_SLIPS[-4:], True)):
+        table = generate_plut(SOILS["dry_sand"], loads_N=loads, slips=slips, tol_N=1e-3, workers=1, progress=False)
+        states = [table.evaluate_scalar(f, 1.0, tol_N=ONLINE_TOL) for f in F]
+        assert all(abs(s.residual_N) <= ONLINE_TOL for s in states)  # either way the load is met
+        if expect_fallback:
+            assert table.fallback_count >= 0.9 * F.size
+        else:
+            assert table.fallback_count == 0
+
+
+def test_cached_plut_key_follows_the_default_grid(tmp_path, monkeypatch) -> None:
+    """A change of the default slip grid regenerates the cached table instead of loading the old one."""
+    import components.plut as plut
+    from cosim.datafiles import cached_plut
+
+    loads = np.array([4000.0, 4050.0])
+    monkeypatch.setattr(plut, "DEFAULT_SLIPS", np.array([0.0, 0.5]))
+    a = cached_plut("lete_sand", cache_dir=tmp_path, progress=False, loads_N=loads, tol_N=0.01)
+    monkeypatch.setattr(plut, "DEFAULT_SLIPS", np.array([0.0, 0.5, 1.0]))
+    b = cached_plut("lete_sand", cache_dir=tmp_path, progress=False, loads_N=loads, tol_N=0.01)
+    assert a.slips.size == 2 and b.slips.size == 3
+    assert len(list(tmp_path.glob("plut_*.npz"))) == 2
