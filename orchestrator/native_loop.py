@@ -8,8 +8,8 @@ first sweep — with the FMUs' C functions called directly, and records the chos
 hands back to Python (:meth:`NativeLoop.run`) whatever needs it:
 
 * a group step whose first sweep does not converge: the Python accelerator continues it from the
-  saved checkpoints (:meth:`orchestrator.algorithms.iterative.Iterative.finish_group`), then the
-  kernel finishes the step;
+  saved checkpoints (``Iterative._step_group(first=...)``; its further sweeps run in the kernel,
+  ``cosim_sweep``), then the kernel finishes the step;
 * an FMI status above fmi2Warning and a non-finite output: Python raises the
   :class:`~orchestrator.errors.SimulationError` naming component, time and variable, as the Python
   loop does.
@@ -172,7 +172,7 @@ def _load(target: Path) -> ctypes.CDLL:
     try:
         lib = ctypes.PyDLL(str(target))
         for name, args in (("cosim_run", [_P, _I, _I]), ("cosim_finish_step", [_P, _I, _I]),
-                           ("cosim_layout", [_I, _P, _P])):
+                           ("cosim_sweep", [_P, _D, _I]), ("cosim_layout", [_I, _P, _P])):
             fn = getattr(lib, name)
             fn.argtypes, fn.restype = args, _I
     except (OSError, AttributeError) as err:
@@ -231,6 +231,10 @@ class NativeLoop:
         it = alg.stats.iterations
         p.iterations, p.n_iterations, p.stats_offset = it.ctypes.data, len(it), alg.stats_offset
         self._fill_recorder(p, rec, index)
+        self._ref = ctypes.byref(p)
+        if isinstance(alg, Iterative) and alg.group_unit is not None:
+            alg.native_sweep = self._sweep  # the accelerator's re-sweeps run in the kernel too
+            self._members = [(self.insts[index[id(m)]], m) for m in alg.members]
         p.clock = ctypes.addressof(clock)
         self._interrupt = interrupt
         p.interrupt = ctypes.addressof(interrupt)
@@ -407,6 +411,18 @@ class NativeLoop:
         alg.record_iterations(n, k_iter)
         self._push_prev()
         self._sync_times_to_c()
+
+    def _sweep(self, x: list[float], t: float, restore: bool) -> list[float]:
+        """:meth:`Iterative._sweep` in the kernel (same operations, bit-identical)."""
+        alg: Iterative = self.alg
+        self.x[: len(x)] = x
+        rc = self.lib.cosim_sweep(self._ref, t, int(restore))
+        for s, inst in self._members:
+            inst.time = s.time
+        if rc != _DONE:
+            self._raise(rc)
+        yc = alg.yc
+        return [yc[i] for i in alg.cidx_list]
 
     def _push_prev(self) -> None:
         alg: Iterative = self.alg

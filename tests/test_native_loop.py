@@ -325,3 +325,22 @@ def test_unusable_cache_directory_is_a_clear_unavailability(tmp_path, monkeypatc
     monkeypatch.setattr(native_loop, "SOURCE", variant)
     with pytest.raises(native_loop.KernelUnavailable, match="not_a_directory"):
         native_loop._build_and_load()
+
+
+def test_offroad_plant_bit_identical_with_most_steps_handed_back():
+    """The main job's plant (TyreSoil on dry sand, +4 deg, unblended quasi-static tyre, 10 ms controller): a stiff
+    interface where most group steps need several sweeps, i.e. the Python accelerator with the
+    kernel's re-sweeps (cosim_sweep), must still match the Python loop bit for bit."""
+    from orchestrator.checks import check_scenario, load_component_infos
+    from orchestrator.scenario import scenario_from_dict
+
+    path = ROOT / "scenarios" / "offroad_slope_passive.json"
+    data = json.loads(path.read_text())
+    data["stop_time"] = 0.3
+    data["kpis"], data["plots"] = [], []
+    sc = scenario_from_dict(data, path)
+    infos = load_component_infos(sc, path, builtin_fmu)
+    check_scenario(sc, infos, path)
+    py, nat = _both(sc, infos)
+    assert py.complete and py.statistics["iterations_mean"] > 2.0
+    _assert_identical(py, nat)

@@ -270,9 +270,14 @@ class Iterative(MasterAlgorithm):
                 if status > 1:
                     m._fail("fmi2FreeFMUstate", status, m.time)
 
+    #: the compiled loop's version of :meth:`_sweep` while it runs (orchestrator.native_loop)
+    native_sweep = None
+
     def _sweep(self, x: list[float], t: float, restore: bool) -> list[float]:
         """One Gauss–Seidel pass over the members with interface guess ``x`` (from the saved
         start-of-step checkpoints if ``restore``); returns the new interface values."""
+        if self.native_sweep is not None:
+            return self.native_sweep(x, t, restore)
         yc, cidx = self.yc, self.cidx_list
         if restore:
             for m in self.members:

@@ -7,7 +7,8 @@
  * loaded, and records the chosen signals.  Everything it cannot do returns to Python:
  *
  *   - an iterative group step whose first sweep does not converge (the Python accelerators
- *     take over from the state the kernel leaves: checkpoints saved, x and H(x) in buffers);
+ *     take over from the state the kernel leaves: checkpoints saved, x and H(x) in buffers;
+ *     their further sweeps come back here, cosim_sweep);
  *   - a status above fmi2Warning (Python raises the error naming component and function);
  *   - a non-finite value in the signal vector (Python names the variable);
  *   - Ctrl-C (the master's SIGINT handler sets *interrupt; checked after every step).
@@ -391,6 +392,22 @@ int64_t cosim_finish_step(Plan *p, int64_t n, int64_t from) {
     p->stop_n = n;
     if ((rc = step_units(p, n, t, from)) != DONE) return rc;
     return after_step(p, n);
+}
+
+/* Iterative._sweep: one Gauss-Seidel pass over the group members with the interface guess in
+   p->x, from the saved checkpoints if ``restore`` (the Python accelerator's iterations k > 1). */
+int64_t cosim_sweep(Plan *p, double t, int64_t restore) {
+    int status;
+    if (restore)
+        for (int64_t k = 0; k < p->n_members; ++k) {
+            Inst *m = &p->inst[p->members[k]];
+            FMI(p, status, m->set_state(m->c, *m->checkpoint));
+            if (status > 1) return fail(p, p->members[k], F_SET_STATE, status, m->time);
+        }
+    for (int64_t k = 0; k < p->n_if; ++k) p->y[p->cidx[k]] = p->x[k];
+    for (int64_t k = 0; k < p->n_members; ++k)
+        TRY(member_step(p, p->members[k], (int)p->member_refresh[k], t));
+    return DONE;
 }
 
 /* The structures' layout (field names and offsets in declaration order), checked field by field
