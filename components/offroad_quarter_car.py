@@ -42,7 +42,7 @@ from scipy.optimize import brentq
 from components.plut import DEFAULT_ONLINE_TOL_N, PLUT
 from components.quarter_car import QuarterCarParams
 from components.slope import check_slope, slope_wheel_forces
-from components.wheel_longitudinal import V_EPS_M_S, slip_ratio, velocity_update
+from components.wheel_longitudinal import V_EPS_M_S, slip_ratio_scalar, velocity_update
 from components.sinkage import CONVERGED, LIFT_OFF, static_sinkage
 from components.tyre_soil import RigidWheelModel
 
@@ -393,7 +393,7 @@ class TyreSoilCorner:
         th = check_slope(theta_rad)
         c, sn = math.cos(th), math.sin(th)
         R = self.plut.wheel.radius_m
-        sr = float(slip_ratio(omega_rad_s, self.V_x_m_s, R, V_EPS_M_S))
+        sr = slip_ratio_scalar(omega_rad_s, self.V_x_m_s, R, V_EPS_M_S)
         if F_z_N is None:
             if Z_s_m is None or F_d_N is None:
                 raise ValueError("give either F_z_N or both Z_s_m and F_d_N")

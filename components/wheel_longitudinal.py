@@ -38,6 +38,7 @@ __all__ = [
     "SR_MIN",
     "tangential_velocity",
     "slip_ratio",
+    "slip_ratio_scalar",
     "velocity_update",
     "omega_profile_constant",
     "omega_profile_ramp_up",
@@ -77,6 +78,27 @@ def slip_ratio(
     if not (np.all(np.isfinite(vt)) and np.all(np.isfinite(v))):
         raise ValueError("omega_rad_s and V_x_m_s must be finite")
     return np.clip((vt - v) / np.maximum(np.abs(vt), v_eps_m_s), sr_min, 1.0)
+
+
+def slip_ratio_scalar(
+    omega_rad_s: float,
+    V_x_m_s: float,
+    radius_m: float,
+    v_eps_m_s: float = V_EPS_M_S,
+    sr_min: float = SR_MIN,
+) -> float:
+    """:func:`slip_ratio` (Eq. 5.3) for one wheel in plain floats: the same IEEE operations, so
+    the same value, without numpy's per-call cost on scalars (about 45 us -> 1 us)."""
+    if not v_eps_m_s > 0.0:
+        raise ValueError(f"v_eps_m_s must be > 0 m/s, got {v_eps_m_s}")
+    if not sr_min < 0.0:
+        raise ValueError(f"sr_min must be < 0, got {sr_min}")
+    vt = float(omega_rad_s) * float(radius_m)
+    v = float(V_x_m_s)
+    if not (math.isfinite(vt) and math.isfinite(v)):
+        raise ValueError("omega_rad_s and V_x_m_s must be finite")
+    sr = (vt - v) / max(abs(vt), v_eps_m_s)
+    return min(max(sr, sr_min), 1.0)
 
 
 def velocity_update(V_prev_m_s: float, F_x_N: float, mass_kg: float, dt_s: float) -> float:

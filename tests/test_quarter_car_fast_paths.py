@@ -114,3 +114,24 @@ def test_finite_values_whose_sum_overflows_are_accepted() -> None:
         y = lti.output(np.array([1e308, 1e308, 0.0]))
         assert np.array_equal(y, C @ np.array([1e308, 1e308]) + D @ np.array([1e308, 1e308, 0.0]),
                               equal_nan=True)
+
+
+def test_slip_ratio_scalar_equals_the_vectorised_slip_ratio() -> None:
+    """Eq. 5.3 in plain floats: the same value as the numpy version for spinning, locked, rolling,
+    reversing and standing wheels (clipped to [-5, 1], regularised at omega -> 0), same errors."""
+    from components.wheel_longitudinal import V_EPS_M_S, slip_ratio, slip_ratio_scalar
+
+    rng = np.random.default_rng(3)
+    omegas = np.concatenate([rng.uniform(-30.0, 30.0, 300), [0.0, -0.0, 1e-9, 20.8325, 20.8325]])
+    speeds = np.concatenate([rng.uniform(-10.0, 12.0, 300), [0.0, 3.0, -1e-9, 0.0, 8.3]])
+    for w, v in zip(omegas, speeds):
+        expected = float(slip_ratio(w, v, 0.4, V_EPS_M_S))
+        got = slip_ratio_scalar(float(w), float(v), 0.4, V_EPS_M_S)
+        assert got == expected
+        assert -5.0 <= got <= 1.0
+    assert slip_ratio_scalar(20.8325, 0.0, 0.4) == 1.0  # spinning from standstill
+    assert slip_ratio_scalar(0.0, 5.0, 0.4) == -5.0  # locked wheel, clipped
+    with pytest.raises(ValueError, match="finite"):
+        slip_ratio_scalar(float("nan"), 0.0, 0.4)
+    with pytest.raises(ValueError, match="v_eps"):
+        slip_ratio_scalar(1.0, 0.0, 0.4, v_eps_m_s=0.0)
