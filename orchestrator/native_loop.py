@@ -38,7 +38,6 @@ import numpy as np
 
 from orchestrator.algorithms import GaussSeidel, Iterative, Jacobi, MasterAlgorithm
 from orchestrator.algorithms.fused import FusedMember
-from orchestrator.errors import SimulationError
 from orchestrator.fmu_instance import FmuInstance
 from orchestrator.recorder import Recorder
 
@@ -301,14 +300,12 @@ class NativeLoop:
         p.n_members = len(members)
         p.members = self._arr(np.array(members, dtype=np.int64))
         p.member_refresh = self._arr(np.array([int(r) for r in alg.refresh], dtype=np.int64))
-        blend_pos = {s_: i for i, s_ in enumerate(alg.blend_slots)}
         for m, sweeper in zip(alg.members, alg.sweepers):
             # the fused sweep's blended inputs: w0ys index per input (-1: plain)
             blend = np.full(max(m.inputs[0][1].n if m.inputs else 1, 1), -1, dtype=np.int64)
             for (_set, _vr, _cn, _ptr, _cbuf, _plain, mixed, _kind) in sweeper.ports:
-                for j, s_, b in mixed:
+                for j, _slot, b in mixed:
                     blend[j] = b
-                    assert blend_pos[s_] == b
             self.insts[index[id(m)]].in_blend = self._arr(blend)
         n_if = len(alg.cidx_list)
         p.n_if = n_if
@@ -445,10 +442,9 @@ class NativeLoop:
         p = self.plan
         system = self.system
         if rc == _NON_FINITE:
-            bad = system.nonfinite()
-            comp, var = bad[0].split(".", 1)
-            others = f" (also {', '.join(bad[1:4])})" if len(bad) > 1 else ""
-            raise SimulationError(comp, (self.t_init + p.stop_n * self.h) + self.h, f"output is not finite{others}", var)
+            from orchestrator.master import _check_finite  # (the master imports this module)
+
+            _check_finite(system, (self.t_init + p.stop_n * self.h) + self.h)  # raises, naming the variable
         if rc == _FMI_ERROR:
             inst = system.instances[p.err_inst]
             try:
