@@ -50,9 +50,9 @@ def run_one(job: tuple[str, str]) -> dict:
 
 def _run_one(path: str, overrides: list[str]) -> dict:
     sys.path.insert(0, str(ROOT))
-    from components import ride_metrics as rm
-    from cosim.commands.run import builtin_fmu, kpi_registry
-    from orchestrator.runner import prepare, run_prepared
+    from mr_cosim.components.metrics import ride as rm
+    from mr_cosim.commands.run import builtin_fmu, kpi_registry
+    from mr_cosim.orchestrator.runner import prepare, run_prepared
 
     t0 = time.perf_counter()
     prep = prepare(path, overrides, builtin_fmu, kpi_registry())
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT))
-    from cosim.commands.run import builtin_fmu
+    from mr_cosim.commands.run import builtin_fmu
 
     for name in ("RoadSource", "Wheel", "SprungBody", "MRDamper", "FullCarBody", "QuarterCarController",
                  "FullCarController", "QuarterCarNMPCController", "FullCarNMPCController"):

@@ -5,7 +5,7 @@ MRDamper FMUs; the damper's default model) is run with Jacobi, Gauss–Seidel an
 scheme at plant steps of 1, 0.5 and 0.1 ms, with a constant 0 A, a constant 1.1 A and a current
 switching between 0 and 1.1 A every 10 ms (a square-wave FMU built here with pythonfmu, stepped
 at 10 ms: the dual-rate controller path).  The reference is
-:func:`components.reference.simulate_quarter_car` (solve_ivp, rtol 1e-10) with the same road,
+:func:`mr_cosim.components.vehicle.reference.simulate_quarter_car` (solve_ivp, rtol 1e-10) with the same road,
 damper table and current.
 
 Printed per case: ``e_rms`` = RMS(Zdd_s - Zdd_s,ref) / RMS(Zdd_s,ref) on the 1 ms grid, and
@@ -30,13 +30,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from components import reference as ref  # noqa: E402
-from components.road import StepBump  # noqa: E402
-from cosim.commands.run import builtin_fmu, kpi_registry  # noqa: E402
-from cosim.datafiles import default_damper_table  # noqa: E402
-from orchestrator.checks import check_scenario, load_component_infos  # noqa: E402
-from orchestrator.master import simulate  # noqa: E402
-from orchestrator.scenario import scenario_from_dict  # noqa: E402
+from mr_cosim.components.vehicle import reference as ref  # noqa: E402
+from mr_cosim.components.road.profiles import StepBump  # noqa: E402
+from mr_cosim.commands.run import builtin_fmu, kpi_registry  # noqa: E402
+from mr_cosim.datafiles import default_damper_table  # noqa: E402
+from mr_cosim.orchestrator.checks import check_scenario, load_component_infos  # noqa: E402
+from mr_cosim.orchestrator.master import simulate  # noqa: E402
+from mr_cosim.orchestrator.scenario import scenario_from_dict  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "quarter_car_bump.json"
 SWITCH_PERIOD_S = 0.01

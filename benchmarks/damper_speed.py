@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from components.mr_damper import (
+from mr_cosim.components.damper.mr_damper import (
     MODEL_NAMES,
     SMOOTH_MODELS,
     MRDamper,
@@ -32,7 +32,7 @@ from components.mr_damper import (
     model_force,
     smooth_force_function,
 )
-from cosim.datafiles import default_damper_table
+from mr_cosim.datafiles import default_damper_table
 
 
 def _best_per_call(fn, number: int, repeat: int) -> float:

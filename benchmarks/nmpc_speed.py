@@ -1,7 +1,7 @@
 """NMPC speed: solve time per control step and real-time factor of the closed loop.
 
 Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump at 30 mph
-(Section 8.3 test 1), plant at 1 ms (components.nmpc_closed_loop):
+(Section 8.3 test 1), plant at 1 ms (mr_cosim.components.vehicle.closed_loop):
 
 * N_p in {10, 30, 50} dual-rate (10 ms moves, 1 ms prediction) and N_p = 100 single-rate,
   default method (Gauss-Newton SQP): median and 95th-percentile solve time per control step,
@@ -13,7 +13,7 @@ Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump 
   simulated "over several days" (taken as 2 days = 172 800 s, the smallest "several").
 
 * with ``--offroad``: the off-road NMPC (Section 6.6.4, implicit P-LUT sample, dry sand) in
-  closed loop with :class:`components.nmpc_offroad.OffroadQuarterCarPlant` (slip 0.2, plant
+  closed loop with :class:`mr_cosim.components.control.nmpc.offroad.OffroadQuarterCarPlant` (slip 0.2, plant
   equilibrium at slip 0, i.e. the body sinks towards the slip-0.2 equilibrium), dual rate
   N_p = 10, for several P-LUT windows / iteration counts: solve times and real-time factor.
 
@@ -30,19 +30,19 @@ import time
 
 import numpy as np
 
-from components import ride_metrics as rm
-from components.mr_damper import MRDamper
-from components.nmpc_closed_loop import (
+from mr_cosim.components.metrics import ride as rm
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.vehicle.closed_loop import (
     PlantRecord,
     QuarterCarPlant,
     passive_output_scales,
     simulate_closed_loop,
 )
-from components.nmpc_prediction import discretise_quarter_car, prediction_damper_force
-from components.nmpc_quarter_car import NMPCSettings, QuarterCarNMPC
-from components.quarter_car import QuarterCarParams
-from components.road import SPEED_30MPH_MPS, SPEED_90KPH_MPS, FlatRoad, StepBump
-from cosim.datafiles import default_damper_table
+from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
+from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings, QuarterCarNMPC
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, SPEED_90KPH_MPS, FlatRoad, StepBump
+from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3
 F_MAX = 8896.0
@@ -169,8 +169,8 @@ def main() -> None:
 
 def full_car_sweep(table, force) -> None:
     """Full car, 0.02 m step bump at 90 km/h (rear delayed), dual-rate N_p = 2 ... 10."""
-    from components.full_car import BODY_OUTPUTS, FullCarParams
-    from components.nmpc_full_car import (
+    from mr_cosim.components.vehicle.full_car import BODY_OUTPUTS, FullCarParams
+    from mr_cosim.components.control.nmpc.full_car import (
         Q_SECTION_7_3_2,
         FullCarNMPC,
         FullCarNMPCSettings,
@@ -179,7 +179,7 @@ def full_car_sweep(table, force) -> None:
         full_car_output_scales,
         simulate_full_car,
     )
-    from components.road import FullCarRoad
+    from mr_cosim.components.road.profiles import FullCarRoad
 
     p = FullCarParams()
     road = FullCarRoad(StepBump.for_speed(SPEED_90KPH_MPS), p.wheelbase, SPEED_90KPH_MPS)
@@ -222,8 +222,8 @@ def full_car_sweep(table, force) -> None:
 
 def offroad_cases(t_end: float) -> None:
     """Off-road NMPC closed loop on dry sand (module docstring)."""
-    from components.nmpc_offroad import OffroadQuarterCarNMPC, OffroadQuarterCarPlant
-    from cosim.datafiles import cached_plut
+    from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC, OffroadQuarterCarPlant
+    from mr_cosim.datafiles import cached_plut
 
     table = default_damper_table("modNVEP")
     params = QuarterCarParams()

@@ -33,7 +33,7 @@ printed side by side.  Each figure is the best of ``--repeat`` runs, with Python
 garbage collector paused during the timed part of every run (ours and libcosim's alike), so
 collection pauses caused by the Python FMUs' garbage are attributed to neither master.
 Both masters run with the BLAS thread pool limited to one thread (ours in
-``orchestrator.master.simulate``, libcosim's here), since the Python FMUs' idle OpenBLAS workers
+``mr_cosim.orchestrator.master.simulate``, libcosim's here), since the Python FMUs' idle OpenBLAS workers
 otherwise spin on the other core and add their CPU time to whichever master is running.
 
 Each case runs with both stepping loops: the compiled loop (``orchestrator/native_loop.py``, the
@@ -63,11 +63,11 @@ from threadpoolctl import threadpool_limits
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cosim.commands.run import builtin_fmu  # noqa: E402
-from orchestrator.checks import check_scenario, load_component_infos  # noqa: E402
-from orchestrator.master import simulate  # noqa: E402
-from orchestrator.scenario import scenario_from_dict  # noqa: E402
-from orchestrator.ssp import export_ssp  # noqa: E402
+from mr_cosim.commands.run import builtin_fmu  # noqa: E402
+from mr_cosim.orchestrator.checks import check_scenario, load_component_infos  # noqa: E402
+from mr_cosim.orchestrator.master import simulate  # noqa: E402
+from mr_cosim.orchestrator.scenario import scenario_from_dict  # noqa: E402
+from mr_cosim.orchestrator.ssp import export_ssp  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "quarter_car_bump.json"
 WRAPPER_COST_S = 0.0
@@ -160,8 +160,7 @@ def run_ours(sc, infos, instrument: bool = False, nested: bool = False, native: 
     timer = FmiTimer(clock)
     outer = FmiTimer(clock)
     if instrument or nested:
-        import orchestrator.fmu_instance as fi
-
+        import mr_cosim.orchestrator.fmu_instance as fi
         original = fi.FmuInstance.__init__
         wrap = (lambda fn: outer.wrap(timer.wrap(fn))) if nested else timer.wrap
 
@@ -217,7 +216,7 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
         comp, var = sig.split(".", 1)
         observer.start_time_series(ex.slave_index_from_instance_name(comp),
                                    infos[comp].variables[var].valueReference, CosimVariableType.REAL)
-    # the same BLAS thread-pool limit as our master applies to its runs (orchestrator.master):
+    # the same BLAS thread-pool limit as our master applies to its runs (mr_cosim.orchestrator.master):
     # the in-process Python FMUs' idle OpenBLAS workers would otherwise spin on the other core
     with threadpool_limits(limits=1, user_api="blas"):
         t1, c1 = time.perf_counter(), time.process_time()

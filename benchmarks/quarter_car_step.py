@@ -7,7 +7,7 @@ second, side by side, for:
 * Method 2 sprung subsystem alone, unsprung subsystem alone, and the pair (one coupled step:
   sprung then unsprung, as two FMUs would be stepped);
 * the same plant steps together with a damper force evaluation (``MRDamper.step`` for the
-  modNVEP and NonlinHBV default tables when ``components.damper_defaults`` is available,
+  modNVEP and NonlinHBV default tables when ``mr_cosim.components.damper.defaults`` is available,
   otherwise the linear damper), i.e. one full plant communication step;
 * the raw matrix-vector ZOH update (floor of what the stepper costs);
 * for scale, one full-car step (Method 1, and Method 2 body + four wheel subsystems);
@@ -31,10 +31,10 @@ from typing import Callable
 
 import numpy as np
 
-from components import quarter_car as qc
-from components.backend import detect_backend_by_scan, resolve_backend
-from components.discretise import DiscreteLTI, zoh
-from components.road import RoundBump, StepBump
+from mr_cosim.components.vehicle import quarter_car as qc
+from mr_cosim.components.damper.backend import detect_backend_by_scan, resolve_backend
+from mr_cosim.components.vehicle.discretise import DiscreteLTI, zoh
+from mr_cosim.components.road.profiles import RoundBump, StepBump
 
 DT_S = 1e-3
 
@@ -219,8 +219,8 @@ def main(argv: list[str] | None = None) -> None:
     ]
 
     try:
-        from components.damper_defaults import hbv_table
-        from components.mr_damper import MRDamper
+        from mr_cosim.components.damper.defaults import hbv_table
+        from mr_cosim.components.damper.mr_damper import MRDamper
         tables = {"NonlinHBV": hbv_table("NonlinHBV")}
     except Exception as exc:  # pragma: no cover - damper defaults not available
         print(f"(MR damper rows skipped: {exc})")
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> None:
         rows.append((f"Method 2 pair + MRDamper {model}",
                      _time_per_call(m2_mr, args.steps, args.repeats)))
 
-    from components import full_car as fc
+    from mr_cosim.components.vehicle import full_car as fc
 
     pf = fc.FullCarParams()
 

@@ -39,7 +39,7 @@ CASES = [(f"Test {n} {label}", STUDIES / f"study1_qc_{test}_{stem}.json")
          for label, stem in (("NMPC modNVEP", "nmpc_modnvep"), ("MRPassive", "mrpassive"), ("PID", "pid"),
                              ("Adaptive PID", "adaptive_pid"))
          for n, test in ((1, "test1_step30"), (3, "test3_round30"))]
-COSIM = [sys.executable, "-m", "cosim.cli"]
+COSIM = [sys.executable, "-m", "mr_cosim.cli"]
 
 
 def run_sweep(sweep_file: Path, out: Path, mode: list[str]) -> dict[str, float]:

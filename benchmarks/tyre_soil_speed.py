@@ -24,9 +24,9 @@ import timeit
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from components.plut import THESIS_LOADS_N, THESIS_SLIPS, ForceLUT, generate_plut
-from components.sinkage import static_sinkage, static_sinkage_scalar
-from components.soil import SOILS
+from mr_cosim.components.terrain.plut import THESIS_LOADS_N, THESIS_SLIPS, ForceLUT, generate_plut
+from mr_cosim.components.terrain.sinkage import static_sinkage, static_sinkage_scalar
+from mr_cosim.components.terrain.soil import SOILS
 
 ONLINE_TOL_N = 0.1
 

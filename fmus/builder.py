@@ -1,23 +1,23 @@
 """Build the subsystem FMUs (``cosim build``) and keep them up to date (``ensure_built``).
 
-For each FMU (see :mod:`fmus.registry`) the builder
+For each FMU (see :mod:`mr_cosim.fmus.registry`) the builder
 
-1. collects the project modules the slave imports (``components/``, ``fmus/``, ``cosim/``;
-   an ``ast`` scan, transitive) and the shipped data files it needs;
+1. collects the project modules the slave imports (everything under ``mr_cosim``; an ``ast``
+   scan, transitive) and the shipped data files it needs;
 2. hashes them together with pythonfmu's version, the Python version, the C shim and the
    builder's own sources; an FMU whose hash is unchanged is not rebuilt;
 3. **vendors** them, with pythonfmu itself, into one package with a unique name
-   ``mrcosim_<name>_<hash10>`` (absolute imports of ``components``/``fmus``/``cosim``/
-   ``pythonfmu`` are rewritten to it), and writes a one-line slave module
+   ``mrcosim_<name>_<hash10>`` that mirrors the ``mr_cosim`` namespace (absolute imports of
+   ``mr_cosim`` and ``pythonfmu`` are rewritten to it), and writes a one-line slave module
    ``mrcosim_<name>_<hash10>_slave.py``.  pythonfmu imports the slave module by name and puts
    every FMU's ``resources`` folder first on the shared ``sys.path``, so two FMUs that both
-   contain ``slave.py`` or ``components/`` would resolve to whichever loaded first
+   contain ``slave.py`` or the same package would resolve to whichever loaded first
    (pythonfmu issue #228).  Unique names make several of our FMUs — and two builds of the
    same FMU — coexist in one process;
 4. builds with pythonfmu's ``FmuBuilder`` (``canGetAndSetFMUstate``, ``canSerializeFMUstate``,
    variable steps), then post-processes the archive: ``modelDescription.xml`` gets units and a
-   complete ``ModelStructure`` (:mod:`fmus.model_description`), the linux64 binary becomes the
-   status shim in front of pythonfmu's library (:mod:`fmus.native`), and
+   complete ``ModelStructure`` (:mod:`mr_cosim.fmus.model_description`), the linux64 binary becomes the
+   status shim in front of pythonfmu's library (:mod:`mr_cosim.fmus.native`), and
    ``resources/requirements.txt``, ``resources/data/*`` and ``documentation/index.html`` /
    ``documentation/variables.md`` are added.
 
@@ -32,6 +32,7 @@ import fcntl
 import hashlib
 import importlib
 import importlib.metadata
+import importlib.util
 import logging
 import os
 import re
@@ -47,15 +48,15 @@ from typing import Iterable, Iterator
 
 import pythonfmu
 
-from fmus.model_description import fix_model_description
-from fmus.registry import FMU_SPECS, FmuSpec, fmu_names, spec
-from fmus.variables import FmuVariable
+from mr_cosim.fmus.model_description import fix_model_description
+from mr_cosim.fmus.registry import FMU_SPECS, FmuSpec, fmu_names, spec
+from mr_cosim.fmus.variables import FmuVariable
 
 logger = logging.getLogger(__name__)
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-PROJECT_PACKAGES = ("components", "fmus", "cosim")
-DATA_DIR = PROJECT_ROOT / "cosim" / "data"
+#: The installed namespace every project module lives under.
+NAMESPACE = "mr_cosim"
+DATA_DIR = Path(importlib.util.find_spec(NAMESPACE).submodule_search_locations[0]) / "data"
 SHIM_SOURCE = Path(__file__).resolve().parent / "native" / "fmi2_status_shim.c"
 DEFAULT_BUILD_DIR = Path("build") / "fmus"
 #: Environment variable overriding the default build folder.
@@ -80,13 +81,16 @@ class BuildResult:
 
 # --------------------------------------------------------------------------- sources
 def _module_path(module: str) -> Path | None:
-    parts = module.split(".")
-    base = PROJECT_ROOT.joinpath(*parts)
-    if base.with_suffix(".py").is_file():
-        return base.with_suffix(".py")
-    if (base / "__init__.py").is_file():
-        return base / "__init__.py"
-    return None
+    """Source file of project module ``module`` (wherever the install put its package)."""
+    if module != NAMESPACE and not module.startswith(NAMESPACE + "."):
+        return None
+    try:
+        found = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    if found is None or not found.origin or not found.origin.endswith(".py"):
+        return None
+    return Path(found.origin)
 
 
 def _imports_of(path: Path, module: str) -> tuple[set[str], set[str]]:
@@ -98,7 +102,7 @@ def _imports_of(path: Path, module: str) -> tuple[set[str], set[str]]:
 
     def add(name: str) -> None:
         top = name.split(".")[0]
-        if top in PROJECT_PACKAGES:
+        if top == NAMESPACE:
             if _module_path(name) is not None:
                 project.add(name)
             elif _module_path(name.rpartition(".")[0]) is not None:
@@ -135,8 +139,10 @@ def project_closure(module: str) -> tuple[dict[str, Path], set[str]]:
             continue
         path = _module_path(name)
         if path is None:
-            raise ModuleNotFoundError(f"project module {name!r} not found under {PROJECT_ROOT}")
+            raise ModuleNotFoundError(f"project module {name!r} not found in the {NAMESPACE} package")
         found[name] = path
+        if name == NAMESPACE:
+            continue  # the namespace root (the public API) is not vendored: its imports do not count
         parts = name.split(".")
         for i in range(1, len(parts)):
             todo.append(".".join(parts[:i]))
@@ -158,7 +164,7 @@ def content_hash(fmu: FmuSpec) -> str:
     modules, _ = project_closure(fmu.module)
     h = hashlib.sha256()
     h.update(f"pythonfmu={pythonfmu.__version__};python={sys.version_info[:2]};fmu={fmu}".encode())
-    items = [(f"src/{name}", path) for name, path in modules.items()]
+    items = [(f"src/{name}", path) for name, path in modules.items() if name != NAMESPACE]
     items += [(f"data/{p.name}", p) for p in _data_files(fmu)]
     items += [(f"tool/{p.name}", p) for p in (*_BUILDER_SOURCES, SHIM_SOURCE) if p.is_file()]
     for label, path in sorted(items):
@@ -168,18 +174,24 @@ def content_hash(fmu: FmuSpec) -> str:
 
 # --------------------------------------------------------------------------- vendoring
 _IMPORT_RE = re.compile(
-    r"^(?P<indent>[ \t]*)(?P<kw>from|import)[ \t]+(?P<pkg>components|fmus|cosim|pythonfmu)(?=[ \t.,;]|$)",
+    r"^(?P<indent>[ \t]*)(?P<kw>from|import)[ \t]+(?P<pkg>mr_cosim|pythonfmu)(?=[ \t.,;]|$)",
     re.MULTILINE,
 )
+
+
+def _vendored(module: str, vendor: str) -> str:
+    """``mr_cosim.x.y`` -> ``<vendor>.x.y`` (the vendored package mirrors the namespace)."""
+    return vendor + module[len(NAMESPACE):]
 
 
 def _rewrite_imports(source: str, vendor: str) -> str:
     def repl(m: re.Match[str]) -> str:
         if m.group("kw") == "import":
-            # "import components.x" would bind the wrong top-level name; forbid it.
+            # "import mr_cosim.x" would bind the wrong top-level name; forbid it.
             raise ValueError(f"use 'from {m.group('pkg')}... import ...' in FMU sources, not "
                              f"'import {m.group('pkg')}...'")
-        return f"{m.group('indent')}from {vendor}.{m.group('pkg')}"
+        target = vendor if m.group("pkg") == NAMESPACE else f"{vendor}.pythonfmu"
+        return f"{m.group('indent')}from {target}"
 
     return _IMPORT_RE.sub(repl, source)
 
@@ -191,14 +203,12 @@ def _stage(fmu: FmuSpec, vendor: str, staging: Path) -> Path:
     root.mkdir(parents=True)
     (root / "__init__.py").write_text(f'"""Vendored sources of the {fmu.name} FMU."""\n')
     for name, path in modules.items():
-        rel = Path(*name.split("."))
+        if name == NAMESPACE:
+            continue  # the vendored root keeps its own __init__ (no public API inside an FMU)
+        rel = Path(*name.split(".")[1:])
         target = root / (rel / "__init__.py" if path.name == "__init__.py" else rel.with_suffix(".py"))
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_text(_rewrite_imports(path.read_text(encoding="utf-8"), vendor), encoding="utf-8")
-    for package in {n.split(".")[0] for n in modules}:
-        init = root / package / "__init__.py"
-        if not init.exists():
-            init.write_text("")
     pfmu = root / "pythonfmu"
     pfmu.mkdir()
     for src in Path(pythonfmu.__file__).parent.glob("*.py"):
@@ -206,7 +216,7 @@ def _stage(fmu: FmuSpec, vendor: str, staging: Path) -> Path:
     slave = staging / f"{vendor}_slave.py"
     slave.write_text(
         f'"""pythonfmu entry module of the {fmu.name} FMU (unique name, see fmus/builder.py)."""\n'
-        f"from {vendor}.{fmu.module} import {fmu.class_name}  # noqa: F401\n"
+        f"from {_vendored(fmu.module, vendor)} import {fmu.class_name}  # noqa: F401\n"
         "\n"
         "# pythonfmu 0.7.0's findClass() re-executes this file in this module's namespace on\n"
         "# every fmi2Instantiate and then Py_DECREFs the *borrowed* module dict once too often.\n"
@@ -379,7 +389,7 @@ def build_fmu(name: str, build_dir: str | os.PathLike[str] | None = None, *, for
             slave = _stage(fmu, vendor, staging)
             sys.path.insert(0, str(staging))
             try:
-                cls = getattr(importlib.import_module(f"{vendor}.{fmu.module}"), fmu.class_name)
+                cls = getattr(importlib.import_module(_vendored(fmu.module, vendor)), fmu.class_name)
                 # The vendored builder checks subclasses of the *vendored* Fmi2Slave; point its
                 # HERE at the installed package for the binaries.
                 vendored_builder = importlib.import_module(f"{vendor}.pythonfmu.builder")

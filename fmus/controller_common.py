@@ -14,13 +14,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from components.controllers import AdaptiveGains
-from components.controllers.adaptive_pid import COMPONENT_NAMES, V_NORM_MPS, X_NORM_M
-from components.controllers.passive import HARD_CURRENT_A, HARD_LIMIT_S
-from components.controllers.pid import DEFAULT_TF_S
-from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
-from fmus.slave_base import SubsystemSlave
-from fmus.variables import FmuVariable, output, parameter
+from mr_cosim.components.control.classical import AdaptiveGains
+from mr_cosim.components.control.classical.adaptive_pid import COMPONENT_NAMES, V_NORM_MPS, X_NORM_M
+from mr_cosim.components.control.classical.passive import HARD_CURRENT_A, HARD_LIMIT_S
+from mr_cosim.components.control.classical.pid import DEFAULT_TF_S
+from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
+from mr_cosim.fmus.slave_base import SubsystemSlave
+from mr_cosim.fmus.variables import FmuVariable, output, parameter
 
 _GAIN_UNITS = {"P": "A/(m/s2)", "I": "A/(m/s2 s)", "D": "A s/(m/s2)"}
 

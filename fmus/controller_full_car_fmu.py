@@ -9,7 +9,7 @@
 * ``cascade``: heave PID (``K_P``, ``K_I``, ``K_D``) -> front/rear pitch PIDs (``K_P_pitch`` ...)
   -> an adaptive PID per corner on the roll acceleration (``P1`` ... ``D3``, ``x_norm``,
   ``v_norm``, shared by the corners, Section 7.2.3).  Corner signs as in
-  :mod:`components.controllers.full_car` (pitch > 0 nose down presses the front down, roll > 0
+  :mod:`mr_cosim.components.control.classical.full_car` (pitch > 0 nose down presses the front down, roll > 0
   left up presses the right side down).
 
 Inputs from the FullCarBody FMU: ``Zdd_b`` [m/s2], ``phidd``, ``thetadd`` [rad/s2],
@@ -17,7 +17,7 @@ Inputs from the FullCarBody FMU: ``Zdd_b`` [m/s2], ``phidd``, ``thetadd`` [rad/s
 ``[I_min, I_max]`` for the four MRDamper FMUs.  For per-corner skyhook-family laws on the full car
 use four QuarterCarController FMUs instead.
 
-Step semantics as the QuarterCarController (:mod:`fmus.controller_common`): the command at t is
+Step semantics as the QuarterCarController (:mod:`mr_cosim.fmus.controller_common`): the command at t is
 computed from the inputs at t (feed-through) and held over [t, t + h]; doStep advances the loop
 states to t + h.
 """
@@ -27,12 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from components.controllers import AdaptiveCascadePID, FullCarPID, MRPassive
-from components.full_car import CORNERS
-from fmus.controller_common import (HardCurrentTimer, adaptive_gains, adaptive_parameters, bounds_parameters,
+from mr_cosim.components.control.classical import AdaptiveCascadePID, FullCarPID, MRPassive
+from mr_cosim.components.vehicle.full_car import CORNERS
+from mr_cosim.fmus.controller_common import (HardCurrentTimer, adaptive_gains, adaptive_parameters, bounds_parameters,
                                     current_bounds, pid_gains, pid_parameters, status_outputs)
-from fmus.slave_base import SubsystemSlave
-from fmus.variables import input_, output, parameter
+from mr_cosim.fmus.slave_base import SubsystemSlave
+from mr_cosim.fmus.variables import input_, output, parameter
 from pythonfmu.enums import Fmi2Status
 
 MODES = ("passive_soft", "passive_hard", "pid", "cascade")

@@ -15,7 +15,7 @@ Inputs: ``Zdd_s`` [m/s2] (SprungBody), ``Zdot_s`` [m/s] (SprungBody), ``Zdot_us`
 ``I_cmd`` [A] in ``[I_min, I_max]`` for the MRDamper FMU, plus the adaptive gains in use.
 For a full-car corner feed ``zdot_corner_<c>`` as ``Zdot_s`` and the wheel's ``Zdot_us``.
 
-Step semantics (:mod:`fmus.controller_common`): ``I_cmd`` at communication point t is computed from
+Step semantics (:mod:`mr_cosim.fmus.controller_common`): ``I_cmd`` at communication point t is computed from
 the inputs at t (direct feed-through); ``doStep(t, h)`` holds that command over [t, t + h] (it is
 the output after the step) and advances the integrator, derivative filter and hard-current timer
 to t + h.  Any communication step works (the orchestrator default is 10 ms, Eq. 6.8).
@@ -24,14 +24,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from components.controllers import (PID, AdaptivePID, ForceToCurrent, HookController, MRPassive)
-from components.controllers.current_map import INVERTIBLE_MODELS
-from components.controllers.skyhook import HOOK_VARIANTS
-from fmus.controller_common import (HardCurrentTimer, adaptive_gains, adaptive_parameters, bounds_parameters,
+from mr_cosim.components.control.classical import (PID, AdaptivePID, ForceToCurrent, HookController, MRPassive)
+from mr_cosim.components.control.classical.current_map import INVERTIBLE_MODELS
+from mr_cosim.components.control.classical.skyhook import HOOK_VARIANTS
+from mr_cosim.fmus.controller_common import (HardCurrentTimer, adaptive_gains, adaptive_parameters, bounds_parameters,
                                     current_bounds, pid_gains, pid_parameters, status_outputs)
-from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
-from fmus.slave_base import SubsystemSlave
-from fmus.variables import input_, output, parameter
+from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
+from mr_cosim.fmus.slave_base import SubsystemSlave
+from mr_cosim.fmus.variables import input_, output, parameter
 from pythonfmu.enums import Fmi2Status
 
 MODES = ("passive_soft", "passive_hard", "skyhook", "groundhook", "hybrid", "pid", "adaptive_pid")

@@ -1,7 +1,7 @@
 """FullCarBody FMU: heave/pitch/roll body of the 7-DoF full car, Method 2 (thesis Eqs. 4.26-4.29).
 
 Body coordinates ``q = [Z_b, phi, theta]`` (heave [m], pitch [rad] nose-down positive, roll
-[rad] left-side-up positive, :mod:`components.full_car`), driven by the four damper forces
+[rad] left-side-up positive, :mod:`mr_cosim.components.vehicle.full_car`), driven by the four damper forces
 ``F_d_<corner>`` and wheel motions ``Z_w_<corner>``, ``Zdot_w_<corner>`` (corners FL, FR, RL,
 RR).  It outputs the damper deflections ``x_rel_<corner>`` / rates ``v_rel_<corner>`` (Eq. 4.17)
 for the MRDamper FMUs and the body corner heights ``z_corner_<corner>`` (``T_G^T q``) for the
@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from components.discretise import StateSpace
-from components.full_car import BODY_STATES, CORNERS, FullCarParams, body_state_space
-from fmus.lti_slave import LtiSubsystemSlave, feedthrough
-from fmus.variables import FmuVariable, input_, output, parameter
+from mr_cosim.components.vehicle.discretise import StateSpace
+from mr_cosim.components.vehicle.full_car import BODY_STATES, CORNERS, FullCarParams, body_state_space
+from mr_cosim.fmus.lti_slave import LtiSubsystemSlave, feedthrough
+from mr_cosim.fmus.variables import FmuVariable, input_, output, parameter
 
 _DEFAULT = FullCarParams()
 _BODY_OUT = ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot", "Zdd_b", "phidd", "thetadd")
@@ -47,8 +47,8 @@ _IN_DOC = {
 def _variables() -> tuple[FmuVariable, ...]:
     out: list[FmuVariable] = [
         parameter("M_b", _DEFAULT.M_b, "kg", "body mass, Table 8.2"),
-        parameter("J_pitch", _DEFAULT.J_pitch, "kg.m2", "body pitch inertia (Table 8.2, see components.full_car)"),
-        parameter("J_roll", _DEFAULT.J_roll, "kg.m2", "body roll inertia (Table 8.2, see components.full_car)"),
+        parameter("J_pitch", _DEFAULT.J_pitch, "kg.m2", "body pitch inertia (Table 8.2, see mr_cosim.components.vehicle.full_car)"),
+        parameter("J_roll", _DEFAULT.J_roll, "kg.m2", "body roll inertia (Table 8.2, see mr_cosim.components.vehicle.full_car)"),
         parameter("l_f", _DEFAULT.l_f, "m", "centre of mass to front axle"),
         parameter("l_r", _DEFAULT.l_r, "m", "centre of mass to rear axle"),
     ]

@@ -1,7 +1,7 @@
 """Shared core of the linear vehicle-subsystem FMUs (SprungBody, Wheel, FullCarBody).
 
-The subsystem is a :class:`components.discretise.StateSpace` advanced by
-:class:`components.discretise.DiscreteLTI`: exact zero-order hold over whatever communication
+The subsystem is a :class:`mr_cosim.components.vehicle.discretise.StateSpace` advanced by
+:class:`mr_cosim.components.vehicle.discretise.DiscreteLTI`: exact zero-order hold over whatever communication
 step the master chooses (one matrix exponential per distinct step length, cached), so the
 states are integrated exactly for piecewise-constant inputs (thesis Method 2, Eqs. 4.6-4.9 and
 4.26-4.31).  The FMU's inputs/outputs map one-to-one onto the state space's named inputs and a
@@ -13,8 +13,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from components.discretise import DiscreteLTI, StateSpace
-from fmus.slave_base import SubsystemSlave
+from mr_cosim.components.vehicle.discretise import DiscreteLTI, StateSpace
+from mr_cosim.fmus.slave_base import SubsystemSlave
 
 
 def feedthrough(system: StateSpace, outputs: tuple[str, ...]) -> dict[str, tuple[str, ...]]:

@@ -4,7 +4,7 @@ pythonfmu 0.7.0 writes no units, no ``UnitDefinitions``, and a ``ModelStructure`
 ``Outputs`` but without dependencies and without ``InitialUnknowns`` (pythonfmu issues
 #131/#193; fmpy's validator then reports "ModelStructure/InitialUnknowns does not contain the
 expected set of variables").  :func:`fix_model_description` rewrites it from the FMU's
-declared interface (:class:`fmus.variables.FmuVariable`):
+declared interface (:class:`mr_cosim.fmus.variables.FmuVariable`):
 
 * ``unit`` on every Real and a matching ``UnitDefinitions`` block (FMI 2.0 §2.2.2);
 * ``ModelStructure/Outputs`` with ``dependencies`` = the inputs with direct feed-through
@@ -19,7 +19,7 @@ from typing import Iterable
 from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
-from fmus.variables import UNIT_DEFINITIONS, FmuVariable
+from mr_cosim.fmus.variables import UNIT_DEFINITIONS, FmuVariable
 
 # FMI 2.0 order of the children of fmiModelDescription.
 _ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",

@@ -18,13 +18,13 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, SUPPLY_VOLTAGE_V, TAU_S
-from components.damper_models import F_MAX_N
-from components import mr_damper as damper_model
-from components.mr_damper import BW_MAX_SUBSTEP_S, MODEL_NAMES, DamperTable
+from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, SUPPLY_VOLTAGE_V, TAU_S
+from mr_cosim.components.damper.models import F_MAX_N
+from mr_cosim.components.damper import mr_damper as damper_model
+from mr_cosim.components.damper.mr_damper import BW_MAX_SUBSTEP_S, MODEL_NAMES, DamperTable
 from pythonfmu.enums import Fmi2Status
-from fmus.slave_base import ParameterError, SubsystemSlave
-from fmus.variables import input_, output, parameter
+from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.variables import input_, output, parameter
 
 DEFAULT_DATA_FILE = "damper_rd8041.json"
 DEFAULT_MODEL = "modNVEP"
@@ -32,7 +32,7 @@ DEFAULT_MODEL = "modNVEP"
 
 def load_damper_table(path: str, model: str, parameter_name: str = "data_file") -> DamperTable:
     """Read the ``model`` table from a damper data file (``{"models": {model: table}}`` as
-    written by ``cosim.datafiles.save_damper_tables``, or one bare table dict)."""
+    written by ``mr_cosim.datafiles.save_damper_tables``, or one bare table dict)."""
     try:
         with open(path, encoding="utf-8") as handle:
             doc = json.load(handle)

@@ -1,27 +1,27 @@
 """Full-car NMPC controller FMU (thesis Section 7.3): four MR-damper currents with road preview.
 
-A thin wrapper over :class:`components.nmpc_full_car.FullCarNMPC` (prediction of Fig. 7.3,
+A thin wrapper over :class:`mr_cosim.components.control.nmpc.full_car.FullCarNMPC` (prediction of Fig. 7.3,
 Eqs. 7.2-7.3 with the plant's damper law and current lag per corner; cost Eq. 6.20 over the 25
 body outputs of Eq. 4.29 with Q of Section 7.3.2 (1000 on the heave acceleration) and
 R = diag(1, 1, 1, 1)).  Built in ``exitInitializationMode`` once per process and parameter set
-(:func:`fmus.nmpc_quarter_car_fmu.built_controller`).  Corners are
-``FL, FR, RL, RR`` (:data:`components.full_car.CORNERS`).
+(:func:`mr_cosim.fmus.nmpc_quarter_car_fmu.built_controller`).  Corners are
+``FL, FR, RL, RR`` (:data:`mr_cosim.components.vehicle.full_car.CORNERS`).
 
 **Inputs**: body states ``Z_b, phi, theta, Zdot_b, phidot, thetadot`` (FullCarBody), per corner
 ``Z_w_<c>``, ``Zdot_w_<c>`` (Wheel ``Z_us``/``Zdot_us``), ``I_eff_<c>``, ``accel_sign_<c>``
 (MRDamper), ``v_rel_<c>`` (FullCarBody; taken as the hysteresis memory ``v_prev``, see
-:mod:`fmus.nmpc_quarter_car_fmu`), the road under each wheel ``Z_r_<c>`` and its preview
+:mod:`mr_cosim.fmus.nmpc_quarter_car_fmu`), the road under each wheel ``Z_r_<c>`` and its preview
 ``preview_<c>[1]`` ... ``preview_<c>[30]`` at ``k * preview_spacing`` ahead (front corners from a
 RoadSource, rear ones from a RoadSource with ``rear_axle = true``).  The prediction's road samples
-at ``t + j dt, j = 0 ... N-1`` (on-road ZOH inputs, as :func:`components.nmpc_full_car.simulate_full_car`)
-are the preview knots interpolated linearly (:func:`fmus.nmpc_quarter_car_fmu.road_samples`).
+at ``t + j dt, j = 0 ... N-1`` (on-road ZOH inputs, as :func:`mr_cosim.components.control.nmpc.full_car.simulate_full_car`)
+are the preview knots interpolated linearly (:func:`mr_cosim.fmus.nmpc_quarter_car_fmu.road_samples`).
 
 **Normalisation**: ``y_scale[1..25]`` for the 25 outputs; all 0 (default) = twice the passive
 (``I_passive``) maxima of the plant's response to the thesis's 0.02 m step bump at ``scale_speed``
-(90 km/h) on both tracks (:func:`components.nmpc_full_car.full_car_output_scales`: unweighted
+(90 km/h) on both tracks (:func:`mr_cosim.components.control.nmpc.full_car.full_car_output_scales`: unweighted
 outputs that never move get 1).
 
-**Step semantics, failure, state**: as :mod:`fmus.nmpc_quarter_car_fmu` -- a controller grid of
+**Step semantics, failure, state**: as :mod:`mr_cosim.fmus.nmpc_quarter_car_fmu` -- a controller grid of
 ``hold_samples * dt``, outputs ``I_cmd_<c>`` held between solves and without direct feed-through,
 failures hold the last feasible currents (``status`` = 2), always finite and in bounds; the warm
 start, last currents and grid time are part of the FMU state.
@@ -33,21 +33,21 @@ from typing import Any
 
 import numpy as np
 
-from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
-from components.damper_models import F_MAX_N
-from components.full_car import CORNERS, FullCarParams
-from components.mr_damper import MRDamper as DamperComponent
-from components.nmpc_full_car import (FC_OUTPUT_NAMES, Q_SECTION_7_3_2, R_SECTION_7_3_2, FullCarNMPC,
+from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
+from mr_cosim.components.damper.models import F_MAX_N
+from mr_cosim.components.vehicle.full_car import CORNERS, FullCarParams
+from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
+from mr_cosim.components.control.nmpc.full_car import (FC_OUTPUT_NAMES, Q_SECTION_7_3_2, R_SECTION_7_3_2, FullCarNMPC,
                                       FullCarNMPCSettings, FullCarPlant, discretise_full_car,
                                       full_car_output_scales, simulate_full_car)
-from components.nmpc_prediction import prediction_damper_force
-from components.nmpc_solver import METHODS
-from components.road import FlatRoad, FullCarRoad, StepBump
-from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
-from fmus.nmpc_quarter_car_fmu import (N_PREVIEW_MAX, NMPC_MODELS, STATUS_CODES, built_controller, knots_needed,
+from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+from mr_cosim.components.control.nmpc.solver import METHODS
+from mr_cosim.components.road.profiles import FlatRoad, FullCarRoad, StepBump
+from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
+from mr_cosim.fmus.nmpc_quarter_car_fmu import (N_PREVIEW_MAX, NMPC_MODELS, STATUS_CODES, built_controller, knots_needed,
                                        preview_sample_times, road_samples)
-from fmus.slave_base import ParameterError, SubsystemSlave
-from fmus.variables import array_names, input_, output, parameter
+from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.variables import array_names, input_, output, parameter
 
 BODY_INPUTS = ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")
 _BODY_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
@@ -181,7 +181,7 @@ class FullCarNMPCController(SubsystemSlave):
                             "n_failed": 0.0})
 
     def measured_state(self) -> np.ndarray:
-        """The 26 prediction states (:data:`components.nmpc_full_car.FC_STATE_NAMES`) from the inputs."""
+        """The 26 prediction states (:data:`mr_cosim.components.control.nmpc.full_car.FC_STATE_NAMES`) from the inputs."""
         v = self.values
         corner = lambda base: [float(v[f"{base}_{c}"]) for c in CORNERS]  # noqa: E731
         signs = [1.0 if x >= 0.0 else -1.0 for x in corner("accel_sign")]

@@ -1,13 +1,13 @@
 """Quarter-car NMPC controller FMU (thesis Sections 6.6.1-6.6.4): the MR-damper current with preview.
 
-A thin wrapper over :class:`components.nmpc_quarter_car.QuarterCarNMPC` (on-road prediction,
-Fig. 6.5, Eqs. 6.9-6.14 and 6.20) and :class:`components.nmpc_offroad.OffroadQuarterCarNMPC`
+A thin wrapper over :class:`mr_cosim.components.control.nmpc.quarter_car.QuarterCarNMPC` (on-road prediction,
+Fig. 6.5, Eqs. 6.9-6.14 and 6.20) and :class:`mr_cosim.components.control.nmpc.offroad.OffroadQuarterCarNMPC`
 (off-road prediction, Section 6.6.4: P-LUT sinkage at a held slip, Eqs. 6.21-6.27), chosen by the
 ``prediction`` parameter (``on_road`` / ``off_road``).  The casadi solver is built in ``exitInitializationMode``
 once per process and parameter set (:func:`built_controller`: later instances, fmi2Reset and
 ``setFMUstate`` re-initialisations reuse it with their own warm start); JIT compilation is the optional ``jit`` parameter (off: compiling costs seconds).
 
-**Off-road prediction** (``off_road``, :mod:`components.nmpc_offroad`): each 1 ms prediction
+**Off-road prediction** (``off_road``, :mod:`mr_cosim.components.control.nmpc.offroad`): each 1 ms prediction
 sample solves the damper force, wheel load and P-LUT sinkage together (implicit, the fixed point
 the iterative master converges to in one macro step of TyreSoil + SprungBody + MRDamper), with
 the slip held constant over the horizon (Section 6.6.4).  ``slip_source = measured`` (default)
@@ -33,7 +33,7 @@ the thesis's 10 preview steps.
 ``N = N_p * hold_samples`` samples; its road inputs are the preview knots
 ``[Z_r, preview[1], ...]`` at ``[0, spacing, ...]`` interpolated linearly (``numpy.interp``) to
 the sample times: ``t + j dt, j = 0 ... N-1`` on road (road at samples k ... k+N-1, Fig. 6.5 ZOH
-inputs) and ``t + j dt, j = 1 ... N`` off road (:func:`components.nmpc_offroad.predict_offroad`
+inputs) and ``t + j dt, j = 1 ... N`` off road (:func:`mr_cosim.components.control.nmpc.offroad.predict_offroad`
 takes the road at samples k+1 ... k+N).  With 10 ms spacing the last off-road sample is exactly
 ``preview[N_p]``.
 
@@ -45,7 +45,7 @@ the present ``Zdot_s - Zdot_us``, so the acceleration sign at the first sample i
 ``[Z_s, Z_us, Z_s - Z_us, Zdot_s, Zdot_us, Zdot_s - Zdot_us, Zddot_s]``); all 0 (default) = twice
 the absolute maxima of the MRPassive (``I_passive``) on-road quarter-car response to the thesis's
 0.02 m step bump at ``scale_speed`` (30 mph), from the settled static equilibrium
-(:func:`components.nmpc_closed_loop.passive_output_scales`); the off-road prediction uses the
+(:func:`mr_cosim.components.vehicle.closed_loop.passive_output_scales`); the off-road prediction uses the
 same scales unless set.
 
 **Step semantics (dual rate, Eq. 6.8).**  The controller samples on the grid
@@ -60,7 +60,7 @@ slower component.  Before the first solve ``I_cmd = I_passive`` (MRPassive, 0 A)
 **Failure.**  On a solver failure or non-finite data the component holds the last applied current
 (MRPassive before the first success): ``I_cmd`` is always finite and inside ``[I_min, I_max]``;
 ``status`` = 2 reports it and ``n_failed`` counts it.  Non-finite *inputs* are an fmi2Error
-(:mod:`fmus.slave_base`).  The full controller state (warm-start moves, last current, next
+(:mod:`mr_cosim.fmus.slave_base`).  The full controller state (warm-start moves, last current, next
 solve time, statistics) is part of the FMU state.
 """
 from __future__ import annotations
@@ -74,23 +74,23 @@ from typing import Any, Callable
 
 import numpy as np
 
-from components.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
-from components.damper_models import F_MAX_N
-from components.mr_damper import HYSTERETIC_SIGN_MODELS, SMOOTH_MODELS
-from components.mr_damper import MRDamper as DamperComponent
-from components.nmpc_closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
-from components.nmpc_offroad import N_KNOTS_DEFAULT, OffroadQuarterCarNMPC
-from components.nmpc_prediction import OUTPUT_NAMES, discretise_quarter_car, prediction_damper_force
-from components.nmpc_quarter_car import Q_TABLE_8_1, R_TABLE_8_1, NMPCSettings, QuarterCarNMPC
-from components.nmpc_solver import METHODS
-from components.quarter_car import QuarterCarParams
-from components.road import FlatRoad, StepBump
-from components.slope import check_slope
-from components.soil import soil_names
-from cosim.datafiles import cached_plut, load_plut
-from fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
-from fmus.slave_base import ParameterError, SubsystemSlave
-from fmus.variables import array_names, input_, output, parameter
+from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
+from mr_cosim.components.damper.models import F_MAX_N
+from mr_cosim.components.damper.mr_damper import HYSTERETIC_SIGN_MODELS, SMOOTH_MODELS
+from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
+from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
+from mr_cosim.components.control.nmpc.offroad import N_KNOTS_DEFAULT, OffroadQuarterCarNMPC
+from mr_cosim.components.control.nmpc.prediction import OUTPUT_NAMES, discretise_quarter_car, prediction_damper_force
+from mr_cosim.components.control.nmpc.quarter_car import Q_TABLE_8_1, R_TABLE_8_1, NMPCSettings, QuarterCarNMPC
+from mr_cosim.components.control.nmpc.solver import METHODS
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.road.profiles import FlatRoad, StepBump
+from mr_cosim.components.terrain.slope import check_slope
+from mr_cosim.components.terrain.soil import soil_names
+from mr_cosim.datafiles import cached_plut, load_plut
+from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
+from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.variables import array_names, input_, output, parameter
 
 PREDICTIONS = ("on_road", "off_road")
 #: Where the off-road prediction takes its held slip from.

@@ -1,7 +1,7 @@
 """The subsystem FMUs this project builds: name -> slave module, class and data files.
 
 The FMU name is the pythonfmu class name and so the FMI ``modelIdentifier`` (the binary is
-``binaries/linux64/<name>.so``).  ``data_globs`` are file patterns in ``cosim/data/`` copied into
+``binaries/linux64/<name>.so``).  ``data_globs`` are file patterns in ``mr_cosim/data/`` copied into
 the FMU's ``resources/data/`` folder (damper tables, P-LUTs) so file parameters resolve
 inside the FMU.
 """
@@ -24,16 +24,16 @@ class FmuSpec:
 
 
 FMU_SPECS: tuple[FmuSpec, ...] = (
-    FmuSpec("MRDamper", "fmus.mr_damper_fmu", ("damper_*.json",)),
-    FmuSpec("SprungBody", "fmus.sprung_body_fmu"),
-    FmuSpec("Wheel", "fmus.wheel_fmu"),
-    FmuSpec("FullCarBody", "fmus.full_car_body_fmu"),
-    FmuSpec("RoadSource", "fmus.road_source_fmu"),
-    FmuSpec("TyreSoil", "fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
-    FmuSpec("QuarterCarNMPCController", "fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
-    FmuSpec("FullCarNMPCController", "fmus.nmpc_full_car_fmu", ("damper_*.json",)),
-    FmuSpec("QuarterCarController", "fmus.controller_quarter_car_fmu", ("damper_*.json",)),
-    FmuSpec("FullCarController", "fmus.controller_full_car_fmu"),
+    FmuSpec("MRDamper", "mr_cosim.fmus.mr_damper_fmu", ("damper_*.json",)),
+    FmuSpec("SprungBody", "mr_cosim.fmus.sprung_body_fmu"),
+    FmuSpec("Wheel", "mr_cosim.fmus.wheel_fmu"),
+    FmuSpec("FullCarBody", "mr_cosim.fmus.full_car_body_fmu"),
+    FmuSpec("RoadSource", "mr_cosim.fmus.road_source_fmu"),
+    FmuSpec("TyreSoil", "mr_cosim.fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
+    FmuSpec("QuarterCarNMPCController", "mr_cosim.fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
+    FmuSpec("FullCarNMPCController", "mr_cosim.fmus.nmpc_full_car_fmu", ("damper_*.json",)),
+    FmuSpec("QuarterCarController", "mr_cosim.fmus.controller_quarter_car_fmu", ("damper_*.json",)),
+    FmuSpec("FullCarController", "mr_cosim.fmus.controller_full_car_fmu"),
 )
 
 FMUS: dict[str, FmuSpec] = {spec.name: spec for spec in FMU_SPECS}

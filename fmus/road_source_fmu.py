@@ -4,11 +4,11 @@ Road types (``road_type``): ``flat``; ``step_bump`` (Eq. 8.1, half-cosine rise o
 over ``rise_time`` from ``start``); ``round_bump`` (step minus a step delayed ``fall_delay``,
 Section 8.2); ``iso8608`` (seeded random road of class ``road_class`` driven at ``speed``,
 SPEC Section 5).  A ``rise_time`` / ``fall_delay`` of 0 means "from the speed" (rise length
-0.5 m and fall length 0.5096 m over ``speed``, :mod:`components.road`).
+0.5 m and fall length 0.5096 m over ``speed``, :mod:`mr_cosim.components.road.profiles`).
 
 Outputs at time t: ``Z_r`` and ``Zdot_r`` under the axle, ``Z_r_rear`` / ``Zdot_r_rear`` under
 the rear axle (the same track delayed by ``wheelbase / speed``, Section 8.2) and the preview
-``preview[k] = Z_r(t + k * preview_spacing)``, k = 1 ... N (:mod:`components.preview`,
+``preview[k] = Z_r(t + k * preview_spacing)``, k = 1 ... N (:mod:`mr_cosim.components.road.preview`,
 ``first_index = 1``: strictly ahead of ``Z_r``).  With ``rear_axle = true`` the primary outputs
 and the preview refer to the rear axle (a rear-corner quarter car).  There is no internal
 state: outputs are exact functions of time, so any communication step size is exact.
@@ -27,16 +27,16 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from components.preview import preview_heights
-from components.road import (
+from mr_cosim.components.road.preview import preview_heights
+from mr_cosim.components.road.profiles import (
     RISE_LENGTH_M,
     ROUND_BUMP_FALL_LENGTH_M,
     THESIS_BUMP_HEIGHT_M,
     THESIS_BUMP_START_S,
     road_from_dict,
 )
-from fmus.slave_base import ParameterError, SubsystemSlave
-from fmus.variables import array_names, output, parameter
+from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.variables import array_names, output, parameter
 
 ROAD_TYPES = ("flat", "step_bump", "round_bump", "iso8608")
 ROAD_CLASSES = tuple("ABCDEFGH")

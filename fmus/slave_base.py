@@ -2,7 +2,7 @@
 
 What it adds on top of pythonfmu 0.7.0 (and why):
 
-* **Declarative interface.**  A subclass lists ``VARIABLES`` (:class:`fmus.variables.FmuVariable`);
+* **Declarative interface.**  A subclass lists ``VARIABLES`` (:class:`mr_cosim.fmus.variables.FmuVariable`);
   the values live in ``self.values`` (name -> value) and are registered with explicit
   getters/setters, so structured names such as ``preview[3]`` work.
 * **No Python exception ever reaches pythonfmu's C++ layer.**  pythonfmu 0.7.0 turns any
@@ -12,7 +12,7 @@ What it adds on top of pythonfmu 0.7.0 (and why):
   catches, records the message and returns normally; ``do_step`` returns ``False``.
 * **fmi2Error instead of fmi2Fatal/fmi2Discard.**  pythonfmu can only return fmi2Discard
   (``do_step`` -> False) or fmi2Fatal (exception).  The FMU binary built by
-  :mod:`fmus.builder` is a small C shim (``fmus/native/fmi2_status_shim.c``) in front of
+  :mod:`mr_cosim.fmus.builder` is a small C shim (``fmus/native/fmi2_status_shim.c``) in front of
   pythonfmu's library: after ``fmi2ExitInitializationMode``/``fmi2DoStep`` it reads the
   hidden status value reference :data:`STATUS_VR`, returns ``fmi2Error`` when this object
   recorded an error and calls the master's logger with the message (hidden string
@@ -23,7 +23,7 @@ What it adds on top of pythonfmu 0.7.0 (and why):
   naming the input; non-finite outputs -> error naming the output (never NaN silently).
 * **Full FMU state**: ``_get_fmu_state`` captures every FMI value *and* the subclass's
   internal state (:meth:`get_internal_state`), communication time and error status; states
-  serialise bit-exactly through :mod:`fmus.state_codec`.
+  serialise bit-exactly through :mod:`mr_cosim.fmus.state_codec`.
 """
 from __future__ import annotations
 
@@ -37,8 +37,8 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 
-from fmus.state_codec import copy_state, state_from_bytes, state_to_bytes
-from fmus.variables import FmuVariable, Value
+from mr_cosim.fmus.state_codec import copy_state, state_from_bytes, state_to_bytes
+from mr_cosim.fmus.variables import FmuVariable, Value
 
 #: Hidden Integer value reference the C shim reads after ExitInitializationMode / DoStep:
 #: 0 = OK, 3 = error (fmi2Error).  Not listed in modelDescription.xml.

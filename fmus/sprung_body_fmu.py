@@ -1,16 +1,16 @@
 """SprungBody FMU: the quarter-car sprung mass of Method 2 (thesis Eqs. 4.6-4.7).
 
 ``m_s Z''_s = -K_c (Z_s - Z_us) - F_d`` (Eq. 4.1), states ``[Z_s, Zdot_s]`` advanced by exact
-zero-order hold over any communication step (:mod:`fmus.lti_slave`).  Inputs come from the
+zero-order hold over any communication step (:mod:`mr_cosim.fmus.lti_slave`).  Inputs come from the
 Wheel FMU (``Z_us``, ``Zdot_us``) and the MRDamper FMU (``F_d``); the outputs ``x_rel`` and
 ``v_rel`` feed the damper.  Displacements are positive up from static equilibrium.
 """
 from __future__ import annotations
 
-from components.discretise import StateSpace
-from components.quarter_car import QuarterCarParams, sprung_state_space
-from fmus.lti_slave import LtiSubsystemSlave, feedthrough
-from fmus.variables import input_, output, parameter
+from mr_cosim.components.vehicle.discretise import StateSpace
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams, sprung_state_space
+from mr_cosim.fmus.lti_slave import LtiSubsystemSlave, feedthrough
+from mr_cosim.fmus.variables import input_, output, parameter
 
 _DEFAULT = QuarterCarParams()
 _OUTPUTS = ("Z_s", "Zdot_s", "Zdd_s", "x_rel", "v_rel")

@@ -1,7 +1,7 @@
 """TyreSoil FMU: rigid wheel on soft soil with the P-LUT and a gentle slope (thesis Ch. 5).
 
 Replaces the Wheel FMU in the off-road quarter car (Section 5.7.1); a thin wrapper over
-:class:`components.offroad_quarter_car.TyreSoilCorner`.  Per communication step, with the
+:class:`mr_cosim.components.terrain.offroad_quarter_car.TyreSoilCorner`.  Per communication step, with the
 inputs held: slip from ``omega`` and the wheel speed at the start of the step (Eq. 5.3,
 regularised); the wheel-centre load ``F_z = (m_s + m_us) g - K_c (Z_s - Z_us) - F_d`` (Eq. 5.24)
 with ``Z_us`` from the P-LUT sinkage, the algebraic loop closed inside the step (the soil is
@@ -10,23 +10,23 @@ slope (|slope| <= 10 deg, Section 5.6); speed update Eq. 5.1 with the along-trav
 of Eq. 5.21.  At slope = 0 everything is exactly the flat model.  The model is discrete per
 step (Euler speed update, backward-difference ``Zdot_us``), as in the thesis.
 
-The P-LUT comes from ``plut_file`` (a ``.npz`` written by ``cosim.datafiles.save_plut``: a name
+The P-LUT comes from ``plut_file`` (a ``.npz`` written by ``mr_cosim.datafiles.save_plut``: a name
 shipped in resources/data or an absolute path) or, when it is empty, from
-``cosim.datafiles.cached_plut(soil)``: the thesis-grid table, generated on first use (1-2 min per
+``mr_cosim.datafiles.cached_plut(soil)``: the thesis-grid table, generated on first use (1-2 min per
 soil) and cached on disk (``$MR_COSIM_CACHE`` or ``~/.cache/mr-cosim``).
 """
 from __future__ import annotations
 
 from typing import Any
 
-from components.offroad_quarter_car import TyreSoilCorner
-from components.plut import DEFAULT_ONLINE_TOL_N
-from components.quarter_car import QuarterCarParams
-from components.slope import MAX_SLOPE_DEG, check_slope
-from components.soil import soil_names
-from cosim.datafiles import cached_plut, load_plut
-from fmus.slave_base import ParameterError, SubsystemSlave
-from fmus.variables import input_, output, parameter
+from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
+from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
+from mr_cosim.components.terrain.soil import soil_names
+from mr_cosim.datafiles import cached_plut, load_plut
+from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.variables import input_, output, parameter
 
 _DEFAULT = QuarterCarParams()
 

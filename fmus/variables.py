@@ -1,8 +1,8 @@
 """Declarative FMI 2.0 variable definitions for the subsystem FMUs.
 
 Each FMU class lists its interface as a tuple of :class:`FmuVariable` (name, causality,
-variability, initial, unit, description, start).  :class:`fmus.slave_base.SubsystemSlave`
-registers them with pythonfmu, and :mod:`fmus.model_description` uses the same list to add
+variability, initial, unit, description, start).  :class:`mr_cosim.fmus.slave_base.SubsystemSlave`
+registers them with pythonfmu, and :mod:`mr_cosim.fmus.model_description` uses the same list to add
 units, ``UnitDefinitions`` and the ``ModelStructure`` (Outputs and InitialUnknowns with
 dependencies) to ``modelDescription.xml`` after the build.
 

@@ -8,10 +8,10 @@ height ``z_corner`` of the FullCarBody FMU into ``Z_s`` (Eq. 4.30).  States
 """
 from __future__ import annotations
 
-from components.discretise import StateSpace
-from components.quarter_car import QuarterCarParams, unsprung_state_space
-from fmus.lti_slave import LtiSubsystemSlave, feedthrough
-from fmus.variables import input_, output, parameter
+from mr_cosim.components.vehicle.discretise import StateSpace
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams, unsprung_state_space
+from mr_cosim.fmus.lti_slave import LtiSubsystemSlave, feedthrough
+from mr_cosim.fmus.variables import input_, output, parameter
 
 _DEFAULT = QuarterCarParams()
 _OUTPUTS = ("Z_us", "Zdot_us", "Zdd_us")

@@ -10,9 +10,9 @@ import difflib
 from pathlib import Path
 from typing import Callable
 
-from orchestrator.errors import Issue, ScenarioError
-from orchestrator.model_info import NUMERIC_TYPES, FmuInfo, load_fmu_info
-from orchestrator.scenario import GaussSeidelSpec, IterativeSpec, Scenario
+from mr_cosim.orchestrator.errors import Issue, ScenarioError
+from mr_cosim.orchestrator.model_info import NUMERIC_TYPES, FmuInfo, load_fmu_info
+from mr_cosim.orchestrator.scenario import GaussSeidelSpec, IterativeSpec, Scenario
 
 #: Turns a built-in FMU name into a path to a built .fmu (e.g. the FMU engineer's builder).
 Resolver = Callable[[str], Path]

@@ -4,7 +4,7 @@ The hot-loop methods (:meth:`FmuInstance.set_inputs`, :meth:`do_step`, :meth:`ge
 call the FMU's C functions directly with value-reference arrays and numpy buffers built once,
 so a macro step costs one fmi2Set*/fmi2DoStep/fmi2Get* call per FMU and type — no per-signal
 Python objects.  A Real output port whose slots in the signal vector are contiguous (the usual
-case, see :func:`orchestrator.system.build_system`) is read by fmi2GetReal straight into the
+case, see :func:`mr_cosim.orchestrator.system.build_system`) is read by fmi2GetReal straight into the
 signal vector (:meth:`FmuInstance.bind_signal_vector`).  Status codes above fmi2Warning raise
 :class:`SimulationError`.
 """
@@ -18,8 +18,8 @@ from fmpy import fmi2
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from orchestrator.errors import SimulationError
-from orchestrator.model_info import FmuInfo
+from mr_cosim.orchestrator.errors import SimulationError
+from mr_cosim.orchestrator.model_info import FmuInfo
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)

@@ -22,8 +22,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from orchestrator.model_info import FmuInfo
-from orchestrator.scenario import Connection, Scenario
+from mr_cosim.orchestrator.model_info import FmuInfo
+from mr_cosim.orchestrator.scenario import Connection, Scenario
 
 
 @dataclass(frozen=True)

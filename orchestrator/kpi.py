@@ -11,8 +11,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from orchestrator.errors import Issue, ScenarioError
-from orchestrator.scenario import Scenario
+from mr_cosim.orchestrator.errors import Issue, ScenarioError
+from mr_cosim.orchestrator.scenario import Scenario
 
 KpiFunction = Callable[..., float]
 

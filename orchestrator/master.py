@@ -35,13 +35,13 @@ import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
-from orchestrator.algorithms import make_algorithm
-from orchestrator.errors import SimulationError
-from orchestrator.model_info import FmuInfo
-from orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLoop
-from orchestrator.recorder import Recorder
-from orchestrator.scenario import Scenario
-from orchestrator.system import System, build_system
+from mr_cosim.orchestrator.algorithms import make_algorithm
+from mr_cosim.orchestrator.errors import SimulationError
+from mr_cosim.orchestrator.model_info import FmuInfo
+from mr_cosim.orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLoop
+from mr_cosim.orchestrator.recorder import Recorder
+from mr_cosim.orchestrator.scenario import Scenario
+from mr_cosim.orchestrator.system import System, build_system
 
 #: Runs expected to take longer than this [s] of wall time get a progress bar.
 PROGRESS_AFTER_S = 1.0
@@ -142,7 +142,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive.
 
     ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is).
-    ``native``: step with the compiled loop (:mod:`orchestrator.native_loop`; same results):
+    ``native``: step with the compiled loop (:mod:`mr_cosim.orchestrator.native_loop`; same results):
     None = when available, False = never, True = required (``RuntimeError`` if it cannot run).
     ``time_fmi_calls``: the compiled loop times its FMI calls (statistics ``native_fmi_*``)."""
     log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None

@@ -11,7 +11,7 @@ hands back to Python (:meth:`NativeLoop.run`) whatever needs it:
   saved checkpoints (``Iterative._step_group(first=...)``; its further sweeps run in the kernel,
   ``cosim_sweep``), then the kernel finishes the step;
 * an FMI status above fmi2Warning and a non-finite output: Python raises the
-  :class:`~orchestrator.errors.SimulationError` naming component, time and variable, as the Python
+  :class:`~mr_cosim.orchestrator.errors.SimulationError` naming component, time and variable, as the Python
   loop does.
 
 Every operation is the Python code's in the same order and IEEE double arithmetic (compiled with
@@ -36,10 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.algorithms import GaussSeidel, Iterative, Jacobi, MasterAlgorithm
-from orchestrator.algorithms.fused import FusedMember
-from orchestrator.fmu_instance import FmuInstance
-from orchestrator.recorder import Recorder
+from mr_cosim.orchestrator.algorithms import GaussSeidel, Iterative, Jacobi, MasterAlgorithm
+from mr_cosim.orchestrator.algorithms.fused import FusedMember
+from mr_cosim.orchestrator.fmu_instance import FmuInstance
+from mr_cosim.orchestrator.recorder import Recorder
 
 logger = logging.getLogger(__name__)
 
@@ -442,7 +442,7 @@ class NativeLoop:
         p = self.plan
         system = self.system
         if rc == _NON_FINITE:
-            from orchestrator.master import _check_finite  # (the master imports this module)
+            from mr_cosim.orchestrator.master import _check_finite  # (the master imports this module)
 
             _check_finite(system, (self.t_init + p.stop_n * self.h) + self.h)  # raises, naming the variable
         if rc == _FMI_ERROR:

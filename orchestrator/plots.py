@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from orchestrator.scenario import PlotSpec  # noqa: E402
+from mr_cosim.orchestrator.scenario import PlotSpec  # noqa: E402
 
 
 def amplitude_spectrum(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

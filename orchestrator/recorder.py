@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from orchestrator.model_info import NUMERIC_TYPES
+from mr_cosim.orchestrator.model_info import NUMERIC_TYPES
 
 
 class Recorder:

@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from orchestrator.master import RunResult
-from orchestrator.model_info import FmuInfo
-from orchestrator.plots import write_plots
-from orchestrator.scenario import PlotSpec, Scenario
+from mr_cosim.orchestrator.master import RunResult
+from mr_cosim.orchestrator.model_info import FmuInfo
+from mr_cosim.orchestrator.plots import write_plots
+from mr_cosim.orchestrator.scenario import PlotSpec, Scenario
 
 _PACKAGES = ("mr-cosim", "numpy", "scipy", "pandas", "pyarrow", "fmpy", "pythonfmu", "pydantic", "matplotlib")
 

@@ -5,14 +5,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orchestrator.checks import Resolver, check_scenario, load_component_infos
-from orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
-from orchestrator.errors import Issue, ScenarioError
-from orchestrator.kpi import GENERIC_KPIS, KpiFunction, check_kpi_kinds, compute_kpis
-from orchestrator.master import RunResult, simulate
-from orchestrator.model_info import FmuInfo
-from orchestrator.results import write_results
-from orchestrator.scenario import GaussSeidelSpec, Scenario, load_scenario
+from mr_cosim.orchestrator.checks import Resolver, check_scenario, load_component_infos
+from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
+from mr_cosim.orchestrator.errors import Issue, ScenarioError
+from mr_cosim.orchestrator.kpi import GENERIC_KPIS, KpiFunction, check_kpi_kinds, compute_kpis
+from mr_cosim.orchestrator.master import RunResult, simulate
+from mr_cosim.orchestrator.model_info import FmuInfo
+from mr_cosim.orchestrator.results import write_results
+from mr_cosim.orchestrator.scenario import GaussSeidelSpec, Scenario, load_scenario
 
 
 @dataclass

@@ -35,7 +35,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from orchestrator.errors import Issue, ScenarioError
+from mr_cosim.orchestrator.errors import Issue, ScenarioError
 
 _NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
 _SIGNAL = r"^[A-Za-z_][A-Za-z0-9_]*\.[^\s]+$"

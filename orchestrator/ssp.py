@@ -17,8 +17,8 @@ from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from orchestrator.model_info import FmuInfo
-from orchestrator.scenario import Scenario
+from mr_cosim.orchestrator.model_info import FmuInfo
+from mr_cosim.orchestrator.scenario import Scenario
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract
 
-from orchestrator.fmu_instance import FmuInstance, LogSink
-from orchestrator.model_info import NUMERIC_TYPES, FmuInfo
-from orchestrator.scenario import Scenario
+from mr_cosim.orchestrator.fmu_instance import FmuInstance, LogSink
+from mr_cosim.orchestrator.model_info import NUMERIC_TYPES, FmuInfo
+from mr_cosim.orchestrator.scenario import Scenario
 
 _TYPES = ("Real", "Integer", "Boolean", "Enumeration")
 

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.cli import main
+from mr_cosim.cli import main
 
 
 def test_reference_writes_signals_kpis_and_plot(tmp_path):

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from components.ride_metrics import kpi_filtered_acceleration, rms
+from mr_cosim.components.metrics.ride import kpi_filtered_acceleration, rms
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "controllers"
 CASES = ("passive_soft", "passive_hard", "skyhook", "pid", "adaptive_pid")
@@ -26,14 +26,14 @@ CASES = ("passive_soft", "passive_hard", "skyhook", "pid", "adaptive_pid")
 
 def _run(args: tuple[str, str]) -> dict:
     name, build_dir = args
-    from cosim.commands.run import kpi_registry
-    from fmus.builder import ensure_built
-    from orchestrator.runner import prepare, run_prepared
+    from mr_cosim.commands.run import kpi_registry
+    from mr_cosim.fmus.builder import ensure_built
+    from mr_cosim.orchestrator.runner import prepare, run_prepared
 
     prep = prepare(SCENARIOS / f"quarter_car_{name}.json", None, lambda n: ensure_built([n], build_dir)[n],
                    kpi_registry())
     result, _ = run_prepared(prep, None, progress=False, plots=False)
-    from orchestrator.kpi import compute_kpis
+    from mr_cosim.orchestrator.kpi import compute_kpis
 
     assert result.complete, result.error
     f = result.frame
@@ -43,7 +43,7 @@ def _run(args: tuple[str, str]) -> dict:
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, dict]:
-    from fmus.builder import ensure_built
+    from mr_cosim.fmus.builder import ensure_built
 
     build_dir = str(tmp_path_factory.mktemp("controller_cosim_fmus"))
     ensure_built(["RoadSource", "Wheel", "SprungBody", "MRDamper", "QuarterCarController"], build_dir)

@@ -1,8 +1,8 @@
 """Controller FMUs (QuarterCarController, FullCarController) through fmpy's FMI 2.0 API.
 
 Reuses the FMU engineer's harness (tests/fmu_support): the FMUs are built once per session with
-``fmus.builder.ensure_built`` and driven as compiled binaries, then compared with the
-components/controllers laws stepped with the same held inputs.
+``mr_cosim.fmus.builder.ensure_built`` and driven as compiled binaries, then compared with the
+components/control/classical laws stepped with the same held inputs.
 """
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from fmu_support.harness import FMI_ERROR, FMI_OK, FMI_WARNING, Instance, close, damper_data_file
 
-from components.controllers import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
+from mr_cosim.components.control.classical import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
                                     FullCarPID, HookController)
-from components.full_car import CORNERS
+from mr_cosim.components.vehicle.full_car import CORNERS
 
 NAMES = ("QuarterCarController", "FullCarController")
 STEPS = [0.01] * 20 + [0.004] * 10 + [0.013] * 10
@@ -25,7 +25,7 @@ ADAPTIVE = dict(P1=0.2, P2=0.3, P3=0.6, I1=0.5, I2=0.1, I3=0.4, D1=0.002, D2=0.0
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
-    from fmus.builder import ensure_built
+    from mr_cosim.fmus.builder import ensure_built
 
     return ensure_built(NAMES, tmp_path_factory.mktemp("controller_fmus"))
 
@@ -78,7 +78,7 @@ def test_model_description_is_valid_with_feedthrough(fmus, name):
 
 
 def _quarter_cases(data_file):
-    from fmus.mr_damper_fmu import load_damper_table
+    from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     mapper = ForceToCurrent("modNVEP", load_damper_table(data_file, "modNVEP"))
     return {

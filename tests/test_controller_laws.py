@@ -1,4 +1,4 @@
-"""Unit tests of the control laws (components/controllers) on hand-made signals."""
+"""Unit tests of the control laws (components/control/classical) on hand-made signals."""
 from __future__ import annotations
 
 import math
@@ -9,11 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.controllers import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
+from mr_cosim.components.control.classical import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
                                     FullCarPID, HardCurrentLimitWarning, HookController, MRPassive, PIDLoop,
                                     hook_force_demand)
-from components.full_car import CORNERS
-from cosim.datafiles import default_damper_table
+from mr_cosim.components.vehicle.full_car import CORNERS
+from mr_cosim.datafiles import default_damper_table
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from components.bouc_wen_simulation import simulate_bouc_wen_states
-from components.mr_damper import bouc_wen_force, bouc_wen_state_derivative
+from mr_cosim.components.identification.bouc_wen_simulation import simulate_bouc_wen_states
+from mr_cosim.components.damper.mr_damper import bouc_wen_force, bouc_wen_state_derivative
 
 #: Spencer et al. (1997) at 0 V, SI (DAMPER_DATA.md §3); f0 = -k1 x0
 SPENCER = dict(c0=2100.0, c1=28300.0, k0=4690.0, k1=500.0, f0=-71.5, alpha=14000.0,

@@ -9,13 +9,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.cli import main
-from cosim.datafiles import damper_tables_from_doc, load_damper_tables
+from mr_cosim.cli import main
+from mr_cosim.datafiles import damper_tables_from_doc, load_damper_tables
 
 
 def _matrix(currents=(0.0, 0.5, 1.0), seed: int = 0) -> pd.DataFrame:
     """Three 1 Hz cycles of a modNonlinHBV-like damper (default reference loops) with noise."""
-    from components.damper_defaults import reference_loop
+    from mr_cosim.components.damper.defaults import reference_loop
 
     rng = np.random.default_rng(seed)
     parts = []

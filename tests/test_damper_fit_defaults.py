@@ -19,10 +19,10 @@ import json
 import numpy as np
 import pytest
 
-from components.damper_defaults import FIT_FREQUENCIES_HZ, FIT_LOOPS_HZ, TABLE_CURRENTS_A
-from components.damper_defaults_fit import DEFAULTS_COMMAND, FITTED_MODELS, fit_default_row
-from cosim.cli import main
-from cosim.datafiles import DEFAULT_DAMPER_FILE, damper_tables_from_doc, load_damper_tables
+from mr_cosim.components.damper.defaults import FIT_FREQUENCIES_HZ, FIT_LOOPS_HZ, TABLE_CURRENTS_A
+from mr_cosim.components.identification.defaults_fit import DEFAULTS_COMMAND, FITTED_MODELS, fit_default_row
+from mr_cosim.cli import main
+from mr_cosim.datafiles import DEFAULT_DAMPER_FILE, damper_tables_from_doc, load_damper_tables
 
 ROWS_A = (0.5, 1.1)
 #: Row-indexed fields of a fitted model part (one entry per table current).
@@ -87,7 +87,7 @@ def test_shipped_fitted_parts_say_how_they_were_made(shipped: dict) -> None:
     for m in FITTED_MODELS:
         part = shipped["models"][m]
         assert part["status"] == "fitted"
-        assert DEFAULTS_COMMAND in part["provenance"] and "components/damper_fit.py" in part["provenance"]
+        assert DEFAULTS_COMMAND in part["provenance"] and "components/identification/damper_fit.py" in part["provenance"]
         assert part["fitted_to_frequencies_Hz"] == list(FIT_LOOPS_HZ[m])
         assert set(part["fit_rmse_N_by_frequency_Hz"]) == {f"{f:g}" for f in FIT_FREQUENCIES_HZ}
         assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]

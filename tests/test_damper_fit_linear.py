@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from components.damper_fit import DamperTestCase, fit_damper_model, linear_start, smooth_test_case
-from components.damper_table import MODEL_NAMES
-from cosim.cli import main
-from cosim.commands.fit_damper import _models
-from cosim.datafiles import damper_tables_from_doc, load_damper_tables
+from mr_cosim.components.identification.damper_fit import DamperTestCase, fit_damper_model, linear_start, smooth_test_case
+from mr_cosim.components.damper.table import MODEL_NAMES
+from mr_cosim.cli import main
+from mr_cosim.commands.fit_damper import _models
+from mr_cosim.datafiles import damper_tables_from_doc, load_damper_tables
 
 
 def _linear_case(c_d: float, current: float, noise_N: float, seed: int = 0) -> DamperTestCase:
@@ -44,7 +44,7 @@ def test_noisy_fit_is_the_least_squares_slope_with_a_covering_interval() -> None
 def test_linear_fit_of_an_mr_loop_is_its_equivalent_viscous_slope() -> None:
     """On a hysteretic modNonlinHBV loop the linear fit is the closed-form slope Σ F v / Σ v²,
     and its RMSE exceeds the modNonlinHBV fit's (a line cannot follow the yield force)."""
-    from components.damper_defaults_fit import reference_case
+    from mr_cosim.components.identification.defaults_fit import reference_case
 
     case = reference_case(0.5)
     kin = smooth_test_case(case)

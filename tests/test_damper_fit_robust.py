@@ -6,8 +6,8 @@ import pytest
 from scipy import stats
 from scipy.optimize import linprog
 
-from components.fourier_smoothing import fit_first_order_fourier
-from components.robust_least_squares import (
+from mr_cosim.components.identification.fourier_smoothing import fit_first_order_fourier
+from mr_cosim.components.identification.robust_least_squares import (
     bisquare_weights,
     leverages,
     robust_least_squares,

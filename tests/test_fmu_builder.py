@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from fmu_support.harness import FMI_OK, Instance
 
-from cosim.cli import main as cosim_main
-from fmus import builder
-from fmus.model_description import fix_model_description
-from fmus.registry import spec
-from fmus.state_codec import state_from_bytes, state_to_bytes
-from fmus.variables import FmuVariable, input_, output
+from mr_cosim.cli import main as cosim_main
+from mr_cosim.fmus import builder
+from mr_cosim.fmus.model_description import fix_model_description
+from mr_cosim.fmus.registry import spec
+from mr_cosim.fmus.state_codec import state_from_bytes, state_to_bytes
+from mr_cosim.fmus.variables import FmuVariable, input_, output
 
 
 def _slave_module(path: Path) -> str:
@@ -47,7 +47,7 @@ def test_hash_covers_shipped_data_files(tmp_path, monkeypatch):
     fmu = spec("MRDamper")
     before = builder.content_hash(fmu)
     files = sorted(data.glob("damper_*.json"))
-    assert files, "the damper data file is shipped in cosim/data"
+    assert files, "the damper data file is shipped in mr_cosim/data"
     files[0].write_text(files[0].read_text() + " ")
     assert builder.content_hash(fmu) != before
     assert builder.content_hash(spec("SprungBody")) == builder.content_hash(spec("SprungBody"))
@@ -73,16 +73,18 @@ def test_two_builds_of_one_fmu_load_side_by_side(tmp_path, monkeypatch):
 
 
 def test_vendoring_rewrites_imports_and_rejects_bare_package_imports():
-    src = "from components.quarter_car import X\n    from fmus import y\nimport numpy as np\n"
+    src = ("from mr_cosim.components.vehicle.quarter_car import X\n    from mr_cosim.fmus import y\n"
+           "from mr_cosim import datafiles\nfrom pythonfmu import Fmi2Slave\nimport numpy as np\n")
     out = builder._rewrite_imports(src, "vend")
-    assert "from vend.components.quarter_car import X" in out and "    from vend.fmus import y" in out
+    assert "from vend.components.vehicle.quarter_car import X" in out and "    from vend.fmus import y" in out
+    assert "from vend import datafiles" in out and "from vend.pythonfmu import Fmi2Slave" in out
     assert "import numpy as np" in out
-    with pytest.raises(ValueError, match="from components"):
-        builder._rewrite_imports("import components.quarter_car\n", "vend")
+    with pytest.raises(ValueError, match="from mr_cosim"):
+        builder._rewrite_imports("import mr_cosim.components.vehicle.quarter_car\n", "vend")
 
 
 def test_requirements_use_project_version_ranges():
-    _, third = builder.project_closure("fmus.sprung_body_fmu")
+    _, third = builder.project_closure("mr_cosim.fmus.sprung_body_fmu")
     assert "numpy" in third and "scipy" in third
     reqs = builder.requirements_for(third)
     assert any(r.startswith("numpy") and ">=1.26" in r for r in reqs)  # pyproject range

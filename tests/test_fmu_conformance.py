@@ -1,7 +1,7 @@
 """FMU conformance suite: one parametrised set of checks over every subsystem FMU.
 
 The FMUs are built once per test session (per xdist worker) into a temporary folder with
-``fmus.builder.ensure_built``.  Each check drives the *built* FMU through fmpy's FMI 2.0 API
+``mr_cosim.fmus.builder.ensure_built``.  Each check drives the *built* FMU through fmpy's FMI 2.0 API
 (the compiled pythonfmu binary behind our status shim), never the Python class directly.
 """
 from __future__ import annotations
@@ -18,9 +18,9 @@ from fmu_support.cases import DEDICATED_CASES, Case, all_cases, plut_test_file
 from fmu_support.harness import (FMI_ERROR, FMI_OK, Instance, built_fmus, close, damper_data_file,
                                  expected_error_status, has_status_shim)
 
-from components.mr_damper import MODEL_NAMES
-from fmus.builder import _compiler, slave_class
-from fmus.registry import fmu_names
+from mr_cosim.components.damper.mr_damper import MODEL_NAMES
+from mr_cosim.fmus.builder import _compiler, slave_class
+from mr_cosim.fmus.registry import fmu_names
 
 NAMES = [n for n in fmu_names()]
 #: FMUs with a dedicated case (components reference, invalid-parameter list); any other FMU in

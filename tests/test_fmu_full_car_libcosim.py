@@ -1,7 +1,7 @@
 """The full car from subsystem FMUs in libcosim: one FullCarBody, four Wheel FMUs (one per
 corner, spring/damper ratios h_c = h_d = 0.65), four MRDamper FMUs and a RoadSource whose
 rear-axle output feeds the rear wheels (delay wheelbase / speed) — against the monolithic
-7-DoF reference of :mod:`components.reference`.
+7-DoF reference of :mod:`mr_cosim.components.vehicle.reference`.
 
 Measured with ``python tests/test_fmu_full_car_libcosim.py`` on the thesis bump (0.02 m, 30 mph,
 modNVEP at 0.5 A, Jacobi coupling): max |Z_b error| = 0.33 mm (1.6 % of the bump height) and
@@ -34,7 +34,7 @@ def _vrs(path) -> dict[str, int]:
 
 
 def run_full_car_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    from components.full_car import FullCarParams
+    from mr_cosim.components.vehicle.full_car import FullCarParams
 
     p = FullCarParams()
     log_output_level(CosimLogLevel.WARNING)
@@ -85,10 +85,10 @@ def run_full_car_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, n
 
 
 def reference(data_file: str, t: np.ndarray) -> dict[str, np.ndarray]:
-    from components.full_car import FullCarParams
-    from components.reference import MRDamperLaw, simulate_full_car
-    from components.road import FullCarRoad, StepBump
-    from fmus.mr_damper_fmu import load_damper_table
+    from mr_cosim.components.vehicle.full_car import FullCarParams
+    from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_full_car
+    from mr_cosim.components.road.profiles import FullCarRoad, StepBump
+    from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     p = FullCarParams()
     bump = StepBump.for_speed(SPEED_MPS, height_m=BUMP_HEIGHT_M)

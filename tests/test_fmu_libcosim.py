@@ -4,7 +4,7 @@ libcosim (Open Simulation Platform, via libcosimpy) against the monolithic refer
 libcosim's fixed-step algorithm is a Jacobi scheme: every FMU steps over [t, t + h] with the
 inputs its neighbours produced at t (zero-order hold, one-step coupling delay).  That is a
 first-order method, so its error against the monolithic solve_ivp reference
-(:mod:`components.reference`) is proportional to h.  Documented co-simulation error of this
+(:mod:`mr_cosim.components.vehicle.reference`) is proportional to h.  Documented co-simulation error of this
 coupling on the thesis step bump (0.02 m at 30 mph, modNVEP at 0.5 A), measured with
 ``python tests/test_fmu_libcosim.py``: max |Z_s - Z_s_ref| = 0.87 mm (4.3 % of the bump height)
 at h = 2 ms, 0.32 mm (1.6 %) at h = 1 ms, 0.12 mm (0.61 %) at h = 0.5 ms.  The test asserts
@@ -71,9 +71,9 @@ def run_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, np.ndarray
 
 
 def reference_z_s(data_file: str, t: np.ndarray) -> np.ndarray:
-    from components.reference import MRDamperLaw, simulate_quarter_car
-    from components.road import StepBump
-    from fmus.mr_damper_fmu import load_damper_table
+    from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_quarter_car
+    from mr_cosim.components.road.profiles import StepBump
+    from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     road = StepBump.for_speed(SPEED_MPS, height_m=BUMP_HEIGHT_M)
     law = MRDamperLaw("modNVEP", load_damper_table(data_file, "modNVEP"))

@@ -61,7 +61,7 @@ def test_c_host_runs_the_fmu_with_libpython_preloaded(host):
     res = _run(host, {"LD_PRELOAD": str(lib), "PYTHONHOME": sys.base_prefix, "PYTHONPATH": os.pathsep.join(site)}, 450)
     assert res.returncode == 0, res.stderr  # also: no crash at process exit
     t, z_r = np.loadtxt(res.stdout.splitlines()).T
-    from components.road import StepBump
+    from mr_cosim.components.road.profiles import StepBump
 
     road = StepBump.for_speed(13.4112)  # the RoadSource defaults: thesis bump at 30 mph
     assert np.allclose(z_r, road.height(t), rtol=0, atol=1e-15)

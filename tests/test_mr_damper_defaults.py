@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from components.damper_defaults import (
+from mr_cosim.components.damper.defaults import (
     FIT_FREQUENCIES_HZ,
     TABLE_CURRENTS_A,
     TECH_SHEET,
@@ -15,9 +15,9 @@ from components.damper_defaults import (
     simulate_loop,
     tech_sheet_residuals,
 )
-from components.damper_defaults_fit import reference_case, rmse_by_frequency
-from components.mr_damper import F_MAX_N, MODEL_NAMES, MRDamper, model_force
-from cosim.datafiles import (
+from mr_cosim.components.identification.defaults_fit import reference_case, rmse_by_frequency
+from mr_cosim.components.damper.mr_damper import F_MAX_N, MODEL_NAMES, MRDamper, model_force
+from mr_cosim.datafiles import (
     DEFAULT_DAMPER_FILE,
     damper_tables_from_doc,
     default_damper_table,
@@ -167,12 +167,12 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
         for k in want.names:
             np.testing.assert_allclose(tables[m].params[k], want.params[k], rtol=1e-12, atol=1e-15)
         assert doc["models"][m]["status"] == "derived"
-    # fitted tables (components.damper_defaults_fit via components.damper_fit): their stored
+    # fitted tables (mr_cosim.components.identification.defaults_fit via mr_cosim.components.identification.damper_fit): their stored
     # RMSE is what the stored parameters achieve on the reference loops, evaluated as the fit
     # evaluates them; fit quality per loop as FIT_QUALITY says
     for m in ("NVEP", "modNVEP", "BoucWen"):
         part = doc["models"][m]
-        assert part["status"] == "fitted" and "components/damper_fit.py" in part["provenance"]
+        assert part["status"] == "fitted" and "components/identification/damper_fit.py" in part["provenance"]
         assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]
         for k in (0, 5, 11):
             i = float(tables[m].current_A[k])

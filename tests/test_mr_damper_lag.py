@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from components.current_lag import (
+from mr_cosim.components.damper.current_lag import (
     TAU_S,
     CurrentClippedWarning,
     clip_current,
@@ -18,7 +18,7 @@ from components.current_lag import (
     lag_mean_current,
     lag_step,
 )
-from cosim.datafiles import default_mr_damper
+from mr_cosim.datafiles import default_mr_damper
 
 
 def test_step_response_reaches_99_percent_in_five_tau() -> None:

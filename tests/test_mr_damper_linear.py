@@ -15,9 +15,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.damper_models import THESIS_LINEAR_DAMPING_NSPM, linear_force
-from components.damper_table import MODEL_NAMES, PARAM_SPECS, DamperTable
-from components.mr_damper import (
+from mr_cosim.components.damper.models import THESIS_LINEAR_DAMPING_NSPM, linear_force
+from mr_cosim.components.damper.table import MODEL_NAMES, PARAM_SPECS, DamperTable
+from mr_cosim.components.damper.mr_damper import (
     F_MAX_N,
     SMOOTH_MODELS,
     MRDamper,
@@ -26,8 +26,8 @@ from components.mr_damper import (
     model_force,
     smooth_force_function,
 )
-from components.nmpc_prediction import prediction_damper_force
-from cosim.datafiles import default_damper_table, default_mr_damper
+from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+from mr_cosim.datafiles import default_damper_table, default_mr_damper
 
 C_D = 3035.0
 
@@ -101,7 +101,7 @@ def test_table_rejects_a_negative_coefficient() -> None:
 
 def test_mr_damper_step_force_ignores_current_but_energy_counts_it() -> None:
     """MRDamper with Linear: F = sat(C_d v) whatever i_cmd; Eq. 8.2 still integrates the lagged
-    current (exact ZOH energy of components.current_lag), 0 J at the thesis's 0 A."""
+    current (exact ZOH energy of mr_cosim.components.damper.current_lag), 0 J at the thesis's 0 A."""
     a, b = default_mr_damper("Linear"), default_mr_damper("Linear")
     i_eff, e = 0.0, 0.0
     for k in range(200):

@@ -1,6 +1,6 @@
 """The MRDamper FMU with model = "Linear" in the Study 1 Linear Damping co-simulation.
 
-Independent reference: the monolithic quarter car of components/reference.py with its own
+Independent reference: the monolithic quarter car of components/vehicle/reference.py with its own
 ``LinearDamper(K_d)`` (K_d of QuarterCarParams, Table 8.1; no MR-damper code) integrated by
 LSODA at rtol 1e-10. The co-simulation couples five FMUs at 1 ms (iterative, inputs held over
 the step), an O(dt) coupling error: measured 1.4e-4 of the peak on Z_s, 2e-4 on Z_us, 4e-4 on
@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from components import quarter_car as qc
-from components import reference as ref
-from components.road import StepBump
-from cosim.cli import main
+from mr_cosim.components.vehicle import quarter_car as qc
+from mr_cosim.components.vehicle import reference as ref
+from mr_cosim.components.road.profiles import StepBump
+from mr_cosim.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "studies" / "study1_qc_test1_step30_linear.json"

@@ -5,9 +5,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from components.damper_defaults import hbv_table
-from components.damper_table import DamperTable
-from components.mr_damper import (
+from mr_cosim.components.damper.defaults import hbv_table
+from mr_cosim.components.damper.table import DamperTable
+from mr_cosim.components.damper.mr_damper import (
     F_MAX_N,
     SMOOTH_MODELS,
     bouc_wen_force,
@@ -21,7 +21,7 @@ from components.mr_damper import (
     smooth_force_function,
     yield_velocities,
 )
-from cosim.datafiles import default_damper_table
+from mr_cosim.datafiles import default_damper_table
 
 RNG = np.random.default_rng(20211)
 

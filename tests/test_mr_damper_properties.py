@@ -8,9 +8,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.current_lag import CurrentClippedWarning
-from components.mr_damper import F_MAX_N, MODEL_NAMES, model_force
-from cosim.datafiles import default_damper_table, default_mr_damper
+from mr_cosim.components.damper.current_lag import CurrentClippedWarning
+from mr_cosim.components.damper.mr_damper import F_MAX_N, MODEL_NAMES, model_force
+from mr_cosim.datafiles import default_damper_table, default_mr_damper
 
 velocity = st.one_of(st.just(0.0), st.just(1e3), st.just(-1e3),
                      st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False))

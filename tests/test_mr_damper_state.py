@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from components.mr_damper import (
+from mr_cosim.components.damper.mr_damper import (
     MODEL_NAMES,
     STATE_KEYS,
     MRDamper,
@@ -17,7 +17,7 @@ from components.mr_damper import (
     lag_derivative,
     model_force,
 )
-from cosim.datafiles import default_damper_table, default_mr_damper
+from mr_cosim.datafiles import default_damper_table, default_mr_damper
 
 
 def _drive(d: MRDamper, n: int, k0: int = 0) -> list[float]:

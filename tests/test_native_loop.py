@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.commands.run import builtin_fmu
-from orchestrator import native_loop
-from orchestrator.master import simulate
-from orchestrator.runner import prepare
+from mr_cosim.commands.run import builtin_fmu
+from mr_cosim.orchestrator import native_loop
+from mr_cosim.orchestrator.master import simulate
+from mr_cosim.orchestrator.runner import prepare
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import two_mass, write
 
@@ -71,8 +71,8 @@ def _quarter_car(algorithm: dict | None, controller: bool, stop_time: float = 1.
     if algorithm is not None:
         data["algorithm"] = algorithm
     path = QUARTER_CAR.parent / "_native_test.json"  # resolved relative to scenarios/ (not written)
-    from orchestrator.checks import check_scenario, load_component_infos
-    from orchestrator.scenario import scenario_from_dict
+    from mr_cosim.orchestrator.checks import check_scenario, load_component_infos
+    from mr_cosim.orchestrator.scenario import scenario_from_dict
 
     sc = scenario_from_dict(data, path)
     infos = load_component_infos(sc, path, builtin_fmu)
@@ -195,8 +195,7 @@ def test_late_nonconvergence_failure_from_the_hand_back_counts_steps_alike():
 
 def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
     """fmi2SetReal failing before any fmi2DoStep, with start_time 2 s: both loops name t = 2 s."""
-    import orchestrator.master as master
-
+    import mr_cosim.orchestrator.master as master
     data = {
         "start_time": 2.0, "stop_time": 2.1, "step": 0.001,
         "components": {
@@ -331,8 +330,8 @@ def test_offroad_plant_bit_identical_with_most_steps_handed_back():
     """The main job's plant (TyreSoil on dry sand, +4 deg, unblended quasi-static tyre, 10 ms controller): a stiff
     interface where most group steps need several sweeps, i.e. the Python accelerator with the
     kernel's re-sweeps (cosim_sweep), must still match the Python loop bit for bit."""
-    from orchestrator.checks import check_scenario, load_component_infos
-    from orchestrator.scenario import scenario_from_dict
+    from mr_cosim.orchestrator.checks import check_scenario, load_component_infos
+    from mr_cosim.orchestrator.scenario import scenario_from_dict
 
     path = ROOT / "scenarios" / "offroad_slope_passive.json"
     data = json.loads(path.read_text())

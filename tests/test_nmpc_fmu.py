@@ -14,17 +14,17 @@ import numpy as np
 import pytest
 from fmu_support.harness import FMI_ERROR, FMI_OK, Instance, close, damper_data_file
 
-from components.mr_damper import MRDamper
-from components.nmpc_closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
-from components.nmpc_offroad import OffroadQuarterCarNMPC
-from components.nmpc_prediction import discretise_quarter_car, prediction_damper_force
-from components.nmpc_quarter_car import NMPCSettings
-from components.plut import generate_plut
-from components.quarter_car import QuarterCarParams
-from components.road import SPEED_30MPH_MPS, FlatRoad, StepBump
-from components.soil import get_soil
-from cosim.datafiles import save_plut
-from fmus.mr_damper_fmu import load_damper_table
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
+from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC
+from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
+from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
+from mr_cosim.components.terrain.plut import generate_plut
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, FlatRoad, StepBump
+from mr_cosim.components.terrain.soil import get_soil
+from mr_cosim.datafiles import save_plut
+from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
 NAME = "QuarterCarNMPCController"
 SCALES = (0.02, 0.01, 0.02, 0.2, 0.4, 0.5, 5.0)
@@ -34,7 +34,7 @@ RECORD = ["I_cmd", "status", "iterations", "cost", "n_solves", "n_failed"]
 
 @pytest.fixture(scope="module")
 def fmu(tmp_path_factory):
-    from fmus.builder import ensure_built
+    from mr_cosim.fmus.builder import ensure_built
 
     return ensure_built([NAME], tmp_path_factory.mktemp("nmpc_fmu"))[NAME]
 
@@ -85,7 +85,7 @@ def test_offroad_fmu_matches_component(fmu, data_file, plut_file):
               "slip": 0.2, "sr_eq_plant": 0.1, **SCALE_PARAMS}
     steps = [0.01] * 6
     got = run(fmu, params, offroad_inputs, steps)
-    from cosim.datafiles import load_plut
+    from mr_cosim.datafiles import load_plut
 
     table = load_damper_table(data_file, "modNVEP")
     params_qc = QuarterCarParams()
@@ -182,10 +182,10 @@ def test_offroad_bad_parameter_is_an_error_naming_it(fmu, data_file, plut_file, 
 def test_full_car_automatic_scales_and_rear_preview(tmp_path_factory, data_file):
     """Full-car FMU: y_scale all 0 = full_car_output_scales of the passive plant over the 0.02 m step at
     90 km/h (equal to passing them explicitly); a bump previewed under the rear wheels only enters the cost."""
-    from fmus.builder import ensure_built
-    from components.full_car import CORNERS
-    from components.nmpc_full_car import FullCarPlant, full_car_output_scales, simulate_full_car, Q_SECTION_7_3_2
-    from components.road import FullCarRoad
+    from mr_cosim.fmus.builder import ensure_built
+    from mr_cosim.components.vehicle.full_car import CORNERS
+    from mr_cosim.components.control.nmpc.full_car import FullCarPlant, full_car_output_scales, simulate_full_car, Q_SECTION_7_3_2
+    from mr_cosim.components.road.profiles import FullCarRoad
 
     path = ensure_built(["FullCarNMPCController"], tmp_path_factory.mktemp("fc_fmu"))["FullCarNMPCController"]
     table = load_damper_table(data_file, "modNVEP")
@@ -216,7 +216,7 @@ def test_full_car_automatic_scales_and_rear_preview(tmp_path_factory, data_file)
 def test_offroad_takes_the_measured_slip_or_the_parameter(data_file, plut_file, tmp_path):
     """Off-road prediction (in process): the held slip of each solve is the input sr_measured with
     slip_source = measured (default) and the parameter slip with slip_source = parameter."""
-    from fmus.nmpc_quarter_car_fmu import QuarterCarNMPCController
+    from mr_cosim.fmus.nmpc_quarter_car_fmu import QuarterCarNMPCController
 
     seen: list = []
 

@@ -8,9 +8,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from components.full_car import BODY_OUTPUTS, FullCarParams
-from components.mr_damper import MRDamper
-from components.nmpc_full_car import (
+from mr_cosim.components.vehicle.full_car import BODY_OUTPUTS, FullCarParams
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.control.nmpc.full_car import (
     FC_N_STATE,
     FC_OUTPUT_NAMES,
     Q_SECTION_7_3_2,
@@ -22,9 +22,9 @@ from components.nmpc_full_car import (
     predict_full_car,
     simulate_full_car,
 )
-from components.nmpc_prediction import prediction_damper_force
-from components.road import SPEED_90KPH_MPS, FlatRoad, FullCarRoad, StepBump
-from cosim.datafiles import default_damper_table
+from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+from mr_cosim.components.road.profiles import SPEED_90KPH_MPS, FlatRoad, FullCarRoad, StepBump
+from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3
 P = FullCarParams()

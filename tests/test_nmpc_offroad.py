@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from components.mr_damper import MRDamper
-from components.nmpc_offroad import (
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.control.nmpc.offroad import (
     ImplicitCoupling,
     OffroadPrediction,
     OffroadQuarterCarNMPC,
@@ -16,13 +16,13 @@ from components.nmpc_offroad import (
     column_window,
     sinkage_column,
 )
-from components.nmpc_prediction import N_STATE, discretise_quarter_car, prediction_damper_force
-from components.nmpc_quarter_car import NMPCSettings
-from components.offroad_quarter_car import QuasiStaticUnsprung, static_equilibrium
-from components.plut import generate_plut
-from components.quarter_car import QuarterCarParams
-from components.soil import get_soil
-from cosim.datafiles import default_damper_table
+from mr_cosim.components.control.nmpc.prediction import N_STATE, discretise_quarter_car, prediction_damper_force
+from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
+from mr_cosim.components.terrain.offroad_quarter_car import QuasiStaticUnsprung, static_equilibrium
+from mr_cosim.components.terrain.plut import generate_plut
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.terrain.soil import get_soil
+from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3
 SR = 0.2
@@ -180,11 +180,11 @@ def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
     import json
     from pathlib import Path
 
-    from cosim.commands.run import kpi_registry
-    from cosim.datafiles import load_plut
+    from mr_cosim.commands.run import kpi_registry
+    from mr_cosim.datafiles import load_plut
     from fmu_support.cases import plut_test_file
-    from fmus.builder import ensure_built
-    from orchestrator.runner import prepare, run_prepared
+    from mr_cosim.fmus.builder import ensure_built
+    from mr_cosim.orchestrator.runner import prepare, run_prepared
 
     plut_file = plut_test_file(tmp_path)
     sc = json.loads((Path(__file__).resolve().parents[1] / "scenarios" / "offroad_slope.json").read_text())

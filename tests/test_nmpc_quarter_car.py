@@ -1,7 +1,7 @@
 """Quarter-car NMPC (thesis Section 6.6): prediction = plant, cost, bounds, preview, failure.
 
 The plant is the vehicle engineer's Method-2 steppers + the damper engineer's MRDamper
-(components.nmpc_closed_loop); the damper tables are the shipped RD-8041 defaults.
+(mr_cosim.components.vehicle.closed_loop); the damper tables are the shipped RD-8041 defaults.
 """
 
 from __future__ import annotations
@@ -11,31 +11,31 @@ import math
 import numpy as np
 import pytest
 
-from components import ride_metrics as rm
-from components.mr_damper import MRDamper
-from components.nmpc_closed_loop import (
+from mr_cosim.components.metrics import ride as rm
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.vehicle.closed_loop import (
     QuarterCarPlant,
     passive_output_scales,
     record_outputs,
     simulate_closed_loop,
     simulate_open_loop,
 )
-from components.nmpc_prediction import (
+from mr_cosim.components.control.nmpc.prediction import (
     N_STATE,
     discretise_quarter_car,
     prediction_damper_force,
     prediction_function,
     table_at_sx,
 )
-from components.nmpc_quarter_car import (
+from mr_cosim.components.control.nmpc.quarter_car import (
     Q_TABLE_8_1,
     NMPCSettings,
     QuarterCarNMPC,
     output_cost_terms,
     output_scales,
 )
-from components.road import SPEED_30MPH_MPS, FlatRoad, StepBump
-from cosim.datafiles import default_damper_table
+from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, FlatRoad, StepBump
+from mr_cosim.datafiles import default_damper_table
 
 import casadi as ca
 

@@ -1,6 +1,6 @@
 """NMPC with preview against MRPassive, the tuned PID and adaptive PID (issue 7, on-road results).
 
-Component closed loop (:mod:`components.nmpc_closed_loop`: Method-2 quarter car + modNVEP
+Component closed loop (:mod:`mr_cosim.components.vehicle.closed_loop`: Method-2 quarter car + modNVEP
 damper with current lag at 1 ms, Jacobi coupling) from the passive static equilibrium over the
 thesis's 0.02 m step bump (Test 1) and round bump (Test 3) at 30 mph, 2.9 s (bump at 0.4 s, then
 2.5 s).  Every controller runs at 10 ms with its current held (Eq. 6.8):
@@ -39,17 +39,17 @@ from typing import Any, Callable
 import numpy as np
 import pytest
 
-from components import ride_metrics as rm
-from components.controllers import PID, AdaptiveGains
-from components.controllers.adaptive_pid import COMPONENT_NAMES, AdaptivePID
-from components.mr_damper import MRDamper
-from components.nmpc_closed_loop import (QuarterCarPlant, passive_output_scales,
+from mr_cosim.components.metrics import ride as rm
+from mr_cosim.components.control.classical import PID, AdaptiveGains
+from mr_cosim.components.control.classical.adaptive_pid import COMPONENT_NAMES, AdaptivePID
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.vehicle.closed_loop import (QuarterCarPlant, passive_output_scales,
                                          simulate_closed_loop)
-from components.nmpc_prediction import discretise_quarter_car, prediction_damper_force
-from components.nmpc_quarter_car import NMPCSettings, QuarterCarNMPC
-from components.preview import preview_heights
-from components.road import SPEED_30MPH_MPS, FlatRoad, RoundBump, StepBump
-from cosim.datafiles import default_damper_table
+from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
+from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings, QuarterCarNMPC
+from mr_cosim.components.road.preview import preview_heights
+from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, FlatRoad, RoundBump, StepBump
+from mr_cosim.datafiles import default_damper_table
 
 ROOT = Path(__file__).resolve().parents[1]
 DT_S = 1e-3

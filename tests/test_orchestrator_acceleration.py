@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
+from mr_cosim.orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
 
 
 def _iterate(accel, H, x0, scale, n_max=50, tol=1e-10):

@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 from scipy.linalg import expm
 
-from orchestrator.errors import ScenarioError
-from orchestrator.runner import prepare, run_prepared
+from mr_cosim.orchestrator.errors import ScenarioError
+from mr_cosim.orchestrator.runner import prepare, run_prepared
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import C, K, K0, M1, X0, two_mass, two_mass_reference, write
 
@@ -234,9 +234,9 @@ def test_slower_component_steps_first_whatever_the_declaration_order(toys):
 
 
 def test_variable_level_algebraic_loops(toys):
-    from orchestrator.checks import load_component_infos
-    from orchestrator.graph import algebraic_loops
-    from orchestrator.scenario import scenario_from_dict
+    from mr_cosim.orchestrator.checks import load_component_infos
+    from mr_cosim.orchestrator.graph import algebraic_loops
+    from mr_cosim.orchestrator.scenario import scenario_from_dict
 
     data = two_mass()
     path = write(toys, "loops", data)
@@ -253,8 +253,8 @@ def test_variable_level_algebraic_loops(toys):
 def test_outputs_read_straight_into_the_signal_vector_equal_the_copy_path(toys, monkeypatch, algorithm):
     """Real output ports with contiguous slots are read by fmi2GetReal in place into the signal
     vector; the run is bit-identical to copying through the port buffers (binding disabled)."""
-    from orchestrator.fmu_instance import FmuInstance
-    from orchestrator.system import build_system
+    from mr_cosim.orchestrator.fmu_instance import FmuInstance
+    from mr_cosim.orchestrator.system import build_system
 
     data = two_mass({"name": algorithm}, stop_time=0.05)
     prep = prepare(write(toys, f"direct_{algorithm}", data))

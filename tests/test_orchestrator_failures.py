@@ -11,7 +11,7 @@ import json
 import pandas as pd
 import pytest
 
-from cosim.commands import run as run_cmd
+from mr_cosim.commands import run as run_cmd
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import write
 

@@ -1,5 +1,5 @@
 """The shipped on-road quarter-car scenario with the project's FMUs, against the monolithic
-reference (components.reference, solve_ivp at rtol 1e-10): the scenario default (iterative,
+reference (mr_cosim.components.vehicle.reference, solve_ivp at rtol 1e-10): the scenario default (iterative,
 trapezoidal coupling) is within 1 % RMS on the sprung acceleration at the 1 ms plant step,
 while Jacobi's explicit coupling of the stiff 1.1 A damper fails."""
 from __future__ import annotations
@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from components import reference as ref
-from components.road import StepBump
-from cosim.commands import run as run_cmd
-from cosim.datafiles import default_damper_table
-from orchestrator.runner import prepare, run_prepared
-from orchestrator.scenario import JacobiSpec
+from mr_cosim.components.vehicle import reference as ref
+from mr_cosim.components.road.profiles import StepBump
+from mr_cosim.commands import run as run_cmd
+from mr_cosim.datafiles import default_damper_table
+from mr_cosim.orchestrator.runner import prepare, run_prepared
+from mr_cosim.orchestrator.scenario import JacobiSpec
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "quarter_car_bump.json"
 #: the accuracy window of benchmarks/cosim_accuracy.py (bump at 0.4 s, decay by 1.5 s)
@@ -77,10 +77,10 @@ def test_cosim_run_quarter_car_writes_results_and_kpis(tmp_path, capsys):
 
 
 def test_fused_member_path_matches_generic_fmu_instance_path(monkeypatch):
-    """The iterative sweep's fused Python-float member step (orchestrator.algorithms.fused) and the
+    """The iterative sweep's fused Python-float member step (mr_cosim.orchestrator.algorithms.fused) and the
     vectorised FmuInstance methods compute the same IEEE operations: bit-identical frames and
     iteration counts at 1.1 A (1.5 iterations per step, so restores and IQN-ILS updates run)."""
-    from orchestrator.algorithms import fused
+    from mr_cosim.orchestrator.algorithms import fused
 
     def run():
         prep = prepare(SCENARIO, ["stop_time=0.6", "damper.I_cmd=1.1"], run_cmd.builtin_fmu, run_cmd.kpi_registry())

@@ -8,9 +8,9 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from cosim.commands import export as export_cmd
-from orchestrator.runner import prepare, run_prepared
-from orchestrator.ssp import NS
+from mr_cosim.commands import export as export_cmd
+from mr_cosim.orchestrator.runner import prepare, run_prepared
+from mr_cosim.orchestrator.ssp import NS
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import two_mass, write
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
-from components.plut import (
+from mr_cosim.components.terrain.plut import (
     PLUT,
     THESIS_LOADS_N,
     THESIS_SLIPS,
@@ -17,9 +17,9 @@ from components.plut import (
     generate_plut,
     thesis_load_zones,
 )
-from components.sinkage import CONVERGED, LIFT_OFF, OVER_CAPACITY, static_sinkage
-from components.soil import DEFAULT_WHEEL, SOILS, TABLE_5_1_SOILS, Wheel
-from cosim.datafiles import PLUT_FORMAT_VERSION, load_plut, save_plut
+from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, OVER_CAPACITY, static_sinkage
+from mr_cosim.components.terrain.soil import DEFAULT_WHEEL, SOILS, TABLE_5_1_SOILS, Wheel
+from mr_cosim.datafiles import PLUT_FORMAT_VERSION, load_plut, save_plut
 
 ONLINE_TOL = 0.1  # N, Appendix D's recommended tolerance
 SUB_LOADS = THESIS_LOADS_N[(THESIS_LOADS_N >= 3900.0) & (THESIS_LOADS_N <= 6100.0)]
@@ -219,7 +219,7 @@ def test_plut_path_never_returns_nan_or_inf(name: str, F: float, sr: float) -> N
 
 
 def test_cached_plut_generates_once_then_loads(tmp_path) -> None:
-    from cosim.datafiles import cached_plut
+    from mr_cosim.datafiles import cached_plut
 
     kw = dict(loads_N=[100.0, 1000.0, 2000.0], slips=[-0.1, 0.0, 0.1], tol_N=0.01, workers=1)
     a = cached_plut("lete_sand", cache_dir=tmp_path, progress=False, **kw)
@@ -237,7 +237,7 @@ def test_default_grid_covers_the_clipped_slip_of_a_spinning_wheel() -> None:
     """The slip of Eq. 5.3 is clipped to 1 (a wheel spinning without advancing); the default grid
     is the thesis grid plus sr = 1, so the table answers there within the online tolerance
     instead of extrapolating from 0.98/0.99 and falling back to bisection at every call."""
-    from components.plut import DEFAULT_SLIPS
+    from mr_cosim.components.terrain.plut import DEFAULT_SLIPS
 
     np.testing.assert_array_equal(DEFAULT_SLIPS[:-1], THESIS_SLIPS)
     assert DEFAULT_SLIPS[-1] == 1.0 and DEFAULT_SLIPS.size == 601
@@ -256,8 +256,8 @@ def test_default_grid_covers_the_clipped_slip_of_a_spinning_wheel() -> None:
 
 def test_cached_plut_key_follows_the_default_grid(tmp_path, monkeypatch) -> None:
     """A change of the default slip grid regenerates the cached table instead of loading the old one."""
-    import components.plut as plut
-    from cosim.datafiles import cached_plut
+    import mr_cosim.components.terrain.plut as plut
+    from mr_cosim.datafiles import cached_plut
 
     loads = np.array([4000.0, 4050.0])
     monkeypatch.setattr(plut, "DEFAULT_SLIPS", np.array([0.0, 0.5]))

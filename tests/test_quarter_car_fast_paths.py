@@ -11,9 +11,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from components import quarter_car as qc
-from components.backend import CASADI, MATH, NUMPY, detect_backend_by_scan, resolve_backend
-from components.discretise import DiscreteLTI, zoh
+from mr_cosim.components.vehicle import quarter_car as qc
+from mr_cosim.components.damper.backend import CASADI, MATH, NUMPY, detect_backend_by_scan, resolve_backend
+from mr_cosim.components.vehicle.discretise import DiscreteLTI, zoh
 
 ARGUMENT_LISTS = [
     (),
@@ -119,7 +119,7 @@ def test_finite_values_whose_sum_overflows_are_accepted() -> None:
 def test_slip_ratio_scalar_equals_the_vectorised_slip_ratio() -> None:
     """Eq. 5.3 in plain floats: the same value as the numpy version for spinning, locked, rolling,
     reversing and standing wheels (clipped to [-5, 1], regularised at omega -> 0), same errors."""
-    from components.wheel_longitudinal import V_EPS_M_S, slip_ratio, slip_ratio_scalar
+    from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S, slip_ratio, slip_ratio_scalar
 
     rng = np.random.default_rng(3)
     omegas = np.concatenate([rng.uniform(-30.0, 30.0, 300), [0.0, -0.0, 1e-9, 20.8325, 20.8325]])

@@ -1,16 +1,16 @@
-"""Monolithic reference simulator (components/reference.py)."""
+"""Monolithic reference simulator (components/vehicle/reference.py)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from components import full_car as fc
-from components import quarter_car as qc
-from components import reference as ref
-from components.damper_defaults import hbv_table
-from components.discretise import zoh
-from components.mr_damper import MRDamper, DamperTable
-from components.road import FullCarRoad, StepBump
+from mr_cosim.components.vehicle import full_car as fc
+from mr_cosim.components.vehicle import quarter_car as qc
+from mr_cosim.components.vehicle import reference as ref
+from mr_cosim.components.damper.defaults import hbv_table
+from mr_cosim.components.vehicle.discretise import zoh
+from mr_cosim.components.damper.mr_damper import MRDamper, DamperTable
+from mr_cosim.components.road.profiles import FullCarRoad, StepBump
 
 P = qc.QuarterCarParams()
 PF = fc.FullCarParams()
@@ -230,7 +230,7 @@ def test_mr_damper_law_rejects_mismatched_table() -> None:
 
 
 def test_road_breakpoints_of_thesis_profiles() -> None:
-    from components.road import RoundBump
+    from mr_cosim.components.road.profiles import RoundBump
 
     assert ref.road_breakpoints(StepBump(0.02, 0.4, 0.037)) == pytest.approx((0.4, 0.437))
     assert ref.road_breakpoints(RoundBump(0.02, 0.4, 0.037, 0.038)) == pytest.approx(

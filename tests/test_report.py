@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.cli import main as cli_main
-from cosim.report import collect, write_report
+from mr_cosim.cli import main as cli_main
+from mr_cosim.report import collect, write_report
 
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 
@@ -26,7 +26,7 @@ KPI_SPECS = [{"name": "KPI1", "kind": "kpi1", "signal": "body.Zdd_s"},
 
 def fake_run(folder: Path, name: str, zeta: float, current_A: float) -> dict[str, float]:
     """A run folder as ``cosim run`` writes it: a damped 1.5 Hz oscillation and its KPIs."""
-    from components import ride_metrics as rm
+    from mr_cosim.components.metrics import ride as rm
 
     t = np.arange(0.0, 3.0 + 5e-4, 1e-3)
     w = 2 * np.pi * 1.5

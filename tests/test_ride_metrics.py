@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import optimize, signal
 
-from components.ride_metrics import (
+from mr_cosim.components.metrics.ride import (
     amplitude_spectrum,
     damper_energy_J,
     damper_energy_series_J,

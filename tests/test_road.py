@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from components.road import (
+from mr_cosim.components.road.profiles import (
     CORNER_ORDER,
     ROUND_BUMP_FALL_DELAY_S,
     SPEED_30MPH_MPS,

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import signal
 
-from components.road import (
+from mr_cosim.components.road.profiles import (
     ISO8608_CLASSES,
     ISO8608Profile,
     ProfileAtSpeed,

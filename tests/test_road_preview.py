@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.preview import (
+from mr_cosim.components.road.preview import (
     PreviewSampler,
     preview_heights,
     preview_heights_at_distance,
@@ -12,7 +12,7 @@ from components.preview import (
     preview_rates,
     preview_times,
 )
-from components.road import ISO8608Profile, RoundBump, StepBump, iso8608_road
+from mr_cosim.components.road.profiles import ISO8608Profile, RoundBump, StepBump, iso8608_road
 
 
 def test_default_preview_is_the_next_n_samples() -> None:

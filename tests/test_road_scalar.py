@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.road import FlatRoad, RoundBump, StepBump
+from mr_cosim.components.road.profiles import FlatRoad, RoundBump, StepBump
 
 ROADS = {
     "step_30mph": StepBump.for_speed(13.4112),

@@ -9,10 +9,10 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from cosim.commands import validate as validate_cmd
-from orchestrator.errors import ScenarioError
-from orchestrator.runner import prepare
-from orchestrator.scenario import apply_overrides, load_scenario, scenario_from_dict, schema_text
+from mr_cosim.commands import validate as validate_cmd
+from mr_cosim.orchestrator.errors import ScenarioError
+from mr_cosim.orchestrator.runner import prepare
+from mr_cosim.orchestrator.scenario import apply_overrides, load_scenario, scenario_from_dict, schema_text
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import two_mass, write
 
@@ -27,7 +27,7 @@ def toys(tmp_path_factory):
 
 
 def test_published_schema_is_up_to_date():
-    assert SCHEMA.read_text() == schema_text(), "regenerate: python -c 'from orchestrator.scenario import " \
+    assert SCHEMA.read_text() == schema_text(), "regenerate: python -c 'from mr_cosim.orchestrator.scenario import " \
         "schema_text; open(\"scenarios/scenario.schema.json\",\"w\").write(schema_text())'"
 
 

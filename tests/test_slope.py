@@ -6,16 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from components.plut import THESIS_LOADS_N, THESIS_SLIPS, generate_plut
-from components.slope import (
+from mr_cosim.components.terrain.plut import THESIS_LOADS_N, THESIS_SLIPS, generate_plut
+from mr_cosim.components.terrain.slope import (
     MAX_SLOPE_DEG,
     check_slope,
     sinkage_rate_along_travel,
     slope_load_components,
     slope_wheel_forces,
 )
-from components.soil import SOILS
-from components.wheel_longitudinal import (
+from mr_cosim.components.terrain.soil import SOILS
+from mr_cosim.components.terrain.wheel_longitudinal import (
     OMEGA_30KMH_RAD_S,
     SR_MIN,
     omega_profile_constant,

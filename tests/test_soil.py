@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from components.soil import (
+from mr_cosim.components.terrain.soil import (
     DEFAULT_WHEEL,
     SOILS,
     TABLE_5_1_SOILS,

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim import sweep as sw
+from mr_cosim import sweep as sw
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "scenarios" / "scenario.schema.json"
@@ -29,9 +29,9 @@ def coarse_pluts(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Coarse P-LUTs (same soils, a few loads/slips) so off-road scenarios start in seconds.
 
     The full thesis grid is generated (1-2 min per soil) on the first full-length run instead."""
-    from components.plut import generate_plut
-    from components.soil import get_soil
-    from cosim.datafiles import save_plut
+    from mr_cosim.components.terrain.plut import generate_plut
+    from mr_cosim.components.terrain.soil import get_soil
+    from mr_cosim.datafiles import save_plut
 
     d = tmp_path_factory.mktemp("pluts")
     loads = np.concatenate([np.linspace(100.0, 10_000.0, 34)])
@@ -85,7 +85,7 @@ def shortened_runs(coarse_pluts: dict[str, Path], tmp_path_factory: pytest.TempP
     order = sorted(SCENARIOS, key=lambda p: -_expected_cost(docs[p]))
     cases = [sw.Case(f"case_{i:03d}", _rel(p), p, tuple(_overrides(docs[p], coarse_pluts)), {})
              for i, p in enumerate(order)]
-    from fmus.builder import ensure_built
+    from mr_cosim.fmus.builder import ensure_built
 
     starting = sw.start_local_cluster(2)  # workers start (and preload) while the FMUs are resolved
     fmu_paths = {n: str(p) for n, p in ensure_built(sorted(sw.builtin_fmu_names(cases))).items()}

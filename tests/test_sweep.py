@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim import sweep as sw
-from cosim.cli import main as cli_main
+from mr_cosim import sweep as sw
+from mr_cosim.cli import main as cli_main
 
 REPO = Path(__file__).resolve().parents[1]
 QC_SCENARIO = REPO / "scenarios" / "quarter_car_bump.json"
@@ -191,10 +191,10 @@ def test_local_cluster_starts_in_the_background_with_case_modules_preloaded() ->
     try:
         with Client(starting.result()) as client:
             client.wait_for_workers(1)
-            loaded = client.run(lambda: [m for m in ("orchestrator.runner", "cosim.commands.run",
-                                                     "fmus.mr_damper_fmu", "fmus.nmpc_quarter_car_fmu")
+            loaded = client.run(lambda: [m for m in ("mr_cosim.orchestrator.runner", "mr_cosim.commands.run",
+                                                     "mr_cosim.fmus.mr_damper_fmu", "mr_cosim.fmus.nmpc_quarter_car_fmu")
                                          if m in sys.modules])
     finally:
         sw.discard_cluster(starting)
-    assert list(loaded.values()) == [["orchestrator.runner", "cosim.commands.run", "fmus.mr_damper_fmu",
-                                      "fmus.nmpc_quarter_car_fmu"]]
+    assert list(loaded.values()) == [["mr_cosim.orchestrator.runner", "mr_cosim.commands.run", "mr_cosim.fmus.mr_damper_fmu",
+                                      "mr_cosim.fmus.nmpc_quarter_car_fmu"]]

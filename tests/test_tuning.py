@@ -1,4 +1,4 @@
-"""Offline tuning (cosim.tuning): objective of Eqs. 6.3 / 6.7 and reproducibility with a seed."""
+"""Offline tuning (mr_cosim.tuning): objective of Eqs. 6.3 / 6.7 and reproducibility with a seed."""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.tuning import CONTROLLERS, TuningProblem, merge_fragment, objective_from_frame, tune, write_outputs
+from mr_cosim.tuning import CONTROLLERS, TuningProblem, merge_fragment, objective_from_frame, tune, write_outputs
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "controllers" / "quarter_car_pid.json"
 

@@ -9,14 +9,14 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from components.sinkage import (
+from mr_cosim.components.terrain.sinkage import (
     CONVERGED,
     LIFT_OFF,
     OVER_CAPACITY,
     static_sinkage,
 )
-from components.soil import SOILS, TABLE_5_1_SOILS, Wheel, user_soil
-from components.tyre_soil import RigidWheelModel, slip_magnitude
+from mr_cosim.components.terrain.soil import SOILS, TABLE_5_1_SOILS, Wheel, user_soil
+from mr_cosim.components.terrain.tyre_soil import RigidWheelModel, slip_magnitude
 
 R, B = 0.4, 0.2
 
@@ -234,7 +234,7 @@ def test_no_nan_or_inf_for_any_load_and_slip(name: str, F: float, sr: float) -> 
 
 @pytest.mark.parametrize("seed", [None, 0.05, 0.3])
 def test_scalar_bisection_is_the_same_algorithm_as_the_vectorised_one(seed) -> None:
-    from components.sinkage import static_sinkage_scalar
+    from mr_cosim.components.terrain.sinkage import static_sinkage_scalar
 
     m = RigidWheelModel(SOILS["upland_sandy_loam"])
     for F, sr in ((50.0, 0.0), (4000.0, 0.3), (9000.0, -0.7), (-3.0, 0.1), (1e6, 0.0)):

@@ -6,18 +6,18 @@ import math
 import numpy as np
 import pytest
 
-from components.offroad_quarter_car import (
+from mr_cosim.components.terrain.offroad_quarter_car import (
     QuasiStaticUnsprung,
     dynamic_contact_accel,
     settle_expanded_quarter_car,
     static_equilibrium,
     wheel_centre_load_N,
 )
-from components.plut import THESIS_LOADS_N, THESIS_SLIPS, generate_plut
-from components.quarter_car import QuarterCarParams
-from components.sinkage import CONVERGED, LIFT_OFF, static_sinkage
-from components.soil import SOILS, TABLE_5_1_SOILS
-from components.tyre_soil import RigidWheelModel
+from mr_cosim.components.terrain.plut import THESIS_LOADS_N, THESIS_SLIPS, generate_plut
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, static_sinkage
+from mr_cosim.components.terrain.soil import SOILS, TABLE_5_1_SOILS
+from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
 
 P = QuarterCarParams()
 F_STATIC = (P.m_s + P.m_us) * P.g
@@ -114,8 +114,8 @@ def test_dynamic_contact_variant_is_at_rest_at_equilibrium(plut) -> None:
 
 
 def test_corner_at_zero_slope_reproduces_the_flat_longitudinal_run(plut) -> None:
-    from components.offroad_quarter_car import TyreSoilCorner
-    from components.wheel_longitudinal import simulate_longitudinal
+    from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
+    from mr_cosim.components.terrain.wheel_longitudinal import simulate_longitudinal
 
     omega = lambda t: np.full_like(t, 19.0)  # noqa: E731  (slip within this table's grid)
     run = simulate_longitudinal(plut, 5000.0, omega, t_end_s=0.5, dt_s=0.01, V0_m_s=6.5)
@@ -128,7 +128,7 @@ def test_corner_at_zero_slope_reproduces_the_flat_longitudinal_run(plut) -> None
 
 
 def test_corner_closes_the_loop_on_a_slope_and_climbs_slower(plut) -> None:
-    from components.offroad_quarter_car import TyreSoilCorner
+    from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
 
     th = math.radians(5.0)
     flat = TyreSoilCorner(plut, P, V0_m_s=7.0)

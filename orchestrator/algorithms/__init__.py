@@ -1,11 +1,11 @@
 """Master algorithms: Jacobi, Gauss–Seidel and the iterative (re-stepping) scheme."""
 from __future__ import annotations
 
-from orchestrator.algorithms.base import MasterAlgorithm, StepStatistics
-from orchestrator.algorithms.gauss_seidel import GaussSeidel
-from orchestrator.algorithms.iterative import Iterative
-from orchestrator.algorithms.jacobi import Jacobi
-from orchestrator.scenario import GaussSeidelSpec, IterativeSpec, JacobiSpec
+from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm, StepStatistics
+from mr_cosim.orchestrator.algorithms.gauss_seidel import GaussSeidel
+from mr_cosim.orchestrator.algorithms.iterative import Iterative
+from mr_cosim.orchestrator.algorithms.jacobi import Jacobi
+from mr_cosim.orchestrator.scenario import GaussSeidelSpec, IterativeSpec, JacobiSpec
 
 
 def make_algorithm(system, n_steps: int) -> MasterAlgorithm:  # noqa: ANN001 - System (avoid cycle)

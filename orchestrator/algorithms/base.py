@@ -12,7 +12,7 @@ from functools import reduce
 
 import numpy as np
 
-from orchestrator.fmu_instance import FmuInstance
+from mr_cosim.orchestrator.fmu_instance import FmuInstance
 
 
 @dataclass
@@ -46,7 +46,7 @@ class MasterAlgorithm:
 
     name = "base"
 
-    def __init__(self, system, n_steps: int):  # noqa: ANN001 - orchestrator.system.System
+    def __init__(self, system, n_steps: int):  # noqa: ANN001 - mr_cosim.orchestrator.system.System
         self.system = system
         self.y = system.y
         self.instances: list[FmuInstance] = system.instances

@@ -4,7 +4,7 @@ The interface vectors of a coupled group are tiny (a few values), where numpy's 
 dominates.  :class:`FusedMember` therefore does one member's part of a Gauss–Seidel pass with
 Python floats: it reads the signal vector through a ctypes view (``yc[s]`` is a Python float),
 writes the input values into the port buffers through ctypes views of them (the same memory
-:class:`orchestrator.fmu_instance.FmuInstance` sets from, so its change detection stays valid),
+:class:`mr_cosim.orchestrator.fmu_instance.FmuInstance` sets from, so its change detection stays valid),
 and calls the raw C functions with preconverted arguments bound once.  The values are computed
 with the same IEEE operations as the vectorised path (``blend * y[s] + (1 - blend) * y_start[s]``
 for blended inputs, ``y[s]`` otherwise), so results are bit-identical.
@@ -18,7 +18,7 @@ import ctypes
 
 import numpy as np
 
-from orchestrator.fmu_instance import FmuInstance, double_view
+from mr_cosim.orchestrator.fmu_instance import FmuInstance, double_view
 
 #: input ports up to this many values are set element by element
 SMALL_PORT = FmuInstance.SMALL_PORT

@@ -1,12 +1,12 @@
 """Gauss–Seidel: components step in dependency order, each seeing its predecessors' new outputs.
 
-The order comes from :func:`orchestrator.graph.stepping_order` (ModelStructure dependencies,
+The order comes from :func:`mr_cosim.orchestrator.graph.stepping_order` (ModelStructure dependencies,
 rates, the scenario's ``break_connections``) unless the scenario gives ``order``.
 """
 from __future__ import annotations
 
-from orchestrator.algorithms.base import MasterAlgorithm
-from orchestrator.graph import coupling_edges, stepping_order
+from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
+from mr_cosim.orchestrator.graph import coupling_edges, stepping_order
 
 
 class GaussSeidel(MasterAlgorithm):

@@ -3,7 +3,7 @@
 Per macro step of the group: save every member's state (fmi2GetFMUstate), guess the interface
 values ``x`` (the members' outputs that other members read) at the end of the step, step the
 members with inputs built from ``x``, read the new outputs ``H(x)``, and repeat from the saved
-states with an accelerated update (:mod:`orchestrator.algorithms.acceleration`) until
+states with an accelerated update (:mod:`mr_cosim.orchestrator.algorithms.acceleration`) until
 ``|H(x) - x| <= atol + rtol * |x|_nominal`` for every interface value.  The converged step is an
 implicit (end-of-step) coupling, stable for stiff couplings where Jacobi diverges.
 ``input_blend`` < 1 steps the members with the blend of start- and end-of-step input values
@@ -28,12 +28,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
-from orchestrator.algorithms.base import MasterAlgorithm
-from orchestrator.algorithms.fused import FusedMember, GenericMember
-from orchestrator.errors import Issue, ScenarioError, SimulationError
-from orchestrator.fmu_instance import double_view
-from orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
+from mr_cosim.orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
+from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
+from mr_cosim.orchestrator.algorithms.fused import FusedMember, GenericMember
+from mr_cosim.orchestrator.errors import Issue, ScenarioError, SimulationError
+from mr_cosim.orchestrator.fmu_instance import double_view
+from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
 
 _GROUP = "<group>"
 
@@ -177,7 +177,7 @@ class Iterative(MasterAlgorithm):
         same IEEE operations as elementwise numpy, so results do not depend on the choice.
 
         ``first``: ``(x_n, scale, x, hx)`` of a first sweep already made from checkpoints saved
-        this step (by the compiled loop, :mod:`orchestrator.native_loop`, which does the part up
+        this step (by the compiled loop, :mod:`mr_cosim.orchestrator.native_loop`, which does the part up
         to the first residual exactly as here); the step continues from there.
         """
         spec = self.spec
@@ -270,7 +270,7 @@ class Iterative(MasterAlgorithm):
                 if status > 1:
                     m._fail("fmi2FreeFMUstate", status, m.time)
 
-    #: the compiled loop's version of :meth:`_sweep` while it runs (orchestrator.native_loop)
+    #: the compiled loop's version of :meth:`_sweep` while it runs (mr_cosim.orchestrator.native_loop)
     native_sweep = None
 
     def _sweep(self, x: list[float], t: float, restore: bool) -> list[float]:

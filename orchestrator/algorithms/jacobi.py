@@ -1,7 +1,7 @@
 """Jacobi: every due component reads the start-of-step outputs, then all step, then all publish."""
 from __future__ import annotations
 
-from orchestrator.algorithms.base import MasterAlgorithm
+from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
 
 
 class Jacobi(MasterAlgorithm):

@@ -38,7 +38,7 @@ def _held(f: Inputs, period: float) -> Inputs:
 def _lti_reference(system_factory: Callable[[dict[str, Any]], Any], input_names: list[str],
                    x0_names: list[str], extra: Callable[[dict[str, float]], dict[str, float]] | None = None
                    ) -> Callable[[Case, list[float]], np.ndarray]:
-    from components.discretise import DiscreteLTI
+    from mr_cosim.components.vehicle.discretise import DiscreteLTI
 
     def run(case: Case, steps: list[float]) -> np.ndarray:
         system = system_factory(case.parameters)
@@ -58,7 +58,7 @@ def _lti_reference(system_factory: Callable[[dict[str, Any]], Any], input_names:
 
 
 def sprung_body_case() -> Case:
-    from components.quarter_car import sprung_state_space
+    from mr_cosim.components.vehicle.quarter_car import sprung_state_space
 
     def inputs(t: float) -> dict[str, float]:
         w = 2 * math.pi * 5.0
@@ -73,7 +73,7 @@ def sprung_body_case() -> Case:
 
 
 def wheel_case() -> Case:
-    from components.quarter_car import unsprung_state_space
+    from mr_cosim.components.vehicle.quarter_car import unsprung_state_space
 
     def inputs(t: float) -> dict[str, float]:
         return {"F_d": 200.0 * math.sin(2 * math.pi * 4.0 * t), "Z_s": 0.02 * math.sin(2 * math.pi * 1.3 * t),
@@ -92,7 +92,7 @@ def wheel_case() -> Case:
 
 
 def full_car_body_case() -> Case:
-    from components.full_car import CORNERS, FullCarParams, body_state_space
+    from mr_cosim.components.vehicle.full_car import CORNERS, FullCarParams, body_state_space
 
     def inputs(t: float) -> dict[str, float]:
         out = {}
@@ -111,7 +111,7 @@ def full_car_body_case() -> Case:
         return body_state_space(FullCarParams(M_b=p["M_b"], J_pitch=p["J_pitch"], J_roll=p["J_roll"],
                                               l_f=p["l_f"], l_r=p["l_r"], h_c=h_c))
 
-    from components.full_car import BODY_STATES
+    from mr_cosim.components.vehicle.full_car import BODY_STATES
 
     record = ["Z_b", "phi", "theta", "Zdd_b", "phidd", "thetadd"] + [f"{b}_{c}" for b in ("x_rel", "v_rel", "z_corner")
                                                                      for c in CORNERS]
@@ -123,8 +123,8 @@ def full_car_body_case() -> Case:
 
 # ----------------------------------------------------------------------------- damper
 def mr_damper_case(data_file: str, model: str = "modNVEP") -> Case:
-    from components import mr_damper as dm
-    from fmus.mr_damper_fmu import load_damper_table
+    from mr_cosim.components.damper import mr_damper as dm
+    from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     def inputs(t: float) -> dict[str, float]:
         w = 2 * math.pi * 2.0
@@ -155,8 +155,8 @@ def mr_damper_case(data_file: str, model: str = "modNVEP") -> Case:
 
 # ----------------------------------------------------------------------------- road
 def road_source_case() -> Case:
-    from components.preview import preview_heights
-    from components.road import road_from_dict
+    from mr_cosim.components.road.preview import preview_heights
+    from mr_cosim.components.road.profiles import road_from_dict
 
     params = {"road_type": "round_bump", "height": 0.03, "start": 0.02, "speed": 20.0, "wheelbase": 2.5,
               "preview_spacing": 0.002}
@@ -184,10 +184,10 @@ def road_source_case() -> Case:
 # ----------------------------------------------------------------------------- tyre-soil
 def plut_test_file(directory: Any) -> str:
     """A small dry-sand P-LUT (thesis loads, every second one; slips -0.5 ... 0.9) saved with
-    cosim.datafiles.save_plut."""
-    from components.plut import THESIS_LOADS_N, generate_plut
-    from components.soil import get_soil
-    from cosim.datafiles import save_plut
+    mr_cosim.datafiles.save_plut."""
+    from mr_cosim.components.terrain.plut import THESIS_LOADS_N, generate_plut
+    from mr_cosim.components.terrain.soil import get_soil
+    from mr_cosim.datafiles import save_plut
 
     loads = np.unique(np.concatenate([THESIS_LOADS_N[::2], THESIS_LOADS_N[-1:]]))
     table = generate_plut(get_soil("dry_sand"), loads_N=loads, slips=np.round(np.arange(-0.5, 0.95, 0.1), 10),
@@ -196,9 +196,9 @@ def plut_test_file(directory: Any) -> str:
 
 
 def tyre_soil_case(plut_file: str) -> Case:
-    from components.offroad_quarter_car import TyreSoilCorner
-    from components.quarter_car import QuarterCarParams
-    from cosim.datafiles import load_plut
+    from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
+    from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+    from mr_cosim.datafiles import load_plut
 
     def inputs(t: float) -> dict[str, float]:
         return {"Z_s": 0.01 * math.sin(2 * math.pi * 2.0 * t), "F_d": 150.0 * math.sin(2 * math.pi * 3.0 * t),
@@ -242,9 +242,9 @@ def _nmpc_inputs(t: float) -> dict[str, float]:
 
 
 def nmpc_quarter_car_case(data_file: str) -> Case:
-    from components.nmpc_prediction import discretise_quarter_car, prediction_damper_force
-    from components.nmpc_quarter_car import NMPCSettings, QuarterCarNMPC
-    from fmus.mr_damper_fmu import load_damper_table
+    from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
+    from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings, QuarterCarNMPC
+    from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     params: dict[str, Any] = {"N_p": 3, "hold_samples": 4, "preview_spacing": 0.004, "data_file": data_file,
                               **{f"y_scale[{i}]": v for i, v in enumerate(NMPC_CASE_SCALES, start=1)}}
@@ -280,7 +280,7 @@ def nmpc_quarter_car_case(data_file: str) -> Case:
 
 
 def _nmpc_full_car_inputs(t: float) -> dict[str, float]:
-    from components.full_car import CORNERS
+    from mr_cosim.components.vehicle.full_car import CORNERS
 
     w = 2 * math.pi * 2.5
     out = {"Z_b": 0.004 * math.sin(w * t), "phi": 0.002 * math.sin(w * t + 1.0), "theta": 0.001 * math.cos(w * t),
@@ -297,10 +297,10 @@ def _nmpc_full_car_inputs(t: float) -> dict[str, float]:
 
 
 def nmpc_full_car_case(data_file: str) -> Case:
-    from components.full_car import CORNERS
-    from components.nmpc_full_car import FullCarNMPC, FullCarNMPCSettings, discretise_full_car
-    from components.nmpc_prediction import prediction_damper_force
-    from fmus.mr_damper_fmu import load_damper_table
+    from mr_cosim.components.vehicle.full_car import CORNERS
+    from mr_cosim.components.control.nmpc.full_car import FullCarNMPC, FullCarNMPCSettings, discretise_full_car
+    from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+    from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     scales = np.ones(25)
     scales[6] = 3.0  # Zdd_b, the only weighted output (Q of Section 7.3.2)
@@ -350,7 +350,7 @@ DEDICATED_CASES: tuple[str, ...] = ("SprungBody", "Wheel", "FullCarBody", "MRDam
 def generic_case(name: str) -> Case:
     """Default parameters, inputs held at their start values, every Real output recorded: the
     generic lifecycle/state/instance checks for an FMU without a dedicated case."""
-    from fmus.builder import slave_class
+    from mr_cosim.fmus.builder import slave_class
 
     variables = slave_class(name).VARIABLES
     starts = {v.name: float(v.start) for v in variables if v.causality == "input" and v.type == "Real"}

@@ -34,7 +34,7 @@ _UNZIPPED: dict[str, tuple[Any, str]] = {}
 def built_fmus(build_dir: Path) -> dict[str, Path]:
     """Build (once per process) all available FMUs into ``build_dir``; name -> path."""
     if not _BUILT:
-        from fmus.builder import ensure_built
+        from mr_cosim.fmus.builder import ensure_built
 
         _BUILT.update(ensure_built(None, build_dir))
     return dict(_BUILT)
@@ -59,7 +59,7 @@ def damper_data_file(directory: Path) -> Path:
     shipped = Path(__file__).resolve().parents[2] / "cosim" / "data" / "damper_rd8041.json"
     if shipped.is_file():
         return shipped
-    from components.damper_defaults import hbv_table
+    from mr_cosim.components.damper.defaults import hbv_table
 
     def two_rows(model: str, at0: Mapping[str, float], at1: Mapping[str, float]) -> dict[str, Any]:
         return {"model": model, "current_A": [0.0, 1.1], "frequency_Hz": 1.0,

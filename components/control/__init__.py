@@ -1,0 +1,1 @@
+"""Semi-active suspension controllers (thesis Chapters 6-7): classical laws and NMPC."""

@@ -1,0 +1,463 @@
+"""Off-road quarter-car NMPC (thesis Section 6.6.4): unsprung motion from the P-LUT sinkage.
+
+On soft soil the unsprung subsystem is replaced by the quasi-static sinkage of the rigid wheel
+(Section 5.7.1): ``Z_us = Z_r - (z(F_z, sr) - z_eq)`` with the P-LUT sinkage ``z`` (Eq. 6.23) at
+the wheel-centre load ``F_z = F_static - K_c (Z_s - Z_us) - F_d`` (Eq. 5.24 in the project's
+convention) and ``Zdot_us`` its backward difference; the slip ``sr`` is held constant over the
+horizon (Section 6.6.4: the measured slip, sampled at each controller step).
+
+**Implicit coupling in each sample.**  The load depends on ``Z_us`` and on ``F_d``; ``Z_us``
+depends on the load; and ``F_d`` depends on ``Zdot_us``, the backward difference of that
+algebraic ``Z_us``.  Closing the damper explicitly (``F_d`` from the previous sample) has a loop
+gain of about ``C_damper / dt * dz/dF`` (~1e2 at 1 ms with the RD-8041 pre-yield damping and
+the dry-sand ``dz/dF``), so it chatters.  The co-simulated plant (TyreSoil + SprungBody +
+MRDamper under the iterative master, ``scenarios/offroad_slope.json``) instead converges, per
+1 ms macro step, to the fixed point where the end-of-step damper force, load and sinkage agree:
+TyreSoil gets the end-of-step ``Z_s`` and ``F_d`` (``unblended``), MRDamper gives
+``F_d(t+h)`` at the end-of-step ``x_rel``/``v_rel`` and effective current, and SprungBody's
+exact ZOH sees its inputs ``[F_d, Z_us, Zdot_us]`` blended ``(1 - b) * start + b * end``
+(``input_blend`` b = 0.5 by default).  Both the prediction and the component plant
+:class:`OffroadQuarterCarPlant` define sample ``k -> k+1`` the same way
+(:func:`implicit_sample`, one code for numpy floats and casadi SX): for a trial end-of-sample
+load ``L = F_z|k+1`` [N]
+
+* ``z(L) = z_tab(L cos theta, sr) / cos theta`` (normal-load table on a slope ``theta``, as
+  :class:`mr_cosim.components.terrain.offroad_quarter_car.TyreSoilCorner`), ``Z_us = Z_r|k+1 - (z - z_eq)``,
+  ``Zdot_us = (Z_us - Z_us|k) / dt``;
+* the sprung ZOH step (Eq. 6.9) with blended inputs is affine in the end-of-sample force, and
+  Eq. 5.24 then gives ``F_d`` in closed form;
+* residual ``r = F_d - sat(F_damper(x_rel, v_rel, i_eff|k+1))`` with the plant's damper law
+  (:func:`mr_cosim.components.control.nmpc.prediction.prediction_damper_force`, saturated at ``f_max``).
+
+``r`` is strictly decreasing in ``L`` (more load: more sinkage, faster compression, larger
+damper force), so the root is unique.  The plant helper finds it with ``scipy.optimize.brentq``
+on ``L`` and the table lookup :meth:`mr_cosim.components.terrain.plut.PLUT.sinkage_scalar` (0 for ``L <= 0``,
+lift-off).  In ``L`` the root is badly conditioned for Newton: ``dv_rel/dL = (dz/dF)/dt`` is
+about 0.03 m/s per N on dry sand at 1 ms, so the RD-8041 pre-yield transition (~0.01 m/s wide)
+spans about 1 N of load and ``r(L)`` is nearly a step of ~2 F_c; plain Newton from the previous
+load falls into 2-cycles (measured: +-380 N residual, forever, from rest).  The prediction
+therefore iterates on ``v_rel|k+1``: ``v_rel`` is affine in ``(L, z)``, so along the
+piecewise-linear table ``L`` and ``z`` are piecewise linear in ``v_rel`` with the table knots
+mapped to ``v_rel`` knots (hinge form, :func:`hinge_pwl`), and the damper law is smooth in
+``v_rel``.  :meth:`OffroadPrediction.solve_rate` takes ``n_iter`` Newton steps from
+``v_rel|k`` inside a bracket tightened by every iterate (regula falsi when a step leaves it).
+Derivatives are exact casadi AD through the unrolled iterations (at convergence the
+implicit-function derivatives).  Measured against the brentq helper with the shipped modNVEP
+table over 100 samples of random dual-rate currents and a 0.03 m ramp (whole P-LUT column):
+largest residual 9e-3 / 2.5e-7 / 1.4e-9 N and largest ``Z_us`` error 7e-10 / 2e-14 / 8e-16 m
+with 4 / 5 / 6 iterations; the default is 5 (:data:`N_ITER_DEFAULT`: its residual is far
+below the co-simulation's own interface tolerance, rtol 1e-6 of ~1e3 N, and the solves are
+30 % faster than with 6).
+
+The sinkage column at the held slip enters as solver parameters: ``n_knots`` consecutive table
+knots centred on the present load (:func:`column_window`; the prediction is the table exactly
+inside the window and its linear extrapolation outside, and it does not model lift-off).  The
+solve cost grows with the window and the iterations (``benchmarks/nmpc_speed.py --offroad-only
+--t-end 1``, 10 ms moves, N_p = 10, dry sand: median solve 19.7 / 13.8 / 12.1 / 9.9 ms with 40
+knots and 6 iterations / 40 and 5 / 24 and 6 / 24 and 5, the same currents); the default 40
+knots cover +-1000 N around the load on the thesis grid (50 N spacing between 1 and 7 kN).  In the +4 deg slope run (first 1.5 s, from standstill) the load
+moved by at most 1191 N within a 100 ms horizon (median 278 N).
+
+The hysteretic NonlinHBV models take the acceleration sign ``+1/-1`` from the end-of-sample
+rate against the previous one (as the plant helper); the co-simulated MRDamper compares with
+its blended input rate, which has the same sign, so only ties differ.
+
+Equilibrium corrections (Eqs. 6.21-6.27): the controller linearises about the passive
+equilibrium at ``sr_eq_controller`` (thesis 0.2) while the plant's displacements are measured
+from its own equilibrium (slip ``sr_eq`` of the TyreSoil FMU).  A rigid wheel sinks the
+wheel centre and the body together, so ``Z_s,corr = Z_us,corr = z_eq(plant) - z_eq(controller)``:
+Eqs. 6.21-6.22 shift the measured displacements, the predicted output rows 1-2 are in the
+controller's coordinates (Eqs. 6.25-6.26) and the deflection row (Eq. 6.27) is unchanged.
+Units SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import brentq
+
+from mr_cosim.components.damper.current_lag import lag_step
+from mr_cosim.components.damper.models import saturate_force
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.control.nmpc.prediction import (
+    N_STATE,
+    CoupledDiscreteQuarterCar,
+    DamperForce,
+    accel_sign_next,
+    discretise_quarter_car,
+)
+from mr_cosim.components.control.nmpc.quarter_car import (
+    NMPCSettings,
+    NMPCStep,
+    move_to_sample_currents,
+    weighted_output_factor,
+)
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver, SolveOrHold
+from mr_cosim.components.terrain.offroad_quarter_car import static_equilibrium
+from mr_cosim.components.terrain.plut import PLUT
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.terrain.slope import check_slope
+
+#: Safeguarded Newton iterations per prediction sample (chosen by measurement, module docstring).
+N_ITER_DEFAULT = 5
+#: P-LUT knots of the held-slip sinkage column given to the solver (module docstring).
+N_KNOTS_DEFAULT = 40
+#: Blend of start- and end-of-sample sprung inputs (the iterative master's default input_blend).
+INPUT_BLEND_DEFAULT = 0.5
+
+
+def sinkage_column(plut: PLUT, sr: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(loads_N, z_m)`` of the P-LUT at slip ``sr`` (linear in slip between columns, linear
+    extrapolation outside, as :meth:`mr_cosim.components.terrain.plut.PLUT.sinkage_scalar`)."""
+    if not math.isfinite(float(sr)):
+        raise ValueError(f"sr: expected a finite slip ratio, got {sr!r}")
+    ys = plut.slips
+    j = int(min(max(np.searchsorted(ys, sr, side="right") - 1, 0), ys.size - 2))
+    u = (sr - ys[j]) / (ys[j + 1] - ys[j])
+    return plut.loads_N.copy(), (1.0 - u) * plut.z_m[:, j] + u * plut.z_m[:, j + 1]
+
+
+def hinge_pwl(x_knots: ca.SX, y_knots: ca.SX, x: ca.SX) -> ca.SX:
+    """Piecewise-linear interpolant through ``(x_knots, y_knots)`` (casadi SX, knots increasing)
+    at ``x``, linear extrapolation beyond the end knots, in hinge form
+    ``y_0 + s_0 (x - x_0) + sum_i (s_i - s_i-1) max(x - x_i, 0)`` (smooth casadi AD inside
+    each segment, no table lookup node)."""
+    n = int(x_knots.numel())
+    s = [(y_knots[i + 1] - y_knots[i]) / (x_knots[i + 1] - x_knots[i]) for i in range(n - 1)]
+    expr = y_knots[0] + s[0] * (x - x_knots[0])
+    for i in range(1, n - 1):
+        expr = expr + (s[i] - s[i - 1]) * ca.fmax(x - x_knots[i], 0.0)
+    return expr
+
+
+def column_window(loads_N: np.ndarray, z_col: np.ndarray, load_N: float, n_knots: int) -> np.ndarray:
+    """``[loads, z]`` of ``n_knots`` consecutive table knots centred on ``load_N`` (all knots
+    if the table has fewer)."""
+    n = loads_N.size
+    w = min(int(n_knots), n)
+    i0 = int(np.clip(np.searchsorted(loads_N, load_N) - w // 2, 0, n - w))
+    return np.concatenate([loads_N[i0:i0 + w], z_col[i0:i0 + w]])
+
+
+@dataclass(frozen=True)
+class ImplicitCoupling:
+    """Constants of one implicit sample (module docstring): sprung ZOH, loads, geometry."""
+
+    model: CoupledDiscreteQuarterCar
+    K_c: float
+    F_static_N: float
+    z_eq_m: float
+    cos_theta: float = 1.0
+    blend: float = INPUT_BLEND_DEFAULT
+
+    @classmethod
+    def build(cls, model: CoupledDiscreteQuarterCar, params: QuarterCarParams, z_eq_m: float,
+              slope_rad: float = 0.0, blend: float = INPUT_BLEND_DEFAULT) -> "ImplicitCoupling":
+        if not 0.0 <= blend <= 1.0:
+            raise ValueError(f"blend: expected 0 <= blend <= 1, got {blend!r}")
+        return cls(model, params.K_c, (params.m_s + params.m_us) * params.g, float(z_eq_m),
+                   math.cos(check_slope(slope_rad)), float(blend))
+
+    def explicit_part(self, xs: Any, F_d: Any, Z_us: Any, Zdot_us: Any) -> tuple[Any, Any]:
+        """Start-of-sample part of the sprung ZOH step: ``A_d x_s + (1-b)(B_d F_d + G_d w_s)``."""
+        A, B, G, b = self.model.A_d, self.model.B_d[:, 0], self.model.G_d, 1.0 - self.blend
+        c = [A[i, 0] * xs[0] + A[i, 1] * xs[1] + b * (B[i] * F_d + G[i, 0] * Z_us + G[i, 1] * Zdot_us)
+             for i in range(2)]
+        return c[0], c[1]
+
+
+def implicit_sample(cp: ImplicitCoupling, L: Any, z_vert: Any, c0: Any, c1: Any, Z_us_prev: Any,
+                    Z_r_next: Any, damper_end: Callable[[Any, Any], Any]) -> tuple[Any, ...]:
+    """End-of-sample ``(r, F_d, Z_s, Zdot_s, Z_us, Zdot_us)`` at the trial load ``L`` [N] with
+    vertical wheel-centre sinkage ``z_vert`` [m] (module docstring).  ``c0, c1``:
+    :meth:`ImplicitCoupling.explicit_part`; ``damper_end(x_rel, v_rel)``: saturated damper
+    force at the end-of-sample current.  Plain arithmetic: numpy floats or casadi SX."""
+    B, G, b, dt = cp.model.B_d[:, 0], cp.model.G_d, cp.blend, cp.model.dt_s
+    Z_us = Z_r_next - (z_vert - cp.z_eq_m)
+    Zdot_us = (Z_us - Z_us_prev) / dt
+    p0 = c0 + b * (G[0, 0] * Z_us + G[0, 1] * Zdot_us)
+    p1 = c1 + b * (G[1, 0] * Z_us + G[1, 1] * Zdot_us)
+    F_d = (cp.F_static_N - cp.K_c * (p0 - Z_us) - L) / (1.0 + cp.K_c * b * B[0])  # Eq. 5.24
+    Z_s = p0 + b * B[0] * F_d
+    Zdot_s = p1 + b * B[1] * F_d
+    r = F_d - damper_end(Z_s - Z_us, Zdot_s - Zdot_us)
+    return r, F_d, Z_s, Zdot_s, Z_us, Zdot_us
+
+
+def wheel_load_N(cp: ImplicitCoupling, x_rel: Any, F_d: Any) -> Any:
+    """Eq. 5.24: ``F_z = F_static - K_c x_rel - F_d`` [N]."""
+    return cp.F_static_N - cp.K_c * x_rel - F_d
+
+
+class OffroadPrediction:
+    """casadi form of the implicit off-road sample (module docstring).
+
+    ``n_knots``: number of consecutive P-LUT knots of the held-slip sinkage column given to the
+    solver (parameters ``[loads, z]``, :func:`column_window`, centred on the present load);
+    the sinkage is the table exactly between the first and last knot and its linear
+    extrapolation outside.  ``n_iter``: iterations per sample of the safeguarded Newton method
+    (:meth:`solve_load`).
+    """
+
+    def __init__(self, cp: ImplicitCoupling, damper_force: DamperForce,
+                 f_max_N: float, n_knots: int = N_KNOTS_DEFAULT, n_iter: int = N_ITER_DEFAULT) -> None:
+        for name, val, low in (("n_knots", n_knots, 2), ("n_iter", n_iter, 1)):
+            if not (isinstance(val, (int, np.integer)) and val >= low):
+                raise ValueError(f"{name}: expected an integer >= {low}, got {val!r}")
+        self.cp, self.n_knots, self.n_iter = cp, int(n_knots), int(n_iter)
+        self.damper_force, self.f_max_N = damper_force, float(f_max_N)
+        v = ca.SX.sym("v_rel")  # unknown: end-of-sample deflection rate [m/s]
+        pre = ca.SX.sym("pre", 7)  # c0, c1, Z_us|k, Z_r|k+1, i_eff|k+1, v_rel|k, sign|k
+        win = ca.SX.sym("window", 2 * self.n_knots)
+        c0, c1, zus_k, zr, i_eff, v_k, sign_k = (pre[i] for i in range(7))
+        # knots of the window as vertical load / vertical sinkage (normal-load table on a slope)
+        L_kn, z_kn = win[:self.n_knots] / cp.cos_theta, win[self.n_knots:] / cp.cos_theta
+        # v_rel is affine in (L, z) (module docstring): map the knots to v_rel knots, then L and
+        # z are piecewise linear in v_rel with the same knots
+        Ls, zs = ca.SX.sym("L"), ca.SX.sym("z")
+        out = implicit_sample(cp, Ls, zs, c0, c1, zus_k, zr, lambda x_, v_: 0.0)
+        v_of = out[3] - out[5]
+        v_L, v_z = ca.jacobian(v_of, Ls), ca.jacobian(v_of, zs)
+        v_c = ca.substitute(v_of, ca.vertcat(Ls, zs), ca.DM.zeros(2))
+        v_kn = v_c + v_L * L_kn + v_z * z_kn
+        L = hinge_pwl(v_kn, L_kn, v)
+        z_vert = hinge_pwl(v_kn, z_kn, v)
+        sign_box: list = []
+
+        def damper_end(x: ca.SX, v_: ca.SX) -> ca.SX:
+            sgn = accel_sign_next(v_, v_k, sign_k)
+            sign_box.append(sgn)
+            return saturate_force(damper_force(x, v_, i_eff, sgn), f_max_N, xp=ca)
+
+        r, F_d, Z_s, Zdot_s, Z_us, Zdot_us = implicit_sample(cp, L, z_vert, c0, c1, zus_k, zr,
+                                                             damper_end)
+        self.residual = ca.Function("offroad_residual", [v, pre, win], [r, ca.jacobian(r, v)])
+        self.evaluate = ca.Function("offroad_sample", [v, pre, win],
+                                    [ca.vertcat(Z_s, Zdot_s, Z_us, Zdot_us, F_d, sign_box[0], r, L)])
+        x0 = ca.SX.sym("state0", N_STATE)
+        self.start_function = ca.Function("offroad_start", [x0], [ca.vertcat(*self.start(x0))])
+
+    def start(self, state0: Any) -> tuple[Any, Any, Any]:
+        """``(F_d, sign, L)`` at the first sample from the measured state (damper law, Eq. 5.24)."""
+        xs0, xs1, zus, zdus, xm, v_prev, sign = (state0[i] for i in range(7))
+        v = xs1 - zdus
+        sign = accel_sign_next(v, v_prev, sign)
+        F = saturate_force(self.damper_force(xs0 - zus, v, xm, sign), self.f_max_N, xp=ca)
+        return F, sign, wheel_load_N(self.cp, xs0 - zus, F)
+
+    def solve_rate(self, L: ca.SX, pre: ca.SX, win: ca.SX) -> ca.SX:
+        """Root of the decreasing ``r(v_rel)`` by ``n_iter`` safeguarded Newton steps from ``v_rel``.
+
+        Every iterate tightens a bracket ``a < root < b`` (``r(a) > 0 > r(b)``); a Newton step
+        that leaves the open bracket is replaced by the regula-falsi point of the bracket, so
+        the 2-cycles plain Newton falls into on the steep pre-yield damper law cannot occur.
+        """
+        big = 1e12
+        a, ra, b, rb = -big, 0.0, big, 0.0
+        r, d = self.residual(L, pre, win)
+        for _ in range(self.n_iter):
+            pos = r > 0.0
+            a, ra = ca.if_else(pos, L, a), ca.if_else(pos, r, ra)
+            b, rb = ca.if_else(pos, b, L), ca.if_else(pos, rb, r)
+            newton = L - r / d
+            inside = ca.logic_and(newton > a, newton < b)
+            bracketed = ca.logic_and(a > -big, b < big)
+            falsi = a - ra * (b - a) / (rb - ra)
+            L = ca.if_else(ca.logic_or(inside, ca.logic_not(bracketed)), newton, falsi)
+            r, d = self.residual(L, pre, win)
+        return L
+
+    def predict(self, state0: ca.SX, currents_A: ca.SX, road_next_m: ca.SX,
+                window: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """Unroll ``N = currents_A.numel()`` samples; ``road_next_m[j]`` = road at sample k+1+j,
+        ``window`` = :func:`column_window` of the held-slip sinkage column.
+
+        Returns ``(X, F, L, R)``: states ``[Z_s, Zdot_s, Z_us, Zdot_us, i_eff, v_prev, sign]``
+        (7 x N+1, samples k ... k+N, controller coordinates), damper forces and loads
+        (1 x N+1) and the residuals ``r(L)`` [N] of samples k+1 ... k+N (1 x N).
+        """
+        n = int(currents_A.numel())
+        F, sign, L = self.start(state0)
+        xs0, xs1, zus, zdus, xm = (state0[i] for i in range(5))
+        X = [ca.vertcat(xs0, xs1, zus, zdus, xm, state0[5], sign)]
+        Fs, Ls, Rs = [F], [L], []
+        for k in range(n):
+            v_k = xs1 - zdus
+            c0, c1 = self.cp.explicit_part((xs0, xs1), F, zus, zdus)
+            xm = lag_step(xm, currents_A[k], self.cp.model.dt_s, self.cp.model.tau_s)
+            pre = ca.vertcat(c0, c1, zus, road_next_m[k], xm, v_k, sign)
+            v = self.solve_rate(v_k, pre, window)
+            out = self.evaluate(v, pre, window)
+            xs0, xs1, zus, zdus, F, sign, L = (out[i] for i in (0, 1, 2, 3, 4, 5, 7))
+            X.append(ca.vertcat(xs0, xs1, zus, zdus, xm, v_k, sign))
+            Fs.append(F)
+            Ls.append(L)
+            Rs.append(out[6])
+        return ca.horzcat(*X), ca.horzcat(*Fs), ca.horzcat(*Ls), ca.horzcat(*Rs)
+
+    def function(self, n_samples: int) -> ca.Function:
+        """``pred(state0, currents[N], road_next[N], window) -> (X, F, L, R)`` (tests, analysis)."""
+        x0, cur = ca.SX.sym("state0", N_STATE), ca.SX.sym("currents_A", n_samples)
+        road, win = ca.SX.sym("road_next_m", n_samples), ca.SX.sym("window", 2 * self.n_knots)
+        return ca.Function("offroad_prediction", [x0, cur, road, win],
+                           list(self.predict(x0, cur, road, win)),
+                           ["state0", "currents_A", "road_next_m", "window"], ["X", "F", "L", "R"])
+
+    def window(self, plut: PLUT, sr: float, state0: np.ndarray) -> np.ndarray:
+        """Solver parameters of the sinkage column at ``sr`` around the load of ``state0``."""
+        loads, col = sinkage_column(plut, sr)
+        L0 = float(self.start_function(state0)[2])
+        return column_window(loads, col, L0 * self.cp.cos_theta, self.n_knots)
+
+
+class OffroadQuarterCarPlant:
+    """Component-level off-road quarter car with the implicit sample of the module docstring.
+
+    Sprung ZOH (Eq. 6.9, inputs blended like the iterative master), the plant's
+    :class:`mr_cosim.components.damper.mr_damper.MRDamper` (lag advanced first, then its force at the
+    end-of-step deflection and rate) and the P-LUT sinkage at slip ``sr`` (table lookup,
+    :meth:`PLUT.sinkage_scalar`); the load is the root of ``r(L)`` (``brentq``).  Displacements
+    from the static equilibrium at ``sr_eq`` (the TyreSoil FMU's ``sr_eq``).
+
+    Against the co-simulated FMU plant (``scenarios/offroad_slope.json``, +4 deg, measured by
+    replaying 0.4 s from the recorded state at t = 0.5 s and 1.0 s with the recorded current
+    commands and slip): ``Z_s`` within 4.7e-5 m, ``Z_us`` within 4.1e-5 m and ``F_d`` within
+    1.7 N (range 1143 N); the co-simulation stops iterating at rtol 1e-6 and its TyreSoil
+    corrects the table sinkage by the bisection fallback (8e-6 m at slip 1).  The first step
+    from rest differs: TyreSoil reports ``Zdot_us = 0`` on its first step.
+    """
+
+    def __init__(self, damper: MRDamper, plut: PLUT, params: QuarterCarParams, sr: float,
+                 dt_s: float = 1e-3, sr_eq: float = 0.0, slope_rad: float = 0.0,
+                 blend: float = INPUT_BLEND_DEFAULT) -> None:
+        self.damper, self.plut, self.params = damper, plut, params
+        self.sr, self.dt_s = float(sr), float(dt_s)
+        self.equilibrium = static_equilibrium(plut, params, sr_eq)
+        model = discretise_quarter_car(params, dt_s, damper.tau_s)
+        self.cp = ImplicitCoupling.build(model, params, self.equilibrium.z_eq_m, slope_rad, blend)
+        self.xs = np.zeros(2)
+        self.Z_us_m = self.Zdot_us_m_s = 0.0
+        self.F_d_N = self.damper.force(0.0, 0.0)
+        self.load_N = float(wheel_load_N(self.cp, 0.0, self.F_d_N))
+        self.residual_N = 0.0
+
+    def nmpc_state(self) -> np.ndarray:
+        d = self.damper.get_state()
+        return np.array([*self.xs, self.Z_us_m, self.Zdot_us_m_s, d["i_eff_A"], d["v_prev_mps"],
+                         d["accel_sign"]])
+
+    def sinkage_vertical_m(self, L: float, sr: float) -> float:
+        c = self.cp.cos_theta
+        return self.plut.sinkage_scalar(L * c, sr) / c
+
+    def step(self, i_cmd_A: float, z_r_next_m: float, sr: float | None = None) -> tuple[float, float]:
+        """One step; ``z_r_next_m`` = road under the wheel at the end of the step, ``sr`` the
+        slip of this step (default: the constructor's).  Returns ``(F_d, Zddot_s)`` at the
+        start of the step."""
+        sr = self.sr if sr is None else float(sr)
+        zs, vs = self.xs
+        zus, zdus, F0 = self.Z_us_m, self.Zdot_us_m_s, self.F_d_N
+        zdd = float(self.cp.model.C_d[6] @ self.xs + self.cp.model.D_d[6, 0] * F0
+                    + self.cp.model.G_d1[6] @ np.array([zus, zdus]))
+        self.damper.step(zs - zus, vs - zdus, i_cmd_A, self.dt_s)  # lag -> t + dt; v_prev = v_k
+        c0, c1 = self.cp.explicit_part(self.xs, F0, zus, zdus)
+
+        def sample(L: float) -> tuple[float, ...]:
+            return implicit_sample(self.cp, L, self.sinkage_vertical_m(L, sr), c0, c1, zus,
+                                   float(z_r_next_m), self.damper.force)
+
+        lo, hi, width = self.load_N - 200.0, self.load_N + 200.0, 200.0
+        while sample(lo)[0] < 0.0 or sample(hi)[0] > 0.0:  # r decreases in L: widen the bracket
+            width *= 4.0
+            lo, hi = self.load_N - width, self.load_N + width
+            if width > 1e8:
+                raise RuntimeError("OffroadQuarterCarPlant: no load bracket for the implicit sample")
+        L = brentq(lambda x: sample(x)[0], lo, hi, xtol=1e-10, rtol=1e-14)
+        r, F, zs1, vs1, zus1, zdus1 = sample(L)
+        self.xs = np.array([zs1, vs1])
+        self.Z_us_m, self.Zdot_us_m_s, self.F_d_N = zus1, zdus1, F
+        self.load_N, self.residual_N = float(L), float(r)
+        return F0, zdd
+
+
+class OffroadQuarterCarNMPC:
+    """Section 6.6.4 NMPC: the quarter-car formulation (:class:`NMPCSettings`) with the implicit
+    P-LUT unsprung sample (module docstring), the measured slip held over the horizon and the
+    equilibrium corrections of Eqs. 6.21-6.27.
+
+    ``sr``: slip used when :meth:`step` gets none; ``slope_rad``: terrain slope of the sinkage
+    geometry (TyreSoil's ``slope``); ``blend``: sprung-input blend (the master's input_blend).
+    """
+
+    def __init__(self, model: CoupledDiscreteQuarterCar, plut: PLUT, params: QuarterCarParams,
+                 damper_force: DamperForce, f_max_N: float, output_scales: np.ndarray,
+                 sr: float, settings: NMPCSettings | None = None, sr_eq_plant: float = 0.0,
+                 sr_eq_controller: float = 0.2, slope_rad: float = 0.0,
+                 blend: float = INPUT_BLEND_DEFAULT, n_knots: int = N_KNOTS_DEFAULT,
+                 n_iter: int = N_ITER_DEFAULT) -> None:
+        self.settings = s = settings or NMPCSettings()
+        if abs(model.dt_s - s.dt_s) > 1e-12:
+            raise ValueError(f"model.dt_s ({model.dt_s}) must equal settings.dt_s ({s.dt_s})")
+        scales = np.asarray(output_scales, dtype=float).ravel()
+        if scales.size != 7 or not np.all(np.isfinite(scales) & (scales > 0)):
+            raise ValueError("output_scales: expected 7 positive finite values")
+        self.plut, self.sr = plut, float(sr)
+        sinkage_column(plut, self.sr)  # validates sr
+        z_plant = static_equilibrium(plut, params, sr_eq_plant).z_eq_m
+        z_ctrl = static_equilibrium(plut, params, sr_eq_controller).z_eq_m
+        #: Eqs. 6.21-6.22 (equal for a rigid wheel): plant -> controller coordinates.
+        self.z_corr_m = z_plant - z_ctrl
+        cp = ImplicitCoupling.build(model, params, z_ctrl, slope_rad, blend)
+        self.prediction = OffroadPrediction(cp, damper_force, f_max_N,
+                                            n_knots, n_iter)
+        n_u, n_s = s.n_moves, s.n_samples
+        U = ca.SX.sym("U", n_u)
+        x0 = ca.SX.sym("state0", N_STATE)
+        road = ca.SX.sym("road", n_s)
+        col = ca.SX.sym("window", 2 * self.prediction.n_knots)
+        X, F, _, _ = self.prediction.predict(x0, move_to_sample_currents(U, s), road, col)
+        Z = ca.vertcat(X[0:4, 1:], F[:, 1:])  # outputs are linear in these (Eq. 6.10)
+        factor = ca.DM(weighted_output_factor(model, s.q, scales))
+        resid = ca.vertcat(ca.vec(ca.mtimes(factor, Z)), np.sqrt(s.r) * U)
+        self.solver = BoxLeastSquaresSolver(U, ca.vertcat(x0, road, col), resid,
+                                            np.full(n_u, s.i_min_A), np.full(n_u, s.i_max_A),
+                                            s.method, s.max_iter, s.tol, s.rtol_cost,
+                                            JIT_OPTIONS if s.jit else {})
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the warm start; hold MRPassive (a new SolveOrHold, so copies keep their own)."""
+        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A)
+
+    def corrected_state(self, state0: np.ndarray) -> np.ndarray:
+        """Eqs. 6.21-6.22: measured displacements in the controller's coordinates."""
+        x = np.asarray(state0, dtype=float).ravel().copy()
+        x[0] -= self.z_corr_m
+        x[2] -= self.z_corr_m
+        return x
+
+    def parameters(self, state0: np.ndarray, preview_next_m: np.ndarray,
+                   sr: float | None = None) -> np.ndarray:
+        """Solver parameters: corrected state, road k+1 ... k+N, sinkage-column window at ``sr``."""
+        x = np.asarray(state0, dtype=float).ravel()
+        road = np.asarray(preview_next_m, dtype=float).ravel()
+        if x.size != N_STATE or road.size != self.settings.n_samples:
+            raise ValueError(f"state0/preview_next_m: expected {N_STATE} and "
+                             f"{self.settings.n_samples} values, got {x.size}, {road.size}")
+        xc = self.corrected_state(x)
+        win = self.prediction.window(self.plut, self.sr if sr is None else float(sr), xc)
+        return np.concatenate([xc, road, win])
+
+    def step(self, state0: np.ndarray, preview_next_m: np.ndarray, sr: float | None = None) -> NMPCStep:
+        """``state0`` in plant coordinates (:meth:`OffroadQuarterCarPlant.nmpc_state`),
+        ``preview_next_m`` = road at samples k+1 ... k+N (plant coordinates), ``sr`` the
+        measured slip held over the horizon (default: the constructor's)."""
+        slip = self.sr if sr is None else float(sr)
+        p = self.parameters(state0, preview_next_m, slip) if math.isfinite(slip) else None
+        moves, status, iters, dt, cost = self.memory.solve(p)
+        return NMPCStep(float(moves[0]), status, iters, dt, cost, moves)

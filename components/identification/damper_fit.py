@@ -1,0 +1,569 @@
+"""MR-damper model identification from sinusoidal test data (thesis Section 3.4, Appendix A).
+
+The thesis's Model Fitting Application, re-implemented on the project's own force laws
+(:mod:`mr_cosim.components.damper.mr_damper`; no second copy of the equations lives here):
+
+1. smooth the measured displacement with a first-order Fourier model and differentiate it
+   analytically for velocity and acceleration (Section 3.4.1,
+   :mod:`mr_cosim.components.identification.fourier_smoothing`);
+2. fit NonlinHBV, modNonlinHBV, NVEP, modNVEP, the modified Bouc–Wen model or the linear
+   (equivalent viscous) damper ``F = C_d v`` by least squares of Eq. 3.18, optionally robust (LAR or bisquare, Table A.1,
+   :mod:`mr_cosim.components.identification.robust_least_squares`), returning parameters, RMSE and 95 % confidence
+   intervals — to one test case, or jointly to several cases of one current (e.g. loops at
+   several frequencies: their residual vectors are stacked, so one parameter set minimises
+   Eq. 3.18 summed over all their samples);
+3. batch over a test matrix (currents × frequencies) into per-parameter current tables
+   (:class:`~mr_cosim.components.damper.table.DamperTable`, one per frequency; Section 3.5), with the
+   thesis's leave-one-out check of table interpolation (the 0.5 A, 1 Hz case of Fig. 3.6);
+   optionally one joint fit per current over all its frequencies.
+
+Starting values (Table 3.1 and what the thesis leaves open)
+------------------------------------------------------------
+* NonlinHBV / modNonlinHBV: "graphical hand calculation" from the loop itself
+  (:func:`hbv_graphical_start`): a linear regression ``F = C_po v ± F_y (+ c_i)`` on the
+  post-yield samples (``|v| > 0.6 v_max``) and ``F = C_pr v + b_±`` on each pre-yield branch
+  (``|v| < 0.15 v_max``, split by the sign of the acceleration), ``V_0 = (b_− − b_+)/(2 C_pr)``.
+* NVEP / modNVEP (Table 3.1, the NHBV results seed the NVEP fit): ``C_vi = C_po``, ``F_c = F_y``,
+  ``v_y = V_0``, ``c_i = 0``, ``v_i = 0``. Table 3.1 gives ``ε_y, ε_c`` only as the range
+  ``[0 10]`` (used as bounds, m/s); they start at ``V_0 / 4`` (a shaping width of the order of
+  the pre-yield band). The rows for ``C_ve`` and ``K_ve`` are lost from the thesis text; they
+  start at ``C_ve = C_pr`` (Snyder et al. 2001: the pre-yield viscous slope) and ``K_ve = 0``.
+  NVEP is seeded by NonlinHBV, modNVEP by NonlinHBV as well (Table 3.1 starts its shifts at 0).
+* Modified Bouc–Wen: Spencer et al. (1997) shape parameters ``A = 301, n = 2, β = γ =
+  3.63e6 m⁻²`` (held fixed: ``(α, A, β, γ) → (α/s, sA, β/s, γ/s)`` leaves the force unchanged
+  for n = 2, so they are not jointly identifiable; Spencer fixes ``A`` and ``n`` too), and
+  from the modNonlinHBV fit ``c0 = C_po`` (post-yield slope), ``α = F_y / z_max`` with the
+  envelope ``z_max = √(A / (β + γ))`` (yield force), ``c1 = C_pr`` (pre-yield slope),
+  ``f0 = c_i`` (offset), ``k0 = C_pr · ω``-scaled Spencer stiffness and ``k1 = 0``.
+  Fitted: ``c0, c1, k0, k1, f0, alpha, gamma, beta``.
+
+* Linear (``F = C_d v``, the thesis's Linear Damping model): Eq. 3.18 is linear in ``C_d``, so
+  its start is already the closed-form least-squares slope ``C_d = Σ F v / Σ v²`` (clipped at
+  0; :func:`linear_start`); the solver then only adds the robust weights and the confidence
+  interval. From an HBV seed (:func:`starting_values`) it starts at the post-yield slope ``C_po``.
+
+Bouc–Wen is simulated by :mod:`mr_cosim.components.identification.bouc_wen_simulation` (fixed-step RK4 of
+:func:`mr_cosim.components.damper.mr_damper.bouc_wen_state_derivative`, driven by the analytic Fourier
+displacement and velocity, after one warm-up period so the internal states are on the periodic
+orbit). NonlinHBV branches use the sign of the analytic acceleration (``≥ 0`` selects Eq. 3.7).
+
+Pure numpy/scipy; no file I/O (the CLI and data-file writers live in ``cosim/``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from mr_cosim.components.identification.bouc_wen_simulation import simulate_bouc_wen_states
+from mr_cosim.components.damper.table import MODEL_NAMES, PARAM_SPECS, DamperTable, param_names
+from mr_cosim.components.identification.fourier_smoothing import FourierFit, check_time_displacement, fit_first_order_fourier
+from mr_cosim.components.damper.mr_damper import bouc_wen_force, bouc_wen_state_derivative, model_force
+from mr_cosim.components.identification.robust_least_squares import ROBUST_OPTIONS, RobustFitResult, robust_least_squares
+
+__all__ = [
+    "DamperTestCase",
+    "Kinematics",
+    "ModelFit",
+    "LeaveOneOut",
+    "MIN_SAMPLES",
+    "BOUC_WEN_FIXED",
+    "smooth_test_case",
+    "predict_force",
+    "hbv_graphical_start",
+    "linear_start",
+    "starting_values",
+    "fit_damper_model",
+    "fit_test_matrix",
+    "tables_from_fits",
+    "leave_one_out",
+    "rmse_table",
+]
+
+#: Fewest samples accepted per test case (a 1 ms-sampled cycle has hundreds).
+MIN_SAMPLES: int = 50
+#: Bouc–Wen parameters held at Spencer et al. (1997) values during fitting (see module doc).
+BOUC_WEN_FIXED: Mapping[str, float] = {"A": 301.0, "n": 2.0}
+_BW_BETA_GAMMA0 = 3.63e6  # Spencer 1997: 363 cm^-2 [1/m^2]
+_EPS_MIN, _EPS_MAX = 1e-6, 10.0  # Table 3.1 range [0 10] for eps_y, eps_c [m/s]
+
+
+@dataclass(frozen=True)
+class DamperTestCase:
+    """One constant-current sinusoidal test (Section 3.4.1).
+
+    Attributes:
+        t_s: sample times [s], strictly increasing.
+        x_m: measured piston displacement [m] (extension positive).
+        f_N: measured damper force [N] (positive resisting extension).
+        current_A: constant coil current of the test [A].
+        frequency_Hz: test frequency [Hz]; ``None`` lets the Fourier fit find it.
+        label: free text used in reports and plot names.
+    """
+
+    t_s: np.ndarray
+    x_m: np.ndarray
+    f_N: np.ndarray
+    current_A: float
+    frequency_Hz: float | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        t, x = check_time_displacement(self.t_s, self.x_m, min_samples=MIN_SAMPLES)
+        f = np.asarray(self.f_N, dtype=float)
+        if f.shape != t.shape:
+            raise ValueError(f"f_N must have one value per sample ({t.size}), got shape {f.shape}")
+        if not np.all(np.isfinite(f)):
+            raise ValueError("f_N contains NaN or infinite values")
+        if not math.isfinite(self.current_A) or self.current_A < 0.0:
+            raise ValueError(f"current_A must be a finite current >= 0 A, got {self.current_A!r}")
+        if self.frequency_Hz is not None and not (math.isfinite(self.frequency_Hz) and self.frequency_Hz > 0):
+            raise ValueError(f"frequency_Hz must be > 0 Hz or None, got {self.frequency_Hz!r}")
+        object.__setattr__(self, "t_s", t)
+        object.__setattr__(self, "x_m", x)
+        object.__setattr__(self, "f_N", f)
+        object.__setattr__(self, "current_A", float(self.current_A))
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Fourier-smoothed kinematics of one test (Section 3.4.1); arrays per sample."""
+
+    t_s: np.ndarray
+    x_m: np.ndarray
+    v_mps: np.ndarray
+    a_mps2: np.ndarray
+    fourier: FourierFit
+
+    @property
+    def accel_sign(self) -> np.ndarray:
+        """+1 where the analytic acceleration is ≥ 0 (Eq. 3.7 branch), else −1 (Eq. 3.8)."""
+        return np.where(self.a_mps2 >= 0.0, 1.0, -1.0)
+
+
+def smooth_test_case(case: DamperTestCase) -> Kinematics:
+    """First-order Fourier smoothing and analytic differentiation of a test (Section 3.4.1)."""
+    ff = fit_first_order_fourier(case.t_s, case.x_m, case.frequency_Hz)
+    if not ff.amplitude_m > 1e-9 * max(1.0, float(np.max(np.abs(case.x_m)))):
+        raise ValueError(f"x_m: no sinusoidal motion in test case {case.label or case.current_A!r} "
+                         f"(fitted amplitude {ff.amplitude_m:g} m)")
+    t = case.t_s
+    return Kinematics(t, ff.displacement(t), ff.velocity(t), ff.acceleration(t), ff)
+
+
+def _bouc_wen_states(p: Mapping[str, float], kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+    """Internal states (y, z) [m] of the modified Bouc–Wen model along the test, periodic start."""
+    ff = kin.fourier
+    return simulate_bouc_wen_states(p, kin.t_s, (ff.a0_m, ff.a1_m, ff.b1_m, ff.omega_rad_s))
+
+
+def predict_force(model: str, params: Mapping[str, float], kin: Kinematics) -> np.ndarray:
+    """Model force [N] along the smoothed test kinematics, using :mod:`mr_cosim.components.damper.mr_damper`.
+
+    NonlinHBV/modNonlinHBV take the branch from the sign of the analytic acceleration;
+    NVEP/modNVEP/Linear are algebraic in (x, v); BoucWen integrates its internal states (see module doc).
+    """
+    if model not in MODEL_NAMES:
+        raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
+    if model == "BoucWen":
+        y, z = _bouc_wen_states(params, kin)
+        return np.asarray(bouc_wen_force(kin.x_m, kin.v_mps, y, z, params), dtype=float)
+    return np.asarray(model_force(model, kin.x_m, kin.v_mps, params, accel_sign=kin.accel_sign),
+                      dtype=float)
+
+
+# --------------------------------------------------------------------------- starts
+def hbv_graphical_start(kin: Kinematics, f_N: np.ndarray, shifted: bool) -> dict[str, float]:
+    """Graphical (regression) estimates of the (mod)NonlinHBV parameters from one loop.
+
+    See the module docstring. ``shifted`` adds ``c_i`` (the post-yield regression's common
+    offset) and ``v_i = 0``.
+    """
+    return _graphical_start(kin.v_mps, kin.accel_sign, np.asarray(f_N, float), shifted)
+
+
+def _graphical_start(v: np.ndarray, sgn: np.ndarray, f: np.ndarray, shifted: bool) -> dict[str, float]:
+    """:func:`hbv_graphical_start` on sample arrays (one loop, or several loops stacked)."""
+    vmax = float(np.max(np.abs(v)))
+    post = np.abs(v) > 0.6 * vmax
+    cols = [v[post], np.sign(v[post])] + ([np.ones(int(post.sum()))] if shifted else [])
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), f[post], rcond=None)
+    c_po, f_y = float(max(coef[0], 0.0)), float(max(coef[1], 0.0))
+    c_i = float(coef[2]) if shifted else 0.0
+    pre = np.abs(v) < 0.15 * vmax
+    slopes, icpt = [], {}
+    for s in (1.0, -1.0):
+        m = pre & (sgn == s)
+        if m.sum() >= 3:
+            (k, b), *_ = np.linalg.lstsq(np.column_stack([v[m], np.ones(int(m.sum()))]), f[m] - c_i, rcond=None)
+            slopes.append(k)
+            icpt[s] = b
+    c_pr = float(np.mean(slopes)) if slopes else 0.0
+    c_pr = max(c_pr, 3.0 * c_po, f_y / max(0.1 * vmax, 1e-9), 1.0)
+    v_0 = (icpt.get(-1.0, 0.0) - icpt.get(1.0, 0.0)) / (2.0 * c_pr) if len(icpt) == 2 else 0.0
+    v_0 = float(min(max(v_0, 1e-3 * vmax), 0.5 * vmax))
+    out = {"C_pr": c_pr, "C_po": c_po, "F_y": f_y, "V_0": v_0}
+    if shifted:
+        out.update(v_i=0.0, c_i=c_i)
+    return out
+
+
+def linear_start(v_mps: np.ndarray, f_N: np.ndarray) -> dict[str, float]:
+    """Closed-form least-squares slope ``C_d = Σ F v / Σ v²`` [N s/m] of ``F = C_d v``, >= 0."""
+    v = np.asarray(v_mps, float)
+    f = np.asarray(f_N, float)
+    vv = float(np.dot(v, v))
+    if not vv > 0.0:
+        raise ValueError("v_mps: the test has no velocity, the linear damping is unidentifiable")
+    return {"C_d": max(float(np.dot(f, v)) / vv, 0.0)}
+
+
+def starting_values(model: str, seed: Mapping[str, float], omega_rad_s: float) -> dict[str, float]:
+    """Start of ``model``'s fit from a (mod)NonlinHBV parameter set ``seed`` (Table 3.1)."""
+    if model in ("NonlinHBV", "modNonlinHBV"):
+        out = {k: float(seed[k]) for k in ("C_pr", "C_po", "F_y", "V_0")}
+        if model == "modNonlinHBV":
+            out.update(v_i=float(seed.get("v_i", 0.0)), c_i=float(seed.get("c_i", 0.0)))
+        return out
+    if model in ("NVEP", "modNVEP"):
+        v_y = max(float(seed["V_0"]), 1e-5)
+        out = {"K_ve": 0.0, "C_ve": float(seed["C_pr"]), "v_y": v_y, "eps_y": v_y / 4.0,
+               "F_c": float(seed["F_y"]), "eps_c": v_y / 4.0, "C_vi": float(seed["C_po"])}
+        if model == "modNVEP":
+            out.update(v_i=0.0, c_i=0.0)
+        return out
+    if model == "BoucWen":
+        z_env = math.sqrt(BOUC_WEN_FIXED["A"] / (2.0 * _BW_BETA_GAMMA0))
+        return {"c0": max(float(seed["C_po"]), 1.0), "c1": float(seed["C_pr"]),
+                "k0": 4690.0, "k1": 0.0, "f0": float(seed.get("c_i", 0.0)),
+                "alpha": float(seed["F_y"]) / z_env, "gamma": _BW_BETA_GAMMA0,
+                "beta": _BW_BETA_GAMMA0, **BOUC_WEN_FIXED}
+    if model == "Linear":
+        return {"C_d": float(seed["C_po"])}
+    raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
+
+
+def _free_names(model: str) -> tuple[str, ...]:
+    names = param_names(model)
+    if model == "BoucWen":
+        return tuple(n for n in names if n not in BOUC_WEN_FIXED)
+    return names
+
+
+def _bounds_and_scale(model: str, names: Sequence[str], start: Mapping[str, float],
+                      vmax: float, fscale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    spec = {s.name: s for s in PARAM_SPECS[model]}
+    lo, hi, sc = [], [], []
+    for n in names:
+        s = spec[n]
+        low = s.lower if math.isfinite(s.lower) else -np.inf
+        up = np.inf
+        if n in ("eps_y", "eps_c"):
+            low, up = _EPS_MIN, _EPS_MAX
+        elif n == "v_i":
+            low, up = -vmax, vmax
+        elif n in ("c_i", "f0"):
+            low, up = -10.0 * fscale, 10.0 * fscale
+        elif n in ("gamma", "beta"):
+            low = 0.0
+        elif n == "C_pr":
+            low = 1e-6
+        elif n == "c0":
+            low = 1e-6
+        if s.unit == "m/s":
+            typical = 0.1 * vmax
+        elif s.unit == "N":
+            typical = 0.1 * fscale
+        elif s.unit == "N*s/m":
+            typical = fscale / vmax
+        elif s.unit == "N/m":
+            typical = 0.1 * fscale / (vmax / 6.0)
+        else:
+            typical = 1.0
+        lo.append(low)
+        hi.append(up)
+        sc.append(abs(start[n]) if start[n] != 0.0 else typical)
+    return np.array(lo), np.array(hi), np.array(sc)
+
+
+# ---------------------------------------------------------------------------- fits
+@dataclass(frozen=True)
+class ModelFit:
+    """Identified parameters of one model on one test case, or on several cases jointly.
+
+    Attributes:
+        model: model name.
+        params: all model parameters (fitted and fixed) [SI units of ``PARAM_SPECS``].
+        ci_low, ci_high: confidence bounds of the fitted parameters (fixed ones omitted).
+        confidence: level of the bounds (0.95).
+        rmse_N: root-mean-square force error of the fit over all fitted samples [N] (Table 3.2).
+        robust: ``"off"``, ``"lar"`` or ``"bisquare"``.
+        current_A, frequency_Hz: test conditions (``frequency_Hz`` from the Fourier fit when the
+            test did not state it; for a joint fit the lowest of ``case_frequencies_Hz``, the
+            frequency the resulting table row is filed under).
+        label: the test case's label (joint fit: the labels joined by ``" + "``).
+        n_samples: number of samples fitted (all cases).
+        converged: the solver reported convergence.
+        at_bound: fitted parameters that ended on a bound.
+        start: starting values used.
+        case_rmse_N: RMSE [N] on each fitted case, in input order (one entry for a single case).
+        case_frequencies_Hz: frequency [Hz] of each fitted case, in input order.
+    """
+
+    model: str
+    params: dict[str, float]
+    ci_low: dict[str, float]
+    ci_high: dict[str, float]
+    confidence: float
+    rmse_N: float
+    robust: str
+    current_A: float
+    frequency_Hz: float
+    label: str
+    n_samples: int
+    converged: bool
+    at_bound: tuple[str, ...]
+    start: dict[str, float] = field(default_factory=dict)
+    case_rmse_N: tuple[float, ...] = ()
+    case_frequencies_Hz: tuple[float, ...] = ()
+
+
+def _as_cases(case: DamperTestCase | Sequence[DamperTestCase]) -> list[DamperTestCase]:
+    """One case or a non-empty sequence of cases at one current (joint fit)."""
+    cases = [case] if isinstance(case, DamperTestCase) else list(case)
+    if not cases:
+        raise ValueError("case: need at least one test case")
+    bad = [type(c).__name__ for c in cases if not isinstance(c, DamperTestCase)]
+    if bad:
+        raise ValueError(f"case: expected DamperTestCase objects, got {bad}")
+    currents = sorted({c.current_A for c in cases})
+    if len(currents) > 1:
+        raise ValueError(f"case: a joint fit identifies one parameter set at one current; "
+                         f"the cases have currents {currents} A")
+    return cases
+
+
+def fit_damper_model(
+    model: str,
+    case: DamperTestCase | Sequence[DamperTestCase],
+    *,
+    robust: str = "off",
+    start: Mapping[str, float] | None = None,
+    kinematics: Kinematics | Sequence[Kinematics] | None = None,
+    confidence: float = 0.95,
+) -> ModelFit:
+    """Fit ``model`` to one test case, or jointly to several, by (robust) least squares of Eq. 3.18.
+
+    A joint fit (``case`` a sequence, e.g. the 1, 6 and 15 Hz loops at one current) identifies
+    one parameter set minimising Eq. 3.18 summed over the samples of all cases: the residual
+    vectors of the cases are stacked. The cases must share one current.
+
+    Args:
+        model: one of :data:`MODEL_NAMES`.
+        case: the test data (one :class:`DamperTestCase` or a sequence at one current).
+        robust: ``"off"`` (plain Eq. 3.18), ``"lar"`` or ``"bisquare"`` (Table A.1).
+        start: starting values (all free parameters of ``model``); default Table 3.1 via a
+            NonlinHBV/modNonlinHBV seed fit to the same case(s) (see module docstring).
+        kinematics: pre-computed :func:`smooth_test_case` result(s), one per case.
+        confidence: level of the returned confidence intervals.
+
+    Returns:
+        :class:`ModelFit`.
+    """
+    if model not in MODEL_NAMES:
+        raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
+    if robust not in ROBUST_OPTIONS:
+        raise ValueError(f"robust: expected one of {ROBUST_OPTIONS}, got {robust!r}")
+    cases = _as_cases(case)
+    if kinematics is None:
+        kins = [smooth_test_case(c) for c in cases]
+    else:
+        kins = [kinematics] if isinstance(kinematics, Kinematics) else list(kinematics)
+        if len(kins) != len(cases):
+            raise ValueError(f"kinematics: expected one per case ({len(cases)}), got {len(kins)}")
+    fs = [c.f_N for c in cases]
+    if start is None:
+        start_d = _default_start(model, kins, fs)
+    else:
+        start_d = {k: float(v) for k, v in start.items()}
+        if model == "BoucWen":
+            start_d = {**BOUC_WEN_FIXED, **start_d}
+    names = _free_names(model)
+    missing = [n for n in names if n not in start_d]
+    if missing:
+        raise ValueError(f"start: missing starting values for {model} parameters {missing}")
+    fixed = {n: float(start_d[n]) for n in param_names(model) if n not in names}
+    vmax = max(float(np.max(np.abs(k.v_mps))) for k in kins)
+    fscale = max(float(np.max(np.abs(f))) for f in fs) or 1.0
+    lo, hi, sc = _bounds_and_scale(model, names, start_d, vmax, fscale)
+    f_all = np.concatenate(fs)
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        params = dict(zip(names, p.tolist()), **fixed)
+        return np.concatenate([predict_force(model, params, k) for k in kins]) - f_all
+
+    res: RobustFitResult = robust_least_squares(
+        residual, [start_d[n] for n in names], lower=lo, upper=hi, scale=sc,
+        robust=robust, confidence=confidence,  # type: ignore[arg-type]
+    )
+    params = dict(zip(names, res.params.tolist()), **fixed)
+    parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
+    freqs = tuple(float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz)
+                  for c, k in zip(cases, kins))
+    return ModelFit(
+        model=model,
+        params={n: float(params[n]) for n in param_names(model)},
+        ci_low=dict(zip(names, res.ci_low.tolist())),
+        ci_high=dict(zip(names, res.ci_high.tolist())),
+        confidence=confidence,
+        rmse_N=res.rmse,
+        robust=robust,
+        current_A=cases[0].current_A,
+        frequency_Hz=min(freqs),
+        label=" + ".join(c.label for c in cases),
+        n_samples=int(f_all.size),
+        converged=res.converged,
+        at_bound=tuple(n for n, b in zip(names, res.at_bound) if b),
+        start={n: float(start_d[n]) for n in param_names(model)},
+        case_rmse_N=tuple(float(np.sqrt(np.mean(r ** 2))) for r in parts),
+        case_frequencies_Hz=freqs,
+    )
+
+
+def _default_start(model: str, kins: Sequence[Kinematics], fs: Sequence[np.ndarray]) -> dict[str, float]:
+    """Table 3.1 start from the graphical HBV estimate of the (stacked) loops and an HBV seed fit."""
+    omega = kins[0].fourier.omega_rad_s
+    v = np.concatenate([k.v_mps for k in kins])
+    sgn = np.concatenate([k.accel_sign for k in kins])
+    f = np.concatenate(fs)
+    if model in ("NonlinHBV", "modNonlinHBV"):
+        return _graphical_start(v, sgn, f, shifted=model == "modNonlinHBV")
+    if model == "Linear":
+        return linear_start(v, f)
+    seed_model = "modNonlinHBV" if model == "BoucWen" else "NonlinHBV"
+    seed_start = _graphical_start(v, sgn, f, shifted=seed_model == "modNonlinHBV")
+    # the seed fit is plain least squares (Table 3.1 seeds from the NHBV result; a robust seed
+    # only moves the start, and a poor one can lead NVEP into a degenerate local minimum)
+    cases = [DamperTestCase(k.t_s, k.x_m, fk, 0.0, k.fourier.frequency_Hz) for k, fk in zip(kins, fs)]
+    seed = fit_damper_model(seed_model, cases, robust="off", start=seed_start, kinematics=kins).params
+    return starting_values(model, seed, omega)
+
+
+# ---------------------------------------------------------------------------- batch
+def fit_test_matrix(
+    cases: Sequence[DamperTestCase], model: str, *, robust: str = "off",
+    confidence: float = 0.95, joint_frequencies: bool = False,
+) -> list[ModelFit]:
+    """Fit ``model`` to every case of a test matrix (currents × frequencies), in order.
+
+    ``joint_frequencies=True`` fits one parameter set per current jointly to all of that
+    current's cases (frequencies), see :func:`fit_damper_model`; the fits are returned in
+    order of first appearance of each current.
+    """
+    if not cases:
+        raise ValueError("cases: need at least one test case")
+    if not joint_frequencies:
+        return [fit_damper_model(model, c, robust=robust, confidence=confidence) for c in cases]
+    groups: dict[float, list[DamperTestCase]] = {}
+    for c in cases:
+        groups.setdefault(c.current_A, []).append(c)
+    return [fit_damper_model(model, g, robust=robust, confidence=confidence) for g in groups.values()]
+
+
+def _frequency_key(f_Hz: float) -> float:
+    """Group test frequencies that agree to 0.1 % (fitted frequencies scatter slightly)."""
+    return float(f"{f_Hz:.3g}")
+
+
+def tables_from_fits(fits: Sequence[ModelFit]) -> dict[float, DamperTable]:
+    """Per-frequency current tables ``{frequency_Hz: DamperTable}`` from fitted cases (Section 3.5).
+
+    Within a frequency each current must appear once; rows are sorted by current.
+    """
+    if not fits:
+        raise ValueError("fits: need at least one fitted case")
+    model = fits[0].model
+    if any(ft.model != model for ft in fits):
+        raise ValueError(f"fits: all fits must be of one model, got {sorted({ft.model for ft in fits})}")
+    groups: dict[float, list[ModelFit]] = {}
+    for ft in fits:
+        groups.setdefault(_frequency_key(ft.frequency_Hz), []).append(ft)
+    tables: dict[float, DamperTable] = {}
+    for freq, group in sorted(groups.items()):
+        group = sorted(group, key=lambda g: g.current_A)
+        cur = [g.current_A for g in group]
+        if len(set(cur)) != len(cur):
+            raise ValueError(f"fits: current repeated at {freq} Hz: {cur}")
+        tables[freq] = DamperTable(
+            model=model, current_A=np.array(cur),
+            params={n: np.array([g.params[n] for g in group]) for n in param_names(model)},
+            frequency_Hz=freq,
+        )
+    return tables
+
+
+@dataclass(frozen=True)
+class LeaveOneOut:
+    """Table-interpolation check of one held-out case (thesis Fig. 3.6)."""
+
+    model: str
+    current_A: float
+    frequency_Hz: float
+    params_interpolated: dict[str, float]
+    params_best_fit: dict[str, float]
+    rmse_interpolated_N: float
+    rmse_best_fit_N: float
+
+
+def leave_one_out(
+    cases: Sequence[DamperTestCase], fits: Sequence[ModelFit], current_A: float,
+    frequency_Hz: float | None = None,
+) -> LeaveOneOut:
+    """Hold out the case at ``current_A`` (and ``frequency_Hz``), interpolate its parameters
+    from the remaining rows of that frequency's table, and compare force RMSE with the best fit.
+
+    ``cases`` and ``fits`` correspond one-to-one (as returned by :func:`fit_test_matrix`).
+    The held-out current must lie strictly inside the remaining currents (no extrapolation).
+    """
+    if len(cases) != len(fits):
+        raise ValueError(f"cases and fits must correspond one-to-one, got {len(cases)} and {len(fits)}")
+    idx = [k for k, ft in enumerate(fits)
+           if abs(ft.current_A - current_A) < 1e-9
+           and (frequency_Hz is None or _frequency_key(ft.frequency_Hz) == _frequency_key(frequency_Hz))]
+    if len(idx) != 1:
+        raise ValueError(f"current_A/frequency_Hz: expected exactly one case at {current_A} A, "
+                         f"{frequency_Hz} Hz, found {len(idx)}")
+    k = idx[0]
+    held = fits[k]
+    freq = _frequency_key(held.frequency_Hz)
+    rest = [ft for j, ft in enumerate(fits) if j != k and _frequency_key(ft.frequency_Hz) == freq]
+    if not rest:
+        raise ValueError(f"no other case at {freq} Hz to interpolate from")
+    table = tables_from_fits(rest)[freq]
+    lo, hi = table.current_range_A
+    if not lo < current_A < hi:
+        raise ValueError(f"current_A={current_A} A is not inside the remaining table range [{lo}, {hi}] A")
+    p_int = table.at(float(current_A))
+    kin = smooth_test_case(cases[k])
+    f_int = predict_force(held.model, p_int, kin)
+    rmse_int = float(np.sqrt(np.mean((f_int - cases[k].f_N) ** 2)))
+    return LeaveOneOut(held.model, held.current_A, held.frequency_Hz, dict(p_int), dict(held.params),
+                       rmse_int, held.rmse_N)
+
+
+def rmse_table(fits_by_model: Mapping[str, Sequence[ModelFit]]) -> tuple[list[str], list[float], np.ndarray]:
+    """RMSE matrix in the layout of Table 3.2: rows = models, columns = currents [A].
+
+    Returns ``(models, currents_A, rmse_N)`` with ``rmse_N[i, j]`` the RMSE of model ``i`` at
+    current ``j`` (``nan`` where that model was not fitted at that current — the "−" of
+    Table 3.2). Use one frequency per call.
+    """
+    models = list(fits_by_model)
+    currents = sorted({ft.current_A for fits in fits_by_model.values() for ft in fits})
+    out = np.full((len(models), len(currents)), np.nan)
+    for i, m in enumerate(models):
+        for ft in fits_by_model[m]:
+            out[i, currents.index(ft.current_A)] = ft.rmse_N
+    return models, currents, out

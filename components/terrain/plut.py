@@ -1,0 +1,507 @@
+"""Pre-lookup (P-LUT) method and the plain force LUT (thesis Section 5.5).
+
+P-LUT (Section 5.5.1, Fig. 5.4): the static sinkage ``z_static(F_z, sr)`` is precomputed by
+bisection (:func:`mr_cosim.components.terrain.sinkage.static_sinkage`) on the thesis grid
+
+* slip ``sr`` = -5 … 0.99, step 0.01 (600 values);
+* load zones [0.1:0.1:1], [2:1:10], [20:10:1000], [1050:50:7000], [7100:100:10000] N
+  (268 values, denser near 0 N);
+
+online it is interpolated bilinearly on this non-uniform grid (linear extrapolation outside),
+the rigid-wheel model (:mod:`mr_cosim.components.terrain.tyre_soil`) is evaluated at the interpolated sinkage and,
+when the load residual ``|W - F_z|`` exceeds the online tolerance, bisection seeded by the table
+value takes over (the fallback; counted in :attr:`PLUT.fallback_count` and flagged per call).
+
+The bilinear interpolation is hand-coded on the stored grid (``numpy.searchsorted`` for arrays,
+:mod:`bisect` for the single-wheel path): it is the same interpolant as
+``scipy.interpolate.RegularGridInterpolator(method="linear", bounds_error=False,
+fill_value=None)`` (tests check agreement to 1e-12), but ~20x cheaper per scalar call, which
+matters for a 1 ms plant step (see ``benchmarks/tyre_soil_speed.py``).
+
+Cells where the load exceeds the soil's capacity at that slip (``OVER_CAPACITY``: the wheel
+would sink past its axle, e.g. Upland sandy loam at sr = -5 above ~6.4 kN) hold ``z = R_u`` and keep their
+status; a lookup that lands there reports ``OVER_CAPACITY`` instead of a balanced load.
+
+The plain LUT (:class:`ForceLUT`, Section 5.5.2) tabulates ``F_x`` and ``z`` directly and
+interpolates both, without the force model; it is kept for the comparison of Figs. 5.5/5.6.
+
+File I/O lives in :mod:`mr_cosim.datafiles` (``save_plut`` / ``load_plut``); this module only turns a
+table into plain arrays and metadata and back.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from typing import Any, Literal, Mapping, NamedTuple, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mr_cosim.components.terrain.sinkage import (
+    CONVERGED,
+    LIFT_OFF,
+    NOT_CONVERGED,
+    OVER_CAPACITY,
+    static_sinkage,
+    static_sinkage_scalar,
+)
+from mr_cosim.components.terrain.soil import DEFAULT_WHEEL, Soil, Wheel
+from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
+
+__all__ = [
+    "THESIS_SLIPS",
+    "DEFAULT_SLIPS",
+    "THESIS_LOADS_N",
+    "thesis_load_zones",
+    "thesis_slips",
+    "DEFAULT_TABLE_TOL_N",
+    "DEFAULT_ONLINE_TOL_N",
+    "PLUT",
+    "PLUTEvaluation",
+    "WheelState",
+    "ForceLUT",
+    "bilinear",
+    "generate_plut",
+    "generate_force_lut",
+]
+
+#: Tolerance used to generate tables [N] (Fig. 5.5 uses +/- 0.001 N).
+DEFAULT_TABLE_TOL_N = 1e-3
+#: Default online load tolerance [N] before the bisection fallback fires (Appendix D: 0.1 N).
+DEFAULT_ONLINE_TOL_N = 0.1
+
+
+def thesis_slips() -> NDArray[np.float64]:
+    """Slip grid of Section 5.5.1: -5 … 0.99 step 0.01 (600 values, exact decimals)."""
+    return np.round(np.arange(-500, 100) * 0.01, 2)
+
+
+def thesis_load_zones() -> tuple[NDArray[np.float64], ...]:
+    """The five load zones of Section 5.5.1 [N]."""
+    return (
+        np.round(np.arange(1, 11) * 0.1, 1),
+        np.arange(2.0, 11.0, 1.0),
+        np.arange(20.0, 1001.0, 10.0),
+        np.arange(1050.0, 7001.0, 50.0),
+        np.arange(7100.0, 10001.0, 100.0),
+    )
+
+
+THESIS_SLIPS: NDArray[np.float64] = thesis_slips()
+#: The default slip grid: the thesis grid plus sr = 1.  The slip of Eq. 5.3 is clipped to 1 (a
+#: spinning wheel that does not advance, e.g. starting from rest or sliding back uphill, the
+#: main job's +4 deg dry-sand case), where the thesis grid (ending at 0.99) only extrapolates:
+#: there every online evaluation missed the 0.1 N tolerance and fell back to bisection (measured:
+#: 100 % fallback and 134 us per evaluation at sr = 1 against 0 % and 34-52 us on the grid).
+DEFAULT_SLIPS: NDArray[np.float64] = np.append(THESIS_SLIPS, 1.0)
+THESIS_LOADS_N: NDArray[np.float64] = np.concatenate(thesis_load_zones())
+
+
+def _check_grid(name: str, g: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(g, dtype=float)
+    if a.ndim != 1 or a.size < 2:
+        raise ValueError(f"{name} must be a 1-D grid of at least 2 values, got shape {a.shape}")
+    if not np.all(np.isfinite(a)) or not np.all(np.diff(a) > 0.0):
+        raise ValueError(f"{name} must be finite and strictly increasing")
+    return a
+
+
+def bilinear(
+    x_grid: NDArray[np.float64],
+    y_grid: NDArray[np.float64],
+    table: NDArray[np.float64],
+    x: ArrayLike,
+    y: ArrayLike,
+) -> NDArray[np.float64]:
+    """Bilinear interpolation on a non-uniform rectilinear grid, linear extrapolation outside.
+
+    Same interpolant as ``RegularGridInterpolator((x_grid, y_grid), table, method="linear",
+    bounds_error=False, fill_value=None)``.
+    """
+    xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    i = np.clip(np.searchsorted(x_grid, xa, side="right") - 1, 0, x_grid.size - 2)
+    j = np.clip(np.searchsorted(y_grid, ya, side="right") - 1, 0, y_grid.size - 2)
+    t = (xa - x_grid[i]) / (x_grid[i + 1] - x_grid[i])
+    u = (ya - y_grid[j]) / (y_grid[j + 1] - y_grid[j])
+    return (
+        (1.0 - t) * ((1.0 - u) * table[i, j] + u * table[i, j + 1])
+        + t * ((1.0 - u) * table[i + 1, j] + u * table[i + 1, j + 1])
+    )
+
+
+class PLUTEvaluation(NamedTuple):
+    """Vectorised P-LUT result (arrays shaped like the broadcast inputs)."""
+
+    z_m: NDArray[np.float64]
+    """static sinkage used [m]"""
+    W_N: NDArray[np.float64]
+    """vertical reaction [N] (Eq. 5.12)"""
+    Fx_N: NDArray[np.float64]
+    """drawbar pull [N] (Eq. 5.13)"""
+    torque_Nm: NDArray[np.float64]
+    """driving torque [N m]"""
+    residual_N: NDArray[np.float64]
+    """W - F_z [N] at z_m"""
+    fallback: NDArray[np.bool_]
+    """True where the seeded bisection fallback ran"""
+    status: NDArray[np.int8]
+    """mr_cosim.components.terrain.sinkage status codes (CONVERGED, LIFT_OFF, OVER_CAPACITY, NOT_CONVERGED)"""
+
+
+class WheelState(NamedTuple):
+    """Single-wheel P-LUT result (floats)."""
+
+    z_m: float
+    W_N: float
+    Fx_N: float
+    torque_Nm: float
+    residual_N: float
+    fallback: bool
+    status: int
+
+
+class _ForcesMemo:
+    """:class:`RigidWheelModel` stand-in for :func:`static_sinkage_scalar` that remembers the
+    seed evaluation and the latest one, so the P-LUT fallback never evaluates the same
+    ``(z, sr)`` twice (the force model is a pure function: the floats are the same)."""
+
+    __slots__ = ("wheel", "_model", "_seed", "_last")
+
+    def __init__(self, model: RigidWheelModel, z_m: float, sr: float, forces: tuple[float, float, float]) -> None:
+        self.wheel = model.wheel
+        self._model = model
+        self._seed = (z_m, sr, forces)
+        self._last = self._seed
+
+    def forces_scalar(self, z_m: float, sr: float) -> tuple[float, float, float]:
+        """(W [N], F_x [N], T [N m]) of :meth:`RigidWheelModel.forces_scalar`."""
+        for zc, sc, forces in (self._last, self._seed):
+            if zc == z_m and sc == sr:
+                return forces
+        forces = self._model.forces_scalar(z_m, sr)
+        self._last = (z_m, sr, forces)
+        return forces
+
+
+@dataclass(eq=False)
+class PLUT:
+    """Static-sinkage table z_static(F_z, sr) with the model it was generated for.
+
+    Attributes:
+        soil, wheel: the soil and wheel the table belongs to.
+        loads_N: load grid [N], strictly increasing (positive).
+        slips: slip grid [-], strictly increasing.
+        z_m: sinkage table [m], shape (len(loads_N), len(slips)).
+        status: sinkage status per cell (mr_cosim.components.terrain.sinkage codes).
+        residual_N: W - F_z per cell [N].
+        tol_N: generation tolerance [N].
+        n_nodes, pressure_form: force-model settings (:class:`RigidWheelModel`).
+        fallback_count: number of online evaluations where the bisection fallback ran.
+    """
+
+    soil: Soil
+    wheel: Wheel
+    loads_N: NDArray[np.float64]
+    slips: NDArray[np.float64]
+    z_m: NDArray[np.float64]
+    status: NDArray[np.int8]
+    residual_N: NDArray[np.float64]
+    tol_N: float
+    n_nodes: int = 16
+    pressure_form: Literal["bekker", "thesis_printed"] = "bekker"
+    fallback_count: int = field(default=0, compare=False)
+
+    def __post_init__(self) -> None:
+        self.loads_N = _check_grid("loads_N", self.loads_N)
+        self.slips = _check_grid("slips", self.slips)
+        if self.loads_N[0] <= 0.0:
+            raise ValueError("loads_N must be positive (F_z <= 0 is lift-off, handled without the table)")
+        shape = (self.loads_N.size, self.slips.size)
+        self.z_m = np.asarray(self.z_m, dtype=float)
+        self.status = np.asarray(self.status, dtype=np.int8)
+        self.residual_N = np.asarray(self.residual_N, dtype=float)
+        for name in ("z_m", "status", "residual_N"):
+            if getattr(self, name).shape != shape:
+                raise ValueError(f"PLUT.{name} must have shape {shape}, got {getattr(self, name).shape}")
+        if not np.all(np.isfinite(self.z_m)):
+            raise ValueError("PLUT.z_m must be finite")
+        if not (math.isfinite(self.tol_N) and self.tol_N > 0.0):
+            raise ValueError(f"PLUT.tol_N must be > 0 N, got {self.tol_N}")
+        self._model = RigidWheelModel(self.soil, self.wheel, int(self.n_nodes), self.pressure_form)
+        self._loads_list = self.loads_N.tolist()
+        self._slips_list = self.slips.tolist()
+        self._z_rows = self.z_m.tolist()
+
+    @property
+    def model(self) -> RigidWheelModel:
+        """The force model the table was generated with."""
+        return self._model
+
+    # -------------------------------------------------------------- lookups
+    def sinkage(self, F_z_N: ArrayLike, sr: ArrayLike) -> NDArray[np.float64]:
+        """Interpolated static sinkage [m] (bilinear, linear extrapolation, clipped to [0, R_u]).
+
+        ``F_z <= 0`` (lift-off) gives 0.
+        """
+        F = np.asarray(F_z_N, dtype=float)
+        z = bilinear(self.loads_N, self.slips, self.z_m, F, sr)
+        return np.where(F > 0.0, np.clip(z, 0.0, self.wheel.radius_m), 0.0)
+
+    def sinkage_scalar(self, F_z_N: float, sr: float) -> float:
+        """:meth:`sinkage` for one wheel (floats; bisect + bilinear in plain Python)."""
+        F = float(F_z_N)
+        if F <= 0.0:
+            return 0.0
+        s = float(sr)
+        xs, ys, rows = self._loads_list, self._slips_list, self._z_rows
+        i = min(max(bisect.bisect_right(xs, F) - 1, 0), len(xs) - 2)
+        j = min(max(bisect.bisect_right(ys, s) - 1, 0), len(ys) - 2)
+        x0, x1, y0, y1 = xs[i], xs[i + 1], ys[j], ys[j + 1]
+        t = (F - x0) / (x1 - x0)
+        u = (s - y0) / (y1 - y0)
+        r0, r1 = rows[i], rows[i + 1]
+        z = (1.0 - t) * ((1.0 - u) * r0[j] + u * r0[j + 1]) + t * ((1.0 - u) * r1[j] + u * r1[j + 1])
+        R = self.wheel.radius_m
+        return 0.0 if z < 0.0 else (R if z > R else z)
+
+    # ------------------------------------------------------------- P-LUT path
+    def evaluate(self, F_z_N: ArrayLike, sr: ArrayLike, tol_N: float = DEFAULT_ONLINE_TOL_N) -> PLUTEvaluation:
+        """P-LUT forces for a batch of (F_z [N], sr): table sinkage -> force model -> fallback."""
+        F, s = np.broadcast_arrays(np.asarray(F_z_N, dtype=float), np.asarray(sr, dtype=float))
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(s))):
+            raise ValueError("F_z_N and sr must be finite")
+        z = self.sinkage(F, s)
+        W, Fx, T = self._model.forces(z, s)
+        res = np.where(F > 0.0, W - F, 0.0)
+        status = np.where(F > 0.0, CONVERGED, LIFT_OFF).astype(np.int8)
+        bad = (F > 0.0) & (np.abs(res) > tol_N)
+        if np.any(bad):
+            self.fallback_count += int(np.count_nonzero(bad))
+            sol = static_sinkage(self._model, F[bad], s[bad], tol_N=tol_N, z_start_m=z[bad])
+            z = z.copy()
+            z[bad] = sol.z_m
+            Wb, Fxb, Tb = self._model.forces(sol.z_m, s[bad])
+            W, Fx, T = np.array(W), np.array(Fx), np.array(T)
+            W[bad], Fx[bad], T[bad] = Wb, Fxb, Tb
+            res = res.copy()
+            res[bad] = sol.residual_N
+            status[bad] = sol.status
+        lift = F <= 0.0
+        W, Fx, T = (np.where(lift, 0.0, a) for a in (W, Fx, T))
+        return PLUTEvaluation(z, W, Fx, T, res, bad, status)
+
+    def evaluate_scalar(self, F_z_N: float, sr: float, tol_N: float = DEFAULT_ONLINE_TOL_N) -> WheelState:
+        """Single-wheel P-LUT path (the per-step cost of the TyreSoil FMU)."""
+        F = float(F_z_N)
+        s = float(sr)
+        if not (math.isfinite(F) and math.isfinite(s)):
+            raise ValueError(f"F_z_N and sr must be finite, got F_z_N={F_z_N!r}, sr={sr!r}")
+        if F <= 0.0:
+            return WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
+        z = self.sinkage_scalar(F, s)
+        W, Fx, T = self._model.forces_scalar(z, s)
+        res = W - F
+        if abs(res) <= tol_N:
+            return WheelState(z, W, Fx, T, res, False, CONVERGED)
+        self.fallback_count += 1
+        # first bracketing step: 1.5x the Newton step with the table's local dz/dF_z
+        dF = max(1e-3 * F, 1e-3)
+        dzdF = (self.sinkage_scalar(F + dF, s) - z) / dF
+        step = 1.5 * abs(res) * dzdF if dzdF > 0.0 else 0.0
+        # the bisection re-evaluates its seed and the final forces are those of its last trial:
+        # both come from the memo instead of new force evaluations (same floats)
+        memo = _ForcesMemo(self._model, z, s, (W, Fx, T))
+        z, res, _, status = static_sinkage_scalar(
+            memo, F, s, tol_N=tol_N, z_start_m=z, first_step_m=step if step > 1e-12 else None
+        )
+        W, Fx, T = memo.forces_scalar(z, s)
+        return WheelState(z, W, Fx, T, res, True, status)
+
+    # ------------------------------------------------------------ persistence
+    def metadata(self) -> dict[str, Any]:
+        """JSON-serialisable description (soil, wheel, tolerance, model settings, grid sizes)."""
+        return {
+            "soil": self.soil.to_dict(),
+            "wheel": self.wheel.to_dict(),
+            "tol_N": float(self.tol_N),
+            "n_nodes": int(self.n_nodes),
+            "pressure_form": self.pressure_form,
+            "n_loads": int(self.loads_N.size),
+            "n_slips": int(self.slips.size),
+            "load_range_N": [float(self.loads_N[0]), float(self.loads_N[-1])],
+            "slip_range": [float(self.slips[0]), float(self.slips[-1])],
+        }
+
+    def arrays(self) -> dict[str, NDArray[Any]]:
+        """The table's arrays (grid, sinkage, status, residual)."""
+        return {
+            "loads_N": self.loads_N,
+            "slips": self.slips,
+            "z_m": self.z_m,
+            "status": self.status,
+            "residual_N": self.residual_N,
+        }
+
+    @classmethod
+    def from_parts(cls, metadata: Mapping[str, Any], arrays: Mapping[str, NDArray[Any]]) -> "PLUT":
+        """Inverse of :meth:`metadata` + :meth:`arrays`."""
+        missing = {"loads_N", "slips", "z_m", "status", "residual_N"} - set(arrays)
+        if missing:
+            raise ValueError(f"P-LUT arrays missing: {sorted(missing)}")
+        for key in ("soil", "wheel", "tol_N", "n_nodes", "pressure_form"):
+            if key not in metadata:
+                raise ValueError(f"P-LUT metadata missing {key!r}")
+        return cls(
+            soil=Soil.from_dict(metadata["soil"]),
+            wheel=Wheel.from_dict(metadata["wheel"]),
+            loads_N=np.asarray(arrays["loads_N"]),
+            slips=np.asarray(arrays["slips"]),
+            z_m=np.asarray(arrays["z_m"]),
+            status=np.asarray(arrays["status"]),
+            residual_N=np.asarray(arrays["residual_N"]),
+            tol_N=float(metadata["tol_N"]),
+            n_nodes=int(metadata["n_nodes"]),
+            pressure_form=metadata["pressure_form"],
+        )
+
+
+@dataclass(frozen=True)
+class ForceLUT:
+    """Plain lookup tables of F_x(F_z, sr) and z(F_z, sr) (LUT method, Section 5.5.2)."""
+
+    loads_N: NDArray[np.float64]
+    slips: NDArray[np.float64]
+    Fx_N: NDArray[np.float64]
+    z_m: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "loads_N", _check_grid("loads_N", self.loads_N))
+        object.__setattr__(self, "slips", _check_grid("slips", self.slips))
+        shape = (self.loads_N.size, self.slips.size)
+        for name in ("Fx_N", "z_m"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != shape:
+                raise ValueError(f"ForceLUT.{name} must have shape {shape}, got {a.shape}")
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "_loads_list", self.loads_N.tolist())
+        object.__setattr__(self, "_slips_list", self.slips.tolist())
+        object.__setattr__(self, "_fx_rows", self.Fx_N.tolist())
+
+    @classmethod
+    def from_plut(cls, plut: PLUT) -> "ForceLUT":
+        """Tabulate F_x at the P-LUT's sinkage on the P-LUT's own grid."""
+        FF, SS = np.meshgrid(plut.loads_N, plut.slips, indexing="ij")
+        Fx = plut.model.forces(plut.z_m, SS).Fx_N
+        return cls(plut.loads_N, plut.slips, Fx, plut.z_m)
+
+    def fx(self, F_z_N: ArrayLike, sr: ArrayLike) -> NDArray[np.float64]:
+        """Interpolated drawbar pull [N] (0 for F_z <= 0)."""
+        F = np.asarray(F_z_N, dtype=float)
+        return np.where(F > 0.0, bilinear(self.loads_N, self.slips, self.Fx_N, F, sr), 0.0)
+
+    def sinkage(self, F_z_N: ArrayLike, sr: ArrayLike) -> NDArray[np.float64]:
+        """Interpolated sinkage [m] (0 for F_z <= 0)."""
+        F = np.asarray(F_z_N, dtype=float)
+        return np.where(F > 0.0, np.maximum(bilinear(self.loads_N, self.slips, self.z_m, F, sr), 0.0), 0.0)
+
+    def fx_scalar(self, F_z_N: float, sr: float) -> float:
+        """Single-wheel LUT drawbar pull [N] (plain-Python bisect + bilinear)."""
+        F, s = float(F_z_N), float(sr)
+        if F <= 0.0:
+            return 0.0
+        xs, ys, rows = self._loads_list, self._slips_list, self._fx_rows  # type: ignore[attr-defined]
+        i = min(max(bisect.bisect_right(xs, F) - 1, 0), len(xs) - 2)
+        j = min(max(bisect.bisect_right(ys, s) - 1, 0), len(ys) - 2)
+        t = (F - xs[i]) / (xs[i + 1] - xs[i])
+        u = (s - ys[j]) / (ys[j + 1] - ys[j])
+        r0, r1 = rows[i], rows[i + 1]
+        return (1.0 - t) * ((1.0 - u) * r0[j] + u * r0[j + 1]) + t * ((1.0 - u) * r1[j] + u * r1[j + 1])
+
+
+# ------------------------------------------------------------------ generation
+def _solve_rows(
+    args: tuple[Soil, Wheel, int, str, NDArray[np.float64], NDArray[np.float64], float],
+) -> tuple[NDArray[np.float64], NDArray[np.int8], NDArray[np.float64]]:
+    soil, wheel, n_nodes, pressure_form, loads, slips, tol = args
+    model = RigidWheelModel(soil, wheel, n_nodes, pressure_form)  # type: ignore[arg-type]
+    FF, SS = np.meshgrid(loads, slips, indexing="ij")
+    sol = static_sinkage(model, FF, SS, tol_N=tol)
+    return sol.z_m, sol.status, sol.residual_N
+
+
+def generate_plut(
+    soil: Soil,
+    wheel: Wheel = DEFAULT_WHEEL,
+    loads_N: Sequence[float] | NDArray[np.float64] | None = None,
+    slips: Sequence[float] | NDArray[np.float64] | None = None,
+    tol_N: float = DEFAULT_TABLE_TOL_N,
+    n_nodes: int = 16,
+    pressure_form: Literal["bekker", "thesis_printed"] = "bekker",
+    workers: int | None = None,
+    rows_per_chunk: int = 8,
+    progress: bool = True,
+) -> PLUT:
+    """Generate a P-LUT by cold-start bisection at every grid point (Section 5.5.1).
+
+    Args:
+        soil, wheel: the soil/wheel pair the table is for.
+        loads_N: load grid [N]; default the five thesis zones (:data:`THESIS_LOADS_N`).
+        slips: slip grid; default -5 … 0.99 step 0.01 and 1 (:data:`DEFAULT_SLIPS`).
+        tol_N: bisection load tolerance [N].
+        workers: processes (``concurrent.futures.ProcessPoolExecutor``); default all cores;
+            1 solves in this process (vectorised numpy over the whole chunk either way).
+        rows_per_chunk: load rows per task.
+        progress: show a tqdm progress bar over the chunks.
+    """
+    loads = _check_grid("loads_N", THESIS_LOADS_N if loads_N is None else loads_N)
+    sl = _check_grid("slips", DEFAULT_SLIPS if slips is None else slips)
+    if loads[0] <= 0.0:
+        raise ValueError("loads_N must be positive")
+    if int(rows_per_chunk) < 1:
+        raise ValueError(f"rows_per_chunk must be >= 1, got {rows_per_chunk}")
+    nw = (os.cpu_count() or 1) if workers is None else int(workers)
+    if nw < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    chunks = [loads[k : k + rows_per_chunk] for k in range(0, loads.size, rows_per_chunk)]
+    tasks = [(soil, wheel, int(n_nodes), pressure_form, c, sl, float(tol_N)) for c in chunks]
+    z = np.empty((loads.size, sl.size))
+    st = np.empty((loads.size, sl.size), dtype=np.int8)
+    rs = np.empty((loads.size, sl.size))
+    offsets = np.cumsum([0] + [c.size for c in chunks])
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(tasks), desc=f"P-LUT {soil.name}", unit="chunk", disable=not progress)
+    try:
+        if nw == 1 or len(tasks) == 1:
+            for k, t in enumerate(tasks):
+                z[offsets[k] : offsets[k + 1]], st[offsets[k] : offsets[k + 1]], rs[offsets[k] : offsets[k + 1]] = _solve_rows(t)
+                bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=nw) as pool:
+                futs = {pool.submit(_solve_rows, t): k for k, t in enumerate(tasks)}
+                for f in as_completed(futs):
+                    k = futs[f]
+                    z[offsets[k] : offsets[k + 1]], st[offsets[k] : offsets[k + 1]], rs[offsets[k] : offsets[k + 1]] = f.result()
+                    bar.update(1)
+    finally:
+        bar.close()
+    return PLUT(soil, wheel, loads, sl, z, st, rs, float(tol_N), int(n_nodes), pressure_form)
+
+
+def generate_force_lut(
+    soil: Soil,
+    wheel: Wheel = DEFAULT_WHEEL,
+    loads_N: Sequence[float] | NDArray[np.float64] | None = None,
+    slips: Sequence[float] | NDArray[np.float64] | None = None,
+    tol_N: float = DEFAULT_TABLE_TOL_N,
+    **kwargs: Any,
+) -> ForceLUT:
+    """Plain LUT of F_x and z on a grid (Section 5.5.2), via :func:`generate_plut`."""
+    return ForceLUT.from_plut(generate_plut(soil, wheel, loads_N, slips, tol_N, **kwargs))
+
+
+__all__ += ["CONVERGED", "LIFT_OFF", "OVER_CAPACITY", "NOT_CONVERGED"]

@@ -1,0 +1,612 @@
+"""Monolithic reference simulator: vehicle + MR damper + current lag as one ODE (issue 2, item 7).
+
+The whole quarter car (Eqs. 4.1-4.5) or full car (Eqs. 4.18-4.25) is integrated together with
+the damper model (Chapter 3), the first-order current lag ``di_eff/dt = (i_cmd - i_eff)/tau``
+(Section 3.5, tau = 3 ms) and, for the modified Bouc-Wen model, its internal states ``y, z``,
+with :func:`scipy.integrate.solve_ivp` at tight tolerances.  It measures the error of the
+co-simulation (sampled, zero-order-hold coupling of FMUs) later on.
+
+Solver.  The default is ``LSODA`` (rtol 1e-10, atol 1e-12): the system is mildly stiff (the
+1.1 A pre-yield slope ``C_pr ~ 8e4 N s/m`` on the 35 kg wheel is an eigenvalue near
+``-2.4e3 1/s``; Bouc-Wen's ``z`` relaxes faster still) while most of the time it is not;
+LSODA switches between Adams (non-stiff) and BDF (stiff) automatically and needs no
+user Jacobian.  Measured on 1 s of the NonlinHBV quarter car at 1.1 A over the thesis bump
+(111 sign switches): LSODA 8 s, DOP853 22 s, RK45 30 s, Radau 124 s wall time, all four
+agreeing on max Z_s to 1e-10 m; for Bouc-Wen (0.4 s) LSODA 0.5 s, BDF 2.2 s, Radau 4.7 s.
+``Radau``/``BDF`` remain available (``method=``) for very stiff Bouc-Wen parameter sets.
+The right-hand side is only piecewise smooth (yield kinks, saturation, road breakpoints):
+integration restarts at the ``breakpoints`` the caller gives (bump start/end, current steps)
+and ``max_step`` keeps the step below the shortest input feature.
+
+Hysteretic NonlinHBV / modNonlinHBV: the force depends on the sign ``s`` of the piston
+acceleration ``a_rel = d(v_rel)/dt``, which itself depends on the force: an algebraic loop.
+It is resolved explicitly as a hybrid system.  With every other input fixed,
+``a_rel = a_0 - G F_d`` (``G = 1/m_s + 1/m_us`` for the quarter car, the positive-definite
+matrix ``-C_v B_F`` for the full car).  For ``C_pr > C_po`` and ``V_0 >= 0`` the accelerating
+branch never exceeds the decelerating one (``F(+1) <= F(-1)``), so ``a(+1) >= a(-1)`` and
+at least one sign is consistent with the acceleration it produces:
+
+* only ``+1`` consistent (``a(-1) > 0``) -> ``+1``; only ``-1`` consistent (``a(+1) < 0``)
+  -> ``-1``;
+* both consistent (``a(-1) <= 0 <= a(+1)``, inside the hysteresis band) -> keep the
+  previous sign (hysteresis memory).
+
+The sign is therefore a discrete state held over each integration segment; a terminal event
+``s a_rel(s) + eps_a = 0`` (crossing downwards) ends the segment when the held sign stops
+being consistent, the sign flips (and, for the full car, any other damper made inconsistent
+by the jump flips too) and integration restarts.  ``eps_a = 1e-7 m/s^2`` is a switching
+hysteresis that keeps a restart from re-triggering at once where both branches coincide
+(post-yield); it delays a switch by ``eps_a / jerk`` (well below 1 ns here).
+
+Results are dicts of numpy arrays on the requested output grid (see
+:func:`simulate_quarter_car`, :func:`simulate_full_car`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import solve_ivp
+
+from mr_cosim.components.vehicle import full_car as fc
+from mr_cosim.components.vehicle import quarter_car as qc
+from mr_cosim.components.vehicle.discretise import StateSpace
+
+FloatArray = NDArray[np.float64]
+
+#: Switching hysteresis of the acceleration-sign events [m/s^2] (see module docstring).
+ACCEL_SIGN_EPS_MPS2 = 1e-7
+#: Default electrical supply voltage of Eq. 8.2 [V].
+DEFAULT_VOLTAGE_V = 12.0
+
+
+# =============================================================================== damper laws
+@runtime_checkable
+class DamperLaw(Protocol):
+    """A continuous-time damper law the reference can integrate.
+
+    ``force(x, v, i_eff, accel_sign, internal)`` returns the force [N] (positive resisting
+    extension) at deflection ``x`` [m], rate ``v`` [m/s], effective current ``i_eff`` [A],
+    acceleration sign (+1/-1, used only when ``uses_accel_sign``) and internal states;
+    ``internal_rate`` returns their time derivative.  ``uses_current`` says whether a
+    current-lag state is needed.
+    """
+
+    n_internal: int
+    uses_accel_sign: bool
+    uses_current: bool
+
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
+              internal: FloatArray) -> float: ...
+
+    def internal_rate(self, x: float, v: float, i_eff: float,
+                      internal: FloatArray) -> FloatArray: ...
+
+
+@dataclass(frozen=True)
+class LinearDamper:
+    """Linear viscous damper ``F_d = K_d v_rel`` [N] (Tables 8.1/8.2 "linear damping")."""
+
+    K_d: float = 3035.0
+    n_internal: int = 0
+    uses_accel_sign: bool = False
+    uses_current: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.K_d) and self.K_d >= 0.0):
+            raise ValueError(f"LinearDamper.K_d must be a finite value >= 0 N s/m, got {self.K_d!r}")
+
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
+              internal: FloatArray) -> float:
+        return self.K_d * v
+
+    def internal_rate(self, x: float, v: float, i_eff: float,
+                      internal: FloatArray) -> FloatArray:
+        return np.empty(0)
+
+
+@dataclass(frozen=True)
+class CallableDamper:
+    """Any smooth law ``f(x_rel [m], v_rel [m/s], i_eff [A]) -> F_d [N]``."""
+
+    function: Callable[[float, float, float], float]
+    uses_current: bool = True
+    n_internal: int = 0
+    uses_accel_sign: bool = False
+
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
+              internal: FloatArray) -> float:
+        return float(self.function(x, v, i_eff))
+
+    def internal_rate(self, x: float, v: float, i_eff: float,
+                      internal: FloatArray) -> FloatArray:
+        return np.empty(0)
+
+
+class MRDamperLaw:
+    """Adapter from :mod:`mr_cosim.components.damper.mr_damper` (model name + :class:`DamperTable`).
+
+    Parameters are interpolated in the table at ``i_eff`` (``DamperTable.at_scalar``), the
+    force of :func:`mr_cosim.components.damper.mr_damper.model_force` is saturated at ``f_max_N``
+    (Section 6.6.1, 8896 N).  BoucWen carries internal states ``[y, z]`` [m] whose rates are
+    :func:`mr_cosim.components.damper.mr_damper.bouc_wen_state_derivative`.
+    """
+
+    def __init__(self, model: str, table: Any, f_max_N: float = 8896.0) -> None:
+        from mr_cosim.components.damper import mr_damper as mr
+
+        if model not in mr.MODEL_NAMES:
+            raise ValueError(f"model: expected one of {mr.MODEL_NAMES}, got {model!r}")
+        if getattr(table, "model", None) != model:
+            raise ValueError(f"table: holds {getattr(table, 'model', None)!r} parameters, "
+                             f"model is {model!r}")
+        if not (math.isfinite(f_max_N) and f_max_N > 0.0):
+            raise ValueError(f"f_max_N must be a finite force > 0 N, got {f_max_N!r}")
+        self.model = model
+        self.table = table
+        self.f_max_N = float(f_max_N)
+        self._mr = mr
+        self.n_internal = 2 if model == "BoucWen" else 0
+        self.uses_accel_sign = model in mr.HYSTERETIC_SIGN_MODELS
+        self.uses_current = True
+
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
+              internal: FloatArray) -> float:
+        p = self.table.at_scalar(float(i_eff))
+        y, z = (float(internal[0]), float(internal[1])) if self.n_internal else (0.0, 0.0)
+        f = float(self._mr.model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z))
+        return min(max(f, -self.f_max_N), self.f_max_N)
+
+    def forces(self, x: FloatArray, v: FloatArray, i_eff: FloatArray,
+               accel_sign: FloatArray) -> FloatArray:
+        """Vectorised :meth:`force` for several dampers without internal states."""
+        p = self.table.at(np.asarray(i_eff, dtype=float))
+        f = self._mr.model_force(self.model, np.asarray(x), np.asarray(v), p,
+                                 accel_sign=np.asarray(accel_sign))
+        return np.clip(np.asarray(f, dtype=float), -self.f_max_N, self.f_max_N)
+
+    def internal_rate(self, x: float, v: float, i_eff: float,
+                      internal: FloatArray) -> FloatArray:
+        if not self.n_internal:
+            return np.empty(0)
+        p = self.table.at_scalar(float(i_eff))
+        ydot, zdot = self._mr.bouc_wen_state_derivative(x, v, float(internal[0]),
+                                                         float(internal[1]), p)
+        return np.array([float(ydot), float(zdot)])
+
+
+# =============================================================================== inputs
+def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
+                                                Callable[[float], FloatArray] | None]:
+    """``(height(t) -> (n,), rate(t) -> (n,) | None)`` from a Road object or a callable."""
+    if hasattr(road, "corner_heights"):  # mr_cosim.components.road.profiles.FullCarRoad
+        h_fn = road.corner_heights
+        r_fn = getattr(road, "corner_rates", None)
+    elif hasattr(road, "height"):
+        h_fn = road.height
+        r_fn = getattr(road, "rate", None)
+    elif callable(road):
+        h_fn, r_fn = road, None
+    else:
+        raise TypeError("road must be a callable t -> Z_r [m] or an object with "
+                        f".height(t) (and optionally .rate(t)); got {type(road).__name__}")
+
+    last_h: list[Any] = [None, None]
+
+    def height(t: float) -> FloatArray:
+        if last_h[0] != t:  # rhs and event functions query the same t in turn
+            last_h[0] = t
+            last_h[1] = np.broadcast_to(np.asarray(h_fn(t), dtype=float), (n,)).astype(float)
+        return last_h[1]
+
+    if r_fn is None:
+        return height, None
+
+    last_r: list[Any] = [None, None]
+
+    def rate(t: float) -> FloatArray:
+        if last_r[0] != t:
+            last_r[0] = t
+            last_r[1] = np.broadcast_to(np.asarray(r_fn(t), dtype=float), (n,)).astype(float)
+        return last_r[1]
+
+    return height, rate
+
+
+def road_breakpoints(road: Any) -> tuple[float, ...]:
+    """Times [s] where a thesis road profile is not smooth (restart points for the solver).
+
+    Duck-typed on :mod:`mr_cosim.components.road.profiles`: a step bump (``start_s``, ``rise_time_s``) gives
+    its start and end, a round bump (``fall_delay_s``) also the fall start and end, a
+    :class:`mr_cosim.components.road.profiles.FullCarRoad` its tracks' times and the same delayed by
+    ``rear_delay_s``.  Other roads give ``()``.
+    """
+    if hasattr(road, "left") and hasattr(road, "rear_delay_s"):
+        tracks = [road.left] + ([road.right] if getattr(road, "right", None) is not None else [])
+        times = {b for tr in tracks for b in road_breakpoints(tr)}
+        return tuple(sorted(times | {b + float(road.rear_delay_s) for b in times}))
+    start, rise = getattr(road, "start_s", None), getattr(road, "rise_time_s", None)
+    if start is None or rise is None:
+        return ()
+    times = {float(start), float(start) + float(rise)}
+    fall = getattr(road, "fall_delay_s", None)
+    if fall is not None:
+        times |= {float(start) + float(fall), float(start) + float(fall) + float(rise)}
+    return tuple(sorted(times))
+
+
+def _clipped_command(value: Any, n: int, i_min: float, i_max: float, t: float) -> FloatArray:
+    i = np.broadcast_to(np.asarray(value, dtype=float), (n,)).astype(float)
+    if not np.all(np.isfinite(i)):
+        raise ValueError(f"current: commanded current must be finite, got {i!r} at t={t} s")
+    return np.clip(i, i_min, i_max)
+
+
+def _current_function(current: Any, n: int, i_min: float, i_max: float
+                      ) -> Callable[[float], FloatArray]:
+    if not callable(current):
+        const = _clipped_command(current, n, i_min, i_max, 0.0)
+        return lambda t: const
+    last: list[Any] = [None, None]
+
+    def cmd(t: float) -> FloatArray:
+        if last[0] != t:
+            last[0] = t
+            last[1] = _clipped_command(current(t), n, i_min, i_max, t)
+        return last[1]
+
+    return cmd
+
+
+# =============================================================================== core
+@dataclass(frozen=True)
+class _Plant:
+    """Method 1 system plus the rows that pick damper deflections/rates."""
+
+    ss: StateSpace
+    n: int                # number of dampers
+    Cx: FloatArray        # (n, nx) damper deflection x_rel
+    Cv: FloatArray        # (n, nx) damper rate v_rel
+    K_t: FloatArray       # (n,) tyre stiffnesses [N/m]
+    wheel_rows: FloatArray  # (n,) indices of the wheel heights in the state vector
+
+
+def _quarter_plant(p: qc.QuarterCarParams) -> _Plant:
+    ss = qc.method1_state_space(p)
+    Cx = ss.C[[ss.output_index("x_rel")]]
+    Cv = ss.C[[ss.output_index("v_rel")]]
+    return _Plant(ss, 1, Cx, Cv, np.array([p.K_t]), np.array([1]))
+
+
+def _full_plant(p: fc.FullCarParams) -> _Plant:
+    ss = fc.method1_state_space(p)
+    Cx = ss.C[[ss.output_index(f"x_rel_{c}") for c in fc.CORNERS]]
+    Cv = ss.C[[ss.output_index(f"v_rel_{c}") for c in fc.CORNERS]]
+    return _Plant(ss, 4, Cx, Cv, np.asarray(p.K_t), np.arange(6, 10))
+
+
+def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: Any,
+              t_end: float, t_out: ArrayLike | None, x0: ArrayLike | None,
+              i_eff0: ArrayLike | None, breakpoints: Sequence[float], rtol: float,
+              atol: float, method: str, max_step: float, tau_s: float, i_min_A: float,
+              i_max_A: float, voltage_V: float,
+              max_sign_switches: int) -> dict[str, FloatArray]:
+    n, nx = plant.n, plant.ss.n_states
+    if len(dampers) != n:
+        raise ValueError(f"damper: expected 1 law or {n} laws, got {len(dampers)}")
+    for d in dampers:
+        if not isinstance(d, DamperLaw):
+            raise TypeError(f"damper: {d!r} does not implement the DamperLaw protocol")
+    for name, val in (("t_end", t_end), ("rtol", rtol), ("atol", atol),
+                      ("max_step", max_step), ("tau_s", tau_s)):
+        if not (math.isfinite(val) and val > 0.0):
+            raise ValueError(f"{name} must be a finite value > 0, got {val!r}")
+    height, rate = _road_functions(road, n)
+    i_cmd_fn = _current_function(current, n, i_min_A, i_max_A)
+
+    if t_out is None:  # 1 ms grid (the plant communication step), ending exactly at t_end
+        t_grid = np.arange(int(math.floor(t_end / 1e-3 + 1e-9)) + 1) * 1e-3
+        t_grid = t_grid[t_grid < t_end - 1e-12]
+        t_grid = np.append(t_grid, t_end)
+    else:
+        t_grid = np.asarray(t_out, dtype=float).ravel()
+    if t_grid.size == 0 or np.any(np.diff(t_grid) <= 0) or t_grid[0] < 0 or t_grid[-1] > t_end + 1e-12:
+        raise ValueError("t_out must be strictly increasing within [0, t_end] s")
+
+    uses_current = any(d.uses_current for d in dampers)
+    hyst = np.array([d.uses_accel_sign for d in dampers])
+    n_int = [int(d.n_internal) for d in dampers]
+    # state layout: [vehicle (nx) | i_eff (n) | internal (sum n_int) | E_el (n) | W_d (n) | W_road]
+    o_i = nx
+    o_int = o_i + n
+    int_slices = []
+    pos = o_int
+    for k in range(n):
+        int_slices.append(slice(pos, pos + n_int[k]))
+        pos += n_int[k]
+    o_e = pos
+    o_wd = o_e + n
+    o_wr = o_wd + n
+    n_y = o_wr + 1
+
+    y0 = np.zeros(n_y)
+    if x0 is not None:
+        x0 = np.asarray(x0, dtype=float).ravel()
+        if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must hold {nx} finite values {plant.ss.state_names}")
+        y0[:nx] = x0
+    y0[o_i:o_int] = (i_min_A if i_eff0 is None
+                     else np.broadcast_to(np.asarray(i_eff0, dtype=float), (n,)))
+    if not np.all(np.isfinite(y0)):
+        raise ValueError("i_eff0 must be finite")
+
+    A, B = plant.ss.A, plant.ss.B
+    # one stateless law at every corner: evaluate the four forces in one vectorised call
+    shared_law = (dampers[0] if n > 1 and all(d is dampers[0] for d in dampers)
+                  and hasattr(dampers[0], "forces") and dampers[0].n_internal == 0 else None)
+
+    def forces(t: float, y: FloatArray, signs: FloatArray) -> tuple[FloatArray, FloatArray,
+                                                                    FloatArray]:
+        x = y[:nx]
+        xr = plant.Cx @ x
+        vr = plant.Cv @ x
+        if shared_law is not None:
+            F = shared_law.forces(xr, vr, y[o_i:o_int], signs)
+        elif n == 1:
+            F = np.array([dampers[0].force(float(xr[0]), float(vr[0]), float(y[o_i]),
+                                           float(signs[0]), y[int_slices[0]])])
+        else:
+            F = np.array([dampers[k].force(xr[k], vr[k], y[o_i + k], signs[k],
+                                           y[int_slices[k]]) for k in range(n)])
+        return F, xr, vr
+
+    u_buf = np.empty(2 * n)
+    any_internal = any(n_int)
+
+    def rhs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+        F, xr, vr = forces(t, y, signs)
+        zr = height(t)
+        u_buf[:n] = F
+        u_buf[n:] = zr
+        dy = np.empty(n_y)
+        dy[:nx] = A @ y[:nx] + B @ u_buf
+        i_eff = y[o_i:o_int]
+        if uses_current:
+            dy[o_i:o_int] = (i_cmd_fn(t) - i_eff) / tau_s
+            dy[o_e:o_wd] = voltage_V * np.abs(i_eff)
+        else:
+            dy[o_i:o_int] = 0.0
+            dy[o_e:o_wd] = 0.0
+        if any_internal:
+            for k in range(n):
+                if n_int[k]:
+                    dy[int_slices[k]] = dampers[k].internal_rate(xr[k], vr[k], i_eff[k],
+                                                                 y[int_slices[k]])
+        dy[o_wd:o_wr] = F * vr
+        # power the road puts into the tyres: sum K_t (Z_r - Z_w) Zdot_r [W]
+        dy[o_wr] = (float(np.sum(plant.K_t * (zr - y[plant.wheel_rows]) * rate(t)))
+                    if rate is not None else 0.0)
+        return dy
+
+    last_accel: dict[str, Any] = {"key": None, "value": None}
+
+    def accel_rel(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+        # memoised: solve_ivp evaluates every damper's event at the same (t, y)
+        key = (t, y.tobytes(), signs.tobytes())
+        if last_accel["key"] == key:
+            return last_accel["value"]
+        F, _, _ = forces(t, y, signs)
+        xdot = A @ y[:nx] + B @ np.concatenate([F, height(t)])
+        value = plant.Cv @ xdot
+        last_accel["key"], last_accel["value"] = key, value
+        return value
+
+    def resolve_signs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+        """Flip every hysteretic damper whose held sign is inconsistent (see module doc)."""
+        signs = signs.copy()
+        for _ in range(2 * n + 1):
+            g = signs * accel_rel(t, y, signs) + ACCEL_SIGN_EPS_MPS2
+            bad = hyst & (g <= 1e-3 * ACCEL_SIGN_EPS_MPS2)
+            if not np.any(bad):
+                break
+            k = int(np.argmax(bad))  # flip one at a time: coupling may settle the others
+            signs[k] = -signs[k]
+        return signs
+
+    signs = np.ones(n)
+    if np.any(hyst):
+        signs = resolve_signs(0.0, y0, signs)
+
+    def make_events(signs: FloatArray) -> list[Callable[..., float]]:
+        evs = []
+        for k in np.flatnonzero(hyst):
+            def ev(t: float, y: FloatArray, s: FloatArray, k: int = int(k)) -> float:
+                return float(s[k] * accel_rel(t, y, s)[k] + ACCEL_SIGN_EPS_MPS2)
+            ev.terminal = True
+            ev.direction = -1
+            evs.append(ev)
+        return evs
+
+    all_breaks = [*breakpoints, *road_breakpoints(road)]
+    stops = sorted({float(b) for b in all_breaks if 0.0 < float(b) < t_end} | {float(t_end)})
+    t0, y = 0.0, y0
+    recorded = np.zeros(t_grid.size, dtype=bool)
+    rec_t: list[float] = []
+    rec_y: list[FloatArray] = []
+    rec_s: list[FloatArray] = []
+    n_switch = 0
+
+    def record(ts: FloatArray, ys: FloatArray, s: FloatArray) -> None:
+        idx = np.searchsorted(t_grid, ts)
+        for j, t_j in enumerate(ts):
+            i = idx[j]
+            if i < t_grid.size and t_grid[i] == t_j and not recorded[i]:
+                recorded[i] = True
+                rec_t.append(float(t_j))
+                rec_y.append(ys[:, j].copy())
+                rec_s.append(s.copy())
+
+    for stop in stops:
+        while t0 < stop:
+            inside = t_grid[(t_grid >= t0) & (t_grid <= stop)]
+            t_eval = np.union1d(inside, [t0, stop])
+            evs = make_events(signs) if np.any(hyst) else None
+            sol = solve_ivp(rhs, (t0, stop), y, method=method, t_eval=t_eval, args=(signs,),
+                            rtol=rtol, atol=atol, max_step=max_step, events=evs)
+            if sol.status < 0:
+                raise RuntimeError(f"reference integration failed after t={t0} s: {sol.message}")
+            record(sol.t, sol.y, signs)
+            if sol.status == 1:  # a hysteretic damper's acceleration sign became inconsistent
+                fired = [(float(te[0]), j, ye[0]) for j, (te, ye)
+                         in enumerate(zip(sol.t_events, sol.y_events)) if len(te)]
+                te, j_ev, ye = min(fired, key=lambda f: f[0])
+                new = resolve_signs(te, ye, signs)
+                k_ev = int(np.flatnonzero(hyst)[j_ev])
+                if new[k_ev] == signs[k_ev]:  # numerically grazing: flip the trigger anyway
+                    forced = signs.copy()
+                    forced[k_ev] = -forced[k_ev]
+                    new = resolve_signs(te, ye, forced)
+                    new[k_ev] = forced[k_ev]
+                n_switch += int(np.sum(new != signs))
+                if n_switch > max_sign_switches:
+                    raise RuntimeError(
+                        f"reference: more than {max_sign_switches} acceleration-sign switches "
+                        f"by t={te:.6g} s (chattering hysteretic damper?); raise "
+                        "max_sign_switches or check the damper parameters")
+                signs = new
+                t0, y = te, ye
+            else:
+                t0, y = stop, sol.y[:, -1]
+    if not np.all(recorded):
+        raise RuntimeError("reference: some output times were not reached")
+    T = np.array(rec_t)
+    Y = np.array(rec_y).T
+    if not np.all(np.isfinite(Y)):
+        raise FloatingPointError("reference: the solution became non-finite; check the damper "
+                                 "parameters, inputs and tolerances")
+    S = np.array(rec_s).T
+    order = np.argsort(T, kind="stable")
+    T, Y, S = T[order], Y[:, order], S[:, order]
+    return _collect(plant, dampers, T, Y, S, height, i_cmd_fn, n, nx, o_i, o_int, int_slices,
+                    o_e, o_wd, o_wr, rate is not None, n_switch, forces)
+
+
+def _collect(plant: _Plant, dampers: Sequence[DamperLaw], T: FloatArray, Y: FloatArray,
+             S: FloatArray, height: Callable, i_cmd_fn: Callable, n: int, nx: int, o_i: int,
+             o_int: int, int_slices: list[slice], o_e: int, o_wd: int, o_wr: int,
+             has_rate: bool, n_switch: int, forces: Callable) -> dict[str, FloatArray]:
+    nt = T.size
+    F = np.empty((nt, n))
+    ZR = np.empty((nt, n))
+    IC = np.empty((nt, n))
+    for j in range(nt):
+        F[j] = forces(T[j], Y[:, j], S[:, j])[0]
+        ZR[j] = height(T[j])
+        IC[j] = i_cmd_fn(T[j])
+    U = np.concatenate([F, ZR], axis=1)
+    out_vehicle = plant.ss.C @ Y[:nx] + plant.ss.D @ U.T
+    xdot = plant.ss.A @ Y[:nx] + plant.ss.B @ U.T
+    res: dict[str, FloatArray] = {"t": T}
+    for k, name in enumerate(plant.ss.state_names):
+        res[name] = Y[k].copy()
+    for k, name in enumerate(plant.ss.output_names):
+        res.setdefault(name, out_vehicle[k].copy())
+    squeeze = (lambda a: a[:, 0]) if n == 1 else (lambda a: a)
+    res["Z_r"] = squeeze(ZR)
+    res["F_d"] = squeeze(F)
+    res["i_cmd"] = squeeze(IC)
+    res["i_eff"] = squeeze(Y[o_i:o_int].T)
+    res["a_rel"] = squeeze((plant.Cv @ xdot).T)
+    if any(d.uses_accel_sign for d in dampers):
+        res["accel_sign"] = squeeze(S.T)
+    for k, d in enumerate(dampers):
+        if d.n_internal == 2:
+            suffix = "" if n == 1 else f"_{fc.CORNERS[k]}"
+            res[f"bw_y{suffix}"] = Y[int_slices[k]][0].copy()
+            res[f"bw_z{suffix}"] = Y[int_slices[k]][1].copy()
+    res["energy_J"] = squeeze(Y[o_e:o_wd].T)
+    res["damper_work_J"] = squeeze(Y[o_wd:o_wr].T)
+    if has_rate:
+        res["road_work_J"] = Y[o_wr].copy()
+    res["n_sign_switches"] = np.asarray(n_switch)
+    return res
+
+
+# =============================================================================== public API
+def _laws(damper: DamperLaw | Sequence[DamperLaw], n: int) -> list[DamperLaw]:
+    if isinstance(damper, (list, tuple)):
+        return list(damper)
+    return [damper] * n
+
+
+def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | float = 0.0,
+                         road: Any = None, t_end: float = 3.0,
+                         t_out: ArrayLike | None = None,
+                         params: qc.QuarterCarParams = qc.QuarterCarParams(),
+                         x0: ArrayLike | None = None, i_eff0: float | None = None,
+                         breakpoints: Sequence[float] = (), rtol: float = 1e-10,
+                         atol: float = 1e-12, method: str = "LSODA", max_step: float = 1e-3,
+                         tau_s: float = 0.003, i_min_A: float = 0.0, i_max_A: float = 1.1,
+                         voltage_V: float = DEFAULT_VOLTAGE_V,
+                         max_sign_switches: int = 100_000) -> dict[str, FloatArray]:
+    """Monolithic quarter car (Eqs. 4.1-4.5) + damper + current lag, integrated with solve_ivp.
+
+    Args:
+        damper: a :class:`DamperLaw` (:class:`LinearDamper`, :class:`MRDamperLaw`, ...).
+        current: commanded current [A], constant or ``f(t)``; clipped to
+            ``[i_min_A, i_max_A]`` (the result's ``i_cmd`` is the clipped command).
+        road: object with ``height(t)`` [m] (and ``rate(t)`` [m/s] to get ``road_work_J``)
+            such as :class:`mr_cosim.components.road.profiles.StepBump`, or a callable ``t -> Z_r``.
+        t_end: end time [s]; ``t_out`` output times [s] (default 1 ms grid).
+        x0: initial ``[Z_s, Z_us, Zdot_s, Zdot_us]`` (default: equilibrium, zeros).
+        i_eff0: initial effective current [A] (default ``i_min_A``, as
+            :class:`mr_cosim.components.damper.mr_damper.MRDamper` starts).
+        breakpoints: times [s] where the inputs are not smooth (restart points), added to
+            :func:`road_breakpoints` of ``road`` (e.g. current steps).
+        rtol, atol, method, max_step: solve_ivp settings (see module docstring).
+        tau_s: current-lag time constant [s]; voltage_V: Eq. 8.2 supply voltage [V].
+        max_sign_switches: guard against a chattering hysteretic damper (RuntimeError).
+
+    Returns a dict of numpy arrays over ``t``: the states and the Eq. 4.5 outputs by name
+    (``Z_s, Z_us, Zdot_s, Zdot_us, x_rel, v_rel, Zdd_s, Zdd_us``), ``Z_r``, ``F_d`` [N],
+    ``i_cmd``, ``i_eff`` [A], ``a_rel`` [m/s^2], ``accel_sign`` (hysteretic models),
+    ``bw_y``, ``bw_z`` [m] (BoucWen), ``energy_J`` (Eq. 8.2, ``int V i_eff dt``),
+    ``damper_work_J`` (``int F_d v_rel dt``, dissipated), ``road_work_J`` (when the road has
+    a rate) and the 0-d ``n_sign_switches``.
+    """
+    if road is None:
+        raise ValueError("road: a road (e.g. mr_cosim.components.road.profiles.StepBump()) is required")
+    return _simulate(_quarter_plant(params), _laws(damper, 1), current, road, t_end, t_out,
+                     x0, i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
+                     i_max_A, voltage_V, max_sign_switches)
+
+
+def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
+                      current: Callable[[float], ArrayLike] | ArrayLike = 0.0,
+                      road: Any = None, t_end: float = 3.0, t_out: ArrayLike | None = None,
+                      params: fc.FullCarParams = fc.FullCarParams(),
+                      x0: ArrayLike | None = None, i_eff0: ArrayLike | None = None,
+                      breakpoints: Sequence[float] = (), rtol: float = 1e-10,
+                      atol: float = 1e-12, method: str = "LSODA", max_step: float = 1e-3,
+                      tau_s: float = 0.003, i_min_A: float = 0.0, i_max_A: float = 1.1,
+                      voltage_V: float = DEFAULT_VOLTAGE_V,
+                      max_sign_switches: int = 100_000) -> dict[str, FloatArray]:
+    """Monolithic 7-DoF full car (Eqs. 4.18-4.25) + four dampers + current lags.
+
+    ``damper`` is one law (used at every corner) or four (FL, FR, RL, RR); ``current`` a
+    constant, 4 values or ``f(t) -> 4 values`` [A]; ``road`` an object with ``height(t)`` (and
+    ``rate(t)``) returning 4 corner heights, a :class:`mr_cosim.components.road.profiles.FullCarRoad`
+    (``corner_heights``/``corner_rates``), or a callable ``t -> 4 heights``.
+    Per-damper signals (``F_d``, ``i_eff``, ``i_cmd``, ``Z_r``, ``a_rel``, ``accel_sign``,
+    ``energy_J``, ``damper_work_J``) have shape ``(n_t, 4)``; vehicle states and Eq. 4.25
+    outputs are 1-D by name (``Z_b``, ``phi``, ``theta``, ``Z_w_FL``, ``x_rel_FL``, ...).
+    Other arguments as in :func:`simulate_quarter_car`.
+    """
+    if road is None:
+        raise ValueError("road: a four-corner road (e.g. mr_cosim.components.road.profiles.FullCarRoad) is required")
+    return _simulate(_full_plant(params), _laws(damper, 4), current, road, t_end, t_out, x0,
+                     i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
+                     i_max_A, voltage_V, max_sign_switches)

@@ -1,0 +1,36 @@
+"""``cosim validate SCENARIO [--set ...]``: check a scenario against the schema and its FMUs.
+
+Reports every problem (file, JSON path, what was expected) before anything runs: schema
+errors, unknown variables (with "did you mean"), output→output, type and causality mismatches,
+unconnected inputs, algebraic loops.  Exit code 0 valid, 2 invalid.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mr_cosim.commands.run import add_scenario_arguments, builtin_fmu, kpi_registry
+from mr_cosim.orchestrator.errors import ScenarioError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("validate", help="validate a scenario without running it",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_scenario_arguments(p)
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
+    from mr_cosim.orchestrator.runner import prepare
+
+    try:
+        prep = prepare(args.scenario, args.overrides, resolver, kpi_registry())
+    except ScenarioError as err:
+        print(f"cosim validate: {len(err.issues)} problem(s)\n{err}", file=sys.stderr)
+        return err.exit_code
+    for w in prep.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    sc = prep.scenario
+    print(f"{args.scenario}: valid ({len(sc.components)} components, {len(sc.connections)} connections, "
+          f"algorithm {sc.algorithm.name}, {sc.n_steps()} steps of {sc.step} s)")
+    return 0
