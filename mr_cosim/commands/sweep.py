@@ -18,7 +18,9 @@ import sys
 import time
 from pathlib import Path
 
-from mr_cosim.orchestrator.errors import ScenarioError
+import pandas as pd
+
+from mr_cosim.orchestrator.errors import Issue, ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,58 +37,72 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def main(args: argparse.Namespace) -> int:
+class DaskMissing(RuntimeError):
+    """``cosim sweep`` on a cluster without the ``sweep`` extra installed."""
+
+
+def _require_dask() -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise DaskMissing("running cases on Dask needs the 'sweep' extra: pip install 'mr-cosim[sweep]' "
+                          "(or run the cases one by one with --serial)")
+
+
+def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = None, serial: bool = False,
+              out: Path | None = None, progress: bool = False) -> tuple[pd.DataFrame, dict[str, Path], dict]:
+    """Run every case of ``sweep_file``; returns (table, written paths, timing).
+
+    Raises :class:`ScenarioError` for an invalid sweep or case (nothing ran), :class:`DaskMissing`
+    when Dask is needed but not installed.
+    """
     from tqdm import tqdm
 
     from mr_cosim import sweep as sw
 
-    if not args.serial and args.scheduler is None and args.workers < 1:
-        print(f"cosim sweep: --workers must be >= 1 (got {args.workers})", file=sys.stderr)
-        return 2
+    if not serial and scheduler is None and workers < 1:
+        raise ScenarioError(sweep_file, [Issue("--workers", f"expected a whole number >= 1, got {workers}")])
+    if not serial:
+        _require_dask()
     t_start = time.perf_counter()
     starting = None
     try:
-        spec = sw.load_sweep(args.sweep)
-        cases = sw.expand_cases(spec, args.sweep)
+        spec = sw.load_sweep(sweep_file)
+        cases = sw.expand_cases(spec, sweep_file)
         # the local cluster starts (worker spawn + imports) while this process validates and builds
-        starting = sw.start_local_cluster(args.workers) if not args.serial and args.scheduler is None else None
+        starting = sw.start_local_cluster(workers) if not serial and scheduler is None else None
         fmu_paths = sw.prepare_resources(cases)
-    except ScenarioError as err:
-        if starting is not None:
-            sw.discard_cluster(starting)
-        print(f"cosim sweep: sweep error\n{err}", file=sys.stderr)
-        return 2
     except BaseException:
         if starting is not None:
             sw.discard_cluster(starting)
         raise
     t_prepared = time.perf_counter()
-    out = args.out if args.out is not None else Path("results") / "sweeps" / args.sweep.stem
+    out = out if out is not None else Path("results") / "sweeps" / sweep_file.stem
     out.mkdir(parents=True, exist_ok=True)
-    sw.write_manifest(spec, args.sweep, cases, out)
-    bar = tqdm(total=len(cases), desc=spec.name[:40], unit="case", disable=args.no_progress, file=sys.stderr)
+    sw.write_manifest(spec, sweep_file, cases, out)
+    bar = tqdm(total=len(cases), desc=spec.name[:40], unit="case", disable=not progress, file=sys.stderr)
 
-    def progress(oc: sw.Outcome) -> None:
+    def report(oc: sw.Outcome) -> None:
         bar.update(1)
         if oc.status != "complete":
             bar.write(f"{oc.case.case_id} ({oc.case.label}) failed after {oc.attempts} attempt(s): {oc.error}")
 
     t_ready = t_cases = t_prepared
     try:
-        if args.serial:
+        if serial:
             t_ready = time.perf_counter()
-            outcomes = sw.run_cases_serial(cases, out, spec.retries, spec.plots, progress, fmu_paths)
+            outcomes = sw.run_cases_serial(cases, out, spec.retries, spec.plots, report, fmu_paths)
             t_cases = time.perf_counter()
         else:
             from distributed import Client
 
             cluster = starting.result() if starting is not None else None
             try:
-                with Client(args.scheduler or cluster) as client:
+                with Client(scheduler or cluster) as client:
                     if cluster is not None:
-                        client.wait_for_workers(args.workers)
+                        client.wait_for_workers(workers)
                     t_ready = time.perf_counter()
-                    outcomes = sw.run_cases_dask(cases, out, client, spec.retries, spec.plots, progress,
+                    outcomes = sw.run_cases_dask(cases, out, client, spec.retries, spec.plots, report,
                                                  fmu_paths=fmu_paths)
                     t_cases = time.perf_counter()
             finally:
@@ -102,10 +118,25 @@ def main(args: argparse.Namespace) -> int:
     paths = sw.write_table(table, out)
     timing = {"prepare_s": t_prepared - t_start, "wait_for_workers_s": t_ready - t_prepared,
               "cases_s": t_cases - t_ready, "total_s": time.perf_counter() - t_start,
-              "mode": "serial" if args.serial else ("scheduler" if args.scheduler else f"local {args.workers} workers")}
+              "mode": "serial" if serial else ("scheduler" if scheduler else f"local {workers} workers")}
     (out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+    paths["timing"] = out / "timing.json"
+    table.attrs["name"] = spec.name
+    return table, paths, timing
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        table, paths, timing = run_sweep(args.sweep, workers=args.workers, scheduler=args.scheduler,
+                                         serial=args.serial, out=args.out, progress=not args.no_progress)
+    except ScenarioError as err:
+        print(f"cosim sweep: sweep error\n{err}", file=sys.stderr)
+        return 2
+    except DaskMissing as err:
+        print(f"cosim sweep: {err}", file=sys.stderr)
+        return 2
     n_ok = int((table["status"] == "complete").sum())
-    print(f"{spec.name}: {n_ok}/{len(table)} cases complete; table {paths['parquet']} and {paths['csv']}")
+    print(f"{table.attrs['name']}: {n_ok}/{len(table)} cases complete; table {paths['parquet']} and {paths['csv']}")
     print(f"time: {timing['total_s']:.1f} s (validate + build {timing['prepare_s']:.1f} s, waiting for workers "
-          f"{timing['wait_for_workers_s']:.1f} s, cases {timing['cases_s']:.1f} s); {out / 'timing.json'}")
+          f"{timing['wait_for_workers_s']:.1f} s, cases {timing['cases_s']:.1f} s); {paths['timing']}")
     return 0 if n_ok == len(table) else 1
