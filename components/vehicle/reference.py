@@ -1,4 +1,4 @@
-"""Monolithic reference simulator: vehicle + MR damper + current lag as one ODE (issue 2, item 7).
+"""Monolithic reference simulator: vehicle + MR damper + current lag as one ODE (docs/models.md §3).
 
 The whole quarter car (Eqs. 4.1-4.5) or full car (Eqs. 4.18-4.25) is integrated together with
 the damper model (Chapter 3), the first-order current lag ``di_eff/dt = (i_cmd - i_eff)/tau``
@@ -10,9 +10,7 @@ Solver.  The default is ``LSODA`` (rtol 1e-10, atol 1e-12): the system is mildly
 1.1 A pre-yield slope ``C_pr ~ 8e4 N s/m`` on the 35 kg wheel is an eigenvalue near
 ``-2.4e3 1/s``; Bouc-Wen's ``z`` relaxes faster still) while most of the time it is not;
 LSODA switches between Adams (non-stiff) and BDF (stiff) automatically and needs no
-user Jacobian.  Measured on 1 s of the NonlinHBV quarter car at 1.1 A over the thesis bump
-(111 sign switches): LSODA 8 s, DOP853 22 s, RK45 30 s, Radau 124 s wall time, all four
-agreeing on max Z_s to 1e-10 m; for Bouc-Wen (0.4 s) LSODA 0.5 s, BDF 2.2 s, Radau 4.7 s.
+user Jacobian (solver timings in docs/design-notes.md).
 ``Radau``/``BDF`` remain available (``method=``) for very stiff Bouc-Wen parameter sets.
 The right-hand side is only piecewise smooth (yield kinks, saturation, road breakpoints):
 integration restarts at the ``breakpoints`` the caller gives (bump start/end, current steps)
@@ -45,7 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -54,6 +52,7 @@ from scipy.integrate import solve_ivp
 from mr_cosim.components.vehicle import full_car as fc
 from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.vehicle.discretise import StateSpace
+from mr_cosim.components.vehicle.reference_dampers import CallableDamper, DamperLaw, LinearDamper, MRDamperLaw
 
 FloatArray = NDArray[np.float64]
 
@@ -61,121 +60,6 @@ FloatArray = NDArray[np.float64]
 ACCEL_SIGN_EPS_MPS2 = 1e-7
 #: Default electrical supply voltage of Eq. 8.2 [V].
 DEFAULT_VOLTAGE_V = 12.0
-
-
-# =============================================================================== damper laws
-@runtime_checkable
-class DamperLaw(Protocol):
-    """A continuous-time damper law the reference can integrate.
-
-    ``force(x, v, i_eff, accel_sign, internal)`` returns the force [N] (positive resisting
-    extension) at deflection ``x`` [m], rate ``v`` [m/s], effective current ``i_eff`` [A],
-    acceleration sign (+1/-1, used only when ``uses_accel_sign``) and internal states;
-    ``internal_rate`` returns their time derivative.  ``uses_current`` says whether a
-    current-lag state is needed.
-    """
-
-    n_internal: int
-    uses_accel_sign: bool
-    uses_current: bool
-
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float: ...
-
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray: ...
-
-
-@dataclass(frozen=True)
-class LinearDamper:
-    """Linear viscous damper ``F_d = K_d v_rel`` [N] (Tables 8.1/8.2 "linear damping")."""
-
-    K_d: float = 3035.0
-    n_internal: int = 0
-    uses_accel_sign: bool = False
-    uses_current: bool = False
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.K_d) and self.K_d >= 0.0):
-            raise ValueError(f"LinearDamper.K_d must be a finite value >= 0 N s/m, got {self.K_d!r}")
-
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float:
-        return self.K_d * v
-
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray:
-        return np.empty(0)
-
-
-@dataclass(frozen=True)
-class CallableDamper:
-    """Any smooth law ``f(x_rel [m], v_rel [m/s], i_eff [A]) -> F_d [N]``."""
-
-    function: Callable[[float, float, float], float]
-    uses_current: bool = True
-    n_internal: int = 0
-    uses_accel_sign: bool = False
-
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float:
-        return float(self.function(x, v, i_eff))
-
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray:
-        return np.empty(0)
-
-
-class MRDamperLaw:
-    """Adapter from :mod:`mr_cosim.components.damper.mr_damper` (model name + :class:`DamperTable`).
-
-    Parameters are interpolated in the table at ``i_eff`` (``DamperTable.at_scalar``), the
-    force of :func:`mr_cosim.components.damper.mr_damper.model_force` is saturated at ``f_max_N``
-    (Section 6.6.1, 8896 N).  BoucWen carries internal states ``[y, z]`` [m] whose rates are
-    :func:`mr_cosim.components.damper.mr_damper.bouc_wen_state_derivative`.
-    """
-
-    def __init__(self, model: str, table: Any, f_max_N: float = 8896.0) -> None:
-        from mr_cosim.components.damper import mr_damper as mr
-
-        if model not in mr.MODEL_NAMES:
-            raise ValueError(f"model: expected one of {mr.MODEL_NAMES}, got {model!r}")
-        if getattr(table, "model", None) != model:
-            raise ValueError(f"table: holds {getattr(table, 'model', None)!r} parameters, "
-                             f"model is {model!r}")
-        if not (math.isfinite(f_max_N) and f_max_N > 0.0):
-            raise ValueError(f"f_max_N must be a finite force > 0 N, got {f_max_N!r}")
-        self.model = model
-        self.table = table
-        self.f_max_N = float(f_max_N)
-        self._mr = mr
-        self.n_internal = 2 if model == "BoucWen" else 0
-        self.uses_accel_sign = model in mr.HYSTERETIC_SIGN_MODELS
-        self.uses_current = True
-
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float:
-        p = self.table.at_scalar(float(i_eff))
-        y, z = (float(internal[0]), float(internal[1])) if self.n_internal else (0.0, 0.0)
-        f = float(self._mr.model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z))
-        return min(max(f, -self.f_max_N), self.f_max_N)
-
-    def forces(self, x: FloatArray, v: FloatArray, i_eff: FloatArray,
-               accel_sign: FloatArray) -> FloatArray:
-        """Vectorised :meth:`force` for several dampers without internal states."""
-        p = self.table.at(np.asarray(i_eff, dtype=float))
-        f = self._mr.model_force(self.model, np.asarray(x), np.asarray(v), p,
-                                 accel_sign=np.asarray(accel_sign))
-        return np.clip(np.asarray(f, dtype=float), -self.f_max_N, self.f_max_N)
-
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray:
-        if not self.n_internal:
-            return np.empty(0)
-        p = self.table.at_scalar(float(i_eff))
-        ydot, zdot = self._mr.bouc_wen_state_derivative(x, v, float(internal[0]),
-                                                         float(internal[1]), p)
-        return np.array([float(ydot), float(zdot)])
 
 
 # =============================================================================== inputs
@@ -288,26 +172,69 @@ def _full_plant(p: fc.FullCarParams) -> _Plant:
     return _Plant(ss, 4, Cx, Cv, np.asarray(p.K_t), np.arange(6, 10))
 
 
-def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: Any,
-              t_end: float, t_out: ArrayLike | None, x0: ArrayLike | None,
-              i_eff0: ArrayLike | None, breakpoints: Sequence[float], rtol: float,
-              atol: float, method: str, max_step: float, tau_s: float, i_min_A: float,
-              i_max_A: float, voltage_V: float,
-              max_sign_switches: int) -> dict[str, FloatArray]:
-    n, nx = plant.n, plant.ss.n_states
-    if len(dampers) != n:
-        raise ValueError(f"damper: expected 1 law or {n} laws, got {len(dampers)}")
+@dataclass(frozen=True)
+class _Settings:
+    """Solver and plant settings of one reference run (see :func:`simulate_quarter_car`)."""
+
+    rtol: float
+    atol: float
+    method: str
+    max_step: float
+    tau_s: float
+    i_min_A: float
+    i_max_A: float
+    voltage_V: float
+    max_sign_switches: int
+
+    def check(self) -> None:
+        for name in ("rtol", "atol", "max_step", "tau_s"):
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val > 0.0):
+                raise ValueError(f"{name} must be a finite value > 0, got {val!r}")
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where everything sits in the ODE state:
+    ``[vehicle (nx) | i_eff (n) | internal (sum n_int) | E_el (n) | W_d (n) | W_road]``."""
+
+    nx: int
+    n: int
+    n_int: tuple[int, ...]
+    o_i: int
+    o_int: int
+    int_slices: tuple[slice, ...]
+    o_e: int
+    o_wd: int
+    o_wr: int
+
+    @property
+    def n_y(self) -> int:
+        return self.o_wr + 1
+
+    @classmethod
+    def of(cls, plant: _Plant, dampers: Sequence[DamperLaw]) -> _Layout:
+        nx, n = plant.ss.n_states, plant.n
+        n_int = tuple(int(d.n_internal) for d in dampers)
+        o_i, o_int = nx, nx + n
+        slices, pos = [], o_int
+        for k in range(n):
+            slices.append(slice(pos, pos + n_int[k]))
+            pos += n_int[k]
+        return cls(nx, n, n_int, o_i, o_int, tuple(slices), pos, pos + n, pos + 2 * n)
+
+
+def _check_dampers(plant: _Plant, dampers: Sequence[DamperLaw]) -> None:
+    if len(dampers) != plant.n:
+        raise ValueError(f"damper: expected 1 law or {plant.n} laws, got {len(dampers)}")
     for d in dampers:
         if not isinstance(d, DamperLaw):
             raise TypeError(f"damper: {d!r} does not implement the DamperLaw protocol")
-    for name, val in (("t_end", t_end), ("rtol", rtol), ("atol", atol),
-                      ("max_step", max_step), ("tau_s", tau_s)):
-        if not (math.isfinite(val) and val > 0.0):
-            raise ValueError(f"{name} must be a finite value > 0, got {val!r}")
-    height, rate = _road_functions(road, n)
-    i_cmd_fn = _current_function(current, n, i_min_A, i_max_A)
 
-    if t_out is None:  # 1 ms grid (the plant communication step), ending exactly at t_end
+
+def _output_grid(t_end: float, t_out: ArrayLike | None) -> FloatArray:
+    """The output times: ``t_out``, or the 1 ms plant grid ending exactly at ``t_end``."""
+    if t_out is None:
         t_grid = np.arange(int(math.floor(t_end / 1e-3 + 1e-9)) + 1) * 1e-3
         t_grid = t_grid[t_grid < t_end - 1e-12]
         t_grid = np.append(t_grid, t_end)
@@ -315,197 +242,232 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
         t_grid = np.asarray(t_out, dtype=float).ravel()
     if t_grid.size == 0 or np.any(np.diff(t_grid) <= 0) or t_grid[0] < 0 or t_grid[-1] > t_end + 1e-12:
         raise ValueError("t_out must be strictly increasing within [0, t_end] s")
+    return t_grid
 
-    uses_current = any(d.uses_current for d in dampers)
-    hyst = np.array([d.uses_accel_sign for d in dampers])
-    n_int = [int(d.n_internal) for d in dampers]
-    # state layout: [vehicle (nx) | i_eff (n) | internal (sum n_int) | E_el (n) | W_d (n) | W_road]
-    o_i = nx
-    o_int = o_i + n
-    int_slices = []
-    pos = o_int
-    for k in range(n):
-        int_slices.append(slice(pos, pos + n_int[k]))
-        pos += n_int[k]
-    o_e = pos
-    o_wd = o_e + n
-    o_wr = o_wd + n
-    n_y = o_wr + 1
 
-    y0 = np.zeros(n_y)
+def _initial_state(plant: _Plant, lay: _Layout, x0: ArrayLike | None, i_eff0: ArrayLike | None,
+                   i_min_A: float) -> FloatArray:
+    y0 = np.zeros(lay.n_y)
     if x0 is not None:
         x0 = np.asarray(x0, dtype=float).ravel()
-        if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
-            raise ValueError(f"x0 must hold {nx} finite values {plant.ss.state_names}")
-        y0[:nx] = x0
-    y0[o_i:o_int] = (i_min_A if i_eff0 is None
-                     else np.broadcast_to(np.asarray(i_eff0, dtype=float), (n,)))
+        if x0.shape != (lay.nx,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must hold {lay.nx} finite values {plant.ss.state_names}")
+        y0[:lay.nx] = x0
+    y0[lay.o_i:lay.o_int] = (i_min_A if i_eff0 is None
+                             else np.broadcast_to(np.asarray(i_eff0, dtype=float), (lay.n,)))
     if not np.all(np.isfinite(y0)):
         raise ValueError("i_eff0 must be finite")
+    return y0
 
-    A, B = plant.ss.A, plant.ss.B
-    # one stateless law at every corner: evaluate the four forces in one vectorised call
-    shared_law = (dampers[0] if n > 1 and all(d is dampers[0] for d in dampers)
-                  and hasattr(dampers[0], "forces") and dampers[0].n_internal == 0 else None)
 
-    def forces(t: float, y: FloatArray, signs: FloatArray) -> tuple[FloatArray, FloatArray,
-                                                                    FloatArray]:
-        x = y[:nx]
-        xr = plant.Cx @ x
-        vr = plant.Cv @ x
-        if shared_law is not None:
-            F = shared_law.forces(xr, vr, y[o_i:o_int], signs)
-        elif n == 1:
-            F = np.array([dampers[0].force(float(xr[0]), float(vr[0]), float(y[o_i]),
-                                           float(signs[0]), y[int_slices[0]])])
+class _ReferenceODE:
+    """Right-hand side, damper forces and acceleration-sign events of the monolithic system."""
+
+    def __init__(self, plant: _Plant, dampers: Sequence[DamperLaw], road: Any, current: Any,
+                 st: _Settings) -> None:
+        self.plant, self.dampers, self.st = plant, list(dampers), st
+        self.lay = _Layout.of(plant, dampers)
+        self.height, self.rate = _road_functions(road, plant.n)
+        self.i_cmd_fn = _current_function(current, plant.n, st.i_min_A, st.i_max_A)
+        self.uses_current = any(d.uses_current for d in dampers)
+        self.hyst = np.array([d.uses_accel_sign for d in dampers])
+        self.any_internal = any(self.lay.n_int)
+        n = plant.n
+        # one stateless law at every corner: evaluate the four forces in one vectorised call
+        self.shared_law = (dampers[0] if n > 1 and all(d is dampers[0] for d in dampers)
+                           and hasattr(dampers[0], "forces") and dampers[0].n_internal == 0 else None)
+        self._u = np.empty(2 * n)
+        self._accel_key: Any = None
+        self._accel_value: Any = None
+
+    def forces(self, t: float, y: FloatArray, signs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(F_d, x_rel, v_rel)`` of every damper at state ``y``."""
+        lay, d = self.lay, self.dampers
+        x = y[:lay.nx]
+        xr = self.plant.Cx @ x
+        vr = self.plant.Cv @ x
+        if self.shared_law is not None:
+            F = self.shared_law.forces(xr, vr, y[lay.o_i:lay.o_int], signs)
+        elif lay.n == 1:
+            F = np.array([d[0].force(float(xr[0]), float(vr[0]), float(y[lay.o_i]),
+                                     float(signs[0]), y[lay.int_slices[0]])])
         else:
-            F = np.array([dampers[k].force(xr[k], vr[k], y[o_i + k], signs[k],
-                                           y[int_slices[k]]) for k in range(n)])
+            F = np.array([d[k].force(xr[k], vr[k], y[lay.o_i + k], signs[k], y[lay.int_slices[k]])
+                          for k in range(lay.n)])
         return F, xr, vr
 
-    u_buf = np.empty(2 * n)
-    any_internal = any(n_int)
-
-    def rhs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
-        F, xr, vr = forces(t, y, signs)
-        zr = height(t)
-        u_buf[:n] = F
-        u_buf[n:] = zr
-        dy = np.empty(n_y)
-        dy[:nx] = A @ y[:nx] + B @ u_buf
-        i_eff = y[o_i:o_int]
-        if uses_current:
-            dy[o_i:o_int] = (i_cmd_fn(t) - i_eff) / tau_s
-            dy[o_e:o_wd] = voltage_V * np.abs(i_eff)
+    def rhs(self, t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+        lay, plant = self.lay, self.plant
+        n, nx = lay.n, lay.nx
+        F, xr, vr = self.forces(t, y, signs)
+        zr = self.height(t)
+        self._u[:n] = F
+        self._u[n:] = zr
+        dy = np.empty(lay.n_y)
+        dy[:nx] = plant.ss.A @ y[:nx] + plant.ss.B @ self._u
+        i_eff = y[lay.o_i:lay.o_int]
+        if self.uses_current:
+            dy[lay.o_i:lay.o_int] = (self.i_cmd_fn(t) - i_eff) / self.st.tau_s
+            dy[lay.o_e:lay.o_wd] = self.st.voltage_V * np.abs(i_eff)
         else:
-            dy[o_i:o_int] = 0.0
-            dy[o_e:o_wd] = 0.0
-        if any_internal:
+            dy[lay.o_i:lay.o_int] = 0.0
+            dy[lay.o_e:lay.o_wd] = 0.0
+        if self.any_internal:
             for k in range(n):
-                if n_int[k]:
-                    dy[int_slices[k]] = dampers[k].internal_rate(xr[k], vr[k], i_eff[k],
-                                                                 y[int_slices[k]])
-        dy[o_wd:o_wr] = F * vr
+                if lay.n_int[k]:
+                    dy[lay.int_slices[k]] = self.dampers[k].internal_rate(xr[k], vr[k], i_eff[k],
+                                                                          y[lay.int_slices[k]])
+        dy[lay.o_wd:lay.o_wr] = F * vr
         # power the road puts into the tyres: sum K_t (Z_r - Z_w) Zdot_r [W]
-        dy[o_wr] = (float(np.sum(plant.K_t * (zr - y[plant.wheel_rows]) * rate(t)))
-                    if rate is not None else 0.0)
+        dy[lay.o_wr] = (float(np.sum(plant.K_t * (zr - y[plant.wheel_rows]) * self.rate(t)))
+                        if self.rate is not None else 0.0)
         return dy
 
-    last_accel: dict[str, Any] = {"key": None, "value": None}
-
-    def accel_rel(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
-        # memoised: solve_ivp evaluates every damper's event at the same (t, y)
+    def accel_rel(self, t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+        """Relative piston accelerations; memoised, since solve_ivp evaluates every damper's
+        event at the same ``(t, y)``."""
         key = (t, y.tobytes(), signs.tobytes())
-        if last_accel["key"] == key:
-            return last_accel["value"]
-        F, _, _ = forces(t, y, signs)
-        xdot = A @ y[:nx] + B @ np.concatenate([F, height(t)])
-        value = plant.Cv @ xdot
-        last_accel["key"], last_accel["value"] = key, value
-        return value
+        if self._accel_key == key:
+            return self._accel_value
+        F, _, _ = self.forces(t, y, signs)
+        nx = self.lay.nx
+        xdot = self.plant.ss.A @ y[:nx] + self.plant.ss.B @ np.concatenate([F, self.height(t)])
+        self._accel_key, self._accel_value = key, self.plant.Cv @ xdot
+        return self._accel_value
 
-    def resolve_signs(t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
+    def resolve_signs(self, t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
         """Flip every hysteretic damper whose held sign is inconsistent (see module doc)."""
         signs = signs.copy()
-        for _ in range(2 * n + 1):
-            g = signs * accel_rel(t, y, signs) + ACCEL_SIGN_EPS_MPS2
-            bad = hyst & (g <= 1e-3 * ACCEL_SIGN_EPS_MPS2)
+        for _ in range(2 * self.lay.n + 1):
+            g = signs * self.accel_rel(t, y, signs) + ACCEL_SIGN_EPS_MPS2
+            bad = self.hyst & (g <= 1e-3 * ACCEL_SIGN_EPS_MPS2)
             if not np.any(bad):
                 break
             k = int(np.argmax(bad))  # flip one at a time: coupling may settle the others
             signs[k] = -signs[k]
         return signs
 
-    signs = np.ones(n)
-    if np.any(hyst):
-        signs = resolve_signs(0.0, y0, signs)
-
-    def make_events(signs: FloatArray) -> list[Callable[..., float]]:
+    def events(self) -> list[Callable[..., float]] | None:
+        """One terminal event per hysteretic damper: its acceleration sign turns inconsistent."""
+        if not np.any(self.hyst):
+            return None
         evs = []
-        for k in np.flatnonzero(hyst):
+        for k in np.flatnonzero(self.hyst):
             def ev(t: float, y: FloatArray, s: FloatArray, k: int = int(k)) -> float:
-                return float(s[k] * accel_rel(t, y, s)[k] + ACCEL_SIGN_EPS_MPS2)
+                return float(s[k] * self.accel_rel(t, y, s)[k] + ACCEL_SIGN_EPS_MPS2)
             ev.terminal = True
             ev.direction = -1
             evs.append(ev)
         return evs
 
-    all_breaks = [*breakpoints, *road_breakpoints(road)]
-    stops = sorted({float(b) for b in all_breaks if 0.0 < float(b) < t_end} | {float(t_end)})
-    t0, y = 0.0, y0
-    recorded = np.zeros(t_grid.size, dtype=bool)
-    rec_t: list[float] = []
-    rec_y: list[FloatArray] = []
-    rec_s: list[FloatArray] = []
-    n_switch = 0
+    def switch_signs(self, sol: Any, signs: FloatArray) -> tuple[float, FloatArray, FloatArray]:
+        """After a sign event: ``(t_event, y_event, new signs)``."""
+        fired = [(float(te[0]), j, ye[0]) for j, (te, ye)
+                 in enumerate(zip(sol.t_events, sol.y_events)) if len(te)]
+        te, j_ev, ye = min(fired, key=lambda f: f[0])
+        new = self.resolve_signs(te, ye, signs)
+        k_ev = int(np.flatnonzero(self.hyst)[j_ev])
+        if new[k_ev] == signs[k_ev]:  # numerically grazing: flip the trigger anyway
+            forced = signs.copy()
+            forced[k_ev] = -forced[k_ev]
+            new = self.resolve_signs(te, ye, forced)
+            new[k_ev] = forced[k_ev]
+        return te, ye, new
 
-    def record(ts: FloatArray, ys: FloatArray, s: FloatArray) -> None:
-        idx = np.searchsorted(t_grid, ts)
+
+class _Samples:
+    """The solution at the output grid, each time kept once."""
+
+    def __init__(self, t_grid: FloatArray) -> None:
+        self.t_grid = t_grid
+        self.recorded = np.zeros(t_grid.size, dtype=bool)
+        self.t: list[float] = []
+        self.y: list[FloatArray] = []
+        self.s: list[FloatArray] = []
+
+    def add(self, ts: FloatArray, ys: FloatArray, s: FloatArray) -> None:
+        idx = np.searchsorted(self.t_grid, ts)
         for j, t_j in enumerate(ts):
             i = idx[j]
-            if i < t_grid.size and t_grid[i] == t_j and not recorded[i]:
-                recorded[i] = True
-                rec_t.append(float(t_j))
-                rec_y.append(ys[:, j].copy())
-                rec_s.append(s.copy())
+            if i < self.t_grid.size and self.t_grid[i] == t_j and not self.recorded[i]:
+                self.recorded[i] = True
+                self.t.append(float(t_j))
+                self.y.append(ys[:, j].copy())
+                self.s.append(s.copy())
 
+    def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if not np.all(self.recorded):
+            raise RuntimeError("reference: some output times were not reached")
+        T, Y, S = np.array(self.t), np.array(self.y).T, np.array(self.s).T
+        if not np.all(np.isfinite(Y)):
+            raise FloatingPointError("reference: the solution became non-finite; check the damper "
+                                     "parameters, inputs and tolerances")
+        order = np.argsort(T, kind="stable")
+        return T[order], Y[:, order], S[:, order]
+
+
+def _integrate(ode: _ReferenceODE, y0: FloatArray, stops: list[float], samples: _Samples) -> int:
+    """solve_ivp from breakpoint to breakpoint, restarting at every acceleration-sign switch;
+    returns the number of switches."""
+    st = ode.st
+    signs = np.ones(ode.lay.n)
+    if np.any(ode.hyst):
+        signs = ode.resolve_signs(0.0, y0, signs)
+    t0, y, n_switch = 0.0, y0, 0
     for stop in stops:
         while t0 < stop:
-            inside = t_grid[(t_grid >= t0) & (t_grid <= stop)]
-            t_eval = np.union1d(inside, [t0, stop])
-            evs = make_events(signs) if np.any(hyst) else None
-            sol = solve_ivp(rhs, (t0, stop), y, method=method, t_eval=t_eval, args=(signs,),
-                            rtol=rtol, atol=atol, max_step=max_step, events=evs)
+            inside = samples.t_grid[(samples.t_grid >= t0) & (samples.t_grid <= stop)]
+            sol = solve_ivp(ode.rhs, (t0, stop), y, method=st.method, t_eval=np.union1d(inside, [t0, stop]),
+                            args=(signs,), rtol=st.rtol, atol=st.atol, max_step=st.max_step,
+                            events=ode.events())
             if sol.status < 0:
                 raise RuntimeError(f"reference integration failed after t={t0} s: {sol.message}")
-            record(sol.t, sol.y, signs)
-            if sol.status == 1:  # a hysteretic damper's acceleration sign became inconsistent
-                fired = [(float(te[0]), j, ye[0]) for j, (te, ye)
-                         in enumerate(zip(sol.t_events, sol.y_events)) if len(te)]
-                te, j_ev, ye = min(fired, key=lambda f: f[0])
-                new = resolve_signs(te, ye, signs)
-                k_ev = int(np.flatnonzero(hyst)[j_ev])
-                if new[k_ev] == signs[k_ev]:  # numerically grazing: flip the trigger anyway
-                    forced = signs.copy()
-                    forced[k_ev] = -forced[k_ev]
-                    new = resolve_signs(te, ye, forced)
-                    new[k_ev] = forced[k_ev]
-                n_switch += int(np.sum(new != signs))
-                if n_switch > max_sign_switches:
-                    raise RuntimeError(
-                        f"reference: more than {max_sign_switches} acceleration-sign switches "
-                        f"by t={te:.6g} s (chattering hysteretic damper?); raise "
-                        "max_sign_switches or check the damper parameters")
-                signs = new
-                t0, y = te, ye
-            else:
+            samples.add(sol.t, sol.y, signs)
+            if sol.status != 1:
                 t0, y = stop, sol.y[:, -1]
-    if not np.all(recorded):
-        raise RuntimeError("reference: some output times were not reached")
-    T = np.array(rec_t)
-    Y = np.array(rec_y).T
-    if not np.all(np.isfinite(Y)):
-        raise FloatingPointError("reference: the solution became non-finite; check the damper "
-                                 "parameters, inputs and tolerances")
-    S = np.array(rec_s).T
-    order = np.argsort(T, kind="stable")
-    T, Y, S = T[order], Y[:, order], S[:, order]
-    return _collect(plant, dampers, T, Y, S, height, i_cmd_fn, n, nx, o_i, o_int, int_slices,
-                    o_e, o_wd, o_wr, rate is not None, n_switch, forces)
+                continue
+            # a hysteretic damper's acceleration sign became inconsistent
+            te, ye, new = ode.switch_signs(sol, signs)
+            n_switch += int(np.sum(new != signs))
+            if n_switch > st.max_sign_switches:
+                raise RuntimeError(
+                    f"reference: more than {st.max_sign_switches} acceleration-sign switches "
+                    f"by t={te:.6g} s (chattering hysteretic damper?); raise "
+                    "max_sign_switches or check the damper parameters")
+            signs, t0, y = new, te, ye
+    return n_switch
 
 
-def _collect(plant: _Plant, dampers: Sequence[DamperLaw], T: FloatArray, Y: FloatArray,
-             S: FloatArray, height: Callable, i_cmd_fn: Callable, n: int, nx: int, o_i: int,
-             o_int: int, int_slices: list[slice], o_e: int, o_wd: int, o_wr: int,
-             has_rate: bool, n_switch: int, forces: Callable) -> dict[str, FloatArray]:
+def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: Any,
+              t_end: float, t_out: ArrayLike | None, x0: ArrayLike | None,
+              i_eff0: ArrayLike | None, breakpoints: Sequence[float],
+              st: _Settings) -> dict[str, FloatArray]:
+    _check_dampers(plant, dampers)
+    if not (math.isfinite(t_end) and t_end > 0.0):
+        raise ValueError(f"t_end must be a finite value > 0, got {t_end!r}")
+    st.check()
+    ode = _ReferenceODE(plant, dampers, road, current, st)
+    samples = _Samples(_output_grid(t_end, t_out))
+    y0 = _initial_state(plant, ode.lay, x0, i_eff0, st.i_min_A)
+    stops = sorted({float(b) for b in [*breakpoints, *road_breakpoints(road)] if 0.0 < float(b) < t_end}
+                   | {float(t_end)})
+    n_switch = _integrate(ode, y0, stops, samples)
+    T, Y, S = samples.arrays()
+    return _collect(ode, T, Y, S, n_switch)
+
+
+def _collect(ode: _ReferenceODE, T: FloatArray, Y: FloatArray, S: FloatArray,
+             n_switch: int) -> dict[str, FloatArray]:
+    plant, lay, dampers = ode.plant, ode.lay, ode.dampers
+    n, nx = lay.n, lay.nx
     nt = T.size
     F = np.empty((nt, n))
     ZR = np.empty((nt, n))
     IC = np.empty((nt, n))
     for j in range(nt):
-        F[j] = forces(T[j], Y[:, j], S[:, j])[0]
-        ZR[j] = height(T[j])
-        IC[j] = i_cmd_fn(T[j])
+        F[j] = ode.forces(T[j], Y[:, j], S[:, j])[0]
+        ZR[j] = ode.height(T[j])
+        IC[j] = ode.i_cmd_fn(T[j])
     U = np.concatenate([F, ZR], axis=1)
     out_vehicle = plant.ss.C @ Y[:nx] + plant.ss.D @ U.T
     xdot = plant.ss.A @ Y[:nx] + plant.ss.B @ U.T
@@ -518,19 +480,19 @@ def _collect(plant: _Plant, dampers: Sequence[DamperLaw], T: FloatArray, Y: Floa
     res["Z_r"] = squeeze(ZR)
     res["F_d"] = squeeze(F)
     res["i_cmd"] = squeeze(IC)
-    res["i_eff"] = squeeze(Y[o_i:o_int].T)
+    res["i_eff"] = squeeze(Y[lay.o_i:lay.o_int].T)
     res["a_rel"] = squeeze((plant.Cv @ xdot).T)
     if any(d.uses_accel_sign for d in dampers):
         res["accel_sign"] = squeeze(S.T)
     for k, d in enumerate(dampers):
         if d.n_internal == 2:
             suffix = "" if n == 1 else f"_{fc.CORNERS[k]}"
-            res[f"bw_y{suffix}"] = Y[int_slices[k]][0].copy()
-            res[f"bw_z{suffix}"] = Y[int_slices[k]][1].copy()
-    res["energy_J"] = squeeze(Y[o_e:o_wd].T)
-    res["damper_work_J"] = squeeze(Y[o_wd:o_wr].T)
-    if has_rate:
-        res["road_work_J"] = Y[o_wr].copy()
+            res[f"bw_y{suffix}"] = Y[lay.int_slices[k]][0].copy()
+            res[f"bw_z{suffix}"] = Y[lay.int_slices[k]][1].copy()
+    res["energy_J"] = squeeze(Y[lay.o_e:lay.o_wd].T)
+    res["damper_work_J"] = squeeze(Y[lay.o_wd:lay.o_wr].T)
+    if ode.rate is not None:
+        res["road_work_J"] = Y[lay.o_wr].copy()
     res["n_sign_switches"] = np.asarray(n_switch)
     return res
 
@@ -579,9 +541,9 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
     """
     if road is None:
         raise ValueError("road: a road (e.g. mr_cosim.components.road.profiles.StepBump()) is required")
-    return _simulate(_quarter_plant(params), _laws(damper, 1), current, road, t_end, t_out,
-                     x0, i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
-                     i_max_A, voltage_V, max_sign_switches)
+    return _simulate(_quarter_plant(params), _laws(damper, 1), current, road, t_end, t_out, x0, i_eff0,
+                     breakpoints, _Settings(rtol, atol, method, max_step, tau_s, i_min_A, i_max_A,
+                                            voltage_V, max_sign_switches))
 
 
 def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
@@ -607,6 +569,10 @@ def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
     """
     if road is None:
         raise ValueError("road: a four-corner road (e.g. mr_cosim.components.road.profiles.FullCarRoad) is required")
-    return _simulate(_full_plant(params), _laws(damper, 4), current, road, t_end, t_out, x0,
-                     i_eff0, breakpoints, rtol, atol, method, max_step, tau_s, i_min_A,
-                     i_max_A, voltage_V, max_sign_switches)
+    return _simulate(_full_plant(params), _laws(damper, 4), current, road, t_end, t_out, x0, i_eff0,
+                     breakpoints, _Settings(rtol, atol, method, max_step, tau_s, i_min_A, i_max_A,
+                                            voltage_V, max_sign_switches))
+
+
+__all__ = ["ACCEL_SIGN_EPS_MPS2", "CallableDamper", "DEFAULT_VOLTAGE_V", "DamperLaw", "LinearDamper",
+           "MRDamperLaw", "road_breakpoints", "simulate_full_car", "simulate_quarter_car"]
