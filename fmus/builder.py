@@ -36,7 +36,6 @@ import importlib.util
 import logging
 import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -48,6 +47,7 @@ from typing import Iterable, Iterator
 
 import pythonfmu
 
+from mr_cosim.toolchain import find_c_compiler
 from mr_cosim.fmus.model_description import fix_model_description
 from mr_cosim.fmus.registry import FMU_SPECS, FmuSpec, fmu_names, spec
 from mr_cosim.fmus.variables import FmuVariable
@@ -64,7 +64,8 @@ BUILD_DIR_ENV = "MRCOSIM_FMU_DIR"
 _BUILDER_SOURCES = (Path(__file__).resolve(), Path(__file__).resolve().parent / "model_description.py")
 #: Import name -> distribution name for third-party requirements.
 _DISTRIBUTIONS = {"numpy": "numpy", "scipy": "scipy", "pandas": "pandas", "casadi": "casadi",
-                  "pyarrow": "pyarrow", "pydantic": "pydantic", "jsonschema": "jsonschema"}
+                  "pyarrow": "pyarrow", "pydantic": "pydantic", "jsonschema": "jsonschema",
+                  "platformdirs": "platformdirs"}
 
 
 @dataclass(frozen=True)
@@ -230,13 +231,6 @@ def _stage(fmu: FmuSpec, vendor: str, staging: Path) -> Path:
 
 
 # --------------------------------------------------------------------------- shim
-def _compiler() -> str | None:
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return shutil.which(candidate)
-    return None
-
-
 def compile_shim(cache_dir: Path) -> Path | None:
     """Compile the FMI status shim (cached by source hash); ``None`` without a C compiler."""
     if not sys.platform.startswith("linux"):
@@ -249,7 +243,7 @@ def compile_shim(cache_dir: Path) -> Path | None:
     target = cache_dir / f"fmi2_status_shim_{digest}.so"
     if target.is_file():
         return target
-    cc = _compiler()
+    cc = find_c_compiler()
     if cc is None:
         logger.warning("no C compiler found: FMUs use pythonfmu's binary directly, so errors "
                        "surface as fmi2Discard from doStep instead of fmi2Error")

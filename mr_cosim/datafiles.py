@@ -199,11 +199,10 @@ def load_plut(path: str | Path, expected_soil: Any = None, expected_wheel: Any =
 
 
 def plut_cache_dir() -> Path:
-    """Directory for generated P-LUT files: ``$MR_COSIM_CACHE`` or ``~/.cache/mr-cosim``."""
-    import os
+    """Directory for generated P-LUT files (:func:`mr_cosim.toolchain.cache_dir`)."""
+    from mr_cosim.toolchain import cache_dir
 
-    env = os.environ.get("MR_COSIM_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "mr-cosim"
+    return cache_dir()
 
 
 def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = None, progress: bool = True,

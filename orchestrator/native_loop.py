@@ -29,13 +29,13 @@ import hashlib
 import logging
 import os
 import platform
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from mr_cosim.toolchain import cache_dir, find_c_compiler
 from mr_cosim.orchestrator.algorithms import GaussSeidel, Iterative, Jacobi, MasterAlgorithm
 from mr_cosim.orchestrator.algorithms.fused import FusedMember
 from mr_cosim.orchestrator.fmu_instance import FmuInstance
@@ -85,16 +85,7 @@ class KernelUnavailable(RuntimeError):
 
 # --------------------------------------------------------------------------- building
 def _cache_dir() -> Path:
-    env = os.environ.get("MR_COSIM_CACHE")
-    return (Path(env) if env else Path.home() / ".cache" / "mr-cosim") / "native"
-
-
-def find_c_compiler() -> str | None:
-    """``$CC``, ``cc``, ``gcc`` or ``clang``, whichever is found first on PATH."""
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return shutil.which(candidate)
-    return None
+    return cache_dir("native")
 
 
 _KERNEL: ctypes.CDLL | None = None

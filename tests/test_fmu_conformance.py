@@ -19,7 +19,8 @@ from fmu_support.harness import (FMI_ERROR, FMI_OK, Instance, built_fmus, close,
                                  expected_error_status, has_status_shim)
 
 from mr_cosim.components.damper.mr_damper import MODEL_NAMES
-from mr_cosim.fmus.builder import _compiler, slave_class
+from mr_cosim.fmus.builder import slave_class
+from mr_cosim.toolchain import find_c_compiler
 from mr_cosim.fmus.registry import fmu_names
 
 NAMES = [n for n in fmu_names()]
@@ -89,7 +90,7 @@ def test_fmu_contents_documentation_and_requirements(fmus, name):
     # unique module names (pythonfmu #228): a per-FMU vendored package, no bare 'components'
     assert slave_module.startswith(f"mrcosim_{name.lower()}_")
     assert not any(n.startswith(("resources/components/", "resources/fmus/", "resources/pythonfmu/")) for n in names)
-    if _compiler() is not None:
+    if find_c_compiler() is not None:
         assert "binaries/linux64/pythonfmu-export.so" in names  # status shim in front of pythonfmu
 
 
