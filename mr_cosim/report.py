@@ -172,7 +172,7 @@ def thesis_comparison(cases: list[CaseResult]) -> Table | None:
 
 def check_finding(cases: list[CaseResult], finding: dict[str, Any]) -> list[Any]:
     """One row: claim, KPI, our values and the verdict on the pairs we ran (mode ``gain``: on the
-    two differences, see :class:`mr_cosim.sweep.FindingSpec`).
+    two differences, see :class:`mr_cosim.sweeps.FindingSpec`).
 
     ``agrees`` / ``DISAGREES: a not better than b`` over the (better, than) pairs whose both cases
     have the KPI, followed by ``not run: …`` for the cases that are missing; ``cannot check`` when

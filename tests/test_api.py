@@ -48,6 +48,7 @@ def test_run_returns_frame_kpis_and_metadata(tmp_path):
 
 
 def test_run_without_out_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv("MRCOSIM_FMU_DIR", str(ROOT / "build" / "fmus"))  # FMUs built where they always are
     monkeypatch.chdir(tmp_path)
     res = mr_cosim.run(SCENARIO, ["stop_time=0.05"])
     assert res.out_dir is None and res.files == {}

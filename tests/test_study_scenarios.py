@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mr_cosim import sweep as sw
+from mr_cosim import sweeps as sw
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "scenarios" / "scenario.schema.json"

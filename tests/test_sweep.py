@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mr_cosim import sweep as sw
+from mr_cosim import sweeps as sw
 from mr_cosim.cli import main as cli_main
 
 REPO = Path(__file__).resolve().parents[1]

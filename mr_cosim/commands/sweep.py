@@ -1,6 +1,6 @@
 """``cosim sweep SWEEP.json [--workers N | --scheduler ADDRESS | --serial] [--out DIR]``.
 
-Runs every case of a sweep file (see :mod:`mr_cosim.sweep`) on Dask distributed: a LocalCluster of
+Runs every case of a sweep file (see :mod:`mr_cosim.sweeps`) on Dask distributed: a LocalCluster of
 ``--workers`` single-threaded worker processes by default, or the cluster at ``--scheduler``.
 Writes ``OUT/results.parquet`` and ``OUT/results.csv`` (one row per case), ``OUT/sweep.json``
 (the expanded cases), ``OUT/timing.json`` (seconds spent validating/building, waiting for the
@@ -58,7 +58,7 @@ def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = Non
     """
     from tqdm import tqdm
 
-    from mr_cosim import sweep as sw
+    from mr_cosim import sweeps as sw
 
     if not serial and scheduler is None and workers < 1:
         raise ScenarioError(sweep_file, [Issue("--workers", f"expected a whole number >= 1, got {workers}")])

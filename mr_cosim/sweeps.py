@@ -173,7 +173,7 @@ def load_sweep(path: str | Path) -> SweepFile:
                 continue
             msg = e["msg"].removeprefix("Value error, ")
             if e["type"] == "extra_forbidden":
-                msg = f"unknown key; expected one of {sorted(SweepFile.model_fields)} (see mr_cosim/sweep.py)"
+                msg = f"unknown key; expected one of {sorted(SweepFile.model_fields)} (see mr_cosim/sweeps.py)"
             elif e["type"] != "missing" and not isinstance(e.get("input"), (dict, list)):
                 msg = f"{msg} (got {e.get('input')!r})"
             issues.append(Issue(json_path(loc), msg))
