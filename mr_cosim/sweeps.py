@@ -379,14 +379,43 @@ def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool
     return outcomes
 
 
+#: How long a sweep waits for a live Dask worker before it reports that all workers died [s]
+#: (a nanny restarts a crashed local worker in a few seconds, also on a loaded machine).
+WORKER_TIMEOUT_S = 120.0
+
+
+class NoWorkers(RuntimeError):
+    """No Dask worker came up (or came back) within the timeout; the message says what was awaited."""
+
+
+def _no_worker_text(client: Any, timeout_s: float) -> str:
+    address = getattr(getattr(client, "scheduler", None), "address", None) or "the scheduler"
+    return (f"not run: no Dask worker alive at {address} for {timeout_s:g} s "
+            "(all workers died and none was restarted)")
+
+
+def wait_for_workers(client: Any, n_workers: int, timeout_s: float = WORKER_TIMEOUT_S) -> None:
+    """``client.wait_for_workers(n_workers)`` with a timeout: :class:`NoWorkers` names what it awaited."""
+    try:
+        client.wait_for_workers(n_workers, timeout=timeout_s)
+    except (TimeoutError, OSError) as err:  # distributed raises TimeoutError (an OSError before 3.11)
+        address = getattr(getattr(client, "scheduler", None), "address", None) or "the scheduler"
+        alive = len(client.nthreads())
+        raise NoWorkers(f"waited {timeout_s:g} s for {n_workers} Dask worker(s) at {address}; "
+                        f"{alive} came up") from err
+
+
 def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, plots: bool = False,
                    progress: Callable[[Outcome], None] | None = None, poll_s: float = 0.5,
-                   fmu_paths: Mapping[str, str] | None = None) -> list[Outcome]:
+                   fmu_paths: Mapping[str, str] | None = None,
+                   worker_timeout_s: float = WORKER_TIMEOUT_S) -> list[Outcome]:
     """Run the cases on a ``distributed.Client``.
 
     At most one case per *live* worker thread is in flight (re-counted every ``poll_s``), so a
     worker that dies only takes its own case with it, also while the nanny restarts it; a retry
-    goes to the front of the queue.  ``fmu_paths`` as for :func:`run_case`.
+    goes to the front of the queue.  When no worker has been alive for ``worker_timeout_s``
+    seconds, every case not finished is recorded as failed with a message saying so (the
+    sweep returns; nothing waits forever).  ``fmu_paths`` as for :func:`run_case`.
     """
     from distributed import TimeoutError as DaskTimeout
     from distributed import wait
@@ -394,6 +423,7 @@ def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, 
     queue = list(cases)
     outcomes = {c.case_id: Outcome(c) for c in cases}
     in_flight: dict[Any, str] = {}
+    no_worker_since: float | None = None
 
     def submit(case: Case) -> None:
         oc = outcomes[case.case_id]
@@ -402,11 +432,35 @@ def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, 
                             plots, fmu_paths, key=f"{case.case_id}-attempt{oc.attempts}-{time.time_ns()}", pure=False)
         in_flight[fut] = case.case_id
 
+    def give_up() -> None:
+        text = _no_worker_text(client, worker_timeout_s)
+        for fut, case_id in list(in_flight.items()):
+            fut.cancel()
+            queue.insert(0, outcomes[case_id].case)
+        in_flight.clear()
+        for case in queue:
+            oc = outcomes[case.case_id]
+            oc.status, oc.error = "failed", f"{text}; last error: {oc.error}" if oc.error else text
+            if progress:
+                progress(oc)
+        queue.clear()
+
     while queue or in_flight:
         capacity = sum(client.nthreads().values())
-        if capacity == 0 and not in_flight:
-            client.wait_for_workers(1)
-            continue
+        if capacity == 0:
+            now = time.monotonic()
+            no_worker_since = now if no_worker_since is None else no_worker_since
+            if now - no_worker_since >= worker_timeout_s:
+                give_up()
+                break
+            if not in_flight:
+                try:
+                    client.wait_for_workers(1, timeout=max(poll_s, worker_timeout_s - (now - no_worker_since)))
+                except (TimeoutError, OSError, DaskTimeout):
+                    pass  # the next round sees no capacity for worker_timeout_s and gives up
+                continue
+        else:
+            no_worker_since = None
         while queue and len(in_flight) < capacity:
             submit(queue.pop(0))
         if not in_flight:
@@ -488,11 +542,25 @@ def start_local_cluster(n_workers: int) -> "concurrent.futures.Future[Any]":
     return future
 
 
-def discard_cluster(future: "concurrent.futures.Future[Any]") -> None:
-    """Close a cluster from :func:`start_local_cluster` (waits for it to finish starting)."""
+#: How long a local cluster may take to start (its own worker start-up timeouts are shorter) [s].
+CLUSTER_START_TIMEOUT_S = 300.0
+
+
+def cluster_from(future: "concurrent.futures.Future[Any]", timeout_s: float = CLUSTER_START_TIMEOUT_S) -> Any:
+    """The cluster of :func:`start_local_cluster`, waiting at most ``timeout_s`` (:class:`NoWorkers`)."""
+    import concurrent.futures
+
     try:
-        future.result().close()
-    except Exception:  # noqa: BLE001 - a cluster that failed to start has nothing to close
+        return future.result(timeout=timeout_s)
+    except concurrent.futures.TimeoutError as err:
+        raise NoWorkers(f"the local Dask cluster did not start within {timeout_s:g} s") from err
+
+
+def discard_cluster(future: "concurrent.futures.Future[Any]", timeout_s: float = CLUSTER_START_TIMEOUT_S) -> None:
+    """Close a cluster from :func:`start_local_cluster` (waits at most ``timeout_s`` for it to start)."""
+    try:
+        future.result(timeout=timeout_s).close()
+    except Exception:  # noqa: BLE001 - a cluster that failed (or is still failing) to start has nothing to close
         pass
 
 

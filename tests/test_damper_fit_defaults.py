@@ -4,10 +4,22 @@
 (about 75 s on the 2-core test machine, too slow for the suite); ``--currents`` restricts the
 fitted rows, and since every current is fitted independently (fixed Table 3.1 starts, no warm
 start, no random numbers) a partial run computes exactly what the full run computed for those
-rows. The pipeline is deterministic (bit-identical here, run after run), but another BLAS or
-compiler may move the converged optimum by the solver's own tolerances (``least_squares``
-xtol/ftol, ~1e-8 relative), so parameters are compared to rtol 1e-5 and RMSE to rtol 1e-6: a
-stale file (any change of data, protocol or model) differs by orders of magnitude more.
+rows. The pipeline is deterministic on one machine, but another BLAS/LAPACK kernel, SIMD width
+or scipy version may stop the solver at another point within its tolerances (``least_squares``
+ftol = xtol = 1e-10), and parameters the loops do not identify (Bouc–Wen ``k1`` at its bound 0,
+worth < 1e-10 N over a 10 mm stroke) then take any value. So the rows are compared by what they
+produce, not by their values:
+
+* force curves on every reference loop (1, 6 and 15 Hz): the RMS difference between the
+  regenerated and the shipped row's predicted force stays below 1e-4 of the loop's peak force.
+  Two optima within ftol differ in cost by <= 1e-10 relative, i.e. in force by about
+  sqrt(1e-10) * RMSE ~ 1e-5 * 7 % of the peak; a stale file (a change of data, protocol or
+  model) moves the curves by percent;
+* RMSE on every loop to rtol 1e-6: the RMSE is stationary at the optimum (first-order parameter
+  changes change it at second order), so solver noise moves it by ~1e-10 relative.
+
+The derived (tech-sheet, linear least squares) tables are compared to rtol 1e-12: LAPACK
+``gelsd`` on those 6-unknown systems differs by up to 5e-14 relative between kernels.
 
 Rows checked: 0.5 A (an interpolated row of the linear current rule, not a tech-sheet current)
 and 1.1 A (the tech-sheet current where the joint 1/6/15 Hz fit matters most).
@@ -20,11 +32,19 @@ import numpy as np
 import pytest
 
 from mr_cosim.components.damper.defaults import FIT_FREQUENCIES_HZ, FIT_LOOPS_HZ, TABLE_CURRENTS_A
-from mr_cosim.components.identification.defaults_fit import DEFAULTS_COMMAND, FITTED_MODELS, fit_default_row
+from mr_cosim.components.identification.defaults_fit import DEFAULTS_COMMAND, FITTED_MODELS, fit_default_row, reference_cases
+from mr_cosim.components.identification.damper_fit import predict_force, smooth_test_case
 from mr_cosim.cli import main
 from mr_cosim.datafiles import DEFAULT_DAMPER_FILE, damper_tables_from_doc, load_damper_tables
 
+#: The regenerating fixture fits 6 rows (~30 s CPU); its tests share one xdist worker.
+pytestmark = [pytest.mark.timeout(600), pytest.mark.xdist_group("damper_defaults")]
+
 ROWS_A = (0.5, 1.1)
+#: RMS force difference allowed between regenerated and shipped rows, per peak force (see above).
+FORCE_RTOL = 1e-4
+#: Derived-table parameters: LAPACK rounding of a well-conditioned 6-unknown least squares.
+DERIVED_RTOL = 1e-12
 #: Row-indexed fields of a fitted model part (one entry per table current).
 ROW_FIELDS = ("fit_rmse_N", "fit_converged", "fit_params_at_bound")
 
@@ -59,9 +79,15 @@ def test_shipped_rows_are_reproduced(regenerated: dict, shipped: dict) -> None:
         mine, ship = _rows(regenerated["models"][m], [0, 1]), _rows(shipped["models"][m], idx)
         assert mine["current_A"] == ship["current_A"], m
         assert set(mine["params"]) == set(ship["params"]), m
-        for name in mine["params"]:
-            np.testing.assert_allclose(mine["params"][name], ship["params"][name], rtol=1e-5,
-                                       atol=1e-12, err_msg=f"{m}.{name}")
+        for k, current in enumerate(ROWS_A):
+            p_mine = {n: v[k] for n, v in mine["params"].items()}
+            p_ship = {n: v[k] for n, v in ship["params"].items()}
+            for case in reference_cases(current):
+                kin = smooth_test_case(case)
+                diff = predict_force(m, p_mine, kin) - predict_force(m, p_ship, kin)
+                peak = float(np.max(np.abs(case.f_N)))
+                rms = float(np.sqrt(np.mean(diff ** 2)))
+                assert rms <= FORCE_RTOL * peak, (m, current, case.frequency_Hz, rms, peak)
         for f, v in mine["fit_rmse_N_by_frequency_Hz"].items():
             np.testing.assert_allclose(v, ship["fit_rmse_N_by_frequency_Hz"][f], rtol=1e-6,
                                        err_msg=f"{m} RMSE at {f} Hz")
@@ -77,7 +103,19 @@ def test_shipped_rows_are_reproduced(regenerated: dict, shipped: dict) -> None:
 
 def test_shipped_derived_parts_and_metadata_are_reproduced(regenerated: dict, shipped: dict) -> None:
     for m in ("NonlinHBV", "modNonlinHBV"):
-        assert regenerated["models"][m] == shipped["models"][m]
+        mine, ship = regenerated["models"][m], shipped["models"][m]
+        assert set(mine) == set(ship) and set(mine["params"]) == set(ship["params"]), m
+        for name, values in mine["params"].items():
+            np.testing.assert_allclose(values, ship["params"][name], rtol=DERIVED_RTOL, atol=0,
+                                       err_msg=f"{m}.{name}")
+        for key in ("tech_sheet_max_abs_residual_N", "tech_sheet_max_abs_slope_residual_Nspm"):
+            # residuals of the same least squares: rounding of the parameters times the largest
+            # tech-sheet force (~2 kN), i.e. ~1e-12 * 2e3 N
+            for at, value in mine[key].items():
+                assert value == pytest.approx(ship[key][at], rel=1e-9, abs=1e-8), (m, key, at)
+        rest = {k for k in mine if k not in ("params", "tech_sheet_max_abs_residual_N",
+                                             "tech_sheet_max_abs_slope_residual_Nspm")}
+        assert {k: mine[k] for k in rest} == {k: ship[k] for k in rest}, m
     assert {k: v for k, v in regenerated.items() if k != "models"} == {k: v for k, v in shipped.items() if k != "models"}
     assert shipped["generated_by"]["code"] == DEFAULTS_COMMAND
     assert shipped["models"]["NVEP"]["current_A"] == list(TABLE_CURRENTS_A)

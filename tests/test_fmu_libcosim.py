@@ -18,11 +18,11 @@ import pytest
 from fmpy import read_model_description
 from fmu_support.harness import built_fmus, damper_data_file
 
-libcosim = pytest.importorskip("libcosimpy.CosimExecution")
-from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
-from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
-from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
+# libcosimpy is a declared test dependency: a missing or broken install fails here, never skips
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
 
 BUMP_HEIGHT_M = 0.02
 SPEED_MPS = 13.4112

@@ -230,17 +230,66 @@ def test_energy_balance_with_nonlinear_dampers() -> None:
 
 
 # ----------------------------------------------------------------------------- property tests
+#: Relative rounding allowed in a few exact ZOH steps (expm/ZOH accurate to ~1e-14 relative,
+#: the equilibrium solve to cond(A) * eps ~ 1e-12 for these matrices).
+STEP_RTOL = 1e-9
+FORCES = st.lists(st.floats(-1e7, 1e7), min_size=4, max_size=4)
+ROADS = st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4)
+
+
+def _x_rel(x: np.ndarray) -> np.ndarray:
+    """Damper deflections of Method 1 states (v_rel = T_d^T qdot - H_d Zdot_w integrated)."""
+    return M.T_d.T @ x[0:3] - M.H_d @ x[6:10]
+
+
 @settings(max_examples=40, deadline=None)
-@given(F=st.lists(st.floats(-1e7, 1e7), min_size=4, max_size=4),
-       zr=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4), dt=st.floats(1e-6, 0.05))
-def test_full_car_steps_stay_finite(F: list[float], zr: list[float], dt: float) -> None:
+@given(F=FORCES, zr=ROADS, dt=st.floats(1e-6, 0.05),
+       x0=st.lists(st.floats(-10.0, 10.0), min_size=14, max_size=14))
+def test_full_car_steps_with_held_damper_forces_balance_energy(F, zr, dt, x0) -> None:
+    """Eqs. 4.25-4.26 with F_d and Z_r held over each step: the damper forces do work
+    -F_d . (change of x_rel), the springs and tyres are conservative, so the mechanical energy
+    about Z_r changes by exactly that in every exact ZOH step."""
+    F, zr = np.asarray(F), np.asarray(zr)
     m1 = fc.make_method1_stepper(P)
-    body, wheels = fc.make_body_stepper(P), fc.make_wheel_steppers(P)
+    m1.state = x0
     for _ in range(3):
-        y1 = m1.step(np.concatenate([F, zr]), dt)
-        zw = np.array([w.state for w in wheels])
-        yb = body.step(np.concatenate([F, zw[:, 0], zw[:, 1]]), dt)
-        zc = yb[[body.system.output_index(f"z_corner_{c}") for c in fc.CORNERS]]
-        yw = [wheels[i].step([F[i], zc[i], zr[i]], dt) for i in range(4)]
-        assert np.all(np.isfinite(y1)) and np.all(np.isfinite(yb))
-        assert all(np.all(np.isfinite(y)) for y in yw)
+        x_a = m1.state
+        m1.step(np.concatenate([F, zr]), dt)
+        x_b = m1.state
+        e_a, e_b = fc.mechanical_energy(P, x_a, zr), fc.mechanical_energy(P, x_b, zr)
+        work = -F @ (_x_rel(x_b) - _x_rel(x_a))
+        scale = e_a + e_b + abs(work) + np.abs(F) @ (np.abs(_x_rel(x_a)) + np.abs(_x_rel(x_b)))
+        assert abs((e_b - e_a) - work) <= STEP_RTOL * scale + 1e-300, (e_a, e_b, work)
+
+
+@settings(max_examples=40, deadline=None)
+@given(F=FORCES, zr=ROADS, dt=st.floats(1e-6, 0.05))
+def test_full_car_static_equilibrium_is_a_fixed_point_of_both_methods(F, zr, dt) -> None:
+    """With F_d and Z_r held, the rest state of Method 1 (A x + B u = 0) stays put for any dt,
+    and so do the body and the four wheel subsystems of Method 2 fed each other's rest values."""
+    F, zr = np.asarray(F), np.asarray(zr)
+    u = np.concatenate([F, zr])
+    m1 = fc.make_method1_stepper(P)
+    x_eq = -np.linalg.solve(m1.system.A, m1.system.B @ u)
+    scale = float(np.max(np.abs(x_eq[:10]))) + 1e-12
+    w_max = float(np.max(fc.natural_frequencies_hz(P))) * 2 * np.pi
+    np.testing.assert_allclose(x_eq[np.r_[3:6, 10:14]], 0.0, atol=STEP_RTOL * scale * w_max)
+    m1.state = x_eq
+    y = m1.step(u, dt)
+    z_corner = y[[m1.system.output_index(f"z_corner_{c}") for c in fc.CORNERS]]
+    body, wheels = fc.make_body_stepper(P), fc.make_wheel_steppers(P)
+    body.state = x_eq[0:6]
+    zw = x_eq[6:10]
+    for i, w in enumerate(wheels):
+        w.state = [zw[i], 0.0]
+    for _ in range(3):
+        m1.step(u, dt)
+        body.step(np.concatenate([F, zw, np.zeros(4)]), dt)
+        for i, w in enumerate(wheels):
+            w.step([F[i], z_corner[i], zr[i]], dt)
+        states = [(m1.state[np.r_[0:3, 6:10]], x_eq[np.r_[0:3, 6:10]], m1.state[np.r_[3:6, 10:14]]),
+                  (body.state[:3], x_eq[0:3], body.state[3:])]
+        states += [(w.state[:1], zw[i:i + 1], w.state[1:]) for i, w in enumerate(wheels)]
+        for pos, want, vel in states:
+            np.testing.assert_allclose(pos, want, rtol=0, atol=STEP_RTOL * scale)
+            np.testing.assert_allclose(vel, 0.0, rtol=0, atol=STEP_RTOL * scale * w_max)

@@ -161,7 +161,8 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
     doc = load_damper_tables(DEFAULT_DAMPER_FILE)
     assert doc["format_version"] == 1 and set(doc["models"]) == set(MODEL_NAMES)
     tables = damper_tables_from_doc(doc)
-    # the derived tables are exactly what the code derives today
+    # the derived tables are what the code derives today, to LAPACK rounding (gelsd on these
+    # 6-unknown systems differs by up to 5e-14 relative between OpenBLAS kernels)
     for m in ("NonlinHBV", "modNonlinHBV"):
         want = hbv_table(m)
         for k in want.names:
@@ -178,6 +179,10 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
             i = float(tables[m].current_A[k])
             rmse = rmse_by_frequency(m, tables[m].at_scalar(i), i)
             for f in FIT_FREQUENCIES_HZ:
+                # a forward evaluation (no optimiser): the loops and the orthogonal Fourier
+                # smoothing are accurate to rounding of the peak force (~1e-13 x ~1 kN), which
+                # bounds the change of an RMSE; abs/rel 1e-9 leave a 10x margin (the smallest
+                # stored RMSE is 4e-4 of its loop's peak force)
                 assert rmse[f] == pytest.approx(part["fit_rmse_N_by_frequency_Hz"][f"{f:g}"][k],
                                                 rel=1e-9, abs=1e-9)
                 peak = np.max(np.abs(reference_case(i, f).f_N))

@@ -6,6 +6,14 @@ must give *bit-identical* frames, iteration counts and statistics — on the pro
 recording interval, through the iterative scheme's hand-back to Python (group steps that need
 more than one sweep, non-convergence), and on every failure path (same message, same partial
 results).  Systems it does not cover fall back to the Python loop and say why.
+
+Bit identity between the two loops on one machine needs the C compiler to round every
+multiply and add as Python does: the kernel is compiled with ``-ffp-contract=off`` (GCC and
+Clang honour it; it is GCC's default in ISO C modes) and without ``-march``, so on x86-64 the
+baseline SSE2 code has no fused multiply-add to contract to in any case.
+``test_the_kernel_compiler_keeps_every_rounding`` checks the compiler found here: a probe
+built with the kernel's flags *and* ``-march=native`` (FMA available where the CPU has it)
+must still round ``a * b`` before adding ``c``.
 """
 from __future__ import annotations
 
@@ -39,7 +47,7 @@ def _both(scenario, infos):
     py = simulate(scenario, infos, progress=False, native=False)
     nat = simulate(scenario, infos, progress=False, native=True)
     assert py.statistics["stepping_loop"] == "python"
-    assert nat.statistics["stepping_loop"] == "native"
+    assert nat.statistics["stepping_loop"] == "native", nat.statistics["stepping_loop"]  # says why not
     return py, nat
 
 
@@ -282,6 +290,31 @@ def test_falls_back_to_python_and_says_why(toys, monkeypatch):
     sc, infos = _quarter_car(None, False, stop_time=0.05)
     r = simulate(sc, infos, progress=False)
     assert r.complete and r.statistics["stepping_loop"] == "python (disabled by COSIM_NATIVE)"
+
+
+def test_the_kernel_compiler_keeps_every_rounding(tmp_path):
+    """a * b + c with a = 1 + 2^-27, b = 1 - 2^-27, c = -1: rounded twice it is 0 (Python's
+    value); fused (one rounding, FMA) it is -2^-54. The kernel's compiler and flags must give 0."""
+    import ctypes
+    import subprocess
+    from fractions import Fraction
+
+    a, b, c = 1.0 + 2.0 ** -27, 1.0 - 2.0 ** -27, -1.0
+    assert a * b + c == 0.0 and float(Fraction(a) * Fraction(b) + Fraction(c)) == -2.0 ** -54
+    cc = native_loop.find_c_compiler()
+    assert cc is not None, "no C compiler: the compiled loop (and these tests) need one (set CC)"
+    src = tmp_path / "probe.c"
+    src.write_text("double mul_add(double a, double b, double c) { return a * b + c; }\n")
+    for extra in (["-march=native"], []):  # -march=native is not accepted by every compiler
+        lib = tmp_path / f"probe{len(extra)}.so"
+        run = subprocess.run([cc, *native_loop._FLAGS, *extra, "-o", str(lib), str(src)],
+                             capture_output=True, text=True, timeout=120)
+        if run.returncode == 0:
+            break
+    assert run.returncode == 0, f"{cc} rejects the kernel's flags {native_loop._FLAGS}: {run.stderr[:500]}"
+    fn = ctypes.CDLL(str(lib)).mul_add
+    fn.argtypes, fn.restype = [ctypes.c_double] * 3, ctypes.c_double
+    assert fn(a, b, c) == 0.0, f"{cc} fused a multiply-add despite -ffp-contract=off"
 
 
 def test_no_compiler_is_a_clear_unavailability(tmp_path, monkeypatch):

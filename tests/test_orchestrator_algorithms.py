@@ -6,12 +6,16 @@ solution; dual-rate controller; a Boolean discrete-event relay loop; initialisat
 """
 from __future__ import annotations
 
+import hashlib
+import importlib.metadata
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from fmpy import read_model_description
 from scipy.linalg import expm
 
 from mr_cosim.orchestrator.errors import ScenarioError
@@ -194,9 +198,15 @@ def test_results_files_and_metadata(toys, tmp_path):
     meta = json.loads(paths["metadata"].read_text())
     assert meta["complete"] is True
     assert meta["fmus"]["m1"]["sha256"] == meta["fmus"]["m2"]["sha256"]
-    assert meta["fmus"]["spring"]["guid"] == r.frame.attrs.get("guid", meta["fmus"]["spring"]["guid"])
-    assert meta["versions"]["fmpy"] and meta["statistics"]["macro_steps"] == 50
-    assert meta["real_time_factor"] > 0
+    for name, fmu in meta["fmus"].items():  # each FMU identified by what its file says
+        assert fmu["guid"] == read_model_description(fmu["path"]).guid, name
+        assert fmu["sha256"] == hashlib.sha256(Path(fmu["path"]).read_bytes()).hexdigest(), name
+    assert meta["fmus"]["spring"]["guid"] != meta["fmus"]["m1"]["guid"]
+    assert meta["versions"]["fmpy"] == importlib.metadata.version("fmpy") and meta["statistics"]["macro_steps"] == 50
+    assert meta["simulated_time_s"] == pytest.approx(0.05) and meta["samples"] == 11
+    assert 0 < meta["wall_time_s"] < 60  # measured around the run of 50 steps
+    assert meta["real_time_factor"] == pytest.approx(meta["simulated_time_s"] / meta["wall_time_s"], rel=1e-12)
+    assert meta["wall_time_s"] == r.wall_time_s
     it = pd.read_csv(paths["iterations"])
     assert len(it) == 50 and it["iterations"].min() >= 1
     kpis = json.loads(paths["kpis"].read_text())["kpis"]

@@ -8,13 +8,15 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
+# libcosimpy is a declared test dependency: a missing or broken install fails here, never skips
+from libcosimpy.CosimExecution import CosimExecution
+
 from mr_cosim.commands import export as export_cmd
 from mr_cosim.orchestrator.runner import prepare, run_prepared
 from mr_cosim.orchestrator.ssp import NS
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import two_mass, write
 
-libcosim = pytest.importorskip("libcosimpy.CosimExecution")
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +68,7 @@ def test_exported_ssp_runs_in_libcosim_and_matches_our_run(toys, tmp_path):
     ours, _ = run_prepared(prep, None, progress=False)
     out = tmp_path / "two.ssp"
     assert export_cmd.main(argparse.Namespace(scenario=path, overrides=[], ssp=out)) == 0
-    ex = libcosim.CosimExecution.from_ssp_file(str(out))
+    ex = CosimExecution.from_ssp_file(str(out))
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     idx = {n: ex.slave_index_from_instance_name(n) for n in ("m1", "m2", "ctl")}

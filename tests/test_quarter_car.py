@@ -247,20 +247,50 @@ def test_energy_balance_with_nonlinear_damper() -> None:
 finite = st.floats(min_value=-1e7, max_value=1e7, allow_nan=False, allow_infinity=False)
 
 
+#: Relative rounding allowed in a few exact ZOH steps: expm/ZOH of ||A dt|| <= ~4 is accurate to
+#: ~1e-14 relative (Pade with scaling and squaring), times the sums of a matrix-vector product.
+STEP_RTOL = 1e-9
+
+
 @settings(max_examples=60, deadline=None)
 @given(F=finite, zr=st.floats(-1.0, 1.0), dt=st.floats(1e-6, 0.05),
        x0=st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4))
-def test_vehicle_steps_stay_finite(F: float, zr: float, dt: float, x0: list[float]) -> None:
+def test_steps_with_a_held_damper_force_balance_energy(F: float, zr: float, dt: float, x0: list[float]) -> None:
+    """Eqs. 4.1-4.2 with F_d and Z_r held over each step: the tyre and spring are conservative and
+    the damper force does work -F_d * (change of x_rel) (its power is -F_d v_rel), so the
+    mechanical energy about Z_r changes by exactly that in every exact ZOH step, any dt."""
     m1 = qc.make_method1_stepper(P)
     m1.state = x0
-    sprung, wheel = qc.make_sprung_stepper(P), qc.make_unsprung_stepper(P)
-    sprung.state = [x0[0], x0[2]]
-    wheel.state = [x0[1], x0[3]]
     for _ in range(3):
-        y1 = m1.step([F, zr], dt)
-        ys = sprung.step([F, wheel.state[0], wheel.state[1]], dt)
-        yu = wheel.step([F, ys[0], zr], dt)
-        assert np.all(np.isfinite(y1)) and np.all(np.isfinite(ys)) and np.all(np.isfinite(yu))
+        x_a = m1.state
+        m1.step([F, zr], dt)
+        x_b = m1.state
+        e_a, e_b = qc.mechanical_energy(P, x_a, zr), qc.mechanical_energy(P, x_b, zr)
+        work = -F * ((x_b[0] - x_b[1]) - (x_a[0] - x_a[1]))
+        scale = e_a + e_b + abs(work) + abs(F) * (abs(x_a[0] - x_a[1]) + abs(x_b[0] - x_b[1]))
+        assert abs((e_b - e_a) - work) <= STEP_RTOL * scale + 1e-300, (e_a, e_b, work)
+
+
+@settings(max_examples=60, deadline=None)
+@given(F=finite, zr=st.floats(-1.0, 1.0), dt=st.floats(1e-6, 0.05))
+def test_static_equilibrium_is_a_fixed_point_of_both_methods(F: float, zr: float, dt: float) -> None:
+    """With F_d and Z_r held, Eqs. 4.1-4.2 rest at Z_us = Z_r, Z_s = Z_r - F_d / K_c: Method 1
+    and both Method 2 subsystems (fed each other's equilibrium values) stay there for any dt."""
+    zs, zus = zr - F / P.K_c, zr
+    scale = abs(zs) + abs(zus) + 1e-12
+    w_max = float(np.max(qc.natural_frequencies_hz(P))) * 2 * np.pi
+    m1 = qc.make_method1_stepper(P)
+    m1.state = [zs, zus, 0.0, 0.0]
+    sprung, wheel = qc.make_sprung_stepper(P), qc.make_unsprung_stepper(P)
+    sprung.state, wheel.state = [zs, 0.0], [zus, 0.0]
+    for _ in range(3):
+        m1.step([F, zr], dt)
+        sprung.step([F, zus, 0.0], dt)
+        wheel.step([F, zs, zr], dt)
+        for got, want in ((m1.state, [zs, zus, 0.0, 0.0]), (sprung.state, [zs, 0.0]), (wheel.state, [zus, 0.0])):
+            n = len(want) // 2
+            np.testing.assert_allclose(got[:n], want[:n], rtol=0, atol=STEP_RTOL * scale)
+            np.testing.assert_allclose(got[n:], want[n:], rtol=0, atol=STEP_RTOL * scale * w_max)
 
 
 def test_nonfinite_input_is_rejected() -> None:

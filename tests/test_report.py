@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
+from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
@@ -113,19 +115,77 @@ def test_report_cli_accepts_run_folders_and_rejects_empty(sweep_dir, tmp_path: P
     assert cli_main(["report", str(tmp_path / "empty"), "--out", str(tmp_path / "r2")]) == 2
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed")
-def test_html_renders_in_headless_chromium(sweep_dir, tmp_path: Path) -> None:
-    from PIL import Image
+class _Tables(HTMLParser):
+    """The rows (lists of cell texts) of every table in an HTML document, and its <img> tags."""
 
-    folder, _ = sweep_dir
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[list[str]] = []
+        self.images: list[dict[str, str | None]] = []
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        if tag == "tr":
+            self.rows.append([])
+        elif tag in ("td", "th"):
+            self._cell = []
+        elif tag == "img":
+            self.images.append(dict(attrs))
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in ("td", "th") and self._cell is not None and self.rows:
+            self.rows[-1].append(" ".join("".join(self._cell).split()))
+            self._cell = None
+
+    def handle_data(self, data: str) -> None:
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+#: Flags for a headless Chromium that does not touch the network, the GPU or the user's profile.
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+
+
+def _chromium(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    profile = tmp_path / f"profile{len(list(tmp_path.glob('profile*')))}"  # a fresh one per start
+    return subprocess.run([CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args],
+                          check=True, timeout=120, capture_output=True, text=True)
+
+
+@pytest.mark.timeout(600)  # two Chromium starts: 30-80 s on a loaded 2-core machine
+def test_html_renders_in_headless_chromium(sweep_dir, tmp_path: Path) -> None:
+    """What a reader of the HTML sees in a real browser: the KPI tables with the run's numbers
+    (from the DOM Chromium builds) and the plots drawn (coloured plot lines in a screenshot).
+    CI installs Chromium (.ci/run); there this test must run, elsewhere it skips without it."""
+    if CHROMIUM is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("Chromium is not installed but CI=true: .ci/run installs it (apt-get install chromium)")
+        pytest.skip("Chromium not installed (CI installs it; apt-get install chromium)")
+    from matplotlib import image as mpimg
+
+    folder, kpis = sweep_dir
     paths = write_report([folder], tmp_path / "rep", "toy report")
+    url = paths["html"].resolve().as_uri()
+    dom = _Tables()
+    dom.feed(_chromium(tmp_path, "--dump-dom", url).stdout)
+    rows = [r for r in dom.rows if r]
+    assert rows, "no table rows in the rendered page"
+    st = {k: v["settling_time"] for k, v in kpis.items()}
+    # Table 8.3 layout as in the markdown: (case, settling time) pairs, and the thesis comparison
+    assert ["MRPassive", f"{st['MRPassive']:.4f}", "firm ctl", f"{st['firm ctl']:.4f}"] in rows
+    assert ["MRPassive", "Settling Time [s]", f"{st['MRPassive']:.4f}", "2.7250",
+            f"{st['MRPassive'] - 2.725:.4f}"] in rows
+    assert any(r[0] == "soft ctl" and f"{st['soft ctl']:.4f}" in r for r in rows)
+    assert len(dom.images) >= 4 and all(str(i.get("src", "")).startswith("data:image/png;base64,")
+                                        for i in dom.images)
     shot = tmp_path / "shot.png"
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,2400", f"--screenshot={shot}",
-           paths["html"].resolve().as_uri()]
-    subprocess.run(cmd, check=True, timeout=120, capture_output=True)
-    img = np.asarray(Image.open(shot).convert("L"), dtype=float)
-    assert img.shape[0] >= 1000
-    # non-blank: dark text/lines on white and the coloured plot lines give many grey levels
-    assert img.std() > 10 and (img < 128).mean() > 0.005 and len(np.unique(img)) > 50
+    _chromium(tmp_path, "--window-size=1200,4000", "--hide-scrollbars", f"--screenshot={shot}", url)
+    img = mpimg.imread(shot)[..., :3]  # RGB floats in [0, 1]
+    assert img.shape[0] >= 1000 and img.shape[1] >= 1000
+    grey = img.mean(axis=2)
+    # non-blank: dark text and lines on white give contrast and many grey levels
+    assert grey.std() > 0.04 and (grey < 0.5).mean() > 0.002 and len(np.unique(grey)) > 50
+    # the plots are drawn: saturated (plot-line) colour exists only in the figures, not in the text
+    chroma = img.max(axis=2) - img.min(axis=2)
+    assert (chroma > 0.3).mean() > 1e-3, f"{(chroma > 0.3).mean():.2e} of the pixels are coloured"

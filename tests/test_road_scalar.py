@@ -1,7 +1,11 @@
 """A scalar time takes the plain-float path of the thesis bumps: same values as the array path.
 
 The FMUs evaluate ``height``/``rate`` at one float time per step; those calls use ``math``
-instead of numpy on a 0-d array and must give exactly what the vectorised Eq. 8.1 gives.
+instead of numpy on a 0-d array and must give what the vectorised Eq. 8.1 gives. They agree to
+rounding, not bit for bit on every machine: numpy's ``sin``/``cos`` may use SIMD kernels (e.g.
+the AVX-512 ones, numpy issue #23523) that differ from libm's ``math.sin``/``math.cos`` by up to
+a few ulp, so values are compared to ``ULPS`` ulp of the road's amplitude (the terms of Eq. 8.1
+are at most the amplitude, or amplitude x angular rate for ``rate``).
 """
 from __future__ import annotations
 
@@ -9,6 +13,11 @@ import numpy as np
 import pytest
 
 from mr_cosim.components.road.profiles import FlatRoad, RoundBump, StepBump
+
+#: Allowed difference between the math and numpy paths, in ulp of the road's amplitude: libm and
+#: numpy's SIMD sin/cos are each within ~1 ulp of the true value; the products and sums of Eq. 8.1
+#: add a few roundings more.
+ULPS = 8
 
 ROADS = {
     "step_30mph": StepBump.for_speed(13.4112),
@@ -28,14 +37,16 @@ def _grid() -> np.ndarray:
 
 @pytest.mark.parametrize("name", sorted(ROADS))
 @pytest.mark.parametrize("method", ["height", "rate"])
-def test_scalar_time_equals_array_evaluation_bit_for_bit(name: str, method: str) -> None:
+def test_scalar_time_equals_array_evaluation_to_rounding(name: str, method: str) -> None:
     fn = getattr(ROADS[name], method)
     t = _grid()
     expected = fn(t)
+    tol = ULPS * np.finfo(float).eps * max(float(np.max(np.abs(expected))), np.finfo(float).tiny)
     for kind in (float, np.float64):
         got = np.array([fn(kind(v)) for v in t.tolist()])
-        assert np.array_equal(got, expected), (kind, t[got != expected][:5])
-    assert fn(1) == fn(np.array([1.0]))[0]  # an int time
+        bad = np.abs(got - expected) > tol
+        assert not bad.any(), (kind, t[bad][:5], (got - expected)[bad][:5])
+    assert abs(fn(1) - fn(np.array([1.0]))[0]) <= tol  # an int time
     value = fn(0.41)
     assert type(value) is np.float64  # a scalar in gives a numpy scalar out, as before
 

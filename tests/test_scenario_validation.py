@@ -26,9 +26,62 @@ def toys(tmp_path_factory):
     return next(iter(paths.values())).parent
 
 
+REGENERATE = ("regenerate: python -c 'from mr_cosim.orchestrator.scenario import schema_text; "
+              "open(\"scenarios/scenario.schema.json\",\"w\").write(schema_text())'")
+
+
+def _shape(schema: dict) -> dict:
+    """What a scenario author sees of a JSON schema: per object (top level and each ``$defs``
+    entry) its keys, which are required, whether others are allowed, and each key's
+    ``type``/``enum``/``const``/``$ref`` targets and bounds. Wording (titles, descriptions) and the
+    way a pydantic version spells the same constraint (e.g. ``anyOf`` order) are left out."""
+    def leaves(node) -> set:
+        out = set()
+        if isinstance(node, dict):
+            for key in ("type", "const", "$ref", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+                if key in node:
+                    out.add((key, json.dumps(node[key], sort_keys=True)))
+            if "enum" in node:
+                out.add(("enum", json.dumps(sorted(map(str, node["enum"])))))
+            for key in ("anyOf", "oneOf", "allOf"):
+                for sub in node.get(key, []):
+                    out |= leaves(sub)
+            for key in ("items", "additionalProperties"):
+                if isinstance(node.get(key), dict):
+                    out |= {(f"{key}.{k}", v) for k, v in leaves(node[key])}
+        return out
+
+    def obj(node: dict) -> dict:
+        return {"keys": {k: sorted(leaves(v)) for k, v in node.get("properties", {}).items()},
+                "required": sorted(node.get("required", [])),
+                "extra": node.get("additionalProperties", True) is not False}
+
+    return {"": obj(schema), **{name: obj(d) for name, d in schema.get("$defs", {}).items()}}
+
+
 def test_published_schema_is_up_to_date():
-    assert SCHEMA.read_text() == schema_text(), "regenerate: python -c 'from mr_cosim.orchestrator.scenario import " \
-        "schema_text; open(\"scenarios/scenario.schema.json\",\"w\").write(schema_text())'"
+    """The committed schema says what the scenario model accepts today (compared by its content:
+    pydantic 2.5-3, which pyproject allows, word and order the same schema differently)."""
+    published, generated = json.loads(SCHEMA.read_text()), json.loads(schema_text())
+    jsonschema.Draft202012Validator.check_schema(published)
+    assert published["$id"] == generated["$id"] and published["$schema"] == generated["$schema"]
+    want, got = _shape(generated), _shape(published)
+    assert set(got) == set(want), f"object types differ: {sorted(set(got) ^ set(want))}; {REGENERATE}"
+    for name in want:
+        assert got[name] == want[name], f"{name or 'top level'} differs; {REGENERATE}"
+
+
+def test_schema_comparison_sees_a_stale_schema():
+    """The comparison above fails when a key, a bound or a requirement changes."""
+    schema = json.loads(schema_text())
+    base = _shape(schema)
+    for mutate in (lambda d: d["properties"].pop("step"),
+                   lambda d: d["required"].append("recording"),
+                   lambda d: d["$defs"]["KpiSpec"]["properties"].update({"new": {"type": "number"}}),
+                   lambda d: d["properties"]["step"].update({"exclusiveMinimum": 1.0})):
+        stale = copy.deepcopy(schema)
+        mutate(stale)
+        assert _shape(stale) != base
 
 
 def test_shipped_scenarios_match_the_schema():

@@ -1,13 +1,14 @@
-"""Every scenario in scenarios/ (recursively) matches the published schema and runs at a shortened
-stop time; the study generator reproduces the committed study files; sweep files expand."""
+"""Every scenario in scenarios/ (recursively) passes ``cosim validate``'s checks and runs at a
+shortened stop time; the study generator reproduces the committed study files; sweep files expand.
+
+(That each file matches the published JSON schema is ``test_scenario_validation``'s job; running
+cases on Dask is ``test_sweep``'s.)"""
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-import jsonschema
 import numpy as np
-import pandas as pd
 import pytest
 
 from mr_cosim import sweeps as sw
@@ -43,12 +44,6 @@ def coarse_pluts(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return out
 
 
-@pytest.mark.parametrize("path", SCENARIOS, ids=_rel)
-def test_scenario_matches_schema(path: Path) -> None:
-    schema = json.loads(SCHEMA.read_text())
-    jsonschema.validate(json.loads(path.read_text()), schema)
-
-
 def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     overrides = [f"stop_time={STOP_S}"]
     for name, comp in data["components"].items():
@@ -62,54 +57,44 @@ def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     return overrides
 
 
-def _expected_cost(data: dict) -> int:
-    """Rough set-up cost rank of a shortened run (the NMPC FMUs build their controller first), so
-    the two workers start the slow cases first and finish together (longest first)."""
-    fmus = {(c["fmu"], c.get("parameters", {}).get("prediction")) for c in data["components"].values()}
-    if ("QuarterCarNMPCController", "off_road") in fmus or any(f == "FullCarNMPCController" for f, _ in fmus):
-        return 3
-    if any(f == "QuarterCarNMPCController" for f, _ in fmus):
-        return 2
-    return 1 if any(f == "TyreSoil" for f, _ in fmus) else 0
-
-
 @pytest.fixture(scope="module")
-def shortened_runs(coarse_pluts: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
-    """Every scenario at STOP_S, run as one sweep on 2 Dask workers (the cosim sweep machinery;
-    halves the wall time of ~60 short runs whose cost is mostly FMU set-up), slow cases first,
-    each case given the FMU paths resolved here (no per-case source hash)."""
-    from distributed import Client
-
-    out = tmp_path_factory.mktemp("shortened")
-    docs = {p: json.loads(p.read_text()) for p in SCENARIOS}
-    order = sorted(SCENARIOS, key=lambda p: -_expected_cost(docs[p]))
-    cases = [sw.Case(f"case_{i:03d}", _rel(p), p, tuple(_overrides(docs[p], coarse_pluts)), {})
-             for i, p in enumerate(order)]
+def resolver() -> object:
+    """Built-in FMU name -> built FMU (built once per test process, as ``cosim run`` does)."""
     from mr_cosim.fmus.builder import ensure_built
 
-    starting = sw.start_local_cluster(2)  # workers start (and preload) while the FMUs are resolved
-    fmu_paths = {n: str(p) for n, p in ensure_built(sorted(sw.builtin_fmu_names(cases))).items()}
-    cluster = starting.result()
-    try:
-        with Client(cluster) as client:
-            outcomes = sw.run_cases_dask(cases, out, client, retries=0, fmu_paths=fmu_paths)
-    finally:
-        cluster.close()
-    return out, {oc.case.label: oc for oc in outcomes}
+    cases = [sw.Case(f"case_{i:03d}", _rel(p), p, (), {}) for i, p in enumerate(SCENARIOS)]
+    paths = {n: str(p) for n, p in ensure_built(sorted(sw.builtin_fmu_names(cases))).items()}
+    return sw.fmu_resolver(paths)
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=_rel)
-def test_scenario_runs_shortened(path: Path, shortened_runs: tuple[Path, dict]) -> None:
-    out, outcomes = shortened_runs
-    oc = outcomes[_rel(path)]
-    assert oc.status == "complete", oc.error
+def test_scenario_validates_and_runs_shortened(path: Path, coarse_pluts: dict[str, Path], resolver) -> None:
+    """``cosim validate``'s checks (schema, FMUs, wiring, KPI kinds), then STOP_S of simulation:
+    every recorded sample on the time grid, finite, the KPIs computable."""
+    from mr_cosim.commands.run import kpi_registry
+    from mr_cosim.orchestrator.kpi import compute_kpis
+    from mr_cosim.orchestrator.master import simulate
+    from mr_cosim.orchestrator.runner import prepare
+
     data = json.loads(path.read_text())
-    frame = pd.read_parquet(out / "cases" / oc.case.case_id / "results.parquet")
+    registry = kpi_registry()
+    prep = prepare(path, _overrides(data, coarse_pluts), resolver, registry)
+    result = simulate(prep.scenario, prep.infos, progress=False)
+    assert result.complete, result.error
+    frame = result.frame
     interval = data.get("recording", {}).get("interval") or data["step"]
-    assert len(frame) == round(STOP_S / interval) + 1
-    assert frame["time"].iloc[-1] == pytest.approx(STOP_S)
+    n = round(STOP_S / interval) + 1
+    assert len(frame) == n
+    np.testing.assert_allclose(frame["time"].to_numpy(), np.arange(n) * interval, rtol=0, atol=1e-9 * STOP_S)
     assert np.isfinite(frame.drop(columns="time").to_numpy(dtype=float)).all()
-    assert oc.payload["simulated_time_s"] == pytest.approx(STOP_S)
+    assert result.simulated_time_s == pytest.approx(STOP_S)
+    if prep.scenario.kpis:
+        kpis = compute_kpis(frame, prep.scenario, registry)
+        assert set(kpis) == {k.name for k in prep.scenario.kpis}
+        for spec in prep.scenario.kpis:  # only a settling time can need more than STOP_S of run
+            value = kpis[spec.name]
+            assert (isinstance(value, float) and np.isfinite(value)) or spec.kind == "settling_time", \
+                (spec.name, value)
 
 
 def test_study_generator_matches_committed_files() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +118,7 @@ def test_expansion_crosses_cases_with_grid_and_scales_ranges(tmp_path: Path) -> 
     assert "stop_time=1.0" in cases[0].overrides and 'tyre.soil="dry_sand"' in cases[0].overrides
 
 
+@pytest.mark.timeout(600)  # 7 cases, a worker restart; 50-120 s under a load average of 15
 def test_dask_sweep_retries_records_a_killed_worker_and_matches_serial(toy_dir: Path, tmp_path: Path) -> None:
     """2 workers: quarter-car cases identical to serial runs; toy cases y(T) = rate·T; a case that
     kills its worker process is recorded as failed (after one retry), the others all complete; a
@@ -189,8 +191,8 @@ def test_local_cluster_starts_in_the_background_with_case_modules_preloaded() ->
 
     starting = sw.start_local_cluster(1)
     try:
-        with Client(starting.result()) as client:
-            client.wait_for_workers(1)
+        with Client(sw.cluster_from(starting, timeout_s=90)) as client:
+            sw.wait_for_workers(client, 1, timeout_s=90)
             loaded = client.run(lambda: [m for m in ("mr_cosim.orchestrator.runner", "mr_cosim.commands.run",
                                                      "mr_cosim.fmus.mr_damper_fmu", "mr_cosim.fmus.nmpc_quarter_car_fmu")
                                          if m in sys.modules])
@@ -198,3 +200,54 @@ def test_local_cluster_starts_in_the_background_with_case_modules_preloaded() ->
         sw.discard_cluster(starting)
     assert list(loaded.values()) == [["mr_cosim.orchestrator.runner", "mr_cosim.commands.run", "mr_cosim.fmus.mr_damper_fmu",
                                       "mr_cosim.fmus.nmpc_quarter_car_fmu"]]
+
+
+def _in_process_cluster(n_workers: int):
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=n_workers, processes=False, threads_per_worker=1, dashboard_address=None)
+
+
+@pytest.mark.timeout(60)
+def test_a_sweep_whose_workers_all_died_says_so_instead_of_waiting(tmp_path: Path, monkeypatch) -> None:
+    """The only worker goes away after the first case and nothing restarts one: the sweep used to
+    block in ``wait_for_workers`` forever; now the cases not run fail, naming what was awaited."""
+    from distributed import Client
+
+    monkeypatch.setattr(sw, "run_case", lambda *args, **kwargs: {"simulated_time_s": 0.0})
+    cases = [sw.Case(f"case_{i:03d}", f"c{i}", tmp_path / "s.json", (), {}) for i in range(3)]
+    reported = []
+    with _in_process_cluster(1) as cluster, Client(cluster) as client:
+        sw.wait_for_workers(client, 1, timeout_s=30)
+
+        def progress(oc: sw.Outcome) -> None:
+            reported.append(oc.case.case_id)
+            if len(reported) == 1:  # the worker dies after its first case
+                cluster.scale(0)
+                deadline = time.monotonic() + 30
+                while client.nthreads() and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                assert not client.nthreads()
+
+        t0 = time.monotonic()
+        outcomes = sw.run_cases_dask(cases, tmp_path, client, retries=0, progress=progress,
+                                     worker_timeout_s=2.0, poll_s=0.1)
+        waited = time.monotonic() - t0
+    assert [oc.status for oc in outcomes] == ["complete", "failed", "failed"]
+    assert reported == ["case_000", "case_001", "case_002"]  # every case reported once
+    for oc in outcomes[1:]:
+        assert oc.error.startswith("not run: no Dask worker alive at ") and "for 2 s" in oc.error, oc.error
+        assert "all workers died" in oc.error
+    assert 2.0 <= waited < 30.0
+
+
+@pytest.mark.timeout(60)
+def test_waiting_for_workers_that_never_come_is_a_clear_error() -> None:
+    from distributed import Client
+
+    with _in_process_cluster(0) as cluster, Client(cluster) as client:
+        with pytest.raises(sw.NoWorkers, match=r"waited 1 s for 2 Dask worker\(s\) at .*; 0 came up"):
+            sw.wait_for_workers(client, 2, timeout_s=1.0)
+        oc, = sw.run_cases_dask([sw.Case("case_000", "c", Path("s.json"), (), {})], Path("."), client,
+                                worker_timeout_s=1.0, poll_s=0.1)
+    assert oc.status == "failed" and oc.attempts == 0 and "no Dask worker alive" in oc.error

@@ -7,8 +7,8 @@ Writes ``OUT/results.parquet`` and ``OUT/results.csv`` (one row per case), ``OUT
 workers, running the cases, in total) and each case's result folder ``OUT/cases/<case_id>``.
 A local cluster starts in the background while the cases are validated and the FMUs built.
 
-Exit codes: 0 every case complete, 1 some case failed (recorded in the table), 2 the sweep file
-or a case's scenario is invalid (nothing ran), 130 Ctrl-C.
+Exit codes: 0 every case complete, 1 some case failed (recorded in the table) or no Dask worker came
+up, 2 the sweep file or a case's scenario is invalid (nothing ran), 130 Ctrl-C.
 """
 from __future__ import annotations
 
@@ -96,11 +96,11 @@ def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = Non
         else:
             from distributed import Client
 
-            cluster = starting.result() if starting is not None else None
+            cluster = sw.cluster_from(starting) if starting is not None else None
             try:
                 with Client(scheduler or cluster) as client:
                     if cluster is not None:
-                        client.wait_for_workers(workers)
+                        sw.wait_for_workers(client, workers)
                     t_ready = time.perf_counter()
                     outcomes = sw.run_cases_dask(cases, out, client, spec.retries, spec.plots, report,
                                                  fmu_paths=fmu_paths)
@@ -135,6 +135,13 @@ def main(args: argparse.Namespace) -> int:
     except DaskMissing as err:
         print(f"cosim sweep: {err}", file=sys.stderr)
         return 2
+    except Exception as err:
+        from mr_cosim import sweeps as sw
+
+        if not isinstance(err, sw.NoWorkers):
+            raise
+        print(f"cosim sweep: {err}; no case ran", file=sys.stderr)
+        return 1
     n_ok = int((table["status"] == "complete").sum())
     print(f"{table.attrs['name']}: {n_ok}/{len(table)} cases complete; table {paths['parquet']} and {paths['csv']}")
     print(f"time: {timing['total_s']:.1f} s (validate + build {timing['prepare_s']:.1f} s, waiting for workers "
