@@ -47,11 +47,15 @@ def _vr_array(vrs: list[int]) -> ctypes.Array:
 _RAW = ctypes.CFUNCTYPE(ctypes.c_int)
 
 
-def _raw(function: object) -> object | None:
-    """The same C function as ``function`` (an fmpy-typed ctypes function), untyped."""
-    if function is None:
+#: fmi2DoStep(fmi2Component, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint)
+_DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
+
+def _raw(address: int | None) -> object | None:
+    """The C function at ``address``, untyped (None stays None)."""
+    if not address:
         return None
-    return _RAW(ctypes.cast(function, ctypes.c_void_p).value)
+    return _RAW(address)
 
 
 class _Port:
@@ -110,14 +114,15 @@ class FmuInstance:
                     self.slave.setDebugLogging(True, wanted)
                 except Exception:  # noqa: BLE001 - optional for the FMU
                     pass
-        f = self.slave._functions  # raw ctypes functions: status is checked here, not by fmpy
-        self._do_step = f["fmi2DoStep"]  # typed: its two doubles are converted fastest by ctypes
-        self._get = {k: _raw(f[f"fmi2Get{k}"]) for k in ("Real", "Integer", "Boolean")}
-        self._set = {k: _raw(f[f"fmi2Set{k}"]) for k in ("Real", "Integer", "Boolean")}
+        # our own bindings of the FMU's C functions (status is checked here, not by fmpy)
+        do_step = self.c_function("fmi2DoStep")
+        self._do_step = _DO_STEP(do_step) if do_step else None  # typed: the doubles convert fastest
+        self._get = {k: _raw(self.c_function(f"fmi2Get{k}")) for k in ("Real", "Integer", "Boolean")}
+        self._set = {k: _raw(self.c_function(f"fmi2Set{k}")) for k in ("Real", "Integer", "Boolean")}
         # state functions, raw (called per macro step by the iterative scheme); optional in FMI 2.0
-        self._get_state = _raw(f.get("fmi2GetFMUstate"))
-        self._set_state = _raw(f.get("fmi2SetFMUstate"))
-        self._free_state = _raw(f.get("fmi2FreeFMUstate"))
+        self._get_state = _raw(self.c_function("fmi2GetFMUstate"))
+        self._set_state = _raw(self.c_function("fmi2SetFMUstate"))
+        self._free_state = _raw(self.c_function("fmi2FreeFMUstate"))
         # the one checkpoint of save_checkpoint / restore_checkpoint / discard_checkpoint
         self._checkpoint = ctypes.c_void_p()
         self._checkpoint_ref = ctypes.byref(self._checkpoint)
@@ -135,6 +140,29 @@ class FmuInstance:
         #: worst status returned so far (FMI 2.0: after Error only fmi2FreeInstance is allowed,
         #: after Fatal no function at all)
         self.worst_status = 0
+
+    # -- the FMU's C API ------------------------------------------------------------------
+    def c_function(self, name: str) -> int | None:
+        """Address of the FMU's exported C function ``name`` (e.g. ``"fmi2DoStep"``) in its
+        loaded shared library, or None if it does not export it (optional FMI 2.0 functions)."""
+        try:
+            return ctypes.cast(getattr(self.slave.dll, name), ctypes.c_void_p).value
+        except AttributeError:
+            return None
+
+    @property
+    def checkpoint_handle(self) -> ctypes.c_void_p:
+        """The fmi2FMUstate handle of :meth:`save_checkpoint` (NULL when none is saved)."""
+        return self._checkpoint
+
+    @property
+    def can_checkpoint(self) -> bool:
+        """The FMU exports fmi2GetFMUstate, fmi2SetFMUstate and fmi2FreeFMUstate."""
+        return None not in (self._get_state, self._set_state, self._free_state)
+
+    def fail(self, function: str, status: int, time_s: float, variable: str | None = None) -> None:
+        """Raise the :class:`SimulationError` of ``function`` returning ``status`` at ``time_s``."""
+        self._fail(function, status, time_s, variable)
 
     # -- logging ------------------------------------------------------------------------
     def _log(self, env, instance, status, category, message) -> None:  # noqa: ANN001 - ctypes callback

@@ -29,7 +29,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, Sequence
 
 import numpy as np
 import pandas as pd
@@ -39,6 +39,7 @@ from mr_cosim.orchestrator.algorithms import make_algorithm
 from mr_cosim.orchestrator.errors import SimulationError
 from mr_cosim.orchestrator.model_info import FmuInfo
 from mr_cosim.orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLoop
+from mr_cosim.orchestrator.observers import Observer, StepHook
 from mr_cosim.orchestrator.recorder import Recorder
 from mr_cosim.orchestrator.scenario import Scenario
 from mr_cosim.orchestrator.system import System, build_system
@@ -138,13 +139,15 @@ class _Progress:
 
 def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None = None,
              progress: bool = True, blas_threads: int | None = 1, native: bool | None = None,
-             time_fmi_calls: bool = False) -> RunResult:
+             time_fmi_calls: bool = False, observers: Sequence[Observer] = (),
+             hooks: Sequence[StepHook] = ()) -> RunResult:
     """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive.
 
     ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is).
     ``native``: step with the compiled loop (:mod:`mr_cosim.orchestrator.native_loop`; same results):
     None = when available, False = never, True = required (``RuntimeError`` if it cannot run).
-    ``time_fmi_calls``: the compiled loop times its FMI calls (statistics ``native_fmi_*``)."""
+    ``time_fmi_calls``: the compiled loop times its FMI calls (statistics ``native_fmi_*``).
+    ``observers`` (after the recorder) and ``hooks``: see :mod:`mr_cosim.orchestrator.observers`."""
     log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
     clock = (ctypes.c_double * 1)(scenario.start_time)  # the macro-step time (the kernel writes it too)
 
@@ -172,14 +175,15 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     interrupted = _InterruptFlag()
     blas = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else None
     kernel: NativeLoop | None = None
+    watchers: list[Observer] = [rec, *observers]
     loop_note = "python"
     try:
         alg = make_algorithm(system, n_main)
         alg.stats_offset = n_settle
         if native is not False:
             try:
-                kernel = NativeLoop.create(system, alg, rec, t_init, h, n_settle, clock, interrupted.flag,
-                                           timing=time_fmi_calls)
+                kernel = NativeLoop.create(system, alg, watchers, t_init, h, n_settle, clock, interrupted.flag,
+                                           timing=time_fmi_calls, hooks=list(hooks))
                 loop_note = "native"
             except KernelUnavailable as why:
                 if native:
@@ -188,7 +192,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         init_info = initialise(system, t_init)
         _check_finite(system, t_init)
         if n_settle == 0:
-            rec.record(0)
+            for ob in watchers:
+                ob.observe(0, scenario.start_time)
         n_total = n_settle + n_main
         loop0 = time.perf_counter()
         cpu0 = time.process_time()
@@ -208,19 +213,21 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
             y = system.y
             step = alg.step
             total = np.add.reduce  # = y.sum(), without the method's Python-level dispatch
+            before = [hook.before_step for hook in hooks]
             for n in range(n_total):
                 t = t_init + n * h
                 clock[0] = t
+                for hook in before:
+                    hook(n, t)
                 step(n, t)
                 if not math.isfinite(total(y)):
                     _check_finite(system, t + h)
                 m = n + 1 - n_settle
-                if m == 0:
-                    rec.record(0)
-                elif m > 0:
+                if m >= 0:
                     n_done = m
-                    if m % rec.every == 0:
-                        rec.record(m)
+                    for ob in watchers:
+                        if m == 0 or m % ob.every == 0:
+                            ob.observe(m, t + h)
                 if interrupted.set:
                     raise KeyboardInterrupt
                 if n & 255 == 255:

@@ -5,11 +5,13 @@ import numpy as np
 import pandas as pd
 
 from mr_cosim.orchestrator.model_info import NUMERIC_TYPES
+from mr_cosim.orchestrator.observers import Observer, RecordProgram
 
 
-class Recorder:
+class Recorder(Observer):
     """Signals are 'comp.var'.  Outputs are copied from the signal vector with one ``np.take``;
-    other variables (locals, parameters) are read with one batched fmi2Get per FMU and type."""
+    other variables (locals, parameters) are read with one batched fmi2Get per FMU and type.
+    An :class:`~mr_cosim.orchestrator.observers.Observer` whose :meth:`record_program` the compiled loop runs."""
 
     def __init__(self, system, signals: list[str], n_steps: int, every: int, t0: float, h: float):  # noqa: ANN001
         self.signals = list(signals)
@@ -18,7 +20,7 @@ class Recorder:
         n_rows = n_steps // every + 1
         self.time = np.full(n_rows, np.nan)
         self.data = np.full((n_rows, len(signals)), np.nan)
-        self.rows = 0
+        self._rows = np.zeros(1, dtype=np.int64)  # (shared with the compiled loop)
         connected = {c.from_ for c in system.scenario.connections}
         refresh = system.scenario.recording.refresh_outputs
         observed = {s for s in signals if s in system.slot and s not in connected} if refresh else set()
@@ -41,13 +43,25 @@ class Recorder:
             inst = system.by_name[comp]
             kind, port = inst.make_port(typ, [vr for _, vr in items])
             self.extra.append((inst, kind, port, np.array([j for j, _ in items], dtype=np.intp)))
-        self._refresh_insts = [system.by_name[c] for c in self.refresh]
+        self.refresh_instances = [system.by_name[c] for c in self.refresh]
         self._y = system.y
         #: the signals held in y are the first columns (the usual case): one take into the row
         self._cols_leading = bool(np.array_equal(self.cols_y, np.arange(len(self.cols_y))))
 
+    @property
+    def rows(self) -> int:
+        """Rows recorded so far."""
+        return int(self._rows[0])
+
+    def observe(self, m: int, t: float) -> None:
+        self.record(m)
+
+    def record_program(self) -> RecordProgram:
+        return RecordProgram(self.time, self.data, self._rows, self.t0, self.h, self.cols_y, self.idx_y,
+                             list(self.refresh_instances), list(self.extra))
+
     def record(self, n: int) -> None:
-        i = self.rows
+        i = int(self._rows[0])
         if i >= len(self.time):
             return
         self.time[i] = self.t0 + n * self.h
@@ -56,11 +70,11 @@ class Recorder:
             self._y.take(self.idx_y, out=row[: len(self.idx_y)])
         else:
             row[self.cols_y] = self._y[self.idx_y]
-        for inst in self._refresh_insts:  # outputs consistent with the inputs as they are now
+        for inst in self.refresh_instances:  # outputs consistent with the inputs as they are now
             inst.set_inputs_if_changed(self._y)
         for inst, kind, port, cols in self.extra:
             row[cols] = inst.read_port(kind, port)
-        self.rows = i + 1
+        self._rows[0] = i + 1
 
     def frame(self) -> pd.DataFrame:
         df = pd.DataFrame(self.data[: self.rows], columns=self.signals)

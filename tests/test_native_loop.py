@@ -25,7 +25,9 @@ import pytest
 
 from mr_cosim.commands.run import builtin_fmu
 from mr_cosim.orchestrator import native_loop
+from mr_cosim.orchestrator.fmu_instance import FmuInstance
 from mr_cosim.orchestrator.master import simulate
+from mr_cosim.orchestrator.observers import Observer, StepHook
 from mr_cosim.orchestrator.runner import prepare
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import two_mass, write
@@ -216,38 +218,31 @@ def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
     prep = prepare(write(toys, "native_first_step", data))
     armed = {"on": False}
     real_set = {}
+    ct = native_loop.ctypes
 
-    @native_loop.ctypes.CFUNCTYPE(native_loop.ctypes.c_int, native_loop.ctypes.c_void_p,
-                                  native_loop.ctypes.c_void_p, native_loop.ctypes.c_size_t,
-                                  native_loop.ctypes.c_void_p)
+    @ct.CFUNCTYPE(ct.c_int, ct.c_void_p, ct.c_void_p, ct.c_size_t, ct.c_void_p)
     def failing_set(c, vr, n, v):  # fmi2Error once armed (after initialisation)
         if armed["on"]:
             return 3
-        return real_set["fn"](native_loop.ctypes.c_void_p(c), native_loop.ctypes.c_void_p(vr),
-                              native_loop.ctypes.c_size_t(n), native_loop.ctypes.c_void_p(v))
+        return real_set["fn"](ct.c_void_p(c), ct.c_void_p(vr), ct.c_size_t(n), ct.c_void_p(v))
 
-    build, init, fill = master.build_system, master.initialise, native_loop.NativeLoop._fill_inst
+    init = master.initialise
+    c_function = FmuInstance.c_function
 
-    def build_failing(*a, **k):
-        system = build(*a, **k)
-        m = system.by_name["m"]
-        real_set["fn"], port = m._in_fast[0]
-        m._in_fast[0] = (failing_set, port)
-        return system
+    def c_function_failing(self, name):  # m's fmi2SetReal, for both loops alike
+        address = c_function(self, name)
+        if self.name == "m" and name == "fmi2SetReal":
+            real_set["fn"] = ct.CFUNCTYPE(ct.c_int, ct.c_void_p, ct.c_void_p, ct.c_size_t, ct.c_void_p)(address)
+            return ct.cast(failing_set, ct.c_void_p).value
+        return address
 
     def init_then_arm(system, t):
         out = init(system, t)
         armed["on"] = True
         return out
 
-    def fill_failing(self, s, inst):
-        fill(self, s, inst)
-        if inst.name == "m":
-            s.set_real = native_loop.ctypes.cast(failing_set, native_loop.ctypes.c_void_p).value
-
-    monkeypatch.setattr(master, "build_system", build_failing)
+    monkeypatch.setattr(FmuInstance, "c_function", c_function_failing)
     monkeypatch.setattr(master, "initialise", init_then_arm)
-    monkeypatch.setattr(native_loop.NativeLoop, "_fill_inst", fill_failing)
     results = []
     for native in (False, True):
         armed["on"] = False
@@ -257,34 +252,140 @@ def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
     _assert_identical(py, nat)
 
 
-def test_falls_back_to_python_and_says_why(toys, monkeypatch):
-    # Boolean ports (the relay/heater loop): the Python loop runs, the reason is recorded
-    data = {
-        "stop_time": 1.0, "step": 0.01,
+@pytest.mark.parametrize("algorithm", ["gauss_seidel", "jacobi", "iterative"])
+def test_boolean_and_integer_ports_bit_identical(toys, algorithm):
+    """A relay (Boolean output, Integer switch count) driving a heater (Boolean input) in a
+    thermostat loop, on the compiled loop with the same switching instants and values as the
+    Python loop; the relay switches several times, so the Boolean path is exercised both ways."""
+    data = {  # (heating from 10 degC reaches 21 degC after 25 s; a cycle takes 25 s)
+        "stop_time": 60.0, "step": 0.05,
         "components": {"relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
                        "heater": {"fmu": "ToyHeater.fmu"}},
         "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "heater.on"}],
-        "algorithm": {"name": "gauss_seidel", "break_connections": ["relay.on -> heater.on"]},
+        "algorithm": {"name": algorithm},
+        "recording": {"signals": ["relay.on", "relay.switches", "heater.T", "relay.x"]},
     }
-    prep = prepare(write(toys, "native_bool", data))
-    r = simulate(prep.scenario, prep.infos, progress=False)
-    assert r.complete and r.statistics["stepping_loop"].startswith("python (component ")
-    assert "non-Real" in r.statistics["stepping_loop"]
-    with pytest.raises(RuntimeError, match="compiled stepping loop unavailable"):
-        simulate(prep.scenario, prep.infos, progress=False, native=True)
-    # a recorded Integer output (read by the Python recorder)
+    if algorithm == "gauss_seidel":
+        data["algorithm"]["break_connections"] = ["relay.on -> heater.on"]
+    if algorithm == "iterative":
+        data["algorithm"]["group"] = []  # (ToyRelay cannot save its state: Gauss-Seidel around nothing)
+        data["components"]["heater"]["feedthrough"] = False  # (T is a state)
+    prep = prepare(write(toys, f"native_bool_{algorithm}", data))
+    py, nat = _both(prep.scenario, prep.infos)
+    _assert_identical(py, nat)
+    assert py.complete
+    on, switches = nat.frame["relay.on"].to_numpy(), nat.frame["relay.switches"].to_numpy()
+    assert set(np.unique(on)) == {0.0, 1.0} and switches[-1] >= 3
+    assert np.array_equal(switches, np.cumsum(np.r_[0, np.abs(np.diff(on))]))  # one count per switch
+    # an Integer output recorded but not connected (read by the recorder program)
     dual = {
         "stop_time": 0.05, "step": 0.001,
         "components": {
             "ctl": {"fmu": "ToyController.fmu", "step": 0.01, "parameters": {"gain": 50.0}},
             "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False}},
         "connections": [{"from": "m.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m.F"}],
-        "algorithm": {"name": "jacobi"},
+        "algorithm": {"name": algorithm},
         "recording": {"signals": ["ctl.n", "m.x"]},
     }
-    prep = prepare(write(toys, "native_int_recorded", dual))
-    r = simulate(prep.scenario, prep.infos, progress=False)
-    assert r.complete and "non-Real" in r.statistics["stepping_loop"]
+    prep = prepare(write(toys, f"native_int_recorded_{algorithm}", dual))
+    py, nat = _both(prep.scenario, prep.infos)
+    _assert_identical(py, nat)
+    assert nat.frame["ctl.n"].iloc[-1] == 5  # one controller step per 10 ms
+
+
+class _Peak(Observer):
+    """A Python observer: the running peak of one signal, every 2nd recorded step."""
+
+    every = 2
+
+    def __init__(self, y, slot, fail_at=None):
+        self.y, self.slot, self.fail_at = y, slot, fail_at
+        self.seen: list[tuple[int, float, float]] = []
+
+    def observe(self, m, t):
+        if m == self.fail_at:
+            raise ValueError(f"observer failed at step {m}")
+        self.seen.append((m, t, float(self.y[self.slot])))
+
+
+class _Push(StepHook):
+    """A pre-step hook adding a force pulse to the mass's (unconnected) input before each step."""
+
+    def __init__(self, inst):
+        self.inst, self.calls = inst, []
+
+    def before_step(self, n, t):
+        self.calls.append((n, t))
+        self.inst.set_start_value("F", 5.0 if 10 <= n < 20 else 0.0)
+
+
+def test_python_observers_and_hooks_run_in_both_loops(toys, monkeypatch):
+    """Observers without a record program and pre-step hooks are called back from the compiled
+    loop at the same steps and times, with the same values, as the Python loop calls them; an
+    exception in one ends both runs alike."""
+    import mr_cosim.orchestrator.master as master
+    data = {"stop_time": 0.1, "step": 0.001,
+            "components": {"m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1, "F": 0.0}}},
+            "connections": [], "algorithm": {"name": "gauss_seidel"},
+            "initialisation": {"settle": {"duration": 0.003}},
+            "recording": {"signals": ["m.x", "m.v"]}}
+    prep = prepare(write(toys, "native_observers", data))
+    build = master.build_system
+    for fail_at in (None, 40):
+        made = {}
+
+        def build_spy(*a, **k):
+            system = build(*a, **k)
+            made["peak"] = _Peak(system.y, system.slot["m.x"], fail_at)
+            made["push"] = _Push(system.by_name["m"])
+            made["system"] = system
+            return system
+
+        monkeypatch.setattr(master, "build_system", build_spy)
+        runs = []
+        for native in (False, True):
+            holder = {}
+
+            class Lazy(Observer):  # the spies exist only once the system is built
+                every = 2
+
+                def observe(self, m, t):
+                    holder.setdefault("peak", made["peak"]).observe(m, t)
+
+            class LazyHook(StepHook):
+                def before_step(self, n, t):
+                    holder.setdefault("push", made["push"]).before_step(n, t)
+
+            if fail_at is None:
+                r = simulate(prep.scenario, prep.infos, progress=False, native=native,
+                             observers=[Lazy()], hooks=[LazyHook()])
+            else:  # the observer's own exception reaches the caller, the FMUs freed
+                with pytest.raises(ValueError, match="observer failed at step 40"):
+                    simulate(prep.scenario, prep.infos, progress=False, native=native,
+                             observers=[Lazy()], hooks=[LazyHook()])
+                r = None
+            runs.append((r, holder["peak"].seen, holder["push"].calls))
+        (py, seen_py, calls_py), (nat, seen_nat, calls_nat) = runs
+        assert seen_py == seen_nat and calls_py == calls_nat
+        if fail_at is None:
+            _assert_identical(py, nat)
+            assert py.complete and [m for m, _t, _x in seen_py] == list(range(0, 101, 2))
+            assert [t for _m, t, _x in seen_py][:2] == [0.0, pytest.approx(0.002, abs=1e-15)]
+            assert len(calls_py) == 103  # settle steps included
+            assert not np.allclose(py.frame["m.v"].iloc[12:25], 0.0)  # the pulse moved the mass
+        else:
+            assert [m for m, _t, _x in seen_py][-1] == 38
+
+
+def test_falls_back_to_python_and_says_why(toys, monkeypatch):
+    # a group member whose FMU does not export the state functions: the Python loop runs
+    c_function = FmuInstance.c_function
+    monkeypatch.setattr(FmuInstance, "c_function",
+                        lambda self, name: None if name == "fmi2FreeFMUstate" else c_function(self, name))
+    prep = prepare(write(toys, "native_nostate", two_mass({"name": "iterative"}, stop_time=0.02)))
+    with pytest.raises(RuntimeError, match="compiled stepping loop unavailable: .*lacks fmi2Get/Set/FreeFMUstate"):
+        simulate(prep.scenario, prep.infos, progress=False, native=True)
+    monkeypatch.undo()
     # switched off by the environment
     monkeypatch.setenv("COSIM_NATIVE", "0")
     sc, infos = _quarter_car(None, False, stop_time=0.05)
@@ -375,4 +476,23 @@ def test_offroad_plant_bit_identical_with_most_steps_handed_back():
     check_scenario(sc, infos, path)
     py, nat = _both(sc, infos)
     assert py.complete and py.statistics["iterations_mean"] > 2.0
+    _assert_identical(py, nat)
+
+
+def test_full_car_bit_identical():
+    """The full car (11 FMUs; the body's 12-input port is swept by the generic member path in
+    Python, by the same plan in the kernel), over the step bump: both loops bit for bit, with
+    group steps handed back to the Python accelerator."""
+    from mr_cosim.orchestrator.checks import check_scenario, load_component_infos
+    from mr_cosim.orchestrator.scenario import scenario_from_dict
+
+    path = ROOT / "scenarios" / "studies" / "study1_fc_step90_mrpassive.json"
+    data = json.loads(path.read_text())
+    data["stop_time"] = 0.45  # (the front wheels hit the bump at 0.4 s)
+    data["kpis"], data["plots"] = [], []
+    sc = scenario_from_dict(data, path)
+    infos = load_component_infos(sc, path, builtin_fmu)
+    check_scenario(sc, infos, path)
+    py, nat = _both(sc, infos)
+    assert py.complete and (nat.iterations > 1).sum() >= 5
     _assert_identical(py, nat)

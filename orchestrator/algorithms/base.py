@@ -12,6 +12,7 @@ from functools import reduce
 
 import numpy as np
 
+from mr_cosim.orchestrator.algorithms.plan import GROUP, StepPlan
 from mr_cosim.orchestrator.fmu_instance import FmuInstance
 
 
@@ -61,6 +62,16 @@ class MasterAlgorithm:
 
     def step(self, n: int, t: float) -> None:
         raise NotImplementedError
+
+    def plan(self) -> StepPlan | None:
+        """The macro step as data for the compiled loop (:mod:`mr_cosim.orchestrator.algorithms.plan`),
+        or None if this algorithm has none (the Python loop runs it)."""
+        return None
+
+    def schedule(self, due: list[list]) -> tuple[tuple[int, ...], ...]:
+        """``due`` (per phase, instances or the group) as instance indices (the group: GROUP)."""
+        index = {id(inst): i for i, inst in enumerate(self.instances)}
+        return tuple(tuple(index.get(id(u), GROUP) for u in units) for units in due)
 
     def one_sweep_per_step(self) -> None:
         """For algorithms that never iterate: every macro step counts 1 sweep (set once here,

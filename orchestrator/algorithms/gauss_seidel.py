@@ -6,6 +6,7 @@ rates, the scenario's ``break_connections``) unless the scenario gives ``order``
 from __future__ import annotations
 
 from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
+from mr_cosim.orchestrator.algorithms.plan import StepPlan
 from mr_cosim.orchestrator.graph import coupling_edges, stepping_order
 
 
@@ -33,6 +34,9 @@ class GaussSeidel(MasterAlgorithm):
                 inst.set_inputs(y)
             inst.do_step(t)
             inst.get_outputs(y)
+
+    def plan(self) -> StepPlan:
+        return StepPlan(jacobi=False, period=self.period, schedule=self.schedule(self._due))
 
     def describe(self) -> dict:
         return {"name": self.name, "order": self.order,

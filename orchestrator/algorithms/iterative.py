@@ -31,6 +31,7 @@ import numpy as np
 from mr_cosim.orchestrator.algorithms.acceleration import IQNILS, Aitken, Relaxation
 from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
 from mr_cosim.orchestrator.algorithms.fused import FusedMember, GenericMember
+from mr_cosim.orchestrator.algorithms.plan import GroupPlan, MemberPlan, StepPlan
 from mr_cosim.orchestrator.errors import Issue, ScenarioError, SimulationError
 from mr_cosim.orchestrator.fmu_instance import double_view
 from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
@@ -164,21 +165,22 @@ class Iterative(MasterAlgorithm):
             self.w0ys = [w0 * yc[s_] for s_ in self.blend_slots]
         for unit in due:
             if unit is self.group_unit:
-                k = self._step_group(n, t)
+                k = self.step_group(n, t)
             else:
                 unit.set_inputs(y)
                 unit.do_step(t)
                 unit.get_outputs(y)
         self.record_iterations(n, k)
 
-    def _step_group(self, n: int, t: float,
-                    first: tuple[list[float], list[float], list[float], list[float]] | None = None) -> int:
+    def step_group(self, n: int, t: float,
+                   first: tuple[list[float], list[float], list[float], list[float]] | None = None) -> int:
         """One macro step of the group; interface vectors are Python float lists (tiny), the
         same IEEE operations as elementwise numpy, so results do not depend on the choice.
 
         ``first``: ``(x_n, scale, x, hx)`` of a first sweep already made from checkpoints saved
         this step (by the compiled loop, :mod:`mr_cosim.orchestrator.native_loop`, which does the part up
-        to the first residual exactly as here); the step continues from there.
+        to the first residual exactly as here, with :attr:`nominal` updated); the step continues
+        from there.  Returns the number of sweeps.
         """
         spec = self.spec
         yc, cidx = self.yc, self.cidx_list
@@ -217,7 +219,7 @@ class Iterative(MasterAlgorithm):
                         m._fail("fmi2GetFMUstate", status, m.time)
             for k in range(1, spec.max_iterations + 1):
                 if k > 1 or first is None:
-                    hx = self._sweep(x, t, k > 1)
+                    hx = self.sweep(x, t, k > 1)
                 scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]  # |r| / s
                 res = _max_finite(scaled)
                 if not math.isfinite(res):
@@ -235,7 +237,7 @@ class Iterative(MasterAlgorithm):
             if not converged and math.isfinite(res) and best_x is not x:
                 # fallback: re-step with the iterate that had the smallest residual
                 k += 1
-                self._sweep(best_x, t, True)
+                self.sweep(best_x, t, True)
                 res, scaled = best_res, best_scaled
         finally:
             self.free_checkpoints()
@@ -270,10 +272,10 @@ class Iterative(MasterAlgorithm):
                 if status > 1:
                     m._fail("fmi2FreeFMUstate", status, m.time)
 
-    #: the compiled loop's version of :meth:`_sweep` while it runs (mr_cosim.orchestrator.native_loop)
+    #: the compiled loop's version of :meth:`sweep` while it runs (mr_cosim.orchestrator.native_loop)
     native_sweep = None
 
-    def _sweep(self, x: list[float], t: float, restore: bool) -> list[float]:
+    def sweep(self, x: list[float], t: float, restore: bool) -> list[float]:
         """One Gauss–Seidel pass over the members with interface guess ``x`` (from the saved
         start-of-step checkpoints if ``restore``); returns the new interface values."""
         if self.native_sweep is not None:
@@ -288,6 +290,26 @@ class Iterative(MasterAlgorithm):
         for sweeper in self.sweepers:
             sweeper.step(t, w0ys)
         return [yc[i] for i in cidx]
+
+    def plan(self) -> StepPlan:
+        group = None
+        if self.group_unit is not None:
+            index = {id(inst): i for i, inst in enumerate(self.instances)}
+            blend_pos = {s_: i for i, s_ in enumerate(self.blend_slots)}
+            members = []
+            for m, plan, refresh in zip(self.members, self.plans, self.refresh):
+                ports = []
+                for k, (_kind, port) in enumerate(m.inputs):
+                    b = [-1] * port.n
+                    if plan is not None and plan[k][0] is not None:
+                        for j, s_ in zip(plan[k][0].tolist(), plan[k][1].tolist()):
+                            b[j] = blend_pos[s_]
+                    ports.append(tuple(b))
+                members.append(MemberPlan(index[id(m)], tuple(ports), bool(refresh)))
+            spec = self.spec
+            group = GroupPlan(tuple(members), tuple(self.cidx_list), tuple(self.blend_slots), spec.input_blend,
+                              spec.predictor, spec.atol, spec.rtol)
+        return StepPlan(jacobi=False, period=self.period, schedule=self.schedule(self._due), group=group)
 
     def describe(self) -> dict:
         return {"name": self.name, "group": self.group_names, "order": self.order,

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
+from mr_cosim.orchestrator.algorithms.plan import StepPlan
 
 
 class Jacobi(MasterAlgorithm):
@@ -23,3 +24,6 @@ class Jacobi(MasterAlgorithm):
             inst.do_step(t)
         for inst in due:
             inst.get_outputs(y)
+
+    def plan(self) -> StepPlan:
+        return StepPlan(jacobi=True, period=self.period, schedule=self.schedule(self._due))

@@ -1,22 +1,26 @@
 /*
  * Compiled stepping loop of the co-simulation master (see orchestrator/native_loop.py).
  *
- * It runs macro steps of the Jacobi, Gauss-Seidel and iterative algorithms exactly as their
- * Python implementations in orchestrator/algorithms/ do, calling the FMUs' fmi2SetReal /
- * fmi2DoStep / fmi2GetReal / fmi2Get|Set|FreeFMUstate functions through the pointers fmpy
- * loaded, and records the chosen signals.  Everything it cannot do returns to Python:
+ * It executes a *plan* built in Python from the algorithms' public description of a macro step
+ * (orchestrator/algorithms/plan.py): which instances step at which phase, in which order,
+ * which value references are set/read and where their values live in the signal vector y, and
+ * (iterative scheme) which group iterates.  The Python algorithms in orchestrator/algorithms/
+ * are the reference; the kernel repeats their operations in the same order and IEEE double
+ * arithmetic (compile with -ffp-contract=off), so results are bit-identical (tests).
+ *
+ * Ports are typed (Real, Integer/Enumeration, Boolean); the FMUs' own fmi2Set<type>, fmi2Get<type>,
+ * fmi2DoStep/fmi2Get|Set|FreeFMUstate are called through pointers resolved from the loaded
+ * library.  After each macro step the kernel runs the observers: declarative record programs
+ * (copy slots of y, refresh inputs, batched fmi2Get* into a row) and Python callbacks; before
+ * each step it runs the pre-step callbacks.  Everything else returns to Python:
  *
  *   - an iterative group step whose first sweep does not converge (the Python accelerators
- *     take over from the state the kernel leaves: checkpoints saved, x and H(x) in buffers;
- *     their further sweeps come back here, cosim_sweep);
+ *     take over from the state the kernel leaves; their further sweeps come back, cosim_sweep);
  *   - a status above fmi2Warning (Python raises the error naming component and function);
- *   - a non-finite value in the signal vector (Python names the variable);
+ *   - a non-finite value in y (Python names the variable); a callback's exception;
  *   - Ctrl-C (the master's SIGINT handler sets *interrupt; checked after every step).
  *
- * The arithmetic is the Python code's, operation by operation, in IEEE double (compile with
- * -ffp-contract=off so no fused multiply-add changes a rounding): results are bit-identical.
- * The caller holds the GIL (ctypes.PyDLL); Python FMUs take it recursively.
- *
+ * The caller holds the GIL (ctypes.PyDLL); Python FMUs and callbacks take it recursively.
  * Only plain C99 and <time.h>; no Python headers.
  */
 #include <math.h>
@@ -24,18 +28,34 @@
 #include <stdint.h>
 #include <time.h>
 
-typedef int (*set_real_fn)(void *, const uint32_t *, size_t, const double *);
-typedef int (*get_real_fn)(void *, const uint32_t *, size_t, double *);
+typedef int (*set_fn)(void *, const uint32_t *, size_t, const void *);
+typedef int (*get_fn)(void *, const uint32_t *, size_t, void *);
 typedef int (*do_step_fn)(void *, double, double, int);
 typedef int (*get_state_fn)(void *, void **);
 typedef int (*set_state_fn)(void *, void *);
 typedef int (*free_state_fn)(void *, void **);
+typedef int (*hook_fn)(int64_t, double);
 
-/* one FMU instance: its one Real input port and one Real output port (read in place) */
+enum { KIND_REAL = 0, KIND_INTEGER = 1, KIND_BOOLEAN = 2 };
+enum { PRED_CONSTANT = 0, PRED_LINEAR = 1, PRED_QUADRATIC = 2 };
+enum { DONE = 0, NEED_GROUP = 1, FMI_ERROR = 2, NON_FINITE = 3, INTERRUPTED = 4, HOOK_ERROR = 5 };
+/* function ids of error reports: F_SET + kind, F_GET + kind, ... (native_loop.FUNCTIONS) */
+enum { F_SET = 0, F_GET = 3, F_DO_STEP = 6, F_GET_STATE = 7, F_SET_STATE = 8, F_FREE_STATE = 9 };
+
+/* one port: value references of one FMI type and their slots in y */
+typedef struct {
+    int64_t kind;
+    int64_t n;
+    const uint32_t *vr;
+    const int64_t *slot;
+    void *buf;              /* double (Real) or int32 values set/read last (shared with Python) */
+    double *direct;         /* Real outputs with contiguous slots: read straight into y, else NULL */
+    const int64_t *blend;   /* group-member inputs: index into w0ys per value, or -1 */
+    void *fn;               /* fmi2Set<kind> (inputs) or fmi2Get<kind> (outputs) */
+} Port;
+
 typedef struct {
     void *c;
-    set_real_fn set_real;
-    get_real_fn get_real;
     do_step_fn do_step;
     get_state_fn get_state;
     set_state_fn set_state;
@@ -43,27 +63,34 @@ typedef struct {
     void **checkpoint;      /* the instance's one checkpoint handle (shared with Python) */
     double step_size;
     int64_t n_in;
-    const uint32_t *in_vr;
-    const int64_t *in_slot; /* source slot in y per input */
-    double *in_buf;         /* the values set last (shared with Python's port buffer) */
-    const int64_t *in_blend;/* iterative group members: index into w0ys, or -1 (not blended) */
+    Port *in;
     int64_t n_out;
-    const uint32_t *out_vr;
-    double *out_ptr;        /* into y */
+    Port *out;
+    int64_t comparable;     /* every input Real: a refresh compares before setting */
     double time;            /* end of the last step, for error messages */
 } Inst;
 
-enum { ALG_JACOBI = 0, ALG_GAUSS_SEIDEL = 1, ALG_ITERATIVE = 2 };
-enum { PRED_CONSTANT = 0, PRED_LINEAR = 1, PRED_QUADRATIC = 2 };
-enum { DONE = 0, NEED_GROUP = 1, FMI_ERROR = 2, NON_FINITE = 3, INTERRUPTED = 4 };
-enum { F_SET_REAL = 0, F_DO_STEP = 1, F_GET_REAL = 2, F_GET_STATE = 3, F_SET_STATE = 4, F_FREE_STATE = 5 };
+/* an observer's record program: after every ``every``-th recorded step, one row */
+typedef struct {
+    int64_t every;
+    double *time, *data;
+    int64_t capacity, ncols;
+    int64_t *rows;
+    double t0, h;
+    int64_t n_copy;
+    const int64_t *copy_col, *copy_slot;
+    int64_t n_refresh;
+    const int64_t *refresh_inst;
+    int64_t n_read;
+    const int64_t *read_inst;
+    Port *read;             /* batched fmi2Get* (fn, vr, n, buf); slot = the row's columns */
+} Record;
 
 typedef struct {
-    int64_t algorithm;
+    int64_t jacobi;         /* 1: set all due, step all, read all; 0: unit by unit */
     int64_t n_inst;
     Inst *inst;
-    /* schedule: units due at phase p are due_units[due_start[p] .. due_start[p+1]) (instance
-       index, or -1 for the iterative group) */
+    /* units due at phase p: due_units[due_start[p] .. due_start[p+1]) (instance, -1 = group) */
     int64_t period;
     const int64_t *due_start;
     const int64_t *due_units;
@@ -88,24 +115,16 @@ typedef struct {
     /* statistics */
     int32_t *iterations;
     int64_t n_iterations, stats_offset;
-    /* recorder */
-    double *rec_time, *rec_data;
-    int64_t rec_capacity, rec_ncols;
-    int64_t *rec_rows;
-    int64_t rec_every;
-    double rec_t0, rec_h;
-    int64_t n_rec_y;
-    const int64_t *rec_cols_y, *rec_idx_y;
-    int64_t n_refresh;
-    const int64_t *refresh_inst;
-    int64_t n_extra;             /* groups of extra fmi2GetReal reads (non-connected outputs) */
-    const int64_t *extra_inst;
-    const int64_t *extra_start;  /* per group: its vrs/columns at [extra_start[g], extra_start[g+1]) */
-    const uint32_t *extra_vr;
-    const int64_t *extra_cols;
-    double *extra_buf;
-    double *clock;               /* the current macro-step time, read by the log sink */
-    const int32_t *interrupt;    /* set by the master's SIGINT handler: stop after this step */
+    /* observers */
+    int64_t n_records;
+    Record *records;
+    int64_t n_after;
+    hook_fn *after;         /* Python observers: (recorded step m, t) -> 0, or nonzero on error */
+    const int64_t *after_every;
+    int64_t n_before;
+    hook_fn *before;        /* pre-step hooks: (macro step n, t) -> 0, or nonzero on error */
+    double *clock;          /* the current macro-step time, read by the log sink */
+    const int32_t *interrupt;
     /* timing (optional): wall time inside FMI calls */
     int64_t timing;
     double fmi_seconds;
@@ -134,6 +153,12 @@ static double now_s(void) {
         }                                                           \
     } while (0)
 
+#define TRY(expr)                    \
+    do {                             \
+        int rc_ = (expr);            \
+        if (rc_ != DONE) return rc_; \
+    } while (0)
+
 static int fail(Plan *p, int64_t i, int64_t func, int status, double t) {
     p->err_inst = i;
     p->err_func = func;
@@ -142,22 +167,74 @@ static int fail(Plan *p, int64_t i, int64_t func, int status, double t) {
     return FMI_ERROR;
 }
 
-/* FmuInstance.set_inputs / get_outputs / do_step for one instance */
-static int set_inputs(Plan *p, int64_t i) {
-    Inst *m = &p->inst[i];
-    int status;
-    if (m->n_in == 0) return DONE;
-    for (int64_t j = 0; j < m->n_in; ++j) m->in_buf[j] = p->y[m->in_slot[j]];
-    FMI(p, status, m->set_real(m->c, m->in_vr, (size_t)m->n_in, m->in_buf));
-    return status > 1 ? fail(p, i, F_SET_REAL, status, m->time) : DONE;
+/* y -> the port's buffer: Real values plain or blended, Integer/Boolean truncated (numpy's cast) */
+static void gather(const Plan *p, const Port *q, int blended) {
+    const double *y = p->y;
+    if (q->kind == KIND_REAL) {
+        double *b = (double *)q->buf;
+        if (blended && q->blend) {
+            for (int64_t j = 0; j < q->n; ++j) {
+                int64_t k = q->blend[j];
+                b[j] = k < 0 ? y[q->slot[j]] : p->blend * y[q->slot[j]] + p->w0ys[k];
+            }
+        } else {
+            for (int64_t j = 0; j < q->n; ++j) b[j] = y[q->slot[j]];
+        }
+    } else {
+        int32_t *b = (int32_t *)q->buf;
+        for (int64_t j = 0; j < q->n; ++j) b[j] = (int32_t)y[q->slot[j]];
+    }
 }
 
+static int set_port(Plan *p, int64_t i, const Port *q) {
+    int status;
+    FMI(p, status, ((set_fn)q->fn)(p->inst[i].c, q->vr, (size_t)q->n, q->buf));
+    return status > 1 ? fail(p, i, F_SET + q->kind, status, p->inst[i].time) : DONE;
+}
+
+/* FmuInstance.set_inputs (blended: the group members' inputs, fused.py) */
+static int set_inputs(Plan *p, int64_t i, int blended) {
+    Inst *m = &p->inst[i];
+    for (int64_t k = 0; k < m->n_in; ++k) {
+        gather(p, &m->in[k], blended);
+        TRY(set_port(p, i, &m->in[k]));
+    }
+    return DONE;
+}
+
+/* FmuInstance.set_inputs_if_changed */
+static int refresh_inputs(Plan *p, int64_t i) {
+    Inst *m = &p->inst[i];
+    if (m->comparable) {
+        int changed = 0;
+        for (int64_t k = 0; k < m->n_in && !changed; ++k) {
+            const Port *q = &m->in[k];
+            const double *b = (const double *)q->buf;
+            for (int64_t j = 0; j < q->n; ++j)
+                if (!(p->y[q->slot[j]] == b[j])) changed = 1;  /* a NaN counts as changed */
+        }
+        if (!changed) return DONE;
+    }
+    return set_inputs(p, i, 0);
+}
+
+/* FmuInstance.get_outputs */
 static int get_outputs(Plan *p, int64_t i) {
     Inst *m = &p->inst[i];
     int status;
-    if (m->n_out == 0) return DONE;
-    FMI(p, status, m->get_real(m->c, m->out_vr, (size_t)m->n_out, m->out_ptr));
-    return status > 1 ? fail(p, i, F_GET_REAL, status, m->time) : DONE;
+    for (int64_t k = 0; k < m->n_out; ++k) {
+        const Port *q = &m->out[k];
+        void *dst = q->direct ? (void *)q->direct : q->buf;
+        FMI(p, status, ((get_fn)q->fn)(m->c, q->vr, (size_t)q->n, dst));
+        if (!q->direct) {
+            if (q->kind == KIND_REAL)
+                for (int64_t j = 0; j < q->n; ++j) p->y[q->slot[j]] = ((double *)q->buf)[j];
+            else
+                for (int64_t j = 0; j < q->n; ++j) p->y[q->slot[j]] = (double)((int32_t *)q->buf)[j];
+        }
+        if (status > 1) return fail(p, i, F_GET + q->kind, status, m->time);
+    }
+    return DONE;
 }
 
 static int do_step(Plan *p, int64_t i, double t, int no_set_prior) {
@@ -170,31 +247,11 @@ static int do_step(Plan *p, int64_t i, double t, int no_set_prior) {
     return DONE;
 }
 
-#define TRY(expr)                  \
-    do {                           \
-        int rc_ = (expr);          \
-        if (rc_ != DONE) return rc_; \
-    } while (0)
-
-/* orchestrator/algorithms/fused.py FusedMember.step */
+/* fused.py FusedMember.step / GenericMember.step */
 static int member_step(Plan *p, int64_t i, int refresh, double t) {
-    Inst *m = &p->inst[i];
-    const double *y = p->y;
-    int status;
-    for (int64_t j = 0; j < m->n_in; ++j) {
-        int64_t b = m->in_blend[j];
-        m->in_buf[j] = b < 0 ? y[m->in_slot[j]] : p->blend * y[m->in_slot[j]] + p->w0ys[b];
-    }
-    if (m->n_in) {
-        FMI(p, status, m->set_real(m->c, m->in_vr, (size_t)m->n_in, m->in_buf));
-        if (status > 1) return fail(p, i, F_SET_REAL, status, m->time);
-    }
+    TRY(set_inputs(p, i, 1));
     TRY(do_step(p, i, t, 0));
-    if (refresh && m->n_in) {
-        for (int64_t j = 0; j < m->n_in; ++j) m->in_buf[j] = y[m->in_slot[j]];
-        FMI(p, status, m->set_real(m->c, m->in_vr, (size_t)m->n_in, m->in_buf));
-        if (status > 1) return fail(p, i, F_SET_REAL, status, m->time);
-    }
+    if (refresh) TRY(set_inputs(p, i, 0));
     return get_outputs(p, i);
 }
 
@@ -228,9 +285,9 @@ static int free_checkpoints(Plan *p) {
     return DONE;
 }
 
-/* Iterative._step_group up to its first residual; returns DONE with *k = 1 when that sweep
-   converged (or its residual is not finite: the master's check names the variable), else
-   NEED_GROUP with the checkpoints saved and x_n, scale, x, hx filled in. */
+/* Iterative.step_group up to its first residual; returns DONE when that sweep converged (or its
+   residual is not finite: the master's check names the variable), else NEED_GROUP with the
+   checkpoints saved and x_n, scale, x, hx filled in. */
 static int group_first_pass(Plan *p, int64_t n, int64_t pos, double t) {
     double *y = p->y;
     int64_t ni = p->n_if;
@@ -277,29 +334,27 @@ static int group_first_pass(Plan *p, int64_t n, int64_t pos, double t) {
     return DONE;
 }
 
-static int record(Plan *p, int64_t m_step) {
-    int64_t i = *p->rec_rows;
+/* Recorder.record: one row of a record program */
+static int record(Plan *p, Record *r, int64_t m_step) {
+    int64_t i = *r->rows;
     int status;
-    if (i >= p->rec_capacity) return DONE;
-    p->rec_time[i] = p->rec_t0 + (double)m_step * p->rec_h;
-    double *row = p->rec_data + i * p->rec_ncols;
-    for (int64_t k = 0; k < p->n_rec_y; ++k) row[p->rec_cols_y[k]] = p->y[p->rec_idx_y[k]];
-    for (int64_t r = 0; r < p->n_refresh; ++r) {   /* FmuInstance.set_inputs_if_changed */
-        int64_t idx = p->refresh_inst[r];
+    if (i >= r->capacity) return DONE;
+    r->time[i] = r->t0 + (double)m_step * r->h;
+    double *row = r->data + i * r->ncols;
+    for (int64_t k = 0; k < r->n_copy; ++k) row[r->copy_col[k]] = p->y[r->copy_slot[k]];
+    for (int64_t k = 0; k < r->n_refresh; ++k) TRY(refresh_inputs(p, r->refresh_inst[k]));
+    for (int64_t g = 0; g < r->n_read; ++g) {
+        const Port *q = &r->read[g];
+        int64_t idx = r->read_inst[g];
         Inst *m = &p->inst[idx];
-        int changed = 0;
-        for (int64_t j = 0; j < m->n_in; ++j)
-            if (!(p->y[m->in_slot[j]] == m->in_buf[j])) changed = 1;
-        if (changed) TRY(set_inputs(p, idx));
+        FMI(p, status, ((get_fn)q->fn)(m->c, q->vr, (size_t)q->n, q->buf));
+        if (status > 1) return fail(p, idx, F_GET + q->kind, status, m->time);
+        if (q->kind == KIND_REAL)
+            for (int64_t k = 0; k < q->n; ++k) row[q->slot[k]] = ((double *)q->buf)[k];
+        else
+            for (int64_t k = 0; k < q->n; ++k) row[q->slot[k]] = (double)((int32_t *)q->buf)[k];
     }
-    for (int64_t g = 0; g < p->n_extra; ++g) {
-        int64_t idx = p->extra_inst[g], a = p->extra_start[g], b = p->extra_start[g + 1];
-        Inst *m = &p->inst[idx];
-        FMI(p, status, m->get_real(m->c, p->extra_vr + a, (size_t)(b - a), p->extra_buf));
-        if (status > 1) return fail(p, idx, F_GET_REAL, status, m->time);
-        for (int64_t k = a; k < b; ++k) row[p->extra_cols[k]] = p->extra_buf[k - a];
-    }
-    *p->rec_rows = i + 1;
+    *r->rows = i + 1;
     return DONE;
 }
 
@@ -311,11 +366,17 @@ static int64_t after_step(Plan *p, int64_t n) {
             return NON_FINITE;
         }
     int64_t m = n + 1 - p->n_settle;
-    if (m == 0 || (m > 0 && m % p->rec_every == 0)) {
-        int rc = record(p, m);
+    if (m >= 0) {
+        double t_m = (p->t_init + (double)n * p->h) + p->h;  /* as the Python loop: t + h */
+        int rc = DONE;
+        for (int64_t k = 0; k < p->n_records && rc == DONE; ++k)
+            if (m == 0 || m % p->records[k].every == 0) rc = record(p, &p->records[k], m);
+        for (int64_t k = 0; k < p->n_after && rc == DONE; ++k)
+            if (m == 0 || m % p->after_every[k] == 0)
+                if (p->after[k](m, t_m)) rc = HOOK_ERROR;
         if (rc != DONE) {
             p->stop_n = n;
-            p->stop_pos = -1;  /* step n itself completed: the recorder's read failed */
+            p->stop_pos = -1;  /* step n itself completed: an observer failed */
             return rc;
         }
     }
@@ -331,8 +392,8 @@ static void record_iterations(Plan *p, int64_t n, int32_t k) {
     if (j >= 0 && j < p->n_iterations) p->iterations[j] = k;
 }
 
-/* The due units of step n from position ``from`` on (iterative: Gauss-Seidel around the
-   group; the group itself at its position). */
+/* The due units of step n from position ``from`` on (one after the other; the group at its
+   position). */
 static int step_units(Plan *p, int64_t n, double t, int64_t from) {
     int64_t phase = n % p->period;
     int64_t a = p->due_start[phase], b = p->due_start[phase + 1];
@@ -342,7 +403,7 @@ static int step_units(Plan *p, int64_t n, double t, int64_t from) {
             TRY(group_first_pass(p, n, u - a, t));
             continue;
         }
-        TRY(set_inputs(p, i));
+        TRY(set_inputs(p, i, 0));
         TRY(do_step(p, i, t, 1));
         TRY(get_outputs(p, i));
     }
@@ -360,23 +421,24 @@ int64_t cosim_run(Plan *p, int64_t n0, int64_t n1) {
         int rc;
         p->clock[0] = t;
         p->stop_n = n;
-        if (p->algorithm == ALG_JACOBI) {
+        p->stop_pos = 0;
+        for (int64_t k = 0; k < p->n_before; ++k)
+            if (p->before[k](n, t)) return HOOK_ERROR;
+        if (p->jacobi) {
             for (int64_t u = a; u < b; ++u)
-                if ((rc = set_inputs(p, p->due_units[u])) != DONE) return rc;
+                if ((rc = set_inputs(p, p->due_units[u], 0)) != DONE) return rc;
             for (int64_t u = a; u < b; ++u)
                 if ((rc = do_step(p, p->due_units[u], t, 1)) != DONE) return rc;
             for (int64_t u = a; u < b; ++u)
                 if ((rc = get_outputs(p, p->due_units[u])) != DONE) return rc;
         } else {
-            if (p->algorithm == ALG_ITERATIVE) {
-                int group_due = 0;
-                for (int64_t u = a; u < b; ++u)
-                    if (p->due_units[u] < 0) group_due = 1;
-                if (group_due)  /* (1 - blend) * start-of-step value, before any unit steps */
-                    for (int64_t k = 0; k < p->n_blend; ++k) p->w0ys[k] = p->w0 * p->y[p->blend_slots[k]];
-            }
+            int group_due = 0;
+            for (int64_t u = a; u < b; ++u)
+                if (p->due_units[u] < 0) group_due = 1;
+            if (group_due)  /* (1 - blend) * start-of-step value, before any unit steps */
+                for (int64_t k = 0; k < p->n_blend; ++k) p->w0ys[k] = p->w0 * p->y[p->blend_slots[k]];
             if ((rc = step_units(p, n, t, 0)) != DONE) return rc;
-            if (p->algorithm == ALG_ITERATIVE) record_iterations(p, n, 1);
+            record_iterations(p, n, 1);  /* (Jacobi and Gauss-Seidel preset 1 everywhere) */
         }
         if ((rc = (int)after_step(p, n)) != DONE) return rc;
     }
@@ -394,7 +456,7 @@ int64_t cosim_finish_step(Plan *p, int64_t n, int64_t from) {
     return after_step(p, n);
 }
 
-/* Iterative._sweep: one Gauss-Seidel pass over the group members with the interface guess in
+/* Iterative.sweep: one Gauss-Seidel pass over the group members with the interface guess in
    p->x, from the saved checkpoints if ``restore`` (the Python accelerator's iterations k > 1). */
 int64_t cosim_sweep(Plan *p, double t, int64_t restore) {
     int status;
@@ -411,21 +473,31 @@ int64_t cosim_sweep(Plan *p, double t, int64_t restore) {
 }
 
 /* The structures' layout (field names and offsets in declaration order), checked field by field
-   against the ctypes mirror in orchestrator/native_loop.py when the kernel is loaded. */
+   against the ctypes declarations generated in orchestrator/native_loop.py when loaded. */
 typedef struct {
     const char *name;
     int64_t offset;
 } Field;
 #define FIELD(S, f) {#f, (int64_t)offsetof(S, f)}
+static const Field port_fields[] = {
+    FIELD(Port, kind), FIELD(Port, n), FIELD(Port, vr), FIELD(Port, slot), FIELD(Port, buf),
+    FIELD(Port, direct), FIELD(Port, blend), FIELD(Port, fn)
+};
 static const Field inst_fields[] = {
-    FIELD(Inst, c), FIELD(Inst, set_real), FIELD(Inst, get_real), FIELD(Inst, do_step),
-    FIELD(Inst, get_state), FIELD(Inst, set_state), FIELD(Inst, free_state),
-    FIELD(Inst, checkpoint), FIELD(Inst, step_size), FIELD(Inst, n_in), FIELD(Inst, in_vr),
-    FIELD(Inst, in_slot), FIELD(Inst, in_buf), FIELD(Inst, in_blend), FIELD(Inst, n_out),
-    FIELD(Inst, out_vr), FIELD(Inst, out_ptr), FIELD(Inst, time)
+    FIELD(Inst, c), FIELD(Inst, do_step), FIELD(Inst, get_state), FIELD(Inst, set_state),
+    FIELD(Inst, free_state), FIELD(Inst, checkpoint), FIELD(Inst, step_size), FIELD(Inst, n_in),
+    FIELD(Inst, in), FIELD(Inst, n_out), FIELD(Inst, out), FIELD(Inst, comparable),
+    FIELD(Inst, time)
+};
+static const Field record_fields[] = {
+    FIELD(Record, every), FIELD(Record, time), FIELD(Record, data), FIELD(Record, capacity),
+    FIELD(Record, ncols), FIELD(Record, rows), FIELD(Record, t0), FIELD(Record, h),
+    FIELD(Record, n_copy), FIELD(Record, copy_col), FIELD(Record, copy_slot),
+    FIELD(Record, n_refresh), FIELD(Record, refresh_inst), FIELD(Record, n_read),
+    FIELD(Record, read_inst), FIELD(Record, read)
 };
 static const Field plan_fields[] = {
-    FIELD(Plan, algorithm), FIELD(Plan, n_inst), FIELD(Plan, inst), FIELD(Plan, period),
+    FIELD(Plan, jacobi), FIELD(Plan, n_inst), FIELD(Plan, inst), FIELD(Plan, period),
     FIELD(Plan, due_start), FIELD(Plan, due_units), FIELD(Plan, y), FIELD(Plan, ny),
     FIELD(Plan, t_init), FIELD(Plan, h), FIELD(Plan, n_settle), FIELD(Plan, n_members),
     FIELD(Plan, members), FIELD(Plan, member_refresh), FIELD(Plan, n_if), FIELD(Plan, cidx),
@@ -433,24 +505,26 @@ static const Field plan_fields[] = {
     FIELD(Plan, predictor), FIELD(Plan, atol), FIELD(Plan, rtol), FIELD(Plan, blend),
     FIELD(Plan, w0), FIELD(Plan, n_blend), FIELD(Plan, blend_slots), FIELD(Plan, w0ys),
     FIELD(Plan, x_n), FIELD(Plan, scale), FIELD(Plan, x), FIELD(Plan, hx), FIELD(Plan, iterations),
-    FIELD(Plan, n_iterations), FIELD(Plan, stats_offset), FIELD(Plan, rec_time),
-    FIELD(Plan, rec_data), FIELD(Plan, rec_capacity), FIELD(Plan, rec_ncols),
-    FIELD(Plan, rec_rows), FIELD(Plan, rec_every), FIELD(Plan, rec_t0), FIELD(Plan, rec_h),
-    FIELD(Plan, n_rec_y), FIELD(Plan, rec_cols_y), FIELD(Plan, rec_idx_y), FIELD(Plan, n_refresh),
-    FIELD(Plan, refresh_inst), FIELD(Plan, n_extra), FIELD(Plan, extra_inst),
-    FIELD(Plan, extra_start), FIELD(Plan, extra_vr), FIELD(Plan, extra_cols),
-    FIELD(Plan, extra_buf), FIELD(Plan, clock), FIELD(Plan, interrupt), FIELD(Plan, timing),
-    FIELD(Plan, fmi_seconds), FIELD(Plan, fmi_calls), FIELD(Plan, stop_n), FIELD(Plan, stop_pos),
-    FIELD(Plan, err_inst), FIELD(Plan, err_func), FIELD(Plan, err_status), FIELD(Plan, err_time)
+    FIELD(Plan, n_iterations), FIELD(Plan, stats_offset), FIELD(Plan, n_records),
+    FIELD(Plan, records), FIELD(Plan, n_after), FIELD(Plan, after), FIELD(Plan, after_every),
+    FIELD(Plan, n_before), FIELD(Plan, before), FIELD(Plan, clock), FIELD(Plan, interrupt),
+    FIELD(Plan, timing), FIELD(Plan, fmi_seconds), FIELD(Plan, fmi_calls), FIELD(Plan, stop_n),
+    FIELD(Plan, stop_pos), FIELD(Plan, err_inst), FIELD(Plan, err_func), FIELD(Plan, err_status),
+    FIELD(Plan, err_time)
 };
 
+#define LAYOUT(tbl, S)                                  \
+    do {                                                \
+        *fields = tbl;                                  \
+        *size = (int64_t)sizeof(S);                     \
+        return (int64_t)(sizeof tbl / sizeof tbl[0]);   \
+    } while (0)
+
 int64_t cosim_layout(int64_t which, const Field **fields, int64_t *size) {
-    if (which == 0) {
-        *fields = plan_fields;
-        *size = (int64_t)sizeof(Plan);
-        return (int64_t)(sizeof plan_fields / sizeof plan_fields[0]);
+    switch (which) {
+    case 0: LAYOUT(plan_fields, Plan);
+    case 1: LAYOUT(inst_fields, Inst);
+    case 2: LAYOUT(port_fields, Port);
+    default: LAYOUT(record_fields, Record);
     }
-    *fields = inst_fields;
-    *size = (int64_t)sizeof(Inst);
-    return (int64_t)(sizeof inst_fields / sizeof inst_fields[0]);
 }
