@@ -4,7 +4,13 @@ Road types (``road_type``): ``flat``; ``step_bump`` (Eq. 8.1, half-cosine rise o
 over ``rise_time`` from ``start``); ``round_bump`` (step minus a step delayed ``fall_delay``,
 Section 8.2); ``iso8608`` (seeded random road of class ``road_class`` driven at ``speed``,
 SPEC Section 5).  A ``rise_time`` / ``fall_delay`` of 0 means "from the speed" (rise length
-0.5 m and fall length 0.5096 m over ``speed``, :mod:`mr_cosim.components.road.profiles`).
+0.5 m and fall length 0.5096 m over ``speed``, :mod:`mr_cosim.components.road.profiles`); ``profile``: a measured
+distance-height profile file (``profile_file``, CSV/Parquet, columns ``profile_distance_column`` /
+``profile_height_column`` [m], heights times ``profile_height_scale``; :mod:`mr_cosim.fmus.road_profile_file`)
+driven at ``speed`` from ``start_distance``, linear between samples
+(:class:`mr_cosim.components.road.profiles.MeasuredProfile`).  The rear axle and the preview sample the same profile;
+before the profile's first sample its first height is held, and a run whose front axle and preview
+would pass its end stops at initialisation with the length it needs.
 
 Outputs at time t: ``Z_r`` and ``Zdot_r`` under the axle, ``Z_r_rear`` / ``Zdot_r_rear`` under
 the rear axle (the same track delayed by ``wheelbase / speed``, Section 8.2) and the preview
@@ -23,22 +29,25 @@ error naming the output).
 """
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
 
 from mr_cosim.components.road.preview import preview_heights
 from mr_cosim.components.road.profiles import (
+    ProfileAtSpeed,
     RISE_LENGTH_M,
     ROUND_BUMP_FALL_LENGTH_M,
     THESIS_BUMP_HEIGHT_M,
     THESIS_BUMP_START_S,
     road_from_dict,
 )
+from mr_cosim.fmus.road_profile_file import ProfileFileError, read_road_profile
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
 from mr_cosim.fmus.variables import array_names, output, parameter
 
-ROAD_TYPES = ("flat", "step_bump", "round_bump", "iso8608")
+ROAD_TYPES = ("flat", "step_bump", "round_bump", "iso8608", "profile")
 ROAD_CLASSES = tuple("ABCDEFGH")
 #: Number of preview outputs preview[1] ... preview[N].
 N_PREVIEW = 30
@@ -62,7 +71,12 @@ class RoadSource(SubsystemSlave):
         parameter("speed", THIRTY_MPH_MPS, "m/s", "vehicle speed (bump timing, ISO road, rear delay)"),
         parameter("road_class", "C", "1", "ISO 8608 road class A ... H", type="String"),
         parameter("seed", 0, "1", "ISO 8608 random-phase seed (>= 0)", type="Integer"),
-        parameter("start_distance", 0.0, "m", "ISO 8608: distance along the profile at t = 0"),
+        parameter("start_distance", 0.0, "m", "ISO 8608 / profile: distance along the profile at t = 0"),
+        parameter("profile_file", "", "1", "profile: distance-height file (CSV/Parquet), absolute, in the "
+                  "working directory or shipped (e.g. road_profile_iso8608_C.csv)", type="String"),
+        parameter("profile_distance_column", "distance_m", "1", "profile: distance column [m]", type="String"),
+        parameter("profile_height_column", "height_m", "1", "profile: height column", type="String"),
+        parameter("profile_height_scale", 1.0, "1", "profile: factor from the height column to m (1e-3 for mm)"),
         parameter("wheelbase", 2.7, "m", "front-to-rear axle distance for the rear-axle delay"),
         parameter("rear_axle", False, "1", "primary outputs and preview refer to the rear axle",
                   type="Boolean"),
@@ -88,8 +102,8 @@ class RoadSource(SubsystemSlave):
         seed = int(self.values["seed"])
         if seed < 0:
             raise ParameterError("seed", "an integer >= 0", seed)
-        if kind == "flat":
-            return {"type": "flat"}
+        if kind in ("flat", "profile"):
+            return {"type": kind}
         if kind == "iso8608":
             return {"type": "iso8608", "road_class": road_class, "seed": seed, "speed_mps": speed,
                     "start_distance_m": self.finite("start_distance")}
@@ -104,8 +118,32 @@ class RoadSource(SubsystemSlave):
                                      spec["fall_delay_s"])
         return spec
 
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self._stop_time = stop_time
+        super().setup_experiment(start_time, stop_time, tolerance)
+
+    def _measured_road(self) -> ProfileAtSpeed:
+        speed = self.positive("speed")
+        try:
+            profile = read_road_profile(self.data_file("profile_file"), str(self.values["profile_distance_column"]),
+                                        str(self.values["profile_height_column"]),
+                                        self.finite("profile_height_scale"))
+        except ProfileFileError as err:
+            raise ParameterError("profile_file", f"a usable road profile file ({err})",
+                                 self.values["profile_file"]) from None
+        road = ProfileAtSpeed(profile, speed, self.finite("start_distance"))
+        stop = getattr(self, "_stop_time", None)
+        if stop is not None and math.isfinite(stop):
+            need = road.start_distance_m + speed * (stop + N_PREVIEW * self.positive("preview_spacing"))
+            if need > profile.end_m:
+                raise ParameterError("profile_file", f"a profile reaching {need:.6g} m (start_distance + speed x "
+                                     f"(stop time {stop:g} s + preview {N_PREVIEW} x preview_spacing)); it ends at "
+                                     f"{profile.end_m:.6g} m", self.values["profile_file"])
+        return road
+
     def initialise(self) -> None:
-        self.road = road_from_dict(self._road_spec())
+        spec = self._road_spec()
+        self.road = self._measured_road() if spec["type"] == "profile" else road_from_dict(spec)
         self.rear_delay_s = self.positive("wheelbase") / self.positive("speed")
         self.spacing_s = self.positive("preview_spacing")
         self.lag_s = self.rear_delay_s if bool(self.values["rear_axle"]) else 0.0

@@ -21,6 +21,7 @@ COMMANDS: tuple[str, ...] = (
     "run",
     "validate",
     "export",
+    "crosscheck",
     "fit_damper",
     "sweep",
     "report",

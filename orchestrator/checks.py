@@ -140,13 +140,20 @@ def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
         else:
             connected[dst] = i
 
-    # unconnected inputs
+    # signal inputs (files are read later, by mr_cosim.orchestrator.signals.load_signal_inputs)
+    from mr_cosim.orchestrator.signals import target_issues
+
+    issues += target_issues(scenario, infos, set(connected))
+    driven = set(connected) | {s.target for s in scenario.inputs}
+
+    # unconnected inputs: they keep the FMU's start value (FMI cross-check rule); error without one
     for name, info in infos.items():
         given = scenario.components[name].parameters
         for v in info.inputs:
-            if (name, v.name) not in connected and v.name not in given:
-                issues.append(Issue(f"$.components.{name}", f"input '{name}.{v.name}' is not connected; "
-                                    "connect it or give it a constant value in parameters"))
+            if (name, v.name) not in driven and v.name not in given and v.start is None:
+                issues.append(Issue(f"$.components.{name}", f"input '{name}.{v.name}' is not connected and "
+                                    "the FMU declares no start value; connect it, drive it from a file "
+                                    "(inputs) or give it a constant value in parameters"))
 
     # recording, KPIs, plots
     rec = scenario.recording.signals or []
@@ -204,6 +211,21 @@ def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
     if issues:
         raise ScenarioError(scenario_file, issues)
     return warnings
+
+
+def start_value_inputs(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[str]:
+    """Inputs that are neither connected, driven from a file nor given a value: each keeps the
+    start value its FMU declares (what ``cosim validate`` reports)."""
+    driven = {c.target for c in scenario.connections} | {s.target for s in scenario.inputs}
+    out = []
+    for name, info in infos.items():
+        given = scenario.components[name].parameters
+        for v in info.inputs:
+            if (name, v.name) not in driven and v.name not in given and v.start is not None:
+                unit = getattr(v, "unit", None) or ""
+                out.append(f"input '{name}.{v.name}' is not connected: it keeps the FMU's start value "
+                           f"{v.start}{(' ' + unit) if unit else ''}")
+    return out
 
 
 def _norm(label: str) -> str:

@@ -42,6 +42,7 @@ from mr_cosim.orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLo
 from mr_cosim.orchestrator.observers import Observer, StepHook
 from mr_cosim.orchestrator.recorder import Recorder
 from mr_cosim.orchestrator.scenario import Scenario
+from mr_cosim.orchestrator.signals import SignalInputs
 from mr_cosim.orchestrator.system import System, build_system
 
 #: Runs expected to take longer than this [s] of wall time get a progress bar.
@@ -62,6 +63,8 @@ class RunResult:
     simulated_time_s: float
     iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
     warnings: list[str] = field(default_factory=list)
+    #: the signal inputs driven from files (mr_cosim.orchestrator.signals.Signal.describe)
+    signal_inputs: list[dict] = field(default_factory=list)
 
     @property
     def real_time_factor(self) -> float:
@@ -140,14 +143,21 @@ class _Progress:
 def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None = None,
              progress: bool = True, blas_threads: int | None = 1, native: bool | None = None,
              time_fmi_calls: bool = False, observers: Sequence[Observer] = (),
-             hooks: Sequence[StepHook] = ()) -> RunResult:
+             hooks: Sequence[StepHook] = (), signal_inputs: SignalInputs | None = None) -> RunResult:
     """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive.
 
     ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is).
     ``native``: step with the compiled loop (:mod:`mr_cosim.orchestrator.native_loop`; same results):
     None = when available, False = never, True = required (``RuntimeError`` if it cannot run).
     ``time_fmi_calls``: the compiled loop times its FMI calls (statistics ``native_fmi_*``).
-    ``observers`` (after the recorder) and ``hooks``: see :mod:`mr_cosim.orchestrator.observers`."""
+    ``observers`` (after the recorder) and ``hooks``: see :mod:`mr_cosim.orchestrator.observers`.
+    ``signal_inputs``: the scenario's checked signal inputs (:func:`mr_cosim.orchestrator.signals.load_signal_inputs`;
+    required when ``scenario.inputs`` is not empty).  Their values at the communication points are
+    sampled in blocks, written into the signal vector before each macro step and held over it; such runs
+    step in the Python loop (the reason is in the statistics' ``stepping_loop``)."""
+    if scenario.inputs and (signal_inputs is None or len(signal_inputs) != len(scenario.inputs)):
+        raise ValueError("the scenario has signal inputs: pass signal_inputs=mr_cosim.orchestrator.signals."
+                         "load_signal_inputs(scenario, scenario_file, infos)")
     log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
     clock = (ctypes.c_double * 1)(scenario.start_time)  # the macro-step time (the kernel writes it too)
 
@@ -177,10 +187,19 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     kernel: NativeLoop | None = None
     watchers: list[Observer] = [rec, *observers]
     loop_note = "python"
+    n_total = n_settle + n_main
+    sig_slots = system.signal_slots
+    sig_feed = None
     try:
+        if scenario.inputs:  # signal values at the communication points t_init + n h
+            sig_feed = signal_inputs.feed(t_init, h)
         alg = make_algorithm(system, n_main)
         alg.stats_offset = n_settle
-        if native is not False:
+        if sig_feed is not None:
+            if native:
+                raise RuntimeError("compiled stepping loop unavailable: signal inputs from files")
+            loop_note = "python (signal inputs from files step in the Python loop)"
+        elif native is not False:
             try:
                 kernel = NativeLoop.create(system, alg, watchers, t_init, h, n_settle, clock, interrupted.flag,
                                            timing=time_fmi_calls, hooks=list(hooks))
@@ -189,12 +208,13 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 if native:
                     raise RuntimeError(f"compiled stepping loop unavailable: {why}") from why
                 loop_note = f"python ({why})"
+        if sig_feed is not None:
+            system.y[sig_slots] = sig_feed.row(0)
         init_info = initialise(system, t_init)
         _check_finite(system, t_init)
         if n_settle == 0:
             for ob in watchers:
                 ob.observe(0, scenario.start_time)
-        n_total = n_settle + n_main
         loop0 = time.perf_counter()
         cpu0 = time.process_time()
         if kernel is not None:
@@ -220,6 +240,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 for hook in before:
                     hook(n, t)
                 step(n, t)
+                if sig_feed is not None:  # the inputs at the next communication point
+                    y[sig_slots] = sig_feed.row(n + 1)
                 if not math.isfinite(total(y)):
                     _check_finite(system, t + h)
                 m = n + 1 - n_settle
@@ -269,6 +291,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         statistics=stats,
         initialisation=init_info, wall_time_s=wall, simulated_time_s=n_done * h,
         iterations=alg.stats.iterations[:n_done].copy() if alg else np.zeros(0, dtype=np.int32),
+        signal_inputs=signal_inputs.describe() if signal_inputs is not None else [],
     )
 
 

@@ -54,6 +54,7 @@ def run_metadata(result: RunResult, scenario: Scenario, raw: dict[str, Any], inf
         "simulated_time_s": result.simulated_time_s,
         "real_time_factor": result.real_time_factor,
         "samples": int(len(result.frame)),
+        "signal_inputs": result.signal_inputs,
         "warnings": result.warnings,
     }
 
@@ -67,7 +68,7 @@ def write_results(out_dir: str | Path, result: RunResult, scenario: Scenario, ra
     paths = {"csv": out / "results.csv", "parquet": out / "results.parquet",
              "metadata": out / "metadata.json", "iterations": out / "iterations.csv"}
     frame = result.frame
-    frame.to_csv(paths["csv"], index=False, float_format="%.10g")
+    frame.to_csv(paths["csv"], index=False)  # shortest round-trip repr of every float64
     frame.to_parquet(paths["parquet"], index=False)
     n = len(result.iterations)
     pd.DataFrame({"time": scenario.start_time + np.arange(n) * scenario.step,

@@ -1,11 +1,11 @@
 """High-level entry points: validate a scenario file, run it and write its results."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mr_cosim.orchestrator.checks import Resolver, check_scenario, load_component_infos
+from mr_cosim.orchestrator.checks import Resolver, check_scenario, load_component_infos, start_value_inputs
 from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.kpi import GENERIC_KPIS, KpiFunction, check_kpi_kinds, compute_kpis
@@ -13,6 +13,7 @@ from mr_cosim.orchestrator.master import RunResult, simulate
 from mr_cosim.orchestrator.model_info import FmuInfo
 from mr_cosim.orchestrator.results import write_results
 from mr_cosim.orchestrator.scenario import GaussSeidelSpec, Scenario, load_scenario
+from mr_cosim.orchestrator.signals import SignalInputs, load_signal_inputs, unit_notes
 
 
 @dataclass
@@ -24,6 +25,10 @@ class Prepared:
     raw: dict[str, Any]
     infos: dict[str, FmuInfo]
     warnings: list[str]
+    #: checked signal inputs (scenario ``inputs``), read from their files
+    signals: SignalInputs = field(default_factory=lambda: SignalInputs([]))
+    #: what validate reports besides warnings: signal inputs, inputs kept at their start values
+    notes: list[str] = field(default_factory=list)
 
 
 def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Resolver | None = None,
@@ -33,13 +38,15 @@ def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Reso
     infos = load_component_infos(scenario, path, resolver)
     warnings = check_scenario(scenario, infos, path)
     check_kpi_kinds(scenario, kpi_registry or GENERIC_KPIS, str(path))
+    signals = load_signal_inputs(scenario, path, infos)
+    notes = unit_notes(scenario, infos) + start_value_inputs(scenario, infos)
     if isinstance(scenario.algorithm, GaussSeidelSpec) and scenario.algorithm.order is None:
         try:
             stepping_order(list(scenario.components),
                            coupling_edges(scenario, infos, scenario.algorithm.break_connections))
         except AlgebraicLoopError as err:
             raise ScenarioError(path, [Issue("$.algorithm", str(err))]) from None
-    return Prepared(str(path), scenario, raw, infos, warnings)
+    return Prepared(str(path), scenario, raw, infos, warnings, signals, notes)
 
 
 def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[str, KpiFunction] | None = None,
@@ -49,7 +56,7 @@ def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         log_file = Path(out_dir) / "fmu.log"
-    result = simulate(prep.scenario, prep.infos, log_file=log_file, progress=progress)
+    result = simulate(prep.scenario, prep.infos, log_file=log_file, progress=progress, signal_inputs=prep.signals)
     result.warnings = list(prep.warnings)
     paths: dict[str, Path] = {}
     if out_dir is not None:

@@ -13,6 +13,7 @@ Format (times in s)::
         "ctl": {"fmu": "Controller", "step": 0.01}
       },
       "connections": [{"from": "m1.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m1.F"}],
+      "inputs": [{"to": "m1.F_ext", "file": "force.csv", "column": "F", "unit": "N"}],
       "algorithm": {"name": "iterative", "acceleration": "iqn-ils"},
       "initialisation": {"settle": {"duration": 1.0}},
       "recording": {"signals": ["m1.x", "ctl.u"], "interval": 0.001},
@@ -87,6 +88,34 @@ class Connection(_Strict):
 
     def label(self) -> str:
         return f"{self.from_} -> {self.to}"
+
+
+class SignalInputSpec(_Strict):
+    """An input driven by a column of a CSV or Parquet file (applied at every communication point).
+
+    Model time ``t = time_scale * t_file + time_shift``; value ``scale * column + offset``.
+    """
+
+    to: str = Field(pattern=_SIGNAL, description="Driven input: component.input")
+    file: str = Field(description="CSV (.csv) or Parquet (.parquet/.pq) file, relative to the scenario file.")
+    column: str | None = Field(default=None, description="Value column; default: the input's variable name.")
+    time_column: str = Field(default="time", description="Time column [s] (non-decreasing; a time repeated "
+                             "once is an event: the second row holds from that time on).")
+    interpolation: Literal["linear", "hold"] | None = Field(
+        default=None, description="Between rows: 'linear', or 'hold' the last row (zero-order hold). "
+        "Default: linear for Real inputs, hold for Integer/Boolean/Enumeration inputs (which must hold).")
+    time_shift: float = Field(default=0.0, description="Added to the scaled file time [s].")
+    time_scale: float = Field(default=1.0, gt=0, description="File time unit in seconds (e.g. 0.001 for ms).")
+    scale: float = Field(default=1.0, description="Factor applied to the column values.")
+    offset: float = Field(default=0.0, description="Added to the scaled values (in the input's unit).")
+    unit: str | None = Field(
+        default=None, description="Unit of the scaled values; must equal the unit the FMU declares for the "
+        "input (no conversion). Not stated: the FMU's unit is assumed (cosim validate says so).")
+
+    @property
+    def target(self) -> tuple[str, str]:
+        comp, var = self.to.split(".", 1)
+        return comp, var
 
 
 class JacobiSpec(_Strict):
@@ -202,6 +231,8 @@ class Scenario(_Strict):
     step: float = Field(gt=0, description="Base communication step [s]; every component step is a multiple.")
     components: dict[Annotated[str, Field(pattern=_NAME)], ComponentSpec] = Field(min_length=1)
     connections: list[Connection] = Field(default_factory=list)
+    inputs: list[SignalInputSpec] = Field(
+        default_factory=list, description="Inputs driven from CSV/Parquet columns (time-varying signals).")
     algorithm: AlgorithmSpec = Field(default_factory=lambda: GaussSeidelSpec(name="gauss_seidel"))
     initialisation: InitialisationSpec = Field(default_factory=InitialisationSpec)
     recording: RecordingSpec = Field(default_factory=RecordingSpec)

@@ -34,6 +34,12 @@ class System:
     workdir: Path
     by_name: dict[str, FmuInstance] = field(default_factory=dict)
 
+    @property
+    def signal_slots(self) -> np.ndarray:
+        """Slots of the scenario's signal inputs (``inputs`` order) in ``y``."""
+        return np.array([self.slot[signal_slot_name(i, s.to)] for i, s in enumerate(self.scenario.inputs)],
+                        dtype=np.intp)
+
     def close(self) -> None:
         fatal = {i.info.path for i in self.instances if i.worst_status >= 4}
         for inst in self.instances:
@@ -44,6 +50,11 @@ class System:
         """Names of outputs whose current value is NaN or infinite."""
         names = {i: n for n, i in self.slot.items()}
         return [names[int(i)] for i in np.flatnonzero(~np.isfinite(self.y))]
+
+
+def signal_slot_name(index: int, target: str) -> str:
+    """Name of the slot that carries signal input ``index`` (not a component output)."""
+    return f"$inputs[{index}].{target}"
 
 
 def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSink | None = None,
@@ -68,6 +79,8 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
         read_names = {v.name for v in read}
         for v in read + [v for v in numeric if v.name not in read_names]:
             slot[f"{name}.{v.name}"] = len(slot)
+    for i, s in enumerate(scenario.inputs):  # values written by the master at each communication point
+        slot[signal_slot_name(i, s.to)] = len(slot)
     y = np.zeros(len(slot))
     instances: list[FmuInstance] = []
     sources: dict[str, list[tuple[str, int]]] = {}
@@ -84,14 +97,17 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
                 inst.add_port("out", t, [v.valueReference for v in outs],
                               np.array([slot[f"{name}.{v.name}"] for v in outs], dtype=np.intp),
                               [v.name for v in outs])
-            cons = [c for c in scenario.connections if c.target[0] == name]
+            # (input name, source slot): connections, then signal inputs (slots after the outputs)
+            cons = [(c.target[1], slot[c.from_]) for c in scenario.connections if c.target[0] == name]
+            cons += [(s.target[1], slot[signal_slot_name(i, s.to)]) for i, s in enumerate(scenario.inputs)
+                     if s.target[0] == name]
             ordered: list[tuple[str, int]] = []
             for t in _TYPES:
-                mine = [c for c in cons if info.variables[c.target[1]].type == t]
-                inst.add_port("in", t, [info.variables[c.target[1]].valueReference for c in mine],
-                              np.array([slot[c.from_] for c in mine], dtype=np.intp),
-                              [c.target[1] for c in mine])
-                ordered += [(c.target[1], slot[c.from_]) for c in mine]
+                mine = [c for c in cons if info.variables[c[0]].type == t]
+                inst.add_port("in", t, [info.variables[var].valueReference for var, _ in mine],
+                              np.array([s_ for _, s_ in mine], dtype=np.intp),
+                              [var for var, _ in mine])
+                ordered += mine
             sources[name] = ordered
             inst.bind_signal_vector(y)
     except Exception:

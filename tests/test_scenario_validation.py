@@ -190,12 +190,14 @@ def test_unconnected_input_and_parameter_value_type(toys):
     data = two_mass()
     data["connections"] = data["connections"][:-1]
     data["components"]["m1"]["parameters"]["m"] = "heavy"
-    _expect_issue(toys, "uncon", data, "input 'm2.F' is not connected",
-                  "$.components.m1.parameters.m: 'm' is of type Real; got 'heavy'")
+    _expect_issue(toys, "uncon", data, "$.components.m1.parameters.m: 'm' is of type Real; got 'heavy'")
     fixed = copy.deepcopy(data)
     fixed["components"]["m1"]["parameters"]["m"] = 1.0
-    fixed["components"]["m2"]["parameters"]["F"] = 0.0   # a constant input is fine
-    prepare(write(toys, "uncon_ok", fixed))
+    # the unconnected m2.F keeps the start value ToyMass declares (FMI cross-check rule), said by validate
+    notes = prepare(write(toys, "uncon_ok", fixed)).notes
+    assert "input 'm2.F' is not connected: it keeps the FMU's start value 0" in notes
+    fixed["components"]["m2"]["parameters"]["F"] = 0.0   # a constant input is fine too
+    assert prepare(write(toys, "uncon_const", fixed)).notes == []
 
 
 def test_missing_fmu_and_unknown_builtin(toys):

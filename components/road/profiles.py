@@ -56,6 +56,7 @@ frequency drawn uniformly inside the bin (so the profile does not repeat every
 """
 from __future__ import annotations
 
+import bisect
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -558,6 +559,86 @@ class ISO8608Profile:
 
 
 @dataclass(frozen=True, eq=False)
+class MeasuredProfile:
+    """A measured distance-height road profile (profilometer record), linear between samples.
+
+    ``distance_m`` strictly increasing [m], ``height_m`` [m] positive up, same length >= 2,
+    finite.  Before the first sample the first height is held (a level run-up, e.g. for the rear
+    axle behind the start); past the last sample :class:`ValueError` (the data end there).
+    """
+
+    distance_m: np.ndarray
+    height_m: np.ndarray
+    provenance: str = ""
+
+    def __post_init__(self) -> None:
+        d = np.array(self.distance_m, dtype=float).ravel()
+        z = np.array(self.height_m, dtype=float).ravel()
+        if d.shape != z.shape or d.size < 2:
+            raise ValueError(f"distance_m and height_m must have the same length >= 2, got {d.size} and {z.size}")
+        for name, arr in (("distance_m", d), ("height_m", z)):
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                raise ValueError(f"{name}[{int(bad[0])}] is not finite ({arr[bad[0]]!r})")
+        step = np.flatnonzero(np.diff(d) <= 0.0)
+        if step.size:
+            i = int(step[0]) + 1
+            raise ValueError(f"distance_m must be strictly increasing: distance_m[{i}] = {d[i]!r} <= "
+                             f"distance_m[{i - 1}] = {d[i - 1]!r}")
+        d.flags.writeable = False
+        z.flags.writeable = False
+        object.__setattr__(self, "distance_m", d)
+        object.__setattr__(self, "height_m", z)
+        slopes = np.diff(z) / np.diff(d)
+        slopes.flags.writeable = False
+        object.__setattr__(self, "_slopes", slopes)
+        object.__setattr__(self, "_d_list", d.tolist())
+        object.__setattr__(self, "_z_list", z.tolist())
+        object.__setattr__(self, "_end_tol", float(d[-1]) * (1.0 + 1e-12) + 1e-12)
+
+    @property
+    def end_m(self) -> float:
+        """Distance of the last sample [m]."""
+        return float(self.distance_m[-1])
+
+    def _check(self, s: np.ndarray) -> np.ndarray:
+        arr = _as_time(s, "s")
+        if arr.size and float(np.max(arr)) > self._end_tol:
+            raise ValueError(f"distance {float(np.max(arr))!r} m is past the end of the measured profile "
+                             f"({self.end_m!r} m)")
+        return arr
+
+    def _segment(self, s: float) -> int:
+        """Index j of the segment [d_j, d_j+1) holding the plain float s (-1 before the start)."""
+        if not s <= self._end_tol:
+            self._check(np.asarray(s))  # raises (past the end, or not finite)
+        d = self._d_list
+        return min(bisect.bisect_right(d, s) - 1, len(d) - 2)
+
+    def height_at_distance(self, s: ArrayLike) -> np.ndarray:
+        """Z_r(s) [m], linear between samples (first height held before the first sample)."""
+        v = _scalar_time(s)
+        if v is not None:  # plain-float path (the FMU's per-step call), np.interp's arithmetic
+            j = self._segment(v)
+            if j < 0:
+                return self._z_list[0]
+            d, z = self._d_list, self._z_list
+            return (z[j + 1] - z[j]) / (d[j + 1] - d[j]) * (v - d[j]) + z[j]
+        arr = self._check(s)
+        return _out(np.interp(arr, self.distance_m, self.height_m))
+
+    def slope_at_distance(self, s: ArrayLike) -> np.ndarray:
+        """dZ_r/ds [m/m]: the slope of the segment ahead of s (0 before the first sample)."""
+        v = _scalar_time(s)
+        if v is not None:
+            j = self._segment(v)
+            return 0.0 if j < 0 else float(self._slopes[j])
+        arr = self._check(s)
+        i = np.clip(np.searchsorted(self.distance_m, arr, side="right") - 1, 0, len(self._slopes) - 1)
+        return _out(np.where(arr < self.distance_m[0], 0.0, self._slopes[i]))
+
+
+@dataclass(frozen=True, eq=False)
 class ProfileAtSpeed:
     """A spatial profile driven over at constant speed: Z_r(t) = z(s_0 + V t).
 
@@ -583,10 +664,16 @@ class ProfileAtSpeed:
 
     def height(self, t: ArrayLike) -> np.ndarray:
         """Z_r(t) [m]."""
+        v = _scalar_time(t)
+        if v is not None and isinstance(self.profile, MeasuredProfile):  # plain floats, same arithmetic
+            return self.profile.height_at_distance(self.start_distance_m + self.speed_mps * v)
         return self.profile.height_at_distance(self.distance(t))
 
     def rate(self, t: ArrayLike) -> np.ndarray:
         """dZ_r/dt = V dZ_r/ds [m/s]."""
+        v = _scalar_time(t)
+        if v is not None and isinstance(self.profile, MeasuredProfile):
+            return self.speed_mps * self.profile.slope_at_distance(self.start_distance_m + self.speed_mps * v)
         return _out(self.speed_mps * np.asarray(self.profile.slope_at_distance(self.distance(t))))
 
     def height_at_distance(self, s: ArrayLike) -> np.ndarray:

@@ -32,6 +32,11 @@ def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
     except ScenarioError as err:
         print(f"cosim export: scenario error\n{err}", file=sys.stderr)
         return err.exit_code
+    if prep.scenario.inputs:
+        print(f"cosim export: {args.scenario}: $.inputs: signal inputs from files are not part of an SSP 1.0 "
+              "system structure; expected a scenario without 'inputs' (drive them by an FMU instead)",
+              file=sys.stderr)
+        return 2
     if prep.scenario.algorithm.name != "jacobi":
         print(f"note: libcosim runs the exported system with its fixed-step (Jacobi-like) master, "
               f"not '{prep.scenario.algorithm.name}'", file=sys.stderr)

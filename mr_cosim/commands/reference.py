@@ -2,7 +2,8 @@
 
 Runs :func:`mr_cosim.components.vehicle.reference.simulate_quarter_car` (one ODE, ``solve_ivp`` at tight
 tolerances) with a damper model of the shipped default tables, a constant commanded current
-and the step or round bump of Eq. 8.1, and writes into ``--out``:
+and the step or round bump of Eq. 8.1 (or, with ``--profile FILE``, a distance-height road
+profile file driven at ``--speed``), and writes into ``--out``:
 
 * ``signals.csv`` — the signals on a 1 ms grid (SI units in the column names),
 * ``kpis.json`` — KPI1/KPI2 (Eqs. 6.1-6.2), energy (Eq. 8.2), settling time, RMS/peak and
@@ -47,6 +48,9 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--current", type=float, default=0.0,
                    help="constant commanded current [A], 0 ... 1.1 (default: %(default)s)")
     p.add_argument("--bump", choices=BUMPS, default="step", help="Eq. 8.1 profile")
+    p.add_argument("--profile", type=Path, default=None, metavar="FILE",
+                   help="drive over a distance-height road profile file (CSV/Parquet, columns distance_m, "
+                        "height_m) at --speed instead of a bump; e.g. cosim/data/road_profile_iso8608_C.csv")
     p.add_argument("--height", type=float, default=0.02, help="bump height A [m]")
     p.add_argument("--speed", type=float, default=None,
                    help="vehicle speed [m/s] (default: 30 mph = 13.4112 m/s)")
@@ -80,12 +84,31 @@ def run(args: argparse.Namespace) -> int:
         print(f"cosim reference: {exc}", file=sys.stderr)
         return 2
 
-    if args.bump == "step":
+    road_meta: dict[str, Any]
+    if args.profile is not None:
+        from mr_cosim.fmus.road_profile_file import ProfileFileError, read_road_profile
+
+        try:
+            profile = read_road_profile(args.profile)
+        except ProfileFileError as exc:
+            print(f"cosim reference: --profile: {exc}", file=sys.stderr)
+            return 2
+        if speed * args.t_end > profile.end_m:
+            print(f"cosim reference: --profile: {args.profile.name} ends at {profile.end_m:g} m; "
+                  f"--t-end {args.t_end:g} s at {speed:g} m/s needs {speed * args.t_end:g} m", file=sys.stderr)
+            return 2
+        road = rd.ProfileAtSpeed(profile, speed)
+        breaks = ()
+        road_meta = {"profile_file": str(args.profile), "speed_mps": speed, "samples": len(profile.distance_m),
+                     "length_m": profile.end_m}
+    elif args.bump == "step":
         road = rd.StepBump.for_speed(speed, height_m=args.height)
         breaks = (road.start_s, road.end_s)
     else:
         road = rd.RoundBump.for_speed(speed, height_m=args.height)
         breaks = (road.start_s, road.end_s)
+    if args.profile is None:
+        road_meta = {"bump": args.bump, "height_m": args.height, "speed_mps": speed, **road.__dict__}
     params = QuarterCarParams()
     law = MRDamperLaw(args.model, default_damper_table(args.model))
     t_out = np.round(np.arange(0.0, args.t_end + 5e-13, 1e-3), 12)
@@ -111,13 +134,12 @@ def run(args: argparse.Namespace) -> int:
         frame["t_s"], frame["Zdd_s_mps2"], z_s_m=frame["Z_s_m"], current_A=frame["i_eff_A"],
         x_rel_m=frame["x_rel_m"], z_us_m=frame["Z_us_m"], z_r_m=frame["Z_r_m"],
         k_t_N_per_m=params.K_t, static_tyre_load_N=(params.m_s + params.m_us) * params.g,
-        settling_final_value_m=args.height,
+        settling_final_value_m=None if args.profile is not None else args.height,
     )
     meta: dict[str, Any] = {
         "job": "monolithic quarter-car reference (mr_cosim.components.vehicle.reference.simulate_quarter_car)",
         "damper_model": args.model, "damper_file": str(DEFAULT_DAMPER_FILE.name),
-        "current_A": args.current, "road": {"bump": args.bump, "height_m": args.height,
-                                             "speed_mps": speed, **road.__dict__},
+        "current_A": args.current, "road": road_meta,
         "t_end_s": args.t_end, "vehicle": params.__dict__, "wall_time_s": wall,
         "real_time_factor": args.t_end / wall if wall > 0 else None,
         "versions": {"mr-cosim": __version__, "python": platform.python_version(),
@@ -134,8 +156,9 @@ def run(args: argparse.Namespace) -> int:
         (tmp / "kpis.json").write_text(json.dumps(finite, indent=2, allow_nan=False) + "\n")
         (tmp / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
         if not args.no_plot:
-            _plot(frame, tmp / "signals.png", f"{args.model}, {args.current:g} A, "
-                  f"{args.bump} bump {args.height * 1000:g} mm at {speed:.2f} m/s")
+            what = (f"profile {args.profile.name}" if args.profile is not None
+                    else f"{args.bump} bump {args.height * 1000:g} mm")
+            _plot(frame, tmp / "signals.png", f"{args.model}, {args.current:g} A, {what} at {speed:.2f} m/s")
         if out.exists():
             shutil.rmtree(out)
         tmp.rename(out)

@@ -2,7 +2,9 @@
 
 Reports every problem (file, JSON path, what was expected) before anything runs: schema
 errors, unknown variables (with "did you mean"), output→output, type and causality mismatches,
-unconnected inputs, algebraic loops.  Exit code 0 valid, 2 invalid.
+unconnected inputs without a start value, algebraic loops, signal-input files (missing file or
+column, bad time, NaN/inf, too short).  A valid scenario's report also lists the signal inputs
+and the unconnected inputs that keep their FMU's start value.  Exit code 0 valid, 2 invalid.
 """
 from __future__ import annotations
 
@@ -33,4 +35,6 @@ def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
     sc = prep.scenario
     print(f"{args.scenario}: valid ({len(sc.components)} components, {len(sc.connections)} connections, "
           f"algorithm {sc.algorithm.name}, {sc.n_steps()} steps of {sc.step} s)")
+    for note in prep.notes:
+        print(f"  {note}")
     return 0
