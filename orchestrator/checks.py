@@ -83,6 +83,46 @@ def _value_type_ok(fmi_type: str, value: object) -> bool:
     return isinstance(value, str)
 
 
+def settable_before_init(v) -> bool:  # noqa: ANN001 - fmpy ModelVariable
+    """May a start value be set before initialisation (FMI 2.0 §3.2.3, the table of fmi2SetXXX
+    calls in "instantiated" mode)? Parameters and inputs, and any non-constant variable with
+    ``initial="exact"`` (e.g. an output whose start value is its initial value)."""
+    if v.variability == "constant":
+        return False
+    if v.causality in _SETTABLE:
+        return True
+    return v.initial == "exact" and v.causality in ("output", "local")
+
+
+def _bound(v, key: str) -> float | None:  # noqa: ANN001
+    raw = getattr(v, key, None)
+    if raw is None and v.declaredType is not None:
+        raw = getattr(v.declaredType, key, None)
+    try:
+        return None if raw is None else float(raw)
+    except (TypeError, ValueError):
+        return None
+
+
+def _range_problem(v, value: object) -> str | None:  # noqa: ANN001
+    """The declared min/max (or Enumeration items) that ``value`` violates, as a message."""
+    if v.type == "Enumeration" and v.declaredType is not None and v.declaredType.items:
+        items = {int(it.value): it.name for it in v.declaredType.items}
+        if int(value) not in items:
+            listed = ", ".join(f"{k} ({n})" for k, n in sorted(items.items()))
+            return f"{value!r} is not an item of the enumeration {v.declaredType.name}; expected one of {listed}"
+        return None
+    if v.type not in ("Real", "Integer", "Enumeration"):
+        return None
+    lo, hi = _bound(v, "min"), _bound(v, "max")
+    x = float(value)
+    if (lo is not None and x < lo) or (hi is not None and x > hi):
+        span = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
+        unit = f" {v.unit}" if getattr(v, "unit", None) else ""
+        return f"{value!r} is outside the declared range {span}{unit} of '{v.name}'"
+    return None
+
+
 def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
                    scenario_file: str | Path | None = None) -> list[str]:
     """Raise :class:`ScenarioError` listing every inconsistency; return warnings (strings)."""
@@ -101,11 +141,16 @@ def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
                                     f"{did_you_mean(pname, list(info.variables))}"))
                 continue
             v = info.variables[pname]
-            if v.causality not in _SETTABLE or v.variability == "constant":
-                issues.append(Issue(where, f"'{pname}' has causality '{v.causality}' and variability "
-                                    f"'{v.variability}'; expected a parameter or an input"))
+            if not settable_before_init(v):
+                issues.append(Issue(where, f"'{pname}' has causality '{v.causality}', variability "
+                                    f"'{v.variability}' and initial '{v.initial}'; expected a parameter, an "
+                                    "input or a variable with initial=\"exact\" (FMI 2.0 §3.2.3)"))
             elif not _value_type_ok(v.type, value):
                 issues.append(Issue(where, f"'{pname}' is of type {v.type}; got {value!r}"))
+            else:
+                bad = _range_problem(v, value)
+                if bad:
+                    issues.append(Issue(where, bad))
         if comp.step is not None and comp.step != scenario.step \
                 and not info.md.coSimulation.canHandleVariableCommunicationStepSize \
                 and info.md.coSimulation.fixedInternalStepSize not in (None, comp.step):
@@ -162,8 +207,9 @@ def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
         bad = _variable_issue(infos, c, v, f"$.recording.signals[{i}]")
         if bad:
             issues.append(bad)
-        elif infos[c].variables[v].type not in NUMERIC_TYPES:
-            issues.append(Issue(f"$.recording.signals[{i}]", f"'{sig}' is {infos[c].variables[v].type}; expected a numeric variable"))
+        elif infos[c].variables[v].type not in NUMERIC_TYPES + ("String",):
+            issues.append(Issue(f"$.recording.signals[{i}]", f"'{sig}' is {infos[c].variables[v].type}; "
+                                "expected a Real, Integer, Boolean, Enumeration or String variable"))
     recorded = set(rec) if rec else {f"{n}.{o.name}" for n, i in infos.items() for o in i.outputs}
     for key, items in (("kpis", [(k.signal,) for k in scenario.kpis]),
                        ("plots", [tuple(p.signals) for p in (scenario.plots or [])])):
@@ -176,6 +222,9 @@ def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
                     issues.append(bad)
                 elif sig not in recorded:
                     issues.append(Issue(where, f"'{sig}' is not recorded; add it to recording.signals"))
+                elif infos[c].variables[v].type not in NUMERIC_TYPES:
+                    issues.append(Issue(where, f"'{sig}' is {infos[c].variables[v].type}; "
+                                        f"{'a KPI' if key == 'kpis' else 'a plot'} needs a numeric signal"))
 
     # algorithm options that name components / connections
     alg = scenario.algorithm

@@ -46,3 +46,16 @@ class SimulationError(Exception):
         self.detail = message
         var = f", variable '{variable}'" if variable else ""
         super().__init__(f"component '{component}' at t = {self.time_s:.6g} s{var}: {message}")
+
+
+class FmuTerminated(SimulationError):
+    """An FMU ended the simulation: fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus
+    (fmi2Terminated) is true (FMI 2.0 §4.2.3).  ``time_s`` is its fmi2LastSuccessfulTime.
+
+    Not a failure: like FMPy, the master stops there and the run counts as complete."""
+
+    exit_code = 0
+
+
+class LoadError(SimulationError):
+    """An FMU could not be loaded, instantiated or initialised (nothing was stepped)."""

@@ -11,6 +11,9 @@ signal vector (:meth:`FmuInstance.bind_signal_vector`).  Status codes above fmi2
 from __future__ import annotations
 
 import ctypes
+import itertools
+import os
+import weakref
 from typing import Callable
 
 import numpy as np
@@ -18,7 +21,7 @@ from fmpy import fmi2
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from mr_cosim.orchestrator.errors import SimulationError
+from mr_cosim.orchestrator.errors import FmuTerminated, LoadError, SimulationError
 from mr_cosim.orchestrator.model_info import FmuInfo
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -27,6 +30,11 @@ _INT_P = ctypes.POINTER(ctypes.c_int)
 
 #: log sink: (instance name, status name, category, message)
 LogSink = Callable[[str, str, str, str], None]
+
+
+def _reason(err: BaseException) -> str:
+    text = str(err).strip() or type(err).__name__
+    return text.splitlines()[0]
 
 
 def double_view(array: np.ndarray) -> ctypes.Array:
@@ -76,6 +84,26 @@ class _Port:
         self.direct: object | None = None
 
 
+#: componentEnvironment value -> the instance it was given to.  fmpy's C logger proxy (which
+#: formats printf-style messages) keeps ONE Python callback for the whole process, the last one
+#: registered; so every instance registers the same dispatcher and passes its own id as
+#: componentEnvironment, which the FMU hands back with every message (FMI 2.0 §2.1.5).
+_ROUTES: "weakref.WeakValueDictionary[int, FmuInstance]" = weakref.WeakValueDictionary()
+_NEXT_ENV = itertools.count(1)
+
+
+def _dispatch(env, instance, status, category, message) -> None:  # noqa: ANN001 - ctypes callback
+    inst = _ROUTES.get(env or 0)
+    if inst is None:  # an FMU that does not pass componentEnvironment back: match the name
+        name = (instance or b"").decode("utf-8", "replace")
+        inst = next((i for i in list(_ROUTES.values()) if i.name == name), None)
+    if inst is not None:
+        inst._log(env, instance, status, category, message)
+
+
+_DISPATCH = fmi2.fmi2CallbackLoggerTYPE(_dispatch)  # one C callback, alive for the process
+
+
 class FmuInstance:
     """A live FMU instance (``name`` is the scenario's component name)."""
 
@@ -86,29 +114,44 @@ class FmuInstance:
         self.ratio = ratio
         self.step_size = ratio * base_step
         self.last_message = ""
+        self.last_problem = ""
         self._sink = log_sink
-        self.slave = FMU2Slave(guid=info.guid, unzipDirectory=unzip_dir,
-                               modelIdentifier=info.model_identifier, instanceName=name)
-        self._logger = fmi2.fmi2CallbackLoggerTYPE(self._log)
+        cwd = os.getcwd()
+        try:
+            self.slave = FMU2Slave(guid=info.guid, unzipDirectory=unzip_dir,
+                                   modelIdentifier=info.model_identifier, instanceName=name)
+        except Exception as err:  # noqa: BLE001 - a missing/unloadable shared library, a missing symbol
+            os.chdir(cwd)  # (fmpy changes into the binaries folder to load and stays there on failure)
+            raise LoadError(name, 0.0, f"cannot load the FMU's shared library: {_reason(err)}") from None
+        self._env = next(_NEXT_ENV)
+        _ROUTES[self._env] = self
         cb = fmi2.fmi2CallbackFunctions()
-        cb.logger = self._logger
+        cb.logger = _DISPATCH
         cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
         cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
         cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
-        cb.componentEnvironment = None
-        try:  # fmpy's C proxy formats printf-style messages ("%s", args) before calling _log
+        cb.componentEnvironment = self._env
+        try:  # fmpy's C proxy formats printf-style messages ("%s", args) before calling _dispatch
             from fmpy.logging import addLoggerProxy
 
             addLoggerProxy(ctypes.byref(cb))
         except Exception:  # noqa: BLE001 - without it, messages arrive unformatted
             pass
         self._callbacks = cb
-        self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
+        try:
+            self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
+        except Exception as err:  # noqa: BLE001 - fmpy raises a plain Exception when it returns NULL
+            why = (self.last_problem or self.last_message).strip()
+            last = f": {why}" if why else f" ({_reason(err)})"
+            self._terminated = True
+            raise LoadError(name, 0.0, f"fmi2Instantiate failed{last}") from None
         self.c = ctypes.c_void_p(self.slave.component)  # fmi2Component, as the raw calls need it
         if not logging_on:
             # keep warnings and errors (cheap: no debug traffic), per the FMU's log categories
             wanted = [c.name for c in info.md.logCategories
                       if c.name in ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")]
+            if wanted and str(info.md.generationTool or "").lower().startswith("pythonfmu"):
+                wanted.append("")  # pythonfmu reports a Python exception with an empty category
             if wanted:
                 try:
                     self.slave.setDebugLogging(True, wanted)
@@ -168,6 +211,8 @@ class FmuInstance:
     def _log(self, env, instance, status, category, message) -> None:  # noqa: ANN001 - ctypes callback
         text = (message or b"").decode("utf-8", "replace")
         self.last_message = text
+        if status >= 1:  # the FMU's reason for a warning/discard/error, kept for the failure message
+            self.last_problem = text
         if self._sink is not None:
             name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
             self._sink(self.name, name, (category or b"").decode("utf-8", "replace"), text)
@@ -175,8 +220,28 @@ class FmuInstance:
     def _fail(self, function: str, status: int, time_s: float, variable: str | None = None) -> None:
         self.worst_status = max(self.worst_status, status if 0 <= status <= 4 else 4)
         name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
-        last = f" (FMU log: {self.last_message.strip()})" if self.last_message.strip() else ""
+        reason = (self.last_problem or self.last_message).strip()
+        last = f" (FMU log: {reason})" if reason else ""
+        if function == "fmi2DoStep" and status == 2:
+            t_end = self.terminated_at()
+            if t_end is not None:
+                raise FmuTerminated(self.name, t_end, f"the FMU ended the simulation (fmi2Terminated){last}")
         raise SimulationError(self.name, time_s, f"{function} returned {name}{last}", variable)
+
+    def terminated_at(self) -> float | None:
+        """After a discarded step: fmi2LastSuccessfulTime if the FMU reports fmi2Terminated, else None
+        (also when the FMU does not implement the status inquiries)."""
+        try:
+            if not self.slave.getBooleanStatus(fmi2.fmi2Terminated):
+                return None
+        except Exception:  # noqa: BLE001 - optional in practice (pythonfmu 0.7 refuses the inquiry)
+            return None
+        try:
+            t_last = float(self.slave.getRealStatus(fmi2.fmi2LastSuccessfulTime))
+        except Exception:  # noqa: BLE001
+            t_last = self.time
+        self.time = t_last
+        return t_last
 
     # -- ports (set up once) --------------------------------------------------------------
     def add_port(self, direction: str, fmi_type: str, vrs: list[int], index: np.ndarray,
@@ -339,6 +404,14 @@ class FmuInstance:
         if status > 1:
             self._fail(f"fmi2Get{kind}", status, self.time)
         return port.view
+
+    def get_strings(self, vrs: list[int]) -> list[str]:
+        """fmi2GetString of ``vrs`` (recording String outputs; not in the hot loop)."""
+        try:
+            return [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
+                    for v in self.slave.getString(vrs)]
+        except FMICallException as err:
+            self._fail(err.function, err.status, self.time)
 
     # -- setup / state ------------------------------------------------------------------
     def set_start_value(self, variable: str, value: object) -> None:

@@ -19,8 +19,6 @@ import heapq
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from mr_cosim.orchestrator.model_info import FmuInfo
 from mr_cosim.orchestrator.scenario import Connection, Scenario
@@ -83,6 +81,9 @@ def input_feeds_coupling(scenario: Scenario, infos: dict[str, FmuInfo], componen
 
 def strongly_connected(nodes: list[str], edges: list[tuple[str, str]]) -> list[list[str]]:
     """Strongly connected components (scipy.sparse.csgraph), each in ``nodes`` order."""
+    from scipy.sparse import csr_matrix  # (imported here: keeps the CLI's start-up fast)
+    from scipy.sparse.csgraph import connected_components
+
     idx = {n: i for i, n in enumerate(nodes)}
     n = len(nodes)
     if edges:

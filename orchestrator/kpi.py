@@ -6,13 +6,15 @@ takes ``(time_s: ndarray, values: ndarray, **options)`` and returns a float.
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-import pandas as pd
 
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.scenario import Scenario
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 KpiFunction = Callable[..., float]
 
@@ -39,7 +41,7 @@ def check_kpi_kinds(scenario: Scenario, registry: dict[str, KpiFunction], file: 
         raise ScenarioError(file, issues)
 
 
-def compute_kpis(frame: pd.DataFrame, scenario: Scenario,
+def compute_kpis(frame: "pd.DataFrame", scenario: Scenario,
                  registry: dict[str, KpiFunction] | None = None) -> dict[str, float | str]:
     """Evaluate the scenario's KPIs on ``frame``; a failing KPI reports its error as a string."""
     registry = GENERIC_KPIS if registry is None else registry

@@ -36,7 +36,8 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from mr_cosim.orchestrator.algorithms import make_algorithm
-from mr_cosim.orchestrator.errors import SimulationError
+from mr_cosim.orchestrator.divergence import detect_divergence
+from mr_cosim.orchestrator.errors import FmuTerminated, SimulationError
 from mr_cosim.orchestrator.model_info import FmuInfo
 from mr_cosim.orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLoop
 from mr_cosim.orchestrator.observers import Observer, StepHook
@@ -44,6 +45,9 @@ from mr_cosim.orchestrator.recorder import Recorder
 from mr_cosim.orchestrator.scenario import Scenario
 from mr_cosim.orchestrator.signals import SignalInputs
 from mr_cosim.orchestrator.system import System, build_system
+
+#: Exit code of a run that completed but whose explicit coupling diverged (see mr_cosim.orchestrator.divergence).
+DIVERGED_EXIT_CODE = 3
 
 #: Runs expected to take longer than this [s] of wall time get a progress bar.
 PROGRESS_AFTER_S = 1.0
@@ -172,10 +176,24 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     t_init = scenario.start_time - n_settle * h
     signals = recorded_signals(scenario, infos)
     wall0 = time.perf_counter()
-    system = build_system(scenario, infos, log_sink=sink, needed=set(signals),
-                          logging_on=scenario.fmu_debug_logging)
-    rec = Recorder(system, signals, n_main, scenario.record_every(), scenario.start_time, h)
+    try:
+        system = build_system(scenario, infos, log_sink=sink, needed=set(signals),
+                              logging_on=scenario.fmu_debug_logging)
+    except BaseException as err:
+        if log is not None:
+            log.close()
+        if isinstance(err, SimulationError):  # (LoadError) a shared library or fmi2Instantiate failed
+            return _failed_before_start(scenario, err, "load", time.perf_counter() - wall0)
+        raise
+    try:
+        rec = Recorder(system, signals, n_main, scenario.record_every(), scenario.start_time, h)
+    except BaseException:
+        system.close()
+        if log is not None:
+            log.close()
+        raise
     alg = None
+    terminated: dict | None = None
     init_info: dict = {}
     complete, exit_code, error, failure = False, 1, None, None
     n_done = 0
@@ -190,6 +208,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     n_total = n_settle + n_main
     sig_slots = system.signal_slots
     sig_feed = None
+    phase = "setup"
     try:
         if scenario.inputs:  # signal values at the communication points t_init + n h
             sig_feed = signal_inputs.feed(t_init, h)
@@ -210,7 +229,9 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 loop_note = f"python ({why})"
         if sig_feed is not None:
             system.y[sig_slots] = sig_feed.row(0)
+        phase = "initialise"
         init_info = initialise(system, t_init)
+        phase = "step"
         _check_finite(system, t_init)
         if n_settle == 0:
             for ob in watchers:
@@ -255,14 +276,20 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 if n & 255 == 255:
                     bar.update(n + 1)
         complete, exit_code = True, 0
+    except FmuTerminated as err:  # the FMU ended the simulation: stop there, as FMPy does
+        complete, exit_code = True, 0
+        terminated = {"component": err.component, "time_s": err.time_s, "message": err.detail}
+        n_done = max(0, min(n_done, int(math.floor((err.time_s - scenario.start_time) / h + 1e-9))))
+        _record_final(system, rec, err.time_s)
     except SimulationError as err:
         error = str(err)
         failure = {"component": err.component, "time_s": err.time_s, "variable": err.variable,
-                   "message": err.detail}
+                   "message": err.detail, "phase": phase}
         exit_code = err.exit_code
     except KeyboardInterrupt:
         error = f"interrupted (Ctrl-C) at t = {clock[0]:.6g} s"
-        failure = {"component": None, "time_s": clock[0], "variable": None, "message": "KeyboardInterrupt"}
+        failure = {"component": None, "time_s": clock[0], "variable": None, "message": "KeyboardInterrupt",
+                   "phase": phase}
         exit_code = 130
     finally:
         loop_end = time.perf_counter()
@@ -285,6 +312,16 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     if kernel is not None and time_fmi_calls:
         stats["native_fmi_wall_time_s"] = kernel.fmi_seconds
         stats["native_fmi_calls"] = kernel.fmi_calls
+    if terminated is not None:
+        stats["terminated_by"] = terminated
+    warnings: list[str] = []
+    if complete and scenario.algorithm.name in ("jacobi", "gauss_seidel"):
+        coupled = {c.from_ for c in scenario.connections}
+        div = detect_divergence(frame, [s for s in signals if s in coupled] or signals)
+        if div is not None:
+            stats["divergence"] = div
+            warnings.append(f"diverging: {div['message']}")
+            exit_code = DIVERGED_EXIT_CODE
     return RunResult(
         frame=frame, complete=complete, exit_code=exit_code, error=error, failure=failure,
         algorithm=alg.describe() if alg else {"name": scenario.algorithm.name},
@@ -292,7 +329,35 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
         initialisation=init_info, wall_time_s=wall, simulated_time_s=n_done * h,
         iterations=alg.stats.iterations[:n_done].copy() if alg else np.zeros(0, dtype=np.int32),
         signal_inputs=signal_inputs.describe() if signal_inputs is not None else [],
+        warnings=warnings,
     )
+
+
+def _record_final(system: System, rec: Recorder, t_end: float) -> None:
+    """FMPy's forced last sample: the outputs as they are at fmi2LastSuccessfulTime, unless a
+    row at that time is already recorded."""
+    if rec.rows and abs(rec.time[rec.rows - 1] - t_end) <= 1e-9 * max(1.0, abs(t_end)):
+        return
+    try:
+        for inst in system.instances:
+            if inst.worst_status < 3:
+                inst.get_outputs(system.y)
+    except SimulationError:
+        return
+    n = (t_end - rec.t0) / rec.h  # the recorder's time axis is t0 + n h
+    if rec.rows < len(rec.time):
+        rec.record(0)
+        rec.time[rec.rows - 1] = rec.t0 + n * rec.h
+
+
+def _failed_before_start(scenario: Scenario, err: SimulationError, phase: str, wall: float) -> RunResult:
+    """The result of a run whose FMUs could not even be loaded/instantiated (nothing stepped)."""
+    return RunResult(
+        frame=pd.DataFrame({"time": np.zeros(0)}), complete=False, exit_code=err.exit_code, error=str(err),
+        failure={"component": err.component, "time_s": err.time_s, "variable": err.variable,
+                 "message": err.detail, "phase": phase},
+        algorithm={"name": scenario.algorithm.name}, statistics={}, initialisation={},
+        wall_time_s=wall, simulated_time_s=0.0)
 
 
 class _InterruptFlag:

@@ -34,15 +34,22 @@ class Recorder(Observer):
                 continue
             comp, var = s.split(".", 1)
             v = system.infos[comp].variables[var]
-            if v.type not in NUMERIC_TYPES:
+            if v.type not in NUMERIC_TYPES and v.type != "String":
                 raise ValueError(f"cannot record {s}: type {v.type}")
             groups.setdefault((comp, v.type), []).append((j, v.valueReference))
         self.refresh = sorted({c for (c, _t) in groups if any(f"{c}.{v}" in observed for v in
                                                             [x.name for x in system.infos[c].outputs])})
+        #: String columns (as FMPy's String columns): one Python list of values per column
+        self.text: dict[int, list] = {}
         for (comp, typ), items in groups.items():
             inst = system.by_name[comp]
+            cols = np.array([j for j, _ in items], dtype=np.intp)
+            if typ == "String":  # (kind "String" keeps the run on the Python recorder)
+                self.extra.append((inst, "String", [vr for _, vr in items], cols))
+                self.text.update({int(j): [None] * n_rows for j in cols})
+                continue
             kind, port = inst.make_port(typ, [vr for _, vr in items])
-            self.extra.append((inst, kind, port, np.array([j for j, _ in items], dtype=np.intp)))
+            self.extra.append((inst, kind, port, cols))
         self.refresh_instances = [system.by_name[c] for c in self.refresh]
         self._y = system.y
         #: the signals held in y are the first columns (the usual case): one take into the row
@@ -56,7 +63,9 @@ class Recorder(Observer):
     def observe(self, m: int, t: float) -> None:
         self.record(m)
 
-    def record_program(self) -> RecordProgram:
+    def record_program(self) -> RecordProgram | None:
+        if self.text:  # String columns are Python objects: the compiled loop calls observe() instead
+            return None
         return RecordProgram(self.time, self.data, self._rows, self.t0, self.h, self.cols_y, self.idx_y,
                              list(self.refresh_instances), list(self.extra))
 
@@ -73,10 +82,16 @@ class Recorder(Observer):
         for inst in self.refresh_instances:  # outputs consistent with the inputs as they are now
             inst.set_inputs_if_changed(self._y)
         for inst, kind, port, cols in self.extra:
+            if kind == "String":
+                for j, value in zip(cols, inst.get_strings(port)):
+                    self.text[int(j)][i] = value
+                continue
             row[cols] = inst.read_port(kind, port)
         self._rows[0] = i + 1
 
     def frame(self) -> pd.DataFrame:
         df = pd.DataFrame(self.data[: self.rows], columns=self.signals)
+        for j, values in self.text.items():
+            df[self.signals[j]] = pd.Series(values[: self.rows], dtype=object)
         df.insert(0, "time", self.time[: self.rows])
         return df

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 import platform
+import shutil
+import tempfile
 import sys
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -13,7 +15,7 @@ import pandas as pd
 
 from mr_cosim.orchestrator.master import RunResult
 from mr_cosim.orchestrator.model_info import FmuInfo
-from mr_cosim.orchestrator.plots import write_plots
+from mr_cosim.orchestrator.output_dir import atomic_path, replace_directory, write_text_atomic
 from mr_cosim.orchestrator.scenario import PlotSpec, Scenario
 
 _PACKAGES = ("mr-cosim", "numpy", "scipy", "pandas", "pyarrow", "fmpy", "pythonfmu", "pydantic", "matplotlib")
@@ -56,6 +58,8 @@ def run_metadata(result: RunResult, scenario: Scenario, raw: dict[str, Any], inf
         "samples": int(len(result.frame)),
         "signal_inputs": result.signal_inputs,
         "warnings": result.warnings,
+        "terminated_by": result.statistics.get("terminated_by"),
+        "divergence": result.statistics.get("divergence"),
     }
 
 
@@ -68,21 +72,33 @@ def write_results(out_dir: str | Path, result: RunResult, scenario: Scenario, ra
     paths = {"csv": out / "results.csv", "parquet": out / "results.parquet",
              "metadata": out / "metadata.json", "iterations": out / "iterations.csv"}
     frame = result.frame
-    frame.to_csv(paths["csv"], index=False)  # shortest round-trip repr of every float64
-    frame.to_parquet(paths["parquet"], index=False)
+    # every file goes to a temporary name first and is renamed into place; metadata.json last
+    with atomic_path(paths["csv"]) as tmp:
+        frame.to_csv(tmp, index=False)  # shortest round-trip repr of every float64
+    with atomic_path(paths["parquet"]) as tmp:
+        frame.to_parquet(tmp, index=False)
     n = len(result.iterations)
-    pd.DataFrame({"time": scenario.start_time + np.arange(n) * scenario.step,
-                  "iterations": result.iterations}).to_csv(paths["iterations"], index=False)
+    with atomic_path(paths["iterations"]) as tmp:
+        pd.DataFrame({"time": scenario.start_time + np.arange(n) * scenario.step,
+                      "iterations": result.iterations}).to_csv(tmp, index=False)
     meta = run_metadata(result, scenario, raw, infos, scenario_file)
     if kpis is not None:
         paths["kpis"] = out / "kpis.json"
-        paths["kpis"].write_text(json.dumps({"complete": result.complete, "kpis": kpis}, indent=2) + "\n")
+        write_text_atomic(paths["kpis"], json.dumps({"complete": result.complete, "kpis": kpis}, indent=2) + "\n")
         meta["kpis"] = kpis
-    if plots and len(frame) > 1:
+    numeric = [c for c in frame.columns if c != "time" and frame[c].dtype != object]
+    if plots and len(frame) > 1 and numeric:
+        from mr_cosim.orchestrator.plots import write_plots  # (matplotlib: only when plotting)
+
         specs = scenario.plots if scenario.plots is not None else [
-            PlotSpec(signals=[c for c in frame.columns if c != "time"][:8], title=scenario.name, fft=True)]
-        meta["plots"] = [str(p.name) for p in write_plots(frame, specs, out / "plots")]
-    paths["metadata"].write_text(json.dumps(meta, indent=2, default=_json_default) + "\n")
+            PlotSpec(signals=numeric[:8], title=scenario.name, fft=True)]
+        staging = Path(tempfile.mkdtemp(prefix=".plots.tmp-", dir=out))
+        try:
+            meta["plots"] = [str(p.name) for p in write_plots(frame, specs, staging)]
+            replace_directory(staging, out / "plots")
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    write_text_atomic(paths["metadata"], json.dumps(meta, indent=2, default=_json_default) + "\n")
     return paths
 
 

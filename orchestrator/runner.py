@@ -1,19 +1,22 @@
 """High-level entry points: validate a scenario file, run it and write its results."""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mr_cosim.orchestrator.checks import Resolver, check_scenario, load_component_infos, start_value_inputs
 from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.kpi import GENERIC_KPIS, KpiFunction, check_kpi_kinds, compute_kpis
-from mr_cosim.orchestrator.master import RunResult, simulate
 from mr_cosim.orchestrator.model_info import FmuInfo
-from mr_cosim.orchestrator.results import write_results
+from mr_cosim.orchestrator.output_dir import OutputLock, claim_output_dir, temporary_name
 from mr_cosim.orchestrator.scenario import GaussSeidelSpec, Scenario, load_scenario
 from mr_cosim.orchestrator.signals import SignalInputs, load_signal_inputs, unit_notes
+
+if TYPE_CHECKING:
+    from mr_cosim.orchestrator.master import RunResult
 
 
 @dataclass
@@ -34,7 +37,12 @@ class Prepared:
 def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Resolver | None = None,
             kpi_registry: dict[str, KpiFunction] | None = None) -> Prepared:
     """Schema, FMU and wiring checks; raises :class:`ScenarioError` (exit code 2) on any problem."""
-    scenario, raw = load_scenario(path, overrides)
+    if str(path).lower().endswith(".ssp"):
+        from mr_cosim.orchestrator.ssp_import import load_ssp_scenario
+
+        scenario, raw = load_ssp_scenario(path, overrides)
+    else:
+        scenario, raw = load_scenario(path, overrides)
     infos = load_component_infos(scenario, path, resolver)
     warnings = check_scenario(scenario, infos, path)
     check_kpi_kinds(scenario, kpi_registry or GENERIC_KPIS, str(path))
@@ -50,17 +58,34 @@ def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Reso
 
 
 def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[str, KpiFunction] | None = None,
-                 progress: bool = True, plots: bool = True) -> tuple[RunResult, dict[str, Path]]:
-    """Simulate and (if ``out_dir``) write results, KPIs, plots and the FMU log there."""
-    log_file = None
-    if out_dir is not None:
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-        log_file = Path(out_dir) / "fmu.log"
-    result = simulate(prep.scenario, prep.infos, log_file=log_file, progress=progress, signal_inputs=prep.signals)
-    result.warnings = list(prep.warnings)
-    paths: dict[str, Path] = {}
-    if out_dir is not None:
-        kpis = compute_kpis(result.frame, prep.scenario, kpi_registry) if prep.scenario.kpis else {}
-        paths = write_results(out_dir, result, prep.scenario, prep.raw, prep.infos, kpis, prep.file, plots)
-        paths["log"] = log_file
-    return result, paths
+                 progress: bool = True, plots: bool = True,
+                 lock: OutputLock | None = None) -> tuple["RunResult", dict[str, Path]]:
+    """Simulate and (if ``out_dir``) write results, KPIs, plots and the FMU log there.
+
+    The output directory is claimed (:func:`claim_output_dir`: writable, locked against a second
+    run) before any FMU loads, unless the caller passes the ``lock`` it already holds."""
+    from mr_cosim.orchestrator.master import simulate  # (pandas, threadpoolctl: only when running)
+    from mr_cosim.orchestrator.results import write_results
+
+    own = lock is None and out_dir is not None
+    if own:
+        lock = claim_output_dir(out_dir)
+    try:
+        log_file = log_tmp = None
+        if out_dir is not None:
+            log_file = Path(out_dir) / "fmu.log"
+            log_tmp = temporary_name(log_file)
+        result = simulate(prep.scenario, prep.infos, log_file=log_tmp, progress=progress,
+                          signal_inputs=prep.signals)
+        result.warnings = list(prep.warnings) + result.warnings
+        paths: dict[str, Path] = {}
+        if out_dir is not None:
+            if log_tmp.exists():
+                os.replace(log_tmp, log_file)
+            kpis = compute_kpis(result.frame, prep.scenario, kpi_registry) if prep.scenario.kpis else {}
+            paths = write_results(out_dir, result, prep.scenario, prep.raw, prep.infos, kpis, prep.file, plots)
+            paths["log"] = log_file
+        return result, paths
+    finally:
+        if own and lock is not None:
+            lock.release()

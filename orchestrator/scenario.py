@@ -258,9 +258,14 @@ class Scenario(_Strict):
     def _consistent(self) -> "Scenario":
         if not self.stop_time > self.start_time:
             raise ValueError(f"stop_time ({self.stop_time}) must be greater than start_time ({self.start_time})")
+        _whole_steps(self.stop_time - self.start_time, self.step, "stop_time - start_time")
+        if self.initialisation.settle is not None:
+            _whole_steps(self.initialisation.settle.duration, self.step, "initialisation.settle.duration")
         for name, comp in self.components.items():
             if comp.step is not None:
                 _ratio(comp.step, self.step, f"components.{name}.step")
+                _whole_steps(self.stop_time - self.start_time, comp.step,
+                             f"stop_time - start_time (for components.{name}.step)")
         if self.recording.interval is not None:
             _ratio(self.recording.interval, self.step, "recording.interval")
         return self
@@ -272,11 +277,28 @@ class Scenario(_Strict):
         return 1 if comp.step is None else _ratio(comp.step, self.step, component)
 
     def n_steps(self) -> int:
-        """Number of base steps from start_time to stop_time (stop_time rounded to a step)."""
+        """Number of base steps from start_time to stop_time (a whole number: validated)."""
         return int(round((self.stop_time - self.start_time) / self.step))
 
     def record_every(self) -> int:
         return 1 if self.recording.interval is None else _ratio(self.recording.interval, self.step, "interval")
+
+
+def _whole_steps(duration: float, step: float, where: str) -> int:
+    """``duration`` as a whole number of ``step``; communication points are ``t_start + n·step``.
+
+    Like FMPy's fixed-step loop the master never steps past stop_time; instead of a shorter last
+    step (which a fixed-step FMU may refuse) a duration that is not a whole number of steps is
+    refused, naming the two nearest stop times."""
+    k = duration / step
+    n = int(round(k))
+    if n < 1 or not math.isclose(k, n, rel_tol=_RATIO_RTOL, abs_tol=1e-9):
+        lo, hi = max(math.floor(k + 1e-9), 1), max(math.ceil(k - 1e-9), 1)
+        hint = (f"{lo * step:.12g} s or {hi * step:.12g} s" if hi != lo else f"{lo * step:.12g} s")
+        raise ValueError(f"{where} = {duration:.12g} s is {k:.6g} steps of {step} s, not a whole number "
+                         f"(the master does not round or step past stop_time); use {hint}, "
+                         "or a step that divides it")
+    return n
 
 
 def _ratio(step: float, base: float, where: str) -> int:
@@ -354,6 +376,11 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], file: str | Path
         if len(parts) == 2 and isinstance(comps, dict) and parts[0] in comps:
             comps[parts[0]].setdefault("parameters", {})[parts[1]] = value
             continue
+        if parts == ["algorithm", "name"] and isinstance(out.get("algorithm"), dict):
+            # switching the algorithm: keep only the options the new one has (``iterative``'s
+            # acceleration is no option of ``jacobi``), so the form the help shows works anywhere
+            out["algorithm"] = _algorithm_switched(out["algorithm"], value)
+            continue
         node: Any = out
         for p in parts[:-1]:
             if not isinstance(node, dict):
@@ -368,8 +395,34 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], file: str | Path
     return out
 
 
+_ALGORITHMS = {"jacobi": JacobiSpec, "gauss_seidel": GaussSeidelSpec, "iterative": IterativeSpec}
+
+
+def _algorithm_switched(current: dict[str, Any], name: Any) -> dict[str, Any]:
+    spec = _ALGORITHMS.get(name) if isinstance(name, str) else None
+    if spec is None or current.get("name") == name:
+        return {**current, "name": name}
+    keys = {f.alias or k for k, f in spec.model_fields.items()}
+    return {"name": name, **{k: v for k, v in current.items() if k in keys and k != "name"}}
+
+
+def nonfinite_numbers(data: Any, loc: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    """Locations of NaN/Infinity literals (Python's json module accepts them; JSON does not)."""
+    if isinstance(data, float) and not math.isfinite(data):
+        return [loc]
+    if isinstance(data, dict):
+        return [p for k, v in data.items() for p in nonfinite_numbers(v, loc + (k,))]
+    if isinstance(data, list):
+        return [p for i, v in enumerate(data) for p in nonfinite_numbers(v, loc + (i,))]
+    return []
+
+
 def scenario_from_dict(data: Any, file: str | Path | None = None) -> Scenario:
     """Validate a raw scenario; on failure raise :class:`ScenarioError` with every issue."""
+    bad = nonfinite_numbers(data)
+    if bad:
+        raise ScenarioError(file, [Issue(json_path(loc), "expected a finite number (NaN and Infinity are not "
+                                         "valid JSON numbers)") for loc in bad])
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:

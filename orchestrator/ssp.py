@@ -12,6 +12,7 @@ sampling instant, the controller's ZOH of Eq. 6.8).
 """
 from __future__ import annotations
 
+import time
 import zipfile
 from pathlib import Path
 from xml.dom import minidom
@@ -109,7 +110,10 @@ def export_ssp(scenario: Scenario, infos: dict[str, FmuInfo], out: str | Path) -
         sources[name] = by_path[info.path]
     ssd = system_structure(scenario, infos, sources)
     with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd)
+        entry = zipfile.ZipInfo("SystemStructure.ssd", date_time=time.localtime()[:6])
+        entry.external_attr = 0o100644 << 16  # a regular file, rw-r--r-- (writestr's default is 0600)
+        entry.compress_type = zipfile.ZIP_DEFLATED
+        z.writestr(entry, ssd)
         for path, arc in by_path.items():
             z.write(path, arc)
     return out

@@ -110,7 +110,7 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
                 ordered += mine
             sources[name] = ordered
             inst.bind_signal_vector(y)
-    except Exception:
+    except BaseException:  # (also Ctrl-C while loading: no instance or temp dir left behind)
         for inst in instances:
             inst.close()
         shutil.rmtree(workdir, ignore_errors=True)

@@ -189,7 +189,11 @@ def test_failure_paths_identical(toys, mode, algorithm, fail_time):
         }
     prep = prepare(write(toys, f"native_fail{mode}_{algorithm}_{fail_time}", data))
     py, nat = _both(prep.scenario, prep.infos)
-    assert not py.complete and py.simulated_time_s <= fail_time + 0.0015
+    if mode == 2:  # a discarded step with fmi2Terminated (as pythonfmu reports it) ends the run cleanly
+        assert py.complete and py.statistics["terminated_by"]["component"] == "f"
+    else:
+        assert not py.complete
+    assert py.simulated_time_s <= fail_time + 0.0015
     _assert_identical(py, nat)
 
 
@@ -248,7 +252,8 @@ def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
         armed["on"] = False
         results.append(simulate(prep.scenario, prep.infos, progress=False, native=native))
     py, nat = results
-    assert py.failure == {"component": "m", "time_s": 2.0, "variable": None, "message": "fmi2SetReal returned Error"}
+    assert py.failure == {"component": "m", "time_s": 2.0, "variable": None, "message": "fmi2SetReal returned Error",
+                          "phase": "step"}
     _assert_identical(py, nat)
 
 

@@ -42,8 +42,8 @@ def _cli(path, out) -> int:
     return run_cmd.main(args, resolver=lambda name: (_ for _ in ()).throw(LookupError(name)))
 
 
-@pytest.mark.parametrize("mode, status, variable", [(1, "not finite", "y"), (2, "Discard", None),
-                                                    (3, "fmi2DoStep returned", None)])
+# (mode 2, a discarded step with fmi2Terminated, is a clean end: tests/test_master_edge_cases.py)
+@pytest.mark.parametrize("mode, status, variable", [(1, "not finite", "y"), (3, "fmi2DoStep returned", None)])
 def test_fmu_failure_stops_cleanly_with_partial_results(toys, tmp_path, capsys, mode, status, variable):
     out = tmp_path / "out"
     code = _cli(write(toys, f"fail{mode}", _scenario(mode)), out)
@@ -58,8 +58,8 @@ def test_fmu_failure_stops_cleanly_with_partial_results(toys, tmp_path, capsys, 
     assert frame["time"].iloc[-1] == pytest.approx(FAIL_TIME, abs=0.5 * STEP)   # up to the failure
     assert frame["f.y"].notna().all()
     assert frame["f.y"].iloc[-1] == pytest.approx(2.0 * FAIL_TIME, rel=1e-9)  # the good samples are right
-    if mode == 2:
-        assert "step rejected" in (out / "fmu.log").read_text()
+    if mode == 3:
+        assert "model blew up" in err  # the FMU's own reason reaches the console
 
 
 def test_ctrl_c_writes_partial_results_and_exits_130(toys, tmp_path, capsys):

@@ -2,7 +2,11 @@
 
 The package (SystemStructure.ssd + the FMUs, parameter values, connections, OSP
 FixedStepAlgorithm/StepSizeHint annotations) runs in libcosim
-(``libcosimpy.CosimExecution.from_ssp_file``) with its fixed-step (Jacobi-like) master.
+(``libcosimpy.CosimExecution.from_ssp_file``) with its fixed-step (Jacobi-like) master, and in
+``cosim run OUT.ssp``.  What such an engine does differently: Gauss-Seidel and iterative
+coupling become Jacobi (a stiff off-road tyre/soil contact can then oscillate or diverge), and
+a multi-rate component (a 10 ms controller) publishes its outputs at the end of its macro step,
+one slow step later than here.  The notes printed by the command say which applies.
 Exit code 0 written, 2 scenario error.
 """
 from __future__ import annotations
@@ -23,6 +27,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
+def export_notes(scenario) -> list[str]:  # noqa: ANN001 - a Scenario
+    """What a Jacobi-like fixed-step engine (libcosim) does differently with this scenario."""
+    notes = []
+    if scenario.algorithm.name != "jacobi":
+        notes.append(f"libcosim runs the exported system with its fixed-step (Jacobi-like) master, not "
+                     f"'{scenario.algorithm.name}': every simulator steps on the values of the step's start, "
+                     "so strongly coupled parts (a stiff tyre or soil contact) can oscillate or diverge "
+                     "where our coupling is stable; compare with `cosim run --set algorithm.name=jacobi` first")
+    slow = sorted(n for n in scenario.components if scenario.ratio(n) > 1)
+    if slow:
+        notes.append(f"multi-rate: libcosim publishes the outputs of {', '.join(slow)} at the END of their "
+                     "macro step, this master right after the step is taken (a ZOH from the sampling instant), "
+                     "so their commands reach the plant one slow step later in libcosim")
+    if scenario.recording.refresh_outputs:
+        notes.append("recording.refresh_outputs is true here: recorded feed-through outputs (accelerations) are "
+                     "re-read at the sampling instant; libcosim's observers read them as left by the step, so "
+                     "compare with --set recording.refresh_outputs=false")
+    return notes
+
+
 def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
     from mr_cosim.orchestrator.runner import prepare
     from mr_cosim.orchestrator.ssp import export_ssp
@@ -37,9 +61,8 @@ def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
               "system structure; expected a scenario without 'inputs' (drive them by an FMU instead)",
               file=sys.stderr)
         return 2
-    if prep.scenario.algorithm.name != "jacobi":
-        print(f"note: libcosim runs the exported system with its fixed-step (Jacobi-like) master, "
-              f"not '{prep.scenario.algorithm.name}'", file=sys.stderr)
+    for line in export_notes(prep.scenario):
+        print(f"note: {line}", file=sys.stderr)
     path = export_ssp(prep.scenario, prep.infos, args.ssp)
     print(f"wrote {path}")
     return 0

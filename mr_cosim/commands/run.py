@@ -4,18 +4,28 @@ Built-in FMU names resolve through the FMU builder (``mr_cosim.fmus.builder.ensu
 in ``.fmu`` are used as they are (relative to the scenario file).  KPIs use the ride metrics of
 ``mr_cosim.components.metrics.ride`` plus the orchestrator's generic statistics.
 
-Exit codes: 0 complete, 1 the run stopped early (FMU error/discard, non-finite output; partial
-results are written and flagged incomplete), 2 scenario error (nothing ran), 130 Ctrl-C.
+Exit codes: 0 complete (also when an FMU ends the simulation itself with fmi2Terminated: the
+results end at its fmi2LastSuccessfulTime), 1 the run stopped early (an FMU could not be loaded,
+instantiated or initialised, an FMU error/discard, a non-finite output; partial results are
+written and flagged incomplete), 2 scenario or output-directory error (nothing ran),
+3 complete but the coupling diverged (Jacobi/Gauss-Seidel coupled signals growing without bound:
+results written, flagged in metadata.json "divergence"), 130 Ctrl-C.
+
+SCENARIO may also be an SSP 1.0 package (``system.ssp``): its FMUs, connections, parameter
+bindings, default experiment and OSP step-size annotations become the scenario (algorithm
+jacobi, as libcosim runs it); ``--set`` works on it as on a JSON scenario.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from mr_cosim.orchestrator.errors import ScenarioError
-from mr_cosim.orchestrator.kpi import GENERIC_KPIS, KpiFunction
+
+if TYPE_CHECKING:
+    from mr_cosim.orchestrator.kpi import KpiFunction
 
 DEFAULT_OUT = Path("results")
 
@@ -36,27 +46,36 @@ def builtin_fmu(name: str) -> Path:
     return Path(ensure_built([name])[name])
 
 
-def kpi_registry() -> dict[str, KpiFunction]:
+#: ride metrics of ``mr_cosim.components.metrics.ride``: KPI kind -> (function name, passes fs_hz, passes options)
+_RIDE_KPIS = {
+    "kpi1": ("kpi1", True, False), "kpi2": ("kpi2", True, False),
+    "energy": ("damper_energy_J", None, True), "settling_time": ("settling_time_s", None, True),
+    "rms": ("rms", False, False), "peak": ("peak_abs", False, False),
+    "wk_rms": ("wk_weighted_rms", True, False), "vdv": ("vibration_dose_value", True, False),
+}
+
+
+def _ride_kpi(function: str, fs: bool | None, options: bool) -> "KpiFunction":
+    def kpi(t, x, **o):  # noqa: ANN001, ANN202 - the KPI hook's signature
+        from mr_cosim.components.metrics import ride as rm  # (scipy: imported when a KPI is computed)
+
+        f = getattr(rm, function)
+        if fs is None:  # (time, values, **options)
+            return f(t, x, **o)
+        return f(x, fs_hz=rm.sampling_rate_hz(t)) if fs else f(x)
+    return kpi
+
+
+def kpi_registry() -> dict[str, "KpiFunction"]:
     """Generic statistics plus the ride metrics of ``mr_cosim.components.metrics.ride`` (if present)."""
-    reg: dict[str, KpiFunction] = dict(GENERIC_KPIS)
-    try:
-        from mr_cosim.components.metrics import ride as rm
-    except ImportError:
+    import importlib.util
+
+    from mr_cosim.orchestrator.kpi import GENERIC_KPIS
+
+    reg: dict[str, "KpiFunction"] = dict(GENERIC_KPIS)
+    if importlib.util.find_spec("mr_cosim.components.metrics.ride") is None:
         return reg
-
-    def fs(t):  # noqa: ANN001, ANN202
-        return rm.sampling_rate_hz(t)
-
-    reg.update({
-        "kpi1": lambda t, x, **o: rm.kpi1(x, fs_hz=fs(t)),
-        "kpi2": lambda t, x, **o: rm.kpi2(x, fs_hz=fs(t)),
-        "energy": lambda t, x, **o: rm.damper_energy_J(t, x, **o),
-        "settling_time": lambda t, x, **o: rm.settling_time_s(t, x, **o),
-        "rms": lambda t, x, **o: rm.rms(x),
-        "peak": lambda t, x, **o: rm.peak_abs(x),
-        "wk_rms": lambda t, x, **o: rm.wk_weighted_rms(x, fs_hz=fs(t)),
-        "vdv": lambda t, x, **o: rm.vibration_dose_value(x, fs_hz=fs(t)),
-    })
+    reg.update({kind: _ride_kpi(*spec) for kind, spec in _RIDE_KPIS.items()})
     return reg
 
 
@@ -78,6 +97,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace, resolver: Callable[[str], Path] = builtin_fmu) -> int:
+    from mr_cosim.orchestrator.output_dir import OutputDirError, claim_output_dir
+
+    out = args.out if args.out is not None else DEFAULT_OUT / args.scenario.stem
+    try:  # before any FMU is built or loaded
+        lock = claim_output_dir(out)
+    except OutputDirError as err:
+        print(f"cosim run: {err}", file=sys.stderr)
+        return err.exit_code
+    try:
+        return _run(args, resolver, out, lock)
+    finally:
+        lock.release()
+
+
+def _run(args: argparse.Namespace, resolver: Callable[[str], Path], out: Path, lock) -> int:  # noqa: ANN001
     from mr_cosim.orchestrator.runner import prepare, run_prepared
 
     registry = kpi_registry()
@@ -88,15 +122,18 @@ def main(args: argparse.Namespace, resolver: Callable[[str], Path] = builtin_fmu
         return err.exit_code
     for w in prep.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    out = args.out if args.out is not None else DEFAULT_OUT / args.scenario.stem
     try:
         result, paths = run_prepared(prep, out, registry, progress=not args.no_progress,
-                                     plots=not args.no_plots)
+                                     plots=not args.no_plots, lock=lock)
     except ScenarioError as err:
         print(f"cosim run: scenario error\n{err}", file=sys.stderr)
         return err.exit_code
+    except OSError as err:  # writing the results (disk full, permissions changed during the run)
+        print(f"cosim run: cannot write the results into {out}: {err.strerror or err}", file=sys.stderr)
+        return 1
     st = result.statistics
-    print(f"{prep.scenario.name}: {'complete' if result.complete else 'INCOMPLETE'}; "
+    state = ("DIVERGED" if st.get("divergence") else "complete") if result.complete else "INCOMPLETE"
+    print(f"{prep.scenario.name}: {state}; "
           f"{result.simulated_time_s:.6g} s simulated in {result.wall_time_s:.3g} s "
           f"(real-time factor {result.real_time_factor:.3g}); "
           f"{result.algorithm.get('name')} mean iterations {st.get('iterations_mean', 0):.3g}")
@@ -104,6 +141,13 @@ def main(args: argparse.Namespace, resolver: Callable[[str], Path] = builtin_fmu
         print(f"warning: {st['nonconverged_steps']} macro steps did not converge "
               f"(max scaled residual {st['max_final_residual_scaled']:.3g}); the smallest-residual iterate was accepted",
               file=sys.stderr)
+    ended = st.get("terminated_by")
+    if ended:
+        print(f"note: component '{ended['component']}' ended the simulation at t = {ended['time_s']:.6g} s "
+              "(fmi2Discard + fmi2Terminated); results end there")
+    div = st.get("divergence")
+    if div:
+        print(f"cosim run: DIVERGING: {div['message']}", file=sys.stderr)
     print(f"results: {out}")
     if not result.complete:
         print(f"cosim run: stopped early: {result.error}; partial results written to {paths['csv']}",

@@ -17,3 +17,17 @@ def build_toys(dest: Path) -> dict[str, Path]:
         for name in TOYS:
             _BUILT[name] = Path(FmuBuilder.build_FMU(HERE / f"{name}.py", dest=dest, canGetAndSetFMUstate=True))
     return dict(_BUILT)
+
+
+#: toys of the master's edge-case tests (built only by them)
+EDGE_TOYS = ("ToyMass2", "ToyText", "ToyStair", "ToyBall")
+
+
+def build_edge_toys(dest: Path) -> dict[str, Path]:
+    """Build the edge-case toys (and the common ones) into ``dest``; returns name -> .fmu path."""
+    out = build_toys(dest)
+    for name in EDGE_TOYS:
+        if name not in _BUILT:
+            _BUILT[name] = Path(FmuBuilder.build_FMU(HERE / f"{name}.py", dest=dest, canGetAndSetFMUstate=True))
+        out[name] = _BUILT[name]
+    return out
