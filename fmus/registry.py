@@ -30,6 +30,7 @@ FMU_SPECS: tuple[FmuSpec, ...] = (
     FmuSpec("FullCarBody", "mr_cosim.fmus.full_car_body_fmu"),
     FmuSpec("RoadSource", "mr_cosim.fmus.road_source_fmu", ("road_profile_*.csv",)),
     FmuSpec("TyreSoil", "mr_cosim.fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
+    FmuSpec("TractionController", "mr_cosim.fmus.traction_controller_fmu", ("plut_*.npz", "plut_*.json")),
     FmuSpec("QuarterCarNMPCController", "mr_cosim.fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
     FmuSpec("FullCarNMPCController", "mr_cosim.fmus.nmpc_full_car_fmu", ("damper_*.json",)),
     FmuSpec("QuarterCarController", "mr_cosim.fmus.controller_quarter_car_fmu", ("damper_*.json",)),

@@ -233,7 +233,9 @@ def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = Non
         raise TypeError(f"wheel must be a Wheel, got {type(wheel).__name__}")
     # the resolved grid is part of the key, so a change of the default grid regenerates
     grid = {"loads_N": generate_kwargs.get("loads_N", THESIS_LOADS_N), "slips": generate_kwargs.get("slips", DEFAULT_SLIPS)}
-    key = json.dumps({"soil": s.to_dict(), "wheel": w.to_dict(),
+    from mr_cosim.components.terrain.sinkage import ROOT_RULE
+
+    key = json.dumps({"soil": s.to_dict(), "wheel": w.to_dict(), "root_rule": ROOT_RULE,
                       "grid": {k: hashlib.sha1(np.asarray(v, dtype=float).tobytes()).hexdigest() for k, v in grid.items()},
                       "kw": {k: (list(map(float, v)) if hasattr(v, "__len__") else v) for k, v in sorted(generate_kwargs.items())}},
                      sort_keys=True, default=str)

@@ -190,9 +190,14 @@ def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
     sc = json.loads((Path(__file__).resolve().parents[1] / "scenarios" / "offroad_slope.json").read_text())
     sc.pop("$schema", None)
     sc["stop_time"] = 0.4
-    sc["components"]["tyre"]["parameters"].update({"plut_file": plut_file, "tol": 1e12})
+    # the helper plant has no dig-in (mr_cosim.components.terrain.longitudinal_contact): switch it off in the FMU too
+    sc["components"]["tyre"]["parameters"].update({"plut_file": plut_file, "tol": 1e12, "dig_ratio": 0.0})
+    for comp in sc["components"].values():
+        if comp["fmu"] == "TractionController":
+            comp["parameters"]["plut_file"] = plut_file
     sc["components"]["ctl"]["parameters"]["plut_file"] = plut_file
-    sc["recording"]["signals"] += ["body.Zdot_s", "tyre.Zdot_us", "tyre.F_z", "damper.accel_sign"]
+    sc["recording"]["signals"] += [n for n in ("body.Zdot_s", "tyre.Zdot_us", "tyre.F_z", "damper.accel_sign")
+                                   if n not in sc["recording"]["signals"]]
     sc["kpis"], sc["plots"] = [], []
     path = tmp_path / "offroad_short.json"
     path.write_text(json.dumps(sc))

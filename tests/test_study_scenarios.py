@@ -48,7 +48,7 @@ def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     overrides = [f"stop_time={STOP_S}"]
     for name, comp in data["components"].items():
         params = comp.get("parameters", {})
-        if comp["fmu"] == "TyreSoil" or (comp["fmu"] == "QuarterCarNMPCController"
+        if comp["fmu"] in ("TyreSoil", "TractionController") or (comp["fmu"] == "QuarterCarNMPCController"
                                          and params.get("prediction") == "off_road"):
             soil = params.get("soil", "dry_sand")
             overrides.append(f"{name}.plut_file={json.dumps(str(pluts[soil]))}")

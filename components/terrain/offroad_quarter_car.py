@@ -41,8 +41,10 @@ from scipy.optimize import brentq
 
 from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, PLUT
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
-from mr_cosim.components.terrain.slope import check_slope, slope_wheel_forces
-from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S, slip_ratio_scalar, velocity_update
+from mr_cosim.components.terrain.longitudinal_contact import DEFAULT_CONTACT, ContactSettings, LongitudinalContact, travel_slip
+from mr_cosim.components.terrain.plut import WheelState
+from mr_cosim.components.terrain.slope import check_slope
+from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S
 from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, static_sinkage
 from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
 
@@ -316,21 +318,31 @@ class CornerOutputs(NamedTuple):
     Zdot_us_m_s: float
     """its rate [m/s]"""
     Fx_N: float
-    """net longitudinal force along the terrain (drawbar pull minus the slope's gravity component) [N]"""
+    """net longitudinal force along the terrain (soil tangential force minus the slope's gravity component) [N]"""
     W_N: float
     """vertical soil reaction (rotated back to the vertical on a slope) [N]"""
     V_x_m_s: float
     """wheel speed along the terrain after the step (Eq. 5.1 / 5.21) [m/s]"""
     sr: float
-    """slip ratio used in the step (Eq. 5.3, regularised)"""
+    """slip ratio used in the step (Eq. 5.3 in the travel frame, regularised)"""
     z_m: float
-    """sinkage normal to the terrain [m]"""
+    """static sinkage normal to the terrain [m] (P-LUT)"""
     F_z_N: float
     """wheel-centre vertical load [N] (Eq. 5.24)"""
     torque_Nm: float
     """driving torque [N m]"""
     fallback: bool
     status: int
+    z_dig_m: float = 0.0
+    """excavation (dig-in) depth below the static rut [m]"""
+    held: bool = False
+    """the body is held at V = 0 by the soil (static hold)"""
+    stuck: bool = False
+    """driven wheel not advancing for the stuck hold time"""
+    t_stuck_s: float = -1.0
+    """time [s] from the corner's start at which it became stuck (-1: never)"""
+    V_slope_m_s: float = 0.0
+    """along-slope body (travel) speed after the step, the speed the slip is taken from [m/s]"""
 
 
 @dataclass
@@ -339,9 +351,15 @@ class TyreSoilCorner:
 
     Each :meth:`step` takes the wheel angular velocity, the slope and either the sprung
     displacement and damper force (the loop F_z <-> Z_us is then closed inside the step) or the
-    load F_z, and returns Z_us, Zdot_us, F_x, W, V_x, sr and z. Slip is evaluated from the wheel
-    speed at the start of the step; V_x then advances by Eq. 5.1 with the net force (Eq. 5.21 on a
-    slope). With ``theta_rad = 0`` every output equals the flat model exactly.
+    load F_z, and returns Z_us, Zdot_us, F_x, W, V_x, sr and z. Slip is evaluated in the travel frame
+    from the wheel speed at the start of the step; the body speed then advances by Eq. 5.1 with the
+    net along-slope force, held at zero while the soil can hold it, and the wheel digs in while it
+    slips without advancing (:mod:`mr_cosim.components.terrain.longitudinal_contact`); Eq. 5.21 on a slope.
+
+    Along-slope gravity is ``(m_s + m_us) g sin theta``: the suspension forces are internal to the
+    corner, so only the weight and the soil reaction act on it along the slope (the dynamic load
+    F_z would add the vertical inertia of the two masses, ``-m_s Zdd_s - m_us Zdd_us``, to the
+    longitudinal balance). The sinkage is taken at the dynamic normal load ``F_z cos theta``.
 
     Args:
         plut: P-LUT of the soil/wheel.
@@ -349,6 +367,9 @@ class TyreSoilCorner:
         V0_m_s: initial wheel speed [m/s].
         sr_eq: slip of the static equilibrium that defines Z_us = 0.
         tol_N: online P-LUT tolerance [N].
+        contact: :class:`mr_cosim.components.terrain.longitudinal_contact.ContactSettings`.
+        weight_N: weight pulled down the slope [N]; default ``(m_s + m_us) g``. A single wheel under
+            a constant load (Figs. 5.8-5.10) passes that load: its weight is what it carries.
     """
 
     plut: PLUT
@@ -356,26 +377,33 @@ class TyreSoilCorner:
     V0_m_s: float = 0.0
     sr_eq: float = 0.0
     tol_N: float = DEFAULT_ONLINE_TOL_N
+    contact: ContactSettings = DEFAULT_CONTACT
+    weight_N: float | None = None
 
     def __post_init__(self) -> None:
         self.vertical = QuasiStaticUnsprung(self.plut, self.params, self.sr_eq, self.tol_N)
+        self.longitudinal = LongitudinalContact(self.plut, self.contact, self.V0_m_s, self.tol_N, self.params.g)
         self.reset()
 
     def reset(self) -> None:
-        self.V_body_m_s = float(self.V0_m_s)
         self.V_x_m_s = float(self.V0_m_s)
         self.z_prev_m: float | None = None
         self.vertical.reset()
+        self.longitudinal.reset()
+
+    @property
+    def V_body_m_s(self) -> float:
+        return self.longitudinal.V_body_m_s
 
     def get_state(self) -> dict[str, Any]:
-        return {"V_body_m_s": self.V_body_m_s, "V_x_m_s": self.V_x_m_s, "z_prev_m": self.z_prev_m,
-                "vertical": self.vertical.get_state()}
+        return {"V_x_m_s": self.V_x_m_s, "z_prev_m": self.z_prev_m,
+                "vertical": self.vertical.get_state(), "longitudinal": self.longitudinal.get_state()}
 
     def set_state(self, state: dict[str, Any]) -> None:
-        self.V_body_m_s = float(state["V_body_m_s"])
         self.V_x_m_s = float(state["V_x_m_s"])
         self.z_prev_m = None if state["z_prev_m"] is None else float(state["z_prev_m"])
         self.vertical.set_state(state["vertical"])
+        self.longitudinal.set_state(state["longitudinal"])
 
     def step(
         self,
@@ -393,28 +421,42 @@ class TyreSoilCorner:
         th = check_slope(theta_rad)
         c, sn = math.cos(th), math.sin(th)
         R = self.plut.wheel.radius_m
-        sr = slip_ratio_scalar(omega_rad_s, self.V_x_m_s, R, V_EPS_M_S)
+        lon = self.longitudinal
+        # slip from the along-slope body speed (the sinkage rate of Eq. 5.21 is normal to the slope,
+        # and feeding its backward difference into the slip would close a destabilising loop);
+        # a body held at rest has no travel speed yet
+        V_slip = lon.V_body_m_s if abs(lon.V_body_m_s) >= lon.settings.v_stick_m_s else 0.0
+        sr, _ = travel_slip(omega_rad_s, V_slip, R, V_EPS_M_S)
+        Z_r_eff = float(Z_r_m) - lon.z_dig_m / c  # the dug hole lowers the surface under the wheel
         if F_z_N is None:
             if Z_s_m is None or F_d_N is None:
                 raise ValueError("give either F_z_N or both Z_s_m and F_d_N")
-            F = self.vertical.solve_load(Z_s_m, F_d_N, sr, Z_r_m, th)
+            F = self.vertical.solve_load(Z_s_m, F_d_N, sr, Z_r_eff, th)
         else:
             F = float(F_z_N)
             if not math.isfinite(F):
                 raise ValueError(f"F_z_N must be finite, got {F_z_N!r}")
         zeq = self.vertical.equilibrium.z_eq_m
+        M = self.params.m_s + self.params.m_us
+        F_par = (M * self.params.g if self.weight_N is None else self.weight_N) * sn
         if F <= 0.0:  # lift-off: no soil force, wheel at the surface
-            z, Fx, W, T, fb, status = 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF
+            ws = WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
+            Fn = 0.0
         else:
-            sf = slope_wheel_forces(self.plut, F, sr, th, self.tol_N)
-            z, Fx, W, T, fb, status = sf.z_m, sf.Fx_net_N, sf.W_vertical_N, sf.torque_Nm, sf.fallback, sf.status
-        Z_us = float(Z_r_m) - (z / c - zeq)
+            Fn = F * c
+            ws = self.plut.evaluate_scalar(Fn, sr, self.tol_N)
+        out = lon.advance(dt_s, omega_rad_s, Fn, F_par, M, ws, sr, V_slip)
+        z = ws.z_m
+        d = travel_slip(omega_rad_s, V_slip, R, V_EPS_M_S)[1]
+        W = (ws.W_N * c + out.Fx_soil_N * sn) if F > 0.0 else 0.0
+        Z_us = Z_r_eff - (z / c - zeq)
         Zdot_us = self.vertical._advance(Z_us, dt_s)
         zdot = 0.0 if self.z_prev_m is None else (z - self.z_prev_m) / dt_s
         self.z_prev_m = z
-        self.V_body_m_s = velocity_update(self.V_body_m_s, Fx, self.params.m_s + self.params.m_us, dt_s)
-        self.V_x_m_s = self.V_body_m_s + zdot * sn  # Eq. 5.21 (non-accumulating form)
-        return CornerOutputs(Z_us, Zdot_us, Fx, W, self.V_x_m_s, sr, z, max(F, 0.0), T, fb, status)
+        self.V_x_m_s = out.V_body_m_s + zdot * sn  # Eq. 5.21 (non-accumulating form)
+        return CornerOutputs(Z_us, Zdot_us, out.Fx_net_N, W, self.V_x_m_s, sr, z, max(F, 0.0), d * ws.torque_Nm,
+                             ws.fallback, ws.status, out.z_dig_m, out.held, out.stuck, out.t_stuck_s,
+                             out.V_body_m_s)
 
 
 __all__ += ["CONVERGED", "LIFT_OFF"]

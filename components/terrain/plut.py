@@ -11,6 +11,11 @@ online it is interpolated bilinearly on this non-uniform grid (linear extrapolat
 the rigid-wheel model (:mod:`mr_cosim.components.terrain.tyre_soil`) is evaluated at the interpolated sinkage and,
 when the load residual ``|W - F_z|`` exceeds the online tolerance, bisection seeded by the table
 value takes over (the fallback; counted in :attr:`PLUT.fallback_count` and flagged per call).
+Table and fallback use one root rule, the first root met as the wheel sinks from the surface
+(:mod:`mr_cosim.components.terrain.sinkage`): a seeded result that is not that root is re-solved from the surface.
+Where the sinkage is ill-conditioned (table compliance above :data:`SOFT_DZDF_M_PER_N`, W nearly
+flat in z) the load tolerance is tightened to ``tol_N / |dF_x/dW|``, so F_x stays within ~``tol_N``
+of the exact root's.
 
 The bilinear interpolation is hand-coded on the stored grid (``numpy.searchsorted`` for arrays,
 :mod:`bisect` for the single-wheel path): it is the same interpolant as
@@ -45,6 +50,7 @@ from mr_cosim.components.terrain.sinkage import (
     LIFT_OFF,
     NOT_CONVERGED,
     OVER_CAPACITY,
+    is_first_root,
     static_sinkage,
     static_sinkage_scalar,
 )
@@ -72,6 +78,9 @@ __all__ = [
 DEFAULT_TABLE_TOL_N = 1e-3
 #: Default online load tolerance [N] before the bisection fallback fires (Appendix D: 0.1 N).
 DEFAULT_ONLINE_TOL_N = 0.1
+#: Table compliance dz/dF_z [m/N] above which the online path checks the conditioning |dF_x/dW|
+#: (W stiffness below 20 kN/m: near a fold of the sinkage root).
+SOFT_DZDF_M_PER_N = 5e-5
 
 
 def thesis_slips() -> NDArray[np.float64]:
@@ -280,7 +289,8 @@ class PLUT:
         bad = (F > 0.0) & (np.abs(res) > tol_N)
         if np.any(bad):
             self.fallback_count += int(np.count_nonzero(bad))
-            sol = static_sinkage(self._model, F[bad], s[bad], tol_N=tol_N, z_start_m=z[bad])
+            # cold start: the first root from the surface, the rule the table was generated with
+            sol = static_sinkage(self._model, F[bad], s[bad], tol_N=tol_N)
             z = z.copy()
             z[bad] = sol.z_m
             Wb, Fxb, Tb = self._model.forces(sol.z_m, s[bad])
@@ -304,19 +314,33 @@ class PLUT:
         z = self.sinkage_scalar(F, s)
         W, Fx, T = self._model.forces_scalar(z, s)
         res = W - F
-        if abs(res) <= tol_N:
+        dF = max(1e-3 * F, 1e-3)
+        dzdF = (self.sinkage_scalar(F + dF, s) - z) / dF
+        tol = tol_N
+        if dzdF > SOFT_DZDF_M_PER_N:
+            # W(z) nearly flat (near a fold of the root, e.g. loam braking): a load residual r moves
+            # F_x by r |dF_x/dW|, so tighten the tolerance to keep that within tol_N
+            h = 1e-6 * self.wheel.radius_m
+            Wp, Fxp, _ = self._model.forces_scalar(min(z + h, self.wheel.radius_m), s)
+            ratio = abs(Fxp - Fx) / max(abs(Wp - W), 1e-300)
+            if ratio > 1.0:
+                tol = max(tol_N / ratio, 1e-6)
+        if abs(res) <= tol:
             return WheelState(z, W, Fx, T, res, False, CONVERGED)
         self.fallback_count += 1
         # first bracketing step: 1.5x the Newton step with the table's local dz/dF_z
-        dF = max(1e-3 * F, 1e-3)
-        dzdF = (self.sinkage_scalar(F + dF, s) - z) / dF
         step = 1.5 * abs(res) * dzdF if dzdF > 0.0 else 0.0
         # the bisection re-evaluates its seed and the final forces are those of its last trial:
         # both come from the memo instead of new force evaluations (same floats)
         memo = _ForcesMemo(self._model, z, s, (W, Fx, T))
+        tol_fb = tol
         z, res, _, status = static_sinkage_scalar(
-            memo, F, s, tol_N=tol_N, z_start_m=z, first_step_m=step if step > 1e-12 else None
+            memo, F, s, tol_N=tol_fb, z_start_m=z, first_step_m=step if step > 1e-12 else None
         )
+        if status == CONVERGED and not is_first_root(self._model, F, s, z):
+            # the seed led to a deeper root: solve by the rule the table was generated with
+            memo = _ForcesMemo(self._model, z, s, memo.forces_scalar(z, s))
+            z, res, _, status = static_sinkage_scalar(memo, F, s, tol_N=tol_fb)
         W, Fx, T = memo.forces_scalar(z, s)
         return WheelState(z, W, Fx, T, res, True, status)
 

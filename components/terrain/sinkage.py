@@ -6,8 +6,18 @@ user tolerance [N] (Appendix D studies 10 N … 0.001 N).
 
 Start (Appendix D "cold start"): the first trial sinkage is 1 mm. The bracket is found by
 stepping from the start point in the direction of the residual with a doubling step
-(1, 2, 4, … mm upwards, or down to 0), then bisected. A *seeded* start (the P-LUT fallback) uses
-the table's sinkage as the start point and a small first step.
+(1, 2, 4, … mm upwards, or down to 0) capped at :func:`max_bracket_step_m` (``R_u / 80``, 5 mm on
+the thesis wheel), then bisected. A *seeded* start (the P-LUT fallback) uses the table's sinkage
+as the start point and a small first step.
+
+Root rule. W(z, sr) is not monotonic everywhere (Upland sandy loam at sr < -3.5: at 4024 N,
+sr = -4.77, W = F_z at z = 0.270, 0.312 and 0.339 m). The physical sinkage is the **first root met
+as the wheel sinks from the surface**: the wheel stops sinking where the soil first carries the
+load. The cold start marches down from the surface on the fixed points
+:func:`cold_march_points` (1, 2, 4, 8 mm, then every ``R_u / 80``) and bisects the first interval
+where ``W - F_z`` changes sign, so it finds that root whenever neighbouring roots are more than one
+march step apart (the closest pair met on the Table 5.1 soils is ~8 mm apart).
+:func:`is_first_root` checks a seeded result against the same rule.
 
 Limits (no NaN is ever returned):
 
@@ -38,6 +48,10 @@ __all__ = [
     "static_sinkage",
     "static_sinkage_scalar",
     "COLD_START_M",
+    "ROOT_RULE",
+    "max_bracket_step_m",
+    "cold_march_points",
+    "is_first_root",
 ]
 
 CONVERGED = 0
@@ -53,6 +67,45 @@ STATUS_NAMES: dict[int, str] = {
 
 #: Appendix D cold-start sinkage [m].
 COLD_START_M = 1e-3
+#: Largest bracketing step as a fraction of the wheel radius.
+MAX_STEP_FRACTION = 1.0 / 80.0
+#: The sinkage root rule (part of the P-LUT cache key: a change regenerates cached tables).
+ROOT_RULE = "first-root-from-surface/march 1-2-4 mm doubling capped at R/80"
+
+
+def max_bracket_step_m(radius_m: float) -> float:
+    """Largest bracketing step [m] (``R_u / 80``): the resolution of the first-root rule."""
+    return float(radius_m) * MAX_STEP_FRACTION
+
+
+def cold_march_points(radius_m: float) -> list[float]:
+    """The sinkages [m] a cold start visits going down from the surface (doubling, capped), up to R_u."""
+    R = float(radius_m)
+    cap = max_bracket_step_m(R)
+    pts, z, step = [], COLD_START_M, COLD_START_M
+    while z < R:
+        pts.append(z)
+        z = min(z + step, R)
+        step = min(2.0 * step, cap)
+    pts.append(R)
+    return pts
+
+
+def is_first_root(model: RigidWheelModel, F_z_N: float, sr: float, z_m: float) -> bool:
+    """True when no march point below ``z_m`` (other than its own march interval) already carries F_z.
+
+    A root found from a seed is the rule's root when ``W < F_z`` on every cold-march point below the
+    march interval that contains it (see the module docstring).
+    """
+    F = float(F_z_N)
+    W = model.forces_scalar
+    for p in cold_march_points(model.wheel.radius_m):
+        if p >= z_m:
+            return True
+        if W(p, sr)[0] - F >= 0.0:
+            # an earlier point carries the load: only fine if z_m lies in the interval right after it
+            return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -144,6 +197,8 @@ def static_sinkage(
         if np.any(step <= 0.0):
             raise ValueError("first_step_m must be > 0 m")
 
+    cap = max_bracket_step_m(R)
+    step = np.minimum(step, cap)
     z = np.zeros(n)
     res = np.zeros(n)
     iters = np.zeros(n, dtype=np.int64)
@@ -190,7 +245,7 @@ def static_sinkage(
                 oi = act[ei[over]]
                 z[oi], res[oi], status[oi] = R, rt[over], OVER_CAPACITY
                 zs[ei] = tr
-                stp[ei] *= 2.0
+                stp[ei] = np.minimum(2.0 * stp[ei], cap)
                 pending[ei[crossed | hit | over]] = False
             pending &= iters[act] < max_evaluations
         # --- bisection on [lo, hi]
@@ -251,6 +306,8 @@ def static_sinkage_scalar(
             raise ValueError(f"first_step_m must be > 0 m, got {first_step_m!r}")
     else:
         step = max(1e-3 * z, 1e-7) if seeded else COLD_START_M
+    cap = max_bracket_step_m(R)
+    step = min(step, cap)
     r = W(z, s)[0] - F
     n = 1
     if abs(r) <= tol:
@@ -269,7 +326,7 @@ def static_sinkage_scalar(
             lo = z = t
             if t >= R:
                 return R, rt, n, OVER_CAPACITY
-            step *= 2.0
+            step = min(2.0 * step, cap)
     else:
         lo, hi = 0.0, z
         while n < max_evaluations:
@@ -284,7 +341,7 @@ def static_sinkage_scalar(
                 lo = t
                 break
             hi = z = t
-            step *= 2.0
+            step = min(2.0 * step, cap)
     mid, rm = z, r
     while n < max_evaluations:
         mid = 0.5 * (lo + hi)

@@ -24,13 +24,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, PLUT
-from mr_cosim.components.terrain.slope import check_slope, slope_wheel_forces
+from mr_cosim.components.terrain.slope import check_slope
+
+if TYPE_CHECKING:
+    from mr_cosim.components.terrain.longitudinal_contact import ContactSettings
 
 __all__ = [
     "OMEGA_30KMH_RAD_S",
@@ -171,12 +174,14 @@ def simulate_longitudinal(
     mass_kg: float = 561.0 + 35.0,
     theta_rad: float | None = None,
     tol_N: float = DEFAULT_ONLINE_TOL_N,
+    contact: "ContactSettings | None" = None,
 ) -> LongitudinalRun:
     """Single wheel under a constant vertical load and a prescribed omega(t) (Figs. 5.8–5.10).
 
-    Flat terrain (``theta_rad=None``) uses the P-LUT forces and Eq. 5.1; a slope uses
-    :func:`mr_cosim.components.terrain.slope.slope_wheel_forces` and Eq. 5.21. Slip is Eq. 5.3 (regularised),
-    evaluated from the wheel speed of the previous step.
+    Flat terrain (``theta_rad=None``) uses the P-LUT forces and Eq. 5.1; a slope rotates the load
+    (Section 5.6) and reports the wheel speed of Eq. 5.21. Slip is Eq. 5.3 (regularised) in the travel
+    frame, evaluated from the along-slope body speed of the previous step
+    (:mod:`mr_cosim.components.terrain.longitudinal_contact`).
 
     Args:
         plut: P-LUT of the soil/wheel.
@@ -187,6 +192,10 @@ def simulate_longitudinal(
         mass_kg: m_s + m_us [kg] (Eq. 5.1; Table 4.1 default 596 kg).
         theta_rad: slope (|theta| <= 10 deg), ``None`` for the flat model.
         tol_N: P-LUT online tolerance [N].
+        contact: :class:`mr_cosim.components.terrain.longitudinal_contact.ContactSettings` (travel direction, static
+            hold, dig-in); default ``DEFAULT_CONTACT``.
+
+    The along-slope gravity is ``F_z sin theta``: the single wheel's weight is the load it carries.
     """
     if not (dt_s > 0.0 and t_end_s > 0.0):
         raise ValueError(f"dt_s and t_end_s must be > 0 s, got dt_s={dt_s}, t_end_s={t_end_s}")
@@ -198,6 +207,8 @@ def simulate_longitudinal(
     om = np.asarray(omega_fn(t), dtype=float)
     if om.shape != t.shape or not np.all(np.isfinite(om)):
         raise ValueError("omega_fn must return finite angular velocities, one per time sample")
+    from mr_cosim.components.terrain.longitudinal_contact import DEFAULT_CONTACT, LongitudinalContact, travel_slip
+
     R = plut.wheel.radius_m
     V = np.empty(n + 1)
     sr = np.empty(n + 1)
@@ -205,26 +216,26 @@ def simulate_longitudinal(
     z = np.empty(n + 1)
     W = np.empty(n + 1)
     f0 = plut.fallback_count
-    v_body = float(V0_m_s)
-    v_wheel = v_body
+    lon = LongitudinalContact(plut, DEFAULT_CONTACT if contact is None else contact, float(V0_m_s), tol_N)
+    v_wheel = float(V0_m_s)
     z_prev: float | None = None
-    sin_th = 0.0 if th is None else math.sin(th)
+    c, sin_th = (1.0, 0.0) if th is None else (math.cos(th), math.sin(th))
+    F_par = float(F_z_N) * sin_th  # the single wheel's weight is its load
+    F_n = float(F_z_N) * c
     for k in range(n + 1):
         V[k] = v_wheel
-        s = float(slip_ratio(om[k], v_wheel, R))
+        v_slip = lon.V_body_m_s if abs(lon.V_body_m_s) >= lon.settings.v_stick_m_s else 0.0
+        s, d = travel_slip(om[k], v_slip, R)
         sr[k] = s
+        ws = plut.evaluate_scalar(F_n, s, tol_N)
+        step = lon.advance(dt_s, float(om[k]), F_n, F_par, mass_kg, ws, s, v_slip)  # Eq. 5.1 + hold
+        zk = ws.z_m
+        Fx[k], z[k] = step.Fx_net_N, zk
+        W[k] = ws.W_N if th is None else ws.W_N * c + step.Fx_soil_N * sin_th
         if th is None:
-            ws = plut.evaluate_scalar(F_z_N, s, tol_N)
-            fx, zk, wk = ws.Fx_N, ws.z_m, ws.W_N
-        else:
-            sf = slope_wheel_forces(plut, F_z_N, s, th, tol_N)
-            fx, zk, wk = sf.Fx_net_N, sf.z_m, sf.W_vertical_N
-        Fx[k], z[k], W[k] = fx, zk, wk
-        v_body = velocity_update(v_body, fx, mass_kg, dt_s)  # Eq. 5.1
-        if th is None:
-            v_wheel = v_body
+            v_wheel = step.V_body_m_s
         else:
             zdot = 0.0 if z_prev is None else (zk - z_prev) / dt_s
-            v_wheel = v_body + zdot * sin_th  # Eq. 5.21 (non-accumulating form)
+            v_wheel = step.V_body_m_s + zdot * sin_th  # Eq. 5.21 (non-accumulating form)
         z_prev = zk
     return LongitudinalRun(t, om, V, sr, Fx, z, W, plut.fallback_count - f0)

@@ -225,6 +225,32 @@ def tyre_soil_case(plut_file: str) -> Case:
                  ("m_s", -561.0)], exact_zoh=False)
 
 
+def traction_controller_case(plut_file: str) -> Case:
+    from mr_cosim.components.control.traction import TractionController
+    from mr_cosim.datafiles import load_plut
+
+    def inputs(t: float) -> dict[str, float]:
+        return {"V_slope": 0.5 * t, "F_z": 5847.0 + 400.0 * math.sin(2 * math.pi * 3.0 * t)}
+
+    params = {"soil": "dry_sand", "plut_file": plut_file, "slope": math.radians(4.0), "T_max": 1000.0}
+
+    def reference(case: Case, steps: list[float]) -> np.ndarray:
+        p = case.parameters
+        drive = TractionController(load_plut(p["plut_file"], expected_soil=p["soil"]), T_max_Nm=p["T_max"],
+                                   slope_rad=p["slope"])
+        t, rows = 0.0, []
+        for dt in steps:
+            u = case.inputs(t)
+            c = drive.command(u["V_slope"], u["F_z"])
+            named = {"omega": c.omega_rad_s, "slip_cmd": c.slip_target, "torque_cmd": c.torque_Nm}
+            rows.append([named[n] for n in case.record])
+            t += dt
+        return np.array(rows)
+
+    return Case("TractionController", params, inputs, ["omega", "slip_cmd", "torque_cmd"], reference,
+                [("soil", "moon_dust"), ("T_max", -1.0), ("slip_target", 1.5), ("plut_file", "no_such_plut.npz")])
+
+
 # ----------------------------------------------------------------------------- NMPC controller
 #: Small on-road NMPC for the conformance runs: 3 moves of 4 ms over 1 ms samples (a 4 ms controller
 #: grid, so every grid point is a step boundary in the variable-step test), explicit Eq. 6.20 scales.
@@ -344,6 +370,7 @@ def nmpc_full_car_case(data_file: str) -> Case:
 
 #: FMUs with a dedicated case (components reference, invalid parameters, exact-ZOH claim).
 DEDICATED_CASES: tuple[str, ...] = ("SprungBody", "Wheel", "FullCarBody", "MRDamper", "RoadSource", "TyreSoil",
+                                  "TractionController",
                                   "QuarterCarNMPCController", "FullCarNMPCController")
 
 
@@ -366,6 +393,7 @@ def all_cases(data_file: str, plut_file: str | None = None, names: tuple[str, ..
     cases = [sprung_body_case(), wheel_case(), full_car_body_case(), mr_damper_case(data_file), road_source_case()]
     if plut_file is not None:
         cases.append(tyre_soil_case(plut_file))
+        cases.append(traction_controller_case(plut_file))
     if "QuarterCarNMPCController" in names:
         cases.append(nmpc_quarter_car_case(data_file))
     if "FullCarNMPCController" in names:
