@@ -131,7 +131,7 @@ def test_shipped_fitted_parts_say_how_they_were_made(shipped: dict) -> None:
         assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]
         assert all(part["fit_converged"]), m
     assert shipped["models"]["NVEP"]["fitted_to_frequencies_Hz"] == [1.0, 6.0, 15.0]
-    assert shipped["models"]["BoucWen"]["fitted_to_frequencies_Hz"] == [1.0]
+    assert shipped["models"]["BoucWen"]["fitted_to_frequencies_Hz"] == [1.0, 6.0, 15.0]
 
 
 def test_row_fit_is_deterministic_in_process(regenerated: dict) -> None:

@@ -29,12 +29,13 @@ from mr_cosim.datafiles import (
 #: Largest RMSE of a fitted default, as a fraction of the reference loop's peak force, per
 #: loop frequency. Thesis Table 3.2 reports 4-15 N RMSE on measured loops of roughly
 #: +-200 N (0 A) to +-1 kN (1 A), i.e. up to ~7 % of the peak: every loop a model is fitted
-#: to is held to that. Bouc-Wen is fitted to 1 Hz only; on the 6/15 Hz loops it extrapolates
-#: (its displacement-driven hysteresis differs from the reference's velocity shift V_0) and
-#: is held to 25 %, a regression guard rather than a quality claim.
+#: to is held to that. Bouc-Wen is one current-affine law (Spencer) fitted jointly to all
+#: three loops at 0, 0.5, 1.1 A; its displacement-driven hysteresis cannot follow the
+#: reference's velocity shift V_0 over 1-15 Hz (shipped: 68-256 N at 1 Hz, 88-132 N at 6/15 Hz),
+#: so it is held to 50 % (1 Hz) and 25 %: a regression guard rather than a quality claim.
 FIT_QUALITY = {"NVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
                "modNVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
-               "BoucWen": {1.0: 0.07, 6.0: 0.25, 15.0: 0.25}}
+               "BoucWen": {1.0: 0.50, 6.0: 0.25, 15.0: 0.25}}
 
 
 def _sheet_inconsistency_bounds(current: float) -> tuple[float, float]:

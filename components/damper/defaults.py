@@ -29,7 +29,7 @@ for every model, reproducibly:
    model is fitted to. NVEP/modNVEP: one parameter set per current fitted jointly to the
    10 mm loops at 1, 6 and 15 Hz (:data:`FIT_FREQUENCIES_HZ`), because the 1 Hz loop never
    exceeds 63 mm/s and alone leaves the post-yield slope (the sheet's high-speed damping)
-   unidentified, while vehicle bumps reach ~1 m/s. Bouc-Wen: the 1 Hz protocol only.
+   unidentified, while vehicle bumps reach ~1 m/s. Bouc-Wen: jointly too, current-affine (Spencer 1997) over :data:`BW_AFFINE_FIT_CURRENTS_A`.
 
 Sign mapping of the sheet. The sheet prints its "compression" rows with positive force at
 +5/+50 mm/s and its "rebound" rows with negative force, i.e. force carries the sign of the
@@ -75,6 +75,7 @@ __all__ = [
     "hbv_table",
     "FIT_FREQUENCIES_HZ",
     "FIT_LOOPS_HZ",
+    "BW_AFFINE_FIT_CURRENTS_A",
     "reference_loop",
     "reference_loops",
     "simulate_loop",
@@ -115,14 +116,16 @@ LOOP_DT_S: float = 0.001
 #: alone, NVEP's C_vi at 1.1 A came out at 435 N*s/m against the sheet's 4075 N*s/m, i.e. the
 #: force at 0.94 m/s was ~64 % low.
 FIT_FREQUENCIES_HZ: tuple[float, ...] = (1.0, 6.0, 15.0)
-#: Loops each fitted model is fitted to. Bouc-Wen keeps the 1 Hz protocol only: its
-#: displacement-driven hysteresis cannot follow the reference's velocity-shift (V_0)
-#: hysteresis over a 15x frequency range (fitted jointly, its 1 Hz RMSE rose to ~14 % of the
-#: peak at every current above 0.2 A, whatever the start), so it is fitted where the thesis
-#: compares it (Section 3.4.2) and its 6/15 Hz RMSE is reported as extrapolation.
+#: Loops each fitted model is fitted to: all three for every fitted model. Bouc-Wen was fitted
+#: to 1 Hz only while its fitting integrator (explicit RK4, 10 sub-steps per ms) was unstable at
+#: Spencer-scale parameters above ~6 Hz; with the plant's backward-Euler scheme under error
+#: control (components/identification/bouc_wen_simulation.py) it is fitted jointly like the others.
 FIT_LOOPS_HZ: Mapping[str, tuple[float, ...]] = {
-    "NVEP": FIT_FREQUENCIES_HZ, "modNVEP": FIT_FREQUENCIES_HZ, "BoucWen": (1.0,),
+    "NVEP": FIT_FREQUENCIES_HZ, "modNVEP": FIT_FREQUENCIES_HZ, "BoucWen": FIT_FREQUENCIES_HZ,
 }
+#: Currents whose reference loops the current-affine Bouc-Wen fit uses (Spencer's structure:
+#: one law for every current, components/identification/bouc_wen_fit.py); the affine law then fills the table.
+BW_AFFINE_FIT_CURRENTS_A: tuple[float, ...] = (0.0, 0.5, 1.1)
 
 DATA_FORMAT: str = "mr-cosim-damper-tables"
 DATA_FORMAT_VERSION: int = 1

@@ -54,6 +54,8 @@ __all__ = [
     "bouc_wen_state_derivative",
     "bouc_wen_force",
     "bouc_wen_backward_euler",
+    "bouc_wen_be_residual",
+    "bouc_wen_be_ydot_coefficients",
     "bouc_wen_z_bound",
     "saturate_force",
     "accel_sign_update",
@@ -241,6 +243,34 @@ def bouc_wen_z_bound(p: Params) -> float:
     return float((p["A"] / (p["beta"] + p["gamma"])) ** (1.0 / p["n"]))
 
 
+def bouc_wen_be_ydot_coefficients(x: Any, v: Any, y0: Any, p: Params, h: Any) -> tuple[Any, Any]:
+    """``(gain, base)`` with ``ydot1 = gain z1 + base`` for one backward-Euler step ``h`` [s].
+
+    ``y`` enters the Spencer equations linearly, so ``y1 = y0 + h ydot1`` is eliminated
+    exactly: ``ydot1 = (alpha z1 + c0 v + k0 (x - y0)) / (c0 + c1 + k0 h)``. Any backend.
+    """
+    den = p["c0"] + p["c1"] + p["k0"] * h
+    return p["alpha"] / den, (p["c0"] * v + p["k0"] * (x - y0)) / den
+
+
+def bouc_wen_be_residual(z1: Any, z0: Any, v: Any, gain: Any, base: Any, p: Params, h: Any,
+                         abs_fn: Any = abs) -> Any:
+    """Backward-Euler residual ``z1 - z0 - h zdot(z1)`` [m] of the evolutionary variable.
+
+    The one definition of the implicit step, used by the plant (:func:`bouc_wen_backward_euler`,
+    floats, Brent's method) and by the fitting simulation (:mod:`mr_cosim.components.identification.bouc_wen_simulation`,
+    casadi symbols); ``abs_fn`` is the backend's absolute value.
+    """
+    w = v - (gain * z1 + base)
+    n = p["n"]
+    az = abs_fn(z1)
+    if isinstance(n, (int, float)) and float(n) == 2.0:
+        zn, z_zn1 = z1 * z1, z1 * az
+    else:
+        zn, z_zn1 = az ** n, z1 * az ** (n - 1.0)
+    return z1 - z0 - h * (-p["gamma"] * abs_fn(w) * z_zn1 - p["beta"] * w * zn + p["A"] * w)
+
+
 def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params,
                             h: float) -> tuple[float, float]:
     """One backward-Euler step ``h`` [s] of ``(y, z)`` with ``x``, ``v`` held (scalars).
@@ -255,20 +285,11 @@ def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params,
     Bouc-Wen envelope ``|z| <= z_u = (A/(beta+gamma))^(1/n)`` (:func:`bouc_wen_z_bound`),
     which the continuous dynamics leave invariant; ``z0`` outside it is projected onto it.
     """
-    c0, c1, k0 = float(p["c0"]), float(p["c1"]), float(p["k0"])
-    alpha, gamma, beta, a_bw, n = (float(p["alpha"]), float(p["gamma"]), float(p["beta"]),
-                                   float(p["A"]), float(p["n"]))
-    den = c0 + c1 + k0 * h
-    base = (c0 * v + k0 * (x - y0)) / den
-    gain = alpha / den
-    two = n == 2.0
+    fp = {k: float(p[k]) for k in ("c0", "c1", "k0", "alpha", "gamma", "beta", "A", "n")}
+    gain, base = bouc_wen_be_ydot_coefficients(x, v, y0, fp, h)
 
     def resid(z1: float) -> float:
-        w = v - (gain * z1 + base)
-        az = abs(z1)
-        zn = z1 * z1 if two else az ** n
-        z_zn1 = z1 * az if two else z1 * az ** (n - 1.0)
-        return z1 - z0 - h * (-gamma * abs(w) * z_zn1 - beta * w * zn + a_bw * w)
+        return bouc_wen_be_residual(z1, z0, v, gain, base, fp, h, abs_fn=abs)
 
     # |z| <= z_u is invariant for gamma >= 0, beta + gamma > 0 (DamperTable enforces it).
     # A state outside (the envelope shrinks when the current, hence beta/gamma, changes) is

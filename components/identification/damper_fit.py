@@ -57,7 +57,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from mr_cosim.components.identification.bouc_wen_simulation import simulate_bouc_wen_states
+from mr_cosim.components.identification.bouc_wen_simulation import choose_substeps, integration_error_N, simulate_bouc_wen_states
 from mr_cosim.components.damper.table import MODEL_NAMES, PARAM_SPECS, DamperTable, param_names
 from mr_cosim.components.identification.fourier_smoothing import FourierFit, check_time_displacement, fit_first_order_fourier
 from mr_cosim.components.damper.mr_damper import bouc_wen_force, bouc_wen_state_derivative, model_force
@@ -86,6 +86,21 @@ __all__ = [
 MIN_SAMPLES: int = 50
 #: Bouc–Wen parameters held at Spencer et al. (1997) values during fitting (see module doc).
 BOUC_WEN_FIXED: Mapping[str, float] = {"A": 301.0, "n": 2.0}
+#: Largest accepted Bouc–Wen integration error of a fit, per case [N]: this floor or
+#: :data:`BW_INTEGRATION_REL_TOL` of the case's peak force, whichever is larger.
+BW_INTEGRATION_TOL_N: float = 1.0
+BW_INTEGRATION_REL_TOL: float = 2e-3
+#: A fitted parameter is "not moved" when it differs from its start by less than this
+#: fraction of its scale (and is not on a bound): the solver never used it.
+NOT_MOVED_REL: float = 1e-9
+#: A fit that explains less than this fraction of the force variance (1 - RMSE²/var) fails.
+MIN_EXPLAINED_VARIANCE: float = 0.1
+
+
+def explained_variance(rmse_N: float, f_N: np.ndarray) -> float:
+    """``1 - RMSE² / var(F)`` of a fit to forces ``f_N`` (1: exact; <= 0: no better than the mean)."""
+    var = float(np.var(np.asarray(f_N, float)))
+    return 1.0 - rmse_N ** 2 / var if var > 0.0 else 0.0
 _BW_BETA_GAMMA0 = 3.63e6  # Spencer 1997: 363 cm^-2 [1/m^2]
 _EPS_MIN, _EPS_MAX = 1e-6, 10.0  # Table 3.1 range [0 10] for eps_y, eps_c [m/s]
 
@@ -153,22 +168,41 @@ def smooth_test_case(case: DamperTestCase) -> Kinematics:
     return Kinematics(t, ff.displacement(t), ff.velocity(t), ff.acceleration(t), ff)
 
 
-def _bouc_wen_states(p: Mapping[str, float], kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
-    """Internal states (y, z) [m] of the modified Bouc–Wen model along the test, periodic start."""
+def _fourier_tuple(kin: Kinematics) -> tuple[float, float, float, float]:
     ff = kin.fourier
-    return simulate_bouc_wen_states(p, kin.t_s, (ff.a0_m, ff.a1_m, ff.b1_m, ff.omega_rad_s))
+    return (ff.a0_m, ff.a1_m, ff.b1_m, ff.omega_rad_s)
 
 
-def predict_force(model: str, params: Mapping[str, float], kin: Kinematics) -> np.ndarray:
+def _bouc_wen_states(p: Mapping[str, float], kin: Kinematics,
+                     substeps: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Internal states (y, z) [m] of the modified Bouc–Wen model along the test, periodic start."""
+    return simulate_bouc_wen_states(p, kin.t_s, _fourier_tuple(kin), substeps=substeps)
+
+
+def bw_integration_tolerance_N(f_N: np.ndarray) -> float:
+    """Accepted Bouc–Wen integration error [N] on a case with forces ``f_N``."""
+    return max(BW_INTEGRATION_TOL_N, BW_INTEGRATION_REL_TOL * float(np.max(np.abs(f_N))))
+
+
+def bw_substeps(params: Mapping[str, float], kin: Kinematics, tol_N: float,
+                start: int | None = None) -> tuple[int, float]:
+    """Backward-Euler sub-steps per sample meeting ``tol_N`` on this case, and the error [N]
+    (:func:`mr_cosim.components.identification.bouc_wen_simulation.choose_substeps`)."""
+    return choose_substeps(params, kin.t_s, _fourier_tuple(kin), tol_N, start=start)
+
+
+def predict_force(model: str, params: Mapping[str, float], kin: Kinematics, *,
+                  bw_substeps: int | None = None) -> np.ndarray:
     """Model force [N] along the smoothed test kinematics, using :mod:`mr_cosim.components.damper.mr_damper`.
 
     NonlinHBV/modNonlinHBV take the branch from the sign of the analytic acceleration;
-    NVEP/modNVEP/Linear are algebraic in (x, v); BoucWen integrates its internal states (see module doc).
+    NVEP/modNVEP/Linear are algebraic in (x, v); BoucWen integrates its internal states with
+    ``bw_substeps`` backward-Euler sub-steps per sample (default: the plant's sub-step).
     """
     if model not in MODEL_NAMES:
         raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
     if model == "BoucWen":
-        y, z = _bouc_wen_states(params, kin)
+        y, z = _bouc_wen_states(params, kin, bw_substeps)
         return np.asarray(bouc_wen_force(kin.x_m, kin.v_mps, y, z, params), dtype=float)
     return np.asarray(model_force(model, kin.x_m, kin.v_mps, params, accel_sign=kin.accel_sign),
                       dtype=float)
@@ -305,11 +339,21 @@ class ModelFit:
             frequency the resulting table row is filed under).
         label: the test case's label (joint fit: the labels joined by ``" + "``).
         n_samples: number of samples fitted (all cases).
-        converged: the solver reported convergence.
+        converged: the fit is usable: the solver converged, every fitted parameter moved from its
+            start (or ended on a bound) and, for Bouc–Wen, the integration error is within
+            tolerance (see ``failure``).
         at_bound: fitted parameters that ended on a bound.
         start: starting values used.
         case_rmse_N: RMSE [N] on each fitted case, in input order (one entry for a single case).
         case_frequencies_Hz: frequency [Hz] of each fitted case, in input order.
+        failure: why the fit is not usable ("" when ``converged``): the solver failed, fitted
+            parameters did not move from their start, the fit explains less than
+            :data:`MIN_EXPLAINED_VARIANCE` of the force variance, or the Bouc–Wen integration
+            error exceeded its tolerance.
+        not_moved: fitted parameters still at their start value (and not on a bound).
+        bw_substeps: Bouc–Wen backward-Euler sub-steps per sample used on each case.
+        integration_error_N: estimated Bouc–Wen integration error [N] on each case at the
+            fitted parameters (``2 RMS(F_m − F_2m)``).
     """
 
     model: str
@@ -328,6 +372,10 @@ class ModelFit:
     start: dict[str, float] = field(default_factory=dict)
     case_rmse_N: tuple[float, ...] = ()
     case_frequencies_Hz: tuple[float, ...] = ()
+    failure: str = ""
+    not_moved: tuple[str, ...] = ()
+    bw_substeps: tuple[int, ...] = ()
+    integration_error_N: tuple[float, ...] = ()
 
 
 def _as_cases(case: DamperTestCase | Sequence[DamperTestCase]) -> list[DamperTestCase]:
@@ -353,6 +401,7 @@ def fit_damper_model(
     start: Mapping[str, float] | None = None,
     kinematics: Kinematics | Sequence[Kinematics] | None = None,
     confidence: float = 0.95,
+    max_nfev: int | None = None,
 ) -> ModelFit:
     """Fit ``model`` to one test case, or jointly to several, by (robust) least squares of Eq. 3.18.
 
@@ -368,9 +417,12 @@ def fit_damper_model(
             NonlinHBV/modNonlinHBV seed fit to the same case(s) (see module docstring).
         kinematics: pre-computed :func:`smooth_test_case` result(s), one per case.
         confidence: level of the returned confidence intervals.
+        max_nfev: cap on residual evaluations per solver call (default: scipy's).
 
     Returns:
-        :class:`ModelFit`.
+        :class:`ModelFit`; ``converged`` is False (and ``failure`` says why) when the solver
+        failed, a fitted parameter never moved from its start, or the Bouc–Wen integration
+        error at the fitted parameters exceeds :func:`bw_integration_tolerance_N`.
     """
     if model not in MODEL_NAMES:
         raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
@@ -399,16 +451,54 @@ def fit_damper_model(
     fscale = max(float(np.max(np.abs(f))) for f in fs) or 1.0
     lo, hi, sc = _bounds_and_scale(model, names, start_d, vmax, fscale)
     f_all = np.concatenate(fs)
+    subs: list[int | None] = [None] * len(kins)
+    tols = [bw_integration_tolerance_N(f) for f in fs]
+    if model == "BoucWen":  # error-controlled sub-steps per case, chosen at the start
+        subs = [bw_substeps(start_d, k, tol)[0] for k, tol in zip(kins, tols)]
 
     def residual(p: np.ndarray) -> np.ndarray:
         params = dict(zip(names, p.tolist()), **fixed)
-        return np.concatenate([predict_force(model, params, k) for k in kins]) - f_all
+        return np.concatenate([predict_force(model, params, k, bw_substeps=m)
+                               for k, m in zip(kins, subs)]) - f_all
 
+    p0 = [start_d[n] for n in names]
     res: RobustFitResult = robust_least_squares(
-        residual, [start_d[n] for n in names], lower=lo, upper=hi, scale=sc,
-        robust=robust, confidence=confidence,  # type: ignore[arg-type]
+        residual, p0, lower=lo, upper=hi, scale=sc,
+        robust=robust, confidence=confidence, max_nfev=max_nfev,  # type: ignore[arg-type]
     )
+    errs: list[float] = []
+    if model == "BoucWen":  # re-check (and if needed refine and refit) at the fitted parameters
+        for _ in range(3):
+            fitted = dict(zip(names, res.params.tolist()), **fixed)
+            checks = [bw_substeps(fitted, k, tol, start=m) for k, tol, m in zip(kins, tols, subs)]
+            if [m for m, _ in checks] == subs:
+                errs = [e for _, e in checks]
+                break
+            subs = [m for m, _ in checks]
+            res = robust_least_squares(residual, res.params, lower=lo, upper=hi, scale=sc,
+                                       robust=robust, confidence=confidence,  # type: ignore[arg-type]
+                                       max_nfev=max_nfev)
+        else:
+            fitted = dict(zip(names, res.params.tolist()), **fixed)
+            errs = [integration_error_N(fitted, k.t_s, _fourier_tuple(k), m) for k, m in zip(kins, subs)]
     params = dict(zip(names, res.params.tolist()), **fixed)
+    at_bound = tuple(n for n, b in zip(names, res.at_bound) if b)
+    not_moved = tuple(n for n, p_fit, p_start, s_n in zip(names, res.params, p0, sc)
+                      if abs(p_fit - p_start) <= NOT_MOVED_REL * max(abs(s_n), abs(p_start))
+                      and n not in at_bound)
+    failure = []
+    if not res.converged:
+        failure.append(f"solver did not converge ({res.message})")
+    if not_moved:
+        failure.append(f"parameters {list(not_moved)} did not move from their start")
+    ev = explained_variance(res.rmse, f_all)
+    if ev < MIN_EXPLAINED_VARIANCE:
+        failure.append(f"the fit explains {100 * ev:.3g} % of the force variance "
+                       f"(< {100 * MIN_EXPLAINED_VARIANCE:g} %): the model does not describe the data")
+    too_big = [f"{e:.3g} N > {tol:.3g} N at {c.label or c.frequency_Hz}"
+               for e, tol, c in zip(errs, tols, cases) if not e <= tol]
+    if too_big:
+        failure.append("Bouc-Wen integration error above tolerance: " + "; ".join(too_big))
     parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
     freqs = tuple(float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz)
                   for c, k in zip(cases, kins))
@@ -424,11 +514,15 @@ def fit_damper_model(
         frequency_Hz=min(freqs),
         label=" + ".join(c.label for c in cases),
         n_samples=int(f_all.size),
-        converged=res.converged,
-        at_bound=tuple(n for n, b in zip(names, res.at_bound) if b),
+        converged=not failure,
+        at_bound=at_bound,
         start={n: float(start_d[n]) for n in param_names(model)},
         case_rmse_N=tuple(float(np.sqrt(np.mean(r ** 2))) for r in parts),
         case_frequencies_Hz=freqs,
+        failure="; ".join(failure),
+        not_moved=not_moved,
+        bw_substeps=tuple(int(m) for m in subs if m is not None),
+        integration_error_N=tuple(float(e) for e in errs),
     )
 
 

@@ -37,6 +37,7 @@ import numpy as np
 import scipy
 
 from mr_cosim.components.damper import defaults as dd
+from mr_cosim.components.identification.bouc_wen_fit import AffineBoucWenFit, affine_table, fit_bouc_wen_current_affine
 from mr_cosim.components.identification.damper_fit import BOUC_WEN_FIXED, DamperTestCase, ModelFit, fit_damper_model, predict_force, smooth_test_case
 from mr_cosim.components.damper.table import PARAM_SPECS, DamperTable, param_names
 
@@ -48,6 +49,7 @@ __all__ = [
     "fit_default_row",
     "rmse_by_frequency",
     "fit_default_table",
+    "fit_bouc_wen_default",
     "build_fitted_damper_data",
 ]
 
@@ -119,6 +121,28 @@ def fit_default_table(
     return table, fits, rmse
 
 
+@lru_cache(maxsize=2)
+def fit_bouc_wen_default(robust: str = "off") -> AffineBoucWenFit:
+    """Spencer's current-affine Bouc-Wen fitted jointly to the 1/6/15 Hz reference loops at
+    :data:`~mr_cosim.components.damper.defaults.BW_AFFINE_FIT_CURRENTS_A` (one law for all currents)."""
+    cases = [c for i in dd.BW_AFFINE_FIT_CURRENTS_A for c in reference_cases(i)
+             if c.frequency_Hz in dd.FIT_LOOPS_HZ["BoucWen"]]
+    return fit_bouc_wen_current_affine(cases, robust=robust)
+
+
+def _bouc_wen_default_table(currents_A: Sequence[float], robust: str,
+                            progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
+                            ) -> tuple[DamperTable, AffineBoucWenFit, dict[float, list[float]]]:
+    fit = fit_bouc_wen_default(robust)
+    table = affine_table(fit, currents_A, frequency_Hz=dd.LOOP_FREQUENCY_HZ)
+    rmse: dict[float, list[float]] = {f: [] for f in dd.FIT_FREQUENCIES_HZ}
+    for i in currents_A:
+        errs = rmse_by_frequency("BoucWen", fit.params_at(i), i)
+        for f in rmse:
+            rmse[f].append(errs[f])
+    return table, fit, rmse
+
+
 def _units(model: str) -> dict[str, str]:
     return {s.name: s.unit for s in PARAM_SPECS[model]}
 
@@ -150,7 +174,8 @@ def _hbv_part(model: str) -> dict[str, Any]:
 
 
 def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
-                 rmse: Mapping[float, Sequence[float]], robust: str) -> dict[str, Any]:
+                 rmse: Mapping[float, Sequence[float]], robust: str, n_rows: int | None = None,
+                 bw: AffineBoucWenFit | None = None) -> dict[str, Any]:
     fit_hz = dd.FIT_LOOPS_HZ[model]
     freqs = ", ".join(f"{f:g}" for f in fit_hz)
     if len(fit_hz) > 1:
@@ -162,9 +187,15 @@ def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
                "other loops in fit_rmse_N_by_frequency_Hz is extrapolation")
     extra = ""
     if model == "BoucWen":
+        how = ("Spencer's current-affine structure (alpha, c0, c1 affine in the effective current; "
+               "k0, k1, f0, gamma, beta shared; components/identification/bouc_wen_fit.py) fitted jointly to the "
+               f"{freqs} Hz loops at {', '.join(f'{i:g}' for i in dd.BW_AFFINE_FIT_CURRENTS_A)} A "
+               "(Eq. 3.18 summed over all of them), the affine law tabulated at every table current")
         extra = (f" n = {BOUC_WEN_FIXED['n']:g} and A = {BOUC_WEN_FIXED['A']:g} held fixed (Spencer "
                  "1997; (alpha, A, beta, gamma) -> (alpha/s, sA, beta/s, gamma/s) leaves the force "
-                 "unchanged); f0 = -k1*x0 of Spencer; internal states by fixed-step RK4 "
+                 "unchanged); k1 identified (Spencer's accumulator stiffness; the reference loops "
+                 "carry none, so it is expected near 0); f0 = -k1*x0 of Spencer; internal states by "
+                 "the plant's backward Euler with error-controlled sub-steps "
                  "(components/identification/bouc_wen_simulation.py) after one warm-up period.")
     # (kept independent of which rows were fitted, so a partial run writes the same text)
     extra += (" fit_params_at_bound lists, per row, fitted parameters that ended on a bound "
@@ -185,8 +216,15 @@ def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
         "fitted_to_frequencies_Hz": list(fit_hz),
         "fit_rmse_N": list(rmse[dd.LOOP_FREQUENCY_HZ]),
         "fit_rmse_N_by_frequency_Hz": {f"{f:g}": list(v) for f, v in rmse.items()},
-        "fit_converged": [bool(f.converged) for f in fits],
-        "fit_params_at_bound": [list(f.at_bound) for f in fits],
+        "fit_converged": ([bool(f.converged) for f in fits] if bw is None else [bool(bw.converged)] * int(n_rows or 0)),
+        "fit_params_at_bound": ([list(f.at_bound) for f in fits] if bw is None else [list(bw.at_bound)] * int(n_rows or 0)),
+        **({} if bw is None else {
+            "current_affine_coefficients": dict(bw.coefficients),
+            "fit_failure": bw.failure,
+            "fit_integration_error_N": list(bw.integration_error_N),
+            "fit_substeps_per_sample": list(bw.bw_substeps),
+            "fit_cases": [f"{i:g} A {f:g} Hz" for i, f in zip(bw.case_currents_A, bw.case_frequencies_Hz)],
+        }),
     }
 
 
@@ -203,8 +241,13 @@ def build_fitted_damper_data(
     """
     models: dict[str, Any] = {m: _hbv_part(m) for m in ("NonlinHBV", "modNonlinHBV")}
     for m in FITTED_MODELS:
-        table, fits, rmse = fit_default_table(m, currents_A, robust=robust, progress=progress)
-        models[m] = _fitted_part(m, table, fits, rmse, robust)
+        if m == "BoucWen":
+            table, bw, rmse = _bouc_wen_default_table(currents_A, robust)
+            part = _fitted_part(m, table, [], rmse, robust, n_rows=len(currents_A), bw=bw)
+        else:
+            table, fits, rmse = fit_default_table(m, currents_A, robust=robust, progress=progress)
+            part = _fitted_part(m, table, fits, rmse, robust)
+        models[m] = part
     for m in models:
         DamperTable.from_dict(models[m])  # validate what will be written
     return {

@@ -12,7 +12,9 @@ and steady-state initial conditions), then::
     KPI1  = (5 - RMS_lp) * 2          (Eq. 6.1; 5 m/s^2 = ISO 2631 severe discomfort, 1 h)
     KPI2  = (3 - RMS_hp) * 10 / 3     (Eq. 6.2)
 
-both clipped to 0 ... 10 (10 = no acceleration).  The integral is the rectangle sum
+both clipped to 0 ... 10 (10 = no acceleration). The acceleration enters in m/s^2 as written;
+``acceleration_unit="g"`` reads it in standard gravities instead, the convention the levels of
+the thesis's Table 8.8 imply (docs/studies.md, "KPI units").  The integral is the rectangle sum
 ``sum f_k^2 dt`` over the ``N`` samples and ``t = N dt``, i.e. ``RMS_f`` is the RMS of the
 filtered samples.  :func:`kpi_time_series` gives the running value KPI(t_k) the thesis plots
 (Figs. 8.2e-f), computed from the zero-phase filtered whole record.
@@ -73,6 +75,9 @@ __all__ = [
     "kpi_filter_sos",
     "kpi_filtered_acceleration",
     "kpi_from_rms",
+    "KPI_ACCELERATION_UNITS",
+    "STANDARD_GRAVITY_MPS2",
+    "kpi_input",
     "kpi1",
     "kpi2",
     "kpi_time_series",
@@ -225,20 +230,36 @@ def kpi_from_rms(rms_mps2: float, limit_mps2: float) -> float:
     return float(min(10.0, max(0.0, 10.0 * (limit - r) / limit)))
 
 
-def kpi1(acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ) -> float:
-    """KPI1 of Eq. 6.1 (primary ride, 3 Hz low-pass), 0 ... 10."""
-    f = kpi_filtered_acceleration(acceleration_mps2, fs_hz, "low")
+#: Units the KPI equations may read the acceleration in: SI (the default, as Eqs. 6.1/6.2 and
+#: their "5 m/s^2" limit are written) or standard gravities (the convention Table 8.8's levels
+#: imply for the quarter car; docs/studies.md, "KPI units").
+KPI_ACCELERATION_UNITS: tuple[str, ...] = ("m/s2", "g")
+STANDARD_GRAVITY_MPS2: float = 9.80665
+
+
+def kpi_input(acceleration_mps2: ArrayLike, acceleration_unit: str = "m/s2") -> np.ndarray:
+    """The acceleration [m/s^2] expressed in ``acceleration_unit`` for Eqs. 6.1/6.2."""
+    if acceleration_unit not in KPI_ACCELERATION_UNITS:
+        raise ValueError(f"acceleration_unit: expected one of {KPI_ACCELERATION_UNITS}, got {acceleration_unit!r}")
+    a = _signal("acceleration_mps2", acceleration_mps2)
+    return a / STANDARD_GRAVITY_MPS2 if acceleration_unit == "g" else a
+
+
+def kpi1(acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ, acceleration_unit: str = "m/s2") -> float:
+    """KPI1 of Eq. 6.1 (primary ride, 3 Hz low-pass), 0 ... 10; the RMS in ``acceleration_unit``."""
+    f = kpi_filtered_acceleration(kpi_input(acceleration_mps2, acceleration_unit), fs_hz, "low")
     return kpi_from_rms(math.sqrt(float(np.mean(f**2))), KPI1_RMS_LIMIT_MPS2)
 
 
-def kpi2(acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ) -> float:
-    """KPI2 of Eq. 6.2 (secondary ride, 3 Hz high-pass), 0 ... 10."""
-    f = kpi_filtered_acceleration(acceleration_mps2, fs_hz, "high")
+def kpi2(acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ, acceleration_unit: str = "m/s2") -> float:
+    """KPI2 of Eq. 6.2 (secondary ride, 3 Hz high-pass), 0 ... 10; the RMS in ``acceleration_unit``."""
+    f = kpi_filtered_acceleration(kpi_input(acceleration_mps2, acceleration_unit), fs_hz, "high")
     return kpi_from_rms(math.sqrt(float(np.mean(f**2))), KPI2_RMS_LIMIT_MPS2)
 
 
 def kpi_time_series(
-    acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ, which: int = 1
+    acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ, which: int = 1,
+    acceleration_unit: str = "m/s2",
 ) -> np.ndarray:
     """Running KPI(t_k) of Eq. 6.1 (``which=1``) or 6.2 (``which=2``), t_k = (k+1)/fs.
 
@@ -246,7 +267,8 @@ def kpi_time_series(
     """
     if which not in (1, 2):
         raise ValueError(f"which must be 1 (Eq. 6.1) or 2 (Eq. 6.2), got {which!r}")
-    f = kpi_filtered_acceleration(acceleration_mps2, fs_hz, "low" if which == 1 else "high")
+    f = kpi_filtered_acceleration(kpi_input(acceleration_mps2, acceleration_unit), fs_hz,
+                                  "low" if which == 1 else "high")
     limit = KPI1_RMS_LIMIT_MPS2 if which == 1 else KPI2_RMS_LIMIT_MPS2
     running_rms = np.sqrt(np.cumsum(f**2) / np.arange(1, f.size + 1))
     return np.clip(10.0 * (limit - running_rms) / limit, 0.0, 10.0)

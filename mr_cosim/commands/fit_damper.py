@@ -110,6 +110,11 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
                    help="regenerate the default RD-8041 damper data file (needs --out FILE, no CSV)")
     p.add_argument("--currents", type=str, default=None, metavar="I1,I2,...",
                    help="with --defaults: fit only these table currents [A] (quick partial document)")
+    p.add_argument("--measured", action="store_true",
+                   help="fit every model to the synthetic 'measured' RD-8041 tests (Study 1's damper "
+                        "data, components/damper/measured.py); needs --out FILE, no CSV")
+    p.add_argument("--write-measured-csv", type=Path, default=None, metavar="CSV",
+                   help="with --measured: also write the synthetic tests in this command's CSV format")
     p.set_defaults(func=run)
 
 
@@ -340,8 +345,14 @@ def _move_into_place(tmp: Path, out: Path) -> None:
 # ------------------------------------------------------------------------ entry
 def run(args: argparse.Namespace) -> int:
     try:
+        if args.defaults and args.measured:
+            raise InputError("--defaults and --measured are two different data files; give one")
         if args.defaults:
             return _run_defaults(args)
+        if args.measured:
+            return _run_measured(args)
+        if args.write_measured_csv is not None:
+            raise InputError("--write-measured-csv only applies with --measured")
         return _run_csv(args)
     except InputError as exc:
         print(f"cosim fit-damper: {exc}; nothing written", file=sys.stderr)
@@ -496,5 +507,43 @@ def _run_defaults(args: argparse.Namespace) -> int:
         written.replace(out)
     finally:
         shutil.rmtree(tmp_dir, ignore_errors=True)
+    print(f"wrote {out}")
+    return 0
+
+
+def _run_measured(args: argparse.Namespace) -> int:
+    from mr_cosim.components.damper import measured as meas
+    from mr_cosim.components.identification.measured_fit import build_measured_damper_data
+    from mr_cosim.datafiles import save_damper_tables
+
+    if args.csv is not None:
+        raise InputError("--measured takes no CSV (it generates its test data)")
+    if args.out is None:
+        raise InputError("--measured needs --out FILE (the shipped file is cosim/data/damper_rd8041_measured.json)")
+    if args.model is not None or args.leave_one_out is not None or args.currents is not None:
+        raise InputError("--measured fits every model at every test current; drop --model/--leave-one-out/--currents")
+
+    def progress(model: str, current_A: float, rmse_by_hz: Any) -> None:
+        txt = "  ".join(f"{f:g} Hz {e:8.3f} N" for f, e in rmse_by_hz.items())
+        print(f"  {model:12s} I={current_A:4.2f} A  RMSE {txt}", flush=True)
+
+    if args.write_measured_csv is not None:
+        rows = ["time_s,displacement_m,force_N,current_A,frequency_Hz"]
+        for d in meas.measured_tests():
+            rows += [f"{t:.6f},{x:.9e},{f:.6e},{d['current_A']:g},{d['frequency_Hz']:g}"
+                     for t, x, f in zip(d["t_s"], d["x_m"], d["f_N"])]
+        args.write_measured_csv.parent.mkdir(parents=True, exist_ok=True)
+        args.write_measured_csv.write_text("\n".join(rows) + "\n")
+        print(f"wrote {args.write_measured_csv}")
+    doc = build_measured_damper_data(robust=args.robust, progress=progress)
+    out: Path = args.out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp_dir = Path(tempfile.mkdtemp(prefix=".fit-damper-", dir=out.parent))
+    try:
+        written = save_damper_tables(tmp_dir / out.name, doc)
+        written.replace(out)
+    finally:
+        shutil.rmtree(tmp_dir, ignore_errors=True)
+    print(f"plant model (best fit): {doc['plant_model']}")
     print(f"wrote {out}")
     return 0

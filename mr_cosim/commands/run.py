@@ -62,7 +62,8 @@ def _ride_kpi(function: str, fs: bool | None, options: bool) -> "KpiFunction":
         f = getattr(rm, function)
         if fs is None:  # (time, values, **options)
             return f(t, x, **o)
-        return f(x, fs_hz=rm.sampling_rate_hz(t)) if fs else f(x)
+        # (kpi1/kpi2 take the option acceleration_unit "m/s2" | "g", docs/studies.md)
+        return f(x, fs_hz=rm.sampling_rate_hz(t), **o) if fs else f(x)
     return kpi
 
 

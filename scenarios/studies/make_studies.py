@@ -6,7 +6,8 @@ differ only in what the study varies.  Which cases exist and which are still mis
 in ``docs/studies.md``.
 
 Common settings: plant step 1 ms, controllers at 10 ms with ZOH (dual rate, Eq. 6.8), plant damper
-modNVEP (the thesis's plant model, Section 8.3.1; the Linear Damping cases use the linear damper), bump 0.02 m from 0.4 s (Eq. 8.1), quarter car
+modNVEP (the thesis's plant model, Section 8.3.1; the Linear Damping cases use the linear damper; Studies 1
+and 2 use the tables fitted to the synthetic measured RD-8041, :func:`measured_damper`), bump 0.02 m from 0.4 s (Eq. 8.1), quarter car
 Table 8.1, full car Table 8.2, KPIs of Eqs. 6.1/6.2, energy Eq. 8.2, 2 % settling time.
 """
 from __future__ import annotations
@@ -22,6 +23,40 @@ MPH30, MPH50, KMH90 = 13.4112, 22.352, 25.0
 OMEGA_PROFILE_1 = 20.8325  # rad/s, Section 5.2
 CORNERS = ("FL", "FR", "RL", "RR")
 NMPC_MODELS = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")
+#: Studies 1 and 2 (Section 8.3's arrangement): every damper model fitted to the synthetic measured
+#: RD-8041 (components/damper/measured.py; cosim fit-damper --measured), the plant damper the
+#: model that fits those tests best (the file's "plant_model"; tests/test_study_scenarios.py checks
+#: it), the NMPC predicting with each of the four models fitted to the same tests.
+MEASURED_DAMPER_FILE = "damper_rd8041_measured.json"
+MEASURED_PLANT_MODEL = "BoucWen"
+#: KPIs in both units: Eqs. 6.1/6.2 on m/s^2 (as written) and on g (the convention Table 8.8's
+#: levels imply; docs/studies.md, "KPI units").
+KPI_G = [{"name": "KPI1_g", "kind": "kpi1", "signal": "{sig}", "options": {"acceleration_unit": "g"}},
+         {"name": "KPI2_g", "kind": "kpi2", "signal": "{sig}", "options": {"acceleration_unit": "g"}}]
+
+
+def _kpi_g(signal: str) -> list[dict[str, Any]]:
+    return [{**k, "signal": signal} for k in KPI_G]
+
+
+def measured_damper(doc: dict[str, Any]) -> dict[str, Any]:
+    """Switch a Study 1/2 scenario to the measured RD-8041: plant damper(s) and the NMPC's tables."""
+    for name, comp in doc["components"].items():
+        if comp["fmu"] == "MRDamper":
+            params = comp.setdefault("parameters", {})
+            if params.get("model") != "Linear":
+                params["model"] = MEASURED_PLANT_MODEL
+            params["data_file"] = MEASURED_DAMPER_FILE
+        elif comp["fmu"] in ("QuarterCarNMPCController", "FullCarNMPCController"):
+            comp["parameters"]["data_file"] = MEASURED_DAMPER_FILE
+    plant = f"{MEASURED_PLANT_MODEL} (fitted to the measured RD-8041)"
+    doc["description"] = (doc["description"].replace("modNVEP MR damper plant", f"{plant} MR damper plant")
+                          .replace("modNVEP MR damper", f"{plant} MR damper")
+                          .replace("modNVEP dampers", f"{plant} dampers"))
+    sig = "body.Zdd_s" if "body.Zdd_s" in doc["recording"]["signals"] else "body.Zdd_b"
+    doc["kpis"] = doc["kpis"][:2] + _kpi_g(sig) + doc["kpis"][2:]
+    doc["description"] += f" Damper tables: {MEASURED_DAMPER_FILE} (every model fitted to the synthetic measured RD-8041)."
+    return doc
 ITERATIVE = {"name": "iterative", "acceleration": "iqn-ils", "rtol": 1e-6, "atol": 1e-9, "max_iterations": 20}
 #: Off-road coupling of scenarios/offroad_slope*.json (the NMPC slope runs): the quasi-static tyre
 #: unblended, no IQN-ILS secant reuse across macro steps, 30 iterations -- used for every off-road
@@ -314,6 +349,9 @@ def study_files() -> dict[Path, dict[str, Any]]:
             f"modNVEP dampers, full-car NMPC (modNVEP prediction) dual rate with N_p = {n_p} moves of 10 ms and "
             f"{n_p} preview steps 0.01 s apart, Q and R of Section 7.3.2, 35 iterations, 5 s (N_p = 2 is "
             "study1_fc_step90_nmpc_modnvep.json).", fc_road, full_car_nmpc("modNVEP", n_p))
+    for path in list(files):
+        if path.name.startswith(("study1_", "study2_")):
+            files[path] = measured_damper(files[path])
     soils = {"dry_sand": "dry sand (Soil 1)", "upland_sandy_loam": "Upland sandy loam (Soil 2)"}
     nmpc_title = "NMPC (off-road prediction, dual rate, 10 preview steps)"
     for soil, title in soils.items():
