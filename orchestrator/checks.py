@@ -7,6 +7,7 @@ inputs, parameters that are not settable, and iterative groups whose FMUs cannot
 from __future__ import annotations
 
 import difflib
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -123,143 +124,170 @@ def _range_problem(v, value: object) -> str | None:  # noqa: ANN001
     return None
 
 
+@dataclass
+class _Findings:
+    """What the checks found: problems (the scenario cannot run) and warnings."""
+
+    issues: list[Issue] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
 def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
                    scenario_file: str | Path | None = None) -> list[str]:
     """Raise :class:`ScenarioError` listing every inconsistency; return warnings (strings)."""
-    issues: list[Issue] = []
-    warnings: list[str] = []
+    found = _Findings()
     for name, info in infos.items():
-        warnings += [f"component '{name}': {w}" for w in info.validation_warnings]
+        found.warnings += [f"component '{name}': {w}" for w in info.validation_warnings]
+    _check_parameters(scenario, infos, found)
+    connected = _check_connections(scenario, infos, found)
+    _check_inputs(scenario, infos, connected, found)
+    _check_signals_used(scenario, infos, found)
+    _check_algorithm(scenario, infos, found)
+    if found.issues:
+        raise ScenarioError(scenario_file, found.issues)
+    return found.warnings
 
-    # parameters
+
+def _parameter_issue(name: str, info: FmuInfo, pname: str, value: object) -> Issue | None:
+    """A start value the FMU cannot take: unknown, not settable, wrong type or out of range."""
+    where = f"$.components.{name}.parameters.{pname}"
+    if pname not in info.variables:
+        return Issue(where, f"component '{name}' has no variable '{pname}'{did_you_mean(pname, list(info.variables))}")
+    v = info.variables[pname]
+    if not settable_before_init(v):
+        return Issue(where, f"'{pname}' has causality '{v.causality}', variability '{v.variability}' and initial "
+                     f"'{v.initial}'; expected a parameter, an input or a variable with initial=\"exact\" "
+                     "(FMI 2.0 §3.2.3)")
+    if not _value_type_ok(v.type, value):
+        return Issue(where, f"'{pname}' is of type {v.type}; got {value!r}")
+    bad = _range_problem(v, value)
+    return Issue(where, bad) if bad else None
+
+
+def _check_parameters(scenario: Scenario, infos: dict[str, FmuInfo], found: _Findings) -> None:
     for name, comp in scenario.components.items():
         info = infos[name]
-        for pname, value in comp.parameters.items():
-            where = f"$.components.{name}.parameters.{pname}"
-            if pname not in info.variables:
-                issues.append(Issue(where, f"component '{name}' has no variable '{pname}'"
-                                    f"{did_you_mean(pname, list(info.variables))}"))
-                continue
-            v = info.variables[pname]
-            if not settable_before_init(v):
-                issues.append(Issue(where, f"'{pname}' has causality '{v.causality}', variability "
-                                    f"'{v.variability}' and initial '{v.initial}'; expected a parameter, an "
-                                    "input or a variable with initial=\"exact\" (FMI 2.0 §3.2.3)"))
-            elif not _value_type_ok(v.type, value):
-                issues.append(Issue(where, f"'{pname}' is of type {v.type}; got {value!r}"))
-            else:
-                bad = _range_problem(v, value)
-                if bad:
-                    issues.append(Issue(where, bad))
+        found.issues += [x for x in (_parameter_issue(name, info, p, v) for p, v in comp.parameters.items()) if x]
         if comp.step is not None and comp.step != scenario.step \
                 and not info.md.coSimulation.canHandleVariableCommunicationStepSize \
                 and info.md.coSimulation.fixedInternalStepSize not in (None, comp.step):
-            warnings.append(f"component '{name}': fixedInternalStepSize "
-                            f"{info.md.coSimulation.fixedInternalStepSize} differs from step {comp.step}")
+            found.warnings.append(f"component '{name}': fixedInternalStepSize "
+                                  f"{info.md.coSimulation.fixedInternalStepSize} differs from step {comp.step}")
 
-    # connections
+
+def _connection_issues(con, vs, vd, base: str) -> list[Issue]:  # noqa: ANN001 - Connection, ModelVariables
+    """Causality and type problems of one connection between known variables."""
+    out = []
+    if vs.causality != "output":
+        hint = " (an input cannot drive another variable)" if vs.causality == "input" else ""
+        out.append(Issue(f"{base}.from", f"'{con.from_}' has causality '{vs.causality}'; expected an output{hint}"))
+    if vd.causality != "input":
+        kind = "output→output connection" if vd.causality == "output" else f"causality '{vd.causality}'"
+        out.append(Issue(f"{base}.to", f"'{con.to}' is not an input ({kind}); expected an input"))
+    if vs.type != vd.type:
+        out.append(Issue(base, f"type mismatch: '{con.from_}' is {vs.type} but '{con.to}' is {vd.type}"))
+    elif vs.type not in NUMERIC_TYPES:
+        out.append(Issue(base, f"{vs.type} connections are not supported; expected Real, Integer or Boolean"))
+    return out
+
+
+def _check_connections(scenario: Scenario, infos: dict[str, FmuInfo], found: _Findings) -> dict[tuple[str, str], int]:
+    """Check every connection; returns the connected inputs (component, variable) -> connection index."""
     connected: dict[tuple[str, str], int] = {}
     for i, con in enumerate(scenario.connections):
         base = f"$.connections[{i}]"
         src, dst = con.source, con.target
-        bad_src = _variable_issue(infos, *src, f"{base}.from")
-        bad_dst = _variable_issue(infos, *dst, f"{base}.to")
-        issues += [x for x in (bad_src, bad_dst) if x]
-        if bad_src or bad_dst:
+        unknown = [x for x in (_variable_issue(infos, *src, f"{base}.from"),
+                               _variable_issue(infos, *dst, f"{base}.to")) if x]
+        found.issues += unknown
+        if unknown:
             continue
-        vs, vd = infos[src[0]].variables[src[1]], infos[dst[0]].variables[dst[1]]
-        if vs.causality != "output":
-            hint = " (an input cannot drive another variable)" if vs.causality == "input" else ""
-            issues.append(Issue(f"{base}.from", f"'{con.from_}' has causality '{vs.causality}'; expected an output{hint}"))
-        if vd.causality != "input":
-            kind = "output→output connection" if vd.causality == "output" else f"causality '{vd.causality}'"
-            issues.append(Issue(f"{base}.to", f"'{con.to}' is not an input ({kind}); expected an input"))
-        if vs.type != vd.type:
-            issues.append(Issue(base, f"type mismatch: '{con.from_}' is {vs.type} but '{con.to}' is {vd.type}"))
-        elif vs.type not in NUMERIC_TYPES:
-            issues.append(Issue(base, f"{vs.type} connections are not supported; expected Real, Integer or Boolean"))
+        found.issues += _connection_issues(con, infos[src[0]].variables[src[1]],
+                                           infos[dst[0]].variables[dst[1]], base)
         if src[0] == dst[0]:
-            warnings.append(f"connection {con.label()} feeds a component back to itself")
+            found.warnings.append(f"connection {con.label()} feeds a component back to itself")
         if dst in connected:
-            issues.append(Issue(f"{base}.to", f"'{con.to}' is already driven by connection [{connected[dst]}]"))
+            found.issues.append(Issue(f"{base}.to", f"'{con.to}' is already driven by connection [{connected[dst]}]"))
         else:
             connected[dst] = i
+    return connected
 
-    # signal inputs (files are read later, by mr_cosim.orchestrator.signals.load_signal_inputs)
-    from mr_cosim.orchestrator.signals import target_issues
 
-    issues += target_issues(scenario, infos, set(connected))
+def _check_inputs(scenario: Scenario, infos: dict[str, FmuInfo], connected: dict[tuple[str, str], int],
+                  found: _Findings) -> None:
+    """Signal-input targets, and unconnected inputs: they keep the FMU's start value (FMI
+    cross-check rule); an error where the FMU declares none."""
+    from mr_cosim.orchestrator.signals import target_issues  # (files are read later, by load_signal_inputs)
+
+    found.issues += target_issues(scenario, infos, set(connected))
     driven = set(connected) | {s.target for s in scenario.inputs}
-
-    # unconnected inputs: they keep the FMU's start value (FMI cross-check rule); error without one
     for name, info in infos.items():
         given = scenario.components[name].parameters
         for v in info.inputs:
             if (name, v.name) not in driven and v.name not in given and v.start is None:
-                issues.append(Issue(f"$.components.{name}", f"input '{name}.{v.name}' is not connected and "
-                                    "the FMU declares no start value; connect it, drive it from a file "
-                                    "(inputs) or give it a constant value in parameters"))
+                found.issues.append(Issue(f"$.components.{name}", f"input '{name}.{v.name}' is not connected and "
+                                          "the FMU declares no start value; connect it, drive it from a file "
+                                          "(inputs) or give it a constant value in parameters"))
 
-    # recording, KPIs, plots
+
+def _check_signals_used(scenario: Scenario, infos: dict[str, FmuInfo], found: _Findings) -> None:
+    """Recorded signals exist and have a recordable type; KPI and plot signals are recorded and numeric."""
     rec = scenario.recording.signals or []
     for i, sig in enumerate(rec):
         c, v = sig.split(".", 1)
         bad = _variable_issue(infos, c, v, f"$.recording.signals[{i}]")
         if bad:
-            issues.append(bad)
+            found.issues.append(bad)
         elif infos[c].variables[v].type not in NUMERIC_TYPES + ("String",):
-            issues.append(Issue(f"$.recording.signals[{i}]", f"'{sig}' is {infos[c].variables[v].type}; "
-                                "expected a Real, Integer, Boolean, Enumeration or String variable"))
+            found.issues.append(Issue(f"$.recording.signals[{i}]", f"'{sig}' is {infos[c].variables[v].type}; "
+                                      "expected a Real, Integer, Boolean, Enumeration or String variable"))
     recorded = set(rec) if rec else {f"{n}.{o.name}" for n, i in infos.items() for o in i.outputs}
-    for key, items in (("kpis", [(k.signal,) for k in scenario.kpis]),
-                       ("plots", [tuple(p.signals) for p in (scenario.plots or [])])):
-        for i, sigs in enumerate(items):
-            for j, sig in enumerate(sigs):
-                where = f"$.{key}[{i}].signal" if key == "kpis" else f"$.{key}[{i}].signals[{j}]"
-                c, v = sig.split(".", 1)
-                bad = _variable_issue(infos, c, v, where)
-                if bad:
-                    issues.append(bad)
-                elif sig not in recorded:
-                    issues.append(Issue(where, f"'{sig}' is not recorded; add it to recording.signals"))
-                elif infos[c].variables[v].type not in NUMERIC_TYPES:
-                    issues.append(Issue(where, f"'{sig}' is {infos[c].variables[v].type}; "
-                                        f"{'a KPI' if key == 'kpis' else 'a plot'} needs a numeric signal"))
+    uses = [(f"$.kpis[{i}].signal", k.signal, "a KPI") for i, k in enumerate(scenario.kpis)]
+    uses += [(f"$.plots[{i}].signals[{j}]", s, "a plot") for i, p in enumerate(scenario.plots or [])
+             for j, s in enumerate(p.signals)]
+    for where, sig, user in uses:
+        c, v = sig.split(".", 1)
+        bad = _variable_issue(infos, c, v, where)
+        if bad:
+            found.issues.append(bad)
+        elif sig not in recorded:
+            found.issues.append(Issue(where, f"'{sig}' is not recorded; add it to recording.signals"))
+        elif infos[c].variables[v].type not in NUMERIC_TYPES:
+            found.issues.append(Issue(where, f"'{sig}' is {infos[c].variables[v].type}; {user} needs a numeric signal"))
 
-    # algorithm options that name components / connections
+
+def _unknown_components(listed: list[str], infos: dict[str, FmuInfo], names: list[str], where: str) -> list[Issue]:
+    return [Issue(f"{where}[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}")
+            for j, n in enumerate(listed) if n not in infos]
+
+
+def _check_algorithm(scenario: Scenario, infos: dict[str, FmuInfo], found: _Findings) -> None:
+    """Algorithm options that name components or connections."""
     alg = scenario.algorithm
     names = list(scenario.components)
     if isinstance(alg, GaussSeidelSpec):
         if alg.order is not None:
-            for j, n in enumerate(alg.order):
-                if n not in infos:
-                    issues.append(Issue(f"$.algorithm.order[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}"))
-            if sorted(alg.order) != sorted(names) and all(n in infos for n in alg.order):
-                issues.append(Issue("$.algorithm.order", f"must list every component exactly once: {names}"))
+            unknown = _unknown_components(alg.order, infos, names, "$.algorithm.order")
+            found.issues += unknown
+            if sorted(alg.order) != sorted(names) and not unknown:
+                found.issues.append(Issue("$.algorithm.order", f"must list every component exactly once: {names}"))
         labels = [c.label() for c in scenario.connections]
         for j, b in enumerate(alg.break_connections):
             if _norm(b) not in {_norm(x) for x in labels}:
-                issues.append(Issue(f"$.algorithm.break_connections[{j}]",
-                                    f"'{b}' is not a connection of the scenario{did_you_mean(b, labels)}"))
-    if isinstance(alg, IterativeSpec) and alg.group is not None:
-        ratios = set()
-        for j, n in enumerate(alg.group):
-            if n not in infos:
-                issues.append(Issue(f"$.algorithm.group[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}"))
-                continue
-            ratios.add(scenario.ratio(n))
+                found.issues.append(Issue(f"$.algorithm.break_connections[{j}]",
+                                          f"'{b}' is not a connection of the scenario{did_you_mean(b, labels)}"))
+    if not isinstance(alg, IterativeSpec):
+        return
+    if alg.group is not None:
+        found.issues += _unknown_components(alg.group, infos, names, "$.algorithm.group")
+        members = [(j, n) for j, n in enumerate(alg.group) if n in infos]
+        for j, n in members:
             if not infos[n].can_get_set_state:
-                issues.append(Issue(f"$.algorithm.group[{j}]", f"component '{n}' cannot get/set its FMU state "
-                                    "(canGetAndSetFMUstate=false); it cannot be re-stepped"))
-        if len(ratios) > 1:
-            issues.append(Issue("$.algorithm.group", "every group member must have the same communication step"))
-    if isinstance(alg, IterativeSpec):
-        for j, n in enumerate(alg.unblended):
-            if n not in infos:
-                issues.append(Issue(f"$.algorithm.unblended[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}"))
-    if issues:
-        raise ScenarioError(scenario_file, issues)
-    return warnings
+                found.issues.append(Issue(f"$.algorithm.group[{j}]", f"component '{n}' cannot get/set its FMU state "
+                                          "(canGetAndSetFMUstate=false); it cannot be re-stepped"))
+        if len({scenario.ratio(n) for _, n in members}) > 1:
+            found.issues.append(Issue("$.algorithm.group", "every group member must have the same communication step"))
+    found.issues += _unknown_components(alg.unblended, infos, names, "$.algorithm.unblended")
 
 
 def start_value_inputs(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[str]:
