@@ -4,9 +4,9 @@ Re-evaluates the shipped tables (no fitting) on the data they were fitted to, as
 evaluates them (``mr_cosim.components.identification.damper_fit.predict_force`` on Fourier-smoothed kinematics; Bouc–Wen
 with the plant's backward-Euler sub-step):
 
-* ``cosim/data/damper_rd8041.json`` on the tech-sheet reference loops (modNonlinHBV, 10 mm,
+* ``mr_cosim/data/damper_rd8041.json`` on the tech-sheet reference loops (modNonlinHBV, 10 mm,
   1/6/15 Hz; ``mr_cosim.components.identification.defaults_fit.reference_cases``);
-* ``cosim/data/damper_rd8041_measured.json`` on the synthetic measured RD-8041 tests
+* ``mr_cosim/data/damper_rd8041_measured.json`` on the synthetic measured RD-8041 tests
   (``mr_cosim.components.damper.measured``), Study 1's damper.
 
     python benchmarks/damper_fit_table.py [--out docs/damper_fit_rmse.md] [--currents 0,0.5,1.1]
@@ -86,14 +86,14 @@ def main(argv: list[str] | None = None) -> int:
              "RMSE in N.", ""]
     d1 = load_damper_tables(DATA_DIR / "damper_rd8041.json")
     parts.append(markdown(
-        "Tech-sheet reference loops (`cosim/data/damper_rd8041.json`)",
+        "Tech-sheet reference loops (`mr_cosim/data/damper_rd8041.json`)",
         "Reference: the tech-sheet modNonlinHBV table, 10 mm loops at 1, 6, 15 Hz. NonlinHBV/modNonlinHBV "
         "are derived from the sheet (not fitted to these loops; modNonlinHBV is the reference itself, 0 N); NVEP/modNVEP one fit per current, jointly "
         "over the three loops; Bouc–Wen current-affine, jointly over 0, 0.5, 1.1 A and the three loops.",
         rmse_grid(damper_tables_from_doc(d1), reference_cases, currents), currents, d1))
     d2 = load_damper_tables(DATA_DIR / "damper_rd8041_measured.json")
     parts.append(markdown(
-        "Synthetic measured RD-8041 (`cosim/data/damper_rd8041_measured.json`, Study 1)",
+        "Synthetic measured RD-8041 (`mr_cosim/data/damper_rd8041_measured.json`, Study 1)",
         f"{meas.description()} Four models one fit per current, jointly over the three tests; Bouc–Wen "
         "current-affine, jointly over 0, 0.5, 1.1 A and the three tests.",
         rmse_grid(damper_tables_from_doc(d2), measured_cases, currents), currents, d2))

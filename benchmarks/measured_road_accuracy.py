@@ -29,7 +29,7 @@ from mr_cosim.fmus.road_profile_file import read_road_profile  # noqa: E402
 from mr_cosim.orchestrator.runner import prepare, run_prepared  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "quarter_car_measured_road.json"
-PROFILE = ROOT / "cosim" / "data" / "road_profile_iso8608_C.csv"
+PROFILE = ROOT / "mr_cosim" / "data" / "road_profile_iso8608_C.csv"
 SPEED = 13.4112
 MODEL = "modNVEP"
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from mr_cosim.components.road.profiles import ISO8608Profile, MeasuredProfile
 
-#: Settings of the shipped example (cosim/data/road_profile_iso8608_C.csv).
+#: Settings of the shipped example (mr_cosim/data/road_profile_iso8608_C.csv).
 EXAMPLE = {"road_class": "C", "seed": 8608, "n_min_cpm": 0.01, "n_max_cpm": 5.0, "length_m": 120.0,
            "spacing_m": 0.05}
 

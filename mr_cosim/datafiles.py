@@ -11,7 +11,7 @@ from __future__ import annotations
 #    "models": {model: {"model", "frequency_Hz", "current_A", "params": {name: [..]},
 #                       "units", "status", "provenance", "fit_rmse_N" (fitted models)}}}
 # The shipped default file is written by `cosim fit-damper --defaults --out
-# cosim/data/damper_rd8041.json` (components/identification/defaults_fit.py) and nothing else.
+# mr_cosim/data/damper_rd8041.json` (components/identification/defaults_fit.py) and nothing else.
 import json
 import math
 from functools import lru_cache
@@ -93,7 +93,7 @@ def _default_tables(path: str) -> dict[str, Any]:
 
 
 def default_damper_table(model: str = "modNVEP", path: str | Path = DEFAULT_DAMPER_FILE) -> Any:
-    """Shipped default ``DamperTable`` of ``model`` (from ``cosim/data/damper_rd8041.json``)."""
+    """Shipped default ``DamperTable`` of ``model`` (from ``mr_cosim/data/damper_rd8041.json``)."""
     tables = _default_tables(str(Path(path).resolve()))
     if model not in tables:
         raise ValueError(f"model: {path} has tables for {sorted(tables)}, got {model!r}")

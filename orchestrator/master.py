@@ -43,7 +43,7 @@ from mr_cosim.orchestrator.native_loop import CHUNK, KernelUnavailable, NativeLo
 from mr_cosim.orchestrator.observers import Observer, StepHook
 from mr_cosim.orchestrator.recorder import Recorder
 from mr_cosim.orchestrator.scenario import Scenario
-from mr_cosim.orchestrator.signals import SignalInputs
+from mr_cosim.orchestrator.signals import SignalHook, SignalInputs
 from mr_cosim.orchestrator.system import System, build_system
 
 #: Exit code of a run that completed but whose explicit coupling diverged (see mr_cosim.orchestrator.divergence).
@@ -156,9 +156,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     ``time_fmi_calls``: the compiled loop times its FMI calls (statistics ``native_fmi_*``).
     ``observers`` (after the recorder) and ``hooks``: see :mod:`mr_cosim.orchestrator.observers`.
     ``signal_inputs``: the scenario's checked signal inputs (:func:`mr_cosim.orchestrator.signals.load_signal_inputs`;
-    required when ``scenario.inputs`` is not empty).  Their values at the communication points are
-    sampled in blocks, written into the signal vector before each macro step and held over it; such runs
-    step in the Python loop (the reason is in the statistics' ``stepping_loop``)."""
+    required when ``scenario.inputs`` is not empty), written into the signal vector before each macro
+    step by a :class:`~mr_cosim.orchestrator.signals.SignalHook` and held over it."""
     if scenario.inputs and (signal_inputs is None or len(signal_inputs) != len(scenario.inputs)):
         raise ValueError("the scenario has signal inputs: pass signal_inputs=mr_cosim.orchestrator.signals."
                          "load_signal_inputs(scenario, scenario_file, infos)")
@@ -206,19 +205,16 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     watchers: list[Observer] = [rec, *observers]
     loop_note = "python"
     n_total = n_settle + n_main
-    sig_slots = system.signal_slots
-    sig_feed = None
+    hooks = list(hooks)
+    sig_hook = None
     phase = "setup"
     try:
         if scenario.inputs:  # signal values at the communication points t_init + n h
-            sig_feed = signal_inputs.feed(t_init, h)
+            sig_hook = SignalHook(signal_inputs.feed(t_init, h), system.y, system.signal_slots)
+            hooks.insert(0, sig_hook)
         alg = make_algorithm(system, n_main)
         alg.stats_offset = n_settle
-        if sig_feed is not None:
-            if native:
-                raise RuntimeError("compiled stepping loop unavailable: signal inputs from files")
-            loop_note = "python (signal inputs from files step in the Python loop)"
-        elif native is not False:
+        if native is not False:
             try:
                 kernel = NativeLoop.create(system, alg, watchers, t_init, h, n_settle, clock, interrupted.flag,
                                            timing=time_fmi_calls, hooks=list(hooks))
@@ -227,8 +223,8 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 if native:
                     raise RuntimeError(f"compiled stepping loop unavailable: {why}") from why
                 loop_note = f"python ({why})"
-        if sig_feed is not None:
-            system.y[sig_slots] = sig_feed.row(0)
+        if sig_hook is not None:  # the values initialisation sees
+            sig_hook.before_step(0, t_init)
         phase = "initialise"
         init_info = initialise(system, t_init)
         phase = "step"
@@ -261,8 +257,6 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
                 for hook in before:
                     hook(n, t)
                 step(n, t)
-                if sig_feed is not None:  # the inputs at the next communication point
-                    y[sig_slots] = sig_feed.row(n + 1)
                 if not math.isfinite(total(y)):
                     _check_finite(system, t + h)
                 m = n + 1 - n_settle

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from mr_cosim.orchestrator.observers import StepHook
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.model_info import NUMERIC_TYPES, FmuInfo, file_sha256
 from mr_cosim.orchestrator.scenario import Scenario, SignalInputSpec
@@ -116,6 +117,19 @@ class SignalFeed:
             self._rows = self.inputs.table(self.t_init + (n + np.arange(self.block)) * self.h)
             j = 0
         return self._rows[j]
+
+
+class SignalHook(StepHook):
+    """The stepping loop's pre-step hook (:mod:`mr_cosim.orchestrator.observers`) that writes every
+    signal input's value at ``t_n = t_init + n h`` into its slot of the signal vector before macro
+    step ``n``; the value is held over the step (zero-order hold at the communication points, as
+    fmpy's ``Input.apply`` sets it before each ``doStep``).  Runs in both stepping loops."""
+
+    def __init__(self, feed: SignalFeed, y: np.ndarray, slots: np.ndarray) -> None:
+        self.feed, self.y, self.slots = feed, y, np.asarray(slots, dtype=np.intp)
+
+    def before_step(self, n: int, t: float) -> None:
+        self.y[self.slots] = self.feed.row(n)
 
 
 # -- targets (no file access) ------------------------------------------------------------

@@ -1,6 +1,6 @@
 """The shipped RD-8041 data file is what the documented command produces (issue 9 Must-show).
 
-``cosim fit-damper --defaults --out cosim/data/damper_rd8041.json`` rebuilds the whole file
+``cosim fit-damper --defaults --out mr_cosim/data/damper_rd8041.json`` rebuilds the whole file
 (about 75 s on the 2-core test machine, too slow for the suite); ``--currents`` restricts the
 fitted rows, and since every current is fitted independently (fixed Table 3.1 starts, no warm
 start, no random numbers) a partial run computes exactly what the full run computed for those

@@ -18,7 +18,7 @@ from mr_cosim.orchestrator.runner import prepare, run_prepared
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "quarter_car_measured_road.json"
-PROFILE = ROOT / "cosim" / "data" / "road_profile_iso8608_C.csv"
+PROFILE = ROOT / "mr_cosim" / "data" / "road_profile_iso8608_C.csv"
 SPEED = 13.4112
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from mr_cosim.toolchain import find_c_compiler
 from mr_cosim.orchestrator.errors import ScenarioError
 from mr_cosim.orchestrator.runner import prepare, run_prepared
 from signal_toys.build import build_signal_toys
@@ -61,7 +62,7 @@ def test_csv_input_reproduces_fmpy_simulate_fmu(toys, tmp_path):
     prep = prepare(path)
     result, _ = run_prepared(prep, None, progress=False)
     assert result.complete, result.error
-    assert result.statistics["stepping_loop"].startswith("python (signal inputs")
+    assert result.statistics["stepping_loop"] == "native" or find_c_compiler() is None
     # fmpy in its own process (one host of pythonfmu FMUs per process); its CSV is round-trip exact
     code = ("import sys, fmpy; from fmpy.util import read_csv, write_csv; "
             "r = fmpy.simulate_fmu(sys.argv[1], start_time=0.0, stop_time=1.0, step_size=1e-3, "
@@ -317,3 +318,23 @@ def test_signal_feed_blocks_give_the_same_values_as_one_table():
         feed = inputs.feed(-0.5, 1e-3, block=block)
         assert np.array_equal([feed.row(n)[0] for n in range(2501)], ref)
     assert ref[1000] == 3.0 and ref[999] == pytest.approx(0.998, abs=1e-12)  # right limit at the event
+
+
+def test_signal_inputs_compiled_and_python_loops_agree_bit_for_bit(toys, tmp_path):
+    """The signal hook runs in both stepping loops; the frames are identical."""
+    from mr_cosim.orchestrator.master import simulate
+    from mr_cosim.orchestrator.signals import load_signal_inputs
+
+    if find_c_compiler() is None:
+        pytest.skip("no C compiler: only the Python loop exists here")
+    _signal_rows().to_csv(tmp_path / "signals.csv", index=False)
+    path = _scenario(tmp_path, toys["ToyIntegrator"],
+                     [{"to": "toy.u", "file": "signals.csv"}, {"to": "toy.n", "file": "signals.csv"}])
+    prep = prepare(path)
+    frames = {}
+    for native in (True, False):
+        sig = load_signal_inputs(prep.scenario, prep.file, prep.infos)
+        res = simulate(prep.scenario, prep.infos, progress=False, native=native, signal_inputs=sig)
+        assert res.complete, res.error
+        frames[native] = res.frame
+    pd.testing.assert_frame_equal(frames[True], frames[False], check_exact=True)

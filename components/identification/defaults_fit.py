@@ -22,7 +22,7 @@ force loops generated from the tech-sheet reference; this module does exactly th
 The NonlinHBV / modNonlinHBV parts are the tech-sheet derivation of
 :mod:`mr_cosim.components.damper.defaults`. The whole data file is written by one command::
 
-    cosim fit-damper --defaults --out cosim/data/damper_rd8041.json
+    cosim fit-damper --defaults --out mr_cosim/data/damper_rd8041.json
 
 Pure: returns the JSON-ready document; the CLI writes it with
 ``mr_cosim.datafiles.save_damper_tables``.
@@ -56,7 +56,7 @@ __all__ = [
 #: Models whose default tables are identified by fitting (SPEC §4).
 FITTED_MODELS: tuple[str, ...] = ("NVEP", "modNVEP", "BoucWen")
 #: The documented command that regenerates the shipped data file.
-DEFAULTS_COMMAND: str = "cosim fit-damper --defaults --out cosim/data/damper_rd8041.json"
+DEFAULTS_COMMAND: str = "cosim fit-damper --defaults --out mr_cosim/data/damper_rd8041.json"
 
 
 @lru_cache(maxsize=16)
@@ -208,7 +208,7 @@ def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
             f"{DEFAULTS_COMMAND}: components/identification/damper_fit.py (thesis Section 3.4, Eq. 3.18, "
             f"robust={robust!r}) on the reference force loops of the modNonlinHBV default table "
             "(10 mm amplitude, 1 ms sampling, second simulated cycle; "
-            f"components/damper_defaults.reference_loops), {how}; every current fitted "
+            f"components/damper/defaults.reference_loops), {how}; every current fitted "
             "independently after first-order Fourier smoothing of the displacement "
             "(Section 3.4.1), starting values after Table 3.1 from a NonlinHBV seed fit to the "
             "same loops. fit_rmse_N is the 1 Hz RMSE (Table 3.2 layout)." + extra

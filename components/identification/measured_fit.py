@@ -9,7 +9,7 @@ the tests of :mod:`mr_cosim.components.damper.measured`, and names the plant mod
 lowest RMSE over all tests. The thesis's Linear damping (K_d = 3035 N s/m) is copied unchanged.
 
 Pure: returns the JSON-ready document (format ``mr-cosim-damper-tables`` v1); the CLI
-(``cosim fit-damper --measured --out cosim/data/damper_rd8041_measured.json``) writes it.
+(``cosim fit-damper --measured --out mr_cosim/data/damper_rd8041_measured.json``) writes it.
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from mr_cosim.components.damper.table import PARAM_SPECS, DamperTable, param_nam
 __all__ = ["MEASURED_COMMAND", "PER_CURRENT_MODELS", "BW_FIT_CURRENTS_A", "measured_cases",
            "fit_measured_row", "case_rmse", "build_measured_damper_data", "best_model"]
 
-MEASURED_COMMAND: str = "cosim fit-damper --measured --out cosim/data/damper_rd8041_measured.json"
+MEASURED_COMMAND: str = "cosim fit-damper --measured --out mr_cosim/data/damper_rd8041_measured.json"
 PER_CURRENT_MODELS: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")
 BW_FIT_CURRENTS_A: tuple[float, ...] = (0.0, 0.5, 1.1)
 

@@ -3,7 +3,7 @@
 Usage::
 
     cosim fit-damper DATA.csv --model modNVEP [--model NVEP ...] [--robust bisquare] [--out DIR]
-    cosim fit-damper --defaults --out cosim/data/damper_rd8041.json
+    cosim fit-damper --defaults --out mr_cosim/data/damper_rd8041.json
 
 Input CSV (one header line, comma separated, SI units; one row per sample):
 
@@ -48,9 +48,9 @@ current ``I`` is removed, its parameters interpolated from the other currents of
 frequency, and the interpolated model's RMSE compared with the best fit's.
 
 ``--defaults`` regenerates the project's default RD-8041 data file, the one documented way to
-rebuild ``cosim/data/damper_rd8041.json``: HBV tables from the tech sheet
+rebuild ``mr_cosim/data/damper_rd8041.json``: HBV tables from the tech sheet
 (components/damper/defaults.py) and NVEP, modNVEP, Bouc–Wen tables fitted with this tool to the
-tech-sheet reference loops (components/damper_defaults_fit.py; NVEP/modNVEP jointly to the 1, 6
+tech-sheet reference loops (components/identification/defaults_fit.py; NVEP/modNVEP jointly to the 1, 6
 and 15 Hz loops of each current, Bouc–Wen to the 1 Hz loop). ``--currents`` fits only some
 table rows (each row is fitted independently, so they equal the full run's rows). The
 ``Linear`` part is not fitted: it is the thesis's K_d = 3035 N s/m (Tables 8.1/8.2, the
@@ -463,7 +463,7 @@ def linear_damper_part() -> dict[str, Any]:
         "provenance": ("Linear Damping case of thesis Section 8.3 (Tables 8.3, 8.6, 8.8): K_d = 3035 "
                        "N s/m of Tables 8.1 (quarter car) and 8.2 (full car, 3035 I_4x4), 'the linear "
                        "damping of the damper when there is no current supplied to the MR Damper'; "
-                       "F = C_d v (components/damper_models.linear_force), independent of current "
+                       "F = C_d v (components/damper/models.linear_force), independent of current "
                        "(one row at 0 A). Not fitted: cosim fit-damper --defaults copies it "
                        "(mr_cosim.components.damper.models.THESIS_LINEAR_DAMPING_NSPM)."),
     }
@@ -477,7 +477,7 @@ def _run_defaults(args: argparse.Namespace) -> int:
     if args.csv is not None:
         raise InputError("--defaults takes no CSV")
     if args.out is None:
-        raise InputError("--defaults needs --out FILE (the shipped file is cosim/data/damper_rd8041.json)")
+        raise InputError("--defaults needs --out FILE (the shipped file is mr_cosim/data/damper_rd8041.json)")
     if args.model is not None or args.leave_one_out is not None:
         raise InputError("--defaults fits NVEP, modNVEP and BoucWen itself (and adds the thesis's "
                          "Linear K_d); drop --model/--leave-one-out")
@@ -519,7 +519,7 @@ def _run_measured(args: argparse.Namespace) -> int:
     if args.csv is not None:
         raise InputError("--measured takes no CSV (it generates its test data)")
     if args.out is None:
-        raise InputError("--measured needs --out FILE (the shipped file is cosim/data/damper_rd8041_measured.json)")
+        raise InputError("--measured needs --out FILE (the shipped file is mr_cosim/data/damper_rd8041_measured.json)")
     if args.model is not None or args.leave_one_out is not None or args.currents is not None:
         raise InputError("--measured fits every model at every test current; drop --model/--leave-one-out/--currents")
 

@@ -44,13 +44,13 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--out", type=Path, default=Path("results/quarter_bump"),
                    help="output folder (default: %(default)s)")
     p.add_argument("--model", choices=MODEL_NAMES, default="modNVEP",
-                   help="damper model (default tables from cosim/data; default: %(default)s)")
+                   help="damper model (default tables from mr_cosim/data; default: %(default)s)")
     p.add_argument("--current", type=float, default=0.0,
                    help="constant commanded current [A], 0 ... 1.1 (default: %(default)s)")
     p.add_argument("--bump", choices=BUMPS, default="step", help="Eq. 8.1 profile")
     p.add_argument("--profile", type=Path, default=None, metavar="FILE",
                    help="drive over a distance-height road profile file (CSV/Parquet, columns distance_m, "
-                        "height_m) at --speed instead of a bump; e.g. cosim/data/road_profile_iso8608_C.csv")
+                        "height_m) at --speed instead of a bump; e.g. mr_cosim/data/road_profile_iso8608_C.csv")
     p.add_argument("--height", type=float, default=0.02, help="bump height A [m]")
     p.add_argument("--speed", type=float, default=None,
                    help="vehicle speed [m/s] (default: 30 mph = 13.4112 m/s)")

@@ -56,7 +56,7 @@ def expected_error_status(path: Path) -> int:
 def damper_data_file(directory: Path) -> Path:
     """A damper table file for every model: the shipped one if present, else a small file
     with the derived NonlinHBV/modNonlinHBV tables and plausible 0 A / 1.1 A rows for the rest."""
-    shipped = Path(__file__).resolve().parents[2] / "cosim" / "data" / "damper_rd8041.json"
+    shipped = Path(__file__).resolve().parents[2] / "mr_cosim" / "data" / "damper_rd8041.json"
     if shipped.is_file():
         return shipped
     from mr_cosim.components.damper.defaults import hbv_table
