@@ -3,7 +3,7 @@
 Road types (``road_type``): ``flat``; ``step_bump`` (Eq. 8.1, half-cosine rise of ``height``
 over ``rise_time`` from ``start``); ``round_bump`` (step minus a step delayed ``fall_delay``,
 Section 8.2); ``iso8608`` (seeded random road of class ``road_class`` driven at ``speed``,
-SPEC Section 5).  A ``rise_time`` / ``fall_delay`` of 0 means "from the speed" (rise length
+docs/models.md §6).  A ``rise_time`` / ``fall_delay`` of 0 means "from the speed" (rise length
 0.5 m and fall length 0.5096 m over ``speed``, :mod:`mr_cosim.components.road.profiles`); ``profile``: a measured
 distance-height profile file (``profile_file``, CSV/Parquet, columns ``profile_distance_column`` /
 ``profile_height_column`` [m], heights times ``profile_height_scale``; :mod:`mr_cosim.fmus.road_profile_file`)

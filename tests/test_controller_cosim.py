@@ -1,7 +1,7 @@
 """Closed-loop co-simulations of the shipped controller scenarios (quarter car, Test 1 of Section 8.3.1).
 
 Each scenario of scenarios/controllers/ runs through the orchestrator (prepare + run_prepared) with
-FMUs built for this session.  Checks (issue 6, "Must show"):
+FMUs built for this session.  Checks:
 
 * the tuned PID and adaptive PID lower the RMS of the KPI1-filtered (3 Hz low-pass, Eq. 6.1)
   sprung-mass acceleration against MRPassive - Soft; skyhook lowers it against MRPassive - Hard;

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 from mr_cosim.components.identification.bouc_wen_simulation import choose_substeps, integration_error_N, simulate_bouc_wen_states
 from mr_cosim.components.damper.mr_damper import bouc_wen_force, bouc_wen_state_derivative
 
-#: Spencer et al. (1997) at 0 V, SI (DAMPER_DATA.md §3); f0 = -k1 x0
+#: Spencer et al. (1997) at 0 V, SI (docs/models.md §7.2); f0 = -k1 x0
 SPENCER = dict(c0=2100.0, c1=28300.0, k0=4690.0, k1=500.0, f0=-71.5, alpha=14000.0,
                gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0)
 X, W = 0.01, 2 * np.pi

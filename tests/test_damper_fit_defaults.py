@@ -1,4 +1,4 @@
-"""The shipped RD-8041 data file is what the documented command produces (issue 9 Must-show).
+"""The shipped RD-8041 data file is what the documented command produces.
 
 ``cosim fit-damper --defaults --out mr_cosim/data/damper_rd8041.json`` rebuilds the whole file
 (about 75 s on the 2-core test machine, too slow for the suite); ``--currents`` restricts the

@@ -93,7 +93,7 @@ def test_nonlin_hbv_reproduces_tech_sheet_up_to_its_offset(current: float) -> No
 
 
 def test_derived_values_agree_with_independent_hand_reading() -> None:
-    """DAMPER_DATA.md's hand numbers (2 significant digits) are reproduced by the solve."""
+    """The hand numbers of docs/models.md §7.1 (2 significant digits) are reproduced by the solve."""
     hand = {0.0: {"C_pr": 9.6e3, "V_0": 5.5e-3, "C_po": 918.0, "F_y": 116.0},
             1.1: {"C_pr": 5.3e4, "V_0": 1.4e-2, "C_po": 4075.0, "F_y": 1086.0}}
     for i, ref in hand.items():

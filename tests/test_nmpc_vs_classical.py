@@ -1,4 +1,4 @@
-"""NMPC with preview against MRPassive, the tuned PID and adaptive PID (issue 7, on-road results).
+"""NMPC with preview against MRPassive, the tuned PID and adaptive PID (on-road results).
 
 Component closed loop (:mod:`mr_cosim.components.vehicle.closed_loop`: Method-2 quarter car + modNVEP
 damper with current lag at 1 ms, Jacobi coupling) from the passive static equilibrium over the

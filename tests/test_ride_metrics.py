@@ -215,7 +215,7 @@ ISO_WK_TABLE = {
 
 
 def wk_independent(f: np.ndarray) -> np.ndarray:
-    """|W_k(j 2 pi f)| from the SPEC's section formulas, multiplied out as polynomials."""
+    """|W_k(j 2 pi f)| from the formulas of docs/models.md §6, multiplied out as polynomials."""
     s = 2j * np.pi * np.asarray(f, dtype=float)
     w = lambda hz: 2 * np.pi * hz  # noqa: E731
     q = 1 / math.sqrt(2)

@@ -1,4 +1,4 @@
-"""Soil catalogue and wheel geometry (thesis Tables 2.2 / 5.1, SOIL_DATA.md, Section 5.3.2)."""
+"""Soil catalogue and wheel geometry (thesis Tables 2.2 / 5.1, docs/models.md §7.3, Section 5.3.2)."""
 from __future__ import annotations
 
 import math
@@ -46,7 +46,7 @@ def test_shear_modulus_and_theta_m_defaults_follow_soil_data() -> None:
         assert SOILS[name].k_x_m == 0.025
         assert "no published value" in SOILS[name].provenance
         assert (SOILS[name].c1, SOILS[name].c2) == (0.43, 0.32)
-    # dry sand uses the loose-sand value quoted in SOIL_DATA.md and says so
+    # dry sand uses the loose-sand value quoted in docs/models.md §7.3 and says so
     assert (SOILS["dry_sand"].c1, SOILS["dry_sand"].c2) == (0.18, 0.32)
     assert "loose-sand" in SOILS["dry_sand"].provenance
     assert set(TABLE_5_1_SOILS) <= set(SOILS)

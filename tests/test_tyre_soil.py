@@ -99,7 +99,7 @@ def test_pressure_is_continuous_peaks_at_theta_m_and_vanishes_at_the_ends() -> N
 
 
 def test_braking_shear_displacement_is_the_skid_form() -> None:
-    """SOIL_DATA.md's skid form with Wong's skid i_s = sr / (1 - sr) equals the corrected Eq. 5.11."""
+    """docs/models.md §7.3's skid form with Wong's skid i_s = sr / (1 - sr) equals the corrected Eq. 5.11."""
     m = RigidWheelModel(SOILS["dry_sand"])
     z = 0.09
     th0 = float(m.angles(z, 0.0)[0])
@@ -147,7 +147,7 @@ def test_bisection_balances_the_load_on_a_grid(name: str) -> None:
 
 @pytest.mark.parametrize("name", ["dry_sand", "upland_sandy_loam"])
 def test_zero_slip_sinkage_is_of_the_order_of_bekkers_closed_form(name: str) -> None:
-    """SOIL_DATA.md: z0 = [3W / ((3 - n)(k_c + b k_phi) sqrt(D))]^(2/(2n+1)), within a factor 1.5."""
+    """docs/models.md §7.3: z0 = [3W / ((3 - n)(k_c + b k_phi) sqrt(D))]^(2/(2n+1)), within a factor 1.5."""
     s = SOILS[name]
     F = np.array([4000.0, 5000.0, 6000.0])
     bekker = (3 * F / ((3 - s.n) * (s.k_c_N_per_m_n1 + B * s.k_phi_N_per_m_n2) * math.sqrt(2 * R))) ** (2 / (2 * s.n + 1))

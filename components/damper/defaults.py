@@ -1,4 +1,4 @@
-"""Default RD-8041 damper parameter tables, derived from the thesis's tech sheet (SPEC Section 4).
+"""Default RD-8041 damper parameter tables, derived from the thesis's tech sheet (docs/models.md §7.1).
 
 The thesis's damper parameters survive only in lost figures; Appendix B keeps the tech sheet
 of the modelled LORD RD-8041 (front-left corner). This module turns it into parameter tables
@@ -11,7 +11,7 @@ for every model, reproducibly:
    ``(C_pr, C_pr V_0, C_po, F_y, c_i - C_pr v_i, c_i - C_po v_i)``; NonlinHBV is the same
    solve with the two offsets fixed at 0. The branch/region each point was assigned to is
    then checked with the model code itself (:func:`tech_sheet_residuals`). The sheet's
-   "low-speed damping" rows contradict its 5 mm/s forces (DAMPER_DATA.md) and its knee
+   "low-speed damping" rows contradict its 5 mm/s forces (docs/models.md §7.1) and its knee
    speeds are not a model parameter: both are reported, not fitted.
 2. **Current table** (:func:`hbv_table`): rows at 0, 0.1, ..., 1.1 A, every parameter linear
    in current between the 0 A and 1.1 A values. Justification: the thesis's own lookup
@@ -38,7 +38,7 @@ resists extension, ``F_d = K_d v_rel`` for a linear damper). We take the signed 
 printed: sheet "compression" = ``v_rel > 0``, "rebound" = ``v_rel < 0``,
 ``(v_rel, F_d) = (v_sheet, F_sheet)`` (:data:`SHEET_TO_PROJECT_SIGN` = +1). Under this
 mapping the fitted force offset ``c_i`` is negative: at rest the damper pushes its ends
-apart, as the nitrogen accumulator of the RD-8041 does (DAMPER_DATA.md Section 2). The other
+apart, as the nitrogen accumulator of the RD-8041 does (docs/models.md §7.1). The other
 mapping, ``(v, F) -> (-v, -F)``, would only flip the signs of ``v_i`` and ``c_i`` (the
 models are otherwise odd-symmetric), so the choice affects nothing but the offsets.
 

@@ -1,6 +1,6 @@
-"""Default NVEP / modNVEP / Bouc–Wen tables identified with the project's fitting tool (SPEC §4).
+"""Default NVEP / modNVEP / Bouc–Wen tables identified with the project's fitting tool (docs/models.md §7.1).
 
-The project's one pipeline for the shipped RD-8041 data file. SPEC §4 and issue 9 ask for the
+The project's one pipeline for the shipped RD-8041 data file. docs/models.md §7.1 asks for the
 default NVEP, modNVEP and Bouc–Wen tables to come out of the identification tool fitted to
 force loops generated from the tech-sheet reference; this module does exactly that:
 
@@ -53,7 +53,7 @@ __all__ = [
     "build_fitted_damper_data",
 ]
 
-#: Models whose default tables are identified by fitting (SPEC §4).
+#: Models whose default tables are identified by fitting (docs/models.md §7.1).
 FITTED_MODELS: tuple[str, ...] = ("NVEP", "modNVEP", "BoucWen")
 #: The documented command that regenerates the shipped data file.
 DEFAULTS_COMMAND: str = "cosim fit-damper --defaults --out mr_cosim/data/damper_rd8041.json"

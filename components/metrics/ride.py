@@ -37,7 +37,7 @@ explicitly when known (e.g. the road's final height).  The exit from the band is
 linear interpolation between samples.  A record still outside the band at its end returns
 ``math.inf``.
 
-ISO 2631-1 W_k (SPEC section 5, ISO 8041 filter form)
+ISO 2631-1 W_k (docs/models.md §6, ISO 8041 filter form)
 -----------------------------------------------------
 ``W_k(s) = H_h H_l H_t H_s`` with band-limiting high-pass ``f1 = 0.4 Hz`` and low-pass
 ``f2 = 100 Hz`` (Q = 1/sqrt 2), acceleration-velocity transition ``f3 = f4 = 12.5 Hz``,
@@ -111,7 +111,7 @@ KPI2_RMS_LIMIT_MPS2: float = 3.0
 #: Damper supply voltage of Eq. 8.2 [V].
 DAMPER_VOLTAGE_V: float = 12.0
 
-#: ISO 2631-1 W_k filter constants (frequencies in Hz), SPEC section 5.
+#: ISO 2631-1 W_k filter constants (frequencies in Hz), docs/models.md §6.
 WK_PARAMETERS: dict[str, float] = {
     "f1": 0.4,
     "Q1": 1.0 / math.sqrt(2.0),
@@ -401,7 +401,7 @@ def amplitude_spectrum(
 # ISO 2631-1 W_k
 # --------------------------------------------------------------------------------------------
 def wk_analog_response(f_hz: ArrayLike) -> np.ndarray:
-    """Complex analog W_k(j 2 pi f) of ISO 2631-1 (SPEC section 5 form), f in Hz."""
+    """Complex analog W_k(j 2 pi f) of ISO 2631-1 (docs/models.md §6 form), f in Hz."""
     f = np.asarray(f_hz, dtype=float)
     if not np.all(np.isfinite(f)) or np.any(f < 0.0):
         raise ValueError("f_hz must be finite and >= 0")

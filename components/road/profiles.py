@@ -42,7 +42,7 @@ keeps the delay's *length* fixed, ``d = 0.038 s x 13.4112 m/s = 0.5096 m`` over 
 Rear axle (Section 8.2): the rear wheels see the front profile delayed by ``wheelbase / V``
 (:func:`rear_axle_delay_s`, :class:`FullCarRoad`).
 
-ISO 8608 (SPEC section 5)
+ISO 8608 (docs/models.md §6)
 -------------------------
 One-sided displacement PSD ``G_d(n) = G_d(n_0) (n / n_0)^(-w)``, ``n_0 = 0.1 cycles/m``,
 ``w = 2``, class geometric means ``G_d(n_0) = 16e-6 * 4**k m^3`` for classes A..H
@@ -422,7 +422,7 @@ def _psd_bin_integral(n_lo: np.ndarray, n_hi: np.ndarray, gd_n0: float, w: float
 
 @dataclass(frozen=True, eq=False)
 class ISO8608Profile:
-    """Seeded ISO 8608 random road profile as a function of distance (SPEC section 5).
+    """Seeded ISO 8608 random road profile as a function of distance (docs/models.md §6).
 
     Parameters
     ----------

@@ -311,7 +311,7 @@ class QuasiStaticUnsprung:
 
 
 class CornerOutputs(NamedTuple):
-    """One step of :class:`TyreSoilCorner` (the TyreSoil FMU outputs, SPEC §2)."""
+    """One step of :class:`TyreSoilCorner` (the TyreSoil FMU outputs, docs/using_fmus.md)."""
 
     Z_us_m: float
     """unsprung (wheel-centre) displacement from the equilibrium on the soil [m]"""

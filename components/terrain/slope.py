@@ -1,7 +1,7 @@
 """Rigid wheel on gently sloped soft soil, |theta| <= 10 deg (thesis Section 5.6, Eqs. 5.14–5.21).
 
 Eqs. 5.14–5.21 are inconsistent as printed (e.g. Eq. 5.15 makes the parallel component larger
-than the load itself); SPEC §3.3 asks for their stated intent, implemented here:
+than the load itself); their stated intent is implemented here (docs/models.md §8, correction 5):
 
 1. Rotate the wheel-centre load ``F_z`` (vertical, ground frame GIRF) into the sloped terrain
    frame (STRF): normal ``F_n = F_z cos theta``, parallel ``F_par = F_z sin theta``

@@ -5,7 +5,7 @@ prints them in kN units (k_c in kN/m^(n+1), k_phi in kN/m^(n+2), c in kPa, phi i
 :meth:`Soil.from_table_units` converts at the boundary, everything inside is SI
 (N/m^(n+1), N/m^(n+2), Pa, rad).
 
-Parameters the thesis does not state (``SOIL_DATA.md``):
+Parameters the thesis does not state (docs/models.md §7.3):
 
 * angle of maximum stress coefficients ``c1 = 0.43``, ``c2 = 0.32`` (Eq. 5.6);
 * exit (rear) angle ``theta_r = 0`` (Wong–Reece) unless a rebound ratio ``lambda`` is given,
@@ -206,15 +206,15 @@ class Wheel:
 DEFAULT_WHEEL = Wheel()
 
 _WONG = "Wong (2008; 2009) via thesis Table 2.2/5.1"
-_KX_NONE = "k_x = 0.025 m default: no published value (SOIL_DATA.md)"
-_CC = "c1 = 0.43, c2 = 0.32 (Wong-Reece, SOIL_DATA.md)"
+_KX_NONE = "k_x = 0.025 m default: no published value (docs/models.md §7.3)"
+_CC = "c1 = 0.43, c2 = 0.32 (Wong-Reece, docs/models.md §7.3)"
 
 SOILS: dict[str, Soil] = {
     "dry_sand": Soil.from_table_units(
         "dry_sand", 1.1, 0.99, 1528.43, 1.04, 28.0, rho_kg_m3=2000.0, k_x_m=0.025, c1=0.18,
         provenance=(
             f"{_WONG}, Table 5.1 Soil 1; k_x = 0.025 m (Iagnemma 2004); c1 = 0.18, c2 = 0.32 "
-            "(the loose-sand values of SOIL_DATA.md: with c1 = 0.43 the slip-sinkage on this "
+            "(the loose-sand values of docs/models.md §7.3: with c1 = 0.43 the slip-sinkage on this "
             "near-cohesionless sand leaves no drawbar pull at sr = 1, contradicting Figs. 5.8-5.10)"
         ),
     ),

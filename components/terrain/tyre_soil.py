@@ -32,7 +32,7 @@ Corrections and choices (documented deviations from the printed thesis):
    the identity). The default ``pressure_form="bekker"`` uses ``(k_c / b + k_phi) R_u^n``, the
    dimensionally consistent Wong–Reece form; ``pressure_form="thesis_printed"`` reproduces the
    printed constant.
-2. Eq. 5.11 is garbled; the corrected shear displacement above is used (SPEC §3.3). For braking
+2. Eq. 5.11 is garbled; the corrected shear displacement above is used (docs/models.md §8). For braking
    the skid form ``j = R_u[(theta_0 - theta) - (sin theta_0 - sin theta)/(1 + i_s)]`` with Wong's
    skid ``i_s = (omega R_u - V_x)/V_x = sr / (1 - sr)`` is *identical* to the same formula
    (``1/(1 + i_s) = 1 - sr``), so one expression serves both signs of slip.

@@ -110,7 +110,7 @@ def _positive(name: str, value: float) -> float:
 
 @dataclass(frozen=True, eq=False)
 class FullCarParams:
-    """Full-car parameters: thesis Table 8.2 and SPEC geometry defaults.
+    """Full-car parameters: thesis Table 8.2 and the geometry defaults of docs/models.md §7.4.
 
     Attributes (per-corner values are FL, FR, RL, RR; a scalar is broadcast):
         M_b: body mass [kg].
