@@ -35,7 +35,7 @@ ORDER = ("passive_soft", "passive_hard", "skyhook", "skyhook_continuous", "groun
          "adaptive_pid", "cascade", "nmpc_no_preview", "nmpc_preview")
 #: ``--set`` overrides of each road variant of the quarter-car scenarios.
 ROADS = {"step": [], "round": ["road.road_type=round_bump"]}
-#: Rows the NMPC with preview is checked against .
+#: Rows the NMPC with preview is checked against.
 BASELINES = ("passive_soft", "pid", "adaptive_pid")
 
 
