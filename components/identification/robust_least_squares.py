@@ -176,87 +176,20 @@ def robust_least_squares(
         raise ValueError(f"robust must be one of {ROBUST_OPTIONS}, got {robust!r}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
-    p0 = np.asarray(p0, dtype=float)
-    n_p = p0.size
-    lo = np.full(n_p, -np.inf) if lower is None else np.asarray(lower, dtype=float)
-    hi = np.full(n_p, np.inf) if upper is None else np.asarray(upper, dtype=float)
-    if lo.shape != p0.shape or hi.shape != p0.shape:
-        raise ValueError(f"lower/upper must have the length of p0 ({n_p})")
-    if np.any(lo >= hi):
-        k = int(np.argmax(lo >= hi))
-        raise ValueError(f"bounds of parameter {k} are empty: lower {lo[k]} >= upper {hi[k]}")
-    sc = np.where(np.abs(p0) > 0.0, np.abs(p0), 1.0) if scale is None else np.asarray(scale, dtype=float)
-    if sc.shape != p0.shape or np.any(~np.isfinite(sc)) or np.any(sc <= 0.0):
-        raise ValueError("scale must be positive finite values, one per parameter")
-    # start strictly inside the box (trust-region reflective requires it)
-    span = np.where(np.isfinite(hi - lo), hi - lo, np.abs(p0) + sc)
-    p_start = np.clip(p0, lo + 1e-9 * span, hi - 1e-9 * span)
-    r0 = np.asarray(residual(p_start), dtype=float)
-    if r0.ndim != 1 or r0.size <= n_p:
-        raise ValueError(f"residual must return a 1-D array longer than the {n_p} parameters, got shape {r0.shape}")
-    if not np.all(np.isfinite(r0)):
-        raise ValueError("residual is not finite at the starting parameters p0")
-
-    def solve(theta0: np.ndarray, sqrt_w: np.ndarray | None, loss: str = "linear", f_scale: float = 1.0):
-        def fun(theta: np.ndarray) -> np.ndarray:
-            r = np.asarray(residual(theta * sc), dtype=float)
-            return r if sqrt_w is None else sqrt_w * r
-
-        return least_squares(
-            fun, theta0, bounds=(lo / sc, hi / sc), method="trf", x_scale=1.0, loss=loss, f_scale=f_scale,
-            ftol=ftol, xtol=xtol, gtol=1e-12, max_nfev=max_nfev,
-        )
-
-    def jac_theta(theta: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return _fd_jacobian(lambda th: np.asarray(residual(th * sc), dtype=float), theta, r, lo / sc, hi / sc)
-
-    sol = solve(p_start / sc, None)
-    theta = sol.x
-    weights = np.ones_like(r0)
-    iterations = 0
-    irls_ok = True
-    if robust != "off":
-        irls_ok = False
-        w_prev: np.ndarray | None = None
-        r = np.asarray(residual(theta * sc), dtype=float)
-        rms_ls = max(float(np.sqrt(np.mean(r * r))), np.finfo(float).tiny)
-        if robust == "lar":
-            best_l1 = float(np.sum(np.abs(r)))
-            irls_ok = True
-            c_used = _lar_stages(lar_delta)[0] * rms_ls
-            for iterations, rel in enumerate(_lar_stages(lar_delta), start=1):
-                c = rel * rms_ls
-                trial = solve(theta, None, loss="soft_l1", f_scale=c)
-                r_trial = np.asarray(residual(trial.x * sc), dtype=float)
-                l1 = float(np.sum(np.abs(r_trial))) if np.all(np.isfinite(r_trial)) else np.inf
-                if l1 > best_l1:  # a stage must not increase the L1 objective: keep the best
-                    break
-                best_l1, theta, sol, c_used = l1, trial.x, trial, c
-                irls_ok = bool(trial.success)
-            r = np.asarray(residual(theta * sc), dtype=float)
-            weights = 1.0 / np.sqrt(1.0 + (r / c_used) ** 2)
-            weights = weights / weights.max()
-        else:
-            for iterations in range(1, max_irls + 1):
-                # leverages from the unweighted Jacobian at the current estimate
-                weights = bisquare_weights(r, leverages(jac_theta(theta, r)), n_p)
-                if w_prev is not None and float(np.max(np.abs(weights - w_prev))) < irls_wtol:
-                    irls_ok = True  # the current estimate already solves this weighted problem
-                    break
-                w_prev = weights
-                sol = solve(theta, np.sqrt(weights))
-                step = float(np.max(np.abs(sol.x - theta)))
-                theta = sol.x
-                r = np.asarray(residual(theta * sc), dtype=float)
-                if step < irls_rtol:
-                    irls_ok = True
-                    break
-    params = theta * sc
+    prob, p_start, r0 = _Problem.build(residual, p0, lower, upper, scale, ftol, xtol, max_nfev)
+    sol = prob.solve(p_start / prob.sc, None)
+    theta, weights, iterations, irls_ok = sol.x, np.ones_like(r0), 0, True
+    if robust == "lar":
+        theta, sol, weights, iterations, irls_ok = _lar(prob, theta, sol, lar_delta)
+    elif robust == "bisquare":
+        theta, sol, weights, iterations, irls_ok = _bisquare(prob, theta, sol, max_irls, irls_rtol, irls_wtol)
+    params = theta * prob.sc
     r = np.asarray(residual(params), dtype=float)
     if not np.all(np.isfinite(r)):
         raise ValueError("residual became non-finite at the fitted parameters")
-    jac = jac_theta(theta, r) / sc[None, :]
+    jac = prob.jac(theta, r) / prob.sc[None, :]
     cov, ci_lo, ci_hi, dof = _confidence(r, weights, jac, confidence, params)
+    lo, hi = prob.lo, prob.hi
     span_tol = 1e-6 * np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     at_bound = (params - lo <= span_tol) | (hi - params <= span_tol)
     return RobustFitResult(
@@ -265,6 +198,114 @@ def robust_least_squares(
         rmse=float(np.sqrt(np.mean(r * r))), at_bound=at_bound, irls_iterations=iterations,
         converged=bool(sol.success and irls_ok), message=str(sol.message),
     )
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The bounded problem in the normalised variables ``theta = p / sc``."""
+
+    residual: Callable[[np.ndarray], np.ndarray]
+    sc: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    ftol: float
+    xtol: float
+    max_nfev: int | None
+
+    @classmethod
+    def build(cls, residual: Callable[[np.ndarray], np.ndarray], p0: Sequence[float], lower: Sequence[float] | None,
+              upper: Sequence[float] | None, scale: Sequence[float] | None, ftol: float, xtol: float,
+              max_nfev: int | None) -> tuple[_Problem, np.ndarray, np.ndarray]:
+        """Checked problem, the start strictly inside the box, and the residual there."""
+        p0 = np.asarray(p0, dtype=float)
+        n_p = p0.size
+        lo = np.full(n_p, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        hi = np.full(n_p, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        if lo.shape != p0.shape or hi.shape != p0.shape:
+            raise ValueError(f"lower/upper must have the length of p0 ({n_p})")
+        if np.any(lo >= hi):
+            k = int(np.argmax(lo >= hi))
+            raise ValueError(f"bounds of parameter {k} are empty: lower {lo[k]} >= upper {hi[k]}")
+        sc = np.where(np.abs(p0) > 0.0, np.abs(p0), 1.0) if scale is None else np.asarray(scale, dtype=float)
+        if sc.shape != p0.shape or np.any(~np.isfinite(sc)) or np.any(sc <= 0.0):
+            raise ValueError("scale must be positive finite values, one per parameter")
+        # start strictly inside the box (trust-region reflective requires it)
+        span = np.where(np.isfinite(hi - lo), hi - lo, np.abs(p0) + sc)
+        p_start = np.clip(p0, lo + 1e-9 * span, hi - 1e-9 * span)
+        r0 = np.asarray(residual(p_start), dtype=float)
+        if r0.ndim != 1 or r0.size <= n_p:
+            raise ValueError(f"residual must return a 1-D array longer than the {n_p} parameters, got shape {r0.shape}")
+        if not np.all(np.isfinite(r0)):
+            raise ValueError("residual is not finite at the starting parameters p0")
+        return cls(residual, sc, lo, hi, ftol, xtol, max_nfev), p_start, r0
+
+    @property
+    def n_p(self) -> int:
+        return self.sc.size
+
+    def r(self, theta: np.ndarray) -> np.ndarray:
+        return np.asarray(self.residual(theta * self.sc), dtype=float)
+
+    def solve(self, theta0: np.ndarray, sqrt_w: np.ndarray | None, loss: str = "linear", f_scale: float = 1.0):
+        """One ``scipy.optimize.least_squares`` pass (trust-region reflective) of the weighted residual."""
+        def fun(theta: np.ndarray) -> np.ndarray:
+            r = self.r(theta)
+            return r if sqrt_w is None else sqrt_w * r
+
+        return least_squares(
+            fun, theta0, bounds=(self.lo / self.sc, self.hi / self.sc), method="trf", x_scale=1.0, loss=loss,
+            f_scale=f_scale, ftol=self.ftol, xtol=self.xtol, gtol=1e-12, max_nfev=self.max_nfev,
+        )
+
+    def jac(self, theta: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return _fd_jacobian(self.r, theta, r, self.lo / self.sc, self.hi / self.sc)
+
+
+def _lar(prob: _Problem, theta: np.ndarray, sol, lar_delta: float):  # noqa: ANN001, ANN202
+    """Least absolute residuals as a soft-L1 continuation from the plain LS solution (module
+    docstring); a stage that raises the L1 objective ends it. Returns
+    ``(theta, sol, weights, stages, ok)``."""
+    r = prob.r(theta)
+    rms_ls = max(float(np.sqrt(np.mean(r * r))), np.finfo(float).tiny)
+    best_l1 = float(np.sum(np.abs(r)))
+    ok = True
+    iterations = 0
+    c_used = _lar_stages(lar_delta)[0] * rms_ls
+    for iterations, rel in enumerate(_lar_stages(lar_delta), start=1):  # noqa: B007 - the count is returned
+        c = rel * rms_ls
+        trial = prob.solve(theta, None, loss="soft_l1", f_scale=c)
+        r_trial = prob.r(trial.x)
+        l1 = float(np.sum(np.abs(r_trial))) if np.all(np.isfinite(r_trial)) else np.inf
+        if l1 > best_l1:  # a stage must not increase the L1 objective: keep the best
+            break
+        best_l1, theta, sol, c_used = l1, trial.x, trial, c
+        ok = bool(trial.success)
+    r = prob.r(theta)
+    weights = 1.0 / np.sqrt(1.0 + (r / c_used) ** 2)
+    return theta, sol, weights / weights.max(), iterations, ok
+
+
+def _bisquare(prob: _Problem, theta: np.ndarray, sol, max_irls: int, irls_rtol: float,  # noqa: ANN001, ANN202
+              irls_wtol: float):
+    """Tukey bisquare by iteratively reweighted least squares (MATLAB ``fit``'s rule, module
+    docstring). Returns ``(theta, sol, weights, passes, converged)``."""
+    r = prob.r(theta)
+    w_prev: np.ndarray | None = None
+    weights = np.ones_like(r)
+    iterations = 0
+    for iterations in range(1, max_irls + 1):  # noqa: B007 - the count is returned
+        # leverages from the unweighted Jacobian at the current estimate
+        weights = bisquare_weights(r, leverages(prob.jac(theta, r)), prob.n_p)
+        if w_prev is not None and float(np.max(np.abs(weights - w_prev))) < irls_wtol:
+            return theta, sol, weights, iterations, True  # the estimate already solves this weighted problem
+        w_prev = weights
+        sol = prob.solve(theta, np.sqrt(weights))
+        step = float(np.max(np.abs(sol.x - theta)))
+        theta = sol.x
+        r = prob.r(theta)
+        if step < irls_rtol:
+            return theta, sol, weights, iterations, True
+    return theta, sol, weights, iterations, False
 
 
 def _lar_stages(final_rel: float) -> list[float]:
