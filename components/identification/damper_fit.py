@@ -58,9 +58,18 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from mr_cosim.components.identification.bouc_wen_simulation import choose_substeps, integration_error_N, simulate_bouc_wen_states
-from mr_cosim.components.damper.table import MODEL_NAMES, PARAM_SPECS, DamperTable, param_names
+from mr_cosim.components.damper.table import MODEL_NAMES, DamperTable, param_names
 from mr_cosim.components.identification.fourier_smoothing import FourierFit, check_time_displacement, fit_first_order_fourier
-from mr_cosim.components.damper.mr_damper import bouc_wen_force, bouc_wen_state_derivative, model_force
+from mr_cosim.components.damper.mr_damper import bouc_wen_force, model_force
+from mr_cosim.components.identification.fit_starts import (
+    BOUC_WEN_FIXED,
+    _graphical_start,
+    bounds_and_scale,
+    free_names,
+    hbv_graphical_start,
+    linear_start,
+    starting_values,
+)
 from mr_cosim.components.identification.robust_least_squares import ROBUST_OPTIONS, RobustFitResult, robust_least_squares
 
 __all__ = [
@@ -84,8 +93,6 @@ __all__ = [
 
 #: Fewest samples accepted per test case (a 1 ms-sampled cycle has hundreds).
 MIN_SAMPLES: int = 50
-#: Bouc–Wen parameters held at Spencer et al. (1997) values during fitting (see module doc).
-BOUC_WEN_FIXED: Mapping[str, float] = {"A": 301.0, "n": 2.0}
 #: Largest accepted Bouc–Wen integration error of a fit, per case [N]: this floor or
 #: :data:`BW_INTEGRATION_REL_TOL` of the case's peak force, whichever is larger.
 BW_INTEGRATION_TOL_N: float = 1.0
@@ -101,8 +108,6 @@ def explained_variance(rmse_N: float, f_N: np.ndarray) -> float:
     """``1 - RMSE² / var(F)`` of a fit to forces ``f_N`` (1: exact; <= 0: no better than the mean)."""
     var = float(np.var(np.asarray(f_N, float)))
     return 1.0 - rmse_N ** 2 / var if var > 0.0 else 0.0
-_BW_BETA_GAMMA0 = 3.63e6  # Spencer 1997: 363 cm^-2 [1/m^2]
-_EPS_MIN, _EPS_MAX = 1e-6, 10.0  # Table 3.1 range [0 10] for eps_y, eps_c [m/s]
 
 
 @dataclass(frozen=True)
@@ -206,120 +211,6 @@ def predict_force(model: str, params: Mapping[str, float], kin: Kinematics, *,
         return np.asarray(bouc_wen_force(kin.x_m, kin.v_mps, y, z, params), dtype=float)
     return np.asarray(model_force(model, kin.x_m, kin.v_mps, params, accel_sign=kin.accel_sign),
                       dtype=float)
-
-
-# --------------------------------------------------------------------------- starts
-def hbv_graphical_start(kin: Kinematics, f_N: np.ndarray, shifted: bool) -> dict[str, float]:
-    """Graphical (regression) estimates of the (mod)NonlinHBV parameters from one loop.
-
-    See the module docstring. ``shifted`` adds ``c_i`` (the post-yield regression's common
-    offset) and ``v_i = 0``.
-    """
-    return _graphical_start(kin.v_mps, kin.accel_sign, np.asarray(f_N, float), shifted)
-
-
-def _graphical_start(v: np.ndarray, sgn: np.ndarray, f: np.ndarray, shifted: bool) -> dict[str, float]:
-    """:func:`hbv_graphical_start` on sample arrays (one loop, or several loops stacked)."""
-    vmax = float(np.max(np.abs(v)))
-    post = np.abs(v) > 0.6 * vmax
-    cols = [v[post], np.sign(v[post])] + ([np.ones(int(post.sum()))] if shifted else [])
-    coef, *_ = np.linalg.lstsq(np.column_stack(cols), f[post], rcond=None)
-    c_po, f_y = float(max(coef[0], 0.0)), float(max(coef[1], 0.0))
-    c_i = float(coef[2]) if shifted else 0.0
-    pre = np.abs(v) < 0.15 * vmax
-    slopes, icpt = [], {}
-    for s in (1.0, -1.0):
-        m = pre & (sgn == s)
-        if m.sum() >= 3:
-            (k, b), *_ = np.linalg.lstsq(np.column_stack([v[m], np.ones(int(m.sum()))]), f[m] - c_i, rcond=None)
-            slopes.append(k)
-            icpt[s] = b
-    c_pr = float(np.mean(slopes)) if slopes else 0.0
-    c_pr = max(c_pr, 3.0 * c_po, f_y / max(0.1 * vmax, 1e-9), 1.0)
-    v_0 = (icpt.get(-1.0, 0.0) - icpt.get(1.0, 0.0)) / (2.0 * c_pr) if len(icpt) == 2 else 0.0
-    v_0 = float(min(max(v_0, 1e-3 * vmax), 0.5 * vmax))
-    out = {"C_pr": c_pr, "C_po": c_po, "F_y": f_y, "V_0": v_0}
-    if shifted:
-        out.update(v_i=0.0, c_i=c_i)
-    return out
-
-
-def linear_start(v_mps: np.ndarray, f_N: np.ndarray) -> dict[str, float]:
-    """Closed-form least-squares slope ``C_d = Σ F v / Σ v²`` [N s/m] of ``F = C_d v``, >= 0."""
-    v = np.asarray(v_mps, float)
-    f = np.asarray(f_N, float)
-    vv = float(np.dot(v, v))
-    if not vv > 0.0:
-        raise ValueError("v_mps: the test has no velocity, the linear damping is unidentifiable")
-    return {"C_d": max(float(np.dot(f, v)) / vv, 0.0)}
-
-
-def starting_values(model: str, seed: Mapping[str, float], omega_rad_s: float) -> dict[str, float]:
-    """Start of ``model``'s fit from a (mod)NonlinHBV parameter set ``seed`` (Table 3.1)."""
-    if model in ("NonlinHBV", "modNonlinHBV"):
-        out = {k: float(seed[k]) for k in ("C_pr", "C_po", "F_y", "V_0")}
-        if model == "modNonlinHBV":
-            out.update(v_i=float(seed.get("v_i", 0.0)), c_i=float(seed.get("c_i", 0.0)))
-        return out
-    if model in ("NVEP", "modNVEP"):
-        v_y = max(float(seed["V_0"]), 1e-5)
-        out = {"K_ve": 0.0, "C_ve": float(seed["C_pr"]), "v_y": v_y, "eps_y": v_y / 4.0,
-               "F_c": float(seed["F_y"]), "eps_c": v_y / 4.0, "C_vi": float(seed["C_po"])}
-        if model == "modNVEP":
-            out.update(v_i=0.0, c_i=0.0)
-        return out
-    if model == "BoucWen":
-        z_env = math.sqrt(BOUC_WEN_FIXED["A"] / (2.0 * _BW_BETA_GAMMA0))
-        return {"c0": max(float(seed["C_po"]), 1.0), "c1": float(seed["C_pr"]),
-                "k0": 4690.0, "k1": 0.0, "f0": float(seed.get("c_i", 0.0)),
-                "alpha": float(seed["F_y"]) / z_env, "gamma": _BW_BETA_GAMMA0,
-                "beta": _BW_BETA_GAMMA0, **BOUC_WEN_FIXED}
-    if model == "Linear":
-        return {"C_d": float(seed["C_po"])}
-    raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
-
-
-def _free_names(model: str) -> tuple[str, ...]:
-    names = param_names(model)
-    if model == "BoucWen":
-        return tuple(n for n in names if n not in BOUC_WEN_FIXED)
-    return names
-
-
-def _bounds_and_scale(model: str, names: Sequence[str], start: Mapping[str, float],
-                      vmax: float, fscale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    spec = {s.name: s for s in PARAM_SPECS[model]}
-    lo, hi, sc = [], [], []
-    for n in names:
-        s = spec[n]
-        low = s.lower if math.isfinite(s.lower) else -np.inf
-        up = np.inf
-        if n in ("eps_y", "eps_c"):
-            low, up = _EPS_MIN, _EPS_MAX
-        elif n == "v_i":
-            low, up = -vmax, vmax
-        elif n in ("c_i", "f0"):
-            low, up = -10.0 * fscale, 10.0 * fscale
-        elif n in ("gamma", "beta"):
-            low = 0.0
-        elif n == "C_pr":
-            low = 1e-6
-        elif n == "c0":
-            low = 1e-6
-        if s.unit == "m/s":
-            typical = 0.1 * vmax
-        elif s.unit == "N":
-            typical = 0.1 * fscale
-        elif s.unit == "N*s/m":
-            typical = fscale / vmax
-        elif s.unit == "N/m":
-            typical = 0.1 * fscale / (vmax / 6.0)
-        else:
-            typical = 1.0
-        lo.append(low)
-        hi.append(up)
-        sc.append(abs(start[n]) if start[n] != 0.0 else typical)
-    return np.array(lo), np.array(hi), np.array(sc)
 
 
 # ---------------------------------------------------------------------------- fits
@@ -429,27 +320,14 @@ def fit_damper_model(
     if robust not in ROBUST_OPTIONS:
         raise ValueError(f"robust: expected one of {ROBUST_OPTIONS}, got {robust!r}")
     cases = _as_cases(case)
-    if kinematics is None:
-        kins = [smooth_test_case(c) for c in cases]
-    else:
-        kins = [kinematics] if isinstance(kinematics, Kinematics) else list(kinematics)
-        if len(kins) != len(cases):
-            raise ValueError(f"kinematics: expected one per case ({len(cases)}), got {len(kins)}")
+    kins = _kinematics_of(cases, kinematics)
     fs = [c.f_N for c in cases]
-    if start is None:
-        start_d = _default_start(model, kins, fs)
-    else:
-        start_d = {k: float(v) for k, v in start.items()}
-        if model == "BoucWen":
-            start_d = {**BOUC_WEN_FIXED, **start_d}
-    names = _free_names(model)
-    missing = [n for n in names if n not in start_d]
-    if missing:
-        raise ValueError(f"start: missing starting values for {model} parameters {missing}")
+    start_d = _start_of(model, start, kins, fs)
+    names = free_names(model)
     fixed = {n: float(start_d[n]) for n in param_names(model) if n not in names}
     vmax = max(float(np.max(np.abs(k.v_mps))) for k in kins)
     fscale = max(float(np.max(np.abs(f))) for f in fs) or 1.0
-    lo, hi, sc = _bounds_and_scale(model, names, start_d, vmax, fscale)
+    lo, hi, sc = bounds_and_scale(model, names, start_d, vmax, fscale)
     f_all = np.concatenate(fs)
     subs: list[int | None] = [None] * len(kins)
     tols = [bw_integration_tolerance_N(f) for f in fs]
@@ -462,43 +340,21 @@ def fit_damper_model(
                                for k, m in zip(kins, subs)]) - f_all
 
     p0 = [start_d[n] for n in names]
-    res: RobustFitResult = robust_least_squares(
-        residual, p0, lower=lo, upper=hi, scale=sc,
-        robust=robust, confidence=confidence, max_nfev=max_nfev,  # type: ignore[arg-type]
-    )
+
+    def solve(p_start: Sequence[float]) -> RobustFitResult:
+        return robust_least_squares(residual, p_start, lower=lo, upper=hi, scale=sc, robust=robust,  # type: ignore[arg-type]
+                                    confidence=confidence, max_nfev=max_nfev)
+
+    res = solve(p0)
     errs: list[float] = []
-    if model == "BoucWen":  # re-check (and if needed refine and refit) at the fitted parameters
-        for _ in range(3):
-            fitted = dict(zip(names, res.params.tolist()), **fixed)
-            checks = [bw_substeps(fitted, k, tol, start=m) for k, tol, m in zip(kins, tols, subs)]
-            if [m for m, _ in checks] == subs:
-                errs = [e for _, e in checks]
-                break
-            subs = [m for m, _ in checks]
-            res = robust_least_squares(residual, res.params, lower=lo, upper=hi, scale=sc,
-                                       robust=robust, confidence=confidence,  # type: ignore[arg-type]
-                                       max_nfev=max_nfev)
-        else:
-            fitted = dict(zip(names, res.params.tolist()), **fixed)
-            errs = [integration_error_N(fitted, k.t_s, _fourier_tuple(k), m) for k, m in zip(kins, subs)]
+    if model == "BoucWen":
+        res, subs, errs = _settle_bouc_wen_substeps(res, solve, names, fixed, kins, tols, subs)
     params = dict(zip(names, res.params.tolist()), **fixed)
     at_bound = tuple(n for n, b in zip(names, res.at_bound) if b)
     not_moved = tuple(n for n, p_fit, p_start, s_n in zip(names, res.params, p0, sc)
                       if abs(p_fit - p_start) <= NOT_MOVED_REL * max(abs(s_n), abs(p_start))
                       and n not in at_bound)
-    failure = []
-    if not res.converged:
-        failure.append(f"solver did not converge ({res.message})")
-    if not_moved:
-        failure.append(f"parameters {list(not_moved)} did not move from their start")
-    ev = explained_variance(res.rmse, f_all)
-    if ev < MIN_EXPLAINED_VARIANCE:
-        failure.append(f"the fit explains {100 * ev:.3g} % of the force variance "
-                       f"(< {100 * MIN_EXPLAINED_VARIANCE:g} %): the model does not describe the data")
-    too_big = [f"{e:.3g} N > {tol:.3g} N at {c.label or c.frequency_Hz}"
-               for e, tol, c in zip(errs, tols, cases) if not e <= tol]
-    if too_big:
-        failure.append("Bouc-Wen integration error above tolerance: " + "; ".join(too_big))
+    failure = _failures(res, not_moved, f_all, errs, tols, cases)
     parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
     freqs = tuple(float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz)
                   for c, k in zip(cases, kins))
@@ -524,6 +380,64 @@ def fit_damper_model(
         bw_substeps=tuple(int(m) for m in subs if m is not None),
         integration_error_N=tuple(float(e) for e in errs),
     )
+
+
+def _kinematics_of(cases: list[DamperTestCase],
+                   kinematics: Kinematics | Sequence[Kinematics] | None) -> list[Kinematics]:
+    if kinematics is None:
+        return [smooth_test_case(c) for c in cases]
+    kins = [kinematics] if isinstance(kinematics, Kinematics) else list(kinematics)
+    if len(kins) != len(cases):
+        raise ValueError(f"kinematics: expected one per case ({len(cases)}), got {len(kins)}")
+    return kins
+
+
+def _start_of(model: str, start: Mapping[str, float] | None, kins: Sequence[Kinematics],
+              fs: Sequence[np.ndarray]) -> dict[str, float]:
+    """The given starting values (every free parameter), or Table 3.1's from a seed fit."""
+    if start is None:
+        start_d = _default_start(model, kins, fs)
+    else:
+        start_d = {k: float(v) for k, v in start.items()}
+        if model == "BoucWen":
+            start_d = {**BOUC_WEN_FIXED, **start_d}
+    missing = [n for n in free_names(model) if n not in start_d]
+    if missing:
+        raise ValueError(f"start: missing starting values for {model} parameters {missing}")
+    return start_d
+
+
+def _settle_bouc_wen_substeps(res: RobustFitResult, solve, names, fixed, kins, tols, subs):  # noqa: ANN001, ANN202
+    """Re-check the Bouc–Wen sub-steps at the fitted parameters; refine and refit (at most three
+    times) until they agree. Returns ``(fit, sub-steps, integration errors [N])``."""
+    for _ in range(3):
+        fitted = dict(zip(names, res.params.tolist()), **fixed)
+        checks = [bw_substeps(fitted, k, tol, start=m) for k, tol, m in zip(kins, tols, subs)]
+        if [m for m, _ in checks] == subs:
+            return res, subs, [e for _, e in checks]
+        subs = [m for m, _ in checks]
+        res = solve(res.params)
+    fitted = dict(zip(names, res.params.tolist()), **fixed)
+    return res, subs, [integration_error_N(fitted, k.t_s, _fourier_tuple(k), m) for k, m in zip(kins, subs)]
+
+
+def _failures(res: RobustFitResult, not_moved: tuple[str, ...], f_all: np.ndarray, errs: list[float],
+              tols: list[float], cases: list[DamperTestCase]) -> list[str]:
+    """Why a fit is not to be trusted (empty: converged)."""
+    failure = []
+    if not res.converged:
+        failure.append(f"solver did not converge ({res.message})")
+    if not_moved:
+        failure.append(f"parameters {list(not_moved)} did not move from their start")
+    ev = explained_variance(res.rmse, f_all)
+    if ev < MIN_EXPLAINED_VARIANCE:
+        failure.append(f"the fit explains {100 * ev:.3g} % of the force variance "
+                       f"(< {100 * MIN_EXPLAINED_VARIANCE:g} %): the model does not describe the data")
+    too_big = [f"{e:.3g} N > {tol:.3g} N at {c.label or c.frequency_Hz}"
+               for e, tol, c in zip(errs, tols, cases) if not e <= tol]
+    if too_big:
+        failure.append("Bouc-Wen integration error above tolerance: " + "; ".join(too_big))
+    return failure
 
 
 def _default_start(model: str, kins: Sequence[Kinematics], fs: Sequence[np.ndarray]) -> dict[str, float]:
