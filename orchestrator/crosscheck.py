@@ -94,8 +94,14 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
         t0, t1, step = opts["StartTime"], opts["StopTime"], opts["StepSize"]
         if not (math.isfinite(t0) and math.isfinite(t1) and math.isfinite(step)):
             raise _CaseFailed(f"{opt.name}: StartTime/StopTime/StepSize must be finite")
+        note = ""
         if step <= 0:
             step = (t1 - t0) / DEFAULT_INTERVALS
+        n_float = (t1 - t0) / step
+        if not math.isclose(n_float, round(n_float), rel_tol=1e-9):
+            # a fixed-step master ends exactly at StopTime only on a whole number of steps
+            step = (t1 - t0) / math.ceil(n_float)
+            note = f"; step {step:.6g} s (StepSize does not divide the run)"
         try:
             reference = read_csv(str(ref))
         except Exception as err:  # noqa: BLE001
@@ -123,7 +129,10 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
         result = simulate(scenario, infos, progress=False, signal_inputs=signals)
         case.n_steps = int(result.statistics.get("macro_steps", 0))
         frame = result.frame
-        cols = {"time": frame["time"].to_numpy()}
+        time_s = frame["time"].to_numpy().copy()
+        if len(time_s) and math.isclose(time_s[-1], t1, rel_tol=1e-9, abs_tol=1e-12):
+            time_s[-1] = t1  # the last point is the stop time (t0 + n h rounds to within an ulp)
+        cols = {"time": time_s}
         for c in wanted:
             if f"{comp}.{c}" in frame:
                 cols[c] = frame[f"{comp}.{c}"].to_numpy(dtype=float)
@@ -145,7 +154,7 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
             raise _CaseFailed(str(problem))
         case.passed = True
         worst = case.worst
-        case.reason = f"max {100 * worst[1]:.1f} % outside the band ({worst[0]})" if worst else "ok"
+        case.reason = (f"max {100 * worst[1]:.1f} % outside the band ({worst[0]})" if worst else "ok") + note
     except _CaseFailed as err:
         case.reason = str(err)
     except ScenarioError as err:

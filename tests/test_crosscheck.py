@@ -121,3 +121,22 @@ def test_wrong_reference_and_unloadable_fmus_fail(toys, tmp_path, capsys):
 def test_empty_folder_exits_2(tmp_path, capsys):
     assert crosscheck.main(argparse.Namespace(folder=tmp_path, out=None)) == 2
     assert "no .fmu files" in capsys.readouterr().err
+
+
+def test_step_size_that_does_not_divide_the_run(toys, tmp_path, capsys):
+    """StepSize 0.003 s over 1 s: the run takes 334 equal steps ending exactly at StopTime (said in
+    the row) and still passes against the analytic oscillator."""
+    from fmpy.util import read_csv, write_csv
+
+    d = tmp_path / "xc"
+    d.mkdir()
+    shutil.copy(toys["ToyOscillator"], d / "Osc.fmu")
+    (d / "Osc_ref.opt").write_text("StartTime, 0.0\nStopTime, 1.0\nStepSize, 0.003\nRelTol, 1e-4\n")
+    tr = np.linspace(0.0, 1.0, 101)
+    write_csv(d / "Osc_ref.csv", _records(time=tr, x=np.cos(2 * np.pi * tr)))
+    code, out = _run(d, capsys)
+    assert code == 0, out
+    assert "334" in out and "StepSize does not divide the run" in out
+    res = read_csv(d / "Osc_out.csv")
+    assert res["time"][-1] == 1.0 and len(res) == 335
+    np.testing.assert_allclose(res["x"], np.cos(2 * np.pi * res["time"]), rtol=0, atol=1e-9)
