@@ -380,8 +380,9 @@ def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool
 
 
 #: How long a sweep waits for a live Dask worker before it reports that all workers died [s]
-#: (a nanny restarts a crashed local worker in a few seconds, also on a loaded machine).
-WORKER_TIMEOUT_S = 120.0
+#: (a nanny restarts a crashed local worker in seconds on an idle machine, but took over 120 s
+#: on a 2-core machine under a load average of 30).
+WORKER_TIMEOUT_S = 300.0
 
 
 class NoWorkers(RuntimeError):
@@ -396,9 +397,11 @@ def _no_worker_text(client: Any, timeout_s: float) -> str:
 
 def wait_for_workers(client: Any, n_workers: int, timeout_s: float = WORKER_TIMEOUT_S) -> None:
     """``client.wait_for_workers(n_workers)`` with a timeout: :class:`NoWorkers` names what it awaited."""
+    from distributed import TimeoutError as DaskTimeout  # asyncio's: not the builtin one before 3.11
+
     try:
         client.wait_for_workers(n_workers, timeout=timeout_s)
-    except (TimeoutError, OSError) as err:  # distributed raises TimeoutError (an OSError before 3.11)
+    except (TimeoutError, DaskTimeout) as err:
         address = getattr(getattr(client, "scheduler", None), "address", None) or "the scheduler"
         alive = len(client.nthreads())
         raise NoWorkers(f"waited {timeout_s:g} s for {n_workers} Dask worker(s) at {address}; "
@@ -456,7 +459,7 @@ def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, 
             if not in_flight:
                 try:
                     client.wait_for_workers(1, timeout=max(poll_s, worker_timeout_s - (now - no_worker_since)))
-                except (TimeoutError, OSError, DaskTimeout):
+                except (TimeoutError, DaskTimeout):
                     pass  # the next round sees no capacity for worker_timeout_s and gives up
                 continue
         else:

@@ -118,7 +118,7 @@ def test_expansion_crosses_cases_with_grid_and_scales_ranges(tmp_path: Path) -> 
     assert "stop_time=1.0" in cases[0].overrides and 'tyre.soil="dry_sand"' in cases[0].overrides
 
 
-@pytest.mark.timeout(600)  # 7 cases, a worker restart; 50-120 s under a load average of 15
+@pytest.mark.timeout(900)  # 7 cases, two worker restarts: 50-220 s under load averages of 15-30
 def test_dask_sweep_retries_records_a_killed_worker_and_matches_serial(toy_dir: Path, tmp_path: Path) -> None:
     """2 workers: quarter-car cases identical to serial runs; toy cases y(T) = rate·T; a case that
     kills its worker process is recorded as failed (after one retry), the others all complete; a
