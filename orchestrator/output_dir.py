@@ -29,8 +29,10 @@ class OutputDirError(Exception):
 class OutputLock:
     """Exclusive use of an output directory by one run; release with :meth:`release` (or ``with``)."""
 
-    def __init__(self, directory: Path, fd: int, path: Path):
+    def __init__(self, directory: Path, fd: int, path: Path, created: bool = False):
         self.directory, self._fd, self.path = directory, fd, path
+        #: the directory did not exist before: removed again on release if nothing was written
+        self.created = created
 
     def release(self) -> None:
         if self._fd < 0:
@@ -42,6 +44,9 @@ class OutputLock:
                 fcntl.flock(self._fd, fcntl.LOCK_UN)
         os.close(self._fd)
         self._fd = -1
+        if self.created:  # (a run refused before writing anything leaves no empty folder behind)
+            with contextlib.suppress(OSError):
+                self.directory.rmdir()
 
     def __enter__(self) -> "OutputLock":
         return self
@@ -67,6 +72,7 @@ def claim_output_dir(directory: str | Path) -> OutputLock:
     if out.exists() and not out.is_dir():
         raise OutputDirError(f"output directory {out}: exists and is not a directory; expected a directory "
                              "(or a path that does not exist yet)")
+    created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -80,23 +86,31 @@ def claim_output_dir(directory: str | Path) -> OutputLock:
     lock = out / LOCK_NAME
     stamp = f"pid {os.getpid()} on {socket.gethostname()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}"
     if fcntl is not None:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        for _attempt in range(10):
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                raise OutputDirError(f"output directory {out}: another run is writing there{_who(lock)}; "
+                                     "wait for it to finish or choose another --out") from None
+            try:  # the holder unlinks the file on release: make sure ours is still the file at that path
+                same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                os.ftruncate(fd, 0)
+                os.write(fd, stamp.encode())
+                return OutputLock(out, fd, lock, created)
             os.close(fd)
-            raise OutputDirError(f"output directory {out}: another run is writing there{_who(lock)}; "
-                                 "wait for it to finish or choose another --out") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, stamp.encode())
-        return OutputLock(out, fd, lock)
+        raise OutputDirError(f"output directory {out}: cannot take the lock {lock}")
     try:  # pragma: no cover - non-POSIX fallback
         fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
     except FileExistsError:  # pragma: no cover
         raise OutputDirError(f"output directory {out}: another run is writing there{_who(lock)} "
                              f"(if not, delete {lock}); choose another --out") from None
     os.write(fd, stamp.encode())  # pragma: no cover
-    return OutputLock(out, fd, lock)  # pragma: no cover
+    return OutputLock(out, fd, lock, created)  # pragma: no cover
 
 
 def temporary_name(path: Path) -> Path:

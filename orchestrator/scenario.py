@@ -361,7 +361,8 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], file: str | Path
 
     ``comp.param=value`` sets ``components.comp.parameters.param`` when ``comp`` is a component;
     any other dotted path (``stop_time=2``, ``algorithm.name=jacobi``, ``components.body.step=0.002``)
-    sets that key of the scenario.
+    sets that key of the scenario.  ``algorithm.name=X`` switches the algorithm and keeps only
+    the options that X has (so it works whatever the file's algorithm was).
     """
     out = copy.deepcopy(data)
     issues = []

@@ -100,7 +100,7 @@ def test_fmu_that_ends_the_simulation_stops_cleanly_like_fmpy(toys, tmp_path, ca
     np.testing.assert_array_equal(frame["time"].to_numpy(), t_ref)
     np.testing.assert_array_equal(frame["stair.counter"].to_numpy(), ref["counter"][first])
     assert frame["time"].iloc[-1] == 9.0 and frame["stair.counter"].iloc[-1] == 10
-    assert "[stair] Discard" not in (out / "fmu.log").read_text() or "end of the stair" in (out / "fmu.log").read_text()
+    assert "[stair] Discard logStatusDiscard: end of the stair at t = 9 s" in (out / "fmu.log").read_text()
 
 
 # -- row 3: stop_time not a multiple of the step ---------------------------------------------
@@ -239,6 +239,13 @@ def test_out_that_is_a_file_is_refused_before_anything_loads(toys, tmp_path, cap
     assert _run(write(toys, "out_file", sc), target) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists and is not a directory" in err[0]
+
+
+def test_scenario_error_leaves_no_empty_output_directory(toys, tmp_path, capsys):
+    sc = {"stop_time": 0.5, "step": 0.3, "components": {"ball": {"fmu": "ToyBall.fmu"}}}
+    out = tmp_path / "never"
+    assert _run(write(toys, "off_grid", sc), out) == 2
+    assert "not a whole number" in capsys.readouterr().err and not out.exists()
 
 
 @pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root ignores permissions")

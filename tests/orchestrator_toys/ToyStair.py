@@ -1,6 +1,7 @@
 """Toy FMU after the Reference-FMUs' Stair contract: an Integer counter that steps up every
 second and ends the simulation itself (doStep returns false -> fmi2Discard + fmi2Terminated)."""
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 
 class ToyStair(Fmi2Slave):
@@ -19,7 +20,7 @@ class ToyStair(Fmi2Slave):
     def do_step(self, current_time, step_size):
         t = current_time + step_size
         if t > self.end_time + 1e-9:
-            self.log(f"end of the stair at t = {current_time:g} s", debug=False)
+            self.log(f"end of the stair at t = {current_time:g} s", status=Fmi2Status.discard)
             return False
         self.counter = 1 + int(t + 1e-9)
         return True
