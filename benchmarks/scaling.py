@@ -12,7 +12,7 @@ Per case: the stepping loop used, mean interface iterations per macro step, non-
 steps, the stepping real-time factor (simulated / wall time of the stepping loop), the same
 from CPU time (an estimate for a quiet machine when others load this one), and the wall time
 per macro step per FMU, split into the FMI calls (timed inside the compiled loop) and the
-master's own work around them.
+master's own work around them, and the stepping CPU time per macro step per FMU.
 
     python benchmarks/scaling.py                 # 5 s car runs, chain of 2 … 32
     python benchmarks/scaling.py --duration 1    # shorter
@@ -81,8 +81,17 @@ def measure(label: str, sc, infos) -> dict:  # noqa: ANN001
     return {"case": label, "fmus": n, "loop": st["stepping_loop"], "iterations": st["iterations_mean"],
             "nonconverged": st["nonconverged_steps"], "rtf": steps * sc.step / wall,
             "rtf_cpu": steps * sc.step / cpu if cpu > 0 else float("inf"),
-            "per_fmu_us": 1e6 * wall / steps / n, "fmi_per_fmu_us": 1e6 * fmi / steps / n,
-            "master_per_fmu_us": 1e6 * (wall - fmi) / steps / n}
+            "per_fmu_us": 1e6 * wall / steps / n, "cpu_per_fmu_us": 1e6 * cpu / steps / n, "fmi_per_fmu_us": 1e6 * fmi / steps / n,
+            "master_per_fmu_us": 1e6 * (wall - fmi) / steps / n,
+            "by_fmu": _by_fmu(sc, st.get("native_fmi_wall_time_by_component_s", {}), steps)}
+
+
+def _by_fmu(sc, seconds: dict[str, float], steps: int) -> dict[str, float]:  # noqa: ANN001
+    """FMI wall time per macro step [us] per FMU type (mean over its components)."""
+    per: dict[str, list[float]] = {}
+    for name, s in seconds.items():
+        per.setdefault(Path(sc.components[name].fmu).stem, []).append(1e6 * s / steps)
+    return {k: sum(v) / len(v) for k, v in per.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,20 +112,25 @@ def main(argv: list[str] | None = None) -> int:
         for n in CHAIN:
             rows.append(measure(f"chain {n}", *chain(n, toys, args.chain_duration)))
     head = (f"{'case':18s} {'FMUs':>4s} {'loop':7s} {'iter':>5s} {'nonconv':>7s} {'RTF':>6s} {'RTF(cpu)':>8s} "
-            f"{'us/FMU/step':>11s} {'FMI':>6s} {'master':>6s}")
+            f"{'us/FMU/step':>11s} {'FMI':>6s} {'master':>6s} {'CPU us/FMU/step':>15s}")
     print(head)
     for r in rows:
         print(f"{r['case']:18s} {r['fmus']:4d} {r['loop'][:7]:7s} {r['iterations']:5.2f} {r['nonconverged']:7d} "
               f"{r['rtf']:6.2f} {r['rtf_cpu']:8.2f} {r['per_fmu_us']:11.1f} {r['fmi_per_fmu_us']:6.1f} "
-              f"{r['master_per_fmu_us']:6.2f}")
+              f"{r['master_per_fmu_us']:6.2f} {r['cpu_per_fmu_us']:15.1f}")
+    print("\nFMI wall time per macro step of one component [us], by FMU:")
+    for r in rows:
+        if not r["case"].startswith("chain"):
+            print(f"  {r['case']:18s} " + ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["by_fmu"].items())))
     by = {r["case"]: r for r in rows}
     if "quarter car" in by and "full car passive" in by:
         print(f"\nper-FMU cost, full car passive / quarter car: "
               f"{by['full car passive']['per_fmu_us'] / by['quarter car']['per_fmu_us']:.2f}x (wall), "
+              f"{by['full car passive']['cpu_per_fmu_us'] / by['quarter car']['cpu_per_fmu_us']:.2f}x (CPU), "
               f"master part {by['full car passive']['master_per_fmu_us'] / by['quarter car']['master_per_fmu_us']:.2f}x")
     if "chain 2" in by and "chain 32" in by:
-        print(f"master cost per FMU, chain 32 / chain 2: "
-              f"{by['chain 32']['master_per_fmu_us'] / by['chain 2']['master_per_fmu_us']:.2f}x")
+        print(f"chain 32 / chain 2 per FMU: master {by['chain 32']['master_per_fmu_us'] / by['chain 2']['master_per_fmu_us']:.2f}x, "
+              f"CPU {by['chain 32']['cpu_per_fmu_us'] / by['chain 2']['cpu_per_fmu_us']:.2f}x")
     return 0
 
 

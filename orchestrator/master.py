@@ -306,6 +306,7 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     if kernel is not None and time_fmi_calls:
         stats["native_fmi_wall_time_s"] = kernel.fmi_seconds
         stats["native_fmi_calls"] = kernel.fmi_calls
+        stats["native_fmi_wall_time_by_component_s"] = kernel.fmi_seconds_by_component()
     if terminated is not None:
         stats["terminated_by"] = terminated
     warnings: list[str] = []

@@ -225,6 +225,8 @@ class NativeLoop:
         p.clock = ctypes.addressof(clock)
         p.interrupt = ctypes.addressof(interrupt)
         p.timing = int(timing)
+        self.inst_seconds = np.zeros(len(instances))
+        p.inst_seconds = self._arr(self.inst_seconds)
 
     # -- eligibility ----------------------------------------------------------------------
     @classmethod
@@ -374,6 +376,10 @@ class NativeLoop:
     @property
     def fmi_calls(self) -> int:
         return self.plan.fmi_calls
+
+    def fmi_seconds_by_component(self) -> dict[str, float]:
+        """With ``timing``: wall time inside each component's FMI calls made by the kernel."""
+        return {inst.name: float(s) for inst, s in zip(self.system.instances, self.inst_seconds)}
 
     def run(self, n0: int, n1: int) -> None:
         """Macro steps ``n0 .. n1-1`` with the master's after-step work (finite check,

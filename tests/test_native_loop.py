@@ -451,6 +451,9 @@ def test_kernel_timing_counts_every_fmi_call():
     calls = r.statistics["native_fmi_calls"]
     assert 14 * n <= calls <= 17 * n
     assert 0 < r.statistics["native_fmi_wall_time_s"] < r.statistics["stepping_wall_time_s"]
+    by = r.statistics["native_fmi_wall_time_by_component_s"]  # every call charged to one component
+    assert set(by) == set(sc.components) and all(v > 0 for v in by.values())
+    assert sum(by.values()) == pytest.approx(r.statistics["native_fmi_wall_time_s"], rel=1e-9)
 
 
 def test_unusable_cache_directory_is_a_clear_unavailability(tmp_path, monkeypatch):

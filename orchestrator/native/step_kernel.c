@@ -129,6 +129,7 @@ typedef struct {
     int64_t timing;
     double fmi_seconds;
     int64_t fmi_calls;
+    double *inst_seconds;   /* per instance (timing only) */
     /* where and why the kernel stopped */
     int64_t stop_n, stop_pos, err_inst, err_func, err_status;
     double err_time;
@@ -140,13 +141,15 @@ static double now_s(void) {
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* The FMI call ``expr`` (an int status), timed when the plan asks for it. */
-#define FMI(p, status, expr)                                        \
+/* The FMI call ``expr`` (an int status) of instance ``i``, timed when the plan asks for it. */
+#define FMI(p, i, status, expr)                                     \
     do {                                                            \
         if ((p)->timing) {                                          \
             double t0_ = now_s();                                   \
             (status) = (expr);                                      \
-            (p)->fmi_seconds += now_s() - t0_;                      \
+            t0_ = now_s() - t0_;                                    \
+            (p)->fmi_seconds += t0_;                                \
+            (p)->inst_seconds[i] += t0_;                            \
             (p)->fmi_calls += 1;                                    \
         } else {                                                    \
             (status) = (expr);                                      \
@@ -188,7 +191,7 @@ static void gather(const Plan *p, const Port *q, int blended) {
 
 static int set_port(Plan *p, int64_t i, const Port *q) {
     int status;
-    FMI(p, status, ((set_fn)q->fn)(p->inst[i].c, q->vr, (size_t)q->n, q->buf));
+    FMI(p, i, status, ((set_fn)q->fn)(p->inst[i].c, q->vr, (size_t)q->n, q->buf));
     return status > 1 ? fail(p, i, F_SET + q->kind, status, p->inst[i].time) : DONE;
 }
 
@@ -225,7 +228,7 @@ static int get_outputs(Plan *p, int64_t i) {
     for (int64_t k = 0; k < m->n_out; ++k) {
         const Port *q = &m->out[k];
         void *dst = q->direct ? (void *)q->direct : q->buf;
-        FMI(p, status, ((get_fn)q->fn)(m->c, q->vr, (size_t)q->n, dst));
+        FMI(p, i, status, ((get_fn)q->fn)(m->c, q->vr, (size_t)q->n, dst));
         if (!q->direct) {
             if (q->kind == KIND_REAL)
                 for (int64_t j = 0; j < q->n; ++j) p->y[q->slot[j]] = ((double *)q->buf)[j];
@@ -241,7 +244,7 @@ static int do_step(Plan *p, int64_t i, double t, int no_set_prior) {
     Inst *m = &p->inst[i];
     int status;
     m->time = t;
-    FMI(p, status, m->do_step(m->c, t, m->step_size, no_set_prior));
+    FMI(p, i, status, m->do_step(m->c, t, m->step_size, no_set_prior));
     if (status > 1) return fail(p, i, F_DO_STEP, status, t);
     m->time = t + m->step_size;
     return DONE;
@@ -277,7 +280,7 @@ static int free_checkpoints(Plan *p) {
     for (int64_t k = 0; k < p->n_members; ++k) {
         Inst *m = &p->inst[p->members[k]];
         if (*m->checkpoint) {
-            FMI(p, status, m->free_state(m->c, m->checkpoint));
+            FMI(p, p->members[k], status, m->free_state(m->c, m->checkpoint));
             *m->checkpoint = NULL;  /* pythonfmu leaves the freed handle in place */
             if (status > 1) return fail(p, p->members[k], F_FREE_STATE, status, m->time);
         }
@@ -309,7 +312,7 @@ static int group_first_pass(Plan *p, int64_t n, int64_t pos, double t) {
     }
     for (int64_t k = 0; k < p->n_members; ++k) {
         Inst *m = &p->inst[p->members[k]];
-        FMI(p, status, m->get_state(m->c, m->checkpoint));
+        FMI(p, p->members[k], status, m->get_state(m->c, m->checkpoint));
         if (status > 1) return fail(p, p->members[k], F_GET_STATE, status, m->time);
     }
     for (int64_t k = 0; k < ni; ++k) y[p->cidx[k]] = p->x[k];
@@ -347,7 +350,7 @@ static int record(Plan *p, Record *r, int64_t m_step) {
         const Port *q = &r->read[g];
         int64_t idx = r->read_inst[g];
         Inst *m = &p->inst[idx];
-        FMI(p, status, ((get_fn)q->fn)(m->c, q->vr, (size_t)q->n, q->buf));
+        FMI(p, idx, status, ((get_fn)q->fn)(m->c, q->vr, (size_t)q->n, q->buf));
         if (status > 1) return fail(p, idx, F_GET + q->kind, status, m->time);
         if (q->kind == KIND_REAL)
             for (int64_t k = 0; k < q->n; ++k) row[q->slot[k]] = ((double *)q->buf)[k];
@@ -463,7 +466,7 @@ int64_t cosim_sweep(Plan *p, double t, int64_t restore) {
     if (restore)
         for (int64_t k = 0; k < p->n_members; ++k) {
             Inst *m = &p->inst[p->members[k]];
-            FMI(p, status, m->set_state(m->c, *m->checkpoint));
+            FMI(p, p->members[k], status, m->set_state(m->c, *m->checkpoint));
             if (status > 1) return fail(p, p->members[k], F_SET_STATE, status, m->time);
         }
     for (int64_t k = 0; k < p->n_if; ++k) p->y[p->cidx[k]] = p->x[k];
@@ -508,7 +511,7 @@ static const Field plan_fields[] = {
     FIELD(Plan, n_iterations), FIELD(Plan, stats_offset), FIELD(Plan, n_records),
     FIELD(Plan, records), FIELD(Plan, n_after), FIELD(Plan, after), FIELD(Plan, after_every),
     FIELD(Plan, n_before), FIELD(Plan, before), FIELD(Plan, clock), FIELD(Plan, interrupt),
-    FIELD(Plan, timing), FIELD(Plan, fmi_seconds), FIELD(Plan, fmi_calls), FIELD(Plan, stop_n),
+    FIELD(Plan, timing), FIELD(Plan, fmi_seconds), FIELD(Plan, fmi_calls), FIELD(Plan, inst_seconds), FIELD(Plan, stop_n),
     FIELD(Plan, stop_pos), FIELD(Plan, err_inst), FIELD(Plan, err_func), FIELD(Plan, err_status),
     FIELD(Plan, err_time)
 };
