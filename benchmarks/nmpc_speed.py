@@ -4,7 +4,7 @@ Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump 
 (Section 8.3 test 1), plant at 1 ms (mr_cosim.components.vehicle.closed_loop):
 
 * N_p in {10, 30, 50} dual-rate (10 ms moves, 1 ms prediction) and N_p = 100 single-rate,
-  default method (Gauss-Newton SQP): median and 95th-percentile solve time per control step,
+  default method (Gauss-Newton SQP): median, 95th and 99th-percentile solve time per control step,
   iterations, real-time factor (simulated / wall time) of the whole closed-loop run, and
   RMS of the KPI1-filtered sprung acceleration against MRPassive soft / hard;
 * the NLP methods side by side on dual-rate N_p = 10 (the solver choice);
@@ -12,10 +12,14 @@ Quarter car (Table 8.1), shipped RD-8041 modNVEP damper table, 0.02 m step bump 
   weights, 25 m/s): a short window around the bump, extrapolated to the 3 s the thesis
   simulated "over several days" (taken as 2 days = 172 800 s, the smallest "several").
 
-* with ``--offroad``: the off-road NMPC (Section 6.6.4, implicit P-LUT sample, dry sand) in
-  closed loop with :class:`mr_cosim.components.control.nmpc.offroad.OffroadQuarterCarPlant` (slip 0.2, plant
-  equilibrium at slip 0, i.e. the body sinks towards the slip-0.2 equilibrium), dual rate
-  N_p = 10, for several P-LUT windows / iteration counts: solve times and real-time factor.
+* with ``--offroad``: the off-road NMPC (Section 6.6.4, implicit P-LUT sample, dry sand, 40
+  knots, 5 iterations) in closed loop with :class:`mr_cosim.components.control.nmpc.offroad.OffroadQuarterCarPlant`
+  (slip 0.2, plant equilibrium at slip 0, i.e. the body sinks towards the slip-0.2 equilibrium),
+  dual rate N_p = 10, the horizon forms side by side: unrolled SX and condensed (mapaccum)
+  interpreted, condensed compiled by :mod:`mr_cosim.codegen` (cached; ``--no-jit`` skips it), and
+  the same with RTI: solve time median / p95 / p99 / max (wall clock) and the solving thread's
+  CPU time (median / p99), iterations, real-time factor, mean current and RMS sprung acceleration
+  of the component loop (the closed-loop quality of each form).
 
 Run:  /tmp/venv/bin/python benchmarks/nmpc_speed.py [--t-end 2.0] [--fig67-window 0.3]
       [--no-jit] [--skip-methods] [--offroad] [--offroad-only]
@@ -65,13 +69,14 @@ def row(name: str, rec: PlantRecord, build_s: float | None = None) -> str:
     it = rec.iterations
     n_fail = sum(s == "failed_hold" for s in rec.status)
     n_cap = sum(s == "max_iter" for s in rec.status)
-    return (f"{name:<34s} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} {st.max():8.1f} "
+    return (f"{name:<34s} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} {np.percentile(st, 99):8.2f} "
+            f"{st.max():8.1f} "
             f"{np.median(it):5.0f} {it.max():4d} {n_cap:4d} {n_fail:4d} "
             f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}"
             + (f" {build_s:6.2f}" if build_s is not None else ""))
 
 
-HEADER = (f"{'case':<34s} {'med ms':>8s} {'p95 ms':>8s} {'max ms':>8s} {'it50':>5s} {'itmx':>4s} "
+HEADER = (f"{'case':<34s} {'med ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'it50':>5s} {'itmx':>4s} "
           f"{'cap':>4s} {'fail':>4s} {'RTF':>7s} {'rmsKPI1':>8s} {'E J':>7s} {'build s':>6s}")
 
 
@@ -88,7 +93,7 @@ def main() -> None:
     ap.add_argument("--offroad-only", action="store_true", help="run only the off-road NMPC cases")
     args = ap.parse_args()
     if args.offroad or args.offroad_only:
-        offroad_cases(args.t_end)
+        offroad_cases(args.t_end, jit=not args.no_jit)
         if args.offroad_only:
             return
 
@@ -105,7 +110,7 @@ def main() -> None:
     for name, cur in (("MRPassive soft 0 A", 0.0), ("MRPassive hard 1 A", 1.0)):
         rec = simulate_closed_loop(settled_plant(table, params), road, args.t_end,
                                    constant_current_A=cur)
-        print(f"{name:<34s} {'':>8s} {'':>8s} {'':>8s} {'':>5s} {'':>4s} {'':>4s} {'':>4s} "
+        print(f"{name:<34s} {'':>8s} {'':>8s} {'':>8s} {'':>8s} {'':>5s} {'':>4s} {'':>4s} {'':>4s} "
               f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}")
 
     def run(settings: NMPCSettings, label: str, t_end: float = args.t_end) -> None:
@@ -220,9 +225,10 @@ def full_car_sweep(table, force) -> None:
               f"{np.percentile(st, 95):8.2f} {t_end / wall:6.2f}", flush=True)
 
 
-def offroad_cases(t_end: float) -> None:
-    """Off-road NMPC closed loop on dry sand (module docstring)."""
+def offroad_cases(t_end: float, jit: bool = True) -> None:
+    """Off-road NMPC closed loop on dry sand (module docstring): the horizon forms side by side."""
     from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC, OffroadQuarterCarPlant
+    from mr_cosim.codegen import compile_functions
     from mr_cosim.datafiles import cached_plut
 
     table = default_damper_table("modNVEP")
@@ -231,29 +237,46 @@ def offroad_cases(t_end: float) -> None:
     model = discretise_quarter_car(params, DT)
     force = prediction_damper_force("modNVEP", table)
     scales = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 5.0])
-    s = NMPCSettings(n_p=10, hold_samples=10)
     print(f"\noff-road NMPC (Section 6.6.4), dry sand, slip 0.2, plant from its slip-0 equilibrium, "
-          f"dual rate N_p = 10, {t_end} s")
-    print(f"{'case':<26s} {'build s':>8s} {'med ms':>8s} {'p95 ms':>8s} {'RTF':>6s} {'mean I':>7s}")
-    for n_knots, n_iter in ((40, 6), (40, 5), (24, 6), (24, 5)):
+          f"dual rate N_p = 10, 40 knots, 5 iterations, {t_end} s")
+    print("wall-clock solve times, then the solving thread's CPU time (cpu: without the waits of a loaded machine)")
+    print(f"{'case':<34s} {'build s':>8s} {'med ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
+          f"{'cpu med':>8s} {'cpu p99':>8s} {'it50':>5s} {'itmx':>4s} {'RTF':>6s} {'mean I':>7s} {'rms Zdd':>8s}")
+    cases = [("unrolled, interpreted", "unrolled", "gauss-newton", False),
+             ("condensed, interpreted", "condensed", "gauss-newton", False)]
+    if jit:
+        cases += [("condensed, compiled (cached)", "condensed", "gauss-newton", True),
+                  ("condensed, compiled, RTI", "condensed", "rti", True)]
+    for label, horizon, method, compiled in cases:
+        s = NMPCSettings(n_p=10, hold_samples=10, method=method)
         t0 = time.perf_counter()
         c = OffroadQuarterCarNMPC(model, plut, params, force, F_MAX, scales, 0.2, s, sr_eq_plant=0.0,
-                                  sr_eq_controller=0.2, n_knots=n_knots, n_iter=n_iter)
+                                  sr_eq_controller=0.2, horizon=horizon,
+                                  compile_functions=compile_functions if compiled else None)
         build = time.perf_counter() - t0
+        if compiled and not c.solver.compiled:
+            label += " (no compiler: interpreted)"
         plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table, warn_on_clip=False), plut, params, 0.2, DT,
                                        sr_eq=0.0)
-        solves, currents, current = [], [], 0.0
+        solves, cpu, its, currents, zdd, current = [], [], [], [], [], 0.0
         t0 = time.perf_counter()
         for k in range(int(round(t_end / DT))):
             if k % s.hold_samples == 0:
+                c0 = time.thread_time()
                 res = c.step(plant.nmpc_state(), np.zeros(s.n_samples), 0.2)
+                cpu.append((time.thread_time() - c0) * 1e3)
                 solves.append(res.solve_time_s * 1e3)
+                its.append(res.iterations)
                 current = res.current_A
             currents.append(current)
-            plant.step(current, 0.0)
+            zdd.append(plant.step(current, 0.0)[1])
         wall = time.perf_counter() - t0
-        print(f"{f'{n_knots} knots, {n_iter} iterations':<26s} {build:8.2f} {np.median(solves):8.2f} "
-              f"{np.percentile(solves, 95):8.2f} {t_end / wall:6.3f} {np.mean(currents):7.3f}", flush=True)
+        st = np.array(solves)
+        print(f"{label:<34s} {build:8.2f} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} "
+              f"{np.percentile(st, 99):8.2f} {st.max():8.2f} {np.median(cpu):8.2f} {np.percentile(cpu, 99):8.2f} "
+              f"{np.median(its):5.0f} {max(its):4d} "
+              f"{t_end / wall:6.3f} {np.mean(currents):7.4f} {np.sqrt(np.mean(np.square(zdd))):8.5f}",
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,11 @@ input is then unused -- as with ``on_road``, where scenarios give it a constant,
 master requires every input to be connected or set).  ``slope`` is the terrain slope of the sinkage geometry (set it equal to
 TyreSoil's ``slope``), ``sr_eq_plant`` TyreSoil's ``sr_eq`` and ``sr_eq_controller`` the
 linearisation slip of Eqs. 6.21-6.27 (thesis 0.2).  ``n_knots`` P-LUT knots around the present
-load enter the solver (the sinkage is the table exactly inside that window).
+load enter the solver (the sinkage is the table exactly inside that window).  The off-road solver
+is the condensed horizon of :class:`mr_cosim.components.control.nmpc.offroad.OffroadQuarterCarNMPC`; with ``codegen``
+(default on) its functions are compiled to C once and cached by a hash of the generated code
+(:mod:`mr_cosim.codegen`; interpreted, same results, without a C compiler).  ``solve_time`` /
+``solve_cpu_time`` report each solve's wall-clock and CPU time, ``compiled`` whether C runs.
 
 **Inputs** (measurements, SI): ``Z_s``, ``Zdot_s`` (SprungBody), ``Z_us``, ``Zdot_us`` (Wheel or
 TyreSoil), ``I_eff`` (MRDamper: the effective, lagged current -- the controller knows what it
@@ -87,6 +91,7 @@ from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.road.profiles import FlatRoad, StepBump
 from mr_cosim.components.terrain.slope import check_slope
 from mr_cosim.components.terrain.soil import soil_names
+from mr_cosim.codegen import compile_functions
 from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
@@ -194,6 +199,8 @@ class QuarterCarNMPCController(SubsystemSlave):
         parameter("rtol_cost", 1e-4, "1", "Gauss-Newton stop when the relative cost decrease is below this"),
         parameter("jit", False, "1", "JIT-compile the horizon with the system C compiler (seconds per "
                   "instance, faster solves)", type="Boolean"),
+        parameter("codegen", True, "1", "off-road: compile the solver's functions to C once and cache them by "
+                  "a hash of the code (falls back to interpreted without a C compiler)", type="Boolean"),
         parameter("preview_spacing", 0.01, "s", "time between the preview inputs (RoadSource preview_spacing)"),
         parameter("model", DEFAULT_MODEL, "1", f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
                   type="String"),
@@ -234,9 +241,14 @@ class QuarterCarNMPCController(SubsystemSlave):
                "(holding the last feasible current)"),
         output("iterations", "1", "NLP iterations of the last solve"),
         output("solve_time", "s", "wall-clock time of the last solve"),
+        output("solve_cpu_time", "s", "CPU time of the calling thread in the last solve (what the solve cost "
+               "without the waits of a loaded machine)"),
+        output("compiled", "1", "1 when the solver runs code-generated C (codegen), 0 when it is interpreted"),
         output("cost", "1", "Eq. 6.20 cost of the last solution (0 after a failure)"),
         output("n_solves", "1", "number of controller solves since the start"),
         output("n_failed", "1", "number of failed solves (current held) since the start"),
+        output("step_time_total", "s", "wall-clock time spent in this FMU's doStep since the start (solves "
+               "and their data handling)"),
     )
 
     # ------------------------------------------------------------------ parameters
@@ -282,6 +294,7 @@ class QuarterCarNMPCController(SubsystemSlave):
         self._preview_used = PREVIEW_NAMES[:need]
         self._sample_times = preview_sample_times(s.n_samples, s.dt_s, self.off_road)
         files = [self.data_file("data_file")]
+        codegen = bool(self.values["codegen"])
         if self.off_road:
             slip = self.in_range("slip", -1.0, 1.0)
             self.slip_measured = self.choice("slip_source", SLIP_SOURCES) == "measured"
@@ -304,7 +317,8 @@ class QuarterCarNMPCController(SubsystemSlave):
             if self.off_road:
                 return OffroadQuarterCarNMPC(discrete, plut, params, force, f_max, scales, slip, s,
                                              sr_eq_plant=sr_eq_plant, sr_eq_controller=sr_eq_controller,
-                                             slope_rad=slope, n_knots=n_knots)
+                                             slope_rad=slope, n_knots=n_knots,
+                                             compile_functions=compile_functions if codegen else None)
             return QuarterCarNMPC(discrete, force, f_max, scales, s)
 
         self.nmpc: Any = built_controller(self, tuple(files), build)
@@ -313,8 +327,10 @@ class QuarterCarNMPCController(SubsystemSlave):
         self.next_solve_s = self._time
         self.n_solves = 0
         self.n_failed = 0
+        self.step_time_total_s = 0.0
         self.values.update({"I_cmd": s.i_passive_A, "status": 0.0, "iterations": 0.0, "solve_time": 0.0,
-                            "cost": 0.0, "n_solves": 0.0, "n_failed": 0.0})
+                            "solve_cpu_time": 0.0, "compiled": float(bool(self.nmpc.solver.compiled)),
+                            "cost": 0.0, "n_solves": 0.0, "n_failed": 0.0, "step_time_total": 0.0})
 
     def _plut(self) -> Any:
         soil = str(self.values["soil"])
@@ -342,29 +358,39 @@ class QuarterCarNMPCController(SubsystemSlave):
         return road_samples(float(self.values["Z_r"]), ahead, self.spacing_s, self._sample_times)
 
     def step(self, t: float, dt: float) -> None:
+        t_in = time.perf_counter()
+        try:
+            self._solve_if_due(t)
+        finally:
+            self.step_time_total_s += time.perf_counter() - t_in
+            self.values["step_time_total"] = self.step_time_total_s
+
+    def _solve_if_due(self, t: float) -> None:
         if t < self.next_solve_s - 1e-9 * self.period_s:
             return
         while self.next_solve_s <= t + 1e-9 * self.period_s:
             self.next_solve_s += self.period_s
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         if self.off_road and self.slip_measured:
             res = self.nmpc.step(self.measured_state(), self.preview_samples(), float(self.values["sr_measured"]))
         else:
             res = self.nmpc.step(self.measured_state(), self.preview_samples())
-        elapsed = time.perf_counter() - t0
+        elapsed, cpu = time.perf_counter() - t0, time.thread_time() - c0
         self.n_solves += 1
         self.n_failed += int(not res.success)
         current = float(np.clip(res.current_A, self.settings.i_min_A, self.settings.i_max_A))
         self.values.update({"I_cmd": current, "status": STATUS_CODES[res.status], "iterations": float(res.iterations),
-                            "solve_time": float(elapsed), "cost": float(res.cost) if res.success else 0.0,
+                            "solve_time": float(elapsed), "solve_cpu_time": float(cpu),
+                            "cost": float(res.cost) if res.success else 0.0,
                             "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
 
     # ------------------------------------------------------------------ state
     def get_internal_state(self) -> Any:
         return {"memory": self.nmpc.memory.get_state(), "next_solve_s": self.next_solve_s,
-                "n_solves": self.n_solves, "n_failed": self.n_failed}
+                "n_solves": self.n_solves, "n_failed": self.n_failed, "step_time_total": self.step_time_total_s}
 
     def set_internal_state(self, state: Any) -> None:
         self.nmpc.memory.set_state(state["memory"])
         self.next_solve_s = float(state["next_solve_s"])
         self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])
+        self.step_time_total_s = float(state.get("step_time_total", 0.0))

@@ -25,10 +25,15 @@ def cache_dir(*parts: str) -> Path:
 
 
 def find_c_compiler() -> str | None:
-    """``$CC``, ``cc``, ``gcc`` or ``clang``, whichever is found first on PATH (full path)."""
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return shutil.which(candidate)
+    """Full path of the C compiler: ``$CC`` when it is set (``None`` if it is not found: an explicit
+    choice is not second-guessed), else the first of ``cc``, ``gcc``, ``clang`` on PATH."""
+    cc = os.environ.get("CC")
+    if cc:
+        return shutil.which(cc)
+    for candidate in ("cc", "gcc", "clang"):
+        found = shutil.which(candidate)
+        if found:
+            return found
     return None
 
 

@@ -26,6 +26,8 @@ def test_compiler_lookup_prefers_cc_env(monkeypatch, tmp_path):
     fake.chmod(0o755)
     monkeypatch.setenv("CC", str(fake))
     assert Path(toolchain.find_c_compiler()) == fake
-    monkeypatch.setenv("CC", "no-such-compiler-xyz")
+    monkeypatch.setenv("CC", "no-such-compiler-xyz")  # an explicit choice that is missing: none
+    assert toolchain.find_c_compiler() is None
+    monkeypatch.delenv("CC")
     monkeypatch.setenv("PATH", str(tmp_path))
     assert toolchain.find_c_compiler() is None

@@ -13,18 +13,25 @@ bounds ``lb <= U <= ub`` on the current moves (0 ... 1.1 A).  Methods:
 * ``"ipopt"`` / ``"sqpmethod"``: casadi ``nlpsol`` with the exact Hessian, for comparison.
 
 Everything is built once; the changing data (state, preview) are parameters ``p`` and the
-initial guess is passed per call (warm start).  ``solve`` raises ``RuntimeError`` on a
+initial guess is passed per call (warm start).  A horizon may instead hand over its own cost and
+Gauss-Newton functions (:meth:`BoxLeastSquaresSolver.from_functions`, the condensed off-road
+horizon), and a :data:`FunctionCompiler` may swap both for compiled C (``mr_cosim.codegen``).  ``solve`` raises ``RuntimeError`` on a
 failure the caller must handle (hold the last feasible current).
 """
 
 from __future__ import annotations
 
 import time
+from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
 
 METHODS: tuple[str, ...] = ("gauss-newton", "rti", "ipopt", "sqpmethod")
+
+#: ``compile(functions) -> compiled functions | None``: code generation hook (the caller owns any
+#: files and the compiler; ``None`` = keep the interpreted functions).
+FunctionCompiler = Callable[[Sequence[ca.Function]], "Sequence[ca.Function] | None"]
 
 #: casadi options to JIT-compile a Function with the system C compiler.
 JIT_OPTIONS: dict = {"jit": True, "compiler": "shell",
@@ -36,23 +43,17 @@ class BoxLeastSquaresSolver:
 
     ``U``, ``P``: casadi symbols (SX or MX) of the decision variables and parameters;
     ``resid``: residual expression in them; ``function_options``: casadi Function options
-    (e.g. :data:`JIT_OPTIONS`).
+    (e.g. :data:`JIT_OPTIONS`); ``compile_functions``: :data:`FunctionCompiler` for the cost and
+    Gauss-Newton functions.
     """
 
     def __init__(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, resid: ca.SX | ca.MX,
                  lb: np.ndarray, ub: np.ndarray, method: str = "gauss-newton",
                  max_iter: int = 35, tol: float = 1e-5, rtol_cost: float = 1e-6,
-                 function_options: dict | None = None) -> None:
-        if method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
+                 function_options: dict | None = None,
+                 compile_functions: FunctionCompiler | None = None) -> None:
         opts = dict(function_options or {})
-        n_u = int(U.numel())
-        self.n_u, self.n_p = n_u, int(P.numel())
-        self.lb = np.asarray(lb, dtype=float).ravel()
-        self.ub = np.asarray(ub, dtype=float).ravel()
-        if self.lb.size != n_u or self.ub.size != n_u or np.any(self.lb > self.ub):
-            raise ValueError(f"lb/ub: expected {n_u} bounds each with lb <= ub")
-        self.method, self.max_iter, self.tol, self.rtol_cost = method, max_iter, tol, rtol_cost
+        self._setup(int(U.numel()), int(P.numel()), lb, ub, method, max_iter, tol, rtol_cost)
         J = ca.sumsqr(resid)
         self._cost = ca.Function("nmpc_cost", [U, P], [J], opts)
         if method in ("gauss-newton", "rti"):
@@ -60,15 +61,12 @@ class BoxLeastSquaresSolver:
             # J_r^T J_r, J_r^T r as dense matrix products in an MX wrapper (far fewer
             # instructions than expanding them element by element in SX).
             rj = ca.Function("nmpc_residual", [U, P], [resid, ca.jacobian(resid, U)], opts)
-            Um, Pm = ca.MX.sym("U", n_u), ca.MX.sym("P", self.n_p)
+            Um, Pm = ca.MX.sym("U", self.n_u), ca.MX.sym("P", self.n_p)
             r_mx, jr_mx = rj(Um, Pm)
             self._gn = ca.Function("nmpc_gn", [Um, Pm],
                                    [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx),
                                     2.0 * ca.mtimes(jr_mx.T, r_mx)])
-            self._qp = ca.conic("nmpc_qp", "qrqp",
-                                {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity(0, n_u)},
-                                {"print_iter": False, "print_header": False,
-                                 "print_info": False, "error_on_fail": False})
+            self._compile(compile_functions)
         else:
             nlp = {"x": U, "p": P, "f": J}
             if method == "ipopt":
@@ -82,6 +80,56 @@ class BoxLeastSquaresSolver:
                          "qpsol_options": {"print_iter": False, "print_header": False,
                                            "print_info": False, "error_on_fail": False}}
             self._nlp = ca.nlpsol("nmpc_nlp", method, nlp, nopts)
+
+    @classmethod
+    def from_functions(cls, cost: ca.Function, gauss_newton: ca.Function, lb: np.ndarray,
+                       ub: np.ndarray, method: str = "gauss-newton", max_iter: int = 35,
+                       tol: float = 1e-5, rtol_cost: float = 1e-6,
+                       compile_functions: FunctionCompiler | None = None) -> "BoxLeastSquaresSolver":
+        """Solver over given functions ``cost(U, P) -> J`` and ``gauss_newton(U, P) -> (J, H, g)``
+        (``H = 2 J_r^T J_r``, ``g = 2 J_r^T r``; e.g. a condensed horizon that propagates its own
+        sensitivities).  Gauss-Newton / RTI only."""
+        if method not in ("gauss-newton", "rti"):
+            raise ValueError(f"method: expected 'gauss-newton' or 'rti' for a Gauss-Newton "
+                             f"function pair, got {method!r}")
+        self = cls.__new__(cls)
+        self._setup(int(cost.size1_in(0)), int(cost.size1_in(1)), lb, ub, method, max_iter, tol,
+                    rtol_cost)
+        self._cost, self._gn = cost, gauss_newton
+        self.trial_gauss_newton = True
+        self._compile(compile_functions)
+        return self
+
+    def _setup(self, n_u: int, n_p: int, lb: np.ndarray, ub: np.ndarray, method: str,
+               max_iter: int, tol: float, rtol_cost: float) -> None:
+        if method not in METHODS:
+            raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
+        self.n_u, self.n_p = n_u, n_p
+        self.lb = np.asarray(lb, dtype=float).ravel()
+        self.ub = np.asarray(ub, dtype=float).ravel()
+        if self.lb.size != n_u or self.ub.size != n_u or np.any(self.lb > self.ub):
+            raise ValueError(f"lb/ub: expected {n_u} bounds each with lb <= ub")
+        self.method, self.max_iter, self.tol, self.rtol_cost = method, max_iter, tol, rtol_cost
+        #: Evaluate full Gauss-Newton steps with the Gauss-Newton function (reused by the next
+        #: iteration when accepted); set for :meth:`from_functions` (condensed horizons).
+        self.trial_gauss_newton = False
+        #: True when the cost / Gauss-Newton functions run as compiled C (``compile_functions``).
+        self.compiled = False
+        if method in ("gauss-newton", "rti"):
+            self._qp = ca.conic("nmpc_qp", "qrqp",
+                                {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity(0, n_u)},
+                                {"print_iter": False, "print_header": False,
+                                 "print_info": False, "error_on_fail": False})
+
+    def _compile(self, compile_functions: FunctionCompiler | None) -> None:
+        """Swap the cost and Gauss-Newton functions for compiled ones (same names, inputs and
+        outputs) when ``compile_functions`` gives them; ``None`` from it keeps the interpreted."""
+        if compile_functions is None:
+            return
+        compiled = compile_functions([self._cost, self._gn])
+        if compiled is not None:
+            self._cost, self._gn = compiled
+            self.compiled = True
 
     def cost(self, u: np.ndarray, p: np.ndarray) -> float:
         return float(self._cost(u, p))
@@ -98,13 +146,17 @@ class BoxLeastSquaresSolver:
 
     def _gauss_newton(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float, int, bool]:
         max_iter = 1 if self.method == "rti" else self.max_iter
+        # full steps evaluated with the Gauss-Newton function when it costs about as much as the
+        # cost (condensed horizons): an accepted step then starts the next iteration for free
+        trial_gn = self.trial_gauss_newton and max_iter > 1
         lb, ub = self.lb, self.ub
         u = np.clip(u, lb, ub)
         converged = False
         it = 0
         cost = float("nan")
+        terms = None
         for it in range(1, max_iter + 1):
-            J, H, g = self._gn(u, p)
+            J, H, g = terms if terms is not None else self._gn(u, p)
             cost = float(J)
             sol = self._qp(h=H, g=g, lbx=lb - u, ubx=ub - u)
             d = np.asarray(sol["x"]).ravel()
@@ -114,7 +166,12 @@ class BoxLeastSquaresSolver:
             alpha = 1.0
             while True:  # Armijo backtracking on the true cost
                 trial = np.clip(u + alpha * d, lb, ub)
-                c_trial = float(self._cost(trial, p))
+                if trial_gn and alpha == 1.0:
+                    terms = self._gn(trial, p)
+                    c_trial = float(terms[0])
+                else:
+                    terms = None
+                    c_trial = float(self._cost(trial, p))
                 if c_trial <= cost + 1e-4 * alpha * slope or alpha < 1e-3:
                     break
                 alpha *= 0.5
