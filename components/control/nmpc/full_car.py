@@ -50,7 +50,8 @@ from mr_cosim.components.vehicle.full_car import (
 )
 from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.control.nmpc.prediction import DamperForce, accel_sign_next
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver, SolveOrHold
+from mr_cosim.components.control.nmpc.base import NMPCBase
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 
 #: The 25 weighted body outputs (Eq. 4.29, the thesis's Q has 25 entries).
 FC_OUTPUT_NAMES: tuple[str, ...] = BODY_OUTPUTS[:25]
@@ -219,17 +220,15 @@ def full_car_output_scales(outputs: np.ndarray, q: tuple[float, ...]) -> np.ndar
     return np.where(s > 1e-12, s, 1.0)
 
 
-class FullCarNMPC:
+class FullCarNMPC(NMPCBase):
     """Full-car NMPC (thesis Section 7.3); build once, call :meth:`step` every control period."""
+
+    currents_per_move = 4
 
     def __init__(self, model: CoupledDiscreteFullCar, damper_force: DamperForce, f_max_N: float,
                  output_scales: np.ndarray, settings: FullCarNMPCSettings | None = None) -> None:
         self.settings = s = settings or FullCarNMPCSettings()
-        if abs(model.dt_s - s.dt_s) > 1e-12:
-            raise ValueError(f"model.dt_s ({model.dt_s}) must equal settings.dt_s ({s.dt_s})")
-        scales = np.asarray(output_scales, dtype=float).ravel()
-        if scales.size != len(FC_OUTPUT_NAMES) or not np.all(np.isfinite(scales) & (scales > 0)):
-            raise ValueError(f"output_scales: expected {len(FC_OUTPUT_NAMES)} positive values")
+        scales = self._checked_scales(model.dt_s, output_scales, FC_OUTPUT_NAMES, f_max_N)
         nm, ns = s.n_moves, s.n_samples
         self._n_u = 4 * nm
         U = ca.SX.sym("U", self._n_u)  # move-major: [FL, FR, RL, RR] of move 0, move 1, ...
@@ -252,14 +251,6 @@ class FullCarNMPC:
             s.method, s.max_iter, s.tol, s.rtol_cost, JIT_OPTIONS if s.jit else {})
         self.reset()
 
-    def reset(self) -> None:
-        """Forget the warm start; hold MRPassive (a new SolveOrHold, so copies keep their own)."""
-        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A, group=4)
-
-    def shifted_guess(self) -> np.ndarray:
-        """Warm start: previous moves shifted by one move (all corners), last repeated."""
-        return self.memory.shifted_guess()
-
     def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:
         x0 = np.asarray(state0, dtype=float).ravel()
         road = np.asarray(preview_m, dtype=float)
@@ -269,10 +260,6 @@ class FullCarNMPC:
             raise ValueError(f"preview_m: expected shape (4, {self.settings.n_samples}) "
                              f"(corners FL, FR, RL, RR x samples), got {road.shape}")
         return np.concatenate([x0, road.ravel()])
-
-    def cost(self, moves_A: np.ndarray, state0: np.ndarray, preview_m: np.ndarray) -> float:
-        return self.solver.cost(np.asarray(moves_A, dtype=float).ravel(),
-                                self._params(state0, preview_m))
 
     def step(self, state0: np.ndarray, preview_m: np.ndarray) -> FullCarNMPCStep:
         """Optimise the four currents; on failure hold the last feasible ones (or MRPassive)."""

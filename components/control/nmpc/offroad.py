@@ -86,6 +86,7 @@ from mr_cosim.components.damper.current_lag import lag_step
 from mr_cosim.components.damper.models import saturate_force
 from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.control.nmpc.prediction import (
+    OUTPUT_NAMES,
     N_STATE,
     CoupledDiscreteQuarterCar,
     DamperForce,
@@ -98,7 +99,8 @@ from mr_cosim.components.control.nmpc.quarter_car import (
     move_to_sample_currents,
     weighted_output_factor,
 )
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver, FunctionCompiler, SolveOrHold
+from mr_cosim.components.control.nmpc.base import NMPCBase
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver, FunctionCompiler
 from mr_cosim.components.terrain.offroad_quarter_car import static_equilibrium
 from mr_cosim.components.terrain.plut import PLUT
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
@@ -448,7 +450,7 @@ class OffroadQuarterCarPlant:
         return F0, zdd
 
 
-class OffroadQuarterCarNMPC:
+class OffroadQuarterCarNMPC(NMPCBase):
     """Section 6.6.4 NMPC: the quarter-car formulation (:class:`NMPCSettings`) with the implicit
     P-LUT unsprung sample (module docstring), the measured slip held over the horizon and the
     equilibrium corrections of Eqs. 6.21-6.27.
@@ -465,11 +467,7 @@ class OffroadQuarterCarNMPC:
                  n_iter: int = N_ITER_DEFAULT, horizon: str = "condensed",
                  compile_functions: FunctionCompiler | None = None) -> None:
         self.settings = s = settings or NMPCSettings()
-        if abs(model.dt_s - s.dt_s) > 1e-12:
-            raise ValueError(f"model.dt_s ({model.dt_s}) must equal settings.dt_s ({s.dt_s})")
-        scales = np.asarray(output_scales, dtype=float).ravel()
-        if scales.size != 7 or not np.all(np.isfinite(scales) & (scales > 0)):
-            raise ValueError("output_scales: expected 7 positive finite values")
+        scales = self._checked_scales(model.dt_s, output_scales, OUTPUT_NAMES, f_max_N)
         self.plut, self.sr = plut, float(sr)
         sinkage_column(plut, self.sr)  # validates sr
         z_plant = static_equilibrium(plut, params, sr_eq_plant).z_eq_m
@@ -556,10 +554,6 @@ class OffroadQuarterCarNMPC:
         g_gn = 2.0 * (a_end[o + 1 + n_u * n_u:] + s.r * U)
         gn = ca.Function("nmpc_gn", [U, P], [J_gn, H_gn, g_gn])
         return cost, gn
-
-    def reset(self) -> None:
-        """Forget the warm start; hold MRPassive (a new SolveOrHold, so copies keep their own)."""
-        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A)
 
     def corrected_state(self, state0: np.ndarray) -> np.ndarray:
         """Eqs. 6.21-6.22: measured displacements in the controller's coordinates."""

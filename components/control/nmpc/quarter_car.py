@@ -51,7 +51,8 @@ from mr_cosim.components.control.nmpc.prediction import (
     predict_outputs,
     step_function,
 )
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver, SolveOrHold
+from mr_cosim.components.control.nmpc.base import NMPCBase
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 
 #: Table 8.1 output weights for OUTPUT_NAMES.
 Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
@@ -215,7 +216,7 @@ def output_cost_terms(model: CoupledDiscreteQuarterCar, q: tuple[float, ...], sc
     return float(np.sum(w * np.asarray(Y, dtype=float) ** 2))
 
 
-class QuarterCarNMPC:
+class QuarterCarNMPC(NMPCBase):
     """Quarter-car NMPC (thesis Section 6.6); build once, call :meth:`step` every control period.
 
     ``model``: discrete Method-2 matrices; ``damper_force``: the plant's force function (casadi
@@ -232,19 +233,11 @@ class QuarterCarNMPC:
         output_scales: np.ndarray,
         settings: NMPCSettings | None = None,
     ) -> None:
-        self.settings = settings or NMPCSettings()
-        s = self.settings
-        if abs(model.dt_s - s.dt_s) > 1e-12:
-            raise ValueError(f"model.dt_s ({model.dt_s}) must equal settings.dt_s ({s.dt_s})")
-        scales = np.asarray(output_scales, dtype=float).ravel()
-        if scales.size != len(OUTPUT_NAMES) or not np.all(np.isfinite(scales) & (scales > 0)):
-            raise ValueError(f"output_scales: expected {len(OUTPUT_NAMES)} positive finite "
-                             f"values for {OUTPUT_NAMES}, got {output_scales}")
-        if not (np.isfinite(f_max_N) and f_max_N > 0):
-            raise ValueError(f"f_max_N: expected a positive force in N, got {f_max_N}")
+        self.settings = s = settings or NMPCSettings()
+        scales = self._checked_scales(model.dt_s, output_scales, OUTPUT_NAMES, f_max_N)
         self.model = model
         self.output_scales = scales
-        n_u, n_s = s.n_moves, s.n_samples
+        n_u = s.n_moves
 
         self._output_map = output_map(model)
         self._output_factor = weighted_output_factor(model, s.q, scales)
@@ -297,26 +290,7 @@ class QuarterCarNMPC:
             s.method, s.max_iter, s.tol, s.rtol_cost, opts)
         self._lb, self._ub = self.solver.lb, self.solver.ub
 
-    # ------------------------------------------------------------------ state handling
-    def reset(self) -> None:
-        """Forget the warm start; hold MRPassive until the first successful solve (a new
-        :class:`mr_cosim.components.control.nmpc.solver.SolveOrHold`, so shallow copies keep their own memory)."""
-        self.memory = SolveOrHold(self.solver, self.settings.i_passive_A)
-
-    @property
-    def last_current_A(self) -> float:
-        return float(self.memory.last[0])
-
-    def shifted_guess(self) -> np.ndarray:
-        """Warm start: previous moves shifted by one move, last move repeated."""
-        return self.memory.shifted_guess()
-
     # ------------------------------------------------------------------ evaluation
-    def cost(self, moves_A: np.ndarray, state0: np.ndarray, preview_m: np.ndarray) -> float:
-        """Eq. 6.20 cost of ``moves_A`` from ``state0`` with ``preview_m`` (for tests/diagnostics)."""
-        p = self._params(state0, preview_m)
-        return self.solver.cost(np.asarray(moves_A, dtype=float), p)
-
     def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:
         x0 = np.asarray(state0, dtype=float).ravel()
         road = np.asarray(preview_m, dtype=float).ravel()
