@@ -28,25 +28,28 @@ start, last currents and grid time are part of the FMU state.
 """
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
-from mr_cosim.components.damper.models import F_MAX_N
 from mr_cosim.components.vehicle.full_car import CORNERS, FullCarParams
 from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
 from mr_cosim.components.control.nmpc.full_car import (FC_OUTPUT_NAMES, Q_SECTION_7_3_2, R_SECTION_7_3_2, FullCarNMPC,
                                       FullCarNMPCSettings, FullCarPlant, discretise_full_car,
                                       full_car_output_scales, simulate_full_car)
 from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
-from mr_cosim.components.control.nmpc.solver import METHODS
 from mr_cosim.components.road.profiles import FlatRoad, FullCarRoad, StepBump
-from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
-from mr_cosim.fmus.nmpc_quarter_car_fmu import (N_PREVIEW_MAX, NMPC_MODELS, STATUS_CODES, built_controller, knots_needed,
-                                       preview_sample_times, road_samples)
-from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.mr_damper_fmu import load_damper_table
+from mr_cosim.fmus.nmpc_common import (
+    N_PREVIEW_MAX,
+    NMPC_MODELS,
+    NMPCControllerSlave,
+    built_controller,
+    road_samples,
+    solver_outputs,
+    solver_parameters,
+)
+from mr_cosim.fmus.slave_base import ParameterError
 from mr_cosim.fmus.variables import array_names, input_, output, parameter
 
 BODY_INPUTS = ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")
@@ -71,12 +74,10 @@ def _corner_inputs() -> list[Any]:
     return out
 
 
-class FullCarNMPCController(SubsystemSlave):
+class FullCarNMPCController(NMPCControllerSlave):
     """Full-car NMPC of the four MR-damper currents with road preview (thesis Section 7.3)."""
 
     DESCRIPTION = "Full-car NMPC of the four MR damper currents with road preview, dual rate (thesis Sec. 7.3)"
-    DEFAULT_STEP_S = 0.01
-    DEFAULT_STOP_S = 3.0
     VARIABLES = (
         parameter("N_p", 3, "1", "prediction steps at the controller rate (thesis N_p, Table 8.10: 2 ... 5)",
                   type="Integer"),
@@ -91,47 +92,21 @@ class FullCarNMPCController(SubsystemSlave):
                     "all 0 = twice the passive bump-response maxima") for i, n in enumerate(_SCALE_NAMES)),
         parameter("scale_speed", NINETY_KMH_MPS, "m/s", "vehicle speed of the bump response that sets the "
                   "automatic normalisation"),
-        parameter("I_min", CURRENT_MIN_A, "A", "lowest current (bound of the moves)"),
-        parameter("I_max", CURRENT_MAX_A, "A", "highest current (bound of the moves)"),
-        parameter("I_passive", CURRENT_MIN_A, "A", "MRPassive current beyond the control horizon and before "
-                  "the first solve"),
-        parameter("max_iter", 35, "1", "NLP iteration cap (thesis: 35)", type="Integer"),
-        parameter("method", "gauss-newton", "1", f"NLP method, one of {', '.join(METHODS)}", type="String"),
-        parameter("tol", 1e-4, "A", "Gauss-Newton stopping tolerance on the current step"),
-        parameter("rtol_cost", 1e-4, "1", "Gauss-Newton stop when the relative cost decrease is below this"),
-        parameter("jit", False, "1", "JIT-compile the prediction (seconds per instance)", type="Boolean"),
-        parameter("preview_spacing", 0.01, "s", "time between the preview inputs (RoadSource preview_spacing)"),
+        *solver_parameters("Eq. 7.1, Section 3.5"),
         parameter("wheelbase", 2.7, "m", "axle distance of the automatic-normalisation bump response"),
-        parameter("model", DEFAULT_MODEL, "1", f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
-                  type="String"),
-        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON): a name shipped in "
-                  "resources/data or an absolute path", type="String"),
-        parameter("tau", TAU_S, "s", "current-lag time constant (Eq. 7.1, Section 3.5)"),
-        parameter("f_max", F_MAX_N, "N", "damper force saturation (Section 6.6.1)"),
         *(input_(n, 0.0, u, f"body state {n}") for n, u in zip(BODY_INPUTS, _BODY_UNITS)),
         *_corner_inputs(),
         *(output(f"I_cmd_{c}", "A", f"commanded damper current {c}: first optimal move, held until the next "
                  "solve, in [I_min, I_max]") for c in CORNERS),
-        output("status", "1", "solver status of the last solve: 0 optimal, 1 iteration cap, 2 failed (holding)"),
-        output("iterations", "1", "NLP iterations of the last solve"),
-        output("solve_time", "s", "wall-clock time of the last solve"),
-        output("cost", "1", "Eq. 6.20 cost of the last solution (0 after a failure)"),
-        output("n_solves", "1", "number of controller solves since the start"),
-        output("n_failed", "1", "number of failed solves (currents held) since the start"),
+        *solver_outputs("currents"),
     )
 
     def _settings(self) -> FullCarNMPCSettings:
-        i_min, i_max = self.current_bounds()
         q = tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES)
         if not any(w > 0 for w in q):
             raise ParameterError("Q", "at least one output weight Q[1..25] > 0", 0.0)
-        return FullCarNMPCSettings(
-            n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
-            dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10), q=q,
-            r=tuple(self.positive(f"R_{c}", allow_zero=True) for c in CORNERS), i_min_A=i_min, i_max_A=i_max,
-            i_passive_A=self.in_range("I_passive", i_min, i_max), max_iter=self.integer("max_iter", 1, 10_000),
-            method=self.choice("method", METHODS), tol=self.positive("tol"),
-            rtol_cost=self.positive("rtol_cost", allow_zero=True), jit=bool(self.values["jit"]))
+        return FullCarNMPCSettings(q=q, r=tuple(self.positive(f"R_{c}", allow_zero=True) for c in CORNERS),
+                                   **self.horizon_settings())
 
     def _scales(self, table: Any, model: str, s: FullCarNMPCSettings, tau: float, f_max: float) -> np.ndarray:
         given = np.array([self.positive(n, allow_zero=True) for n in _SCALE_NAMES])
@@ -156,29 +131,15 @@ class FullCarNMPCController(SubsystemSlave):
         model = self.choice("model", NMPC_MODELS)
         table = load_damper_table(self.data_file("data_file"), model)
         tau, f_max = self.positive("tau"), self.positive("f_max")
-        self.spacing_s = self.positive("preview_spacing")
-        need = knots_needed(s.n_samples, s.dt_s, self.spacing_s, False)
-        if need > N_PREVIEW_MAX:
-            raise ParameterError("N_p", f"a horizon N_p * hold_samples * dt = {s.n_samples * s.dt_s:g} s within "
-                                        f"{N_PREVIEW_MAX} preview inputs of preview_spacing = {self.spacing_s:g} s",
-                                 self.values["N_p"])
-        self._need = need
-        self._sample_times = preview_sample_times(s.n_samples, s.dt_s, False)
+        self._need = self.preview_knots(s.n_samples, s.dt_s, False)
 
         def build() -> FullCarNMPC:
             scales = self._scales(table, model, s, tau, f_max)
             return FullCarNMPC(discretise_full_car(FullCarParams(), s.dt_s, tau),
                                prediction_damper_force(model, table), f_max, scales, s)
 
-        self.nmpc = built_controller(self, (self.data_file("data_file"),), build)
-        self.settings = s
-        self.period_s = s.hold_samples * s.dt_s
-        self.next_solve_s = self._time
-        self.n_solves = 0
-        self.n_failed = 0
-        self.values.update({f"I_cmd_{c}": s.i_passive_A for c in CORNERS})
-        self.values.update({"status": 0.0, "iterations": 0.0, "solve_time": 0.0, "cost": 0.0, "n_solves": 0.0,
-                            "n_failed": 0.0})
+        self.start(built_controller(self, (self.data_file("data_file"),), build), s,
+                   {f"I_cmd_{c}": s.i_passive_A for c in CORNERS})
 
     def measured_state(self) -> np.ndarray:
         """The 26 prediction states (:data:`mr_cosim.components.control.nmpc.full_car.FC_STATE_NAMES`) from the inputs."""
@@ -196,27 +157,9 @@ class FullCarNMPCController(SubsystemSlave):
             rows.append(road_samples(float(self.values[f"Z_r_{c}"]), ahead, self.spacing_s, self._sample_times))
         return np.vstack(rows)
 
-    def step(self, t: float, dt: float) -> None:
-        if t < self.next_solve_s - 1e-9 * self.period_s:
-            return
-        while self.next_solve_s <= t + 1e-9 * self.period_s:
-            self.next_solve_s += self.period_s
-        t0 = time.perf_counter()
-        res = self.nmpc.step(self.measured_state(), self.preview_samples())
-        elapsed = time.perf_counter() - t0
-        self.n_solves += 1
-        self.n_failed += int(not res.success)
-        cur = np.clip(np.asarray(res.currents_A, dtype=float), self.settings.i_min_A, self.settings.i_max_A)
-        self.values.update({f"I_cmd_{c}": float(i) for c, i in zip(CORNERS, cur)})
-        self.values.update({"status": STATUS_CODES[res.status], "iterations": float(res.iterations),
-                            "solve_time": float(elapsed), "cost": float(res.cost) if res.success else 0.0,
-                            "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
+    def solve(self) -> Any:
+        return self.nmpc.step(self.measured_state(), self.preview_samples())
 
-    def get_internal_state(self) -> Any:
-        return {"memory": self.nmpc.memory.get_state(), "next_solve_s": self.next_solve_s,
-                "n_solves": self.n_solves, "n_failed": self.n_failed}
-
-    def set_internal_state(self, state: Any) -> None:
-        self.nmpc.memory.set_state(state["memory"])
-        self.next_solve_s = float(state["next_solve_s"])
-        self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])
+    def command_values(self, result: Any) -> dict[str, float]:
+        cur = np.clip(np.asarray(result.currents_A, dtype=float), self.settings.i_min_A, self.settings.i_max_A)
+        return {f"I_cmd_{c}": float(i) for c, i in zip(CORNERS, cur)}

@@ -69,91 +69,43 @@ solve time, statistics) is part of the FMU state.
 """
 from __future__ import annotations
 
-import copy
-import math
-import os
-import time
-from collections import OrderedDict
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, TAU_S
-from mr_cosim.components.damper.models import F_MAX_N
-from mr_cosim.components.damper.mr_damper import HYSTERETIC_SIGN_MODELS, SMOOTH_MODELS
 from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
 from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
 from mr_cosim.components.control.nmpc.offroad import N_KNOTS_DEFAULT, OffroadQuarterCarNMPC
 from mr_cosim.components.control.nmpc.prediction import OUTPUT_NAMES, discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import Q_TABLE_8_1, R_TABLE_8_1, NMPCSettings, QuarterCarNMPC
-from mr_cosim.components.control.nmpc.solver import METHODS
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.road.profiles import FlatRoad, StepBump
 from mr_cosim.components.terrain.slope import check_slope
 from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.codegen import compile_functions
 from mr_cosim.datafiles import cached_plut, load_plut
-from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
-from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.mr_damper_fmu import load_damper_table
+from mr_cosim.fmus.nmpc_common import (
+    N_PREVIEW_MAX,
+    NMPC_MODELS,
+    NMPCControllerSlave,
+    built_controller,
+    road_samples,
+    solver_outputs,
+    solver_parameters,
+)
+from mr_cosim.fmus.slave_base import ParameterError
 from mr_cosim.fmus.variables import array_names, input_, output, parameter
 
 PREDICTIONS = ("on_road", "off_road")
 #: Where the off-road prediction takes its held slip from.
 SLIP_SOURCES = ("measured", "parameter")
-#: Damper models the prediction can use (BoucWen's implicit states have no casadi form).
-NMPC_MODELS = SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS
-#: Number of preview inputs (= RoadSource's preview outputs).
-N_PREVIEW_MAX = 30
-#: ``status`` output codes.
-STATUS_CODES = {"optimal": 0.0, "max_iter": 1.0, "failed_hold": 2.0}
 THIRTY_MPH_MPS = 13.4112
 _DEFAULT = QuarterCarParams()
 _SCALE_NAMES = array_names("y_scale", len(OUTPUT_NAMES))
 _Q_NAMES = array_names("Q", len(OUTPUT_NAMES))
 PREVIEW_NAMES = array_names("preview", N_PREVIEW_MAX)
 STATE_INPUTS = ("Z_s", "Zdot_s", "Z_us", "Zdot_us", "I_eff", "accel_sign")
-
-
-#: Built controllers per process, keyed by the FMU class, its parameter values and the data files
-#: they read (:func:`built_controller`).  Small: a process rarely holds more than a few configurations.
-_BUILT: "OrderedDict[tuple, Any]" = OrderedDict()
-_BUILT_MAX = 8
-
-
-def built_controller(slave: SubsystemSlave, files: tuple[str, ...], build: Callable[[], Any]) -> Any:
-    """A component NMPC for ``slave``'s present parameters: built by ``build()`` once per process and
-    configuration, then handed out as a shallow copy with its own (reset) warm start and last
-    current.  The copies share only the casadi solver, whose calls hold no state; re-initialising
-    (fmi2Reset, a second instance, setFMUstate with other parameters) then costs no rebuild.
-    ``files``: data files read by ``build`` (their size and mtime are part of the key)."""
-    stamps = tuple((f, os.stat(f).st_size, os.stat(f).st_mtime_ns) for f in files)
-    key = (type(slave).__name__, tuple(sorted((k, repr(v)) for k, v in slave._parameter_values().items())),
-           slave.resources, stamps)
-    if key not in _BUILT:
-        _BUILT[key] = build()
-        while len(_BUILT) > _BUILT_MAX:
-            _BUILT.popitem(last=False)
-    _BUILT.move_to_end(key)
-    nmpc = copy.copy(_BUILT[key])
-    nmpc.reset()
-    return nmpc
-
-
-def preview_sample_times(n_samples: int, dt_s: float, off_road: bool) -> np.ndarray:
-    """Times [s] after the sampling instant of the prediction's road inputs (module docstring)."""
-    return dt_s * (np.arange(n_samples) + (1 if off_road else 0))
-
-
-def road_samples(z_r_m: float, preview_m: np.ndarray, spacing_s: float, times_s: np.ndarray) -> np.ndarray:
-    """Preview knots ``[Z_r, preview[1], ...]`` at ``k * spacing_s`` interpolated to ``times_s``."""
-    knots = np.concatenate([[z_r_m], np.asarray(preview_m, dtype=float)])
-    return np.interp(times_s, spacing_s * np.arange(knots.size), knots)
-
-
-def knots_needed(n_samples: int, dt_s: float, spacing_s: float, off_road: bool) -> int:
-    """Number of preview inputs the prediction horizon reaches into."""
-    last = float(preview_sample_times(n_samples, dt_s, off_road)[-1])
-    return max(1, int(math.ceil(last / spacing_s - 1e-9)))
 
 
 def passive_bump_scales(damper: DamperComponent, params: QuarterCarParams, dt_s: float, speed_mps: float,
@@ -165,12 +117,10 @@ def passive_bump_scales(damper: DamperComponent, params: QuarterCarParams, dt_s:
     return passive_output_scales(plant, StepBump.for_speed(speed_mps), 3.0, current_A=current_A)
 
 
-class QuarterCarNMPCController(SubsystemSlave):
+class QuarterCarNMPCController(NMPCControllerSlave):
     """Quarter-car NMPC of the MR-damper current with road preview (on-road or off-road prediction)."""
 
     DESCRIPTION = "Quarter-car NMPC of the MR damper current with road preview, dual rate (thesis Sec. 6.6)"
-    DEFAULT_STEP_S = 0.01
-    DEFAULT_STOP_S = 3.0
     VARIABLES = (
         parameter("prediction", "on_road", "1", f"prediction model, one of {', '.join(PREDICTIONS)} "
                   "(off_road: Section 6.6.4 P-LUT sinkage)", type="String"),
@@ -189,25 +139,9 @@ class QuarterCarNMPCController(SubsystemSlave):
           for i, n in enumerate(_SCALE_NAMES)),
         parameter("scale_speed", THIRTY_MPH_MPS, "m/s", "vehicle speed of the bump response that sets the "
                   "automatic normalisation"),
-        parameter("I_min", CURRENT_MIN_A, "A", "lowest current (bound of the moves)"),
-        parameter("I_max", CURRENT_MAX_A, "A", "highest current (bound of the moves)"),
-        parameter("I_passive", CURRENT_MIN_A, "A", "MRPassive current beyond the control horizon and "
-                  "before the first solve"),
-        parameter("max_iter", 35, "1", "NLP iteration cap (thesis: 35 fmincon iterations)", type="Integer"),
-        parameter("method", "gauss-newton", "1", f"NLP method, one of {', '.join(METHODS)}", type="String"),
-        parameter("tol", 1e-4, "A", "Gauss-Newton stopping tolerance on the current step"),
-        parameter("rtol_cost", 1e-4, "1", "Gauss-Newton stop when the relative cost decrease is below this"),
-        parameter("jit", False, "1", "JIT-compile the horizon with the system C compiler (seconds per "
-                  "instance, faster solves)", type="Boolean"),
+        *solver_parameters("Eqs. 6.13-6.14"),
         parameter("codegen", True, "1", "off-road: compile the solver's functions to C once and cache them by "
                   "a hash of the code (falls back to interpreted without a C compiler)", type="Boolean"),
-        parameter("preview_spacing", 0.01, "s", "time between the preview inputs (RoadSource preview_spacing)"),
-        parameter("model", DEFAULT_MODEL, "1", f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
-                  type="String"),
-        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON): a name shipped in "
-                  "resources/data or an absolute path", type="String"),
-        parameter("tau", TAU_S, "s", "current-lag time constant (Eqs. 6.13-6.14)"),
-        parameter("f_max", F_MAX_N, "N", "damper force saturation (Section 6.6.1)"),
         parameter("m_s", _DEFAULT.m_s, "kg", "sprung (quarter body) mass, Table 4.1"),
         parameter("m_us", _DEFAULT.m_us, "kg", "unsprung (wheel) mass, Table 4.1"),
         parameter("K_c", _DEFAULT.K_c, "N/m", "suspension spring stiffness, Table 4.1"),
@@ -237,31 +171,13 @@ class QuarterCarNMPCController(SubsystemSlave):
           for k, n in enumerate(PREVIEW_NAMES, start=1)),
         output("I_cmd", "A", "commanded damper current: first optimal move, held until the next solve, "
                "in [I_min, I_max]"),
-        output("status", "1", "solver status of the last solve: 0 optimal, 1 iteration cap, 2 failed "
-               "(holding the last feasible current)"),
-        output("iterations", "1", "NLP iterations of the last solve"),
-        output("solve_time", "s", "wall-clock time of the last solve"),
-        output("solve_cpu_time", "s", "CPU time of the calling thread in the last solve (what the solve cost "
-               "without the waits of a loaded machine)"),
-        output("compiled", "1", "1 when the solver runs code-generated C (codegen), 0 when it is interpreted"),
-        output("cost", "1", "Eq. 6.20 cost of the last solution (0 after a failure)"),
-        output("n_solves", "1", "number of controller solves since the start"),
-        output("n_failed", "1", "number of failed solves (current held) since the start"),
-        output("step_time_total", "s", "wall-clock time spent in this FMU's doStep since the start (solves "
-               "and their data handling)"),
+        *solver_outputs("current"),
     )
 
     # ------------------------------------------------------------------ parameters
     def _settings(self) -> NMPCSettings:
-        i_min, i_max = self.current_bounds()
-        return NMPCSettings(
-            n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
-            dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10),
-            q=tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES), r=self.positive("R", allow_zero=True),
-            i_min_A=i_min, i_max_A=i_max, i_passive_A=self.in_range("I_passive", i_min, i_max),
-            max_iter=self.integer("max_iter", 1, 10_000), method=self.choice("method", METHODS),
-            tol=self.positive("tol"), rtol_cost=self.positive("rtol_cost", allow_zero=True),
-            jit=bool(self.values["jit"]))
+        return NMPCSettings(q=tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES),
+                            r=self.positive("R", allow_zero=True), **self.horizon_settings())
 
     def _scales(self, damper_table: Any, model: str, params: QuarterCarParams, s: NMPCSettings,
                 tau: float, f_max: float) -> np.ndarray:
@@ -284,15 +200,8 @@ class QuarterCarNMPCController(SubsystemSlave):
         tau, f_max = self.positive("tau"), self.positive("f_max")
         params = QuarterCarParams(m_s=self.positive("m_s"), m_us=self.positive("m_us"),
                                   K_c=self.positive("K_c"), K_t=self.positive("K_t"))
-        self.spacing_s = self.positive("preview_spacing")
         self.off_road = prediction == "off_road"
-        need = knots_needed(s.n_samples, s.dt_s, self.spacing_s, self.off_road)
-        if need > N_PREVIEW_MAX:
-            raise ParameterError("N_p", f"a horizon N_p * hold_samples * dt = {s.n_samples * s.dt_s:g} s within "
-                                        f"{N_PREVIEW_MAX} preview inputs of preview_spacing = {self.spacing_s:g} s",
-                                 self.values["N_p"])
-        self._preview_used = PREVIEW_NAMES[:need]
-        self._sample_times = preview_sample_times(s.n_samples, s.dt_s, self.off_road)
+        self._preview_used = PREVIEW_NAMES[:self.preview_knots(s.n_samples, s.dt_s, self.off_road)]
         files = [self.data_file("data_file")]
         codegen = bool(self.values["codegen"])
         if self.off_road:
@@ -321,16 +230,7 @@ class QuarterCarNMPCController(SubsystemSlave):
                                              compile_functions=compile_functions if codegen else None)
             return QuarterCarNMPC(discrete, force, f_max, scales, s)
 
-        self.nmpc: Any = built_controller(self, tuple(files), build)
-        self.settings = s
-        self.period_s = s.control_period_s
-        self.next_solve_s = self._time
-        self.n_solves = 0
-        self.n_failed = 0
-        self.step_time_total_s = 0.0
-        self.values.update({"I_cmd": s.i_passive_A, "status": 0.0, "iterations": 0.0, "solve_time": 0.0,
-                            "solve_cpu_time": 0.0, "compiled": float(bool(self.nmpc.solver.compiled)),
-                            "cost": 0.0, "n_solves": 0.0, "n_failed": 0.0, "step_time_total": 0.0})
+        self.start(built_controller(self, tuple(files), build), s, {"I_cmd": s.i_passive_A})
 
     def _plut(self) -> Any:
         soil = str(self.values["soil"])
@@ -357,40 +257,10 @@ class QuarterCarNMPCController(SubsystemSlave):
         ahead = np.array([float(self.values[n]) for n in self._preview_used])
         return road_samples(float(self.values["Z_r"]), ahead, self.spacing_s, self._sample_times)
 
-    def step(self, t: float, dt: float) -> None:
-        t_in = time.perf_counter()
-        try:
-            self._solve_if_due(t)
-        finally:
-            self.step_time_total_s += time.perf_counter() - t_in
-            self.values["step_time_total"] = self.step_time_total_s
-
-    def _solve_if_due(self, t: float) -> None:
-        if t < self.next_solve_s - 1e-9 * self.period_s:
-            return
-        while self.next_solve_s <= t + 1e-9 * self.period_s:
-            self.next_solve_s += self.period_s
-        t0, c0 = time.perf_counter(), time.thread_time()
+    def solve(self) -> Any:
         if self.off_road and self.slip_measured:
-            res = self.nmpc.step(self.measured_state(), self.preview_samples(), float(self.values["sr_measured"]))
-        else:
-            res = self.nmpc.step(self.measured_state(), self.preview_samples())
-        elapsed, cpu = time.perf_counter() - t0, time.thread_time() - c0
-        self.n_solves += 1
-        self.n_failed += int(not res.success)
-        current = float(np.clip(res.current_A, self.settings.i_min_A, self.settings.i_max_A))
-        self.values.update({"I_cmd": current, "status": STATUS_CODES[res.status], "iterations": float(res.iterations),
-                            "solve_time": float(elapsed), "solve_cpu_time": float(cpu),
-                            "cost": float(res.cost) if res.success else 0.0,
-                            "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
+            return self.nmpc.step(self.measured_state(), self.preview_samples(), float(self.values["sr_measured"]))
+        return self.nmpc.step(self.measured_state(), self.preview_samples())
 
-    # ------------------------------------------------------------------ state
-    def get_internal_state(self) -> Any:
-        return {"memory": self.nmpc.memory.get_state(), "next_solve_s": self.next_solve_s,
-                "n_solves": self.n_solves, "n_failed": self.n_failed, "step_time_total": self.step_time_total_s}
-
-    def set_internal_state(self, state: Any) -> None:
-        self.nmpc.memory.set_state(state["memory"])
-        self.next_solve_s = float(state["next_solve_s"])
-        self.n_solves, self.n_failed = int(state["n_solves"]), int(state["n_failed"])
-        self.step_time_total_s = float(state.get("step_time_total", 0.0))
+    def command_values(self, result: Any) -> dict[str, float]:
+        return {"I_cmd": float(np.clip(result.current_A, self.settings.i_min_A, self.settings.i_max_A))}
