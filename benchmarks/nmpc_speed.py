@@ -179,11 +179,10 @@ def full_car_sweep(table, force) -> None:
         Q_SECTION_7_3_2,
         FullCarNMPC,
         FullCarNMPCSettings,
-        FullCarPlant,
         discretise_full_car,
         full_car_output_scales,
-        simulate_full_car,
     )
+    from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
     from mr_cosim.components.road.profiles import FullCarRoad
 
     p = FullCarParams()

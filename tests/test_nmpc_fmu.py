@@ -184,7 +184,8 @@ def test_full_car_automatic_scales_and_rear_preview(tmp_path_factory, data_file)
     90 km/h (equal to passing them explicitly); a bump previewed under the rear wheels only enters the cost."""
     from mr_cosim.fmus.builder import ensure_built
     from mr_cosim.components.vehicle.full_car import CORNERS
-    from mr_cosim.components.control.nmpc.full_car import FullCarPlant, full_car_output_scales, simulate_full_car, Q_SECTION_7_3_2
+    from mr_cosim.components.control.nmpc.full_car import Q_SECTION_7_3_2, full_car_output_scales
+    from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
     from mr_cosim.components.road.profiles import FullCarRoad
 
     path = ensure_built(["FullCarNMPCController"], tmp_path_factory.mktemp("fc_fmu"))["FullCarNMPCController"]

@@ -16,12 +16,11 @@ from mr_cosim.components.control.nmpc.full_car import (
     Q_SECTION_7_3_2,
     FullCarNMPC,
     FullCarNMPCSettings,
-    FullCarPlant,
     discretise_full_car,
     full_car_output_scales,
     predict_full_car,
-    simulate_full_car,
 )
+from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
 from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
 from mr_cosim.components.road.profiles import SPEED_90KPH_MPS, FlatRoad, FullCarRoad, StepBump
 from mr_cosim.datafiles import default_damper_table
