@@ -226,7 +226,8 @@ def full_car_sweep(table, force) -> None:
 
 def offroad_cases(t_end: float, jit: bool = True) -> None:
     """Off-road NMPC closed loop on dry sand (module docstring): the horizon forms side by side."""
-    from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC, OffroadQuarterCarPlant
+    from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC
+    from mr_cosim.components.terrain.implicit_corner import OffroadQuarterCarPlant
     from mr_cosim.codegen import compile_functions
     from mr_cosim.datafiles import cached_plut
 

@@ -9,13 +9,12 @@ import pytest
 
 from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.control.nmpc.offroad import (
-    ImplicitCoupling,
     OffroadPrediction,
     OffroadQuarterCarNMPC,
-    OffroadQuarterCarPlant,
     column_window,
     sinkage_column,
 )
+from mr_cosim.components.terrain.implicit_corner import ImplicitCoupling, OffroadQuarterCarPlant
 from mr_cosim.components.control.nmpc.prediction import N_STATE, discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
 from mr_cosim.components.terrain.offroad_quarter_car import QuasiStaticUnsprung, static_equilibrium

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from mr_cosim.components.damper.mr_damper import MRDamper
-from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC, OffroadQuarterCarPlant
+from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC
+from mr_cosim.components.terrain.implicit_corner import OffroadQuarterCarPlant
 from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
 from mr_cosim.components.terrain.plut import generate_plut
