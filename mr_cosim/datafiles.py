@@ -20,6 +20,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from mr_cosim.toolchain import cache_dir  # (at import: an FMU's vendored package may be gone by call time)
+
 DAMPER_DATA_DIR: Path = Path(__file__).resolve().parent / "data"
 #: Default damper data file (LORD RD-8041, thesis Appendix B; derivation in
 #: components/damper/defaults.py, fitted parts by components/identification/defaults_fit.py).
@@ -200,8 +202,6 @@ def load_plut(path: str | Path, expected_soil: Any = None, expected_wheel: Any =
 
 def plut_cache_dir() -> Path:
     """Directory for generated P-LUT files (:func:`mr_cosim.toolchain.cache_dir`)."""
-    from mr_cosim.toolchain import cache_dir
-
     return cache_dir()
 
 

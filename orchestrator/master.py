@@ -29,7 +29,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Sequence
+from typing import Any, IO, Sequence
 
 import numpy as np
 import pandas as pd
@@ -161,171 +161,218 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     if scenario.inputs and (signal_inputs is None or len(signal_inputs) != len(scenario.inputs)):
         raise ValueError("the scenario has signal inputs: pass signal_inputs=mr_cosim.orchestrator.signals."
                          "load_signal_inputs(scenario, scenario_file, infos)")
-    log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
-    clock = (ctypes.c_double * 1)(scenario.start_time)  # the macro-step time (the kernel writes it too)
+    run = _Run(scenario, infos, log_file)
+    try:
+        run.load()
+    except SimulationError as err:  # (LoadError) a shared library or fmi2Instantiate failed
+        return _failed_before_start(scenario, err, "load", time.perf_counter() - run.wall0)
+    run.execute(progress, blas_threads, native, time_fmi_calls, [run.rec, *observers], list(hooks), signal_inputs)
+    return run.result(time_fmi_calls, signal_inputs)
 
-    def sink(instance: str, status: str, category: str, message: str) -> None:
-        if log is not None:
-            log.write(f"t={clock[0]:.6f} [{instance}] {status} {category}: {message.rstrip()}\n")
 
-    h = scenario.step
-    n_main = scenario.n_steps()
-    settle = scenario.initialisation.settle
-    n_settle = int(round(settle.duration / h)) if settle else 0
-    t_init = scenario.start_time - n_settle * h
-    signals = recorded_signals(scenario, infos)
-    wall0 = time.perf_counter()
-    try:
-        system = build_system(scenario, infos, log_sink=sink, needed=set(signals),
-                              logging_on=scenario.fmu_debug_logging)
-    except BaseException as err:
-        if log is not None:
-            log.close()
-        if isinstance(err, SimulationError):  # (LoadError) a shared library or fmi2Instantiate failed
-            return _failed_before_start(scenario, err, "load", time.perf_counter() - wall0)
-        raise
-    try:
-        rec = Recorder(system, signals, n_main, scenario.record_every(), scenario.start_time, h)
-    except BaseException:
-        system.close()
-        if log is not None:
-            log.close()
-        raise
-    alg = None
-    terminated: dict | None = None
-    init_info: dict = {}
-    complete, exit_code, error, failure = False, 1, None, None
-    n_done = 0
-    loop0: float | None = None
-    cpu0 = 0.0
-    bar = _Progress(n_main + n_settle, progress)
-    interrupted = _InterruptFlag()
-    blas = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else None
-    kernel: NativeLoop | None = None
-    watchers: list[Observer] = [rec, *observers]
-    loop_note = "python"
-    n_total = n_settle + n_main
-    hooks = list(hooks)
-    sig_hook = None
-    phase = "setup"
-    try:
-        if scenario.inputs:  # signal values at the communication points t_init + n h
-            sig_hook = SignalHook(signal_inputs.feed(t_init, h), system.y, system.signal_slots)
-            hooks.insert(0, sig_hook)
-        alg = make_algorithm(system, n_main)
-        alg.stats_offset = n_settle
-        if native is not False:
-            try:
-                kernel = NativeLoop.create(system, alg, watchers, t_init, h, n_settle, clock, interrupted.flag,
-                                           timing=time_fmi_calls, hooks=list(hooks))
-                loop_note = "native"
-            except KernelUnavailable as why:
-                if native:
-                    raise RuntimeError(f"compiled stepping loop unavailable: {why}") from why
-                loop_note = f"python ({why})"
-        if sig_hook is not None:  # the values initialisation sees
-            sig_hook.before_step(0, t_init)
-        phase = "initialise"
-        init_info = initialise(system, t_init)
-        phase = "step"
-        _check_finite(system, t_init)
-        if n_settle == 0:
-            for ob in watchers:
-                ob.observe(0, scenario.start_time)
-        loop0 = time.perf_counter()
-        cpu0 = time.process_time()
-        if kernel is not None:
-            n = 0
-            try:
-                while n < n_total:
-                    n_next = min(n + CHUNK, n_total)
-                    kernel.run(n, n_next)  # checks Ctrl-C (interrupted.flag) after every step
-                    n = n_next
-                    if interrupted.set:  # (a handler that ran only once the kernel returned:
-                        raise KeyboardInterrupt  # FMUs that never run Python code)
-                    bar.update(n)
-            finally:
-                n_done = max(kernel.completed - n_settle, 0)
-        else:
-            y = system.y
-            step = alg.step
-            total = np.add.reduce  # = y.sum(), without the method's Python-level dispatch
-            before = [hook.before_step for hook in hooks]
-            for n in range(n_total):
-                t = t_init + n * h
-                clock[0] = t
-                for hook in before:
-                    hook(n, t)
-                step(n, t)
-                if not math.isfinite(total(y)):
-                    _check_finite(system, t + h)
-                m = n + 1 - n_settle
-                if m >= 0:
-                    n_done = m
-                    for ob in watchers:
-                        if m == 0 or m % ob.every == 0:
-                            ob.observe(m, t + h)
-                if interrupted.set:
-                    raise KeyboardInterrupt
-                if n & 255 == 255:
-                    bar.update(n + 1)
-        complete, exit_code = True, 0
-    except FmuTerminated as err:  # the FMU ended the simulation: stop there, as FMPy does
-        complete, exit_code = True, 0
-        terminated = {"component": err.component, "time_s": err.time_s, "message": err.detail}
-        n_done = max(0, min(n_done, int(math.floor((err.time_s - scenario.start_time) / h + 1e-9))))
-        _record_final(system, rec, err.time_s)
-    except SimulationError as err:
-        error = str(err)
-        failure = {"component": err.component, "time_s": err.time_s, "variable": err.variable,
-                   "message": err.detail, "phase": phase}
-        exit_code = err.exit_code
-    except KeyboardInterrupt:
-        error = f"interrupted (Ctrl-C) at t = {clock[0]:.6g} s"
-        failure = {"component": None, "time_s": clock[0], "variable": None, "message": "KeyboardInterrupt",
-                   "phase": phase}
-        exit_code = 130
-    finally:
-        loop_end = time.perf_counter()
-        cpu_end = time.process_time()
-        interrupted.restore()
-        if blas is not None:
-            blas.restore_original_limits()
-        bar.close()
-        system.close()
-        if log is not None:
-            log.close()
-    wall = time.perf_counter() - wall0
-    frame = rec.frame()
-    stats = alg.stats.summary(n_done) if alg else {}
-    if loop0 is not None:
-        stats["stepping_wall_time_s"] = loop_end - loop0
-        stats["stepping_cpu_time_s"] = cpu_end - cpu0
-        stats["stepping_real_time_factor"] = (n_done * h / (loop_end - loop0)) if loop_end > loop0 else math.inf
-    stats["stepping_loop"] = loop_note
-    if kernel is not None and time_fmi_calls:
-        stats["native_fmi_wall_time_s"] = kernel.fmi_seconds
-        stats["native_fmi_calls"] = kernel.fmi_calls
-        stats["native_fmi_wall_time_by_component_s"] = kernel.fmi_seconds_by_component()
-    if terminated is not None:
-        stats["terminated_by"] = terminated
-    warnings: list[str] = []
-    if complete and scenario.algorithm.name in ("jacobi", "gauss_seidel"):
-        coupled = {c.from_ for c in scenario.connections}
-        div = detect_divergence(frame, [s for s in signals if s in coupled] or signals)
-        if div is not None:
-            stats["divergence"] = div
-            warnings.append(f"diverging: {div['message']}")
-            exit_code = DIVERGED_EXIT_CODE
-    return RunResult(
-        frame=frame, complete=complete, exit_code=exit_code, error=error, failure=failure,
-        algorithm=alg.describe() if alg else {"name": scenario.algorithm.name},
-        statistics=stats,
-        initialisation=init_info, wall_time_s=wall, simulated_time_s=n_done * h,
-        iterations=alg.stats.iterations[:n_done].copy() if alg else np.zeros(0, dtype=np.int32),
-        signal_inputs=signal_inputs.describe() if signal_inputs is not None else [],
-        warnings=warnings,
-    )
+class _Run:
+    """One run of :func:`simulate`, phase by phase: load, choose the stepping loop, initialise,
+    step, and the result with its statistics.  The call sequence of a macro step itself is the
+    algorithm's (:mod:`mr_cosim.orchestrator.algorithms`), executed by the compiled loop or by
+    :meth:`_step_python`."""
+
+    def __init__(self, scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None) -> None:
+        self.scenario, self.infos = scenario, infos
+        self.h = scenario.step
+        self.n_main = scenario.n_steps()
+        settle = scenario.initialisation.settle
+        self.n_settle = int(round(settle.duration / self.h)) if settle else 0
+        self.n_total = self.n_settle + self.n_main
+        self.t_init = scenario.start_time - self.n_settle * self.h
+        self.signals = recorded_signals(scenario, infos)
+        self.log: IO[str] | None = open(log_file, "w", encoding="utf-8") if log_file else None
+        self.clock = (ctypes.c_double * 1)(scenario.start_time)  # the macro-step time (the kernel writes it too)
+        self.wall0 = time.perf_counter()
+        self.alg = None
+        self.kernel: NativeLoop | None = None
+        self.loop_note = "python"
+        self.phase = "setup"
+        self.terminated: dict | None = None
+        self.init_info: dict = {}
+        self.complete, self.exit_code, self.error, self.failure = False, 1, None, None
+        self.n_done = 0
+        self.loop0: float | None = None
+        self.cpu0 = self.loop_end = self.cpu_end = 0.0
+
+    def _sink(self, instance: str, status: str, category: str, message: str) -> None:
+        if self.log is not None:
+            self.log.write(f"t={self.clock[0]:.6f} [{instance}] {status} {category}: {message.rstrip()}\n")
+
+    def _close_log(self) -> None:
+        if self.log is not None:
+            self.log.close()
+
+    def load(self) -> None:
+        """Instantiate every FMU and set up the recorder (nothing is left alive on an error)."""
+        sc = self.scenario
+        try:
+            self.system = build_system(sc, self.infos, log_sink=self._sink, needed=set(self.signals),
+                                       logging_on=sc.fmu_debug_logging)
+        except BaseException:
+            self._close_log()
+            raise
+        try:
+            self.rec = Recorder(self.system, self.signals, self.n_main, sc.record_every(), sc.start_time, self.h)
+        except BaseException:
+            self.system.close()
+            self._close_log()
+            raise
+
+    def _choose_loop(self, native: bool | None, watchers: list[Observer], hooks: list[StepHook],
+                     interrupt: Any, timing: bool) -> None:
+        """The compiled loop when it can run this system (and ``native`` allows), else Python."""
+        if native is False:
+            return
+        try:
+            self.kernel = NativeLoop.create(self.system, self.alg, watchers, self.t_init, self.h, self.n_settle,
+                                            self.clock, interrupt, timing=timing, hooks=list(hooks))
+            self.loop_note = "native"
+        except KernelUnavailable as why:
+            if native:
+                raise RuntimeError(f"compiled stepping loop unavailable: {why}") from why
+            self.loop_note = f"python ({why})"
+
+    def execute(self, progress: bool, blas_threads: int | None, native: bool | None, timing: bool,
+                watchers: list[Observer], hooks: list[StepHook], signal_inputs: SignalInputs | None) -> None:
+        """Initialise and step; records how the run ended (complete, failed, terminated, interrupted)."""
+        sc, system = self.scenario, self.system
+        bar = _Progress(self.n_total, progress)
+        interrupted = _InterruptFlag()
+        blas = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else None
+        try:
+            sig_hook = None
+            if sc.inputs:  # signal values at the communication points t_init + n h
+                sig_hook = SignalHook(signal_inputs.feed(self.t_init, self.h), system.y, system.signal_slots)
+                hooks.insert(0, sig_hook)
+            self.alg = make_algorithm(system, self.n_main)
+            self.alg.stats_offset = self.n_settle
+            self._choose_loop(native, watchers, hooks, interrupted.flag, timing)
+            if sig_hook is not None:  # the values initialisation sees
+                sig_hook.before_step(0, self.t_init)
+            self.phase = "initialise"
+            self.init_info = initialise(system, self.t_init)
+            self.phase = "step"
+            _check_finite(system, self.t_init)
+            if self.n_settle == 0:
+                for ob in watchers:
+                    ob.observe(0, sc.start_time)
+            self.loop0 = time.perf_counter()
+            self.cpu0 = time.process_time()
+            if self.kernel is not None:
+                self._step_compiled(bar, interrupted)
+            else:
+                self._step_python(bar, interrupted, watchers, hooks)
+            self.complete, self.exit_code = True, 0
+        except FmuTerminated as err:  # the FMU ended the simulation: stop there, as FMPy does
+            self.complete, self.exit_code = True, 0
+            self.terminated = {"component": err.component, "time_s": err.time_s, "message": err.detail}
+            self.n_done = max(0, min(self.n_done, int(math.floor((err.time_s - sc.start_time) / self.h + 1e-9))))
+            _record_final(system, self.rec, err.time_s)
+        except SimulationError as err:
+            self.error = str(err)
+            self.failure = {"component": err.component, "time_s": err.time_s, "variable": err.variable,
+                            "message": err.detail, "phase": self.phase}
+            self.exit_code = err.exit_code
+        except KeyboardInterrupt:
+            self.error = f"interrupted (Ctrl-C) at t = {self.clock[0]:.6g} s"
+            self.failure = {"component": None, "time_s": self.clock[0], "variable": None,
+                            "message": "KeyboardInterrupt", "phase": self.phase}
+            self.exit_code = 130
+        finally:
+            self.loop_end = time.perf_counter()
+            self.cpu_end = time.process_time()
+            interrupted.restore()
+            if blas is not None:
+                blas.restore_original_limits()
+            bar.close()
+            system.close()
+            self._close_log()
+
+    def _step_compiled(self, bar: _Progress, interrupted: _InterruptFlag) -> None:
+        n = 0
+        try:
+            while n < self.n_total:
+                n_next = min(n + CHUNK, self.n_total)
+                self.kernel.run(n, n_next)  # checks Ctrl-C (interrupted.flag) after every step
+                n = n_next
+                if interrupted.set:  # (a handler that ran only once the kernel returned:
+                    raise KeyboardInterrupt  # FMUs that never run Python code)
+                bar.update(n)
+        finally:
+            self.n_done = max(self.kernel.completed - self.n_settle, 0)
+
+    def _step_python(self, bar: _Progress, interrupted: _InterruptFlag, watchers: list[Observer],
+                     hooks: list[StepHook]) -> None:
+        """The Python stepping loop: hooks, the algorithm's macro step, finiteness, observers."""
+        system, clock, h, t_init, n_settle = self.system, self.clock, self.h, self.t_init, self.n_settle
+        y = system.y
+        step = self.alg.step
+        total = np.add.reduce  # = y.sum(), without the method's Python-level dispatch
+        before = [hook.before_step for hook in hooks]
+        for n in range(self.n_total):
+            t = t_init + n * h
+            clock[0] = t
+            for hook in before:
+                hook(n, t)
+            step(n, t)
+            if not math.isfinite(total(y)):
+                _check_finite(system, t + h)
+            m = n + 1 - n_settle
+            if m >= 0:
+                self.n_done = m
+                for ob in watchers:
+                    if m == 0 or m % ob.every == 0:
+                        ob.observe(m, t + h)
+            if interrupted.set:
+                raise KeyboardInterrupt
+            if n & 255 == 255:
+                bar.update(n + 1)
+
+    def _statistics(self, timing: bool) -> dict:
+        stats = self.alg.stats.summary(self.n_done) if self.alg else {}
+        if self.loop0 is not None:
+            span = self.loop_end - self.loop0
+            stats["stepping_wall_time_s"] = span
+            stats["stepping_cpu_time_s"] = self.cpu_end - self.cpu0
+            stats["stepping_real_time_factor"] = (self.n_done * self.h / span) if span > 0 else math.inf
+        stats["stepping_loop"] = self.loop_note
+        if self.kernel is not None and timing:
+            stats["native_fmi_wall_time_s"] = self.kernel.fmi_seconds
+            stats["native_fmi_calls"] = self.kernel.fmi_calls
+            stats["native_fmi_wall_time_by_component_s"] = self.kernel.fmi_seconds_by_component()
+        if self.terminated is not None:
+            stats["terminated_by"] = self.terminated
+        return stats
+
+    def result(self, timing: bool, signal_inputs: SignalInputs | None) -> RunResult:
+        """The run's frame, flags and statistics; a diverging explicit coupling is flagged."""
+        sc = self.scenario
+        wall = time.perf_counter() - self.wall0
+        frame = self.rec.frame()
+        stats = self._statistics(timing)
+        warnings: list[str] = []
+        if self.complete and sc.algorithm.name in ("jacobi", "gauss_seidel"):
+            coupled = {c.from_ for c in sc.connections}
+            div = detect_divergence(frame, [s for s in self.signals if s in coupled] or self.signals)
+            if div is not None:
+                stats["divergence"] = div
+                warnings.append(f"diverging: {div['message']}")
+                self.exit_code = DIVERGED_EXIT_CODE
+        alg = self.alg
+        return RunResult(
+            frame=frame, complete=self.complete, exit_code=self.exit_code, error=self.error, failure=self.failure,
+            algorithm=alg.describe() if alg else {"name": sc.algorithm.name},
+            statistics=stats,
+            initialisation=self.init_info, wall_time_s=wall, simulated_time_s=self.n_done * self.h,
+            iterations=alg.stats.iterations[:self.n_done].copy() if alg else np.zeros(0, dtype=np.int32),
+            signal_inputs=signal_inputs.describe() if signal_inputs is not None else [],
+            warnings=warnings,
+        )
 
 
 def _record_final(system: System, rec: Recorder, t_end: float) -> None:

@@ -63,7 +63,10 @@ def test_every_shipped_scenario_is_covered():
 @pytest.mark.parametrize("rep", sorted(REPS), ids=lambda r: r.replace("/", "-").removesuffix(".json"))
 def test_shipped_scenario_runs_on_the_compiled_loop(kernel, rep):
     path = ROOT / rep
-    sc, _raw = load_scenario(path, ["stop_time=0.003"])
+    steps = [c.get("step") or 0.0 for c in json.loads(path.read_text())["components"].values()]
+    # a few base steps, and a whole number of the slowest component's steps (the master does not round)
+    stop = max(0.003, *steps)
+    sc, _raw = load_scenario(path, [f"stop_time={stop!r}"])
     infos = load_component_infos(sc, path, builtin_fmu)
     nmpc = any("Nmpc" in c.fmu or "NMPC" in c.fmu.upper() for c in sc.components.values())
     if not nmpc:  # a few steps, the compiled loop required
