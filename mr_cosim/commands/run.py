@@ -150,7 +150,10 @@ def _run(args: argparse.Namespace, resolver: Callable[[str], Path], out: Path, l
     if div:
         print(f"cosim run: DIVERGING: {div['message']}", file=sys.stderr)
     print(f"results: {out}")
-    if not result.complete:
+    if not result.complete and (result.failure or {}).get("phase") == "load":
+        print(f"cosim run: could not start: {result.error}; nothing ran ({paths['metadata']} says why)",
+              file=sys.stderr)
+    elif not result.complete:
         print(f"cosim run: stopped early: {result.error}; partial results written to {paths['csv']}",
               file=sys.stderr)
     return result.exit_code
