@@ -51,25 +51,51 @@ class Iterative(MasterAlgorithm):
     def __init__(self, system, n_steps: int):  # noqa: ANN001
         super().__init__(system, n_steps)
         spec = self.spec = system.scenario.algorithm
-        scenario = system.scenario
-        names = [i.name for i in self.instances]
-        group = list(spec.group) if spec.group is not None else default_group(scenario, system.infos)
+        group = self._group(system, spec)
+        self._outer_order(system, group)
+        inter = self._inner_order(system, group)
+        self._blend_plans(system, spec, set(group))
+        # the members' checkpoints through the raw fmi2Get/FreeFMUstate (save_checkpoint and
+        # discard_checkpoint inlined), when every member has them
+        self._raw_checkpoints = None
+        if all(m._get_state is not None and m._free_state is not None for m in self.members):
+            self._raw_checkpoints = [(m._get_state, m.c, m._checkpoint_ref, m._free_state, m._checkpoint, m)
+                                     for m in self.members]
+        m_if = len(inter)
+        if spec.acceleration == "iqn-ils":
+            self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
+        elif spec.acceleration == "aitken":
+            self.accel = Aitken(spec.relaxation)
+        else:
+            self.accel = Relaxation(spec.relaxation)
+        self.nominal = [0.0] * len(inter)  # largest |x| seen per interface value
+        self.x_prev: list[float] | None = None  # interface values at the start of the last step
+        self.x_prev2: list[float] | None = None  # ... and of the one before
+        self.interface_names = [_slot_name(system, s) for s in inter]
+
+
+    def _group(self, system, spec) -> list[str]:  # noqa: ANN001
+        """The iterated components: the scenario's group, or every base-rate member of a coupling cycle."""
+        group = list(spec.group) if spec.group is not None else default_group(system.scenario, system.infos)
         bad = [g for g in group if not system.infos[g].can_get_set_state]
         if bad:
             raise ScenarioError(None, [Issue("$.algorithm.group", f"components {bad} cannot get/set their "
                                              "FMU state (canGetAndSetFMUstate=false); list a group explicitly")])
         self.group_names = group
-        gset = set(group)
         if not group:
             self.stats.notes.append("no coupling cycle found: iterative scheme reduces to Gauss-Seidel")
+        return group
 
-        # stepping order of the units (group collapsed into one node)
+    def _outer_order(self, system, group: list[str]) -> None:  # noqa: ANN001
+        """Stepping order of the units, the group collapsed into one node."""
+        gset = set(group)
         edges = []
-        for e in coupling_edges(scenario, system.infos):
+        for e in coupling_edges(system.scenario, system.infos):
             src = _GROUP if e.src in gset else e.src
             dst = _GROUP if e.dst in gset else e.dst
             if src != dst:
                 edges.append(replace(e, src=src, dst=dst))
+        names = [i.name for i in self.instances]
         unit_names = [n for n in names if n not in gset] + ([_GROUP] if group else [])
         ratios = {i.name: i.ratio for i in self.instances}
         if group:
@@ -80,9 +106,11 @@ class Iterative(MasterAlgorithm):
         self.order = order
         self._due = self.due(units)
 
-        # inner order: a Gauss-Seidel sweep over the members; the interface unknowns are the
-        # member outputs read *before* they are produced in the sweep (the backward edges)
-        inner_edges = [e for e in coupling_edges(scenario, system.infos) if e.src in gset and e.dst in gset]
+    def _inner_order(self, system, group: list[str]) -> list[int]:  # noqa: ANN001
+        """A Gauss-Seidel sweep over the members; returns the interface unknowns: the member
+        outputs read *before* they are produced in the sweep (the backward edges)."""
+        gset = set(group)
+        inner_edges = [e for e in coupling_edges(system.scenario, system.infos) if e.src in gset and e.dst in gset]
         try:
             inner, _ = stepping_order(group, inner_edges)
         except AlgebraicLoopError:
@@ -90,8 +118,6 @@ class Iterative(MasterAlgorithm):
         self.inner_order = inner
         self.members = [system.by_name[g] for g in inner]
         rank = {g: i for i, g in enumerate(inner)}
-        y = self.y
-        ny = len(y)
         back: set[int] = set()
         for m in inner:
             for _inp, s_ in system.input_sources[m]:
@@ -100,13 +126,18 @@ class Iterative(MasterAlgorithm):
                     back.add(s_)
         inter = sorted(back)
         self.cidx = np.array(inter, dtype=np.intp)
-        self.ny = ny
-        self.y_start = np.zeros(ny)
-        blend = spec.input_blend
-        # blended sources: group members and same-rate components stepped before the group
-        # (their start- and end-of-step outputs are both known when the group steps)
-        g_ratio = self.group_unit.ratio if group else 0
-        upstream = set(order[:order.index(_GROUP)]) if group else set()
+        self.ny = len(self.y)
+        self.y_start = np.zeros(self.ny)
+        self.cidx_list = [int(s_) for s_ in inter]
+        return inter
+
+    def _blend_plans(self, system, spec, gset: set[str]) -> None:  # noqa: ANN001
+        """Per member: which input values are blended ``(1 - b) * start + b * end`` (sources in the
+        group, or same-rate components stepped before it, whose start and end values are both known),
+        whether its feed-through outputs need the end-of-step inputs set again, and its sweeper."""
+        scenario, blend = system.scenario, spec.input_blend
+        g_ratio = self.group_unit.ratio if gset else 0
+        upstream = set(self.order[:self.order.index(_GROUP)]) if gset else set()
         blend_sources = gset | {u for u in upstream if system.by_name[u].ratio == g_ratio}
         self.plans = []  # per member: per input port (positions blended, their source slots) or None
         self.refresh = []  # per member: must the end-of-step inputs be set before reading outputs?
@@ -125,33 +156,15 @@ class Iterative(MasterAlgorithm):
             used = {c.source[1] for c in scenario.connections if c.source[0] == m.name}
             self.refresh.append(any(m.info.has_feedthrough(o, inp, override) for o in used for inp in blended))
         # the hot path works on Python floats: y read/written through a ctypes view of it
-        self.yc = double_view(y)
-        self.cidx_list = [int(s_) for s_ in inter]
+        self.yc = double_view(self.y)
         self.blend_slots = sorted({int(s_) for plan in self.plans if plan is not None
                                    for pos, src in plan if pos is not None for s_ in src.tolist()})
         blend_pos = {s_: i for i, s_ in enumerate(self.blend_slots)}
         self.sweepers = [FusedMember(m, plan, refresh, self.yc, blend, blend_pos) if FusedMember.eligible(m)
-                         else GenericMember(m, plan, refresh, y, self.y_start, blend)
+                         else GenericMember(m, plan, refresh, self.y, self.y_start, blend)
                          for m, plan, refresh in zip(self.members, self.plans, self.refresh)]
         self._need_y_start = any(isinstance(s_, GenericMember) for s_ in self.sweepers)
         self.w0ys: list[float] = []  # (1 - blend) * start-of-step value per blended source slot
-        # the members' checkpoints through the raw fmi2Get/FreeFMUstate (save_checkpoint and
-        # discard_checkpoint inlined), when every member has them
-        self._raw_checkpoints = None
-        if all(m._get_state is not None and m._free_state is not None for m in self.members):
-            self._raw_checkpoints = [(m._get_state, m.c, m._checkpoint_ref, m._free_state, m._checkpoint, m)
-                                     for m in self.members]
-        m_if = len(inter)
-        if spec.acceleration == "iqn-ils":
-            self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
-        elif spec.acceleration == "aitken":
-            self.accel = Aitken(spec.relaxation)
-        else:
-            self.accel = Relaxation(spec.relaxation)
-        self.nominal = [0.0] * len(inter)  # largest |x| seen per interface value
-        self.x_prev: list[float] | None = None  # interface values at the start of the last step
-        self.x_prev2: list[float] | None = None  # ... and of the one before
-        self.interface_names = [_slot_name(system, s) for s in inter]
 
     def step(self, n: int, t: float) -> None:
         y = self.y
