@@ -149,6 +149,82 @@ def _as_float_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
+@dataclass
+class _Batch:
+    """Per-element results of a vectorised sinkage search (filled in place)."""
+
+    z: np.ndarray
+    res: np.ndarray
+    iters: np.ndarray
+    status: np.ndarray
+
+
+def _bracket(model: RigidWheelModel, F: np.ndarray, s: np.ndarray, tol: float, act: np.ndarray,
+             z0: np.ndarray, step: np.ndarray, cap: float, R: float, out: _Batch,
+             max_evaluations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bracket the root from the start point with a doubling step (capped at ``cap``); returns
+    the elements still to bisect with their brackets ``[lo, hi]``."""
+    z, res, iters, status = out.z, out.res, out.iters, out.status
+    zs = z0[act]
+    r0 = model.vertical_reaction(zs, s[act]) - F[act]
+    iters[act] += 1
+    done = np.abs(r0) <= tol
+    di = act[done]
+    z[di], res[di], status[di] = zs[done], r0[done], CONVERGED
+    keep = ~done
+    act, zs, r0 = act[keep], zs[keep], r0[keep]
+    up = r0 < 0.0
+    lo = np.where(up, zs, 0.0)  # W(0) = 0 < F bounds from below
+    hi = np.where(up, R, zs)
+    stp = step[act].copy()
+    pending = np.ones(act.size, dtype=bool)
+    while np.any(pending):
+        idx = np.flatnonzero(pending)
+        trial = np.where(up[idx], np.minimum(zs[idx] + stp[idx], R), zs[idx] - stp[idx])
+        floor = ~up[idx] & (trial <= 0.0)
+        pending[idx[floor]] = False  # lo = 0 already brackets from below
+        ei = idx[~floor]
+        tr = trial[~floor]
+        if ei.size:
+            rt = model.vertical_reaction(tr, s[act[ei]]) - F[act[ei]]
+            iters[act[ei]] += 1
+            lo[ei] = np.where(rt < 0.0, tr, lo[ei])
+            hi[ei] = np.where(rt >= 0.0, tr, hi[ei])
+            hit = np.abs(rt) <= tol
+            z[act[ei[hit]]] = tr[hit]
+            res[act[ei[hit]]] = rt[hit]
+            status[act[ei[hit]]] = CONVERGED
+            crossed = np.where(up[ei], rt >= 0.0, rt <= 0.0)
+            # sunk to the axle and still short of the load: beyond the soil's capacity
+            over = up[ei] & (tr >= R) & ~crossed & ~hit
+            oi = act[ei[over]]
+            z[oi], res[oi], status[oi] = R, rt[over], OVER_CAPACITY
+            zs[ei] = tr
+            stp[ei] = np.minimum(2.0 * stp[ei], cap)
+            pending[ei[crossed | hit | over]] = False
+        pending &= iters[act] < max_evaluations
+    m = status[act] == NOT_CONVERGED
+    return act[m], lo[m], hi[m]
+
+
+def _bisect(model: RigidWheelModel, F: np.ndarray, s: np.ndarray, tol: float, act: np.ndarray,
+            lo: np.ndarray, hi: np.ndarray, out: _Batch, max_evaluations: int) -> None:
+    """Bisection on ``[lo, hi]`` until the load tolerance, a collapsed bracket or the evaluation cap."""
+    z, res, iters, status = out.z, out.res, out.iters, out.status
+    while act.size:
+        mid = 0.5 * (lo + hi)
+        rm = model.vertical_reaction(mid, s[act]) - F[act]
+        iters[act] += 1
+        z[act], res[act] = mid, rm
+        hit = np.abs(rm) <= tol
+        status[act[hit]] = CONVERGED
+        lo = np.where(rm < 0.0, mid, lo)
+        hi = np.where(rm >= 0.0, mid, hi)
+        collapsed = (hi - lo) <= 4.0 * np.finfo(float).eps * np.maximum(hi, 1e-300)
+        stop = hit | collapsed | (iters[act] >= max_evaluations)
+        act, lo, hi = act[~stop], lo[~stop], hi[~stop]
+
+
 def static_sinkage(
     model: RigidWheelModel,
     F_z_N: ArrayLike,
@@ -199,71 +275,14 @@ def static_sinkage(
 
     cap = max_bracket_step_m(R)
     step = np.minimum(step, cap)
-    z = np.zeros(n)
-    res = np.zeros(n)
-    iters = np.zeros(n, dtype=np.int64)
-    status = np.full(n, NOT_CONVERGED, dtype=np.int8)
-
+    out = _Batch(np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.full(n, NOT_CONVERGED, dtype=np.int8))
     lift = F <= 0.0
-    status[lift] = LIFT_OFF
-
+    out.status[lift] = LIFT_OFF
     act = np.flatnonzero(~lift)
     if act.size:
-        # --- bracketing from the start point with a doubling step
-        zs = z0[act]
-        r0 = model.vertical_reaction(zs, s[act]) - F[act]
-        iters[act] += 1
-        done = np.abs(r0) <= tol
-        di = act[done]
-        z[di], res[di], status[di] = zs[done], r0[done], CONVERGED
-        keep = ~done
-        act, zs, r0 = act[keep], zs[keep], r0[keep]
-        up = r0 < 0.0
-        lo = np.where(up, zs, 0.0)  # W(0) = 0 < F bounds from below
-        hi = np.where(up, R, zs)
-        stp = step[act].copy()
-        pending = np.ones(act.size, dtype=bool)
-        while np.any(pending):
-            idx = np.flatnonzero(pending)
-            trial = np.where(up[idx], np.minimum(zs[idx] + stp[idx], R), zs[idx] - stp[idx])
-            floor = ~up[idx] & (trial <= 0.0)
-            pending[idx[floor]] = False  # lo = 0 already brackets from below
-            ei = idx[~floor]
-            tr = trial[~floor]
-            if ei.size:
-                rt = model.vertical_reaction(tr, s[act[ei]]) - F[act[ei]]
-                iters[act[ei]] += 1
-                lo[ei] = np.where(rt < 0.0, tr, lo[ei])
-                hi[ei] = np.where(rt >= 0.0, tr, hi[ei])
-                hit = np.abs(rt) <= tol
-                z[act[ei[hit]]] = tr[hit]
-                res[act[ei[hit]]] = rt[hit]
-                status[act[ei[hit]]] = CONVERGED
-                crossed = np.where(up[ei], rt >= 0.0, rt <= 0.0)
-                # sunk to the axle and still short of the load: beyond the soil's capacity
-                over = up[ei] & (tr >= R) & ~crossed & ~hit
-                oi = act[ei[over]]
-                z[oi], res[oi], status[oi] = R, rt[over], OVER_CAPACITY
-                zs[ei] = tr
-                stp[ei] = np.minimum(2.0 * stp[ei], cap)
-                pending[ei[crossed | hit | over]] = False
-            pending &= iters[act] < max_evaluations
-        # --- bisection on [lo, hi]
-        m = status[act] == NOT_CONVERGED
-        act, lo, hi = act[m], lo[m], hi[m]
-        while act.size:
-            mid = 0.5 * (lo + hi)
-            rm = model.vertical_reaction(mid, s[act]) - F[act]
-            iters[act] += 1
-            z[act], res[act] = mid, rm
-            hit = np.abs(rm) <= tol
-            status[act[hit]] = CONVERGED
-            lo = np.where(rm < 0.0, mid, lo)
-            hi = np.where(rm >= 0.0, mid, hi)
-            collapsed = (hi - lo) <= 4.0 * np.finfo(float).eps * np.maximum(hi, 1e-300)
-            stop = hit | collapsed | (iters[act] >= max_evaluations)
-            act, lo, hi = act[~stop], lo[~stop], hi[~stop]
-
+        act, lo, hi = _bracket(model, F, s, tol, act, z0, step, cap, R, out, max_evaluations)
+        _bisect(model, F, s, tol, act, lo, hi, out, max_evaluations)
+    z, res, iters, status = out.z, out.res, out.iters, out.status
     return SinkageResult(
         z_m=z.reshape(shape),
         residual_N=res.reshape(shape),
