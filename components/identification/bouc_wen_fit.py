@@ -104,6 +104,44 @@ def _start(cases: Sequence[DamperTestCase], kins: Sequence[Kinematics]) -> dict[
     return out
 
 
+def _start_of(cases: list[DamperTestCase], kins: list[Kinematics], start: Mapping[str, float] | None,
+              fixed: dict[str, float]) -> dict[str, float]:
+    """Every coefficient's start: the given ones (or estimates from the loops), the fixed ones held."""
+    st = dict(_start(cases, kins) if start is None else {k: float(v) for k, v in start.items()})
+    unknown = sorted(set(fixed) - set(COEFFICIENTS))
+    if unknown:
+        raise ValueError(f"fixed: unknown coefficients {unknown}; expected some of {COEFFICIENTS}")
+    st.update(fixed)
+    missing = [n for n in COEFFICIENTS if n not in st]
+    if missing:
+        raise ValueError(f"start: missing coefficients {missing}")
+    return st
+
+
+def _bounds_and_scale(names: list[str], st: Mapping[str, float],
+                      fscale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bounds and typical magnitudes of the fitted coefficients (``fscale``: the tests' peak force [N])."""
+    lo, hi, sc = [], [], []
+    for n in names:
+        if n.endswith("_a"):
+            lo.append(1e-6 if n != "alpha_a" else 0.0)
+            hi.append(np.inf)
+        elif n.endswith("_b") or n in ("k0", "k1"):
+            lo.append(0.0)
+            hi.append(np.inf)
+        elif n in ("gamma", "beta"):
+            lo.append(0.0)
+            hi.append(np.inf)
+        else:  # f0
+            lo.append(-10.0 * fscale)
+            hi.append(10.0 * fscale)
+        typ = {"f0": 0.1 * fscale, "k1": 100.0, "k0": 1000.0}.get(n, 0.0)
+        if n.endswith("_b"):
+            typ = max(st[n[:-2] + "_a"], 1.0)
+        sc.append(abs(st[n]) if st[n] != 0.0 else max(typ, 1.0))
+    return np.array(lo), np.array(hi), np.array(sc)
+
+
 def fit_bouc_wen_current_affine(
     cases: Sequence[DamperTestCase], *, robust: str = "off", start: Mapping[str, float] | None = None,
     fixed: Mapping[str, float] | None = None, max_nfev: int | None = None,
@@ -124,37 +162,11 @@ def fit_bouc_wen_current_affine(
     if not cases or not all(isinstance(c, DamperTestCase) for c in cases):
         raise ValueError("cases: expected a non-empty sequence of DamperTestCase")
     kins = [smooth_test_case(c) for c in cases]
-    st = dict(_start(cases, kins) if start is None else {k: float(v) for k, v in start.items()})
     fixed = {k: float(v) for k, v in (fixed or {}).items()}
-    unknown = sorted(set(fixed) - set(COEFFICIENTS))
-    if unknown:
-        raise ValueError(f"fixed: unknown coefficients {unknown}; expected some of {COEFFICIENTS}")
-    st.update(fixed)
-    missing = [n for n in COEFFICIENTS if n not in st]
-    if missing:
-        raise ValueError(f"start: missing coefficients {missing}")
+    st = _start_of(cases, kins, start, fixed)
     names = [n for n in COEFFICIENTS if n not in fixed]
     fs = [c.f_N for c in cases]
-    fscale = max(float(np.max(np.abs(f))) for f in fs) or 1.0
-    lo, hi, sc = [], [], []
-    for n in names:
-        if n.endswith("_a"):
-            lo.append(1e-6 if n != "alpha_a" else 0.0)
-            hi.append(np.inf)
-        elif n.endswith("_b") or n in ("k0", "k1"):
-            lo.append(0.0)
-            hi.append(np.inf)
-        elif n in ("gamma", "beta"):
-            lo.append(0.0)
-            hi.append(np.inf)
-        else:  # f0
-            lo.append(-10.0 * fscale)
-            hi.append(10.0 * fscale)
-        typ = {"f0": 0.1 * fscale, "k1": 100.0, "k0": 1000.0}.get(n, 0.0)
-        if n.endswith("_b"):
-            typ = max(st[n[:-2] + "_a"], 1.0)
-        sc.append(abs(st[n]) if st[n] != 0.0 else max(typ, 1.0))
-    lo_a, hi_a, sc_a = np.array(lo), np.array(hi), np.array(sc)
+    lo_a, hi_a, sc_a = _bounds_and_scale(names, st, max(float(np.max(np.abs(f))) for f in fs) or 1.0)
     tols = [bw_integration_tolerance_N(f) for f in fs]
     subs = [bw_substeps(params_at(st, c.current_A), k, tol)[0] for c, k, tol in zip(cases, kins, tols)]
     f_all = np.concatenate(fs)
