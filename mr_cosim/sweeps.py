@@ -499,8 +499,7 @@ def local_cluster(n_workers: int) -> Any:
 
     The workers are started with the ``forkserver`` method, the server preloading those modules
     once (:func:`_forkserver_preload`): each worker is a fork that has them imported already,
-    instead of a fresh interpreter importing them (measured under a load average of 6.5 on 2
-    cores: 2 workers ready in 3.6-4.0 s against 7.6-8.3 s with ``spawn``).  A worker the nanny
+    instead of a fresh interpreter importing them (docs/design-notes.md).  A worker the nanny
     restarts after a crash is spawned with Dask's default method.
     """
     import logging
@@ -574,8 +573,8 @@ def preload_case_modules() -> None:
 
     The built-in FMUs run in-process and import their own bundled copy of ``fmus``/``components``
     (under a per-FMU package name) at their first instantiation, but share these third-party
-    libraries.  Measured on the quarter-car NMPC case: 0.8 s CPU here saves 0.25 s CPU of the
-    worker's first case; done while the client validates, it is off the critical path."""
+    libraries.  Done while the client validates, off the critical path
+    (docs/design-notes.md)."""
     import importlib
 
     import mr_cosim.commands.run  # noqa: F401

@@ -13,7 +13,7 @@ never reached the connected inputs before the first step):
 
 The master steps in one thread, and in-process (Python) FMUs make many tiny numpy calls: with
 OpenBLAS's default thread pool its idle workers spin after such calls and burn CPU on the other
-core (measured: stepping CPU 25 % above wall time for Jacobi on quarter_car_bump).  ``simulate``
+core (docs/design-notes.md).  ``simulate``
 therefore limits the BLAS thread pool to ``blas_threads`` (default 1, via threadpoolctl) for the
 run and restores it afterwards; results are the same (bit-identical frames on quarter_car_bump).
 

@@ -110,16 +110,13 @@ __all__ = [
 #: Models whose force is a smooth function of (x, v, params): usable with casadi symbols.
 #: "Linear" is smooth too, so the NMPC prediction accepts it, but its force does not depend on
 #: the current: an NMPC predicting with it has no control authority (dF/di = 0) and commands
-#: 0 A throughout (measured: ``cosim run scenarios/studies/study1_qc_test1_step30_nmpc_modnvep.json
-#: --set ctl.model='"Linear"' --set stop_time=0.6``).
+#: 0 A throughout (docs/design-notes.md).
 SMOOTH_MODELS: tuple[str, ...] = ("NVEP", "modNVEP", "Linear")
 #: Models that need the sign of the piston acceleration (from state).
 HYSTERETIC_SIGN_MODELS: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV")
 
-#: Default largest Bouc-Wen backward-Euler sub-step [s]: 4 sub-steps per 1 ms step. On a
-#: 0.6 m/s bump pulse the sub-stepped solution stays within ~15 N of the 1e-5 s limit (about
-#: 0.7 % of the 2.3 kN peak), where a single 1 ms step deviates by ~60 N; both are measured
-#: against solve_ivp by ``benchmarks/damper_speed.py``.
+#: Default largest Bouc-Wen backward-Euler sub-step [s]: 4 sub-steps per 1 ms step (the
+#: accuracy behind the choice: docs/design-notes.md, ``benchmarks/damper_speed.py``).
 BW_MAX_SUBSTEP_S: float = 2.5e-4
 
 #: Keys of :meth:`MRDamper.get_state` (all plain floats).

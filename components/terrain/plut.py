@@ -103,8 +103,8 @@ THESIS_SLIPS: NDArray[np.float64] = thesis_slips()
 #: The default slip grid: the thesis grid plus sr = 1.  The slip of Eq. 5.3 is clipped to 1 (a
 #: spinning wheel that does not advance, e.g. starting from rest or sliding back uphill, the
 #: main job's +4 deg dry-sand case), where the thesis grid (ending at 0.99) only extrapolates:
-#: there every online evaluation missed the 0.1 N tolerance and fell back to bisection (measured:
-#: 100 % fallback and 134 us per evaluation at sr = 1 against 0 % and 34-52 us on the grid).
+#: there every online evaluation missed the 0.1 N tolerance and fell back to bisection
+#: (docs/design-notes.md).
 DEFAULT_SLIPS: NDArray[np.float64] = np.append(THESIS_SLIPS, 1.0)
 THESIS_LOADS_N: NDArray[np.float64] = np.concatenate(thesis_load_zones())
 

@@ -35,7 +35,7 @@ on ``L`` and the table lookup :meth:`mr_cosim.components.terrain.plut.PLUT.sinka
 lift-off).  In ``L`` the root is badly conditioned for Newton: ``dv_rel/dL = (dz/dF)/dt`` is
 about 0.03 m/s per N on dry sand at 1 ms, so the RD-8041 pre-yield transition (~0.01 m/s wide)
 spans about 1 N of load and ``r(L)`` is nearly a step of ~2 F_c; plain Newton from the previous
-load falls into 2-cycles (measured: +-380 N residual, forever, from rest).  The prediction
+load falls into 2-cycles (docs/design-notes.md).  The prediction
 therefore iterates on ``v_rel|k+1``: ``v_rel`` is affine in ``(L, z)``, so along the
 piecewise-linear table ``L`` and ``z`` are piecewise linear in ``v_rel`` with the table knots
 mapped to ``v_rel`` knots (hinge form, :func:`hinge_coefficients` once per solve and
@@ -45,19 +45,15 @@ Derivatives: the unrolled horizon differentiates through the iterations (casadi 
 condensed horizon (default, :meth:`OffroadQuarterCarNMPC._condensed_functions`) uses the
 implicit-function derivative of each sample's root, ``dv/dθ = -(∂r/∂θ)/(∂r/∂v)``, and
 propagates the sensitivity to the moves sample by sample; at the converged roots both agree to
-rounding (tests/test_nmpc_offroad_fast.py).  Measured against the brentq helper with the shipped modNVEP
-table over 100 samples of random dual-rate currents and a 0.03 m ramp (whole P-LUT column):
-largest residual 9e-3 / 2.5e-7 / 1.4e-9 N and largest ``Z_us`` error 7e-10 / 2e-14 / 8e-16 m
-with 4 / 5 / 6 iterations; the default is 5 (:data:`N_ITER_DEFAULT`: its residual is far
-below the co-simulation's own interface tolerance, rtol 1e-6 of ~1e3 N, and the solves are
-30 % faster than with 6).
+rounding (tests/test_nmpc_offroad_fast.py).  The default of 5 iterations
+(:data:`N_ITER_DEFAULT`) leaves a residual far below the co-simulation's own interface tolerance
+(docs/design-notes.md).
 
 The sinkage column at the held slip enters as solver parameters: ``n_knots`` consecutive table
 knots centred on the present load (:func:`column_window`; the prediction is the table exactly
 inside the window and its linear extrapolation outside, and it does not model lift-off).  The
 default 40 knots cover +-1000 N around the load on the thesis grid (50 N spacing between 1 and
-7 kN); solve times of the horizon forms: ``benchmarks/nmpc_speed.py --offroad-only``.  In the +4 deg slope run (first 1.5 s, from standstill) the load
-moved by at most 1191 N within a 100 ms horizon (median 278 N).
+7 kN); solve times of the horizon forms: ``benchmarks/nmpc_speed.py --offroad-only``.
 
 The hysteretic NonlinHBV models take the acceleration sign ``+1/-1`` from the end-of-sample
 rate against the previous one (as the plant helper); the co-simulated MRDamper compares with

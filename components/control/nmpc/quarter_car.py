@@ -73,12 +73,11 @@ class NMPCSettings:
     ``tol``: convergence tolerance on the Gauss-Newton current step [A] (0.1 mA by default,
     far below any physical effect of the current); ``rtol_cost``: stop when an iteration lowers
     the cost by less than this fraction (the late moves of the horizon are weakly determined
-    and would otherwise drift for many iterations at no benefit).  Measured on the 30 mph
-    bump, dual-rate N_p = 10: ``rtol_cost = 1e-4`` gives median/p95 solve 1.2/7.8 ms and RMS
-    KPI1-filtered acceleration 0.3457 m/s^2 against 5.7/21 ms and 0.3439 m/s^2 with 1e-6.
+    and would otherwise drift for many iterations at no benefit).  (The default's cost
+    and benefit: docs/design-notes.md.)
     ipopt/sqpmethod use their own tolerances.  ``jit``: build the horizon as a casadi ``mapaccum`` of one sample and
-    compile it with the system C compiler (a few seconds per controller; about 3x faster
-    solves, measured in benchmarks/nmpc_speed.py); off by default.  ``horizon_form``:
+    compile it with the system C compiler (a few seconds per controller; faster solves,
+    ``benchmarks/nmpc_speed.py``); off by default.  ``horizon_form``:
     ``"unrolled"`` (one SX expression, fastest without JIT) or ``"mapaccum"`` (implied by
     ``jit``).
     """
