@@ -50,8 +50,8 @@ def run_one(job: tuple[str, str]) -> dict:
 
 def _run_one(path: str, overrides: list[str]) -> dict:
     sys.path.insert(0, str(ROOT))
-    from mr_cosim.components.metrics import ride as rm
     from mr_cosim.commands.run import builtin_fmu, kpi_registry
+    from mr_cosim.components.metrics import ride as rm
     from mr_cosim.orchestrator.runner import prepare, run_prepared
 
     t0 = time.perf_counter()

@@ -30,9 +30,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mr_cosim.components.vehicle import reference as ref  # noqa: E402
+from mr_cosim.commands.run import builtin_fmu  # noqa: E402
 from mr_cosim.components.road.profiles import StepBump  # noqa: E402
-from mr_cosim.commands.run import builtin_fmu, kpi_registry  # noqa: E402
+from mr_cosim.components.vehicle import reference as ref  # noqa: E402
 from mr_cosim.datafiles import default_damper_table  # noqa: E402
 from mr_cosim.orchestrator.checks import check_scenario, load_component_infos  # noqa: E402
 from mr_cosim.orchestrator.master import simulate  # noqa: E402

@@ -27,10 +27,11 @@ if str(ROOT) not in sys.path:
 
 from mr_cosim.components.damper import measured as meas  # noqa: E402
 from mr_cosim.components.damper.defaults import FIT_FREQUENCIES_HZ, TABLE_CURRENTS_A  # noqa: E402
-from mr_cosim.components.identification.defaults_fit import reference_cases  # noqa: E402
 from mr_cosim.components.identification.damper_fit import predict_force, smooth_test_case  # noqa: E402
+from mr_cosim.components.identification.defaults_fit import reference_cases  # noqa: E402
 from mr_cosim.components.identification.measured_fit import measured_cases  # noqa: E402
-from mr_cosim.datafiles import DAMPER_DATA_DIR as DATA_DIR, damper_tables_from_doc, load_damper_tables  # noqa: E402
+from mr_cosim.datafiles import DAMPER_DATA_DIR as DATA_DIR  # noqa: E402
+from mr_cosim.datafiles import damper_tables_from_doc, load_damper_tables  # noqa: E402
 
 MODELS = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen")
 

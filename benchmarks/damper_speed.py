@@ -117,7 +117,7 @@ def main() -> None:
     args = ap.parse_args()
     repeat = 2 if args.quick else 5
     rows = speed_table(repeat)
-    print("MR damper force evaluations per second (best of %d repeats)" % repeat)
+    print(f"MR damper force evaluations per second (best of {repeat} repeats)")
     hdr = (f"{'model':13s} {'scalar/s':>11s} {'scalar+table/s':>15s} {'vectorised/s':>13s} "
            f"{'vec/scalar':>10s} {'casadi Fn/s':>12s} {'MRDamper.step us':>17s} {'steps/s':>9s}")
     print(hdr)

@@ -21,9 +21,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mr_cosim.components.vehicle import reference as ref  # noqa: E402
-from mr_cosim.components.road.profiles import ProfileAtSpeed  # noqa: E402
 from mr_cosim.commands.run import builtin_fmu, kpi_registry  # noqa: E402
+from mr_cosim.components.road.profiles import ProfileAtSpeed  # noqa: E402
+from mr_cosim.components.vehicle import reference as ref  # noqa: E402
 from mr_cosim.datafiles import default_damper_table  # noqa: E402
 from mr_cosim.fmus.road_profile_file import read_road_profile  # noqa: E402
 from mr_cosim.orchestrator.runner import prepare, run_prepared  # noqa: E402

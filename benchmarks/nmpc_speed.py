@@ -34,18 +34,18 @@ import time
 
 import numpy as np
 
-from mr_cosim.components.metrics import ride as rm
+from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
+from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings, QuarterCarNMPC
 from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.metrics import ride as rm
+from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, SPEED_90KPH_MPS, FlatRoad, StepBump
 from mr_cosim.components.vehicle.closed_loop import (
     PlantRecord,
     QuarterCarPlant,
     passive_output_scales,
     simulate_closed_loop,
 )
-from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
-from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings, QuarterCarNMPC
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
-from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, SPEED_90KPH_MPS, FlatRoad, StepBump
 from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3
@@ -174,7 +174,6 @@ def main() -> None:
 
 def full_car_sweep(table, force) -> None:
     """Full car, 0.02 m step bump at 90 km/h (rear delayed), dual-rate N_p = 2 ... 10."""
-    from mr_cosim.components.vehicle.full_car import BODY_OUTPUTS, FullCarParams
     from mr_cosim.components.control.nmpc.full_car import (
         Q_SECTION_7_3_2,
         FullCarNMPC,
@@ -182,8 +181,9 @@ def full_car_sweep(table, force) -> None:
         discretise_full_car,
         full_car_output_scales,
     )
-    from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
     from mr_cosim.components.road.profiles import FullCarRoad
+    from mr_cosim.components.vehicle.full_car import BODY_OUTPUTS, FullCarParams
+    from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
 
     p = FullCarParams()
     road = FullCarRoad(StepBump.for_speed(SPEED_90KPH_MPS), p.wheelbase, SPEED_90KPH_MPS)
@@ -226,9 +226,9 @@ def full_car_sweep(table, force) -> None:
 
 def offroad_cases(t_end: float, jit: bool = True) -> None:
     """Off-road NMPC closed loop on dry sand (module docstring): the horizon forms side by side."""
+    from mr_cosim.codegen import compile_functions
     from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC
     from mr_cosim.components.terrain.implicit_corner import OffroadQuarterCarPlant
-    from mr_cosim.codegen import compile_functions
     from mr_cosim.datafiles import cached_plut
 
     table = default_damper_table("modNVEP")

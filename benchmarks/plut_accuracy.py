@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from mr_cosim.components.terrain.plut import THESIS_LOADS_N, DEFAULT_SLIPS
+from mr_cosim.components.terrain.plut import DEFAULT_SLIPS, THESIS_LOADS_N
 from mr_cosim.components.terrain.sinkage import OVER_CAPACITY, STATUS_NAMES, static_sinkage_scalar
 from mr_cosim.datafiles import cached_plut
 

@@ -27,14 +27,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.damper.backend import detect_backend_by_scan, resolve_backend
-from mr_cosim.components.vehicle.discretise import DiscreteLTI, zoh
 from mr_cosim.components.road.profiles import RoundBump, StepBump
+from mr_cosim.components.vehicle import quarter_car as qc
+from mr_cosim.components.vehicle.discretise import DiscreteLTI, zoh
 
 DT_S = 1e-3
 
@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> None:
 
     def sprung_only(n: int) -> None:
         s = qc.make_sprung_stepper(p)
-        for k in range(n):
+        for _k in range(n):
             s.step([100.0, 0.001, 0.0], DT_S)
 
     def unsprung_only(n: int) -> None:

@@ -41,16 +41,16 @@ import sys
 import tempfile
 import time
 import zipfile
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import pythonfmu
 
-from mr_cosim.toolchain import find_c_compiler
 from mr_cosim.fmus.model_description import fix_model_description
 from mr_cosim.fmus.registry import FMU_SPECS, FmuSpec, fmu_names, spec
 from mr_cosim.fmus.variables import FmuVariable
+from mr_cosim.toolchain import find_c_compiler
 
 logger = logging.getLogger(__name__)
 

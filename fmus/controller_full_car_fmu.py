@@ -26,14 +26,22 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from pythonfmu.enums import Fmi2Status
 
 from mr_cosim.components.control.classical import AdaptiveCascadePID, FullCarPID, MRPassive
 from mr_cosim.components.vehicle.full_car import CORNERS
-from mr_cosim.fmus.controller_common import (HardCurrentTimer, adaptive_gains, adaptive_parameters, bounds_parameters,
-                                    current_bounds, pid_gains, pid_parameters, status_outputs)
+from mr_cosim.fmus.controller_common import (
+    HardCurrentTimer,
+    adaptive_gains,
+    adaptive_parameters,
+    bounds_parameters,
+    current_bounds,
+    pid_gains,
+    pid_parameters,
+    status_outputs,
+)
 from mr_cosim.fmus.slave_base import SubsystemSlave
 from mr_cosim.fmus.variables import input_, output, parameter
-from pythonfmu.enums import Fmi2Status
 
 MODES = ("passive_soft", "passive_hard", "pid", "cascade")
 INPUTS = ("Zdd_b", "phidd", "thetadd", *(f"x_rel_{c}" for c in CORNERS), *(f"v_rel_{c}" for c in CORNERS))

@@ -24,15 +24,24 @@ from __future__ import annotations
 
 from typing import Any
 
-from mr_cosim.components.control.classical import (PID, AdaptivePID, ForceToCurrent, HookController, MRPassive)
+from pythonfmu.enums import Fmi2Status
+
+from mr_cosim.components.control.classical import PID, AdaptivePID, ForceToCurrent, HookController, MRPassive
 from mr_cosim.components.control.classical.current_map import INVERTIBLE_MODELS
 from mr_cosim.components.control.classical.skyhook import HOOK_VARIANTS
-from mr_cosim.fmus.controller_common import (HardCurrentTimer, adaptive_gains, adaptive_parameters, bounds_parameters,
-                                    current_bounds, pid_gains, pid_parameters, status_outputs)
+from mr_cosim.fmus.controller_common import (
+    HardCurrentTimer,
+    adaptive_gains,
+    adaptive_parameters,
+    bounds_parameters,
+    current_bounds,
+    pid_gains,
+    pid_parameters,
+    status_outputs,
+)
 from mr_cosim.fmus.mr_damper_fmu import DEFAULT_DATA_FILE, DEFAULT_MODEL, load_damper_table
 from mr_cosim.fmus.slave_base import SubsystemSlave
 from mr_cosim.fmus.variables import input_, output, parameter
-from pythonfmu.enums import Fmi2Status
 
 MODES = ("passive_soft", "passive_hard", "skyhook", "groundhook", "hybrid", "pid", "adaptive_pid")
 INPUTS = ("Zdd_s", "Zdot_s", "Zdot_us", "x_rel", "v_rel")

@@ -15,7 +15,7 @@ declared interface (:class:`mr_cosim.fmus.variables.FmuVariable`):
 """
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 

@@ -18,11 +18,12 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from pythonfmu.enums import Fmi2Status
+
+from mr_cosim.components.damper import mr_damper as damper_model
 from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, SUPPLY_VOLTAGE_V, TAU_S
 from mr_cosim.components.damper.models import F_MAX_N
-from mr_cosim.components.damper import mr_damper as damper_model
 from mr_cosim.components.damper.mr_damper import BW_MAX_SUBSTEP_S, MODEL_NAMES, DamperTable
-from pythonfmu.enums import Fmi2Status
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
 from mr_cosim.fmus.variables import input_, output, parameter
 

@@ -14,7 +14,8 @@ import math
 import os
 import time
 from collections import OrderedDict
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -77,7 +78,7 @@ def solver_outputs(what: str) -> tuple[Any, ...]:
 
 #: Built controllers per process, keyed by the FMU class, its parameter values and the data files
 #: they read (:func:`built_controller`).  Small: a process rarely holds more than a few configurations.
-_BUILT: "OrderedDict[tuple, Any]" = OrderedDict()
+_BUILT: OrderedDict[tuple, Any] = OrderedDict()
 _BUILT_MAX = 8
 
 

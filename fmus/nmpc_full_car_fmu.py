@@ -32,13 +32,20 @@ from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.vehicle.full_car import CORNERS, FullCarParams
-from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
-from mr_cosim.components.control.nmpc.full_car import (FC_OUTPUT_NAMES, Q_SECTION_7_3_2, R_SECTION_7_3_2, FullCarNMPC,
-                                                      FullCarNMPCSettings, discretise_full_car, full_car_output_scales)
-from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
+from mr_cosim.components.control.nmpc.full_car import (
+    FC_OUTPUT_NAMES,
+    Q_SECTION_7_3_2,
+    R_SECTION_7_3_2,
+    FullCarNMPC,
+    FullCarNMPCSettings,
+    discretise_full_car,
+    full_car_output_scales,
+)
 from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
 from mr_cosim.components.road.profiles import FlatRoad, FullCarRoad, StepBump
+from mr_cosim.components.vehicle.full_car import CORNERS, FullCarParams
+from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
 from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 from mr_cosim.fmus.nmpc_common import (
     N_PREVIEW_MAX,

@@ -73,16 +73,16 @@ from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
-from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
+from mr_cosim.codegen import compile_functions
 from mr_cosim.components.control.nmpc.offroad import N_KNOTS_DEFAULT, OffroadQuarterCarNMPC
 from mr_cosim.components.control.nmpc.prediction import OUTPUT_NAMES, discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import Q_TABLE_8_1, R_TABLE_8_1, NMPCSettings, QuarterCarNMPC
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.damper.mr_damper import MRDamper as DamperComponent
 from mr_cosim.components.road.profiles import FlatRoad, StepBump
 from mr_cosim.components.terrain.slope import check_slope
 from mr_cosim.components.terrain.soil import soil_names
-from mr_cosim.codegen import compile_functions
+from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 from mr_cosim.fmus.nmpc_common import (

@@ -36,11 +36,11 @@ import numpy as np
 
 from mr_cosim.components.road.preview import preview_heights
 from mr_cosim.components.road.profiles import (
-    ProfileAtSpeed,
     RISE_LENGTH_M,
     ROUND_BUMP_FALL_LENGTH_M,
     THESIS_BUMP_HEIGHT_M,
     THESIS_BUMP_START_S,
+    ProfileAtSpeed,
     road_from_dict,
 )
 from mr_cosim.fmus.road_profile_file import ProfileFileError, read_road_profile

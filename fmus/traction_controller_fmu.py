@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
-from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.control.traction import MAX_SLIP_TARGET
 from mr_cosim.components.control.traction import TractionController as _Drive
+from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
+from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.terrain.wheel_longitudinal import OMEGA_30KMH_RAD_S
 from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave

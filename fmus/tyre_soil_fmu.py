@@ -23,10 +23,10 @@ from typing import Any
 from mr_cosim.components.terrain.longitudinal_contact import DEFAULT_CONTACT, ContactSettings
 from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
 from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
 from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
 from mr_cosim.fmus.variables import input_, output, parameter

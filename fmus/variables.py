@@ -11,13 +11,13 @@ Structured names follow the FMI 2.0 "structured" convention: ``F_d``, ``preview[
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import Literal
 
 Causality = Literal["parameter", "calculatedParameter", "input", "output", "local"]
 Variability = Literal["constant", "fixed", "tunable", "discrete", "continuous"]
 Initial = Literal["exact", "approx", "calculated"]
 VarType = Literal["Real", "Integer", "Boolean", "String"]
-Value = Union[float, int, bool, str]
+Value = float | int | bool | str
 
 #: Units used by the FMUs, as FMI 2.0 SI base-unit exponents (kg, m, s, A) and factor.
 UNIT_DEFINITIONS: dict[str, dict[str, float]] = {

@@ -14,9 +14,10 @@ from __future__ import annotations
 # mr_cosim/data/damper_rd8041.json` (components/identification/defaults_fit.py) and nothing else.
 import json
 import math
+from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

@@ -13,7 +13,8 @@ import pandas as pd  # noqa: E402
 
 def amplitude_spectrum(t_s: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Single-sided amplitude spectrum [units of x] vs frequency [Hz] (``mr_cosim.components.metrics.ride``)."""
-    from mr_cosim.components.metrics.ride import amplitude_spectrum as spectrum, sampling_rate_hz
+    from mr_cosim.components.metrics.ride import amplitude_spectrum as spectrum
+    from mr_cosim.components.metrics.ride import sampling_rate_hz
 
     return spectrum(x, sampling_rate_hz(t_s), remove_mean=True)
 

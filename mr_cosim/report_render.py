@@ -5,7 +5,7 @@ import base64
 import html
 import math
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any
 
 
 @dataclass
@@ -36,9 +36,9 @@ class Figure:
 @dataclass
 class Report:
     title: str
-    blocks: list[Union[Heading, Para, Table, Figure]] = field(default_factory=list)
+    blocks: list[Heading | Para | Table | Figure] = field(default_factory=list)
 
-    def add(self, block: Union[Heading, Para, Table, Figure]) -> None:
+    def add(self, block: Heading | Para | Table | Figure) -> None:
         self.blocks.append(block)
 
 

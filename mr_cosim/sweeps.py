@@ -37,9 +37,10 @@ import math
 import os
 import re
 import time
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Union
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -48,7 +49,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.scenario import json_path
 
-ParamValue = Union[bool, int, float, str]
+if TYPE_CHECKING:
+    import concurrent.futures
+
+ParamValue = bool | int | float | str
 
 #: Columns every results table has, in this order (KPI and varied-parameter columns follow/precede).
 BASE_COLUMNS = ("case_id", "label", "scenario")
@@ -70,7 +74,7 @@ class RangeSpec(_Strict):
     scale: float = Field(default=1.0, description="factor applied to every value (e.g. deg -> rad)")
 
     @model_validator(mode="after")
-    def _one_of(self) -> "RangeSpec":
+    def _one_of(self) -> RangeSpec:
         if (self.num is None) == (self.step is None):
             raise ValueError("give exactly one of 'num' or 'step'")
         if self.step is not None:
@@ -111,7 +115,7 @@ class FindingSpec(_Strict):
                       "MRPassive on the road against off the road)")
 
     @model_validator(mode="after")
-    def _gain_pairs(self) -> "FindingSpec":
+    def _gain_pairs(self) -> FindingSpec:
         if self.mode == "gain" and not len(self.cases) == len(self.than) == 2:
             raise ValueError("mode 'gain' needs cases = [case, its baseline] and than = [case, its baseline]")
         return self
@@ -125,7 +129,7 @@ class SweepFile(_Strict):
     description: str | None = None
     scenario: str | None = Field(default=None, description="base scenario file, relative to the sweep file")
     set: dict[str, ParamValue] = Field(default_factory=dict, description="overrides applied to every case")
-    grid: dict[str, Union[list[ParamValue], RangeSpec]] = Field(default_factory=dict)
+    grid: dict[str, list[ParamValue] | RangeSpec] = Field(default_factory=dict)
     cases: list[CaseSpec] = Field(default_factory=list)
     retries: int = Field(default=1, ge=0, le=5, description="re-runs of a failed case")
     plots: bool = Field(default=False, description="write each case's PNG plots")
@@ -140,7 +144,7 @@ class SweepFile(_Strict):
         return v
 
     @model_validator(mode="after")
-    def _has_scenario(self) -> "SweepFile":
+    def _has_scenario(self) -> SweepFile:
         if self.scenario is None and (not self.cases or any(c.scenario is None for c in self.cases)):
             raise ValueError("give a base 'scenario' or a 'scenario' in every case")
         if not self.grid and not self.cases:
@@ -530,7 +534,7 @@ def _forkserver_preload() -> None:
                                     *(spec.module for spec in FMU_SPECS)])
 
 
-def start_local_cluster(n_workers: int) -> "concurrent.futures.Future[Any]":
+def start_local_cluster(n_workers: int) -> concurrent.futures.Future[Any]:
     """Start :func:`local_cluster` in a background thread; ``.result()`` is the cluster.
 
     ``cosim sweep`` starts the cluster this way before it validates the cases and builds the
@@ -548,7 +552,7 @@ def start_local_cluster(n_workers: int) -> "concurrent.futures.Future[Any]":
 CLUSTER_START_TIMEOUT_S = 300.0
 
 
-def cluster_from(future: "concurrent.futures.Future[Any]", timeout_s: float = CLUSTER_START_TIMEOUT_S) -> Any:
+def cluster_from(future: concurrent.futures.Future[Any], timeout_s: float = CLUSTER_START_TIMEOUT_S) -> Any:
     """The cluster of :func:`start_local_cluster`, waiting at most ``timeout_s`` (:class:`NoWorkers`)."""
     import concurrent.futures
 
@@ -558,7 +562,7 @@ def cluster_from(future: "concurrent.futures.Future[Any]", timeout_s: float = CL
         raise NoWorkers(f"the local Dask cluster did not start within {timeout_s:g} s") from err
 
 
-def discard_cluster(future: "concurrent.futures.Future[Any]", timeout_s: float = CLUSTER_START_TIMEOUT_S) -> None:
+def discard_cluster(future: concurrent.futures.Future[Any], timeout_s: float = CLUSTER_START_TIMEOUT_S) -> None:
     """Close a cluster from :func:`start_local_cluster` (waits at most ``timeout_s`` for it to start)."""
     try:
         future.result(timeout=timeout_s).close()

@@ -7,9 +7,9 @@ inputs, parameters that are not settable, and iterative groups whose FMUs cannot
 from __future__ import annotations
 
 import difflib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.model_info import NUMERIC_TYPES, FmuInfo, load_fmu_info

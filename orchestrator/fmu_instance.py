@@ -14,7 +14,7 @@ import ctypes
 import itertools
 import os
 import weakref
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from fmpy import fmi2
@@ -88,7 +88,7 @@ class _Port:
 #: formats printf-style messages) keeps ONE Python callback for the whole process, the last one
 #: registered; so every instance registers the same dispatcher and passes its own id as
 #: componentEnvironment, which the FMU hands back with every message (FMI 2.0 §2.1.5).
-_ROUTES: "weakref.WeakValueDictionary[int, FmuInstance]" = weakref.WeakValueDictionary()
+_ROUTES: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
 _NEXT_ENV = itertools.count(1)
 
 

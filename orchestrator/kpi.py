@@ -6,7 +6,8 @@ takes ``(time_s: ndarray, values: ndarray, **options)`` and returns a float.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -41,7 +42,7 @@ def check_kpi_kinds(scenario: Scenario, registry: dict[str, KpiFunction], file: 
         raise ScenarioError(file, issues)
 
 
-def compute_kpis(frame: "pd.DataFrame", scenario: Scenario,
+def compute_kpis(frame: pd.DataFrame, scenario: Scenario,
                  registry: dict[str, KpiFunction] | None = None) -> dict[str, float | str]:
     """Evaluate the scenario's KPIs on ``frame``; a failing KPI reports its error as a string."""
     registry = GENERIC_KPIS if registry is None else registry

@@ -27,9 +27,10 @@ import math
 import signal
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, IO, Sequence
+from typing import IO, Any
 
 import numpy as np
 import pandas as pd

@@ -38,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mr_cosim.toolchain import cache_dir, find_c_compiler
 from mr_cosim.orchestrator.algorithms import MasterAlgorithm
 from mr_cosim.orchestrator.algorithms.plan import StepPlan
 from mr_cosim.orchestrator.fmu_instance import FmuInstance, double_view
 from mr_cosim.orchestrator.observers import Observer, RecordProgram, StepHook
+from mr_cosim.toolchain import cache_dir, find_c_compiler
 
 logger = logging.getLogger(__name__)
 

@@ -9,8 +9,8 @@ import shutil
 import socket
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 try:  # POSIX: an advisory lock the kernel releases when the process dies (no stale locks)
     import fcntl
@@ -48,7 +48,7 @@ class OutputLock:
             with contextlib.suppress(OSError):
                 self.directory.rmdir()
 
-    def __enter__(self) -> "OutputLock":
+    def __enter__(self) -> OutputLock:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -7,7 +7,6 @@ from being tried.  Nothing is stepped and no file is written.
 """
 from __future__ import annotations
 
-
 import numpy as np
 
 from mr_cosim.orchestrator.errors import Issue, SimulationError

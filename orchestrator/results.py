@@ -4,8 +4,8 @@ from __future__ import annotations
 import json
 import platform
 import shutil
-import tempfile
 import sys
+import tempfile
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any

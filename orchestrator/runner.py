@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mr_cosim.orchestrator.checks import Resolver, check_scenario, load_component_infos, start_value_inputs
-from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
+from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, stepping_order
 from mr_cosim.orchestrator.kpi import GENERIC_KPIS, KpiFunction, check_kpi_kinds, compute_kpis
 from mr_cosim.orchestrator.model_info import FmuInfo
 from mr_cosim.orchestrator.output_dir import OutputLock, claim_output_dir, temporary_name
@@ -59,7 +59,7 @@ def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Reso
 
 def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[str, KpiFunction] | None = None,
                  progress: bool = True, plots: bool = True,
-                 lock: OutputLock | None = None) -> tuple["RunResult", dict[str, Path]]:
+                 lock: OutputLock | None = None) -> tuple[RunResult, dict[str, Path]]:
     """Simulate and (if ``out_dir``) write results, KPIs, plots and the FMU log there.
 
     The output directory is claimed (:func:`claim_output_dir`: writable, locked against a second

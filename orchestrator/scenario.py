@@ -32,7 +32,7 @@ import json
 import math
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -43,7 +43,7 @@ _SIGNAL = r"^[A-Za-z_][A-Za-z0-9_]*\.[^\s]+$"
 #: Relative tolerance used when checking that a step is an integer multiple of the base step.
 _RATIO_RTOL = 1e-9
 
-ParamValue = Union[bool, int, float, str]
+ParamValue = bool | int | float | str
 
 
 class _Strict(BaseModel):
@@ -175,7 +175,7 @@ class IterativeSpec(_Strict):
     )
 
 
-AlgorithmSpec = Annotated[Union[JacobiSpec, GaussSeidelSpec, IterativeSpec], Field(discriminator="name")]
+AlgorithmSpec = Annotated[JacobiSpec | GaussSeidelSpec | IterativeSpec, Field(discriminator="name")]
 
 
 class SettleSpec(_Strict):
@@ -255,7 +255,7 @@ class Scenario(_Strict):
         return v
 
     @model_validator(mode="after")
-    def _consistent(self) -> "Scenario":
+    def _consistent(self) -> Scenario:
         if not self.stop_time > self.start_time:
             raise ValueError(f"stop_time ({self.stop_time}) must be greater than start_time ({self.start_time})")
         _whole_steps(self.stop_time - self.start_time, self.step, "stop_time - start_time")

@@ -17,15 +17,16 @@ a run longer than the data, a unit that differs from the FMU's.  Each problem is
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from mr_cosim.orchestrator.observers import StepHook
 from mr_cosim.orchestrator.errors import Issue, ScenarioError
 from mr_cosim.orchestrator.model_info import NUMERIC_TYPES, FmuInfo, file_sha256
+from mr_cosim.orchestrator.observers import StepHook
 from mr_cosim.orchestrator.scenario import Scenario, SignalInputSpec
 
 CSV_SUFFIXES = (".csv",)
@@ -98,7 +99,7 @@ class SignalInputs:
     def describe(self) -> list[dict[str, Any]]:
         return [s.describe() for s in self.signals]
 
-    def feed(self, t_init: float, h: float, block: int = 4096) -> "SignalFeed":
+    def feed(self, t_init: float, h: float, block: int = 4096) -> SignalFeed:
         return SignalFeed(self, t_init, h, block)
 
 
@@ -186,7 +187,7 @@ def target_issues(scenario: Scenario, infos: dict[str, FmuInfo],
 def unit_notes(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[str]:
     """What ``cosim validate`` says about each signal input (unit assumed, interpolation)."""
     notes = []
-    for i, spec in enumerate(scenario.inputs):
+    for spec in scenario.inputs:
         comp, var = spec.target
         v = infos[comp].variables[var]
         declared = variable_unit(v)
@@ -205,8 +206,9 @@ def _interpolation(spec: SignalInputSpec, fmi_type: str) -> str:
 
 def _read_table(path: Path, columns: list[str]) -> tuple[dict[str, np.ndarray], Callable[[int], str]]:
     """Raw columns of a CSV/Parquet file and a function naming data row i (CSV: its line)."""
-    from mr_cosim.orchestrator.checks import did_you_mean
     import pandas as pd
+
+    from mr_cosim.orchestrator.checks import did_you_mean
 
     suffix = path.suffix.lower()
     if suffix not in CSV_SUFFIXES + PARQUET_SUFFIXES:

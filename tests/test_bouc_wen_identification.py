@@ -14,9 +14,14 @@ import numpy as np
 import pytest
 
 import mr_cosim.components.identification.bouc_wen_simulation as bws
-from mr_cosim.components.identification.bouc_wen_simulation import simulate_bouc_wen_states
-from mr_cosim.components.identification.damper_fit import DamperTestCase, fit_damper_model, predict_force, smooth_test_case
 from mr_cosim.components.damper.mr_damper import bouc_wen_force
+from mr_cosim.components.identification.bouc_wen_simulation import simulate_bouc_wen_states
+from mr_cosim.components.identification.damper_fit import (
+    DamperTestCase,
+    fit_damper_model,
+    predict_force,
+    smooth_test_case,
+)
 
 #: RD-8041-scale truth at one current (Spencer's structure, A = 301, n = 2)
 TRUE = dict(c0=5000.0, c1=45000.0, k0=4690.0, k1=500.0, f0=-20.0, alpha=1.5e5,

@@ -14,8 +14,15 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from fmu_support.harness import FMI_ERROR, FMI_OK, FMI_WARNING, Instance, close, damper_data_file
 
-from mr_cosim.components.control.classical import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
-                                    FullCarPID, HookController)
+from mr_cosim.components.control.classical import (
+    PID,
+    AdaptiveCascadePID,
+    AdaptiveGains,
+    AdaptivePID,
+    ForceToCurrent,
+    FullCarPID,
+    HookController,
+)
 from mr_cosim.components.vehicle.full_car import CORNERS
 
 NAMES = ("QuarterCarController", "FullCarController")

@@ -9,9 +9,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mr_cosim.components.control.classical import (PID, AdaptiveCascadePID, AdaptiveGains, AdaptivePID, ForceToCurrent,
-                                    FullCarPID, HardCurrentLimitWarning, HookController, MRPassive, PIDLoop,
-                                    hook_force_demand)
+from mr_cosim.components.control.classical import (
+    PID,
+    AdaptiveCascadePID,
+    AdaptiveGains,
+    AdaptivePID,
+    ForceToCurrent,
+    FullCarPID,
+    HardCurrentLimitWarning,
+    HookController,
+    MRPassive,
+    PIDLoop,
+    hook_force_demand,
+)
 from mr_cosim.components.vehicle.full_car import CORNERS
 from mr_cosim.datafiles import default_damper_table
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from signal_toys.build import build_signal_toys
 
 from mr_cosim.commands import crosscheck
-from signal_toys.build import build_signal_toys
 
 OPT = "StartTime, 0.0\nStopTime, 1.0\nStepSize, 0.001\nRelTol, 1e-4\n"
 TAU_S = 0.1  # ToyLag's default time constant

@@ -5,8 +5,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mr_cosim.components.identification.bouc_wen_simulation import choose_substeps, integration_error_N, simulate_bouc_wen_states
 from mr_cosim.components.damper.mr_damper import bouc_wen_force, bouc_wen_state_derivative
+from mr_cosim.components.identification.bouc_wen_simulation import (
+    choose_substeps,
+    integration_error_N,
+    simulate_bouc_wen_states,
+)
 
 #: Spencer et al. (1997) at 0 V, SI (docs/models.md §7.2); f0 = -k1 x0
 SPENCER = dict(c0=2100.0, c1=28300.0, k0=4690.0, k1=500.0, f0=-71.5, alpha=14000.0,

@@ -31,10 +31,15 @@ import json
 import numpy as np
 import pytest
 
-from mr_cosim.components.damper.defaults import FIT_FREQUENCIES_HZ, FIT_LOOPS_HZ, TABLE_CURRENTS_A
-from mr_cosim.components.identification.defaults_fit import DEFAULTS_COMMAND, FITTED_MODELS, fit_default_row, reference_cases
-from mr_cosim.components.identification.damper_fit import predict_force, smooth_test_case
 from mr_cosim.cli import main
+from mr_cosim.components.damper.defaults import FIT_FREQUENCIES_HZ, FIT_LOOPS_HZ, TABLE_CURRENTS_A
+from mr_cosim.components.identification.damper_fit import predict_force, smooth_test_case
+from mr_cosim.components.identification.defaults_fit import (
+    DEFAULTS_COMMAND,
+    FITTED_MODELS,
+    fit_default_row,
+    reference_cases,
+)
 from mr_cosim.datafiles import DEFAULT_DAMPER_FILE, damper_tables_from_doc, load_damper_tables
 
 #: The regenerating fixture fits 6 rows (~30 s CPU); its tests share one xdist worker.

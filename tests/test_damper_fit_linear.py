@@ -8,10 +8,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mr_cosim.components.identification.damper_fit import DamperTestCase, fit_damper_model, linear_start, smooth_test_case
-from mr_cosim.components.damper.table import MODEL_NAMES
 from mr_cosim.cli import main
 from mr_cosim.commands.fit_damper import _models
+from mr_cosim.components.damper.table import MODEL_NAMES
+from mr_cosim.components.identification.damper_fit import (
+    DamperTestCase,
+    fit_damper_model,
+    linear_start,
+    smooth_test_case,
+)
 from mr_cosim.datafiles import damper_tables_from_doc, load_damper_tables
 
 

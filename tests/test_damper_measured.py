@@ -10,7 +10,12 @@ import pytest
 
 from mr_cosim.components.damper import measured as meas
 from mr_cosim.components.identification.damper_fit import predict_force, smooth_test_case
-from mr_cosim.components.identification.measured_fit import MEASURED_COMMAND, best_model, fit_measured_row, measured_cases
+from mr_cosim.components.identification.measured_fit import (
+    MEASURED_COMMAND,
+    best_model,
+    fit_measured_row,
+    measured_cases,
+)
 from mr_cosim.datafiles import DAMPER_DATA_DIR, damper_tables_from_doc, load_damper_tables
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,13 +15,21 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from fmu_support.cases import DEDICATED_CASES, Case, all_cases, plut_test_file
-from fmu_support.harness import (FMI_ERROR, FMI_OK, Instance, built_fmus, close, damper_data_file,
-                                 expected_error_status, has_status_shim)
+from fmu_support.harness import (
+    FMI_ERROR,
+    FMI_OK,
+    Instance,
+    built_fmus,
+    close,
+    damper_data_file,
+    expected_error_status,
+    has_status_shim,
+)
 
 from mr_cosim.components.damper.mr_damper import MODEL_NAMES
 from mr_cosim.fmus.builder import slave_class
-from mr_cosim.toolchain import find_c_compiler
 from mr_cosim.fmus.registry import fmu_names
+from mr_cosim.toolchain import find_c_compiler
 
 NAMES = [n for n in fmu_names()]
 #: FMUs with a dedicated case (components reference, invalid-parameter list); any other FMU in

@@ -85,9 +85,9 @@ def run_full_car_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, n
 
 
 def reference(data_file: str, t: np.ndarray) -> dict[str, np.ndarray]:
+    from mr_cosim.components.road.profiles import FullCarRoad, StepBump
     from mr_cosim.components.vehicle.full_car import FullCarParams
     from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_full_car
-    from mr_cosim.components.road.profiles import FullCarRoad, StepBump
     from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     p = FullCarParams()

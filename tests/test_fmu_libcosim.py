@@ -71,8 +71,8 @@ def run_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, np.ndarray
 
 
 def reference_z_s(data_file: str, t: np.ndarray) -> np.ndarray:
-    from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_quarter_car
     from mr_cosim.components.road.profiles import StepBump
+    from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_quarter_car
     from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     road = StepBump.for_speed(SPEED_MPS, height_m=BUMP_HEIGHT_M)

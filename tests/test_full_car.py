@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from mr_cosim.components.road.profiles import StepBump
 from mr_cosim.components.vehicle import full_car as fc
 from mr_cosim.components.vehicle import quarter_car as qc
-from mr_cosim.components.road.profiles import StepBump
 
 P = fc.FullCarParams()
 M = fc.full_car_matrices(P)

@@ -20,14 +20,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from orchestrator_toys.build import build_edge_toys
+from orchestrator_toys.scenarios import write
 
 from mr_cosim.commands import run as run_cmd
 from mr_cosim.commands import validate as validate_cmd
 from mr_cosim.orchestrator.errors import ScenarioError
 from mr_cosim.orchestrator.output_dir import OutputDirError, claim_output_dir
 from mr_cosim.orchestrator.scenario import load_scenario, scenario_from_dict
-from orchestrator_toys.build import build_edge_toys
-from orchestrator_toys.scenarios import write
 
 REPO = Path(__file__).resolve().parents[1]
 NO_BUILTIN = staticmethod(lambda name: (_ for _ in ()).throw(LookupError(name)))
@@ -275,8 +275,8 @@ def test_second_run_into_a_locked_out_refuses_and_files_are_renamed_into_place(t
 
 
 def test_ctrl_c_during_start_up_exits_130_without_traceback(monkeypatch, capsys):
-    from mr_cosim import cli
     import mr_cosim.orchestrator.runner
+    from mr_cosim import cli
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 

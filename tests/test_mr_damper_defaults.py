@@ -15,8 +15,8 @@ from mr_cosim.components.damper.defaults import (
     simulate_loop,
     tech_sheet_residuals,
 )
-from mr_cosim.components.identification.defaults_fit import reference_case, rmse_by_frequency
 from mr_cosim.components.damper.mr_damper import F_MAX_N, MODEL_NAMES, MRDamper, model_force
+from mr_cosim.components.identification.defaults_fit import reference_case, rmse_by_frequency
 from mr_cosim.datafiles import (
     DEFAULT_DAMPER_FILE,
     damper_tables_from_doc,
@@ -24,7 +24,6 @@ from mr_cosim.datafiles import (
     load_damper_tables,
     save_damper_tables,
 )
-
 
 #: Largest RMSE of a fitted default, as a fraction of the reference loop's peak force, per
 #: loop frequency. Thesis Table 3.2 reports 4-15 N RMSE on measured loops of roughly

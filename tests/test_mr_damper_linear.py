@@ -15,8 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
 from mr_cosim.components.damper.models import THESIS_LINEAR_DAMPING_NSPM, linear_force
-from mr_cosim.components.damper.table import MODEL_NAMES, PARAM_SPECS, DamperTable
 from mr_cosim.components.damper.mr_damper import (
     F_MAX_N,
     SMOOTH_MODELS,
@@ -26,7 +26,7 @@ from mr_cosim.components.damper.mr_damper import (
     model_force,
     smooth_force_function,
 )
-from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+from mr_cosim.components.damper.table import MODEL_NAMES, PARAM_SPECS, DamperTable
 from mr_cosim.datafiles import default_damper_table, default_mr_damper
 
 C_D = 3035.0

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mr_cosim.cli import main
+from mr_cosim.components.road.profiles import StepBump
 from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.vehicle import reference as ref
-from mr_cosim.components.road.profiles import StepBump
-from mr_cosim.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "studies" / "study1_qc_test1_step30_linear.json"

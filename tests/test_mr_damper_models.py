@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from mr_cosim.components.damper.defaults import hbv_table
-from mr_cosim.components.damper.table import DamperTable
 from mr_cosim.components.damper.mr_damper import (
     F_MAX_N,
     SMOOTH_MODELS,
@@ -21,6 +20,7 @@ from mr_cosim.components.damper.mr_damper import (
     smooth_force_function,
     yield_velocities,
 )
+from mr_cosim.components.damper.table import DamperTable
 from mr_cosim.datafiles import default_damper_table
 
 RNG = np.random.default_rng(20211)

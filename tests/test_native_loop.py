@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from orchestrator_toys.build import build_toys
+from orchestrator_toys.scenarios import two_mass, write
 
 from mr_cosim.commands.run import builtin_fmu
 from mr_cosim.orchestrator import native_loop
@@ -29,8 +31,6 @@ from mr_cosim.orchestrator.fmu_instance import FmuInstance
 from mr_cosim.orchestrator.master import simulate
 from mr_cosim.orchestrator.observers import Observer, StepHook
 from mr_cosim.orchestrator.runner import prepare
-from orchestrator_toys.build import build_toys
-from orchestrator_toys.scenarios import two_mass, write
 
 ROOT = Path(__file__).resolve().parent.parent
 QUARTER_CAR = ROOT / "scenarios" / "quarter_car_bump.json"

@@ -14,15 +14,15 @@ import numpy as np
 import pytest
 from fmu_support.harness import FMI_ERROR, FMI_OK, Instance, close, damper_data_file
 
-from mr_cosim.components.damper.mr_damper import MRDamper
-from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
 from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC
 from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
-from mr_cosim.components.terrain.plut import generate_plut
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, FlatRoad, StepBump
+from mr_cosim.components.terrain.plut import generate_plut
 from mr_cosim.components.terrain.soil import get_soil
+from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.datafiles import save_plut
 from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
@@ -182,11 +182,11 @@ def test_offroad_bad_parameter_is_an_error_naming_it(fmu, data_file, plut_file, 
 def test_full_car_automatic_scales_and_rear_preview(tmp_path_factory, data_file):
     """Full-car FMU: y_scale all 0 = full_car_output_scales of the passive plant over the 0.02 m step at
     90 km/h (equal to passing them explicitly); a bump previewed under the rear wheels only enters the cost."""
-    from mr_cosim.fmus.builder import ensure_built
-    from mr_cosim.components.vehicle.full_car import CORNERS
     from mr_cosim.components.control.nmpc.full_car import Q_SECTION_7_3_2, full_car_output_scales
-    from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
     from mr_cosim.components.road.profiles import FullCarRoad
+    from mr_cosim.components.vehicle.full_car import CORNERS
+    from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
+    from mr_cosim.fmus.builder import ensure_built
 
     path = ensure_built(["FullCarNMPCController"], tmp_path_factory.mktemp("fc_fmu"))["FullCarNMPCController"]
     table = load_damper_table(data_file, "modNVEP")

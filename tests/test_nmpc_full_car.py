@@ -8,8 +8,6 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mr_cosim.components.vehicle.full_car import BODY_OUTPUTS, FullCarParams
-from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.control.nmpc.full_car import (
     FC_N_STATE,
     FC_OUTPUT_NAMES,
@@ -20,9 +18,11 @@ from mr_cosim.components.control.nmpc.full_car import (
     full_car_output_scales,
     predict_full_car,
 )
-from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
 from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.road.profiles import SPEED_90KPH_MPS, FlatRoad, FullCarRoad, StepBump
+from mr_cosim.components.vehicle.full_car import BODY_OUTPUTS, FullCarParams
+from mr_cosim.components.vehicle.full_car_loop import FullCarPlant, simulate_full_car
 from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3

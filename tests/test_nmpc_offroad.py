@@ -7,20 +7,20 @@ import math
 import numpy as np
 import pytest
 
-from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.control.nmpc.offroad import (
     OffroadPrediction,
     OffroadQuarterCarNMPC,
     column_window,
     sinkage_column,
 )
-from mr_cosim.components.terrain.implicit_corner import ImplicitCoupling, OffroadQuarterCarPlant
 from mr_cosim.components.control.nmpc.prediction import N_STATE, discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.terrain.implicit_corner import ImplicitCoupling, OffroadQuarterCarPlant
 from mr_cosim.components.terrain.offroad_quarter_car import QuasiStaticUnsprung, static_equilibrium
 from mr_cosim.components.terrain.plut import generate_plut
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.terrain.soil import get_soil
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3
@@ -179,9 +179,10 @@ def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
     import json
     from pathlib import Path
 
+    from fmu_support.cases import plut_test_file
+
     from mr_cosim.commands.run import kpi_registry
     from mr_cosim.datafiles import load_plut
-    from fmu_support.cases import plut_test_file
     from mr_cosim.fmus.builder import ensure_built
     from mr_cosim.orchestrator.runner import prepare, run_prepared
 

@@ -6,15 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim import codegen
 from mr_cosim.components.control.nmpc.offroad import OffroadQuarterCarNMPC
-from mr_cosim.components.terrain.implicit_corner import OffroadQuarterCarPlant
 from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.terrain.implicit_corner import OffroadQuarterCarPlant
 from mr_cosim.components.terrain.plut import generate_plut
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.terrain.soil import get_soil
-from mr_cosim import codegen
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.datafiles import default_damper_table
 
 DT = 1e-3

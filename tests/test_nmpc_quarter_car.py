@@ -8,18 +8,10 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
-from mr_cosim.components.metrics import ride as rm
-from mr_cosim.components.damper.mr_damper import MRDamper
-from mr_cosim.components.vehicle.closed_loop import (
-    QuarterCarPlant,
-    passive_output_scales,
-    record_outputs,
-    simulate_closed_loop,
-    simulate_open_loop,
-)
 from mr_cosim.components.control.nmpc.prediction import (
     N_STATE,
     discretise_quarter_car,
@@ -34,10 +26,17 @@ from mr_cosim.components.control.nmpc.quarter_car import (
     output_cost_terms,
     output_scales,
 )
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.metrics import ride as rm
 from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, FlatRoad, StepBump
+from mr_cosim.components.vehicle.closed_loop import (
+    QuarterCarPlant,
+    passive_output_scales,
+    record_outputs,
+    simulate_closed_loop,
+    simulate_open_loop,
+)
 from mr_cosim.datafiles import default_damper_table
-
-import casadi as ca
 
 DT = 1e-3
 F_MAX = 8896.0

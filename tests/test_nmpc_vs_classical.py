@@ -33,22 +33,22 @@ gives the same ranking; see README "Controllers on the thesis bumps".
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pytest
 
-from mr_cosim.components.metrics import ride as rm
 from mr_cosim.components.control.classical import PID, AdaptiveGains
 from mr_cosim.components.control.classical.adaptive_pid import COMPONENT_NAMES, AdaptivePID
-from mr_cosim.components.damper.mr_damper import MRDamper
-from mr_cosim.components.vehicle.closed_loop import (QuarterCarPlant, passive_output_scales,
-                                         simulate_closed_loop)
 from mr_cosim.components.control.nmpc.prediction import discretise_quarter_car, prediction_damper_force
 from mr_cosim.components.control.nmpc.quarter_car import NMPCSettings, QuarterCarNMPC
+from mr_cosim.components.damper.mr_damper import MRDamper
+from mr_cosim.components.metrics import ride as rm
 from mr_cosim.components.road.preview import preview_heights
 from mr_cosim.components.road.profiles import SPEED_30MPH_MPS, FlatRoad, RoundBump, StepBump
+from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
 from mr_cosim.datafiles import default_damper_table
 
 ROOT = Path(__file__).resolve().parents[1]

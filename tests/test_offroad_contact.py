@@ -9,13 +9,17 @@ import math
 import numpy as np
 import pytest
 
+from mr_cosim.components.control.traction import TractionController
 from mr_cosim.components.terrain.longitudinal_contact import ContactSettings, rut_wall_resistance_N, travel_slip
 from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
 from mr_cosim.components.terrain.plut import THESIS_LOADS_N, generate_plut
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.terrain.soil import SOILS
-from mr_cosim.components.control.traction import TractionController
-from mr_cosim.components.terrain.wheel_longitudinal import OMEGA_30KMH_RAD_S, omega_profile_constant, simulate_longitudinal
+from mr_cosim.components.terrain.wheel_longitudinal import (
+    OMEGA_30KMH_RAD_S,
+    omega_profile_constant,
+    simulate_longitudinal,
+)
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 
 P = QuarterCarParams()
 M = P.m_s + P.m_us

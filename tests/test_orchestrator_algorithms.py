@@ -16,12 +16,12 @@ import numpy as np
 import pandas as pd
 import pytest
 from fmpy import read_model_description
+from orchestrator_toys.build import build_toys
+from orchestrator_toys.scenarios import K0, M1, X0, C, K, two_mass, two_mass_reference, write
 from scipy.linalg import expm
 
 from mr_cosim.orchestrator.errors import ScenarioError
 from mr_cosim.orchestrator.runner import prepare, run_prepared
-from orchestrator_toys.build import build_toys
-from orchestrator_toys.scenarios import C, K, K0, M1, X0, two_mass, two_mass_reference, write
 
 
 @pytest.fixture(scope="module")

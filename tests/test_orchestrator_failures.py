@@ -10,10 +10,10 @@ import json
 
 import pandas as pd
 import pytest
-
-from mr_cosim.commands import run as run_cmd
 from orchestrator_toys.build import build_toys
 from orchestrator_toys.scenarios import write
+
+from mr_cosim.commands import run as run_cmd
 
 FAIL_TIME = 0.05
 STEP = 0.001

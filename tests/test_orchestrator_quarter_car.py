@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mr_cosim.components.vehicle import reference as ref
-from mr_cosim.components.road.profiles import StepBump
 from mr_cosim.commands import run as run_cmd
+from mr_cosim.components.road.profiles import StepBump
+from mr_cosim.components.vehicle import reference as ref
 from mr_cosim.datafiles import default_damper_table
 from mr_cosim.orchestrator.runner import prepare, run_prepared
 from mr_cosim.orchestrator.scenario import JacobiSpec

@@ -10,13 +10,12 @@ import pytest
 
 # libcosimpy is a declared test dependency: a missing or broken install fails here, never skips
 from libcosimpy.CosimExecution import CosimExecution
+from orchestrator_toys.build import build_toys
+from orchestrator_toys.scenarios import two_mass, write
 
 from mr_cosim.commands import export as export_cmd
 from mr_cosim.orchestrator.runner import prepare, run_prepared
 from mr_cosim.orchestrator.ssp import NS
-from orchestrator_toys.build import build_toys
-from orchestrator_toys.scenarios import two_mass, write
-
 
 
 @pytest.fixture(scope="module")

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import tomllib
 import zipfile
 from pathlib import Path
 
 import pytest
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_DIRS = {"mr_cosim": "mr_cosim", "mr_cosim.components": "components", "mr_cosim.fmus": "fmus",

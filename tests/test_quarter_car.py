@@ -8,9 +8,9 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from mr_cosim.components.road.profiles import StepBump
 from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.vehicle.discretise import DiscreteLTI, StateSpace, ZohCache, zoh
-from mr_cosim.components.road.profiles import StepBump
 
 P = qc.QuarterCarParams()
 BUMP = StepBump(height_m=0.02, start_s=0.05, rise_time_s=0.037)

@@ -11,8 +11,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.damper.backend import CASADI, MATH, NUMPY, detect_backend_by_scan, resolve_backend
+from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.vehicle.discretise import DiscreteLTI, zoh
 
 ARGUMENT_LISTS = [

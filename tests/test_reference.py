@@ -4,13 +4,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mr_cosim.components.damper.defaults import hbv_table
+from mr_cosim.components.damper.mr_damper import DamperTable, MRDamper
+from mr_cosim.components.road.profiles import FullCarRoad, StepBump
 from mr_cosim.components.vehicle import full_car as fc
 from mr_cosim.components.vehicle import quarter_car as qc
 from mr_cosim.components.vehicle import reference as ref
-from mr_cosim.components.damper.defaults import hbv_table
 from mr_cosim.components.vehicle.discretise import zoh
-from mr_cosim.components.damper.mr_damper import MRDamper, DamperTable
-from mr_cosim.components.road.profiles import FullCarRoad, StepBump
 
 P = qc.QuarterCarParams()
 PF = fc.FullCarParams()

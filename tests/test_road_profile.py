@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mr_cosim.components.vehicle import reference as ref
-from mr_cosim.components.road.profiles import MeasuredProfile, ProfileAtSpeed
 from mr_cosim.commands import run as run_cmd
+from mr_cosim.components.road.profiles import MeasuredProfile, ProfileAtSpeed
+from mr_cosim.components.vehicle import reference as ref
 from mr_cosim.datafiles import default_damper_table
 from mr_cosim.fmus.road_profile_file import EXAMPLE, ProfileFileError, read_road_profile, write_example_profile
 from mr_cosim.orchestrator.runner import prepare, run_prepared

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+from orchestrator_toys.build import build_toys
+from orchestrator_toys.scenarios import two_mass, write
 
 from mr_cosim.commands import validate as validate_cmd
 from mr_cosim.orchestrator.errors import ScenarioError
 from mr_cosim.orchestrator.runner import prepare
 from mr_cosim.orchestrator.scenario import apply_overrides, load_scenario, scenario_from_dict, schema_text
-from orchestrator_toys.build import build_toys
-from orchestrator_toys.scenarios import two_mass, write
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = ROOT / "scenarios" / "scenario.schema.json"

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from signal_toys.build import build_signal_toys
 
-from mr_cosim.toolchain import find_c_compiler
 from mr_cosim.orchestrator.errors import ScenarioError
 from mr_cosim.orchestrator.runner import prepare, run_prepared
-from signal_toys.build import build_signal_toys
+from mr_cosim.toolchain import find_c_compiler
 
 H = 1e-3
 

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from mr_cosim.components.terrain.plut import generate_plut
-from mr_cosim.components.terrain.sinkage import CONVERGED, cold_march_points, is_first_root, static_sinkage, static_sinkage_scalar
+from mr_cosim.components.terrain.sinkage import (
+    CONVERGED,
+    cold_march_points,
+    is_first_root,
+    static_sinkage,
+    static_sinkage_scalar,
+)
 from mr_cosim.components.terrain.soil import SOILS
 from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
 

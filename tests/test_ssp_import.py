@@ -14,14 +14,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from orchestrator_toys.build import build_edge_toys
+from orchestrator_toys.scenarios import write
 
 from mr_cosim.commands import export as export_cmd
 from mr_cosim.commands import run as run_cmd
 from mr_cosim.commands import validate as validate_cmd
 from mr_cosim.orchestrator.errors import ScenarioError
 from mr_cosim.orchestrator.ssp_import import scenario_dict_from_ssp
-from orchestrator_toys.build import build_edge_toys
-from orchestrator_toys.scenarios import write
 
 
 def _no_builtin(name):

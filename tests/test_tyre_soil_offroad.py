@@ -14,10 +14,10 @@ from mr_cosim.components.terrain.offroad_quarter_car import (
     wheel_centre_load_N,
 )
 from mr_cosim.components.terrain.plut import THESIS_LOADS_N, THESIS_SLIPS, generate_plut
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, static_sinkage
 from mr_cosim.components.terrain.soil import SOILS, TABLE_5_1_SOILS
 from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 
 P = QuarterCarParams()
 F_STATIC = (P.m_s + P.m_us) * P.g

@@ -15,11 +15,11 @@ which is how callers state a backend explicitly.
 """
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import ModuleType
-from typing import Any, Callable
-
-import math
+from typing import Any
 
 import numpy as np
 

@@ -27,8 +27,8 @@ Pure numpy; the CLI (``cosim fit-damper --measured``) writes the CSV and the fit
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
-from typing import Mapping, Sequence
 
 import numpy as np
 

@@ -33,9 +33,9 @@ the *unsaturated* model force; :func:`saturate_force` applies the +-8896 N limit
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
-import numpy as np
 from scipy.optimize import brentq
 
 from mr_cosim.components.damper.backend import Backend, resolve_backend

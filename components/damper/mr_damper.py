@@ -36,9 +36,8 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, Callable, Mapping
-
-import numpy as np
+from collections.abc import Callable, Mapping
+from typing import Any
 
 from mr_cosim.components.damper.backend import MATH, Backend, resolve_backend
 from mr_cosim.components.damper.current_lag import (

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -276,7 +277,7 @@ class DamperTable:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "DamperTable":
+    def from_dict(cls, data: Mapping[str, Any]) -> DamperTable:
         """Inverse of :meth:`to_dict` (extra keys such as units are ignored)."""
         for key in ("model", "current_A", "params"):
             if key not in data:
@@ -286,7 +287,7 @@ class DamperTable:
                    frequency_Hz=float(data.get("frequency_Hz", 1.0)))
 
     @classmethod
-    def constant(cls, model: str, params: Mapping[str, float], current_A: float = 0.0) -> "DamperTable":
+    def constant(cls, model: str, params: Mapping[str, float], current_A: float = 0.0) -> DamperTable:
         """A one-row table (parameters independent of current)."""
         return cls(model=model, current_A=np.array([current_A]),
                    params={k: np.array([v]) for k, v in params.items()})

@@ -21,16 +21,28 @@ per test chosen at the start, re-checked at the result). The result tabulates ex
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
-from mr_cosim.components.identification.damper_fit import (BOUC_WEN_FIXED, MIN_EXPLAINED_VARIANCE, NOT_MOVED_REL, explained_variance, DamperTestCase, Kinematics, _fourier_tuple,
-                                   _graphical_start, bw_integration_tolerance_N, bw_substeps, predict_force,
-                                   smooth_test_case, starting_values)
-from mr_cosim.components.identification.bouc_wen_simulation import integration_error_N
 from mr_cosim.components.damper.table import DamperTable, param_names
+from mr_cosim.components.identification.bouc_wen_simulation import integration_error_N
+from mr_cosim.components.identification.damper_fit import (
+    BOUC_WEN_FIXED,
+    MIN_EXPLAINED_VARIANCE,
+    NOT_MOVED_REL,
+    DamperTestCase,
+    Kinematics,
+    _fourier_tuple,
+    _graphical_start,
+    bw_integration_tolerance_N,
+    bw_substeps,
+    explained_variance,
+    predict_force,
+    smooth_test_case,
+    starting_values,
+)
 from mr_cosim.components.identification.robust_least_squares import ROBUST_OPTIONS, robust_least_squares
 
 __all__ = ["AFFINE_PARAMS", "SHARED_PARAMS", "COEFFICIENTS", "AffineBoucWenFit", "params_at",

@@ -32,8 +32,8 @@ import math
 import os
 import tempfile
 import warnings
+from collections.abc import Mapping
 from functools import lru_cache
-from typing import Mapping
 
 import casadi as ca
 import numpy as np

@@ -52,15 +52,18 @@ Pure numpy/scipy; no file I/O (the CLI and data-file writers live in ``cosim/``)
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
-from mr_cosim.components.identification.bouc_wen_simulation import choose_substeps, integration_error_N, simulate_bouc_wen_states
-from mr_cosim.components.damper.table import MODEL_NAMES, DamperTable, param_names
-from mr_cosim.components.identification.fourier_smoothing import FourierFit, check_time_displacement, fit_first_order_fourier
 from mr_cosim.components.damper.mr_damper import bouc_wen_force, model_force
+from mr_cosim.components.damper.table import MODEL_NAMES, DamperTable, param_names
+from mr_cosim.components.identification.bouc_wen_simulation import (
+    choose_substeps,
+    integration_error_N,
+    simulate_bouc_wen_states,
+)
 from mr_cosim.components.identification.fit_starts import (
     BOUC_WEN_FIXED,
     _graphical_start,
@@ -70,7 +73,16 @@ from mr_cosim.components.identification.fit_starts import (
     linear_start,
     starting_values,
 )
-from mr_cosim.components.identification.robust_least_squares import ROBUST_OPTIONS, RobustFitResult, robust_least_squares
+from mr_cosim.components.identification.fourier_smoothing import (
+    FourierFit,
+    check_time_displacement,
+    fit_first_order_fourier,
+)
+from mr_cosim.components.identification.robust_least_squares import (
+    ROBUST_OPTIONS,
+    RobustFitResult,
+    robust_least_squares,
+)
 
 __all__ = [
     "DamperTestCase",

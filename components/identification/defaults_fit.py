@@ -29,17 +29,25 @@ Pure: returns the JSON-ready document; the CLI writes it with
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import casadi
 import numpy as np
 import scipy
 
 from mr_cosim.components.damper import defaults as dd
-from mr_cosim.components.identification.bouc_wen_fit import AffineBoucWenFit, affine_table, fit_bouc_wen_current_affine
-from mr_cosim.components.identification.damper_fit import BOUC_WEN_FIXED, DamperTestCase, ModelFit, fit_damper_model, predict_force, smooth_test_case
 from mr_cosim.components.damper.table import PARAM_SPECS, DamperTable, param_names
+from mr_cosim.components.identification.bouc_wen_fit import AffineBoucWenFit, affine_table, fit_bouc_wen_current_affine
+from mr_cosim.components.identification.damper_fit import (
+    BOUC_WEN_FIXED,
+    DamperTestCase,
+    ModelFit,
+    fit_damper_model,
+    predict_force,
+    smooth_test_case,
+)
 
 __all__ = [
     "FITTED_MODELS",

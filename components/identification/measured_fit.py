@@ -13,7 +13,8 @@ Pure: returns the JSON-ready document (format ``mr-cosim-damper-tables`` v1); th
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import casadi
 import numpy as np
@@ -21,10 +22,16 @@ import scipy
 
 from mr_cosim.components.damper import defaults as dd
 from mr_cosim.components.damper import measured as meas
-from mr_cosim.components.identification.bouc_wen_fit import affine_table, fit_bouc_wen_current_affine
-from mr_cosim.components.identification.damper_fit import DamperTestCase, ModelFit, fit_damper_model, predict_force, smooth_test_case
 from mr_cosim.components.damper.models import THESIS_LINEAR_DAMPING_NSPM
 from mr_cosim.components.damper.table import PARAM_SPECS, DamperTable, param_names
+from mr_cosim.components.identification.bouc_wen_fit import affine_table, fit_bouc_wen_current_affine
+from mr_cosim.components.identification.damper_fit import (
+    DamperTestCase,
+    ModelFit,
+    fit_damper_model,
+    predict_force,
+    smooth_test_case,
+)
 
 __all__ = ["MEASURED_COMMAND", "PER_CURRENT_MODELS", "BW_FIT_CURRENTS_A", "measured_cases",
            "fit_measured_row", "case_rmse", "build_measured_damper_data", "best_model"]

@@ -35,8 +35,9 @@ Pure numpy/scipy; no file I/O.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Sequence
+from typing import Literal
 
 import numpy as np
 from scipy import stats

@@ -59,8 +59,9 @@ frequency drawn uniformly inside the bin (so the profile does not repeat every
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -226,7 +227,7 @@ class StepBump:
         height_m: float = THESIS_BUMP_HEIGHT_M,
         start_s: float = THESIS_BUMP_START_S,
         rise_length_m: float = RISE_LENGTH_M,
-    ) -> "StepBump":
+    ) -> StepBump:
         """Step bump whose rise time follows the speed: t_e = rise_length_m / speed_mps."""
         return cls(height_m, start_s, rise_time_for_speed(speed_mps, rise_length_m))
 
@@ -296,7 +297,7 @@ class RoundBump:
         start_s: float = THESIS_BUMP_START_S,
         rise_length_m: float = RISE_LENGTH_M,
         fall_length_m: float = ROUND_BUMP_FALL_LENGTH_M,
-    ) -> "RoundBump":
+    ) -> RoundBump:
         """Round bump with rise time L_e / V and fall delay fall_length_m / V [s].
 
         ``fall_length_m`` defaults to 0.038 s x 13.4112 m/s (0.5096 m), the thesis's delay at

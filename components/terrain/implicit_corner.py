@@ -11,8 +11,9 @@ on casadi symbols.  SI units; displacements from the static equilibrium on the s
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -41,7 +42,7 @@ class ImplicitCoupling:
 
     @classmethod
     def build(cls, model: CoupledDiscreteQuarterCar, params: QuarterCarParams, z_eq_m: float,
-              slope_rad: float = 0.0, blend: float = INPUT_BLEND_DEFAULT) -> "ImplicitCoupling":
+              slope_rad: float = 0.0, blend: float = INPUT_BLEND_DEFAULT) -> ImplicitCoupling:
         if not 0.0 <= blend <= 1.0:
             raise ValueError(f"blend: expected 0 <= blend <= 1, got {blend!r}")
         return cls(model, params.K_c, (params.m_s + params.m_us) * params.g, float(z_eq_m),

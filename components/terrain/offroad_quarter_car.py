@@ -39,14 +39,18 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, PLUT
-from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
-from mr_cosim.components.terrain.longitudinal_contact import DEFAULT_CONTACT, ContactSettings, LongitudinalContact, travel_slip
-from mr_cosim.components.terrain.plut import WheelState
-from mr_cosim.components.terrain.slope import check_slope
-from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S
+from mr_cosim.components.terrain.longitudinal_contact import (
+    DEFAULT_CONTACT,
+    ContactSettings,
+    LongitudinalContact,
+    travel_slip,
+)
+from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, PLUT, WheelState
 from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, static_sinkage
+from mr_cosim.components.terrain.slope import check_slope
 from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
+from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S
+from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
 
 __all__ = [
     "wheel_centre_load_N",

@@ -38,9 +38,10 @@ from __future__ import annotations
 import bisect
 import math
 import os
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Any, Literal, Mapping, NamedTuple, Sequence
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -370,7 +371,7 @@ class PLUT:
         }
 
     @classmethod
-    def from_parts(cls, metadata: Mapping[str, Any], arrays: Mapping[str, NDArray[Any]]) -> "PLUT":
+    def from_parts(cls, metadata: Mapping[str, Any], arrays: Mapping[str, NDArray[Any]]) -> PLUT:
         """Inverse of :meth:`metadata` + :meth:`arrays`."""
         missing = {"loads_N", "slips", "z_m", "status", "residual_N"} - set(arrays)
         if missing:
@@ -415,7 +416,7 @@ class ForceLUT:
         object.__setattr__(self, "_fx_rows", self.Fx_N.tolist())
 
     @classmethod
-    def from_plut(cls, plut: PLUT) -> "ForceLUT":
+    def from_plut(cls, plut: PLUT) -> ForceLUT:
         """Tabulate F_x at the P-LUT's sinkage on the P-LUT's own grid."""
         FF, SS = np.meshgrid(plut.loads_N, plut.slips, indexing="ij")
         Fx = plut.model.forces(plut.z_m, SS).Fx_N

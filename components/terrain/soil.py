@@ -21,8 +21,8 @@ is described by its void ratio (groove area / tread area, 0 for a treadless slic
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Mapping
 
 __all__ = [
     "Soil",
@@ -128,7 +128,7 @@ class Soil:
         c_kPa: float,
         phi_deg: float,
         **kwargs: object,
-    ) -> "Soil":
+    ) -> Soil:
         """Build from the thesis's table units (kN/m^(n+1), kN/m^(n+2), kPa, degrees)."""
         return cls(
             name=name,
@@ -145,7 +145,7 @@ class Soil:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> "Soil":
+    def from_dict(cls, data: Mapping[str, object]) -> Soil:
         """Inverse of :meth:`to_dict`; unknown keys are an error naming the key."""
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
@@ -194,7 +194,7 @@ class Wheel:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> "Wheel":
+    def from_dict(cls, data: Mapping[str, object]) -> Wheel:
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:

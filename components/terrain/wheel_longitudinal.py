@@ -23,8 +23,9 @@ output keeps its intent without accumulating it.)
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -174,7 +175,7 @@ def simulate_longitudinal(
     mass_kg: float = 561.0 + 35.0,
     theta_rad: float | None = None,
     tol_N: float = DEFAULT_ONLINE_TOL_N,
-    contact: "ContactSettings | None" = None,
+    contact: ContactSettings | None = None,
 ) -> LongitudinalRun:
     """Single wheel under a constant vertical load and a prescribed omega(t) (Figs. 5.8–5.10).
 

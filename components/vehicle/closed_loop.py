@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.control.nmpc.prediction import N_STATE
 from mr_cosim.components.control.nmpc.quarter_car import QuarterCarNMPC, output_scales
+from mr_cosim.components.damper.mr_damper import MRDamper
 from mr_cosim.components.road.preview import preview_heights
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams, make_sprung_stepper, make_unsprung_stepper
 

@@ -134,7 +134,7 @@ class ZohCache:
     A: FloatArray
     B: FloatArray
     maxsize: int = 64
-    _cache: "OrderedDict[float, tuple[FloatArray, FloatArray]]" = field(
+    _cache: OrderedDict[float, tuple[FloatArray, FloatArray]] = field(
         default_factory=OrderedDict, init=False, repr=False
     )
 
@@ -192,7 +192,7 @@ class DiscreteLTI:
     def __init__(self, system: StateSpace, x0: ArrayLike | None = None, maxsize: int = 64):
         self.system = system
         self._zoh = ZohCache(system.A, system.B, maxsize=maxsize)
-        self._stacked: "OrderedDict[float, FloatArray]" = OrderedDict()
+        self._stacked: OrderedDict[float, FloatArray] = OrderedDict()
         self._maxsize = int(maxsize)
         self._n = system.n_states
         self._m = system.n_inputs

@@ -71,7 +71,7 @@ def simulate_full_car(plant: FullCarPlant, road, t_end_s: float,
     dt = plant.dt_s
     n = int(round(t_end_s / dt))
     e0 = sum(d.energy_J for d in plant.dampers)
-    Y, I, F = np.zeros((len(BODY_OUTPUTS), n)), np.zeros((4, n)), np.zeros((4, n))
+    Y, currents, F = np.zeros((len(BODY_OUTPUTS), n)), np.zeros((4, n)), np.zeros((4, n))
     cur = np.full(4, float(constant_current_A))
     times, status = [], []
     if controller is not None:
@@ -86,7 +86,7 @@ def simulate_full_car(plant: FullCarPlant, road, t_end_s: float,
             times.append(res.solve_time_s)
             status.append(res.status)
         F[:, k], Y[:, k] = plant.step(cur, road.corner_heights(t))
-        I[:, k] = cur
-    return {"t_s": dt * np.arange(n), "Y": Y, "I": I, "F": F,
+        currents[:, k] = cur
+    return {"t_s": dt * np.arange(n), "Y": Y, "I": currents, "F": F,
             "solve_time_s": np.asarray(times), "status": status,
             "energy_J": sum(d.energy_J for d in plant.dampers) - e0}

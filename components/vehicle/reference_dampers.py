@@ -7,8 +7,9 @@ the rates of those internal states (Bouc–Wen ``y, z``; thesis Section 3.4.2).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray

@@ -10,7 +10,7 @@ import argparse
 import sys
 
 
-def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "build", help="build the subsystem FMUs (pythonfmu) into a build folder",
         description="Build FMI 2.0 Co-Simulation FMUs of the subsystems; unchanged FMUs are reused.",

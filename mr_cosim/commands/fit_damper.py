@@ -71,8 +71,9 @@ import platform
 import shutil
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from mr_cosim import __version__
 
@@ -85,7 +86,7 @@ class InputError(ValueError):
     """Bad user input (CSV content or options): reported, nothing written, exit code 2."""
 
 
-def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from mr_cosim.components.damper.table import MODEL_NAMES
     from mr_cosim.components.identification.robust_least_squares import ROBUST_OPTIONS
 
@@ -206,8 +207,8 @@ def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str
 def _write_tables(tmp: Path, fits_by_model: dict[str, list[Any]]) -> None:
     import pandas as pd
 
-    from mr_cosim.components.identification.damper_fit import rmse_table
     from mr_cosim.components.damper.table import PARAM_SPECS
+    from mr_cosim.components.identification.damper_fit import rmse_table
 
     rows = []
     for model, fits in fits_by_model.items():
@@ -259,8 +260,8 @@ def _data_documents(fits_by_model: dict[str, list[Any]], source: str, robust: st
     import numpy as np
     import scipy
 
-    from mr_cosim.components.identification.damper_fit import tables_from_fits
     from mr_cosim.components.damper.table import PARAM_SPECS
+    from mr_cosim.components.identification.damper_fit import tables_from_fits
     from mr_cosim.datafiles import DAMPER_FORMAT
 
     docs: dict[float, dict[str, Any]] = {}

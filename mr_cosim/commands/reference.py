@@ -32,7 +32,7 @@ from mr_cosim import __version__
 BUMPS = ("step", "round")
 
 
-def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from mr_cosim.components.damper.mr_damper import MODEL_NAMES
 
     p = sub.add_parser(
@@ -68,10 +68,10 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
 
-    from mr_cosim.components.road import profiles as rd
-    from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_quarter_car
-    from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
     from mr_cosim.components.metrics.ride import ride_kpis
+    from mr_cosim.components.road import profiles as rd
+    from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
+    from mr_cosim.components.vehicle.reference import MRDamperLaw, simulate_quarter_car
     from mr_cosim.datafiles import DEFAULT_DAMPER_FILE, default_damper_table
 
     speed = rd.SPEED_30MPH_MPS if args.speed is None else args.speed

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 from mr_cosim.orchestrator.errors import ScenarioError
 
@@ -55,7 +56,7 @@ _RIDE_KPIS = {
 }
 
 
-def _ride_kpi(function: str, fs: bool | None, options: bool) -> "KpiFunction":
+def _ride_kpi(function: str, fs: bool | None, options: bool) -> KpiFunction:
     def kpi(t, x, **o):  # noqa: ANN001, ANN202 - the KPI hook's signature
         from mr_cosim.components.metrics import ride as rm  # (scipy: imported when a KPI is computed)
 
@@ -67,13 +68,13 @@ def _ride_kpi(function: str, fs: bool | None, options: bool) -> "KpiFunction":
     return kpi
 
 
-def kpi_registry() -> dict[str, "KpiFunction"]:
+def kpi_registry() -> dict[str, KpiFunction]:
     """Generic statistics plus the ride metrics of ``mr_cosim.components.metrics.ride`` (if present)."""
     import importlib.util
 
     from mr_cosim.orchestrator.kpi import GENERIC_KPIS
 
-    reg: dict[str, "KpiFunction"] = dict(GENERIC_KPIS)
+    reg: dict[str, KpiFunction] = dict(GENERIC_KPIS)
     if importlib.util.find_spec("mr_cosim.components.metrics.ride") is None:
         return reg
     reg.update({kind: _ride_kpi(*spec) for kind, spec in _RIDE_KPIS.items()})

@@ -52,8 +52,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from mr_cosim.tuning import CONTROLLERS, TuningProblem, tune, write_outputs
     from mr_cosim.orchestrator.errors import ScenarioError
+    from mr_cosim.tuning import CONTROLLERS, TuningProblem, tune, write_outputs
 
     if not args.scenario.is_file():
         print(f"cosim tune: scenario file {args.scenario} not found", file=sys.stderr)

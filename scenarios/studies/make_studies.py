@@ -41,7 +41,7 @@ def _kpi_g(signal: str) -> list[dict[str, Any]]:
 
 def measured_damper(doc: dict[str, Any]) -> dict[str, Any]:
     """Switch a Study 1/2 scenario to the measured RD-8041: plant damper(s) and the NMPC's tables."""
-    for name, comp in doc["components"].items():
+    for comp in doc["components"].values():
         if comp["fmu"] == "MRDamper":
             params = comp.setdefault("parameters", {})
             if params.get("model") != "Linear":

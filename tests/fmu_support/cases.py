@@ -7,9 +7,10 @@ conformance suite compares to 1e-12.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ class Case:
     parameters: dict[str, Any]
     inputs: Inputs
     record: list[str]
-    reference: Callable[["Case", list[float]], np.ndarray]
+    reference: Callable[[Case, list[float]], np.ndarray]
     bad_parameters: list[tuple[str, Any]] = field(default_factory=list)
     #: The states are exact for ZOH inputs over any step (False: the model is defined per step,
     #: e.g. TyreSoil's Eq. 5.1 Euler speed update and backward-difference Zdot_us).
@@ -323,9 +324,9 @@ def _nmpc_full_car_inputs(t: float) -> dict[str, float]:
 
 
 def nmpc_full_car_case(data_file: str) -> Case:
-    from mr_cosim.components.vehicle.full_car import CORNERS
     from mr_cosim.components.control.nmpc.full_car import FullCarNMPC, FullCarNMPCSettings, discretise_full_car
     from mr_cosim.components.control.nmpc.prediction import prediction_damper_force
+    from mr_cosim.components.vehicle.full_car import CORNERS
     from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 
     scales = np.ones(25)

@@ -11,9 +11,10 @@ import ctypes
 import json
 import math
 import tempfile
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description

@@ -5,7 +5,12 @@ See :mod:`mr_cosim.components.control.classical.base` for the common ``step(meas
 from mr_cosim.components.control.classical.adaptive_pid import AdaptiveGains, AdaptivePID
 from mr_cosim.components.control.classical.current_map import INVERTIBLE_MODELS, ForceToCurrent
 from mr_cosim.components.control.classical.full_car import PITCH_SIGN, ROLL_SIGN, AdaptiveCascadePID, FullCarPID
-from mr_cosim.components.control.classical.passive import HARD_CURRENT_A, HARD_LIMIT_S, HardCurrentLimitWarning, MRPassive
+from mr_cosim.components.control.classical.passive import (
+           HARD_CURRENT_A,
+           HARD_LIMIT_S,
+           HardCurrentLimitWarning,
+           MRPassive,
+)
 from mr_cosim.components.control.classical.pid import PID, PIDLoop
 from mr_cosim.components.control.classical.skyhook import HOOK_KINDS, HOOK_VARIANTS, HookController, hook_force_demand
 

@@ -19,8 +19,9 @@ static PID.  The loop itself is :class:`mr_cosim.components.control.classical.pi
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 from mr_cosim.components.control.classical.base import Controller, check_dt, finite, nonneg, positive
 from mr_cosim.components.control.classical.pid import DEFAULT_TF_S, LoopOutput, PIDLoop
@@ -63,7 +64,7 @@ class AdaptiveGains:
                 self.D1 + self.D2 * xn + self.D3 * vn)
 
     @classmethod
-    def from_sequence(cls, values: "list[float] | tuple[float, ...]", **norms: float) -> "AdaptiveGains":
+    def from_sequence(cls, values: list[float] | tuple[float, ...], **norms: float) -> AdaptiveGains:
         """From ``[P1, P2, P3, I1, I2, I3, D1, D2, D3]``."""
         if len(values) != 9:
             raise ValueError(f"values: expected the 9 components {COMPONENT_NAMES}, got {len(values)}")

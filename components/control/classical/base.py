@@ -16,7 +16,8 @@ Commands are clipped to ``[i_min_A, i_max_A]`` (0 ... 1.1 A, Section 3.5).
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Mapping
+from collections.abc import Mapping
+from typing import ClassVar
 
 from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
 

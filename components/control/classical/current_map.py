@@ -19,12 +19,13 @@ below the 0 A force in that direction (e.g. against the motion) maps to the lowe
 from __future__ import annotations
 
 import math
+
 import numpy as np
 from scipy.optimize import brentq
 
 from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
-from mr_cosim.components.damper.table import DamperTable
 from mr_cosim.components.damper.mr_damper import model_force
+from mr_cosim.components.damper.table import DamperTable
 
 #: Models whose force is a function of (x, v, i) only (plus the HBV acceleration sign).
 INVERTIBLE_MODELS = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")

@@ -27,7 +27,8 @@ components.  :data:`PITCH_SIGN` and :data:`ROLL_SIGN` are the process-variable s
 """
 from __future__ import annotations
 
-from typing import ClassVar, Mapping
+from collections.abc import Mapping
+from typing import ClassVar
 
 import numpy as np
 

@@ -10,7 +10,8 @@
 from __future__ import annotations
 
 import warnings
-from typing import ClassVar, Mapping
+from collections.abc import Mapping
+from typing import ClassVar
 
 from mr_cosim.components.control.classical.base import Controller, check_dt, nonneg, positive
 from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
@@ -46,12 +47,12 @@ class MRPassive(Controller):
         self._limit_exceeded = 0.0
 
     @classmethod
-    def soft(cls, **kwargs: float) -> "MRPassive":
+    def soft(cls, **kwargs: float) -> MRPassive:
         """MRPassive - Soft, 0 A (Section 6.2.2)."""
         return cls(SOFT_CURRENT_A, **kwargs)
 
     @classmethod
-    def hard(cls, **kwargs: float) -> "MRPassive":
+    def hard(cls, **kwargs: float) -> MRPassive:
         """MRPassive - Hard, 1 A (Section 6.2.1)."""
         return cls(HARD_CURRENT_A, **kwargs)
 

@@ -22,8 +22,9 @@ either sign (the current is clipped); tuning bounds are the tuner's business.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 from mr_cosim.components.control.classical.base import Controller, check_dt, finite, positive
 from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A

@@ -25,7 +25,8 @@ without minimum damping, ``v_rel = 0``) gives ``i_min_A``.  The law is memoryles
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Mapping
+from collections.abc import Mapping
+from typing import ClassVar
 
 from mr_cosim.components.control.classical.base import Controller, check_dt, nonneg
 from mr_cosim.components.control.classical.current_map import ForceToCurrent

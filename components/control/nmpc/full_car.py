@@ -36,6 +36,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from mr_cosim.components.control.nmpc.base import NMPCBase
+from mr_cosim.components.control.nmpc.prediction import DamperForce, accel_sign_next
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 from mr_cosim.components.damper.current_lag import TAU_S, lag_step
 from mr_cosim.components.damper.models import saturate_force
 from mr_cosim.components.vehicle.discretise import zoh
@@ -46,9 +49,6 @@ from mr_cosim.components.vehicle.full_car import (
     body_state_space,
     wheel_state_spaces,
 )
-from mr_cosim.components.control.nmpc.prediction import DamperForce, accel_sign_next
-from mr_cosim.components.control.nmpc.base import NMPCBase
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 
 #: The 25 weighted body outputs (Eq. 4.29, the thesis's Q has 25 entries).
 FC_OUTPUT_NAMES: tuple[str, ...] = BODY_OUTPUTS[:25]

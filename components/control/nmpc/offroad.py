@@ -76,11 +76,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mr_cosim.components.damper.current_lag import lag_step
-from mr_cosim.components.damper.models import saturate_force
+from mr_cosim.components.control.nmpc.base import NMPCBase
 from mr_cosim.components.control.nmpc.prediction import (
-    OUTPUT_NAMES,
     N_STATE,
+    OUTPUT_NAMES,
     CoupledDiscreteQuarterCar,
     DamperForce,
     accel_sign_next,
@@ -91,8 +90,9 @@ from mr_cosim.components.control.nmpc.quarter_car import (
     move_to_sample_currents,
     weighted_output_factor,
 )
-from mr_cosim.components.control.nmpc.base import NMPCBase
 from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver, FunctionCompiler
+from mr_cosim.components.damper.current_lag import lag_step
+from mr_cosim.components.damper.models import saturate_force
 from mr_cosim.components.terrain.implicit_corner import (
     INPUT_BLEND_DEFAULT,
     ImplicitCoupling,

@@ -30,18 +30,18 @@ Units: m, m/s, m/s^2, N, A, s.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import casadi as ca
 
 from mr_cosim.components.damper.current_lag import lag_step
 from mr_cosim.components.damper.models import saturate_force
-from mr_cosim.components.damper.table import DamperTable
 from mr_cosim.components.damper.mr_damper import (
     HYSTERETIC_SIGN_MODELS,
     SMOOTH_MODELS,
     model_force,
 )
+from mr_cosim.components.damper.table import DamperTable
 from mr_cosim.components.vehicle.coupled_discrete import (  # noqa: F401 - discretise_quarter_car: the prediction's model, re-exported
     CoupledDiscreteQuarterCar,
     discretise_quarter_car,

@@ -42,6 +42,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from mr_cosim.components.control.nmpc.base import NMPCBase
 from mr_cosim.components.control.nmpc.prediction import (
     N_STATE,
     OUTPUT_NAMES,
@@ -51,7 +52,6 @@ from mr_cosim.components.control.nmpc.prediction import (
     predict_outputs,
     step_function,
 )
-from mr_cosim.components.control.nmpc.base import NMPCBase
 from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
 
 #: Table 8.1 output weights for OUTPUT_NAMES.

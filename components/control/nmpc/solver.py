@@ -22,7 +22,7 @@ failure the caller must handle (hold the last feasible current).
 from __future__ import annotations
 
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -85,7 +85,7 @@ class BoxLeastSquaresSolver:
     def from_functions(cls, cost: ca.Function, gauss_newton: ca.Function, lb: np.ndarray,
                        ub: np.ndarray, method: str = "gauss-newton", max_iter: int = 35,
                        tol: float = 1e-5, rtol_cost: float = 1e-6,
-                       compile_functions: FunctionCompiler | None = None) -> "BoxLeastSquaresSolver":
+                       compile_functions: FunctionCompiler | None = None) -> BoxLeastSquaresSolver:
         """Solver over given functions ``cost(U, P) -> J`` and ``gauss_newton(U, P) -> (J, H, g)``
         (``H = 2 J_r^T J_r``, ``g = 2 J_r^T r``; e.g. a condensed horizon that propagates its own
         sensitivities).  Gauss-Newton / RTI only."""
@@ -155,7 +155,7 @@ class BoxLeastSquaresSolver:
         it = 0
         cost = float("nan")
         terms = None
-        for it in range(1, max_iter + 1):
+        for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported after the loop
             J, H, g = terms if terms is not None else self._gn(u, p)
             cost = float(J)
             sol = self._qp(h=H, g=g, lbx=lb - u, ubx=ub - u)
