@@ -4,6 +4,7 @@
 Run: ``python benchmarks/cli_startup.py [--runs 7]``.  Prints the medians side by side with a bare
 ``python -c pass`` (the interpreter's own start-up) measured in the same loop, and the target (0.5 s).
 """
+
 from __future__ import annotations
 
 import argparse

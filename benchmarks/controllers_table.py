@@ -19,6 +19,7 @@ round bump at 30 mph (Test 3: the same scenarios with ``road.road_type=round_bum
 against MRPassive soft, PID and adaptive PID (RMS KPI1-filtered acceleration and settling time).
 Nothing is typed in: every number comes from a co-simulation run now.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,8 +32,19 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios" / "controllers"
-ORDER = ("passive_soft", "passive_hard", "skyhook", "skyhook_continuous", "groundhook", "hybrid", "pid",
-         "adaptive_pid", "cascade", "nmpc_no_preview", "nmpc_preview")
+ORDER = (
+    "passive_soft",
+    "passive_hard",
+    "skyhook",
+    "skyhook_continuous",
+    "groundhook",
+    "hybrid",
+    "pid",
+    "adaptive_pid",
+    "cascade",
+    "nmpc_no_preview",
+    "nmpc_preview",
+)
 #: ``--set`` overrides of each road variant of the quarter-car scenarios.
 ROADS = {"step": [], "round": ["road.road_type=round_bump"]}
 #: Rows the NMPC with preview is checked against.
@@ -66,10 +78,14 @@ def _run_one(path: str, overrides: list[str]) -> dict:
     energy = sum(rm.damper_energy_J(t, f[c].to_numpy()) for c in currents)
     cmd = [c for c in f.columns if c.endswith("I_cmd") or ".I_cmd_" in c]
     return {
-        "scenario": Path(path).stem, "complete": result.complete, "name": prep.scenario.name,
-        "kpi1": rm.kpi1(acc), "kpi2": rm.kpi2(acc),
+        "scenario": Path(path).stem,
+        "complete": result.complete,
+        "name": prep.scenario.name,
+        "kpi1": rm.kpi1(acc),
+        "kpi2": rm.kpi2(acc),
         "kpi1_rms": rm.rms(rm.kpi_filtered_acceleration(acc, 1000.0, "low")),
-        "energy_J": energy, "settling_s": rm.settling_time_s(t, disp, t_start_s=0.4),
+        "energy_J": energy,
+        "settling_s": rm.settling_time_s(t, disp, t_start_s=0.4),
         "peak_acc": rm.peak_abs(acc),
         "i_max": max(float(f[c].max()) for c in cmd) if cmd else math.nan,
         "wall_s": time.perf_counter() - t0,
@@ -80,11 +96,19 @@ def _run_one(path: str, overrides: list[str]) -> dict:
 
 def _label(stem: str) -> str:
     key = stem.split("_car_", 1)[1]
-    return {"passive_soft": "MRPassive - Soft (0 A)", "passive_hard": "MRPassive - Hard (1 A)",
-            "skyhook": "Skyhook on/off", "skyhook_continuous": "Skyhook continuous", "groundhook": "Groundhook on/off",
-            "hybrid": "Hybrid on/off", "pid": "PID" if stem.startswith("quarter") else "Full-car PID (heave)",
-            "adaptive_pid": "Adaptive PID", "cascade": "Adaptive cascade PID",
-            "nmpc_no_preview": "NMPC without preview", "nmpc_preview": "NMPC with preview (100 ms)"}.get(key, key)
+    return {
+        "passive_soft": "MRPassive - Soft (0 A)",
+        "passive_hard": "MRPassive - Hard (1 A)",
+        "skyhook": "Skyhook on/off",
+        "skyhook_continuous": "Skyhook continuous",
+        "groundhook": "Groundhook on/off",
+        "hybrid": "Hybrid on/off",
+        "pid": "PID" if stem.startswith("quarter") else "Full-car PID (heave)",
+        "adaptive_pid": "Adaptive PID",
+        "cascade": "Adaptive cascade PID",
+        "nmpc_no_preview": "NMPC without preview",
+        "nmpc_preview": "NMPC with preview (100 ms)",
+    }.get(key, key)
 
 
 def check(rows: list[dict]) -> str:
@@ -101,15 +125,19 @@ def check(rows: list[dict]) -> str:
         rms_ok = nmpc["kpi1_rms"] < base["kpi1_rms"]
         settle_ok = nmpc["settling_s"] < base["settling_s"]
         name = _label(nmpc["scenario"].replace("nmpc_preview", key))
-        parts.append(f"{name}: RMS x{nmpc['kpi1_rms'] / base['kpi1_rms']:.3f} "
-                     f"({'lower' if rms_ok else 'NOT lower'}), settling {nmpc['settling_s']:.3f} vs "
-                     f"{base['settling_s']:.3f} s ({'shorter' if settle_ok else 'NOT shorter'})")
+        parts.append(
+            f"{name}: RMS x{nmpc['kpi1_rms'] / base['kpi1_rms']:.3f} "
+            f"({'lower' if rms_ok else 'NOT lower'}), settling {nmpc['settling_s']:.3f} vs "
+            f"{base['settling_s']:.3f} s ({'shorter' if settle_ok else 'NOT shorter'})"
+        )
     return "NMPC with preview against " + "; ".join(parts) + "."
 
 
 def table(rows: list[dict], title: str) -> str:
-    head = (f"**{title}**\n\n| controller | KPI1 | KPI2 | RMS KPI1-filtered acc. [m/s²] | energy [J] | "
-            "settling time [s] | peak acc. [m/s²] | max current [A] |\n|---|---|---|---|---|---|---|---|")
+    head = (
+        f"**{title}**\n\n| controller | KPI1 | KPI2 | RMS KPI1-filtered acc. [m/s²] | energy [J] | "
+        "settling time [s] | peak acc. [m/s²] | max current [A] |\n|---|---|---|---|---|---|---|---|"
+    )
     lines = [head]
     for r in rows:
         if "error" in r:
@@ -117,8 +145,10 @@ def table(rows: list[dict], title: str) -> str:
             continue
         settle = "not settled" if not math.isfinite(r["settling_s"]) else f"{r['settling_s']:.3f}"
         flag = "" if r["complete"] else " (incomplete run)"
-        lines.append(f"| {_label(r['scenario'])}{flag} | {r['kpi1']:.4f} | {r['kpi2']:.4f} | {r['kpi1_rms']:.4f} | "
-                     f"{r['energy_J']:.3f} | {settle} | {r['peak_acc']:.3f} | {r['i_max']:.3f} |")
+        lines.append(
+            f"| {_label(r['scenario'])}{flag} | {r['kpi1']:.4f} | {r['kpi2']:.4f} | {r['kpi1_rms']:.4f} | "
+            f"{r['energy_J']:.3f} | {settle} | {r['peak_acc']:.3f} | {r['i_max']:.3f} |"
+        )
     return "\n".join(lines)
 
 
@@ -131,8 +161,17 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))
     from mr_cosim.commands.run import builtin_fmu
 
-    for name in ("RoadSource", "Wheel", "SprungBody", "MRDamper", "FullCarBody", "QuarterCarController",
-                 "FullCarController", "QuarterCarNMPCController", "FullCarNMPCController"):
+    for name in (
+        "RoadSource",
+        "Wheel",
+        "SprungBody",
+        "MRDamper",
+        "FullCarBody",
+        "QuarterCarController",
+        "FullCarController",
+        "QuarterCarNMPCController",
+        "FullCarNMPCController",
+    ):
         builtin_fmu(name)  # build once before the workers start
     groups = [g for g in ("quarter", "round", "full") if args.only in (None, g)]
     rank = {k: i for i, k in enumerate(ORDER)}
@@ -148,17 +187,20 @@ def main(argv: list[str] | None = None) -> int:
         rows = list(pool.map(run_one, jobs))
     out = []
     for group, road, title in (
-            ("quarter", "step", "Quarter car, 0.02 m step bump at 30 mph (Test 1, Section 8.3.1)"),
-            ("round", "round", "Quarter car, 0.02 m round bump at 30 mph (Test 3, Section 8.3.1)"),
-            ("full", "step", "Full car, 0.02 m step bump at 90 km/h (body heave acceleration)")):
+        ("quarter", "step", "Quarter car, 0.02 m step bump at 30 mph (Test 1, Section 8.3.1)"),
+        ("round", "round", "Quarter car, 0.02 m round bump at 30 mph (Test 3, Section 8.3.1)"),
+        ("full", "step", "Full car, 0.02 m step bump at 90 km/h (body heave acceleration)"),
+    ):
         if group not in groups:
             continue
         car = "full" if group == "full" else "quarter"
         sel = [r for r in rows if r["road"] == road and r["scenario"].startswith(car)]
         out.append(table(sel, title) + ("\n\n" + check(sel) if group != "full" else ""))
     print("\n\n".join(out))
-    print(f"\n_{len(rows)} co-simulations (3 s each, modNVEP dampers, controllers at 10 ms) in "
-          f"{time.perf_counter() - t0:.0f} s with `python benchmarks/controllers_table.py`._")
+    print(
+        f"\n_{len(rows)} co-simulations (3 s each, modNVEP dampers, controllers at 10 ms) in "
+        f"{time.perf_counter() - t0:.0f} s with `python benchmarks/controllers_table.py`._"
+    )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2, default=float) + "\n")
     return 0

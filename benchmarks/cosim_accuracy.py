@@ -14,6 +14,7 @@ Printed per case: ``e_rms`` = RMS(Zdd_s - Zdd_s,ref) / RMS(Zdd_s,ref) on the 1 m
 
 Run: ``python benchmarks/cosim_accuracy.py [--t-end 1.5] [--steps 1e-3,5e-4,1e-4]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -97,8 +98,11 @@ def scenario_dict(algorithm: str, step: float, current: str, t_end: float, wave_
     if algorithm != "iterative":
         data["algorithm"] = {"name": algorithm}
     if current == "switching":
-        data["components"]["current"] = {"fmu": str(wave_fmu), "step": SWITCH_PERIOD_S,
-                                         "parameters": {"low": 0.0, "high": I_HIGH_A, "period": SWITCH_PERIOD_S}}
+        data["components"]["current"] = {
+            "fmu": str(wave_fmu),
+            "step": SWITCH_PERIOD_S,
+            "parameters": {"low": 0.0, "high": I_HIGH_A, "period": SWITCH_PERIOD_S},
+        }
         data["components"]["damper"]["parameters"].pop("I_cmd", None)
         data["connections"].append({"from": "current.I", "to": "damper.I_cmd"})
     else:
@@ -122,9 +126,9 @@ def errors(frame, reference: dict) -> tuple[float, float]:
     a_ref = np.asarray(reference["Zdd_s"])[: len(a)]
     if len(a) < len(reference["Zdd_s"]) or not np.all(np.isfinite(a)):
         return math.inf, math.inf
-    rms_ref = float(np.sqrt(np.mean(a_ref ** 2)))
+    rms_ref = float(np.sqrt(np.mean(a_ref**2)))
     e_rms = float(np.sqrt(np.mean((a - a_ref) ** 2))) / rms_ref
-    e_RMS = abs(float(np.sqrt(np.mean(a ** 2))) - rms_ref) / rms_ref
+    e_RMS = abs(float(np.sqrt(np.mean(a**2))) - rms_ref) / rms_ref
     return e_rms, e_RMS
 
 
@@ -158,20 +162,32 @@ def main(argv: list[str] | None = None) -> int:
                     check_scenario(scenario, infos, SCENARIO)
                     r = simulate(scenario, infos, progress=False)
                     e1, e2 = errors(r.frame, reference) if r.complete else (math.inf, math.inf)
-                    row = {"current": current, "step_ms": step * 1e3, "algorithm": alg, "e_rms": e1, "e_RMS": e2,
-                           "iterations_mean": r.statistics.get("iterations_mean"),
-                           "nonconverged": r.statistics.get("nonconverged_steps"),
-                           "wall_s": r.wall_time_s, "complete": r.complete}
+                    row = {
+                        "current": current,
+                        "step_ms": step * 1e3,
+                        "algorithm": alg,
+                        "e_rms": e1,
+                        "e_RMS": e2,
+                        "iterations_mean": r.statistics.get("iterations_mean"),
+                        "nonconverged": r.statistics.get("nonconverged_steps"),
+                        "wall_s": r.wall_time_s,
+                        "complete": r.complete,
+                    }
                     rows.append(row)
-                    print(f"{current:>9} A  h={step * 1e3:5.2f} ms  {alg:13s} "
-                          f"e_rms={_pct(e1)}  e_RMS={_pct(e2)}  iters={row['iterations_mean']:.2f}  "
-                          f"wall={r.wall_time_s:5.1f} s", flush=True)
+                    print(
+                        f"{current:>9} A  h={step * 1e3:5.2f} ms  {alg:13s} "
+                        f"e_rms={_pct(e1)}  e_RMS={_pct(e2)}  iters={row['iterations_mean']:.2f}  "
+                        f"wall={r.wall_time_s:5.1f} s",
+                        flush=True,
+                    )
     print()
     print_table(rows, steps, algorithms, currents)
     default = json.loads(SCENARIO.read_text())["algorithm"]["name"]
     worst = max(r["e_rms"] for r in rows if r["algorithm"] == default and r["step_ms"] == 1.0) if rows else math.inf
-    print(f"\nscenario default ({default}) at 1 ms: worst e_rms = {_pct(worst)} (target <= 1 %): "
-          f"{'PASS' if worst <= 0.01 else 'FAIL'}")
+    print(
+        f"\nscenario default ({default}) at 1 ms: worst e_rms = {_pct(worst)} (target <= 1 %): "
+        f"{'PASS' if worst <= 0.01 else 'FAIL'}"
+    )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1, default=str))
     return 0

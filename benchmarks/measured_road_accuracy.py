@@ -9,6 +9,7 @@ and both wall times (shared machine: only their ratio side by side means somethi
 
 Run: ``python benchmarks/measured_road_accuracy.py [--t-end 1.0] [--currents 0,1.1] [--rtol 1e-7]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,7 +36,7 @@ MODEL = "modNVEP"
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.sqrt(np.mean((a - b) ** 2) / np.mean(b ** 2)))
+    return float(np.sqrt(np.mean((a - b) ** 2) / np.mean(b**2)))
 
 
 def main() -> int:
@@ -46,12 +47,21 @@ def main() -> int:
     args = ap.parse_args()
     t = np.round(np.arange(0.0, args.t_end + 5e-4, 1e-3), 9)
     road = ProfileAtSpeed(read_road_profile(PROFILE), SPEED)
-    print(f"{'I [A]':>6} {'e Zdd_s':>9} {'e Z_s':>9} {'e Z_us':>9} {'max|dZ_r|':>10} {'iter':>5} "
-          f"{'ref s':>7} {'cosim s':>8}")
+    print(
+        f"{'I [A]':>6} {'e Zdd_s':>9} {'e Z_s':>9} {'e Z_us':>9} {'max|dZ_r|':>10} {'iter':>5} "
+        f"{'ref s':>7} {'cosim s':>8}"
+    )
     for current in (float(c) for c in args.currents.split(",")):
         w0 = time.perf_counter()
-        res = ref.simulate_quarter_car(ref.MRDamperLaw(MODEL, default_damper_table(MODEL)), current, road,
-                                       t_end=args.t_end, t_out=t, rtol=args.rtol, atol=1e-10)
+        res = ref.simulate_quarter_car(
+            ref.MRDamperLaw(MODEL, default_damper_table(MODEL)),
+            current,
+            road,
+            t_end=args.t_end,
+            t_out=t,
+            rtol=args.rtol,
+            atol=1e-10,
+        )
         w1 = time.perf_counter()
         prep = prepare(SCENARIO, [f"stop_time={args.t_end}", f"damper.I_cmd={current}"], builtin_fmu, kpi_registry())
         r, _ = run_prepared(prep, None, progress=False)
@@ -60,10 +70,12 @@ def main() -> int:
             print(f"{current:6.2f} run failed: {r.error}")
             continue
         f = r.frame
-        print(f"{current:6.2f} {_rel(f['body.Zdd_s'].to_numpy(), res['Zdd_s']):9.2e} "
-              f"{_rel(f['body.Z_s'].to_numpy(), res['Z_s']):9.2e} {_rel(f['wheel.Z_us'].to_numpy(), res['Z_us']):9.2e} "
-              f"{float(np.max(np.abs(f['road.Z_r'].to_numpy() - res['Z_r']))):10.1e} "
-              f"{r.statistics['iterations_mean']:5.2f} {w1 - w0:7.1f} {w2 - w1:8.1f}")
+        print(
+            f"{current:6.2f} {_rel(f['body.Zdd_s'].to_numpy(), res['Zdd_s']):9.2e} "
+            f"{_rel(f['body.Z_s'].to_numpy(), res['Z_s']):9.2e} {_rel(f['wheel.Z_us'].to_numpy(), res['Z_us']):9.2e} "
+            f"{float(np.max(np.abs(f['road.Z_r'].to_numpy() - res['Z_r']))):10.1e} "
+            f"{r.statistics['iterations_mean']:5.2f} {w1 - w0:7.1f} {w2 - w1:8.1f}"
+        )
     return 0
 
 

@@ -69,26 +69,34 @@ def row(name: str, rec: PlantRecord, build_s: float | None = None) -> str:
     it = rec.iterations
     n_fail = sum(s == "failed_hold" for s in rec.status)
     n_cap = sum(s == "max_iter" for s in rec.status)
-    return (f"{name:<34s} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} {np.percentile(st, 99):8.2f} "
-            f"{st.max():8.1f} "
-            f"{np.median(it):5.0f} {it.max():4d} {n_cap:4d} {n_fail:4d} "
-            f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}"
-            + (f" {build_s:6.2f}" if build_s is not None else ""))
+    return (
+        f"{name:<34s} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} {np.percentile(st, 99):8.2f} "
+        f"{st.max():8.1f} "
+        f"{np.median(it):5.0f} {it.max():4d} {n_cap:4d} {n_fail:4d} "
+        f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}"
+        + (f" {build_s:6.2f}" if build_s is not None else "")
+    )
 
 
-HEADER = (f"{'case':<34s} {'med ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'it50':>5s} {'itmx':>4s} "
-          f"{'cap':>4s} {'fail':>4s} {'RTF':>7s} {'rmsKPI1':>8s} {'E J':>7s} {'build s':>6s}")
+HEADER = (
+    f"{'case':<34s} {'med ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'it50':>5s} {'itmx':>4s} "
+    f"{'cap':>4s} {'fail':>4s} {'RTF':>7s} {'rmsKPI1':>8s} {'E J':>7s} {'build s':>6s}"
+)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=2.0, help="closed-loop run length [s]")
-    ap.add_argument("--fig67-window", type=float, default=0.3,
-                    help="simulated window of the N_p = 500 single-rate case [s] (< 3 s)")
+    ap.add_argument(
+        "--fig67-window", type=float, default=0.3, help="simulated window of the N_p = 500 single-rate case [s] (< 3 s)"
+    )
     ap.add_argument("--skip-methods", action="store_true", help="skip the method comparison")
     ap.add_argument("--no-jit", action="store_true", help="skip the JIT-compiled variants")
-    ap.add_argument("--full-car-sweep", action="store_true",
-                    help="also run the full-car N_p = 2 ... 10 preview sweep (Table 8.10 trend)")
+    ap.add_argument(
+        "--full-car-sweep",
+        action="store_true",
+        help="also run the full-car N_p = 2 ... 10 preview sweep (Table 8.10 trend)",
+    )
     ap.add_argument("--offroad", action="store_true", help="also run the off-road NMPC cases")
     ap.add_argument("--offroad-only", action="store_true", help="run only the off-road NMPC cases")
     args = ap.parse_args()
@@ -104,14 +112,17 @@ def main() -> None:
     force = prediction_damper_force("modNVEP", table)
     scales = passive_output_scales(settled_plant(table, params), road, 3.0)
 
-    print(f"quarter car Table 8.1, modNVEP RD-8041 table, 0.02 m step bump at 30 mph, "
-          f"{args.t_end} s closed loop, plant 1 ms")
+    print(
+        f"quarter car Table 8.1, modNVEP RD-8041 table, 0.02 m step bump at 30 mph, "
+        f"{args.t_end} s closed loop, plant 1 ms"
+    )
     print(HEADER)
     for name, cur in (("MRPassive soft 0 A", 0.0), ("MRPassive hard 1 A", 1.0)):
-        rec = simulate_closed_loop(settled_plant(table, params), road, args.t_end,
-                                   constant_current_A=cur)
-        print(f"{name:<34s} {'':>8s} {'':>8s} {'':>8s} {'':>8s} {'':>5s} {'':>4s} {'':>4s} {'':>4s} "
-              f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}")
+        rec = simulate_closed_loop(settled_plant(table, params), road, args.t_end, constant_current_A=cur)
+        print(
+            f"{name:<34s} {'':>8s} {'':>8s} {'':>8s} {'':>8s} {'':>5s} {'':>4s} {'':>4s} {'':>4s} "
+            f"{rec.real_time_factor:7.2f} {rms_kpi1(rec):8.4f} {rec.energy_J:7.2f}"
+        )
 
     def run(settings: NMPCSettings, label: str, t_end: float = args.t_end) -> None:
         t0 = time.perf_counter()
@@ -128,11 +139,9 @@ def main() -> None:
         print("\nsame with the JIT-compiled mapaccum horizon (build = compile time)")
         print(HEADER)
         for n_p in (10, 30, 50):
-            run(NMPCSettings(n_p=n_p, hold_samples=10, jit=True),
-                f"dual-rate N_p={n_p} (10 ms) GN jit")
+            run(NMPCSettings(n_p=n_p, hold_samples=10, jit=True), f"dual-rate N_p={n_p} (10 ms) GN jit")
         run(NMPCSettings(n_p=100, hold_samples=1, jit=True), "single-rate N_p=100 (1 ms) GN jit")
-        run(NMPCSettings(n_p=100, hold_samples=1, method="rti", jit=True),
-            "single-rate N_p=100 (1 ms) RTI jit")
+        run(NMPCSettings(n_p=100, hold_samples=1, method="rti", jit=True), "single-rate N_p=100 (1 ms) RTI jit")
 
     if not args.skip_methods:
         print("\nNLP method on dual-rate N_p=10 (same problem, cap 35 iterations)")
@@ -145,8 +154,7 @@ def main() -> None:
     road67 = StepBump.for_speed(SPEED_90KPH_MPS)
     model67 = discretise_quarter_car(p67, DT)
     scales67 = passive_output_scales(settled_plant(table, p67), road67, 3.0)
-    s67 = NMPCSettings(n_p=500, hold_samples=1, q=(0, 0, 0, 0, 0, 0, 1000.0), r=0.1,
-                       jit=not args.no_jit)
+    s67 = NMPCSettings(n_p=500, hold_samples=1, q=(0, 0, 0, 0, 0, 0, 1000.0), r=0.1, jit=not args.no_jit)
     t0 = time.perf_counter()
     c67 = QuarterCarNMPC(model67, force, F_MAX, scales67, s67)
     build = time.perf_counter() - t0
@@ -160,13 +168,17 @@ def main() -> None:
 
     rec = simulate_closed_loop(plant, Shifted(), args.fig67_window, controller=c67)
     wall_3s = rec.wall_time_s * 3.0 / args.fig67_window
-    print(f"\nFig. 6.7 case: 1 ms single-rate, N_p = 500 (0.5 s preview), 10 moves, "
-          f"{args.fig67_window} s window from t = {t_start:.2f} s")
+    print(
+        f"\nFig. 6.7 case: 1 ms single-rate, N_p = 500 (0.5 s preview), 10 moves, "
+        f"{args.fig67_window} s window from t = {t_start:.2f} s"
+    )
     print(HEADER)
     print(row("single-rate N_p=500 (1 ms) GN" + ("" if args.no_jit else " jit"), rec, build))
-    print(f"extrapolated wall time for 3 s: {wall_3s:.0f} s ({wall_3s / 60:.1f} min); thesis "
-          f">= {THESIS_FIG67_WALL_S:.0f} s (several days): factor >= "
-          f"{THESIS_FIG67_WALL_S / wall_3s:.0f} faster")
+    print(
+        f"extrapolated wall time for 3 s: {wall_3s:.0f} s ({wall_3s / 60:.1f} min); thesis "
+        f">= {THESIS_FIG67_WALL_S:.0f} s (several days): factor >= "
+        f"{THESIS_FIG67_WALL_S / wall_3s:.0f} faster"
+    )
 
     if args.full_car_sweep:
         full_car_sweep(table, force)
@@ -201,12 +213,11 @@ def full_car_sweep(table, force) -> None:
         return float(np.sqrt(np.mean(lo**2))), rm.kpi1(a), rm.kpi2(a)
 
     t_end = 2.0
-    scales = full_car_output_scales(simulate_full_car(plant(), road, 3.0)["Y"][:25],
-                                    Q_SECTION_7_3_2)
-    print(f"\nfull car (Table 8.2), 0.02 m step bump at 90 km/h, {t_end} s, dual-rate, "
-          "Q(7)=1000, R=diag(1,1,1,1)")
-    print(f"{'case':<26s} {'rmsKPI1':>8s} {'KPI1':>6s} {'KPI2':>6s} {'E J':>7s} "
-          f"{'med ms':>8s} {'p95 ms':>8s} {'RTF':>6s}")
+    scales = full_car_output_scales(simulate_full_car(plant(), road, 3.0)["Y"][:25], Q_SECTION_7_3_2)
+    print(f"\nfull car (Table 8.2), 0.02 m step bump at 90 km/h, {t_end} s, dual-rate, Q(7)=1000, R=diag(1,1,1,1)")
+    print(
+        f"{'case':<26s} {'rmsKPI1':>8s} {'KPI1':>6s} {'KPI2':>6s} {'E J':>7s} {'med ms':>8s} {'p95 ms':>8s} {'RTF':>6s}"
+    )
     for name, cur in (("MRPassive soft 0 A", 0.0), ("MRPassive hard 1 A", 1.0)):
         res = simulate_full_car(plant(), road, t_end, constant_current_A=cur)
         r, k1, k2 = kpis(res)
@@ -219,9 +230,12 @@ def full_car_sweep(table, force) -> None:
         wall = time.perf_counter() - t0
         r, k1, k2 = kpis(res)
         st = res["solve_time_s"] * 1e3
-        print(f"{'NMPC N_p=' + str(n_p) + ' (' + str(10 * n_p) + ' ms)':<26s} {r:8.4f} {k1:6.3f} "
-              f"{k2:6.3f} {res['energy_J']:7.2f} {np.median(st):8.2f} "
-              f"{np.percentile(st, 95):8.2f} {t_end / wall:6.2f}", flush=True)
+        print(
+            f"{'NMPC N_p=' + str(n_p) + ' (' + str(10 * n_p) + ' ms)':<26s} {r:8.4f} {k1:6.3f} "
+            f"{k2:6.3f} {res['energy_J']:7.2f} {np.median(st):8.2f} "
+            f"{np.percentile(st, 95):8.2f} {t_end / wall:6.2f}",
+            flush=True,
+        )
 
 
 def offroad_cases(t_end: float, jit: bool = True) -> None:
@@ -237,27 +251,45 @@ def offroad_cases(t_end: float, jit: bool = True) -> None:
     model = discretise_quarter_car(params, DT)
     force = prediction_damper_force("modNVEP", table)
     scales = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 5.0])
-    print(f"\noff-road NMPC (Section 6.6.4), dry sand, slip 0.2, plant from its slip-0 equilibrium, "
-          f"dual rate N_p = 10, 40 knots, 5 iterations, {t_end} s")
+    print(
+        f"\noff-road NMPC (Section 6.6.4), dry sand, slip 0.2, plant from its slip-0 equilibrium, "
+        f"dual rate N_p = 10, 40 knots, 5 iterations, {t_end} s"
+    )
     print("wall-clock solve times, then the solving thread's CPU time (cpu: without the waits of a loaded machine)")
-    print(f"{'case':<34s} {'build s':>8s} {'med ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
-          f"{'cpu med':>8s} {'cpu p99':>8s} {'it50':>5s} {'itmx':>4s} {'RTF':>6s} {'mean I':>7s} {'rms Zdd':>8s}")
-    cases = [("unrolled, interpreted", "unrolled", "gauss-newton", False),
-             ("condensed, interpreted", "condensed", "gauss-newton", False)]
+    print(
+        f"{'case':<34s} {'build s':>8s} {'med ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
+        f"{'cpu med':>8s} {'cpu p99':>8s} {'it50':>5s} {'itmx':>4s} {'RTF':>6s} {'mean I':>7s} {'rms Zdd':>8s}"
+    )
+    cases = [
+        ("unrolled, interpreted", "unrolled", "gauss-newton", False),
+        ("condensed, interpreted", "condensed", "gauss-newton", False),
+    ]
     if jit:
-        cases += [("condensed, compiled (cached)", "condensed", "gauss-newton", True),
-                  ("condensed, compiled, RTI", "condensed", "rti", True)]
+        cases += [
+            ("condensed, compiled (cached)", "condensed", "gauss-newton", True),
+            ("condensed, compiled, RTI", "condensed", "rti", True),
+        ]
     for label, horizon, method, compiled in cases:
         s = NMPCSettings(n_p=10, hold_samples=10, method=method)
         t0 = time.perf_counter()
-        c = OffroadQuarterCarNMPC(model, plut, params, force, F_MAX, scales, 0.2, s, sr_eq_plant=0.0,
-                                  sr_eq_controller=0.2, horizon=horizon,
-                                  compile_functions=compile_functions if compiled else None)
+        c = OffroadQuarterCarNMPC(
+            model,
+            plut,
+            params,
+            force,
+            F_MAX,
+            scales,
+            0.2,
+            s,
+            sr_eq_plant=0.0,
+            sr_eq_controller=0.2,
+            horizon=horizon,
+            compile_functions=compile_functions if compiled else None,
+        )
         build = time.perf_counter() - t0
         if compiled and not c.solver.compiled:
             label += " (no compiler: interpreted)"
-        plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table, warn_on_clip=False), plut, params, 0.2, DT,
-                                       sr_eq=0.0)
+        plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table, warn_on_clip=False), plut, params, 0.2, DT, sr_eq=0.0)
         solves, cpu, its, currents, zdd, current = [], [], [], [], [], 0.0
         t0 = time.perf_counter()
         for k in range(int(round(t_end / DT))):
@@ -272,11 +304,13 @@ def offroad_cases(t_end: float, jit: bool = True) -> None:
             zdd.append(plant.step(current, 0.0)[1])
         wall = time.perf_counter() - t0
         st = np.array(solves)
-        print(f"{label:<34s} {build:8.2f} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} "
-              f"{np.percentile(st, 99):8.2f} {st.max():8.2f} {np.median(cpu):8.2f} {np.percentile(cpu, 99):8.2f} "
-              f"{np.median(its):5.0f} {max(its):4d} "
-              f"{t_end / wall:6.3f} {np.mean(currents):7.4f} {np.sqrt(np.mean(np.square(zdd))):8.5f}",
-              flush=True)
+        print(
+            f"{label:<34s} {build:8.2f} {np.median(st):8.2f} {np.percentile(st, 95):8.2f} "
+            f"{np.percentile(st, 99):8.2f} {st.max():8.2f} {np.median(cpu):8.2f} {np.percentile(cpu, 99):8.2f} "
+            f"{np.median(its):5.0f} {max(its):4d} "
+            f"{t_end / wall:6.3f} {np.mean(currents):7.4f} {np.sqrt(np.mean(np.square(zdd))):8.5f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

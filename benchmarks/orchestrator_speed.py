@@ -48,6 +48,7 @@ step of a 5 s run), which slightly under-state the master time of both loops.
 
 Run: ``python benchmarks/orchestrator_speed.py [--t-end 5]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -78,9 +79,14 @@ WRAPPER_INSIDE_S = 0.0
 #: The passive controller FMU of the 5-FMU configuration and its wiring (as in
 #: scenarios/controllers/quarter_car_passive_soft.json).
 CONTROLLER = {"fmu": "QuarterCarController", "step": 0.01, "parameters": {"mode": "passive_soft"}}
-CONTROLLER_CONNECTIONS = [("body.Zdd_s", "ctl.Zdd_s"), ("body.Zdot_s", "ctl.Zdot_s"),
-                          ("wheel.Zdot_us", "ctl.Zdot_us"), ("body.x_rel", "ctl.x_rel"),
-                          ("body.v_rel", "ctl.v_rel"), ("ctl.I_cmd", "damper.I_cmd")]
+CONTROLLER_CONNECTIONS = [
+    ("body.Zdd_s", "ctl.Zdd_s"),
+    ("body.Zdot_s", "ctl.Zdot_s"),
+    ("wheel.Zdot_us", "ctl.Zdot_us"),
+    ("body.x_rel", "ctl.x_rel"),
+    ("body.v_rel", "ctl.v_rel"),
+    ("ctl.I_cmd", "damper.I_cmd"),
+]
 
 
 def scenario(algorithm: dict | None, t_end: float, controller: bool = False):
@@ -115,6 +121,7 @@ class FmiTimer:
             self.total += clock() - t0
             self.calls += 1
             return r
+
         return timed
 
 
@@ -147,6 +154,7 @@ def _paused_gc(fn):  # noqa: ANN001, ANN202
             return fn(*a, **k)
         finally:
             gc.enable()
+
     return inner
 
 
@@ -161,6 +169,7 @@ def run_ours(sc, infos, instrument: bool = False, nested: bool = False, native: 
     outer = FmiTimer(clock)
     if instrument or nested:
         import mr_cosim.orchestrator.fmu_instance as fi
+
         original = fi.FmuInstance.__init__
         wrap = (lambda fn: outer.wrap(timer.wrap(fn))) if nested else timer.wrap
 
@@ -174,6 +183,7 @@ def run_ours(sc, infos, instrument: bool = False, nested: bool = False, native: 
                     setattr(self, name, wrap(getattr(self, name)))
             for name in ("getFMUstate", "setFMUstate", "freeFMUstate"):  # fallback path via fmpy
                 setattr(self.slave, name, wrap(getattr(self.slave, name)))
+
         fi.FmuInstance.__init__ = patched
         try:
             r = simulate(sc, infos, progress=False, native=native, time_fmi_calls=native)
@@ -188,9 +198,12 @@ def run_ours(sc, infos, instrument: bool = False, nested: bool = False, native: 
     loop = r.statistics["stepping_loop"]
     if loop != ("native" if native else "python"):
         raise RuntimeError(f"expected the {'compiled' if native else 'Python'} loop, got {loop}")
-    out = {"wall": r.wall_time_s, "stepping_wall": r.statistics["stepping_wall_time_s"],
-           "stepping": r.statistics["stepping_cpu_time_s"],
-           "iterations": r.statistics["iterations_mean"]}
+    out = {
+        "wall": r.wall_time_s,
+        "stepping_wall": r.statistics["stepping_wall_time_s"],
+        "stepping": r.statistics["stepping_cpu_time_s"],
+        "iterations": r.statistics["iterations_mean"],
+    }
     if instrument or nested:
         out.update(fmi_raw=raw, calls=calls, outer_raw=outer.total)
     if native and instrument:
@@ -214,8 +227,9 @@ def run_libcosim(sc, infos, tmp: Path) -> dict:
     ex.add_observer(observer)
     for sig in sc.recording.signals:
         comp, var = sig.split(".", 1)
-        observer.start_time_series(ex.slave_index_from_instance_name(comp),
-                                   infos[comp].variables[var].valueReference, CosimVariableType.REAL)
+        observer.start_time_series(
+            ex.slave_index_from_instance_name(comp), infos[comp].variables[var].valueReference, CosimVariableType.REAL
+        )
     # the same BLAS thread-pool limit as our master applies to its runs (mr_cosim.orchestrator.master):
     # the in-process Python FMUs' idle OpenBLAS workers would otherwise spin on the other core
     with threadpool_limits(limits=1, user_api="blas"):
@@ -235,14 +249,16 @@ def _python_loop(sc, infos, repeat: int) -> dict:  # noqa: ANN001
     timing["fmi"], timing["master"] = min(((f, t["stepping"] - f) for t, f in inst), key=lambda p: p[1])
     # the same without counting the in-window part of the wrapper twice: the raw FMI total
     # already holds it, and the calibrated cost added to it holds it again
-    timing["master_win"] = min(t["stepping"] - t["fmi_raw"] - t["calls"] * (WRAPPER_COST_S - WRAPPER_INSIDE_S)
-                               for t, _f in inst)
+    timing["master_win"] = min(
+        t["stepping"] - t["fmi_raw"] - t["calls"] * (WRAPPER_COST_S - WRAPPER_INSIDE_S) for t, _f in inst
+    )
     # the same with the wrapper cost measured in situ: every FMI call wrapped twice, the outer
     # timer minus the inner one is the inner wrapper's full cost per call in this workload
     nest = run_ours(sc, infos, nested=True)[0]
     timing["w_situ"] = (nest["outer_raw"] - nest["fmi_raw"]) / nest["calls"]
-    timing["master_situ"] = min(t["stepping"] - t["fmi_raw"] + t["calls"] * (WRAPPER_INSIDE_S - timing["w_situ"])
-                                for t, _f in inst)
+    timing["master_situ"] = min(
+        t["stepping"] - t["fmi_raw"] + t["calls"] * (WRAPPER_INSIDE_S - timing["w_situ"]) for t, _f in inst
+    )
     timing["fmi_situ"] = min(t["fmi_raw"] - t["calls"] * WRAPPER_INSIDE_S for t, _f in inst)
     return timing
 
@@ -256,8 +272,9 @@ def _native_loop(sc, infos, repeat: int) -> dict:  # noqa: ANN001
         # FMI wall time: the kernel's calls plus the Python-side calls of the handed-back group
         # steps (their wrapper's cost outside its window removed from the stepping time)
         fmi = t["kernel_fmi"] + t["fmi_raw"] - t["calls"] * WRAPPER_WALL_INSIDE_S
-        master = t["stepping_wall"] - t["fmi_raw"] - t["calls"] * (WRAPPER_WALL_S - WRAPPER_WALL_INSIDE_S) \
-            - t["kernel_fmi"]
+        master = (
+            t["stepping_wall"] - t["fmi_raw"] - t["calls"] * (WRAPPER_WALL_S - WRAPPER_WALL_INSIDE_S) - t["kernel_fmi"]
+        )
         if best is None or master < best[1]:
             best = (fmi, master, t["kernel_calls"] + t["calls"], t["calls"])
     timing["fmi"], timing["master"], timing["calls"], timing["python_calls"] = best
@@ -270,49 +287,74 @@ def measure(args: argparse.Namespace, controller: bool) -> None:
     infos = load_component_infos(base, SCENARIO, builtin_fmu)
     check_scenario(base, infos, SCENARIO)
     n = base.n_steps()
-    cases = {"jacobi": {"name": "jacobi"}, "gauss_seidel": {"name": "gauss_seidel"},
-             f"default ({base.algorithm.name})": None}
+    cases = {
+        "jacobi": {"name": "jacobi"},
+        "gauss_seidel": {"name": "gauss_seidel"},
+        f"default ({base.algorithm.name})": None,
+    }
     results = {}
     for label, alg in cases.items():
         sc = scenario(alg, args.t_end, controller)
         results[(label, "compiled")] = _native_loop(sc, infos, args.repeat)
         results[(label, "python")] = _python_loop(sc, infos, args.repeat)
-        print(f"# ours {label}: {results[(label, 'compiled')]['stepping']:.2f} s stepping (compiled loop), "
-              f"{results[(label, 'python')]['stepping']:.2f} s (Python loop)", flush=True)
+        print(
+            f"# ours {label}: {results[(label, 'compiled')]['stepping']:.2f} s stepping (compiled loop), "
+            f"{results[(label, 'python')]['stepping']:.2f} s (Python loop)",
+            flush=True,
+        )
     with tempfile.TemporaryDirectory() as tmp:
-        lib = min((run_libcosim(scenario({"name": "jacobi"}, args.t_end, controller), infos, Path(tmp))
-                   for _ in range(args.repeat)), key=lambda t: t["stepping"])
+        lib = min(
+            (
+                run_libcosim(scenario({"name": "jacobi"}, args.t_end, controller), infos, Path(tmp))
+                for _ in range(args.repeat)
+            ),
+            key=lambda t: t["stepping"],
+        )
     print(f"# libcosim: {lib['stepping']:.2f} s stepping", flush=True)
 
-    what = ("5 FMUs (+ passive controller QuarterCarController at 10 ms)" if controller
-            else "4 FMUs (scenarios/quarter_car_bump.json)")
+    what = (
+        "5 FMUs (+ passive controller QuarterCarController at 10 ms)"
+        if controller
+        else "4 FMUs (scenarios/quarter_car_bump.json)"
+    )
     print(f"\nquarter car, {what}, {n} macro steps of {base.step * 1e3:g} ms ({args.t_end:g} s simulated)")
-    print(f"{'run':24s} {'loop':9s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
-          f"{'(wall)':>7s} {'RTF':>7s} {'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} "
-          f"{'FMI calls/step':>15s} {'iters':>6s}")
+    print(
+        f"{'run':24s} {'loop':9s} {'wall [s]':>9s} {'step wall':>10s} {'step CPU [s]':>13s} {'vs libcosim':>12s} "
+        f"{'(wall)':>7s} {'RTF':>7s} {'FMI [us/step]':>14s} {'master [us/step]':>17s} {'overhead':>9s} "
+        f"{'FMI calls/step':>15s} {'iters':>6s}"
+    )
     for (label, loop), r in results.items():
         if loop == "compiled":
             fmi_us, master_us, calls = r["fmi"] / n * 1e6, max(r["master"], 0.0) / n * 1e6, r["calls"] / n
         else:  # the in-situ wrapper correction (the other corrections are in the table below)
-            fmi_us, master_us, calls = (r["fmi_situ"] / n * 1e6, max(r["master_situ"], 0.0) / n * 1e6,
-                                        float("nan"))
-        print(f"{'ours ' + label:24s} {loop:9s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} "
-              f"{r['stepping'] / lib['stepping']:11.2f}x {r['stepping_wall'] / lib['stepping_wall']:6.2f}x "
-              f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
-              f"{calls:15.1f} {r['iterations']:6.2f}")
-    print(f"{'libcosim (fixed step)':24s} {'':9s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} "
-          f"{lib['stepping']:13.2f} {1.0:11.2f}x {1.0:6.2f}x {args.t_end / lib['stepping']:7.2f}")
-    print(f"\nPython loop, master time by the other wrapper-cost corrections (wrapper calibrated on a no-op: "
-          f"{WRAPPER_COST_S * 1e6:.2f} us per call, {WRAPPER_INSIDE_S * 1e6:.2f} us of it inside the timing window)")
-    print(f"{'run':24s} {'FMI [us/step]':>14s} {'master (cal.)':>14s} {'overhead':>9s} {'wrapper in situ [us]':>21s} "
-          f"{'master (cal., window once)':>27s} {'overhead':>9s}")
+            fmi_us, master_us, calls = (r["fmi_situ"] / n * 1e6, max(r["master_situ"], 0.0) / n * 1e6, float("nan"))
+        print(
+            f"{'ours ' + label:24s} {loop:9s} {r['wall']:9.2f} {r['stepping_wall']:10.2f} {r['stepping']:13.2f} "
+            f"{r['stepping'] / lib['stepping']:11.2f}x {r['stepping_wall'] / lib['stepping_wall']:6.2f}x "
+            f"{args.t_end / r['stepping']:7.2f} {fmi_us:14.1f} {master_us:17.1f} {master_us / fmi_us:8.1%} "
+            f"{calls:15.1f} {r['iterations']:6.2f}"
+        )
+    print(
+        f"{'libcosim (fixed step)':24s} {'':9s} {lib['wall']:9.2f} {lib['stepping_wall']:10.2f} "
+        f"{lib['stepping']:13.2f} {1.0:11.2f}x {1.0:6.2f}x {args.t_end / lib['stepping']:7.2f}"
+    )
+    print(
+        f"\nPython loop, master time by the other wrapper-cost corrections (wrapper calibrated on a no-op: "
+        f"{WRAPPER_COST_S * 1e6:.2f} us per call, {WRAPPER_INSIDE_S * 1e6:.2f} us of it inside the timing window)"
+    )
+    print(
+        f"{'run':24s} {'FMI [us/step]':>14s} {'master (cal.)':>14s} {'overhead':>9s} {'wrapper in situ [us]':>21s} "
+        f"{'master (cal., window once)':>27s} {'overhead':>9s}"
+    )
     for (label, loop), r in results.items():
         if loop != "python":
             continue
         fmi_us = r["fmi"] / n * 1e6
         m_cal, m_win = max(r["master"], 0.0) / n * 1e6, max(r["master_win"], 0.0) / n * 1e6
-        print(f"{'ours ' + label:24s} {fmi_us:14.1f} {m_cal:14.1f} {m_cal / fmi_us:8.1%} {r['w_situ'] * 1e6:21.2f} "
-              f"{m_win:27.1f} {m_win / fmi_us:8.1%}")
+        print(
+            f"{'ours ' + label:24s} {fmi_us:14.1f} {m_cal:14.1f} {m_cal / fmi_us:8.1%} {r['w_situ'] * 1e6:21.2f} "
+            f"{m_win:27.1f} {m_win / fmi_us:8.1%}"
+        )
     print(flush=True)
 
 
@@ -320,22 +362,28 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--t-end", type=float, default=5.0)
     ap.add_argument("--repeat", type=int, default=2, help="runs per case; the fastest counts")
-    ap.add_argument("--fmus", choices=("4", "5", "both"), default="both",
-                    help="4: the scenario as is; 5: plus the passive controller FMU at 10 ms")
+    ap.add_argument(
+        "--fmus",
+        choices=("4", "5", "both"),
+        default="both",
+        help="4: the scenario as is; 5: plus the passive controller FMU at 10 ms",
+    )
     args = ap.parse_args(argv)
     global WRAPPER_COST_S, WRAPPER_INSIDE_S, WRAPPER_WALL_S, WRAPPER_WALL_INSIDE_S
     WRAPPER_COST_S, WRAPPER_INSIDE_S = wrapper_cost_s()
     WRAPPER_WALL_S, WRAPPER_WALL_INSIDE_S = wrapper_cost_s(clock=time.perf_counter)
     for controller in {"4": (False,), "5": (True,), "both": (False, True)}[args.fmus]:
         measure(args, controller)
-    print("wall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
-          "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time. "
-          "Compiled loop: FMI wall time timed in the kernel (+ the Python-side calls of handed-back group "
-          "steps), master = stepping wall time - FMI wall time. Python loop (first table): FMI time from "
-          "wrapped calls, wrapper cost measured in situ (every call wrapped twice) less its part inside "
-          "the timing window; second table: the wrapper cost calibrated on a no-op. "
-          "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, "
-          "overhead <= 10 %, default RTF >= 5).")
+    print(
+        "wall = whole run incl. loading; step CPU = CPU seconds of the stepping loop; "
+        "RTF = simulated seconds per stepping CPU second; overhead = master time / FMI call time. "
+        "Compiled loop: FMI wall time timed in the kernel (+ the Python-side calls of handed-back group "
+        "steps), master = stepping wall time - FMI wall time. Python loop (first table): FMI time from "
+        "wrapped calls, wrapper cost measured in situ (every call wrapped twice) less its part inside "
+        "the timing window; second table: the wrapper cost calibrated on a no-op. "
+        "'vs libcosim' = our stepping CPU (wall) time / libcosim's (targets: Jacobi <= 0.6x, "
+        "overhead <= 10 %, default RTF >= 5)."
+    )
     return 0
 
 

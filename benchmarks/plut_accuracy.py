@@ -10,6 +10,7 @@ if the largest difference exceeds the 1 N target.
 Usage: ``python benchmarks/plut_accuracy.py [--points 1000] [--seed 16]`` (the tables come from the
 user cache, generated on first use, 1-3 min per soil on 2 cores).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -64,11 +65,13 @@ def main(argv: list[str] | None = None) -> int:
         worst = float(d.max())
         worst_all = max(worst_all, worst)
         i = int(np.argmax(d))
-        print(f"{name}: {F.size} points (seed {args.seed + k}), max |dF_x| = {worst:.3g} N at F_z = {F[i]:.1f} N, "
-              f"sr = {s[i]:.3f}; median {np.median(d):.2g} N; braking sr < -3.5: {int(brk.sum())} points, "
-              f"max {float(d[brk].max()) if brk.any() else 0.0:.3g} N; {STATUS_NAMES[OVER_CAPACITY]} {over}; "
-              f"fallbacks {plut.fallback_count - f0} ({100.0 * (plut.fallback_count - f0) / F.size:.1f} %); "
-              f"CPU per point: P-LUT {1e6 * t_lut / F.size:.0f} us, bisection {1e6 * t_bis / F.size:.0f} us")
+        print(
+            f"{name}: {F.size} points (seed {args.seed + k}), max |dF_x| = {worst:.3g} N at F_z = {F[i]:.1f} N, "
+            f"sr = {s[i]:.3f}; median {np.median(d):.2g} N; braking sr < -3.5: {int(brk.sum())} points, "
+            f"max {float(d[brk].max()) if brk.any() else 0.0:.3g} N; {STATUS_NAMES[OVER_CAPACITY]} {over}; "
+            f"fallbacks {plut.fallback_count - f0} ({100.0 * (plut.fallback_count - f0) / F.size:.1f} %); "
+            f"CPU per point: P-LUT {1e6 * t_lut / F.size:.0f} us, bisection {1e6 * t_bis / F.size:.0f} us"
+        )
     ok = worst_all <= TARGET_N
     print(f"max |dF_x| over both soils {worst_all:.3g} N: {'within' if ok else 'ABOVE'} the {TARGET_N:g} N target")
     return 0 if ok else 1

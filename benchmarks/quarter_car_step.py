@@ -22,6 +22,7 @@ second, side by side, for:
 
 Run: ``python benchmarks/quarter_car_step.py [--steps N] [--repeats R] [--hot-only]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -70,13 +71,13 @@ def _reference_step(lti: DiscreteLTI, u: object, dt: float) -> np.ndarray:
         raise ValueError(f"input must have {lti._m} entries, got shape {u.shape}")
     M = lti._matrix(dt)
     xu = lti._xu
-    xu[lti._n:] = u
+    xu[lti._n :] = u
     r = M @ xu
     if not np.isfinite(r).all():
         raise FloatingPointError("state became non-finite")
     xu[: lti._n] = r[: lti._n]
     lti._cx = None
-    return r[lti._n:]
+    return r[lti._n :]
 
 
 def _reference_output(lti: DiscreteLTI, u: object) -> np.ndarray:
@@ -105,12 +106,19 @@ def hot_path_rows(calls: int, repeats: int) -> list[tuple[str, float, float, boo
 
     floats = tuple(0.1 * k + 0.05 for k in range(12))  # x, v and ten table parameters
     same = resolve_backend(None, *floats) is detect_backend_by_scan(*floats)
-    rows.append(("resolve_backend(None, 12 floats)",
-                 _cpu_per_call(lambda: detect_backend_by_scan(*floats), calls, repeats),
-                 _cpu_per_call(lambda: resolve_backend(None, *floats), calls, repeats), same))
+    rows.append(
+        (
+            "resolve_backend(None, 12 floats)",
+            _cpu_per_call(lambda: detect_backend_by_scan(*floats), calls, repeats),
+            _cpu_per_call(lambda: resolve_backend(None, *floats), calls, repeats),
+            same,
+        )
+    )
 
-    for label, make, u in (("sprung", qc.make_sprung_stepper, [350.0, 0.004, -0.03]),
-                           ("unsprung", qc.make_unsprung_stepper, [350.0, 0.012, 0.02])):
+    for label, make, u in (
+        ("sprung", qc.make_sprung_stepper, [350.0, 0.004, -0.03]),
+        ("unsprung", qc.make_unsprung_stepper, [350.0, 0.012, 0.02]),
+    ):
         fast, ref = make(p), make(p)
         ua = np.array(u)  # the FMUs pass a float64 array
         same = True
@@ -119,44 +127,66 @@ def hot_path_rows(calls: int, repeats: int) -> list[tuple[str, float, float, boo
             same &= bool(np.array_equal(a, b)) and bool(np.array_equal(fast.state, ref.state))
             a, b = fast.output(ua * 1.01), _reference_output(ref, ua * 1.01)
             same &= bool(np.array_equal(a, b))
-        rows.append((f"DiscreteLTI.step ({label})",
-                     _cpu_per_call(lambda r=ref: _reference_step(r, ua, DT_S), calls, repeats),
-                     _cpu_per_call(lambda f=fast: f.step(ua, DT_S), calls, repeats), same))
+        rows.append(
+            (
+                f"DiscreteLTI.step ({label})",
+                _cpu_per_call(lambda r=ref: _reference_step(r, ua, DT_S), calls, repeats),
+                _cpu_per_call(lambda f=fast: f.step(ua, DT_S), calls, repeats),
+                same,
+            )
+        )
         fast.step(ua, DT_S), _reference_step(ref, ua, DT_S)
-        rows.append((f"DiscreteLTI.output ({label}, same state)",
-                     _cpu_per_call(lambda r=ref: _reference_output(r, ua), calls, repeats),
-                     _cpu_per_call(lambda f=fast: f.output(ua), calls, repeats),
-                     bool(np.array_equal(fast.output(ua), _reference_output(ref, ua)))))
+        rows.append(
+            (
+                f"DiscreteLTI.output ({label}, same state)",
+                _cpu_per_call(lambda r=ref: _reference_output(r, ua), calls, repeats),
+                _cpu_per_call(lambda f=fast: f.output(ua), calls, repeats),
+                bool(np.array_equal(fast.output(ua), _reference_output(ref, ua))),
+            )
+        )
         x = fast.state
 
         def set_fast(f: DiscreteLTI = fast) -> None:
             f.state = x
 
-        rows.append((f"DiscreteLTI.state = x ({label})",
-                     _cpu_per_call(lambda r=ref: _reference_set_state(r, x), calls, repeats),
-                     _cpu_per_call(set_fast, calls, repeats), True))
+        rows.append(
+            (
+                f"DiscreteLTI.state = x ({label})",
+                _cpu_per_call(lambda r=ref: _reference_set_state(r, x), calls, repeats),
+                _cpu_per_call(set_fast, calls, repeats),
+                True,
+            )
+        )
 
     grid = np.arange(0.0, 1.0, 1e-4)
-    for label, road, method in (("StepBump.height", StepBump.for_speed(13.4112), "height"),
-                                ("StepBump.rate", StepBump.for_speed(13.4112), "rate"),
-                                ("RoundBump.height", RoundBump.for_speed(13.4112), "height")):
+    for label, road, method in (
+        ("StepBump.height", StepBump.for_speed(13.4112), "height"),
+        ("StepBump.rate", StepBump.for_speed(13.4112), "rate"),
+        ("RoundBump.height", RoundBump.for_speed(13.4112), "height"),
+    ):
         fn = getattr(road, method)
         same = bool(np.array_equal(fn(grid), [fn(float(t)) for t in grid]))
         t_in, t_0d = 0.41, np.array(0.41)  # during the rise
-        rows.append((f"{label}(t) float vs 0-d array",
-                     _cpu_per_call(lambda: fn(t_0d), calls, repeats),
-                     _cpu_per_call(lambda: fn(t_in), calls, repeats), same))
+        rows.append(
+            (
+                f"{label}(t) float vs 0-d array",
+                _cpu_per_call(lambda: fn(t_0d), calls, repeats),
+                _cpu_per_call(lambda: fn(t_in), calls, repeats),
+                same,
+            )
+        )
     return rows
 
 
 def print_hot_paths(calls: int, repeats: int) -> None:
     rows = hot_path_rows(calls, repeats)
-    print(f"per-call hot paths of the quarter-car FMUs' doStep / output refresh "
-          f"({calls} calls x {repeats}, best CPU time)")
+    print(
+        f"per-call hot paths of the quarter-car FMUs' doStep / output refresh "
+        f"({calls} calls x {repeats}, best CPU time)"
+    )
     print(f"{'call':<44} {'reference us':>12} {'fast us':>9} {'speed-up':>9} {'same values':>12}")
     for name, ref, fast, same in rows:
-        print(f"{name:<44} {ref * 1e6:>12.2f} {fast * 1e6:>9.2f} {ref / fast:>8.1f}x "
-              f"{str(same):>12}")
+        print(f"{name:<44} {ref * 1e6:>12.2f} {fast * 1e6:>9.2f} {ref / fast:>8.1f}x {str(same):>12}")
     print()
 
 
@@ -212,20 +242,20 @@ def main(argv: list[str] | None = None) -> None:
         ("raw ZOH update x = Ad x + Bd u", _time_per_call(raw_zoh, args.steps, args.repeats)),
         ("Method 1 step (+ linear damper)", _time_per_call(method1, args.steps, args.repeats)),
         ("Method 2 sprung subsystem step", _time_per_call(sprung_only, args.steps, args.repeats)),
-        ("Method 2 unsprung subsystem step",
-         _time_per_call(unsprung_only, args.steps, args.repeats)),
-        ("Method 2 sprung + unsprung (+ linear)",
-         _time_per_call(method2_pair, args.steps, args.repeats)),
+        ("Method 2 unsprung subsystem step", _time_per_call(unsprung_only, args.steps, args.repeats)),
+        ("Method 2 sprung + unsprung (+ linear)", _time_per_call(method2_pair, args.steps, args.repeats)),
     ]
 
     try:
         from mr_cosim.components.damper.defaults import hbv_table
         from mr_cosim.components.damper.mr_damper import MRDamper
+
         tables = {"NonlinHBV": hbv_table("NonlinHBV")}
     except Exception as exc:  # pragma: no cover - damper defaults not available
         print(f"(MR damper rows skipped: {exc})")
         tables = {}
     for model, table in tables.items():
+
         def m1_mr(n: int, model: str = model, table: object = table) -> None:
             car = qc.make_method1_stepper(p)
             d = MRDamper(model, table)
@@ -244,10 +274,8 @@ def main(argv: list[str] | None = None) -> None:
                 zus, vus = yu[0], yu[1]
                 F = d.step(ys[2], ys[5], 0.5, DT_S)
 
-        rows.append((f"Method 1 step + MRDamper {model}",
-                     _time_per_call(m1_mr, args.steps, args.repeats)))
-        rows.append((f"Method 2 pair + MRDamper {model}",
-                     _time_per_call(m2_mr, args.steps, args.repeats)))
+        rows.append((f"Method 1 step + MRDamper {model}", _time_per_call(m1_mr, args.steps, args.repeats)))
+        rows.append((f"Method 2 pair + MRDamper {model}", _time_per_call(m2_mr, args.steps, args.repeats)))
 
     from mr_cosim.components.vehicle import full_car as fc
 
@@ -270,18 +298,14 @@ def main(argv: list[str] | None = None) -> None:
                 yw = w.step([0.0, yb[zc_idx[i]], road(k)], DT_S)
                 ub[4 + i], ub[8 + i] = yw[0], yw[1]
 
-    rows.append(("full car Method 1 step (14 states)",
-                 _time_per_call(full_m1, args.steps // 2, args.repeats)))
-    rows.append(("full car Method 2 body + 4 wheels",
-                 _time_per_call(full_m2, args.steps // 2, args.repeats)))
+    rows.append(("full car Method 1 step (14 states)", _time_per_call(full_m1, args.steps // 2, args.repeats)))
+    rows.append(("full car Method 2 body + 4 wheels", _time_per_call(full_m2, args.steps // 2, args.repeats)))
 
     ref = rows[1][1]
-    print(f"quarter car, dt = {DT_S * 1e3:g} ms, {args.steps} steps x {args.repeats} repeats "
-          f"(median)")
+    print(f"quarter car, dt = {DT_S * 1e3:g} ms, {args.steps} steps x {args.repeats} repeats (median)")
     print(f"{'case':<42} {'us/step':>10} {'steps/s':>12} {'x Method 1':>11} {'x real time':>12}")
     for name, sec in rows:
-        print(f"{name:<42} {sec * 1e6:>10.2f} {1.0 / sec:>12,.0f} {sec / ref:>11.2f} "
-              f"{DT_S / sec:>12,.0f}")
+        print(f"{name:<42} {sec * 1e6:>10.2f} {1.0 / sec:>12,.0f} {sec / ref:>11.2f} {DT_S / sec:>12,.0f}")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ master's own work around them, and the stepping CPU time per macro step per FMU.
     python benchmarks/scaling.py                 # 5 s car runs, chain of 2 … 32
     python benchmarks/scaling.py --duration 1    # shorter
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,9 +35,11 @@ from mr_cosim.orchestrator.checks import check_scenario, load_component_infos  #
 from mr_cosim.orchestrator.master import simulate  # noqa: E402
 from mr_cosim.orchestrator.scenario import scenario_from_dict  # noqa: E402
 
-CARS = [("quarter car", "studies/study1_qc_test1_step30_mrpassive.json"),
-        ("full car passive", "studies/study1_fc_step90_mrpassive.json"),
-        ("full car NMPC", "studies/study1_fc_step90_nmpc_modnvep.json")]
+CARS = [
+    ("quarter car", "studies/study1_qc_test1_step30_mrpassive.json"),
+    ("full car passive", "studies/study1_fc_step90_mrpassive.json"),
+    ("full car NMPC", "studies/study1_fc_step90_nmpc_modnvep.json"),
+]
 CHAIN = (2, 4, 8, 16, 32)
 
 
@@ -56,14 +59,24 @@ def car(rel: str, duration: float):  # noqa: ANN201
 
 
 def chain(n: int, toys: Path, duration: float):  # noqa: ANN201
-    comps = {f"m{i}": {"fmu": "ToyMass.fmu", "feedthrough": False,
-                       "parameters": {"m": 1.0, "k0": 400.0, **({"x0": 0.01} if i == 0 else {})}}
-             for i in range(n)}
+    comps = {
+        f"m{i}": {
+            "fmu": "ToyMass.fmu",
+            "feedthrough": False,
+            "parameters": {"m": 1.0, "k0": 400.0, **({"x0": 0.01} if i == 0 else {})},
+        }
+        for i in range(n)
+    }
     comps["m0"]["parameters"]["F"] = 0.0
-    data = {"name": f"chain of {n}", "stop_time": duration, "step": 0.001, "components": comps,
-            "connections": [{"from": f"m{i - 1}.x", "to": f"m{i}.F"} for i in range(1, n)],
-            "algorithm": {"name": "gauss_seidel"},
-            "recording": {"signals": [f"m{n - 1}.x"]}}
+    data = {
+        "name": f"chain of {n}",
+        "stop_time": duration,
+        "step": 0.001,
+        "components": comps,
+        "connections": [{"from": f"m{i - 1}.x", "to": f"m{i}.F"} for i in range(1, n)],
+        "algorithm": {"name": "gauss_seidel"},
+        "recording": {"signals": [f"m{n - 1}.x"]},
+    }
     path = toys / f"chain_{n}.json"
     path.write_text(json.dumps(data))
     return _load(data, path, None)
@@ -78,12 +91,20 @@ def measure(label: str, sc, infos) -> dict:  # noqa: ANN001
     n = len(sc.components)
     wall, cpu = st["stepping_wall_time_s"], st["stepping_cpu_time_s"]
     fmi = st.get("native_fmi_wall_time_s", 0.0)
-    return {"case": label, "fmus": n, "loop": st["stepping_loop"], "iterations": st["iterations_mean"],
-            "nonconverged": st["nonconverged_steps"], "rtf": steps * sc.step / wall,
-            "rtf_cpu": steps * sc.step / cpu if cpu > 0 else float("inf"),
-            "per_fmu_us": 1e6 * wall / steps / n, "cpu_per_fmu_us": 1e6 * cpu / steps / n, "fmi_per_fmu_us": 1e6 * fmi / steps / n,
-            "master_per_fmu_us": 1e6 * (wall - fmi) / steps / n,
-            "by_fmu": _by_fmu(sc, st.get("native_fmi_wall_time_by_component_s", {}), steps)}
+    return {
+        "case": label,
+        "fmus": n,
+        "loop": st["stepping_loop"],
+        "iterations": st["iterations_mean"],
+        "nonconverged": st["nonconverged_steps"],
+        "rtf": steps * sc.step / wall,
+        "rtf_cpu": steps * sc.step / cpu if cpu > 0 else float("inf"),
+        "per_fmu_us": 1e6 * wall / steps / n,
+        "cpu_per_fmu_us": 1e6 * cpu / steps / n,
+        "fmi_per_fmu_us": 1e6 * fmi / steps / n,
+        "master_per_fmu_us": 1e6 * (wall - fmi) / steps / n,
+        "by_fmu": _by_fmu(sc, st.get("native_fmi_wall_time_by_component_s", {}), steps),
+    }
 
 
 def _by_fmu(sc, seconds: dict[str, float], steps: int) -> dict[str, float]:  # noqa: ANN001
@@ -111,26 +132,34 @@ def main(argv: list[str] | None = None) -> int:
         toys = next(iter(build_toys(Path(tmp)).values())).parent
         for n in CHAIN:
             rows.append(measure(f"chain {n}", *chain(n, toys, args.chain_duration)))
-    head = (f"{'case':18s} {'FMUs':>4s} {'loop':7s} {'iter':>5s} {'nonconv':>7s} {'RTF':>6s} {'RTF(cpu)':>8s} "
-            f"{'us/FMU/step':>11s} {'FMI':>6s} {'master':>6s} {'CPU us/FMU/step':>15s}")
+    head = (
+        f"{'case':18s} {'FMUs':>4s} {'loop':7s} {'iter':>5s} {'nonconv':>7s} {'RTF':>6s} {'RTF(cpu)':>8s} "
+        f"{'us/FMU/step':>11s} {'FMI':>6s} {'master':>6s} {'CPU us/FMU/step':>15s}"
+    )
     print(head)
     for r in rows:
-        print(f"{r['case']:18s} {r['fmus']:4d} {r['loop'][:7]:7s} {r['iterations']:5.2f} {r['nonconverged']:7d} "
-              f"{r['rtf']:6.2f} {r['rtf_cpu']:8.2f} {r['per_fmu_us']:11.1f} {r['fmi_per_fmu_us']:6.1f} "
-              f"{r['master_per_fmu_us']:6.2f} {r['cpu_per_fmu_us']:15.1f}")
+        print(
+            f"{r['case']:18s} {r['fmus']:4d} {r['loop'][:7]:7s} {r['iterations']:5.2f} {r['nonconverged']:7d} "
+            f"{r['rtf']:6.2f} {r['rtf_cpu']:8.2f} {r['per_fmu_us']:11.1f} {r['fmi_per_fmu_us']:6.1f} "
+            f"{r['master_per_fmu_us']:6.2f} {r['cpu_per_fmu_us']:15.1f}"
+        )
     print("\nFMI wall time per macro step of one component [us], by FMU:")
     for r in rows:
         if not r["case"].startswith("chain"):
             print(f"  {r['case']:18s} " + ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["by_fmu"].items())))
     by = {r["case"]: r for r in rows}
     if "quarter car" in by and "full car passive" in by:
-        print(f"\nper-FMU cost, full car passive / quarter car: "
-              f"{by['full car passive']['per_fmu_us'] / by['quarter car']['per_fmu_us']:.2f}x (wall), "
-              f"{by['full car passive']['cpu_per_fmu_us'] / by['quarter car']['cpu_per_fmu_us']:.2f}x (CPU), "
-              f"master part {by['full car passive']['master_per_fmu_us'] / by['quarter car']['master_per_fmu_us']:.2f}x")
+        print(
+            f"\nper-FMU cost, full car passive / quarter car: "
+            f"{by['full car passive']['per_fmu_us'] / by['quarter car']['per_fmu_us']:.2f}x (wall), "
+            f"{by['full car passive']['cpu_per_fmu_us'] / by['quarter car']['cpu_per_fmu_us']:.2f}x (CPU), "
+            f"master part {by['full car passive']['master_per_fmu_us'] / by['quarter car']['master_per_fmu_us']:.2f}x"
+        )
     if "chain 2" in by and "chain 32" in by:
-        print(f"chain 32 / chain 2 per FMU: master {by['chain 32']['master_per_fmu_us'] / by['chain 2']['master_per_fmu_us']:.2f}x, "
-              f"CPU {by['chain 32']['cpu_per_fmu_us'] / by['chain 2']['cpu_per_fmu_us']:.2f}x")
+        print(
+            f"chain 32 / chain 2 per FMU: master {by['chain 32']['master_per_fmu_us'] / by['chain 2']['master_per_fmu_us']:.2f}x, "
+            f"CPU {by['chain 32']['cpu_per_fmu_us'] / by['chain 2']['cpu_per_fmu_us']:.2f}x"
+        )
     return 0
 
 

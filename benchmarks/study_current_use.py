@@ -7,6 +7,7 @@ the commanded current at the upper bound (>= 1.099 A) and above 0.05 A, the peak
 KPI1/KPI2 in m/s^2 and (when recorded) in g. Reads ``sweep.json`` and each case's
 ``results.parquet`` / ``kpis.json``; prints Markdown.
 """
+
 from __future__ import annotations
 
 import json
@@ -21,8 +22,10 @@ def main(argv: list[str]) -> int:
     if not argv:
         print(__doc__)
         return 2
-    print("| sweep | case | energy [J] | mean I_eff [A] | time at 1.1 A | time > 0.05 A | peak I_cmd [A] "
-          "| KPI1 | KPI2 | KPI1 (g) | KPI2 (g) |")
+    print(
+        "| sweep | case | energy [J] | mean I_eff [A] | time at 1.1 A | time > 0.05 A | peak I_cmd [A] "
+        "| KPI1 | KPI2 | KPI1 (g) | KPI2 (g) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for d in map(Path, argv):
         meta = json.loads((d / "sweep.json").read_text())
@@ -44,8 +47,10 @@ def main(argv: list[str]) -> int:
                 v = k.get(name)
                 return f"{v:.4f}" if isinstance(v, (int, float)) else ""
 
-            print(f"| {d.name} | {c['label']} | {energy:.2f} | {ie.mean():.4f} | {np.mean(ic >= 1.099):.3f} | "
-                  f"{np.mean(ic > 0.05):.3f} | {ic.max():.3f} | {f('KPI1')} | {f('KPI2')} | {f('KPI1_g')} | {f('KPI2_g')} |")
+            print(
+                f"| {d.name} | {c['label']} | {energy:.2f} | {ie.mean():.4f} | {np.mean(ic >= 1.099):.3f} | "
+                f"{np.mean(ic > 0.05):.3f} | {ic.max():.3f} | {f('KPI1')} | {f('KPI2')} | {f('KPI1_g')} | {f('KPI2_g')} |"
+            )
     return 0
 
 

@@ -18,6 +18,7 @@ and KPIs are compared between the two modes (must be bit-identical).
 On a machine shared with other jobs the parallel ratios fall: the two workers then get less than
 two cores (compare "cores" with the worker count and the printed load average).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,10 +36,16 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "scenarios" / "studies"
 #: slowest first (the NMPC cases), as a sweep file should list them: the cases start in this order,
 #: so the two workers finish together (the serial run does the same work in the same order)
-CASES = [(f"Test {n} {label}", STUDIES / f"study1_qc_{test}_{stem}.json")
-         for label, stem in (("NMPC modNVEP", "nmpc_modnvep"), ("MRPassive", "mrpassive"), ("PID", "pid"),
-                             ("Adaptive PID", "adaptive_pid"))
-         for n, test in ((1, "test1_step30"), (3, "test3_round30"))]
+CASES = [
+    (f"Test {n} {label}", STUDIES / f"study1_qc_{test}_{stem}.json")
+    for label, stem in (
+        ("NMPC modNVEP", "nmpc_modnvep"),
+        ("MRPassive", "mrpassive"),
+        ("PID", "pid"),
+        ("Adaptive PID", "adaptive_pid"),
+    )
+    for n, test in ((1, "test1_step30"), (3, "test3_round30"))
+]
 COSIM = [sys.executable, "-m", "mr_cosim.cli"]
 
 
@@ -48,8 +55,12 @@ def run_sweep(sweep_file: Path, out: Path, mode: list[str]) -> dict[str, float]:
     (The process CPU of the workers is not measurable from here: they are forked by Dask's
     forkserver, not children of this process.)"""
     t0 = time.perf_counter()
-    proc = subprocess.run([*COSIM, "sweep", str(sweep_file), "--out", str(out), "--no-progress", *mode],
-                          cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run(
+        [*COSIM, "sweep", str(sweep_file), "--out", str(out), "--no-progress", *mode],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"cosim sweep {' '.join(mode)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
@@ -57,8 +68,12 @@ def run_sweep(sweep_file: Path, out: Path, mode: list[str]) -> dict[str, float]:
     table = pd.read_parquet(out / "results.parquet")
     case_cpu = float(table["cpu_time_s"].sum())
     busiest = float(table.groupby("worker")["cpu_time_s"].sum().max())
-    return {"wall_s": wall, "case_cpu_s": case_cpu, "busiest_worker_cpu_s": busiest,
-            **{k: v for k, v in timing.items() if k.endswith("_s")}}
+    return {
+        "wall_s": wall,
+        "case_cpu_s": case_cpu,
+        "busiest_worker_cpu_s": busiest,
+        **{k: v for k, v in timing.items() if k.endswith("_s")},
+    }
 
 
 def identical(a: Path, b: Path) -> bool:
@@ -81,37 +96,58 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="sweep_speed_") as tmp:
         sweep_file = Path(tmp) / "eight_study_cases.json"
-        sweep_file.write_text(json.dumps({
-            "name": "8 Study 1 quarter-car cases", "set": {"stop_time": args.stop_time},
-            "cases": [{"label": label, "scenario": str(path)} for label, path in CASES]}, indent=2))
-        print(f"{len(CASES)} cases x {args.stop_time:g} s simulated: Study 1 quarter car Tests 1 and 3 x "
-              "(MRPassive, PID, Adaptive PID, NMPC modNVEP)")
-        print(f"{'run':<5}{'mode':<22}{'end-to-end wall':>16}{'validate+build':>15}{'wait workers':>13}"
-              f"{'cases':>8}{'case CPU':>9}{'cores':>7}")
+        sweep_file.write_text(
+            json.dumps(
+                {
+                    "name": "8 Study 1 quarter-car cases",
+                    "set": {"stop_time": args.stop_time},
+                    "cases": [{"label": label, "scenario": str(path)} for label, path in CASES],
+                },
+                indent=2,
+            )
+        )
+        print(
+            f"{len(CASES)} cases x {args.stop_time:g} s simulated: Study 1 quarter car Tests 1 and 3 x "
+            "(MRPassive, PID, Adaptive PID, NMPC modNVEP)"
+        )
+        print(
+            f"{'run':<5}{'mode':<22}{'end-to-end wall':>16}{'validate+build':>15}{'wait workers':>13}"
+            f"{'cases':>8}{'case CPU':>9}{'cores':>7}"
+        )
         ratios = []
         for r in range(args.repeat):
             load = os.getloadavg()[0]
             rows = {}
-            for name, mode in (("serial", ["--serial"]), (f"Dask, {args.workers} workers",
-                                                          ["--workers", str(args.workers)])):
+            for name, mode in (
+                ("serial", ["--serial"]),
+                (f"Dask, {args.workers} workers", ["--workers", str(args.workers)]),
+            ):
                 out = Path(tmp) / f"{r}_{mode[0].strip('-')}"
                 rows[name] = (run_sweep(sweep_file, out, mode), out)
                 t = rows[name][0]
-                print(f"{r:<5}{name:<22}{t['wall_s']:15.1f}s{t['prepare_s']:14.1f}s{t['wait_for_workers_s']:12.1f}s"
-                      f"{t['cases_s']:7.1f}s{t['case_cpu_s']:8.1f}s{t['case_cpu_s'] / t['cases_s']:7.2f}")
+                print(
+                    f"{r:<5}{name:<22}{t['wall_s']:15.1f}s{t['prepare_s']:14.1f}s{t['wait_for_workers_s']:12.1f}s"
+                    f"{t['cases_s']:7.1f}s{t['case_cpu_s']:8.1f}s{t['case_cpu_s'] / t['cases_s']:7.2f}"
+                )
             (s, s_out), (d, d_out) = rows.values()
             same = identical(s_out, d_out)
             ratios.append((s["wall_s"] / d["wall_s"], s["cases_s"] / d["cases_s"]))
-            print(f"     speed-up serial / Dask: end to end {ratios[-1][0]:.2f} x, cases only {ratios[-1][1]:.2f} x; "
-                  f"per-case results identical: {same}; load average (1 min) at start {load:.1f} "
-                  f"on {os.cpu_count()} CPUs")
-            print(f"     CPU-time view (less sensitive to other jobs): serial cases {s['case_cpu_s']:.1f} s of CPU; "
-                  f"Dask busiest worker {d['busiest_worker_cpu_s']:.1f} s of case CPU, i.e. "
-                  f"{s['case_cpu_s'] / d['busiest_worker_cpu_s']:.2f} x if every process had a core")
+            print(
+                f"     speed-up serial / Dask: end to end {ratios[-1][0]:.2f} x, cases only {ratios[-1][1]:.2f} x; "
+                f"per-case results identical: {same}; load average (1 min) at start {load:.1f} "
+                f"on {os.cpu_count()} CPUs"
+            )
+            print(
+                f"     CPU-time view (less sensitive to other jobs): serial cases {s['case_cpu_s']:.1f} s of CPU; "
+                f"Dask busiest worker {d['busiest_worker_cpu_s']:.1f} s of case CPU, i.e. "
+                f"{s['case_cpu_s'] / d['busiest_worker_cpu_s']:.2f} x if every process had a core"
+            )
         if args.repeat > 1:
             e2e, warm = zip(*ratios)
-            print(f"range over {args.repeat} runs: end to end {min(e2e):.2f} ... {max(e2e):.2f} x, "
-                  f"cases only {min(warm):.2f} ... {max(warm):.2f} x")
+            print(
+                f"range over {args.repeat} runs: end to end {min(e2e):.2f} ... {max(e2e):.2f} x, "
+                f"cases only {min(warm):.2f} ... {max(warm):.2f} x"
+            )
 
 
 if __name__ == "__main__":

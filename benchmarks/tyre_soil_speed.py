@@ -14,6 +14,7 @@ Prints, side by side in one run:
 Usage: ``python benchmarks/tyre_soil_speed.py [--soil dry_sand] [--quick]``
 (``--quick`` generates a 3-6 kN slice of the grid instead of the full 268 x 600 thesis grid).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -73,8 +74,10 @@ def main() -> None:
     args = ap.parse_args()
     soil = SOILS[args.soil]
     cores = os.cpu_count() or 1
-    print(f"tyre-soil speed benchmark: soil {soil.name}, wheel R_u = 0.4 m, b = 0.2 m, {cores} cores, "
-          f"load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"tyre-soil speed benchmark: soil {soil.name}, wheel R_u = 0.4 m, b = 0.2 m, {cores} cores, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
 
     loads = THESIS_LOADS_N if not args.quick else THESIS_LOADS_N[(THESIS_LOADS_N >= 2900) & (THESIS_LOADS_N <= 7100)]
     slips = THESIS_SLIPS
@@ -89,11 +92,15 @@ def main() -> None:
     generate_plut(soil, loads_N=sub, slips=slips, tol_N=1e-3, workers=cores, progress=False)
     t_par_sub = time.perf_counter() - t0
     n_cells = loads.size * slips.size
-    print(f"\nP-LUT generation (tol 0.001 N): {loads.size} loads x {slips.size} slips = {n_cells} cells in "
-          f"{t_par:.1f} s with {cores} processes ({n_cells / t_par:.0f} cells/s); status counts "
-          f"{np.bincount(P.status.ravel(), minlength=4).tolist()} (converged, lift-off, over-capacity, not-converged)")
-    print(f"  subset {sub.size * slips.size} cells: in-process vectorised {t_ser_sub:.2f} s, "
-          f"{cores} processes {t_par_sub:.2f} s -> speed-up {t_ser_sub / t_par_sub:.2f}x")
+    print(
+        f"\nP-LUT generation (tol 0.001 N): {loads.size} loads x {slips.size} slips = {n_cells} cells in "
+        f"{t_par:.1f} s with {cores} processes ({n_cells / t_par:.0f} cells/s); status counts "
+        f"{np.bincount(P.status.ravel(), minlength=4).tolist()} (converged, lift-off, over-capacity, not-converged)"
+    )
+    print(
+        f"  subset {sub.size * slips.size} cells: in-process vectorised {t_ser_sub:.2f} s, "
+        f"{cores} processes {t_par_sub:.2f} s -> speed-up {t_ser_sub / t_par_sub:.2f}x"
+    )
     lut = ForceLUT.from_plut(P)
     model = P.model
 
@@ -142,18 +149,27 @@ def main() -> None:
         print(f"  {name:46s} {t:10.1f} {t / t_plut:9.2f}x")
     print(f"  {'P-LUT, table hits only (no fallback)':46s} {t_plut_hit:10.1f} {t_plut_hit / t_plut:9.2f}x")
     print(f"  {'one force-model evaluation':46s} {t_model:10.1f} {t_model / t_plut:9.2f}x")
-    print(f"  bisection / P-LUT = {t_bis / t_plut:.1f}x (thesis: 16-25x); force-model evaluations per call: "
-          f"bisection {evals:.1f}, P-LUT {plut_evals:.2f} (ratio {evals / plut_evals:.1f}x)")
-    print(f"  P-LUT / plain LUT = {t_plut / t_lut:.1f}x; P-LUT fallback rate {100 * fallback_rate:.1f} % at {ONLINE_TOL_N} N")
-    print(f"  per-wheel P-LUT path {t_plut:.1f} us mean ({t_plut_hit:.1f} us without fallback) = "
-          f"{t_plut / 1000 * 100:.1f} % of the 1 ms plant step (target <= 50 us)")
-    print(f"  sinkage lookup: hand-coded bisect+bilinear {t_lookup:.2f} us vs scipy RegularGridInterpolator "
-          f"{t_rgi:.1f} us per call ({t_rgi / t_lookup:.0f}x)")
+    print(
+        f"  bisection / P-LUT = {t_bis / t_plut:.1f}x (thesis: 16-25x); force-model evaluations per call: "
+        f"bisection {evals:.1f}, P-LUT {plut_evals:.2f} (ratio {evals / plut_evals:.1f}x)"
+    )
+    print(
+        f"  P-LUT / plain LUT = {t_plut / t_lut:.1f}x; P-LUT fallback rate {100 * fallback_rate:.1f} % at {ONLINE_TOL_N} N"
+    )
+    print(
+        f"  per-wheel P-LUT path {t_plut:.1f} us mean ({t_plut_hit:.1f} us without fallback) = "
+        f"{t_plut / 1000 * 100:.1f} % of the 1 ms plant step (target <= 50 us)"
+    )
+    print(
+        f"  sinkage lookup: hand-coded bisect+bilinear {t_lookup:.2f} us vs scipy RegularGridInterpolator "
+        f"{t_rgi:.1f} us per call ({t_rgi / t_lookup:.0f}x)"
+    )
 
     # batch of wheels (vectorised over the batch)
     nb = 2000
     Fb = rng.uniform(3000.0, 7000.0, nb)
     sb = rng.uniform(-0.8, 0.8, nb)
+
     def batch_bisection() -> None:
         sol = static_sinkage(model, Fb, sb, tol_N=ONLINE_TOL_N)
         model.forces(sol.z_m, sb)
@@ -162,8 +178,10 @@ def main() -> None:
     tb_bis = min(timeit.repeat(batch_bisection, repeat=2, **cpu)) / nb * 1e6
     tb_plut = min(timeit.repeat(lambda: P.evaluate(Fb, sb, ONLINE_TOL_N), repeat=3, **cpu)) / nb * 1e6
     tb_lut = min(timeit.repeat(lambda: lut.fx(Fb, sb), repeat=3, **cpu)) / nb * 1e6
-    print(f"\nBatch of {nb} wheels (numpy over the batch, CPU time): bisection {tb_bis:.2f} us/wheel, P-LUT {tb_plut:.2f}, "
-          f"LUT {tb_lut:.3f} -> bisection / P-LUT = {tb_bis / tb_plut:.1f}x, P-LUT / LUT = {tb_plut / tb_lut:.1f}x")
+    print(
+        f"\nBatch of {nb} wheels (numpy over the batch, CPU time): bisection {tb_bis:.2f} us/wheel, P-LUT {tb_plut:.2f}, "
+        f"LUT {tb_lut:.3f} -> bisection / P-LUT = {tb_bis / tb_plut:.1f}x, P-LUT / LUT = {tb_plut / tb_lut:.1f}x"
+    )
 
     # accuracy against bisection at 1e-4 N
     ref = static_sinkage(model, Fb, sb, tol_N=1e-4)
@@ -176,12 +194,18 @@ def main() -> None:
     scale = np.max(np.abs(fx_ref))
     print(f"\nAccuracy vs bisection at 1e-4 N ({nb} random points, 3-7 kN, sr +/-0.8):")
     print(f"  {'':34s} {'max |dz| [um]':>14s} {'max |dF_x| [N]':>15s} {'max |W-F_z| [N]':>16s}")
-    print(f"  {'P-LUT table sinkage (no fallback)':34s} {1e6 * np.max(np.abs(z_tab - ref.z_m)):14.3f} "
-          f"{np.max(np.abs(fx_tab - fx_ref)):15.4f} {np.max(np.abs(res_tab)):16.4f}")
-    print(f"  {'P-LUT with fallback at 0.1 N':34s} {1e6 * np.max(np.abs(ev.z_m - ref.z_m)):14.3f} "
-          f"{np.max(np.abs(ev.Fx_N - fx_ref)):15.4f} {np.max(np.abs(ev.residual_N)):16.4f}")
-    print(f"  {'plain LUT of F_x':34s} {1e6 * np.max(np.abs(lut.sinkage(Fb, sb) - ref.z_m)):14.3f} "
-          f"{np.max(np.abs(fx_lut - fx_ref)):15.4f} {'-':>16s}")
+    print(
+        f"  {'P-LUT table sinkage (no fallback)':34s} {1e6 * np.max(np.abs(z_tab - ref.z_m)):14.3f} "
+        f"{np.max(np.abs(fx_tab - fx_ref)):15.4f} {np.max(np.abs(res_tab)):16.4f}"
+    )
+    print(
+        f"  {'P-LUT with fallback at 0.1 N':34s} {1e6 * np.max(np.abs(ev.z_m - ref.z_m)):14.3f} "
+        f"{np.max(np.abs(ev.Fx_N - fx_ref)):15.4f} {np.max(np.abs(ev.residual_N)):16.4f}"
+    )
+    print(
+        f"  {'plain LUT of F_x':34s} {1e6 * np.max(np.abs(lut.sinkage(Fb, sb) - ref.z_m)):14.3f} "
+        f"{np.max(np.abs(fx_lut - fx_ref)):15.4f} {'-':>16s}"
+    )
     print(f"  (F_x full scale {scale:.0f} N; P-LUT fallback fired on {int(ev.fallback.sum())} of {nb})")
 
 

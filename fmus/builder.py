@@ -24,6 +24,7 @@ For each FMU (see :mod:`mr_cosim.fmus.registry`) the builder
 ``ensure_built(names)`` is the API the orchestrator's ``cosim run`` glue calls: it returns
 ``{name: Path}`` and builds only what is missing or out of date.
 """
+
 from __future__ import annotations
 
 import ast
@@ -63,9 +64,16 @@ DEFAULT_BUILD_DIR = Path("build") / "fmus"
 BUILD_DIR_ENV = "MRCOSIM_FMU_DIR"
 _BUILDER_SOURCES = (Path(__file__).resolve(), Path(__file__).resolve().parent / "model_description.py")
 #: Import name -> distribution name for third-party requirements.
-_DISTRIBUTIONS = {"numpy": "numpy", "scipy": "scipy", "pandas": "pandas", "casadi": "casadi",
-                  "pyarrow": "pyarrow", "pydantic": "pydantic", "jsonschema": "jsonschema",
-                  "platformdirs": "platformdirs"}
+_DISTRIBUTIONS = {
+    "numpy": "numpy",
+    "scipy": "scipy",
+    "pandas": "pandas",
+    "casadi": "casadi",
+    "pyarrow": "pyarrow",
+    "pydantic": "pydantic",
+    "jsonschema": "jsonschema",
+    "platformdirs": "platformdirs",
+}
 
 
 @dataclass(frozen=True)
@@ -182,15 +190,16 @@ _IMPORT_RE = re.compile(
 
 def _vendored(module: str, vendor: str) -> str:
     """``mr_cosim.x.y`` -> ``<vendor>.x.y`` (the vendored package mirrors the namespace)."""
-    return vendor + module[len(NAMESPACE):]
+    return vendor + module[len(NAMESPACE) :]
 
 
 def _rewrite_imports(source: str, vendor: str) -> str:
     def repl(m: re.Match[str]) -> str:
         if m.group("kw") == "import":
             # "import mr_cosim.x" would bind the wrong top-level name; forbid it.
-            raise ValueError(f"use 'from {m.group('pkg')}... import ...' in FMU sources, not "
-                             f"'import {m.group('pkg')}...'")
+            raise ValueError(
+                f"use 'from {m.group('pkg')}... import ...' in FMU sources, not 'import {m.group('pkg')}...'"
+            )
         target = vendor if m.group("pkg") == NAMESPACE else f"{vendor}.pythonfmu"
         return f"{m.group('indent')}from {target}"
 
@@ -222,7 +231,7 @@ def _stage(fmu: FmuSpec, vendor: str, staging: Path) -> Path:
         "# pythonfmu 0.7.0's findClass() re-executes this file in this module's namespace on\n"
         "# every fmi2Instantiate and then Py_DECREFs the *borrowed* module dict once too often.\n"
         "# Each execution adds one reference here, so the dict is never freed (otherwise the\n"
-        "# second instantiation fails with \"module has no attribute ...\" or the process\n"
+        '# second instantiation fails with "module has no attribute ..." or the process\n'
         "# crashes; pythonfmu issue #228).\n"
         "globals().setdefault('_PYTHONFMU_FINDCLASS_REFS', []).append(globals())\n",
         encoding="utf-8",
@@ -236,8 +245,10 @@ def compile_shim(cache_dir: Path) -> Path | None:
     if not sys.platform.startswith("linux"):
         return None
     if not SHIM_SOURCE.is_file():
-        logger.warning("status shim source %s is missing (package data not installed): FMUs use "
-                       "pythonfmu's binary directly", SHIM_SOURCE)
+        logger.warning(
+            "status shim source %s is missing (package data not installed): FMUs use pythonfmu's binary directly",
+            SHIM_SOURCE,
+        )
         return None
     digest = hashlib.sha256(SHIM_SOURCE.read_bytes()).hexdigest()[:16]
     target = cache_dir / f"fmi2_status_shim_{digest}.so"
@@ -245,13 +256,18 @@ def compile_shim(cache_dir: Path) -> Path | None:
         return target
     cc = find_c_compiler()
     if cc is None:
-        logger.warning("no C compiler found: FMUs use pythonfmu's binary directly, so errors "
-                       "surface as fmi2Discard from doStep instead of fmi2Error")
+        logger.warning(
+            "no C compiler found: FMUs use pythonfmu's binary directly, so errors "
+            "surface as fmi2Discard from doStep instead of fmi2Error"
+        )
         return None
     cache_dir.mkdir(parents=True, exist_ok=True)
     tmp = target.with_suffix(f".{os.getpid()}.tmp")
-    subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(tmp),
-                    str(SHIM_SOURCE), "-ldl", "-lpthread"], check=True, capture_output=True)
+    subprocess.run(
+        [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(tmp), str(SHIM_SOURCE), "-ldl", "-lpthread"],
+        check=True,
+        capture_output=True,
+    )
     os.replace(tmp, target)
     return target
 
@@ -261,13 +277,33 @@ def _doc_rows(variables: Iterable[FmuVariable]) -> list[tuple[str, ...]]:
     rows = []
     for vr, v in enumerate(variables):
         start = "" if v.start is None else repr(v.start)
-        rows.append((v.name, str(vr), v.causality, v.resolved_variability, v.type,
-                     v.unit if v.type == "Real" else "", start, ", ".join(v.depends_on), v.description))
+        rows.append(
+            (
+                v.name,
+                str(vr),
+                v.causality,
+                v.resolved_variability,
+                v.type,
+                v.unit if v.type == "Real" else "",
+                start,
+                ", ".join(v.depends_on),
+                v.description,
+            )
+        )
     return rows
 
 
-_DOC_HEADER = ("name", "valueReference", "causality", "variability", "type", "unit", "start",
-               "direct feed-through from", "description")
+_DOC_HEADER = (
+    "name",
+    "valueReference",
+    "causality",
+    "variability",
+    "type",
+    "unit",
+    "start",
+    "direct feed-through from",
+    "description",
+)
 
 
 def documentation(cls: type, fmu: FmuSpec, requirements: list[str]) -> dict[str, str]:
@@ -276,21 +312,42 @@ def documentation(cls: type, fmu: FmuSpec, requirements: list[str]) -> dict[str,
 
     rows = _doc_rows(cls.VARIABLES)
     doc = (cls.__doc__ or "").strip()
-    md = [f"# {fmu.name} FMU", "", doc, "", "## Variables", "",
-          "| " + " | ".join(_DOC_HEADER) + " |", "|" + "---|" * len(_DOC_HEADER)]
+    md = [
+        f"# {fmu.name} FMU",
+        "",
+        doc,
+        "",
+        "## Variables",
+        "",
+        "| " + " | ".join(_DOC_HEADER) + " |",
+        "|" + "---|" * len(_DOC_HEADER),
+    ]
     md += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
-    md += ["", "Structured names: `a[i]` is element i (1-based) of the array `a`.", "",
-           "## Host requirements", "", "Python 3 with:", ""] + [f"- `{r}`" for r in requirements]
-    md += ["", "FMU state: canGetAndSetFMUstate and canSerializeFMUstate are true; the state "
-           "includes every internal variable.", ""]
+    md += [
+        "",
+        "Structured names: `a[i]` is element i (1-based) of the array `a`.",
+        "",
+        "## Host requirements",
+        "",
+        "Python 3 with:",
+        "",
+    ] + [f"- `{r}`" for r in requirements]
+    md += [
+        "",
+        "FMU state: canGetAndSetFMUstate and canSerializeFMUstate are true; the state "
+        "includes every internal variable.",
+        "",
+    ]
     table = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>\n" for r in rows)
     head = "".join(f"<th>{html.escape(h)}</th>" for h in _DOC_HEADER)
     reqs = "".join(f"<li><code>{html.escape(r)}</code></li>" for r in requirements)
-    page = (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{fmu.name} FMU</title></head>"
-            f"<body><h1>{fmu.name} FMU</h1><pre>{html.escape(doc)}</pre><h2>Variables</h2>"
-            f"<table border='1'><tr>{head}</tr>\n{table}</table>"
-            f"<p>Structured names: <code>a[i]</code> is element i (1-based) of array <code>a</code>.</p>"
-            f"<h2>Host requirements</h2><p>Python 3 with:</p><ul>{reqs}</ul></body></html>\n")
+    page = (
+        f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{fmu.name} FMU</title></head>"
+        f"<body><h1>{fmu.name} FMU</h1><pre>{html.escape(doc)}</pre><h2>Variables</h2>"
+        f"<table border='1'><tr>{head}</tr>\n{table}</table>"
+        f"<p>Structured names: <code>a[i]</code> is element i (1-based) of array <code>a</code>.</p>"
+        f"<h2>Host requirements</h2><p>Python 3 with:</p><ul>{reqs}</ul></body></html>\n"
+    )
     return {"index.html": page, "variables.md": "\n".join(md)}
 
 
@@ -337,8 +394,9 @@ def _hash_file(build_dir: Path, name: str) -> Path:
     return build_dir / f"{name}.fmu.sha256"
 
 
-def _postprocess(fmu_path: Path, fmu: FmuSpec, cls: type, shim: Path | None,
-                 requirements: list[str], out: Path) -> None:
+def _postprocess(
+    fmu_path: Path, fmu: FmuSpec, cls: type, shim: Path | None, requirements: list[str], out: Path
+) -> None:
     with zipfile.ZipFile(fmu_path) as zin:
         entries = {info.filename: zin.read(info.filename) for info in zin.infolist()}
     entries["modelDescription.xml"] = fix_model_description(entries["modelDescription.xml"], cls.VARIABLES)
@@ -371,8 +429,7 @@ def build_fmu(name: str, build_dir: str | os.PathLike[str] | None = None, *, for
         target = out_dir / f"{fmu.name}.fmu"
         hash_file = _hash_file(out_dir, fmu.name)
         if not force and target.is_file() and hash_file.is_file() and hash_file.read_text().strip() == digest:
-            return BuildResult(fmu.name, target, digest, False, time.perf_counter() - t0,
-                               _has_shim(target))
+            return BuildResult(fmu.name, target, digest, False, time.perf_counter() - t0, _has_shim(target))
         shim = compile_shim(out_dir / ".shim")
         vendor = f"mrcosim_{fmu.name.lower()}_{digest[:10]}"
         _, third = project_closure(fmu.module)
@@ -389,9 +446,13 @@ def build_fmu(name: str, build_dir: str | os.PathLike[str] | None = None, *, for
                 vendored_builder = importlib.import_module(f"{vendor}.pythonfmu.builder")
                 vendored_builder.HERE = Path(pythonfmu.__file__).resolve().parent
                 raw = vendored_builder.FmuBuilder.build_FMU(
-                    slave, dest=Path(tmp) / "raw", project_files=[staging / vendor],
-                    needsExecutionTool="true", canHandleVariableCommunicationStepSize="true",
-                    canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+                    slave,
+                    dest=Path(tmp) / "raw",
+                    project_files=[staging / vendor],
+                    needsExecutionTool="true",
+                    canHandleVariableCommunicationStepSize="true",
+                    canGetAndSetFMUstate="true",
+                    canSerializeFMUstate="true",
                     canBeInstantiatedOnlyOncePerProcess="false",
                 )
                 partial = out_dir / f".{fmu.name}.fmu.{os.getpid()}.tmp"
@@ -399,8 +460,7 @@ def build_fmu(name: str, build_dir: str | os.PathLike[str] | None = None, *, for
             finally:
                 with contextlib.suppress(ValueError):
                     sys.path.remove(str(staging))
-                for mod in [m for m in sys.modules if m == vendor or m.startswith(vendor + ".")
-                            or m == slave.stem]:
+                for mod in [m for m in sys.modules if m == vendor or m.startswith(vendor + ".") or m == slave.stem]:
                     del sys.modules[mod]
         os.replace(partial, target)
         hash_file.write_text(digest + "\n")
@@ -412,15 +472,17 @@ def _has_shim(path: Path) -> bool:
         return "binaries/linux64/pythonfmu-export.so" in z.namelist()
 
 
-def ensure_built(names: Iterable[str] | None = None, build_dir: str | os.PathLike[str] | None = None,
-                 *, force: bool = False) -> dict[str, Path]:
+def ensure_built(
+    names: Iterable[str] | None = None, build_dir: str | os.PathLike[str] | None = None, *, force: bool = False
+) -> dict[str, Path]:
     """Build (if needed) the FMUs ``names`` (default: all available) and return their paths."""
     selected = list(names) if names is not None else list(fmu_names())
     return {n: build_fmu(n, build_dir, force=force).path for n in selected}
 
 
-def build_all(names: Iterable[str] | None = None, build_dir: str | os.PathLike[str] | None = None,
-              *, force: bool = False) -> list[BuildResult]:
+def build_all(
+    names: Iterable[str] | None = None, build_dir: str | os.PathLike[str] | None = None, *, force: bool = False
+) -> list[BuildResult]:
     """Like :func:`ensure_built` but returns the :class:`BuildResult` of each FMU."""
     selected = list(names) if names is not None else list(fmu_names())
     return [build_fmu(n, build_dir, force=force) for n in selected]
@@ -432,5 +494,16 @@ def slave_class(name: str) -> type:
     return getattr(importlib.import_module(fmu.module), fmu.class_name)
 
 
-__all__ = ["BuildResult", "FMU_SPECS", "build_all", "build_fmu", "compile_shim", "content_hash",
-           "documentation", "ensure_built", "project_closure", "resolve_build_dir", "slave_class"]
+__all__ = [
+    "BuildResult",
+    "FMU_SPECS",
+    "build_all",
+    "build_fmu",
+    "compile_shim",
+    "content_hash",
+    "documentation",
+    "ensure_built",
+    "project_closure",
+    "resolve_build_dir",
+    "slave_class",
+]

@@ -10,6 +10,7 @@ sets the inputs at ``t`` and then reads the command (or steps the controller bef
 as the orchestrator does for a slower controller) applies the command over the same interval.
 Commands are clipped to ``[I_min, I_max]`` (0 ... 1.1 A).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -30,8 +31,9 @@ def bounds_parameters() -> tuple[FmuVariable, ...]:
         parameter("I_min", CURRENT_MIN_A, "A", "lowest commanded current (Section 3.5)"),
         parameter("I_max", CURRENT_MAX_A, "A", "highest commanded current (Section 3.5)"),
         parameter("I_hard", HARD_CURRENT_A, "A", "MRPassive - Hard current (Section 6.2.1)"),
-        parameter("hard_limit", HARD_LIMIT_S, "s", "longest continuous time at I_hard before the warning flag "
-                  "(RD-8041: 30 s)"),
+        parameter(
+            "hard_limit", HARD_LIMIT_S, "s", "longest continuous time at I_hard before the warning flag (RD-8041: 30 s)"
+        ),
         parameter("T_f", DEFAULT_TF_S, "s", "derivative filter time constant of every PID loop"),
     )
 
@@ -45,10 +47,14 @@ def pid_parameters(prefix: str = "", what: str = "sprung-mass acceleration") -> 
 
 
 def adaptive_parameters(what: str = "adaptive PID") -> tuple[FmuVariable, ...]:
-    out = [parameter(n, 0.0, "1", f"{what} gain component {n} >= 0 (Eqs. 6.4-6.6) "
-                     f"[{_GAIN_UNITS[n[0]]}]") for n in COMPONENT_NAMES]
-    out += [parameter("x_norm", X_NORM_M, "m", "normalisation of |x_rel| in Eqs. 6.4-6.6"),
-            parameter("v_norm", V_NORM_MPS, "m/s", "normalisation of |v_rel| in Eqs. 6.4-6.6")]
+    out = [
+        parameter(n, 0.0, "1", f"{what} gain component {n} >= 0 (Eqs. 6.4-6.6) [{_GAIN_UNITS[n[0]]}]")
+        for n in COMPONENT_NAMES
+    ]
+    out += [
+        parameter("x_norm", X_NORM_M, "m", "normalisation of |x_rel| in Eqs. 6.4-6.6"),
+        parameter("v_norm", V_NORM_MPS, "m/s", "normalisation of |v_rel| in Eqs. 6.4-6.6"),
+    ]
     return tuple(out)
 
 

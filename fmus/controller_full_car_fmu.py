@@ -21,6 +21,7 @@ Step semantics as the QuarterCarController (:mod:`mr_cosim.fmus.controller_commo
 computed from the inputs at t (feed-through) and held over [t, t + h]; doStep advances the loop
 states to t + h.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -65,8 +66,10 @@ class FullCarController(SubsystemSlave):
         input_("thetadd", 0.0, "rad/s2", "body roll acceleration (left side up positive)"),
         *(input_(f"x_rel_{c}", 0.0, "m", f"damper deflection at corner {c}") for c in CORNERS),
         *(input_(f"v_rel_{c}", 0.0, "m/s", f"damper deflection rate at corner {c}") for c in CORNERS),
-        *(output(n, "A", f"commanded damper current at corner {n[-2:]}, held over the step", depends_on=INPUTS)
-          for n in OUTPUTS),
+        *(
+            output(n, "A", f"commanded damper current at corner {n[-2:]}, held over the step", depends_on=INPUTS)
+            for n in OUTPUTS
+        ),
         *status_outputs(),
     )
 
@@ -77,14 +80,20 @@ class FullCarController(SubsystemSlave):
         self.timer = HardCurrentTimer(i_hard, self.positive("hard_limit"))
         tf = self.positive("T_f")
         if mode in ("passive_soft", "passive_hard"):
-            self.ctl = MRPassive(i_min if mode == "passive_soft" else i_hard, hard_threshold_A=i_hard,
-                                 i_min_A=i_min, i_max_A=i_max, warn=False)
+            self.ctl = MRPassive(
+                i_min if mode == "passive_soft" else i_hard,
+                hard_threshold_A=i_hard,
+                i_min_A=i_min,
+                i_max_A=i_max,
+                warn=False,
+            )
         elif mode == "pid":
             kp, ki, kd = pid_gains(self)
             self.ctl = FullCarPID(kp, ki, kd, tf_s=tf, i_min_A=i_min, i_max_A=i_max)
         else:
-            self.ctl = AdaptiveCascadePID(pid_gains(self), pid_gains(self, "_pitch"), adaptive_gains(self),
-                                          tf_s=tf, i_min_A=i_min, i_max_A=i_max)
+            self.ctl = AdaptiveCascadePID(
+                pid_gains(self), pid_gains(self, "_pitch"), adaptive_gains(self), tf_s=tf, i_min_A=i_min, i_max_A=i_max
+            )
         self.refresh_outputs()
         self.values["time_at_hard"], self.values["hard_limit_exceeded"] = self.timer.time_s, self.timer.exceeded
 
@@ -103,9 +112,12 @@ class FullCarController(SubsystemSlave):
         currents = np.broadcast_to(np.asarray(self.ctl.step(self._measurements(), dt), dtype=float), (4,))
         self._write(currents)
         if self.timer.advance(float(currents.max()), dt):
-            self.log(f"a corner current at or above {self.timer.threshold_A} A for more than {self.timer.limit_s} s "
-                     f"at t = {t + dt:.6g} s: the RD-8041 may run at the hard current for at most 30 s "
-                     "(Section 6.2.1); hard_limit_exceeded = 1", Fmi2Status.warning)
+            self.log(
+                f"a corner current at or above {self.timer.threshold_A} A for more than {self.timer.limit_s} s "
+                f"at t = {t + dt:.6g} s: the RD-8041 may run at the hard current for at most 30 s "
+                "(Section 6.2.1); hard_limit_exceeded = 1",
+                Fmi2Status.warning,
+            )
         self.values["time_at_hard"], self.values["hard_limit_exceeded"] = self.timer.time_s, self.timer.exceeded
 
     def get_internal_state(self) -> Any:

@@ -20,6 +20,7 @@ the inputs at t (direct feed-through); ``doStep(t, h)`` holds that command over 
 the output after the step) and advances the integrator, derivative filter and hard-current timer
 to t + h.  Any communication step works (the orchestrator default is 10 ms, Eq. 6.8).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -55,8 +56,9 @@ class QuarterCarController(SubsystemSlave):
     DEFAULT_STOP_S = 3.0
     VARIABLES = (
         parameter("mode", "passive_soft", "1", f"control law, one of {', '.join(MODES)}", type="String"),
-        parameter("variant", "on_off", "1", f"skyhook family variant, one of {', '.join(HOOK_VARIANTS)}",
-                  type="String"),
+        parameter(
+            "variant", "on_off", "1", f"skyhook family variant, one of {', '.join(HOOK_VARIANTS)}", type="String"
+        ),
         *bounds_parameters(),
         *pid_parameters(),
         *adaptive_parameters(),
@@ -64,20 +66,36 @@ class QuarterCarController(SubsystemSlave):
         parameter("c_gnd", 3000.0, "N.s/m", "groundhook damping K_d,gnd (Eq. 2.3)"),
         parameter("c_min", 0.0, "N.s/m", "minimum damping demand K_d,min (Eqs. 2.2-2.5)"),
         parameter("mu", 0.5, "1", "hybrid ratio of skyhook to groundhook (Eq. 2.4)"),
-        parameter("model", DEFAULT_MODEL, "1", f"damper model inverted by the skyhook family, one of "
-                  f"{', '.join(INVERTIBLE_MODELS)}", type="String"),
-        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON) for the skyhook "
-                  "family: a name shipped in resources/data or an absolute path", type="String"),
+        parameter(
+            "model",
+            DEFAULT_MODEL,
+            "1",
+            f"damper model inverted by the skyhook family, one of {', '.join(INVERTIBLE_MODELS)}",
+            type="String",
+        ),
+        parameter(
+            "data_file",
+            DEFAULT_DATA_FILE,
+            "1",
+            "damper parameter table file (JSON) for the skyhook "
+            "family: a name shipped in resources/data or an absolute path",
+            type="String",
+        ),
         input_("Zdd_s", 0.0, "m/s2", "sprung-mass acceleration (PID process variable)"),
         input_("Zdot_s", 0.0, "m/s", "sprung-mass (body corner) velocity"),
         input_("Zdot_us", 0.0, "m/s", "unsprung-mass velocity"),
         input_("x_rel", 0.0, "m", "damper deflection Z_s - Z_us (extension positive)"),
         input_("v_rel", 0.0, "m/s", "damper deflection rate Zdot_s - Zdot_us"),
-        output("I_cmd", "A", "commanded damper current, held over the step (clipped to [I_min, I_max])",
-               depends_on=INPUTS),
-        output("K_P_eff", "1", "proportional gain in use [A/(m/s2)] (adaptive: Eq. 6.4)", depends_on=("x_rel", "v_rel")),
+        output(
+            "I_cmd", "A", "commanded damper current, held over the step (clipped to [I_min, I_max])", depends_on=INPUTS
+        ),
+        output(
+            "K_P_eff", "1", "proportional gain in use [A/(m/s2)] (adaptive: Eq. 6.4)", depends_on=("x_rel", "v_rel")
+        ),
         output("K_I_eff", "1", "integral gain in use [A/(m/s2 s)] (adaptive: Eq. 6.5)", depends_on=("x_rel", "v_rel")),
-        output("K_D_eff", "1", "derivative gain in use [A s/(m/s2)] (adaptive: Eq. 6.6)", depends_on=("x_rel", "v_rel")),
+        output(
+            "K_D_eff", "1", "derivative gain in use [A s/(m/s2)] (adaptive: Eq. 6.6)", depends_on=("x_rel", "v_rel")
+        ),
         *status_outputs(),
     )
 
@@ -90,15 +108,26 @@ class QuarterCarController(SubsystemSlave):
         tf = self.positive("T_f")
         self.mode = mode
         if mode in ("passive_soft", "passive_hard"):
-            self.ctl = MRPassive(i_min if mode == "passive_soft" else i_hard, hard_threshold_A=i_hard,
-                                 i_min_A=i_min, i_max_A=i_max, warn=False)
+            self.ctl = MRPassive(
+                i_min if mode == "passive_soft" else i_hard,
+                hard_threshold_A=i_hard,
+                i_min_A=i_min,
+                i_max_A=i_max,
+                warn=False,
+            )
         elif mode in ("skyhook", "groundhook", "hybrid"):
             model = self.choice("model", INVERTIBLE_MODELS)
             table = load_damper_table(self.data_file("data_file"), model)
             mapper = ForceToCurrent(model, table, i_min_A=i_min, i_max_A=i_max)
-            self.ctl = HookController(mapper, mode, variant, c_sky=self.positive("c_sky", allow_zero=True),
-                                      c_gnd=self.positive("c_gnd", allow_zero=True),
-                                      c_min=self.positive("c_min", allow_zero=True), mu=self.in_range("mu", 0.0, 1.0))
+            self.ctl = HookController(
+                mapper,
+                mode,
+                variant,
+                c_sky=self.positive("c_sky", allow_zero=True),
+                c_gnd=self.positive("c_gnd", allow_zero=True),
+                c_min=self.positive("c_min", allow_zero=True),
+                mu=self.in_range("mu", 0.0, 1.0),
+            )
         elif mode == "pid":
             kp, ki, kd = pid_gains(self)
             self.ctl = PID(kp, ki, kd, tf_s=tf, i_min_A=i_min, i_max_A=i_max)
@@ -133,9 +162,12 @@ class QuarterCarController(SubsystemSlave):
         command = float(self.ctl.step(m, dt))
         self.values["I_cmd"] = command
         if self.timer.advance(command, dt):
-            self.log(f"I_cmd = {command} A held for more than {self.timer.limit_s} s at t = {t + dt:.6g} s: the "
-                     "RD-8041 may run at the hard current for at most 30 s (Section 6.2.1); "
-                     "hard_limit_exceeded = 1", Fmi2Status.warning)
+            self.log(
+                f"I_cmd = {command} A held for more than {self.timer.limit_s} s at t = {t + dt:.6g} s: the "
+                "RD-8041 may run at the hard current for at most 30 s (Section 6.2.1); "
+                "hard_limit_exceeded = 1",
+                Fmi2Status.warning,
+            )
         self._write_status()
 
     def get_internal_state(self) -> Any:

@@ -8,6 +8,7 @@ for the MRDamper FMUs and the body corner heights ``z_corner_<corner>`` (``T_G^T
 Wheel FMUs (``Z_s`` input with ``spring_ratio = h_c``, ``damper_ratio = h_d``).  Exact
 zero-order hold over any communication step.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,8 +28,11 @@ _BODY_DOC = {
     "Z_b": ("m", "body heave at the centre of mass, positive up"),
     "phi": ("rad", "body pitch, nose down positive"),
     "theta": ("rad", "body roll, left side up positive"),
-    "Zdot_b": ("m/s", "heave velocity"), "phidot": ("rad/s", "pitch rate"), "thetadot": ("rad/s", "roll rate"),
-    "Zdd_b": ("m/s2", "heave acceleration"), "phidd": ("rad/s2", "pitch acceleration"),
+    "Zdot_b": ("m/s", "heave velocity"),
+    "phidot": ("rad/s", "pitch rate"),
+    "thetadot": ("rad/s", "roll rate"),
+    "Zdd_b": ("m/s2", "heave acceleration"),
+    "phidd": ("rad/s2", "pitch acceleration"),
     "thetadd": ("rad/s2", "roll acceleration"),
 }
 _CORNER_DOC = {
@@ -47,15 +51,30 @@ _IN_DOC = {
 def _variables() -> tuple[FmuVariable, ...]:
     out: list[FmuVariable] = [
         parameter("M_b", _DEFAULT.M_b, "kg", "body mass, Table 8.2"),
-        parameter("J_pitch", _DEFAULT.J_pitch, "kg.m2", "body pitch inertia (Table 8.2, see mr_cosim.components.vehicle.full_car)"),
-        parameter("J_roll", _DEFAULT.J_roll, "kg.m2", "body roll inertia (Table 8.2, see mr_cosim.components.vehicle.full_car)"),
+        parameter(
+            "J_pitch",
+            _DEFAULT.J_pitch,
+            "kg.m2",
+            "body pitch inertia (Table 8.2, see mr_cosim.components.vehicle.full_car)",
+        ),
+        parameter(
+            "J_roll",
+            _DEFAULT.J_roll,
+            "kg.m2",
+            "body roll inertia (Table 8.2, see mr_cosim.components.vehicle.full_car)",
+        ),
         parameter("l_f", _DEFAULT.l_f, "m", "centre of mass to front axle"),
         parameter("l_r", _DEFAULT.l_r, "m", "centre of mass to rear axle"),
     ]
     for i, c in enumerate(CORNERS):
         out += [
             parameter(f"K_c_{c}", float(_DEFAULT.K_c[i]), "N/m", f"suspension spring stiffness at corner {c}"),
-            parameter(f"half_track_{c}", float(_DEFAULT.half_track[i]), "m", f"lateral distance of wheel {c} from the centre line"),
+            parameter(
+                f"half_track_{c}",
+                float(_DEFAULT.half_track[i]),
+                "m",
+                f"lateral distance of wheel {c} from the centre line",
+            ),
             parameter(f"h_c_{c}", float(_DEFAULT.h_c[i]), "1", f"spring force ratio at corner {c} (Section 4.3.1)"),
             parameter(f"h_d_{c}", float(_DEFAULT.h_d[i]), "1", f"damper force ratio at corner {c} (Section 4.3.1)"),
         ]
@@ -89,8 +108,14 @@ class FullCarBody(LtiSubsystemSlave):
     def build_system(self) -> StateSpace:
         corner = lambda base, **kw: np.array([self.positive(f"{base}_{c}", **kw) for c in CORNERS])  # noqa: E731
         params = FullCarParams(
-            M_b=self.positive("M_b"), J_pitch=self.positive("J_pitch"), J_roll=self.positive("J_roll"),
-            K_c=corner("K_c"), l_f=self.positive("l_f"), l_r=self.positive("l_r"),
-            half_track=corner("half_track"), h_c=corner("h_c"), h_d=corner("h_d"),
+            M_b=self.positive("M_b"),
+            J_pitch=self.positive("J_pitch"),
+            J_roll=self.positive("J_roll"),
+            K_c=corner("K_c"),
+            l_f=self.positive("l_f"),
+            l_r=self.positive("l_r"),
+            half_track=corner("half_track"),
+            h_c=corner("h_c"),
+            h_d=corner("h_d"),
         )
         return body_state_space(params)

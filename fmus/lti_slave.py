@@ -7,6 +7,7 @@ states are integrated exactly for piecewise-constant inputs (thesis Method 2, Eq
 4.26-4.31).  The FMU's inputs/outputs map one-to-one onto the state space's named inputs and a
 subset of its named outputs.
 """
+
 from __future__ import annotations
 
 from typing import Any, ClassVar

@@ -13,6 +13,7 @@ declared interface (:class:`mr_cosim.fmus.variables.FmuVariable`):
   every calculatedParameter, depending on the inputs it feeds through plus all
   parameters (the outputs are computed from parameters in ``exitInitializationMode``).
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterable
@@ -22,8 +23,17 @@ from xml.etree import ElementTree as ET
 from mr_cosim.fmus.variables import UNIT_DEFINITIONS, FmuVariable
 
 # FMI 2.0 order of the children of fmiModelDescription.
-_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
-          "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure")
+_ORDER = (
+    "ModelExchange",
+    "CoSimulation",
+    "UnitDefinitions",
+    "TypeDefinitions",
+    "LogCategories",
+    "DefaultExperiment",
+    "VendorAnnotations",
+    "ModelVariables",
+    "ModelStructure",
+)
 _BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
 
 
@@ -67,8 +77,11 @@ def fix_model_description(xml_bytes: bytes, variables: Iterable[FmuVariable]) ->
     for name in sorted(used_units):
         unit = ET.SubElement(units, "Unit", name=name)
         exponents = UNIT_DEFINITIONS[name]
-        attrs = {k: repr(float(v)) if k in ("factor", "offset") else str(int(v))
-                 for k, v in exponents.items() if k in _BASE_UNIT_KEYS}
+        attrs = {
+            k: repr(float(v)) if k in ("factor", "offset") else str(int(v))
+            for k, v in exponents.items()
+            if k in _BASE_UNIT_KEYS
+        }
         ET.SubElement(unit, "BaseUnit", attrs)
 
     parameters = [n for n, v in declared.items() if v.causality == "parameter"]
@@ -79,7 +92,8 @@ def fix_model_description(xml_bytes: bytes, variables: Iterable[FmuVariable]) ->
         for var in sorted(outputs, key=lambda v: index[v.name]):
             ET.SubElement(node, "Unknown", _unknown_attrs(index[var.name], _dependencies(var, index)))
     initial_unknowns = [
-        v for v in declared.values()
+        v
+        for v in declared.values()
         if (v.causality == "output" and v.resolved_initial in ("approx", "calculated"))
         or v.causality == "calculatedParameter"
     ]

@@ -13,6 +13,7 @@ model force at the inputs and that state.  ``F_d`` is positive when it resists e
 previous velocity, acceleration sign, Bouc-Wen y and z, energy, clip count) is saved by
 ``fmi2GetFMUstate``.
 """
+
 from __future__ import annotations
 
 import json
@@ -42,8 +43,7 @@ def load_damper_table(path: str, model: str, parameter_name: str = "data_file") 
     tables = doc.get("models") if isinstance(doc, dict) else None
     if isinstance(tables, dict):
         if model not in tables:
-            raise ParameterError(parameter_name, f"a file holding a {model!r} table "
-                                                 f"(it holds {sorted(tables)})", path)
+            raise ParameterError(parameter_name, f"a file holding a {model!r} table (it holds {sorted(tables)})", path)
         data = tables[model]
     elif isinstance(doc, dict) and "params" in doc:
         data = doc
@@ -63,10 +63,14 @@ class MRDamper(SubsystemSlave):
 
     DESCRIPTION = "MR damper: NonlinHBV/modNonlinHBV/NVEP/modNVEP/Bouc-Wen/Linear with current lag (thesis Ch. 3)"
     VARIABLES = (
-        parameter("model", DEFAULT_MODEL, "1", f"damper model, one of {', '.join(MODEL_NAMES)}",
-                  type="String"),
-        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON): a name "
-                  "shipped in resources/data or an absolute path", type="String"),
+        parameter("model", DEFAULT_MODEL, "1", f"damper model, one of {', '.join(MODEL_NAMES)}", type="String"),
+        parameter(
+            "data_file",
+            DEFAULT_DATA_FILE,
+            "1",
+            "damper parameter table file (JSON): a name shipped in resources/data or an absolute path",
+            type="String",
+        ),
         parameter("tau", TAU_S, "s", "current-lag time constant, Section 3.5"),
         parameter("f_max", F_MAX_N, "N", "force saturation magnitude, Section 6.6.1"),
         parameter("I_min", CURRENT_MIN_A, "A", "lowest current; commands below are clipped"),
@@ -77,8 +81,12 @@ class MRDamper(SubsystemSlave):
         input_("x_rel", 0.0, "m", "suspension deflection Z_s - Z_us (extension positive)"),
         input_("v_rel", 0.0, "m/s", "suspension deflection rate Zdot_s - Zdot_us"),
         input_("I_cmd", 0.0, "A", "commanded coil current (clipped to [I_min, I_max])"),
-        output("F_d", "N", "damper force, positive when resisting extension (saturated at f_max)",
-               depends_on=("x_rel", "v_rel")),
+        output(
+            "F_d",
+            "N",
+            "damper force, positive when resisting extension (saturated at f_max)",
+            depends_on=("x_rel", "v_rel"),
+        ),
         output("I_eff", "A", "effective (lagged) coil current"),
         output("energy", "J", "electrical energy consumed since the start, Eq. 8.2"),
         output("accel_sign", "1", "sign of the piston acceleration used by (mod)NonlinHBV (+1/-1)"),
@@ -91,9 +99,16 @@ class MRDamper(SubsystemSlave):
         i_min, i_max = self.current_bounds()
         i_eff0 = self.in_range("I_eff0", i_min, i_max)
         self.damper = damper_model.MRDamper(
-            model, table, tau_s=self.positive("tau"), f_max_N=self.positive("f_max"),
-            i_min_A=i_min, i_max_A=i_max, voltage_V=self.positive("voltage"),
-            bw_max_substep_s=self.positive("bw_max_substep"), warn_on_clip=False, i_eff0_A=i_eff0,
+            model,
+            table,
+            tau_s=self.positive("tau"),
+            f_max_N=self.positive("f_max"),
+            i_min_A=i_min,
+            i_max_A=i_max,
+            voltage_V=self.positive("voltage"),
+            bw_max_substep_s=self.positive("bw_max_substep"),
+            warn_on_clip=False,
+            i_eff0_A=i_eff0,
         )
         self.refresh_outputs()
         self._write_state_outputs()
@@ -110,13 +125,16 @@ class MRDamper(SubsystemSlave):
         self.values["F_d"] = self.damper.force(float(self.values["x_rel"]), float(self.values["v_rel"]))
 
     def step(self, t: float, dt: float) -> None:
-        self.values["F_d"] = self.damper.step(float(self.values["x_rel"]), float(self.values["v_rel"]),
-                                              float(self.values["I_cmd"]), dt)
+        self.values["F_d"] = self.damper.step(
+            float(self.values["x_rel"]), float(self.values["v_rel"]), float(self.values["I_cmd"]), dt
+        )
         self._write_state_outputs()
         if self.damper.last_current_clipped and self.values["n_current_clipped"] == 1.0:  # first clip
-            self.log(f"I_cmd = {self.values['I_cmd']!r} A outside [{self.damper.i_min_A}, "
-                     f"{self.damper.i_max_A}] A was clipped (counted in n_current_clipped; logged once)",
-                     Fmi2Status.warning)
+            self.log(
+                f"I_cmd = {self.values['I_cmd']!r} A outside [{self.damper.i_min_A}, "
+                f"{self.damper.i_max_A}] A was clipped (counted in n_current_clipped; logged once)",
+                Fmi2Status.warning,
+            )
 
     def get_internal_state(self) -> Any:
         return {"damper": self.damper.get_state(), "last_current_clipped": self.damper.last_current_clipped}

@@ -7,6 +7,7 @@ A subclass declares its own model parameters and measurement inputs, builds its 
 it implements :meth:`~NMPCControllerSlave.solve` (one component ``step`` from the inputs) and
 :meth:`~NMPCControllerSlave.command_values` (the current outputs of a solve).
 """
+
 from __future__ import annotations
 
 import copy
@@ -40,19 +41,35 @@ def solver_parameters(lag_equations: str) -> tuple[Any, ...]:
     return (
         parameter("I_min", CURRENT_MIN_A, "A", "lowest current (bound of the moves)"),
         parameter("I_max", CURRENT_MAX_A, "A", "highest current (bound of the moves)"),
-        parameter("I_passive", CURRENT_MIN_A, "A", "MRPassive current beyond the control horizon and "
-                  "before the first solve"),
+        parameter(
+            "I_passive", CURRENT_MIN_A, "A", "MRPassive current beyond the control horizon and before the first solve"
+        ),
         parameter("max_iter", 35, "1", "NLP iteration cap (thesis: 35 fmincon iterations)", type="Integer"),
         parameter("method", "gauss-newton", "1", f"NLP method, one of {', '.join(METHODS)}", type="String"),
         parameter("tol", 1e-4, "A", "Gauss-Newton stopping tolerance on the current step"),
         parameter("rtol_cost", 1e-4, "1", "Gauss-Newton stop when the relative cost decrease is below this"),
-        parameter("jit", False, "1", "JIT-compile the horizon with the system C compiler (seconds per "
-                  "instance, faster solves)", type="Boolean"),
+        parameter(
+            "jit",
+            False,
+            "1",
+            "JIT-compile the horizon with the system C compiler (seconds per instance, faster solves)",
+            type="Boolean",
+        ),
         parameter("preview_spacing", 0.01, "s", "time between the preview inputs (RoadSource preview_spacing)"),
-        parameter("model", DEFAULT_MODEL, "1", f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
-                  type="String"),
-        parameter("data_file", DEFAULT_DATA_FILE, "1", "damper parameter table file (JSON): a name shipped in "
-                  "resources/data or an absolute path", type="String"),
+        parameter(
+            "model",
+            DEFAULT_MODEL,
+            "1",
+            f"damper model of the prediction, one of {', '.join(NMPC_MODELS)}",
+            type="String",
+        ),
+        parameter(
+            "data_file",
+            DEFAULT_DATA_FILE,
+            "1",
+            "damper parameter table file (JSON): a name shipped in resources/data or an absolute path",
+            type="String",
+        ),
         parameter("tau", TAU_S, "s", f"current-lag time constant ({lag_equations})"),
         parameter("f_max", F_MAX_N, "N", "damper force saturation (Section 6.6.1)"),
     )
@@ -61,18 +78,28 @@ def solver_parameters(lag_equations: str) -> tuple[Any, ...]:
 def solver_outputs(what: str) -> tuple[Any, ...]:
     """The solver-statistics outputs every NMPC FMU has (``what``: the current(s) it holds)."""
     return (
-        output("status", "1", "solver status of the last solve: 0 optimal, 1 iteration cap, 2 failed "
-               f"(holding the last feasible {what})"),
+        output(
+            "status",
+            "1",
+            f"solver status of the last solve: 0 optimal, 1 iteration cap, 2 failed (holding the last feasible {what})",
+        ),
         output("iterations", "1", "NLP iterations of the last solve"),
         output("solve_time", "s", "wall-clock time of the last solve"),
-        output("solve_cpu_time", "s", "CPU time of the calling thread in the last solve (what the solve cost "
-               "without the waits of a loaded machine)"),
+        output(
+            "solve_cpu_time",
+            "s",
+            "CPU time of the calling thread in the last solve (what the solve cost "
+            "without the waits of a loaded machine)",
+        ),
         output("compiled", "1", "1 when the solver runs code-generated C (codegen), 0 when it is interpreted"),
         output("cost", "1", "Eq. 6.20 cost of the last solution (0 after a failure)"),
         output("n_solves", "1", "number of controller solves since the start"),
         output("n_failed", "1", f"number of failed solves ({what} held) since the start"),
-        output("step_time_total", "s", "wall-clock time spent in this FMU's doStep since the start (solves "
-               "and their data handling)"),
+        output(
+            "step_time_total",
+            "s",
+            "wall-clock time spent in this FMU's doStep since the start (solves and their data handling)",
+        ),
     )
 
 
@@ -89,8 +116,12 @@ def built_controller(slave: SubsystemSlave, files: tuple[str, ...], build: Calla
     (fmi2Reset, a second instance, setFMUstate with other parameters) then costs no rebuild.
     ``files``: data files read by ``build`` (their size and mtime are part of the key)."""
     stamps = tuple((f, os.stat(f).st_size, os.stat(f).st_mtime_ns) for f in files)
-    key = (type(slave).__name__, tuple(sorted((k, repr(v)) for k, v in slave._parameter_values().items())),
-           slave.resources, stamps)
+    key = (
+        type(slave).__name__,
+        tuple(sorted((k, repr(v)) for k, v in slave._parameter_values().items())),
+        slave.resources,
+        stamps,
+    )
     if key not in _BUILT:
         _BUILT[key] = build()
         while len(_BUILT) > _BUILT_MAX:
@@ -128,21 +159,31 @@ class NMPCControllerSlave(SubsystemSlave):
         """Keyword arguments every NMPC settings record takes, from the common parameters."""
         i_min, i_max = self.current_bounds()
         return dict(
-            n_p=self.integer("N_p", 1, 3000), hold_samples=self.integer("hold_samples", 1, 1000),
-            dt_s=self.positive("dt"), n_moves_max=self.integer("n_moves_max", 1, 10),
-            i_min_A=i_min, i_max_A=i_max, i_passive_A=self.in_range("I_passive", i_min, i_max),
-            max_iter=self.integer("max_iter", 1, 10_000), method=self.choice("method", METHODS),
-            tol=self.positive("tol"), rtol_cost=self.positive("rtol_cost", allow_zero=True),
-            jit=bool(self.values["jit"]))
+            n_p=self.integer("N_p", 1, 3000),
+            hold_samples=self.integer("hold_samples", 1, 1000),
+            dt_s=self.positive("dt"),
+            n_moves_max=self.integer("n_moves_max", 1, 10),
+            i_min_A=i_min,
+            i_max_A=i_max,
+            i_passive_A=self.in_range("I_passive", i_min, i_max),
+            max_iter=self.integer("max_iter", 1, 10_000),
+            method=self.choice("method", METHODS),
+            tol=self.positive("tol"),
+            rtol_cost=self.positive("rtol_cost", allow_zero=True),
+            jit=bool(self.values["jit"]),
+        )
 
     def preview_knots(self, n_samples: int, dt_s: float, off_road: bool) -> int:
         """Preview inputs the horizon reaches into (``ParameterError`` beyond the 30 inputs)."""
         self.spacing_s = self.positive("preview_spacing")
         need = knots_needed(n_samples, dt_s, self.spacing_s, off_road)
         if need > N_PREVIEW_MAX:
-            raise ParameterError("N_p", f"a horizon N_p * hold_samples * dt = {n_samples * dt_s:g} s within "
-                                        f"{N_PREVIEW_MAX} preview inputs of preview_spacing = {self.spacing_s:g} s",
-                                 self.values["N_p"])
+            raise ParameterError(
+                "N_p",
+                f"a horizon N_p * hold_samples * dt = {n_samples * dt_s:g} s within "
+                f"{N_PREVIEW_MAX} preview inputs of preview_spacing = {self.spacing_s:g} s",
+                self.values["N_p"],
+            )
         self._sample_times = preview_sample_times(n_samples, dt_s, off_road)
         return need
 
@@ -154,9 +195,19 @@ class NMPCControllerSlave(SubsystemSlave):
         self.n_solves = self.n_failed = 0
         self.step_time_total_s = 0.0
         self.values.update(passive)
-        self.values.update({"status": 0.0, "iterations": 0.0, "solve_time": 0.0, "solve_cpu_time": 0.0,
-                            "compiled": float(bool(getattr(nmpc.solver, "compiled", False))), "cost": 0.0,
-                            "n_solves": 0.0, "n_failed": 0.0, "step_time_total": 0.0})
+        self.values.update(
+            {
+                "status": 0.0,
+                "iterations": 0.0,
+                "solve_time": 0.0,
+                "solve_cpu_time": 0.0,
+                "compiled": float(bool(getattr(nmpc.solver, "compiled", False))),
+                "cost": 0.0,
+                "n_solves": 0.0,
+                "n_failed": 0.0,
+                "step_time_total": 0.0,
+            }
+        )
 
     def solve(self) -> Any:  # pragma: no cover - every NMPC FMU defines it
         """One component NMPC step from the present inputs."""
@@ -186,14 +237,26 @@ class NMPCControllerSlave(SubsystemSlave):
         self.n_solves += 1
         self.n_failed += int(not res.success)
         self.values.update(self.command_values(res))
-        self.values.update({"status": STATUS_CODES[res.status], "iterations": float(res.iterations),
-                            "solve_time": float(elapsed), "solve_cpu_time": float(cpu),
-                            "cost": float(res.cost) if res.success else 0.0,
-                            "n_solves": float(self.n_solves), "n_failed": float(self.n_failed)})
+        self.values.update(
+            {
+                "status": STATUS_CODES[res.status],
+                "iterations": float(res.iterations),
+                "solve_time": float(elapsed),
+                "solve_cpu_time": float(cpu),
+                "cost": float(res.cost) if res.success else 0.0,
+                "n_solves": float(self.n_solves),
+                "n_failed": float(self.n_failed),
+            }
+        )
 
     def get_internal_state(self) -> Any:
-        return {"memory": self.nmpc.memory.get_state(), "next_solve_s": self.next_solve_s,
-                "n_solves": self.n_solves, "n_failed": self.n_failed, "step_time_total": self.step_time_total_s}
+        return {
+            "memory": self.nmpc.memory.get_state(),
+            "next_solve_s": self.next_solve_s,
+            "n_solves": self.n_solves,
+            "n_failed": self.n_failed,
+            "step_time_total": self.step_time_total_s,
+        }
 
     def set_internal_state(self, state: Any) -> None:
         self.nmpc.memory.set_state(state["memory"])
@@ -202,5 +265,15 @@ class NMPCControllerSlave(SubsystemSlave):
         self.step_time_total_s = float(state.get("step_time_total", 0.0))
 
 
-__all__ = ["N_PREVIEW_MAX", "NMPC_MODELS", "NMPCControllerSlave", "STATUS_CODES", "built_controller",
-           "knots_needed", "preview_sample_times", "road_samples", "solver_outputs", "solver_parameters"]
+__all__ = [
+    "N_PREVIEW_MAX",
+    "NMPC_MODELS",
+    "NMPCControllerSlave",
+    "STATUS_CODES",
+    "built_controller",
+    "knots_needed",
+    "preview_sample_times",
+    "road_samples",
+    "solver_outputs",
+    "solver_parameters",
+]

@@ -26,6 +26,7 @@ outputs that never move get 1).
 failures hold the last feasible currents (``status`` = 2), always finite and in bounds; the warm
 start, last currents and grid time are part of the FMU state.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -70,14 +71,18 @@ NINETY_KMH_MPS = 25.0
 def _corner_inputs() -> list[Any]:
     out = []
     for c in CORNERS:
-        out += [input_(f"Z_w_{c}", 0.0, "m", f"wheel {c} displacement from static equilibrium"),
-                input_(f"Zdot_w_{c}", 0.0, "m/s", f"wheel {c} velocity"),
-                input_(f"I_eff_{c}", 0.0, "A", f"effective (lagged) damper current {c}"),
-                input_(f"accel_sign_{c}", 1.0, "1", f"damper {c} acceleration sign (NonlinHBV prediction only)"),
-                input_(f"v_rel_{c}", 0.0, "m/s", f"damper {c} deflection rate (hysteresis memory)"),
-                input_(f"Z_r_{c}", 0.0, "m", f"road height under wheel {c} now")]
-        out += [input_(n, 0.0, "m", f"previewed road height under wheel {c}, {k} preview_spacing ahead")
-                for k, n in enumerate(PREVIEW_NAMES[c], start=1)]
+        out += [
+            input_(f"Z_w_{c}", 0.0, "m", f"wheel {c} displacement from static equilibrium"),
+            input_(f"Zdot_w_{c}", 0.0, "m/s", f"wheel {c} velocity"),
+            input_(f"I_eff_{c}", 0.0, "A", f"effective (lagged) damper current {c}"),
+            input_(f"accel_sign_{c}", 1.0, "1", f"damper {c} acceleration sign (NonlinHBV prediction only)"),
+            input_(f"v_rel_{c}", 0.0, "m/s", f"damper {c} deflection rate (hysteresis memory)"),
+            input_(f"Z_r_{c}", 0.0, "m", f"road height under wheel {c} now"),
+        ]
+        out += [
+            input_(n, 0.0, "m", f"previewed road height under wheel {c}, {k} preview_spacing ahead")
+            for k, n in enumerate(PREVIEW_NAMES[c], start=1)
+        ]
     return out
 
 
@@ -86,25 +91,48 @@ class FullCarNMPCController(NMPCControllerSlave):
 
     DESCRIPTION = "Full-car NMPC of the four MR damper currents with road preview, dual rate (thesis Sec. 7.3)"
     VARIABLES = (
-        parameter("N_p", 3, "1", "prediction steps at the controller rate (thesis N_p, Table 8.10: 2 ... 5)",
-                  type="Integer"),
+        parameter(
+            "N_p", 3, "1", "prediction steps at the controller rate (thesis N_p, Table 8.10: 2 ... 5)", type="Integer"
+        ),
         parameter("hold_samples", 10, "1", "prediction samples each move is held (10 = dual rate)", type="Integer"),
         parameter("n_moves_max", 10, "1", "control-horizon cap per corner", type="Integer"),
         parameter("dt", 1e-3, "s", "prediction sample time (plant step)"),
-        *(parameter(n, float(q), "1", f"output weight Q of {FC_OUTPUT_NAMES[i]} (Section 7.3.2)")
-          for i, (n, q) in enumerate(zip(_Q_NAMES, Q_SECTION_7_3_2))),
-        *(parameter(f"R_{c}", float(r), "1", f"move weight R of corner {c} [1/A2] (Section 7.3.2)")
-          for c, r in zip(CORNERS, R_SECTION_7_3_2)),
-        *(parameter(n, 0.0, "1", f"normalisation of {FC_OUTPUT_NAMES[i]} in Eq. 6.20 (SI unit of the output); "
-                    "all 0 = twice the passive bump-response maxima") for i, n in enumerate(_SCALE_NAMES)),
-        parameter("scale_speed", NINETY_KMH_MPS, "m/s", "vehicle speed of the bump response that sets the "
-                  "automatic normalisation"),
+        *(
+            parameter(n, float(q), "1", f"output weight Q of {FC_OUTPUT_NAMES[i]} (Section 7.3.2)")
+            for i, (n, q) in enumerate(zip(_Q_NAMES, Q_SECTION_7_3_2))
+        ),
+        *(
+            parameter(f"R_{c}", float(r), "1", f"move weight R of corner {c} [1/A2] (Section 7.3.2)")
+            for c, r in zip(CORNERS, R_SECTION_7_3_2)
+        ),
+        *(
+            parameter(
+                n,
+                0.0,
+                "1",
+                f"normalisation of {FC_OUTPUT_NAMES[i]} in Eq. 6.20 (SI unit of the output); "
+                "all 0 = twice the passive bump-response maxima",
+            )
+            for i, n in enumerate(_SCALE_NAMES)
+        ),
+        parameter(
+            "scale_speed",
+            NINETY_KMH_MPS,
+            "m/s",
+            "vehicle speed of the bump response that sets the automatic normalisation",
+        ),
         *solver_parameters("Eq. 7.1, Section 3.5"),
         parameter("wheelbase", 2.7, "m", "axle distance of the automatic-normalisation bump response"),
         *(input_(n, 0.0, u, f"body state {n}") for n, u in zip(BODY_INPUTS, _BODY_UNITS)),
         *_corner_inputs(),
-        *(output(f"I_cmd_{c}", "A", f"commanded damper current {c}: first optimal move, held until the next "
-                 "solve, in [I_min, I_max]") for c in CORNERS),
+        *(
+            output(
+                f"I_cmd_{c}",
+                "A",
+                f"commanded damper current {c}: first optimal move, held until the next solve, in [I_min, I_max]",
+            )
+            for c in CORNERS
+        ),
         *solver_outputs("currents"),
     )
 
@@ -112,25 +140,32 @@ class FullCarNMPCController(NMPCControllerSlave):
         q = tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES)
         if not any(w > 0 for w in q):
             raise ParameterError("Q", "at least one output weight Q[1..25] > 0", 0.0)
-        return FullCarNMPCSettings(q=q, r=tuple(self.positive(f"R_{c}", allow_zero=True) for c in CORNERS),
-                                   **self.horizon_settings())
+        return FullCarNMPCSettings(
+            q=q, r=tuple(self.positive(f"R_{c}", allow_zero=True) for c in CORNERS), **self.horizon_settings()
+        )
 
     def _scales(self, table: Any, model: str, s: FullCarNMPCSettings, tau: float, f_max: float) -> np.ndarray:
         given = np.array([self.positive(n, allow_zero=True) for n in _SCALE_NAMES])
         if np.any(given != 0.0):
             bad = [n for n, v in zip(_SCALE_NAMES, given) if not v > 0.0]
             if bad:
-                raise ParameterError(bad[0], "a normalisation > 0 (or every y_scale 0 for the automatic one)",
-                                     self.values[bad[0]])
+                raise ParameterError(
+                    bad[0], "a normalisation > 0 (or every y_scale 0 for the automatic one)", self.values[bad[0]]
+                )
             return given
-        dampers = tuple(DamperComponent(model, table, tau_s=tau, f_max_N=f_max, i_min_A=s.i_min_A,
-                                        i_max_A=s.i_max_A, warn_on_clip=False) for _ in CORNERS)
+        dampers = tuple(
+            DamperComponent(
+                model, table, tau_s=tau, f_max_N=f_max, i_min_A=s.i_min_A, i_max_A=s.i_max_A, warn_on_clip=False
+            )
+            for _ in CORNERS
+        )
         plant = FullCarPlant(dampers, FullCarParams(), dt_s=s.dt_s)
         wheelbase = self.positive("wheelbase")
         speed = self.positive("scale_speed")
         simulate_full_car(plant, FullCarRoad(FlatRoad(), wheelbase, speed), 1.0, constant_current_A=s.i_passive_A)
-        run = simulate_full_car(plant, FullCarRoad(StepBump.for_speed(speed), wheelbase, speed), 3.0,
-                                constant_current_A=s.i_passive_A)
+        run = simulate_full_car(
+            plant, FullCarRoad(StepBump.for_speed(speed), wheelbase, speed), 3.0, constant_current_A=s.i_passive_A
+        )
         return full_car_output_scales(run["Y"][: len(FC_OUTPUT_NAMES)], s.q)
 
     def initialise(self) -> None:
@@ -142,19 +177,35 @@ class FullCarNMPCController(NMPCControllerSlave):
 
         def build() -> FullCarNMPC:
             scales = self._scales(table, model, s, tau, f_max)
-            return FullCarNMPC(discretise_full_car(FullCarParams(), s.dt_s, tau),
-                               prediction_damper_force(model, table), f_max, scales, s)
+            return FullCarNMPC(
+                discretise_full_car(FullCarParams(), s.dt_s, tau),
+                prediction_damper_force(model, table),
+                f_max,
+                scales,
+                s,
+            )
 
-        self.start(built_controller(self, (self.data_file("data_file"),), build), s,
-                   {f"I_cmd_{c}": s.i_passive_A for c in CORNERS})
+        self.start(
+            built_controller(self, (self.data_file("data_file"),), build),
+            s,
+            {f"I_cmd_{c}": s.i_passive_A for c in CORNERS},
+        )
 
     def measured_state(self) -> np.ndarray:
         """The 26 prediction states (:data:`mr_cosim.components.control.nmpc.full_car.FC_STATE_NAMES`) from the inputs."""
         v = self.values
         corner = lambda base: [float(v[f"{base}_{c}"]) for c in CORNERS]  # noqa: E731
         signs = [1.0 if x >= 0.0 else -1.0 for x in corner("accel_sign")]
-        return np.array([*(float(v[n]) for n in BODY_INPUTS), *corner("Z_w"), *corner("Zdot_w"),
-                         *corner("I_eff"), *corner("v_rel"), *signs])
+        return np.array(
+            [
+                *(float(v[n]) for n in BODY_INPUTS),
+                *corner("Z_w"),
+                *corner("Zdot_w"),
+                *corner("I_eff"),
+                *corner("v_rel"),
+                *signs,
+            ]
+        )
 
     def preview_samples(self) -> np.ndarray:
         """4 x N road samples of the prediction (corners FL, FR, RL, RR)."""

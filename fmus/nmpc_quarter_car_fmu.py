@@ -67,6 +67,7 @@ slower component.  Before the first solve ``I_cmd = I_passive`` (MRPassive, 0 A)
 (:mod:`mr_cosim.fmus.slave_base`).  The full controller state (warm-start moves, last current, next
 solve time, statistics) is part of the FMU state.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -108,8 +109,9 @@ PREVIEW_NAMES = array_names("preview", N_PREVIEW_MAX)
 STATE_INPUTS = ("Z_s", "Zdot_s", "Z_us", "Zdot_us", "I_eff", "accel_sign")
 
 
-def passive_bump_scales(damper: DamperComponent, params: QuarterCarParams, dt_s: float, speed_mps: float,
-                        current_A: float) -> np.ndarray:
+def passive_bump_scales(
+    damper: DamperComponent, params: QuarterCarParams, dt_s: float, speed_mps: float, current_A: float
+) -> np.ndarray:
     """Eq. 6.20 scales from the MRPassive on-road response to the 0.02 m step bump (Section 8.3):
     1 s settling on a flat road at ``current_A``, then 3 s over the bump."""
     plant = QuarterCarPlant(damper, params, dt_s=dt_s)
@@ -122,42 +124,104 @@ class QuarterCarNMPCController(NMPCControllerSlave):
 
     DESCRIPTION = "Quarter-car NMPC of the MR damper current with road preview, dual rate (thesis Sec. 6.6)"
     VARIABLES = (
-        parameter("prediction", "on_road", "1", f"prediction model, one of {', '.join(PREDICTIONS)} "
-                  "(off_road: Section 6.6.4 P-LUT sinkage)", type="String"),
-        parameter("N_p", 10, "1", f"prediction steps at the controller rate (thesis N_p); horizon = "
-                  f"N_p * hold_samples * dt, within the {N_PREVIEW_MAX} preview inputs", type="Integer"),
-        parameter("hold_samples", 10, "1", "prediction samples each move is held: 10 = dual rate (10 ms "
-                  "controller, 1 ms prediction), 1 = single rate (Section 6.6.2)", type="Integer"),
-        parameter("n_moves_max", 10, "1", "control-horizon cap (optimised moves = min(N_p, n_moves_max); "
-                  "MRPassive beyond)", type="Integer"),
+        parameter(
+            "prediction",
+            "on_road",
+            "1",
+            f"prediction model, one of {', '.join(PREDICTIONS)} (off_road: Section 6.6.4 P-LUT sinkage)",
+            type="String",
+        ),
+        parameter(
+            "N_p",
+            10,
+            "1",
+            f"prediction steps at the controller rate (thesis N_p); horizon = "
+            f"N_p * hold_samples * dt, within the {N_PREVIEW_MAX} preview inputs",
+            type="Integer",
+        ),
+        parameter(
+            "hold_samples",
+            10,
+            "1",
+            "prediction samples each move is held: 10 = dual rate (10 ms "
+            "controller, 1 ms prediction), 1 = single rate (Section 6.6.2)",
+            type="Integer",
+        ),
+        parameter(
+            "n_moves_max",
+            10,
+            "1",
+            "control-horizon cap (optimised moves = min(N_p, n_moves_max); MRPassive beyond)",
+            type="Integer",
+        ),
         parameter("dt", 1e-3, "s", "prediction sample time (plant step)"),
-        *(parameter(n, float(q), "1", f"output weight Q of {OUTPUT_NAMES[i]} (Eq. 6.20, Table 8.1)")
-          for i, (n, q) in enumerate(zip(_Q_NAMES, Q_TABLE_8_1))),
+        *(
+            parameter(n, float(q), "1", f"output weight Q of {OUTPUT_NAMES[i]} (Eq. 6.20, Table 8.1)")
+            for i, (n, q) in enumerate(zip(_Q_NAMES, Q_TABLE_8_1))
+        ),
         parameter("R", R_TABLE_8_1, "1", "move weight R [1/A2] (Eq. 6.20, Table 8.1)"),
-        *(parameter(n, 0.0, "1", f"normalisation of {OUTPUT_NAMES[i]} in Eq. 6.20 (SI unit of the "
-                    f"output); all 0 = twice the passive bump-response maxima")
-          for i, n in enumerate(_SCALE_NAMES)),
-        parameter("scale_speed", THIRTY_MPH_MPS, "m/s", "vehicle speed of the bump response that sets the "
-                  "automatic normalisation"),
+        *(
+            parameter(
+                n,
+                0.0,
+                "1",
+                f"normalisation of {OUTPUT_NAMES[i]} in Eq. 6.20 (SI unit of the "
+                f"output); all 0 = twice the passive bump-response maxima",
+            )
+            for i, n in enumerate(_SCALE_NAMES)
+        ),
+        parameter(
+            "scale_speed",
+            THIRTY_MPH_MPS,
+            "m/s",
+            "vehicle speed of the bump response that sets the automatic normalisation",
+        ),
         *solver_parameters("Eqs. 6.13-6.14"),
-        parameter("codegen", True, "1", "off-road: compile the solver's functions to C once and cache them by "
-                  "a hash of the code (falls back to interpreted without a C compiler)", type="Boolean"),
+        parameter(
+            "codegen",
+            True,
+            "1",
+            "off-road: compile the solver's functions to C once and cache them by "
+            "a hash of the code (falls back to interpreted without a C compiler)",
+            type="Boolean",
+        ),
         parameter("m_s", _DEFAULT.m_s, "kg", "sprung (quarter body) mass, Table 4.1"),
         parameter("m_us", _DEFAULT.m_us, "kg", "unsprung (wheel) mass, Table 4.1"),
         parameter("K_c", _DEFAULT.K_c, "N/m", "suspension spring stiffness, Table 4.1"),
         parameter("K_t", _DEFAULT.K_t, "N/m", "tyre vertical stiffness, Table 4.1 (on-road prediction)"),
         parameter("soil", "dry_sand", "1", f"off-road: soil, one of {', '.join(soil_names())}", type="String"),
-        parameter("plut_file", "", "1", "off-road: P-LUT file (.npz), name in resources/data or absolute path; "
-                  "empty = the cached thesis-grid table of the soil", type="String"),
-        parameter("slip_source", "measured", "1", "off-road: slip held over the horizon (Section 6.6.4), "
-                  f"one of {', '.join(SLIP_SOURCES)} (measured: input sr_measured; parameter: slip)", type="String"),
+        parameter(
+            "plut_file",
+            "",
+            "1",
+            "off-road: P-LUT file (.npz), name in resources/data or absolute path; "
+            "empty = the cached thesis-grid table of the soil",
+            type="String",
+        ),
+        parameter(
+            "slip_source",
+            "measured",
+            "1",
+            "off-road: slip held over the horizon (Section 6.6.4), "
+            f"one of {', '.join(SLIP_SOURCES)} (measured: input sr_measured; parameter: slip)",
+            type="String",
+        ),
         parameter("slip", 0.2, "1", "off-road: slip ratio held over the horizon when slip_source = parameter"),
         parameter("slope", 0.0, "rad", "off-road: terrain slope of the sinkage geometry (TyreSoil slope)"),
-        parameter("n_knots", N_KNOTS_DEFAULT, "1", "off-road: P-LUT load knots around the present load given "
-                  "to the solver", type="Integer"),
+        parameter(
+            "n_knots",
+            N_KNOTS_DEFAULT,
+            "1",
+            "off-road: P-LUT load knots around the present load given to the solver",
+            type="Integer",
+        ),
         parameter("sr_eq_plant", 0.0, "1", "off-road: slip of the plant's static equilibrium (TyreSoil sr_eq)"),
-        parameter("sr_eq_controller", 0.2, "1", "off-road: slip of the controller's linearisation "
-                  "equilibrium (Eqs. 6.21-6.27)"),
+        parameter(
+            "sr_eq_controller",
+            0.2,
+            "1",
+            "off-road: slip of the controller's linearisation equilibrium (Eqs. 6.21-6.27)",
+        ),
         input_("Z_s", 0.0, "m", "sprung-mass displacement from static equilibrium"),
         input_("Zdot_s", 0.0, "m/s", "sprung-mass velocity"),
         input_("Z_us", 0.0, "m", "unsprung-mass displacement from static equilibrium"),
@@ -165,31 +229,44 @@ class QuarterCarNMPCController(NMPCControllerSlave):
         input_("I_eff", 0.0, "A", "effective (lagged) damper current"),
         input_("accel_sign", 1.0, "1", "damper acceleration sign +1/-1 (NonlinHBV prediction only)"),
         input_("Z_r", 0.0, "m", "road height under the wheel now"),
-        input_("sr_measured", 0.2, "1", "off-road: measured slip ratio (TyreSoil slip), held over the horizon "
-               "when slip_source = measured"),
-        *(input_(n, 0.0, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
-          for k, n in enumerate(PREVIEW_NAMES, start=1)),
-        output("I_cmd", "A", "commanded damper current: first optimal move, held until the next solve, "
-               "in [I_min, I_max]"),
+        input_(
+            "sr_measured",
+            0.2,
+            "1",
+            "off-road: measured slip ratio (TyreSoil slip), held over the horizon when slip_source = measured",
+        ),
+        *(
+            input_(n, 0.0, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
+            for k, n in enumerate(PREVIEW_NAMES, start=1)
+        ),
+        output(
+            "I_cmd", "A", "commanded damper current: first optimal move, held until the next solve, in [I_min, I_max]"
+        ),
         *solver_outputs("current"),
     )
 
     # ------------------------------------------------------------------ parameters
     def _settings(self) -> NMPCSettings:
-        return NMPCSettings(q=tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES),
-                            r=self.positive("R", allow_zero=True), **self.horizon_settings())
+        return NMPCSettings(
+            q=tuple(self.positive(n, allow_zero=True) for n in _Q_NAMES),
+            r=self.positive("R", allow_zero=True),
+            **self.horizon_settings(),
+        )
 
-    def _scales(self, damper_table: Any, model: str, params: QuarterCarParams, s: NMPCSettings,
-                tau: float, f_max: float) -> np.ndarray:
+    def _scales(
+        self, damper_table: Any, model: str, params: QuarterCarParams, s: NMPCSettings, tau: float, f_max: float
+    ) -> np.ndarray:
         given = np.array([self.positive(n, allow_zero=True) for n in _SCALE_NAMES])
         if np.all(given == 0.0):
-            damper = DamperComponent(model, damper_table, tau_s=tau, f_max_N=f_max, i_min_A=s.i_min_A,
-                                     i_max_A=s.i_max_A, warn_on_clip=False)
+            damper = DamperComponent(
+                model, damper_table, tau_s=tau, f_max_N=f_max, i_min_A=s.i_min_A, i_max_A=s.i_max_A, warn_on_clip=False
+            )
             return passive_bump_scales(damper, params, s.dt_s, self.positive("scale_speed"), s.i_passive_A)
         bad = [n for n, v in zip(_SCALE_NAMES, given) if not v > 0.0]
         if bad:
-            raise ParameterError(bad[0], "a normalisation > 0 (or every y_scale 0 for the automatic one)",
-                                 self.values[bad[0]])
+            raise ParameterError(
+                bad[0], "a normalisation > 0 (or every y_scale 0 for the automatic one)", self.values[bad[0]]
+            )
         return given
 
     def initialise(self) -> None:
@@ -198,10 +275,11 @@ class QuarterCarNMPCController(NMPCControllerSlave):
         model = self.choice("model", NMPC_MODELS)
         table = load_damper_table(self.data_file("data_file"), model)
         tau, f_max = self.positive("tau"), self.positive("f_max")
-        params = QuarterCarParams(m_s=self.positive("m_s"), m_us=self.positive("m_us"),
-                                  K_c=self.positive("K_c"), K_t=self.positive("K_t"))
+        params = QuarterCarParams(
+            m_s=self.positive("m_s"), m_us=self.positive("m_us"), K_c=self.positive("K_c"), K_t=self.positive("K_t")
+        )
         self.off_road = prediction == "off_road"
-        self._preview_used = PREVIEW_NAMES[:self.preview_knots(s.n_samples, s.dt_s, self.off_road)]
+        self._preview_used = PREVIEW_NAMES[: self.preview_knots(s.n_samples, s.dt_s, self.off_road)]
         files = [self.data_file("data_file")]
         codegen = bool(self.values["codegen"])
         if self.off_road:
@@ -210,8 +288,9 @@ class QuarterCarNMPCController(NMPCControllerSlave):
             try:
                 slope = check_slope(float(self.values["slope"]))
             except ValueError as exc:
-                raise ParameterError("slope", f"a slope within the TyreSoil limits ({exc})",
-                                     self.values["slope"]) from None
+                raise ParameterError(
+                    "slope", f"a slope within the TyreSoil limits ({exc})", self.values["slope"]
+                ) from None
             n_knots = self.integer("n_knots", 2, 100_000)
             sr_eq_plant = self.in_range("sr_eq_plant", -1.0, 1.0)
             sr_eq_controller = self.in_range("sr_eq_controller", -1.0, 1.0)
@@ -224,10 +303,21 @@ class QuarterCarNMPCController(NMPCControllerSlave):
             discrete = discretise_quarter_car(params, s.dt_s, tau)
             force = prediction_damper_force(model, table)
             if self.off_road:
-                return OffroadQuarterCarNMPC(discrete, plut, params, force, f_max, scales, slip, s,
-                                             sr_eq_plant=sr_eq_plant, sr_eq_controller=sr_eq_controller,
-                                             slope_rad=slope, n_knots=n_knots,
-                                             compile_functions=compile_functions if codegen else None)
+                return OffroadQuarterCarNMPC(
+                    discrete,
+                    plut,
+                    params,
+                    force,
+                    f_max,
+                    scales,
+                    slip,
+                    s,
+                    sr_eq_plant=sr_eq_plant,
+                    sr_eq_controller=sr_eq_controller,
+                    slope_rad=slope,
+                    n_knots=n_knots,
+                    compile_functions=compile_functions if codegen else None,
+                )
             return QuarterCarNMPC(discrete, force, f_max, scales, s)
 
         self.start(built_controller(self, tuple(files), build), s, {"I_cmd": s.i_passive_A})

@@ -5,6 +5,7 @@ The FMU name is the pythonfmu class name and so the FMI ``modelIdentifier`` (the
 the FMU's ``resources/data/`` folder (damper tables, P-LUTs) so file parameters resolve
 inside the FMU.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,7 +32,9 @@ FMU_SPECS: tuple[FmuSpec, ...] = (
     FmuSpec("RoadSource", "mr_cosim.fmus.road_source_fmu", ("road_profile_*.csv",)),
     FmuSpec("TyreSoil", "mr_cosim.fmus.tyre_soil_fmu", ("plut_*.npz", "plut_*.json")),
     FmuSpec("TractionController", "mr_cosim.fmus.traction_controller_fmu", ("plut_*.npz", "plut_*.json")),
-    FmuSpec("QuarterCarNMPCController", "mr_cosim.fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")),
+    FmuSpec(
+        "QuarterCarNMPCController", "mr_cosim.fmus.nmpc_quarter_car_fmu", ("damper_*.json", "plut_*.npz", "plut_*.json")
+    ),
     FmuSpec("FullCarNMPCController", "mr_cosim.fmus.nmpc_full_car_fmu", ("damper_*.json",)),
     FmuSpec("QuarterCarController", "mr_cosim.fmus.controller_quarter_car_fmu", ("damper_*.json",)),
     FmuSpec("FullCarController", "mr_cosim.fmus.controller_full_car_fmu"),

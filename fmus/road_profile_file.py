@@ -7,6 +7,7 @@ CSV: a header row, ``#`` comment lines allowed anywhere (provenance), columns by
 ``python -m mr_cosim.fmus.road_profile_file OUT.csv`` writes the shipped example profile (an ISO 8608
 class C realisation of :class:`mr_cosim.components.road.profiles.ISO8608Profile`; synthetic, not a measurement).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -18,8 +19,7 @@ import numpy as np
 from mr_cosim.components.road.profiles import ISO8608Profile, MeasuredProfile
 
 #: Settings of the shipped example (mr_cosim/data/road_profile_iso8608_C.csv).
-EXAMPLE = {"road_class": "C", "seed": 8608, "n_min_cpm": 0.01, "n_max_cpm": 5.0, "length_m": 120.0,
-           "spacing_m": 0.05}
+EXAMPLE = {"road_class": "C", "seed": 8608, "n_min_cpm": 0.01, "n_max_cpm": 5.0, "length_m": 120.0, "spacing_m": 0.05}
 
 
 class ProfileFileError(ValueError):
@@ -36,8 +36,9 @@ def _lines(path: Path) -> list[tuple[int, str]]:
     return out
 
 
-def read_road_profile(path: str | Path, distance_column: str = "distance_m", height_column: str = "height_m",
-                      height_scale: float = 1.0) -> MeasuredProfile:
+def read_road_profile(
+    path: str | Path, distance_column: str = "distance_m", height_column: str = "height_m", height_scale: float = 1.0
+) -> MeasuredProfile:
     """The profile of a CSV/Parquet file; heights multiplied by ``height_scale`` (e.g. 1e-3 for mm)."""
     path = Path(path)
     name = path.name
@@ -64,8 +65,9 @@ def read_road_profile(path: str | Path, distance_column: str = "distance_m", hei
                 except ValueError:
                     raise ProfileFileError(f"{name}, line {number}, column '{col}': '{cell}' is not a number") from None
                 if not math.isfinite(data[k, j]):
-                    raise ProfileFileError(f"{name}, line {number}, column '{col}': value is {cell}; "
-                                           "expected a finite number")
+                    raise ProfileFileError(
+                        f"{name}, line {number}, column '{col}': value is {cell}; expected a finite number"
+                    )
         rows = [number for number, _ in lines[1:]]
         where = lambda i: f"line {rows[i]}"  # noqa: E731
     elif suffix in (".parquet", ".pq"):
@@ -83,8 +85,10 @@ def read_road_profile(path: str | Path, distance_column: str = "distance_m", hei
         bad = np.argwhere(~np.isfinite(data))
         if len(bad):
             i, j = (int(x) for x in bad[0])
-            raise ProfileFileError(f"{name}, {where(i)}, column '{(distance_column, height_column)[j]}': value is "
-                                   f"{data[i, j]!r}; expected a finite number")
+            raise ProfileFileError(
+                f"{name}, {where(i)}, column '{(distance_column, height_column)[j]}': value is "
+                f"{data[i, j]!r}; expected a finite number"
+            )
         if len(data) < 2:
             raise ProfileFileError(f"{name}: expected at least two rows")
     else:
@@ -92,8 +96,10 @@ def read_road_profile(path: str | Path, distance_column: str = "distance_m", hei
     back = np.flatnonzero(np.diff(data[:, 0]) <= 0.0)
     if len(back):
         i = int(back[0]) + 1
-        raise ProfileFileError(f"{name}, {where(i)}, column '{distance_column}': distance {data[i, 0]!r} m is not "
-                               f"after the previous row's {data[i - 1, 0]!r} m; expected strictly increasing distance")
+        raise ProfileFileError(
+            f"{name}, {where(i)}, column '{distance_column}': distance {data[i, 0]!r} m is not "
+            f"after the previous row's {data[i - 1, 0]!r} m; expected strictly increasing distance"
+        )
     return MeasuredProfile(data[:, 0], data[:, 1] * height_scale, provenance=str(path))
 
 
@@ -101,7 +107,9 @@ def write_road_profile(path: str | Path, distance_m: np.ndarray, height_m: np.nd
     """CSV with ``#`` provenance lines, then ``distance_m,height_m`` at round-trip precision."""
     lines = [f"# {line}" for line in provenance.strip().splitlines()]
     lines.append("distance_m,height_m")
-    lines += [f"{d!r},{z!r}" for d, z in zip(np.asarray(distance_m, float).tolist(), np.asarray(height_m, float).tolist())]
+    lines += [
+        f"{d!r},{z!r}" for d, z in zip(np.asarray(distance_m, float).tolist(), np.asarray(height_m, float).tolist())
+    ]
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -128,8 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("out", type=Path)
     args = parser.parse_args(argv)
     prof = write_example_profile(args.out)
-    print(f"{args.out}: {len(prof.distance_m)} samples, {prof.end_m} m, "
-          f"height RMS {float(np.std(prof.height_m)):.4g} m")
+    print(
+        f"{args.out}: {len(prof.distance_m)} samples, {prof.end_m} m, height RMS {float(np.std(prof.height_m)):.4g} m"
+    )
     return 0
 
 

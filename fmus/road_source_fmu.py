@@ -27,6 +27,7 @@ same as eager evaluation; finiteness is checked where they are computed (``fmi2D
 outputs already read, else the ``fmi2GetReal`` that first reads them, which then records an
 error naming the output).
 """
+
 from __future__ import annotations
 
 import math
@@ -72,21 +73,28 @@ class RoadSource(SubsystemSlave):
         parameter("road_class", "C", "1", "ISO 8608 road class A ... H", type="String"),
         parameter("seed", 0, "1", "ISO 8608 random-phase seed (>= 0)", type="Integer"),
         parameter("start_distance", 0.0, "m", "ISO 8608 / profile: distance along the profile at t = 0"),
-        parameter("profile_file", "", "1", "profile: distance-height file (CSV/Parquet), absolute, in the "
-                  "working directory or shipped (e.g. road_profile_iso8608_C.csv)", type="String"),
+        parameter(
+            "profile_file",
+            "",
+            "1",
+            "profile: distance-height file (CSV/Parquet), absolute, in the "
+            "working directory or shipped (e.g. road_profile_iso8608_C.csv)",
+            type="String",
+        ),
         parameter("profile_distance_column", "distance_m", "1", "profile: distance column [m]", type="String"),
         parameter("profile_height_column", "height_m", "1", "profile: height column", type="String"),
         parameter("profile_height_scale", 1.0, "1", "profile: factor from the height column to m (1e-3 for mm)"),
         parameter("wheelbase", 2.7, "m", "front-to-rear axle distance for the rear-axle delay"),
-        parameter("rear_axle", False, "1", "primary outputs and preview refer to the rear axle",
-                  type="Boolean"),
+        parameter("rear_axle", False, "1", "primary outputs and preview refer to the rear axle", type="Boolean"),
         parameter("preview_spacing", 0.01, "s", "time between preview points"),
         output("Z_r", "m", "road height under the axle, positive up"),
         output("Zdot_r", "m/s", "road height rate under the axle"),
         output("Z_r_rear", "m", "road height under the rear axle (delayed by wheelbase / speed)"),
         output("Zdot_r_rear", "m/s", "road height rate under the rear axle"),
-        *(output(name, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
-          for k, name in enumerate(array_names("preview", N_PREVIEW), start=1)),
+        *(
+            output(name, "m", f"previewed road height {k} preview_spacing ahead of Z_r")
+            for k, name in enumerate(array_names("preview", N_PREVIEW), start=1)
+        ),
     )
 
     def __init__(self, **kwargs: Any) -> None:
@@ -105,8 +113,13 @@ class RoadSource(SubsystemSlave):
         if kind in ("flat", "profile"):
             return {"type": kind}
         if kind == "iso8608":
-            return {"type": "iso8608", "road_class": road_class, "seed": seed, "speed_mps": speed,
-                    "start_distance_m": self.finite("start_distance")}
+            return {
+                "type": "iso8608",
+                "road_class": road_class,
+                "seed": seed,
+                "speed_mps": speed,
+                "start_distance_m": self.finite("start_distance"),
+            }
         spec: dict[str, Any] = {"type": kind, "height_m": self.finite("height"), "start_s": self.finite("start")}
         rise = self.positive("rise_time", allow_zero=True)
         fall = self.positive("fall_delay", allow_zero=True) if kind == "round_bump" else 0.0
@@ -114,8 +127,9 @@ class RoadSource(SubsystemSlave):
         if kind == "round_bump":
             spec["fall_delay_s"] = fall if fall > 0.0 else ROUND_BUMP_FALL_LENGTH_M / speed
             if spec["fall_delay_s"] < spec["rise_time_s"]:
-                raise ParameterError("fall_delay", f"a delay >= the rise time {spec['rise_time_s']} s",
-                                     spec["fall_delay_s"])
+                raise ParameterError(
+                    "fall_delay", f"a delay >= the rise time {spec['rise_time_s']} s", spec["fall_delay_s"]
+                )
         return spec
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
@@ -125,20 +139,28 @@ class RoadSource(SubsystemSlave):
     def _measured_road(self) -> ProfileAtSpeed:
         speed = self.positive("speed")
         try:
-            profile = read_road_profile(self.data_file("profile_file"), str(self.values["profile_distance_column"]),
-                                        str(self.values["profile_height_column"]),
-                                        self.finite("profile_height_scale"))
+            profile = read_road_profile(
+                self.data_file("profile_file"),
+                str(self.values["profile_distance_column"]),
+                str(self.values["profile_height_column"]),
+                self.finite("profile_height_scale"),
+            )
         except ProfileFileError as err:
-            raise ParameterError("profile_file", f"a usable road profile file ({err})",
-                                 self.values["profile_file"]) from None
+            raise ParameterError(
+                "profile_file", f"a usable road profile file ({err})", self.values["profile_file"]
+            ) from None
         road = ProfileAtSpeed(profile, speed, self.finite("start_distance"))
         stop = getattr(self, "_stop_time", None)
         if stop is not None and math.isfinite(stop):
             need = road.start_distance_m + speed * (stop + N_PREVIEW * self.positive("preview_spacing"))
             if need > profile.end_m:
-                raise ParameterError("profile_file", f"a profile reaching {need:.6g} m (start_distance + speed x "
-                                     f"(stop time {stop:g} s + preview {N_PREVIEW} x preview_spacing)); it ends at "
-                                     f"{profile.end_m:.6g} m", self.values["profile_file"])
+                raise ParameterError(
+                    "profile_file",
+                    f"a profile reaching {need:.6g} m (start_distance + speed x "
+                    f"(stop time {stop:g} s + preview {N_PREVIEW} x preview_spacing)); it ends at "
+                    f"{profile.end_m:.6g} m",
+                    self.values["profile_file"],
+                )
         return road
 
     def initialise(self) -> None:
@@ -202,8 +224,7 @@ class RoadSource(SubsystemSlave):
             try:
                 self._evaluate(group)
             except Exception as exc:  # noqa: BLE001 - must never reach pythonfmu's C++ layer
-                self._fail(f"getReal: evaluating {group} at t={self._t_out!r} s failed: "
-                           f"{type(exc).__name__}: {exc}")
+                self._fail(f"getReal: evaluating {group} at t={self._t_out!r} s failed: {type(exc).__name__}: {exc}")
                 return
             self._stale.discard(group)
             if group not in self._subscribed:

@@ -25,6 +25,7 @@ What it adds on top of pythonfmu 0.7.0 (and why):
   internal state (:meth:`get_internal_state`), communication time and error status; states
   serialise bit-exactly through :mod:`mr_cosim.fmus.state_codec`.
 """
+
 from __future__ import annotations
 
 import math
@@ -125,7 +126,8 @@ class SubsystemSlave(Fmi2Slave):
             causality=Fmi2Causality[var.causality],
             variability=Fmi2Variability[var.resolved_variability],
             description=f"{var.description} [{var.unit}]" if var.type == "Real" else var.description,
-            getter=(lambda n=var.name: self._get_output(n)) if var.causality == "output"
+            getter=(lambda n=var.name: self._get_output(n))
+            if var.causality == "output"
             else (lambda n=var.name: self.values[n]),
         )
         if initial is not None and not (var.causality == "input"):
@@ -136,9 +138,14 @@ class SubsystemSlave(Fmi2Slave):
 
     def _set_value(self, name: str, value: Value) -> None:
         var = self.spec[name]
-        if var.causality == "parameter" and var.resolved_variability == "fixed" and self._phase in (
-            "stepping",
-            "terminated",
+        if (
+            var.causality == "parameter"
+            and var.resolved_variability == "fixed"
+            and self._phase
+            in (
+                "stepping",
+                "terminated",
+            )
         ):
             self._fail(f"parameter '{name}' is fixed: set it before exitInitializationMode")
             return
@@ -226,8 +233,9 @@ class SubsystemSlave(Fmi2Slave):
         for path in candidates:
             if os.path.isfile(path):
                 return path
-        raise ParameterError(name, "an existing data file (absolute path or a file shipped in the FMU "
-                                   "resources/data folder)", value)
+        raise ParameterError(
+            name, "an existing data file (absolute path or a file shipped in the FMU resources/data folder)", value
+        )
 
     # ------------------------------------------------------------------ subclass hooks
     @abstractmethod

@@ -5,6 +5,7 @@ zero-order hold over any communication step (:mod:`mr_cosim.fmus.lti_slave`).  I
 Wheel FMU (``Z_us``, ``Zdot_us``) and the MRDamper FMU (``F_d``); the outputs ``x_rel`` and
 ``v_rel`` feed the damper.  Displacements are positive up from static equilibrium.
 """
+
 from __future__ import annotations
 
 from mr_cosim.components.vehicle.discretise import StateSpace

@@ -6,6 +6,7 @@ round-trip form), so every float64 comes back bit-identical; non-finite floats u
 ``NaN``/``Infinity`` extension; numpy arrays and tuples are tagged so their dtype, shape and
 type survive.  Unlike pickle, decoding never executes code from the byte string.
 """
+
 from __future__ import annotations
 
 import json

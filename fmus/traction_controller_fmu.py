@@ -7,6 +7,7 @@ torque ``T_max`` and by ``omega_max``.  Sampled data: the command at ``t`` comes
 ``t`` (direct feed-through) and is held over the step.  The P-LUT is the TyreSoil one: ``plut_file`` or
 the cached thesis-grid table of ``soil``.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -29,13 +30,23 @@ class TractionController(SubsystemSlave):
     DESCRIPTION = "Torque-limited slip-controlled wheel drive on soft soil (peak drawbar-pull slip, Eqs. 5.3, 5.13)"
     VARIABLES = (
         parameter("soil", "dry_sand", "1", f"soil of the catalogue, one of {', '.join(soil_names())}", type="String"),
-        parameter("plut_file", "", "1", "P-LUT file (.npz): name in resources/data or absolute path; "
-                  "empty = the cached thesis-grid table of the soil", type="String"),
+        parameter(
+            "plut_file",
+            "",
+            "1",
+            "P-LUT file (.npz): name in resources/data or absolute path; "
+            "empty = the cached thesis-grid table of the soil",
+            type="String",
+        ),
         parameter("slope", 0.0, "rad", f"terrain slope (normal load F_z cos slope), |slope| <= {MAX_SLOPE_DEG:g} deg"),
         parameter("T_max", 1500.0, "N.m", "maximum wheel torque"),
         parameter("omega_max", OMEGA_30KMH_RAD_S, "rad/s", "maximum wheel angular velocity (profile 1 = 30 km/h)"),
-        parameter("slip_target", 0.0, "1", f"fixed slip target in (0, {MAX_SLIP_TARGET}]; 0 = slip of peak drawbar "
-                  "pull of the load"),
+        parameter(
+            "slip_target",
+            0.0,
+            "1",
+            f"fixed slip target in (0, {MAX_SLIP_TARGET}]; 0 = slip of peak drawbar pull of the load",
+        ),
         input_("V_slope", 0.0, "m/s", "measured travel speed along the terrain (TyreSoil.V_slope)"),
         input_("F_z", 0.0, "N", "measured wheel-centre load (TyreSoil.F_z)"),
         output("omega", "rad/s", "commanded wheel angular velocity", depends_on=_IN),
@@ -63,14 +74,25 @@ class TractionController(SubsystemSlave):
                 raise ParameterError("plut_file", f"a P-LUT file for soil {soil_name!r} ({exc})", path) from None
         else:
             plut = cached_plut(soil_name, progress=False)
-        self.drive = _Drive(plut, T_max_Nm=self.positive("T_max"), omega_max_rad_s=self.positive("omega_max"),
-                            slip_target=target if target > 0.0 else None, slope_rad=theta)
+        self.drive = _Drive(
+            plut,
+            T_max_Nm=self.positive("T_max"),
+            omega_max_rad_s=self.positive("omega_max"),
+            slip_target=target if target > 0.0 else None,
+            slope_rad=theta,
+        )
         self.refresh_outputs()
 
     def refresh_outputs(self) -> None:
         c = self.drive.command(float(self.values["V_slope"]), float(self.values["F_z"]))
-        self.values.update({"omega": c.omega_rad_s, "slip_cmd": c.slip_target, "torque_cmd": c.torque_Nm,
-                            "torque_limited": float(c.torque_limited)})
+        self.values.update(
+            {
+                "omega": c.omega_rad_s,
+                "slip_cmd": c.slip_target,
+                "torque_cmd": c.torque_Nm,
+                "torque_limited": float(c.torque_limited),
+            }
+        )
 
     def step(self, t: float, dt: float) -> None:
         self.refresh_outputs()

@@ -8,6 +8,7 @@ dependencies) to ``modelDescription.xml`` after the build.
 
 Structured names follow the FMI 2.0 "structured" convention: ``F_d``, ``preview[3]``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -72,9 +73,7 @@ class FmuVariable:
         if not self.description:
             raise ValueError(f"variable {self.name!r}: a description is required")
         if self.type == "Real" and self.unit not in UNIT_DEFINITIONS:
-            raise ValueError(
-                f"variable {self.name!r}: unit {self.unit!r} is not one of {sorted(UNIT_DEFINITIONS)}"
-            )
+            raise ValueError(f"variable {self.name!r}: unit {self.unit!r} is not one of {sorted(UNIT_DEFINITIONS)}")
         if self.causality in ("parameter", "input") and self.start is None:
             raise ValueError(f"variable {self.name!r}: {self.causality}s need a start value")
 
@@ -101,11 +100,11 @@ class FmuVariable:
         return None  # inputs carry a start value but no initial attribute
 
 
-def parameter(name: str, start: Value, unit: str, description: str, *, type: VarType = "Real",
-              variability: Variability = "fixed") -> FmuVariable:
+def parameter(
+    name: str, start: Value, unit: str, description: str, *, type: VarType = "Real", variability: Variability = "fixed"
+) -> FmuVariable:
     """A fixed (set before initialisation) parameter."""
-    return FmuVariable(name, "parameter", description, unit=unit, start=start, type=type,
-                       variability=variability)
+    return FmuVariable(name, "parameter", description, unit=unit, start=start, type=type, variability=variability)
 
 
 def input_(name: str, start: Value, unit: str, description: str, *, type: VarType = "Real") -> FmuVariable:
@@ -113,8 +112,9 @@ def input_(name: str, start: Value, unit: str, description: str, *, type: VarTyp
     return FmuVariable(name, "input", description, unit=unit, start=start, type=type)
 
 
-def output(name: str, unit: str, description: str, *, depends_on: tuple[str, ...] = (),
-           type: VarType = "Real") -> FmuVariable:
+def output(
+    name: str, unit: str, description: str, *, depends_on: tuple[str, ...] = (), type: VarType = "Real"
+) -> FmuVariable:
     """A calculated output; ``depends_on`` = inputs with direct feed-through."""
     return FmuVariable(name, "output", description, unit=unit, type=type, depends_on=depends_on)
 

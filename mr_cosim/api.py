@@ -6,6 +6,7 @@ and the JSON path) where the command would exit with code 2.  A run that stops e
 error, a non-finite output) does not raise: its :class:`SimulationResult` says
 ``complete=False`` and carries the error, as ``results/…/metadata.json`` does.
 """
+
 from __future__ import annotations
 
 import json
@@ -81,12 +82,25 @@ def validate(scenario: str | Path, overrides: Overrides = None) -> Validation:
     :class:`~mr_cosim.orchestrator.errors.ScenarioError` listing every problem."""
     prep, _ = _prepare(scenario, overrides)
     sc = prep.scenario
-    return Validation(Path(scenario), len(sc.components), len(sc.connections), sc.algorithm.name,
-                      sc.n_steps(), sc.step, list(prep.warnings))
+    return Validation(
+        Path(scenario),
+        len(sc.components),
+        len(sc.connections),
+        sc.algorithm.name,
+        sc.n_steps(),
+        sc.step,
+        list(prep.warnings),
+    )
 
 
-def run(scenario: str | Path, overrides: Overrides = None, *, out: str | Path | None = None,
-        plots: bool = False, progress: bool = False) -> SimulationResult:
+def run(
+    scenario: str | Path,
+    overrides: Overrides = None,
+    *,
+    out: str | Path | None = None,
+    plots: bool = False,
+    progress: bool = False,
+) -> SimulationResult:
     """Run a scenario (``cosim run``) and return its signals, KPIs and metadata.
 
     ``overrides`` are ``--set`` values (``{"road.speed": 13.4}``); ``out`` writes the usual results
@@ -101,12 +115,14 @@ def run(scenario: str | Path, overrides: Overrides = None, *, out: str | Path | 
     kpis = compute_kpis(result.frame, prep.scenario, registry) if prep.scenario.kpis else {}
     meta = run_metadata(result, prep.scenario, prep.raw, prep.infos, prep.file)
     meta["kpis"] = kpis
-    return SimulationResult(result.frame, kpis, meta, result.complete, result.error,
-                            Path(out) if out is not None else None, dict(files))
+    return SimulationResult(
+        result.frame, kpis, meta, result.complete, result.error, Path(out) if out is not None else None, dict(files)
+    )
 
 
-def build_fmus(names: Iterable[str] | None = None, out: str | Path | None = None, *,
-               force: bool = False) -> dict[str, Path]:
+def build_fmus(
+    names: Iterable[str] | None = None, out: str | Path | None = None, *, force: bool = False
+) -> dict[str, Path]:
     """Build the project's FMUs (``cosim build``; default: all) and return name -> ``.fmu`` path.
     Up-to-date builds are reused unless ``force``."""
     from mr_cosim.fmus.builder import build_all
@@ -114,8 +130,9 @@ def build_fmus(names: Iterable[str] | None = None, out: str | Path | None = None
     return {r.name: r.path for r in build_all(names, out, force=force)}
 
 
-def sweep(sweep_file: str | Path, *, workers: int = 1, out: str | Path | None = None,
-          progress: bool = False) -> pd.DataFrame:
+def sweep(
+    sweep_file: str | Path, *, workers: int = 1, out: str | Path | None = None, progress: bool = False
+) -> pd.DataFrame:
     """Run a parameter sweep (``cosim sweep``) and return its tidy table (one row per case);
     the case folders and the table files go to ``out`` (default ``results/sweeps/<stem>``).
 
@@ -124,8 +141,13 @@ def sweep(sweep_file: str | Path, *, workers: int = 1, out: str | Path | None = 
     """
     from mr_cosim.commands.sweep import run_sweep
 
-    table, _, _ = run_sweep(Path(sweep_file), workers=workers, serial=workers == 1,
-                            out=Path(out) if out is not None else None, progress=progress)
+    table, _, _ = run_sweep(
+        Path(sweep_file),
+        workers=workers,
+        serial=workers == 1,
+        out=Path(out) if out is not None else None,
+        progress=progress,
+    )
     return table
 
 

@@ -8,6 +8,7 @@ name -> (module, one-line help)) to publish a new subcommand.
 Only the chosen subcommand's module is imported (``cosim --help`` imports none), so start-up
 does not pay for matplotlib, pandas or scipy; ``benchmarks/cli_startup.py`` measures it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,8 +26,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "validate": ("validate", "validate a scenario without running it (initialises its FMUs)"),
     "export": ("export", "export a scenario as an SSP package (libcosim)"),
     "crosscheck": ("crosscheck", "run a folder of FMUs in the FMI cross-check layout against its references"),
-    "fit-damper": ("fit_damper", "fit MR-damper models to sinusoidal test data (CSV) -> parameter/RMSE tables, "
-                                 "data file, plots"),
+    "fit-damper": (
+        "fit_damper",
+        "fit MR-damper models to sinusoidal test data (CSV) -> parameter/RMSE tables, data file, plots",
+    ),
     "sweep": ("sweep", "run a parameter sweep on Dask"),
     "report": ("report", "HTML/Markdown report of run or sweep results"),
     "tune": ("tune", "tune controller gains by co-simulation (Eq. 6.3 / 6.7)"),

@@ -14,6 +14,7 @@ results to rounding, slower).
 Cache folder: the user cache's ``codegen`` folder (as the P-LUT cache, :mod:`mr_cosim.toolchain`).
 Compiler: ``$CC`` if set, else ``cc``, ``gcc`` or ``clang`` on the PATH.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -85,15 +86,18 @@ def library_key(source: str, compiler: str) -> str:
     return h.hexdigest()[:16]
 
 
-def compile_functions(functions: Sequence[ca.Function], prefix: str = "nmpc",
-                      cache_dir: str | os.PathLike[str] | None = None) -> list[ca.Function] | None:
+def compile_functions(
+    functions: Sequence[ca.Function], prefix: str = "nmpc", cache_dir: str | os.PathLike[str] | None = None
+) -> list[ca.Function] | None:
     """Compiled twins of ``functions`` (module docstring), or ``None`` (keep the interpreted ones)."""
     if not codegen_enabled():
         return None
     cc = find_compiler()
     if cc is None:
-        _warn_once("cc", "no C compiler found (set CC or install cc/gcc): the NMPC solver runs "
-                         "interpreted (same results, slower)")
+        _warn_once(
+            "cc",
+            "no C compiler found (set CC or install cc/gcc): the NMPC solver runs interpreted (same results, slower)",
+        )
         return None
     source = generate_source(functions)
     folder = Path(cache_dir) if cache_dir is not None else codegen_cache_dir()
@@ -104,8 +108,10 @@ def compile_functions(functions: Sequence[ca.Function], prefix: str = "nmpc",
         return [ca.external(f.name(), str(lib)) for f in functions]
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        _warn_once(f"fail:{lib}", f"compiling {lib.name} failed ({first}): the NMPC solver runs "
-                                  "interpreted (same results, slower)")
+        _warn_once(
+            f"fail:{lib}",
+            f"compiling {lib.name} failed ({first}): the NMPC solver runs interpreted (same results, slower)",
+        )
         return None
 
 
@@ -122,11 +128,16 @@ def _compile(source: str, lib: Path, cc: str) -> None:
             tmp = lib.with_suffix(f".{os.getpid()}.tmp")
             src.write_text(source)
             try:
-                proc = subprocess.run([cc, *CFLAGS, "-o", str(tmp), str(src), "-lm"],
-                                      capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S)
+                proc = subprocess.run(
+                    [cc, *CFLAGS, "-o", str(tmp), str(src), "-lm"],
+                    capture_output=True,
+                    text=True,
+                    timeout=COMPILE_TIMEOUT_S,
+                )
                 if proc.returncode != 0:
-                    raise RuntimeError(f"{Path(cc).name} exit {proc.returncode}: "
-                                       f"{(proc.stderr or proc.stdout).strip()[:300]}")
+                    raise RuntimeError(
+                        f"{Path(cc).name} exit {proc.returncode}: {(proc.stderr or proc.stdout).strip()[:300]}"
+                    )
                 os.replace(tmp, lib)
             finally:
                 for p in (src, tmp):

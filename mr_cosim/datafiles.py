@@ -3,6 +3,7 @@
 components/ never touches files; the loaders here turn files into the plain objects the
 components accept.
 """
+
 from __future__ import annotations
 
 # --------------------------------------------------------------------- damper tables
@@ -69,8 +70,7 @@ def load_damper_tables(path: str | Path = DEFAULT_DAMPER_FILE) -> dict[str, Any]
         raise ValueError(f"{p}: field 'format' must be {DAMPER_FORMAT!r}, got {doc.get('format')!r}")
     if doc.get("format_version") not in DAMPER_FORMAT_VERSIONS:
         raise ValueError(
-            f"{p}: field 'format_version' must be one of {DAMPER_FORMAT_VERSIONS}, "
-            f"got {doc.get('format_version')!r}"
+            f"{p}: field 'format_version' must be one of {DAMPER_FORMAT_VERSIONS}, got {doc.get('format_version')!r}"
         )
     if not isinstance(doc.get("models"), dict) or not doc["models"]:
         raise ValueError(f"{p}: field 'models' must be a non-empty object")
@@ -103,8 +103,7 @@ def default_damper_table(model: str = "modNVEP", path: str | Path = DEFAULT_DAMP
     return tables[model]
 
 
-def default_mr_damper(model: str = "modNVEP", path: str | Path = DEFAULT_DAMPER_FILE,
-                      **kwargs: Any) -> Any:
+def default_mr_damper(model: str = "modNVEP", path: str | Path = DEFAULT_DAMPER_FILE, **kwargs: Any) -> Any:
     """``mr_cosim.components.damper.mr_damper.MRDamper(model, default_damper_table(model), **kwargs)``."""
     from mr_cosim.components.damper.mr_damper import MRDamper
 
@@ -127,7 +126,9 @@ def save_plut(path: str | Path, table: Any) -> Path:
 
     for attr in ("metadata", "arrays"):
         if not callable(getattr(table, attr, None)):
-            raise TypeError(f"table must be a mr_cosim.components.terrain.plut.PLUT (no {attr}()), got {type(table).__name__}")
+            raise TypeError(
+                f"table must be a mr_cosim.components.terrain.plut.PLUT (no {attr}()), got {type(table).__name__}"
+            )
     meta = dict(table.metadata())
     meta["format"] = PLUT_FORMAT
     meta["format_version"] = PLUT_FORMAT_VERSION
@@ -206,8 +207,9 @@ def plut_cache_dir() -> Path:
     return cache_dir()
 
 
-def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = None, progress: bool = True,
-                **generate_kwargs: Any) -> Any:
+def cached_plut(
+    soil: Any, wheel: Any = None, cache_dir: str | Path | None = None, progress: bool = True, **generate_kwargs: Any
+) -> Any:
     """P-LUT for a soil on the default grid (the thesis grid plus sr = 1,
     ``mr_cosim.components.terrain.plut.DEFAULT_SLIPS``), loaded from the cache or generated once and saved.
 
@@ -233,13 +235,25 @@ def cached_plut(soil: Any, wheel: Any = None, cache_dir: str | Path | None = Non
     if not isinstance(w, Wheel):
         raise TypeError(f"wheel must be a Wheel, got {type(wheel).__name__}")
     # the resolved grid is part of the key, so a change of the default grid regenerates
-    grid = {"loads_N": generate_kwargs.get("loads_N", THESIS_LOADS_N), "slips": generate_kwargs.get("slips", DEFAULT_SLIPS)}
+    grid = {
+        "loads_N": generate_kwargs.get("loads_N", THESIS_LOADS_N),
+        "slips": generate_kwargs.get("slips", DEFAULT_SLIPS),
+    }
     from mr_cosim.components.terrain.sinkage import ROOT_RULE
 
-    key = json.dumps({"soil": s.to_dict(), "wheel": w.to_dict(), "root_rule": ROOT_RULE,
-                      "grid": {k: hashlib.sha1(np.asarray(v, dtype=float).tobytes()).hexdigest() for k, v in grid.items()},
-                      "kw": {k: (list(map(float, v)) if hasattr(v, "__len__") else v) for k, v in sorted(generate_kwargs.items())}},
-                     sort_keys=True, default=str)
+    key = json.dumps(
+        {
+            "soil": s.to_dict(),
+            "wheel": w.to_dict(),
+            "root_rule": ROOT_RULE,
+            "grid": {k: hashlib.sha1(np.asarray(v, dtype=float).tobytes()).hexdigest() for k, v in grid.items()},
+            "kw": {
+                k: (list(map(float, v)) if hasattr(v, "__len__") else v) for k, v in sorted(generate_kwargs.items())
+            },
+        },
+        sort_keys=True,
+        default=str,
+    )
     digest = hashlib.sha1(key.encode()).hexdigest()[:12]
     path = Path(cache_dir) if cache_dir is not None else plut_cache_dir()
     f = path / f"plut_{s.name}_v{PLUT_FORMAT_VERSION}_{digest}.npz"

@@ -14,6 +14,7 @@ case labels, thesis values and qualitative findings come from the sweep file).  
 
 KPI columns are found by KPI *kind* in each run's resolved scenario, so any KPI names work.
 """
+
 from __future__ import annotations
 
 import json
@@ -28,10 +29,12 @@ from mr_cosim.report_plots import overlay_spectra, overlay_time_series
 from mr_cosim.report_render import Figure, Heading, Para, Report, Table, to_html, to_markdown
 
 #: KPI kinds the thesis tables use, and their table headings.
-TABLE_KINDS = {"settling_time": "Settling Time [s]", "energy": "Energy Consumed [J]",
-               "kpi1": "KPI₁", "kpi2": "KPI₂"}
-_SIGNAL_LABELS = {"kpi1": "sprung acceleration [m/s²]", "settling_time": "sprung displacement [m]",
-                  "energy": "damper current [A]"}
+TABLE_KINDS = {"settling_time": "Settling Time [s]", "energy": "Energy Consumed [J]", "kpi1": "KPI₁", "kpi2": "KPI₂"}
+_SIGNAL_LABELS = {
+    "kpi1": "sprung acceleration [m/s²]",
+    "settling_time": "sprung displacement [m]",
+    "energy": "damper current [A]",
+}
 
 
 class ReportError(ValueError):
@@ -53,13 +56,17 @@ class CaseResult:
     def kpi_by_kind(self, kind: str) -> float:
         """A KPI by name, or by kind: the first KPI of that kind, except ``energy``, which is the
         sum over every damper (the full car has one energy KPI per corner).  NaN when absent/failed."""
+
         def num(v: Any) -> float:
             return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
 
         if kind in self.kpis:
             return num(self.kpis[kind])
-        values = [num(self.kpis.get(spec["name"])) for spec in self.metadata.get("resolved", {}).get("kpis", [])
-                  if spec.get("kind") == kind]
+        values = [
+            num(self.kpis.get(spec["name"]))
+            for spec in self.metadata.get("resolved", {}).get("kpis", [])
+            if spec.get("kind") == kind
+        ]
         if not values:
             return math.nan
         return float(sum(values)) if kind == "energy" else values[0]
@@ -95,8 +102,9 @@ def load_run(folder: Path, label: str | None = None) -> CaseResult:
         raise ReportError(f"{folder}: no metadata.json (not a cosim run result folder)")
     kpis = meta.get("kpis") or _read_json(folder / "kpis.json").get("kpis", {})
     name = meta.get("scenario", {}).get("name") or folder.name
-    return CaseResult(label or name, folder, meta, kpis, "complete" if meta.get("complete") else "incomplete",
-                      meta.get("error") or "")
+    return CaseResult(
+        label or name, folder, meta, kpis, "complete" if meta.get("complete") else "incomplete", meta.get("error") or ""
+    )
 
 
 def load_sweep_group(folder: Path) -> Group:
@@ -109,11 +117,26 @@ def load_sweep_group(folder: Path) -> Group:
         meta = _read_json(case_dir / "metadata.json")
         kpis = meta.get("kpis") or {}
         status = row["status"]
-        cases.append(CaseResult(row["label"], case_dir, meta, kpis if status == "complete" else {}, status,
-                                row.get("error") or "", by_id.get(row["case_id"], {}).get("thesis", {})))
+        cases.append(
+            CaseResult(
+                row["label"],
+                case_dir,
+                meta,
+                kpis if status == "complete" else {},
+                status,
+                row.get("error") or "",
+                by_id.get(row["case_id"], {}).get("thesis", {}),
+            )
+        )
     sweep = manifest.get("sweep", {})
-    return Group(sweep.get("name", folder.name), folder, cases, sweep.get("description", ""), sweep.get("findings", []),
-                 manifest.get("code_version", ""))
+    return Group(
+        sweep.get("name", folder.name),
+        folder,
+        cases,
+        sweep.get("description", ""),
+        sweep.get("findings", []),
+        manifest.get("code_version", ""),
+    )
 
 
 def collect(folders: list[Path]) -> list[Group]:
@@ -139,6 +162,7 @@ def collect(folders: list[Path]) -> list[Group]:
 
 
 # -- tables ---------------------------------------------------------------------------------
+
 
 def paired_table(cases: list[CaseResult], kind: str, case_header: str) -> Table:
     """Two (case, value) pairs per row, as Tables 8.3–8.7 print them."""
@@ -198,15 +222,15 @@ def check_finding(cases: list[CaseResult], finding: dict[str, Any]) -> list[Any]
     note = f"; not run: {', '.join(missing)}" if missing else ""
     if not pairs:
         return [finding["claim"], kind, ours, f"cannot check{note}"]
-    bad = [(a, b) for a, b in pairs
-           if not sign * (by_label[a].kpi_by_kind(kind) - by_label[b].kpi_by_kind(kind)) > 0]
+    bad = [(a, b) for a, b in pairs if not sign * (by_label[a].kpi_by_kind(kind) - by_label[b].kpi_by_kind(kind)) > 0]
     verdict = "agrees" if not bad else "DISAGREES: " + "; ".join(f"{a} not better than {b}" for a, b in bad)
     checked = ", ".join(f"{a} vs {b}" for a, b in pairs)
     return [finding["claim"], kind, ours, f"{verdict} ({checked}){note}"]
 
 
-def _check_gain(finding: dict[str, Any], by_label: dict[str, CaseResult], kind: str, sign: float, ours: str,
-                missing: list[str]) -> list[Any]:
+def _check_gain(
+    finding: dict[str, Any], by_label: dict[str, CaseResult], kind: str, sign: float, ours: str, missing: list[str]
+) -> list[Any]:
     """Mode ``gain``: (cases[0] - cases[1]) better than (than[0] - than[1]) on ``kind``."""
     if missing:
         return [finding["claim"], kind, ours, f"cannot check; not run: {', '.join(missing)}"]
@@ -222,8 +246,12 @@ def all_kpis_table(cases: list[CaseResult]) -> Table:
     names: list[str] = []
     for c in cases:
         names += [k for k in c.kpis if k not in names]
-    rows = [[c.label, c.status] + [c.kpis.get(k) if isinstance(c.kpis.get(k), (int, float)) else None for k in names]
-            + [c.metadata.get("wall_time_s"), c.error[:120]] for c in cases]
+    rows = [
+        [c.label, c.status]
+        + [c.kpis.get(k) if isinstance(c.kpis.get(k), (int, float)) else None for k in names]
+        + [c.metadata.get("wall_time_s"), c.error[:120]]
+        for c in cases
+    ]
     return Table(["Case", "status"] + names + ["wall time [s]", "error"], rows)
 
 
@@ -231,10 +259,19 @@ def provenance_table(cases: list[CaseResult]) -> Table:
     rows = []
     for c in cases:
         meta = c.metadata
-        fmus = "; ".join(f"{n}={v.get('model_name')} {str(v.get('sha256', ''))[:10]}"
-                         for n, v in sorted(meta.get("fmus", {}).items()))
-        rows.append([c.label, meta.get("scenario_file") or "", meta.get("scenario", {}).get("name", ""),
-                     meta.get("simulated_time_s"), fmus])
+        fmus = "; ".join(
+            f"{n}={v.get('model_name')} {str(v.get('sha256', ''))[:10]}"
+            for n, v in sorted(meta.get("fmus", {}).items())
+        )
+        rows.append(
+            [
+                c.label,
+                meta.get("scenario_file") or "",
+                meta.get("scenario", {}).get("name", ""),
+                meta.get("simulated_time_s"),
+                fmus,
+            ]
+        )
     return Table(["Case", "scenario file", "scenario name", "simulated [s]", "FMUs (model, sha256)"], rows)
 
 
@@ -250,6 +287,7 @@ def versions_table(cases: list[CaseResult]) -> Table:
 
 # -- assembling -------------------------------------------------------------------------------
 
+
 def group_figures(group: Group, index: int) -> list[Figure]:
     ok = [c for c in group.cases if c.status == "complete" and c.metadata]
     figures: list[Figure] = []
@@ -263,12 +301,21 @@ def group_figures(group: Group, index: int) -> list[Figure]:
         if not use:
             continue
         label = _SIGNAL_LABELS[kind]
-        figures.append(Figure(overlay_time_series(use, signal, f"{signal}: {label}"),
-                              f"{group.title}: {signal} ({label})", f"g{index:02d}_{kind}_time.png"))
+        figures.append(
+            Figure(
+                overlay_time_series(use, signal, f"{signal}: {label}"),
+                f"{group.title}: {signal} ({label})",
+                f"g{index:02d}_{kind}_time.png",
+            )
+        )
         if kind == "kpi1":
-            figures.append(Figure(overlay_spectra(use, signal, signal),
-                                  f"{group.title}: amplitude spectrum of {signal} (cf. Fig. 8.5)",
-                                  f"g{index:02d}_{kind}_fft.png"))
+            figures.append(
+                Figure(
+                    overlay_spectra(use, signal, signal),
+                    f"{group.title}: amplitude spectrum of {signal} (cf. Fig. 8.5)",
+                    f"g{index:02d}_{kind}_fft.png",
+                )
+            )
     return figures
 
 
@@ -301,8 +348,13 @@ def build_report(groups: list[Group], title: str = "mr-cosim study report") -> R
             cmp_table.caption = "Our values beside the thesis's"
             rep.add(cmp_table)
         if g.findings:
-            rep.add(Table(["Thesis finding", "KPI", "our values", "our result"],
-                          [check_finding(cases, f) for f in g.findings], "Qualitative findings of the thesis, checked"))
+            rep.add(
+                Table(
+                    ["Thesis finding", "KPI", "our values", "our result"],
+                    [check_finding(cases, f) for f in g.findings],
+                    "Qualitative findings of the thesis, checked",
+                )
+            )
         t = all_kpis_table(g.cases)
         t.caption = "All KPIs of every run"
         rep.add(t)

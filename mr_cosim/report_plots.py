@@ -1,4 +1,5 @@
 """Report figures (matplotlib Agg -> PNG bytes): overlaid time series and amplitude spectra (Fig. 8.5)."""
+
 from __future__ import annotations
 
 import io

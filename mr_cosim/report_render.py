@@ -1,4 +1,5 @@
 """Render report blocks (headings, paragraphs, tables, figures) as Markdown and self-contained HTML."""
+
 from __future__ import annotations
 
 import base64
@@ -89,9 +90,12 @@ td:first-child,th:first-child{text-align:left}figure{margin:1em 0}img{max-width:
 
 def to_html(report: Report) -> str:
     """One HTML file; figures embedded as base64 PNG data URIs (no external resources)."""
-    out = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
-           f"<title>{html.escape(report.title)}</title><style>{_CSS}</style></head><body>",
-           f"<h1>{html.escape(report.title)}</h1>"]
+    out = [
+        "<!DOCTYPE html>",
+        "<html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{html.escape(report.title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(report.title)}</h1>",
+    ]
     for b in report.blocks:
         if isinstance(b, Heading):
             lvl = min(max(b.level, 2), 6)
@@ -107,13 +111,19 @@ def to_html(report: Report) -> str:
                 tds = []
                 for c in row:
                     text = cell(c)
-                    cls = " class='bad'" if text.startswith("DISAGREES") else (" class='good'" if text.startswith("agrees") else "")
+                    cls = (
+                        " class='bad'"
+                        if text.startswith("DISAGREES")
+                        else (" class='good'" if text.startswith("agrees") else "")
+                    )
                     tds.append(f"<td{cls}>{html.escape(text)}</td>")
                 out.append("<tr>" + "".join(tds) + "</tr>")
             out.append("</table>")
         elif isinstance(b, Figure):
             data = base64.b64encode(b.png).decode("ascii")
-            out.append(f"<figure><img alt='{html.escape(b.caption)}' src='data:image/png;base64,{data}'>"
-                       f"<figcaption>{html.escape(b.caption)}</figcaption></figure>")
+            out.append(
+                f"<figure><img alt='{html.escape(b.caption)}' src='data:image/png;base64,{data}'>"
+                f"<figcaption>{html.escape(b.caption)}</figcaption></figure>"
+            )
     out.append("</body></html>")
     return "\n".join(out)

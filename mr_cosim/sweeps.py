@@ -29,6 +29,7 @@ row per case: ``case_id``, ``label``, ``scenario``, one column per varied key, `
 (``complete`` | ``failed``), ``error``, ``attempts``, ``wall_time_s`` (case wall time in the
 worker), ``cpu_time_s`` (CPU time of the worker process over the case), ``simulated_time_s``, ``worker``, ``result_dir`` and one column per KPI of the scenario.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -56,8 +57,16 @@ ParamValue = bool | int | float | str
 
 #: Columns every results table has, in this order (KPI and varied-parameter columns follow/precede).
 BASE_COLUMNS = ("case_id", "label", "scenario")
-STATUS_COLUMNS = ("status", "error", "attempts", "wall_time_s", "cpu_time_s", "simulated_time_s", "worker",
-                  "result_dir")
+STATUS_COLUMNS = (
+    "status",
+    "error",
+    "attempts",
+    "wall_time_s",
+    "cpu_time_s",
+    "simulated_time_s",
+    "worker",
+    "result_dir",
+)
 
 
 class _Strict(BaseModel):
@@ -108,11 +117,14 @@ class FindingSpec(_Strict):
     better: str = Field(pattern="^(higher|lower)$")
     cases: list[str] = Field(min_length=1, description="case labels that should be better")
     than: list[str] = Field(min_length=1, description="case labels they should beat")
-    mode: str = Field(default="all", pattern="^(all|each|gain)$",
-                      description="'all': every case beats every 'than'; 'each': pairwise in order "
-                      "(cases[i] beats than[i], e.g. a monotone trend); 'gain': cases = [A, A0] and "
-                      "than = [B, B0], the gain A - A0 beats the gain B - B0 (e.g. a controller's gain over "
-                      "MRPassive on the road against off the road)")
+    mode: str = Field(
+        default="all",
+        pattern="^(all|each|gain)$",
+        description="'all': every case beats every 'than'; 'each': pairwise in order "
+        "(cases[i] beats than[i], e.g. a monotone trend); 'gain': cases = [A, A0] and "
+        "than = [B, B0], the gain A - A0 beats the gain B - B0 (e.g. a controller's gain over "
+        "MRPassive on the road against off the road)",
+    )
 
     @model_validator(mode="after")
     def _gain_pairs(self) -> FindingSpec:
@@ -164,7 +176,9 @@ def load_sweep(path: str | Path) -> SweepFile:
     except OSError as err:
         raise SweepError(path, [Issue("$", f"cannot read the sweep file: {err.strerror}")]) from None
     except json.JSONDecodeError as err:
-        raise SweepError(path, [Issue("$", f"invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}")]) from None
+        raise SweepError(
+            path, [Issue("$", f"invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}")]
+        ) from None
     try:
         return SweepFile.model_validate(data)
     except ValidationError as err:
@@ -173,7 +187,7 @@ def load_sweep(path: str | Path) -> SweepFile:
         clean_locs = [tuple(p for p in e["loc"] if not _is_type_tag(p)) for e in errors]
         for e, loc in zip(errors, clean_locs):
             # a union (list | range) reports both branches: keep the branch that matched the input's type
-            if e["type"] == "list_type" and any(o != loc and o[:len(loc)] == loc for o in clean_locs):
+            if e["type"] == "list_type" and any(o != loc and o[: len(loc)] == loc for o in clean_locs):
                 continue
             msg = e["msg"].removeprefix("Value error, ")
             if e["type"] == "extra_forbidden":
@@ -186,8 +200,9 @@ def load_sweep(path: str | Path) -> SweepFile:
 
 def _is_type_tag(part: Any) -> bool:
     """pydantic puts union member names ('list[...]', 'RangeSpec', 'int') into error locations."""
-    return isinstance(part, str) and (part in ("RangeSpec", "bool", "int", "float", "str")
-                                      or part.startswith(("list[", "function-")))
+    return isinstance(part, str) and (
+        part in ("RangeSpec", "bool", "int", "float", "str") or part.startswith(("list[", "function-"))
+    )
 
 
 @dataclass(frozen=True)
@@ -232,6 +247,7 @@ def _short(v: ParamValue) -> str:
 
 # -- one case (runs in the worker process) ------------------------------------------------
 
+
 class CaseFailed(RuntimeError):
     """A case raised, could not be prepared, or stopped early (message says which)."""
 
@@ -255,8 +271,9 @@ def fmu_resolver(fmu_paths: Mapping[str, str] | None = None) -> Callable[[str], 
     return resolve
 
 
-def run_case(scenario: str, overrides: list[str], out_dir: str, plots: bool = False,
-             fmu_paths: Mapping[str, str] | None = None) -> dict[str, Any]:
+def run_case(
+    scenario: str, overrides: list[str], out_dir: str, plots: bool = False, fmu_paths: Mapping[str, str] | None = None
+) -> dict[str, Any]:
     """Run one case exactly as ``cosim run`` does and return its KPIs and timings.
 
     ``fmu_paths``: built-in FMU name -> built FMU file, as :func:`prepare_resources` returns
@@ -281,11 +298,17 @@ def run_case(scenario: str, overrides: list[str], out_dir: str, plots: bool = Fa
     kpis: dict[str, Any] = {}
     if "kpis" in paths:
         kpis = json.loads(Path(paths["kpis"]).read_text())["kpis"]
-    return {"kpis": kpis, "wall_time_s": time.perf_counter() - t0, "cpu_time_s": time.process_time() - c0,
-            "simulated_time_s": float(result.simulated_time_s), "worker": f"pid {os.getpid()}"}
+    return {
+        "kpis": kpis,
+        "wall_time_s": time.perf_counter() - t0,
+        "cpu_time_s": time.process_time() - c0,
+        "simulated_time_s": float(result.simulated_time_s),
+        "worker": f"pid {os.getpid()}",
+    }
 
 
 # -- running a sweep ------------------------------------------------------------------------
+
 
 def builtin_fmu_names(cases: Iterable[Case]) -> set[str]:
     """Names of the built-in FMUs (not ``.fmu`` paths) the cases use, after their overrides."""
@@ -313,8 +336,9 @@ def prepare_resources(cases: list[Case]) -> dict[str, str]:
         try:
             load_scenario(case.scenario, list(case.overrides))
         except ScenarioError as err:
-            raise ScenarioError(err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message)
-                                           for i in err.issues]) from None
+            raise ScenarioError(
+                err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message) for i in err.issues]
+            ) from None
     names = builtin_fmu_names(cases)
     paths: dict[str, str] = {}
     if names:
@@ -328,8 +352,9 @@ def prepare_resources(cases: list[Case]) -> dict[str, str]:
         try:
             prepare(case.scenario, list(case.overrides), resolver, registry)
         except ScenarioError as err:
-            raise ScenarioError(err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message)
-                                           for i in err.issues]) from None
+            raise ScenarioError(
+                err.file, [Issue(f"{case.case_id} ({case.label}) {i.json_path}", i.message) for i in err.issues]
+            ) from None
         scenario, _ = load_scenario(case.scenario, list(case.overrides))
         for comp in scenario.components.values():
             if comp.fmu == "TyreSoil" and not str(comp.parameters.get("plut_file", "")):
@@ -361,9 +386,14 @@ def _error_text(err: BaseException) -> str:
     return text if isinstance(err, CaseFailed) else f"{name}: {text}"
 
 
-def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool = False,
-                     progress: Callable[[Outcome], None] | None = None,
-                     fmu_paths: Mapping[str, str] | None = None) -> list[Outcome]:
+def run_cases_serial(
+    cases: list[Case],
+    out: Path,
+    retries: int = 1,
+    plots: bool = False,
+    progress: Callable[[Outcome], None] | None = None,
+    fmu_paths: Mapping[str, str] | None = None,
+) -> list[Outcome]:
     """Run the cases one after another in this process (no isolation: a crash ends the sweep)."""
     outcomes = []
     for case in cases:
@@ -371,8 +401,9 @@ def run_cases_serial(cases: list[Case], out: Path, retries: int = 1, plots: bool
         while oc.attempts <= retries:
             oc.attempts += 1
             try:
-                oc.payload = run_case(str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id), plots,
-                                      fmu_paths)
+                oc.payload = run_case(
+                    str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id), plots, fmu_paths
+                )
                 oc.status, oc.error = "complete", ""
                 break
             except CaseFailed as err:
@@ -395,8 +426,7 @@ class NoWorkers(RuntimeError):
 
 def _no_worker_text(client: Any, timeout_s: float) -> str:
     address = getattr(getattr(client, "scheduler", None), "address", None) or "the scheduler"
-    return (f"not run: no Dask worker alive at {address} for {timeout_s:g} s "
-            "(all workers died and none was restarted)")
+    return f"not run: no Dask worker alive at {address} for {timeout_s:g} s (all workers died and none was restarted)"
 
 
 def wait_for_workers(client: Any, n_workers: int, timeout_s: float = WORKER_TIMEOUT_S) -> None:
@@ -408,14 +438,20 @@ def wait_for_workers(client: Any, n_workers: int, timeout_s: float = WORKER_TIME
     except (TimeoutError, DaskTimeout) as err:
         address = getattr(getattr(client, "scheduler", None), "address", None) or "the scheduler"
         alive = len(client.nthreads())
-        raise NoWorkers(f"waited {timeout_s:g} s for {n_workers} Dask worker(s) at {address}; "
-                        f"{alive} came up") from err
+        raise NoWorkers(f"waited {timeout_s:g} s for {n_workers} Dask worker(s) at {address}; {alive} came up") from err
 
 
-def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, plots: bool = False,
-                   progress: Callable[[Outcome], None] | None = None, poll_s: float = 0.5,
-                   fmu_paths: Mapping[str, str] | None = None,
-                   worker_timeout_s: float = WORKER_TIMEOUT_S) -> list[Outcome]:
+def run_cases_dask(
+    cases: list[Case],
+    out: Path,
+    client: Any,
+    retries: int = 1,
+    plots: bool = False,
+    progress: Callable[[Outcome], None] | None = None,
+    poll_s: float = 0.5,
+    fmu_paths: Mapping[str, str] | None = None,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
+) -> list[Outcome]:
     """Run the cases on a ``distributed.Client``.
 
     At most one case per *live* worker thread is in flight (re-counted every ``poll_s``), so a
@@ -435,8 +471,16 @@ def run_cases_dask(cases: list[Case], out: Path, client: Any, retries: int = 1, 
     def submit(case: Case) -> None:
         oc = outcomes[case.case_id]
         oc.attempts += 1
-        fut = client.submit(run_case, str(case.scenario), list(case.overrides), str(out / "cases" / case.case_id),
-                            plots, fmu_paths, key=f"{case.case_id}-attempt{oc.attempts}-{time.time_ns()}", pure=False)
+        fut = client.submit(
+            run_case,
+            str(case.scenario),
+            list(case.overrides),
+            str(out / "cases" / case.case_id),
+            plots,
+            fmu_paths,
+            key=f"{case.case_id}-attempt{oc.attempts}-{time.time_ns()}",
+            pure=False,
+        )
         in_flight[fut] = case.case_id
 
     def give_up() -> None:
@@ -511,11 +555,22 @@ def local_cluster(n_workers: int) -> Any:
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.worker.daemon": False,
-                          "distributed.worker.multiprocessing-method": "forkserver"}):
+    with dask.config.set(
+        {
+            "distributed.scheduler.allowed-failures": 0,
+            "distributed.worker.daemon": False,
+            "distributed.worker.multiprocessing-method": "forkserver",
+        }
+    ):
         _forkserver_preload()
-        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                            dashboard_address=None, silence_logs=logging.ERROR, preload=[__name__])
+        return LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            preload=[__name__],
+        )
 
 
 def _forkserver_preload() -> None:
@@ -530,8 +585,15 @@ def _forkserver_preload() -> None:
 
     ctx = get_mp_context()
     if hasattr(ctx, "set_forkserver_preload"):
-        ctx.set_forkserver_preload(["distributed", __name__, "mr_cosim.orchestrator.runner", "mr_cosim.commands.run",
-                                    *(spec.module for spec in FMU_SPECS)])
+        ctx.set_forkserver_preload(
+            [
+                "distributed",
+                __name__,
+                "mr_cosim.orchestrator.runner",
+                "mr_cosim.commands.run",
+                *(spec.module for spec in FMU_SPECS),
+            ]
+        )
 
 
 def start_local_cluster(n_workers: int) -> concurrent.futures.Future[Any]:
@@ -619,12 +681,18 @@ def results_table(outcomes: list[Outcome], out: Path) -> pd.DataFrame:
                 kvals[k] = float("nan")
                 if v is not None:
                     errors.append(f"KPI {k}: {v}")
-        row.update({"status": oc.status, "error": "; ".join(errors), "attempts": oc.attempts,
-                    "wall_time_s": oc.payload.get("wall_time_s", float("nan")),
-                    "cpu_time_s": oc.payload.get("cpu_time_s", float("nan")),
-                    "simulated_time_s": oc.payload.get("simulated_time_s", float("nan")),
-                    "worker": oc.payload.get("worker", ""),
-                    "result_dir": str(Path("cases") / oc.case.case_id)})
+        row.update(
+            {
+                "status": oc.status,
+                "error": "; ".join(errors),
+                "attempts": oc.attempts,
+                "wall_time_s": oc.payload.get("wall_time_s", float("nan")),
+                "cpu_time_s": oc.payload.get("cpu_time_s", float("nan")),
+                "simulated_time_s": oc.payload.get("simulated_time_s", float("nan")),
+                "worker": oc.payload.get("worker", ""),
+                "result_dir": str(Path("cases") / oc.case.case_id),
+            }
+        )
         for k, v in kvals.items():
             row[k if k not in row else f"kpi_{k}"] = v
         rows.append(row)
@@ -645,10 +713,24 @@ def write_table(frame: pd.DataFrame, out: Path) -> dict[str, Path]:
 
 def write_manifest(sweep: SweepFile, sweep_file: Path, cases: list[Case], out: Path) -> Path:
     """``OUT/sweep.json``: the sweep file as given plus every expanded case (read by ``cosim report``)."""
-    doc = {"format": "mr-cosim-sweep", "version": 1, "sweep_file": str(sweep_file), "code_version": code_version(),
-           "sweep": sweep.model_dump(mode="json", by_alias=True, exclude_none=True),
-           "cases": [{"case_id": c.case_id, "label": c.label, "scenario": str(c.scenario),
-                      "overrides": list(c.overrides), "varied": c.varied, "thesis": c.thesis} for c in cases]}
+    doc = {
+        "format": "mr-cosim-sweep",
+        "version": 1,
+        "sweep_file": str(sweep_file),
+        "code_version": code_version(),
+        "sweep": sweep.model_dump(mode="json", by_alias=True, exclude_none=True),
+        "cases": [
+            {
+                "case_id": c.case_id,
+                "label": c.label,
+                "scenario": str(c.scenario),
+                "overrides": list(c.overrides),
+                "varied": c.varied,
+                "thesis": c.thesis,
+            }
+            for c in cases
+        ],
+    }
     path = out / "sweep.json"
     path.write_text(json.dumps(doc, indent=2) + "\n")
     return path
@@ -659,8 +741,13 @@ def code_version() -> str:
     import subprocess
 
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
-                             capture_output=True, text=True, timeout=10)
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"

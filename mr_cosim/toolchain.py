@@ -1,5 +1,6 @@
 """Where generated files go and which C compiler builds them (shared by the FMU builder, the
 compiled stepping loop and the P-LUT cache)."""
+
 from __future__ import annotations
 
 import os

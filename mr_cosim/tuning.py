@@ -17,6 +17,7 @@ Nelder-Mead stage from its best point.  Every evaluation is a complete co-simula
 early scores :data:`FAILED_OBJECTIVE`.  The result is a scenario fragment with the tuned gains and
 a report of every evaluation.
 """
+
 from __future__ import annotations
 
 import concurrent.futures
@@ -53,27 +54,94 @@ class ControllerSpec:
     mode: str = ""  # the controller FMU's ``mode`` parameter these gains belong to
 
 
-_ADAPTIVE_BOUNDS = ((0.0, 0.5), (0.0, 0.5), (0.0, 0.5), (0.0, 3.0), (0.0, 3.0), (0.0, 3.0),
-                    (0.0, 0.02), (0.0, 0.02), (0.0, 0.02))
+_ADAPTIVE_BOUNDS = (
+    (0.0, 0.5),
+    (0.0, 0.5),
+    (0.0, 0.5),
+    (0.0, 3.0),
+    (0.0, 3.0),
+    (0.0, 3.0),
+    (0.0, 0.02),
+    (0.0, 0.02),
+    (0.0, 0.02),
+)
 _FULL_CURRENTS = ("I_cmd_FL", "I_cmd_FR", "I_cmd_RL", "I_cmd_RR")
 
-CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
-    ControllerSpec("pid", ("K_P", "K_I", "K_D"), ((0.0, 0.5), (0.0, 3.0), (0.0, 0.02)), "body.Zdd_s",
-                   ("I_cmd",), 0.0, "quarter-car PID on Zdd_s, Eq. 6.3 (Section 6.3.1)", mode="pid"),
-    ControllerSpec("adaptive_pid", COMPONENT_NAMES, _ADAPTIVE_BOUNDS, "body.Zdd_s", ("I_cmd",), 1.0,
-                   "quarter-car adaptive PID, Eq. 6.7 (Section 6.4.1)", mode="adaptive_pid"),
-    ControllerSpec("skyhook", ("c_sky",), ((0.0, 60000.0),), "body.Zdd_s", ("I_cmd",), 0.0,
-                   "skyhook damping, Eq. 6.3 objective", mode="skyhook"),
-    ControllerSpec("groundhook", ("c_gnd",), ((0.0, 60000.0),), "body.Zdd_s", ("I_cmd",), 0.0,
-                   "groundhook damping, Eq. 6.3 objective", mode="groundhook"),
-    ControllerSpec("hybrid", ("c_sky", "c_gnd", "mu"), ((0.0, 60000.0), (0.0, 60000.0), (0.0, 1.0)), "body.Zdd_s",
-                   ("I_cmd",), 0.0, "hybrid skyhook/groundhook, Eq. 6.3 objective", mode="hybrid"),
-    ControllerSpec("full_car_pid", ("K_P", "K_I", "K_D"), ((0.0, 0.5), (0.0, 3.0), (0.0, 0.02)), "body.Zdd_b",
-                   _FULL_CURRENTS, 0.0, "full-car PID on the heave acceleration (Section 7.2.3)", mode="pid"),
-    ControllerSpec("cascade", ("K_P_pitch", "K_I_pitch", "K_D_pitch", *COMPONENT_NAMES),
-                   ((0.0, 2.0), (0.0, 2.0), (0.0, 0.02), *_ADAPTIVE_BOUNDS), "body.Zdd_b", _FULL_CURRENTS, 1.0,
-                   "adaptive cascade PID, heave gains fixed from the full-car PID (Section 7.2.3), Eq. 6.7", mode="cascade"),
-)}
+CONTROLLERS: dict[str, ControllerSpec] = {
+    s.name: s
+    for s in (
+        ControllerSpec(
+            "pid",
+            ("K_P", "K_I", "K_D"),
+            ((0.0, 0.5), (0.0, 3.0), (0.0, 0.02)),
+            "body.Zdd_s",
+            ("I_cmd",),
+            0.0,
+            "quarter-car PID on Zdd_s, Eq. 6.3 (Section 6.3.1)",
+            mode="pid",
+        ),
+        ControllerSpec(
+            "adaptive_pid",
+            COMPONENT_NAMES,
+            _ADAPTIVE_BOUNDS,
+            "body.Zdd_s",
+            ("I_cmd",),
+            1.0,
+            "quarter-car adaptive PID, Eq. 6.7 (Section 6.4.1)",
+            mode="adaptive_pid",
+        ),
+        ControllerSpec(
+            "skyhook",
+            ("c_sky",),
+            ((0.0, 60000.0),),
+            "body.Zdd_s",
+            ("I_cmd",),
+            0.0,
+            "skyhook damping, Eq. 6.3 objective",
+            mode="skyhook",
+        ),
+        ControllerSpec(
+            "groundhook",
+            ("c_gnd",),
+            ((0.0, 60000.0),),
+            "body.Zdd_s",
+            ("I_cmd",),
+            0.0,
+            "groundhook damping, Eq. 6.3 objective",
+            mode="groundhook",
+        ),
+        ControllerSpec(
+            "hybrid",
+            ("c_sky", "c_gnd", "mu"),
+            ((0.0, 60000.0), (0.0, 60000.0), (0.0, 1.0)),
+            "body.Zdd_s",
+            ("I_cmd",),
+            0.0,
+            "hybrid skyhook/groundhook, Eq. 6.3 objective",
+            mode="hybrid",
+        ),
+        ControllerSpec(
+            "full_car_pid",
+            ("K_P", "K_I", "K_D"),
+            ((0.0, 0.5), (0.0, 3.0), (0.0, 0.02)),
+            "body.Zdd_b",
+            _FULL_CURRENTS,
+            0.0,
+            "full-car PID on the heave acceleration (Section 7.2.3)",
+            mode="pid",
+        ),
+        ControllerSpec(
+            "cascade",
+            ("K_P_pitch", "K_I_pitch", "K_D_pitch", *COMPONENT_NAMES),
+            ((0.0, 2.0), (0.0, 2.0), (0.0, 0.02), *_ADAPTIVE_BOUNDS),
+            "body.Zdd_b",
+            _FULL_CURRENTS,
+            1.0,
+            "adaptive cascade PID, heave gains fixed from the full-car PID (Section 7.2.3), Eq. 6.7",
+            mode="cascade",
+        ),
+    )
+}
 
 
 @dataclass(frozen=True)
@@ -91,8 +159,10 @@ class TuningProblem:
     def __post_init__(self) -> None:
         b = self.resolved_bounds
         if len(b) != len(self.controller.parameters):
-            raise ValueError(f"bounds: expected {len(self.controller.parameters)} (lo, hi) pairs for "
-                             f"{list(self.controller.parameters)}, got {len(b)}")
+            raise ValueError(
+                f"bounds: expected {len(self.controller.parameters)} (lo, hi) pairs for "
+                f"{list(self.controller.parameters)}, got {len(b)}"
+            )
         for name, (lo, hi) in zip(self.controller.parameters, b):
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 raise ValueError(f"bounds[{name}]: expected finite lo < hi, got ({lo}, {hi})")
@@ -122,8 +192,12 @@ def objective_from_frame(frame: Any, problem: TuningProblem) -> dict[str, float]
     k1, k2 = kpi1(acc, fs_hz=fs), kpi2(acc, fs_hz=fs)
     cols = [f"{problem.component}.{c}" for c in problem.controller.currents]
     mean_i = float(np.mean(frame[cols].to_numpy())) / problem.i_max_A
-    return {"kpi1": k1, "kpi2": k2, "mean_current_norm": mean_i,
-            "objective": (10.0 - k1) + (10.0 - k2) + problem.weight * mean_i}
+    return {
+        "kpi1": k1,
+        "kpi2": k2,
+        "mean_current_norm": mean_i,
+        "objective": (10.0 - k1) + (10.0 - k2) + problem.weight * mean_i,
+    }
 
 
 #: Built-in FMU paths resolved in this process (the builder's content hash costs ~0.4 s per FMU;
@@ -147,8 +221,9 @@ def evaluate(problem: TuningProblem, x: Sequence[float]) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     record: dict[str, Any] = {"gains": problem.gains(x)}
-    prep = prepare(problem.scenario, list(problem.overrides) + problem.gain_overrides(x), cached_builtin_fmu,
-                   kpi_registry())
+    prep = prepare(
+        problem.scenario, list(problem.overrides) + problem.gain_overrides(x), cached_builtin_fmu, kpi_registry()
+    )
     signals = set(prep.scenario.recording.signals or [])
     needed = {problem.controller.acceleration, *(f"{problem.component}.{c}" for c in problem.controller.currents)}
     if prep.scenario.recording.signals is not None and not needed <= signals:
@@ -188,16 +263,24 @@ class TuningResult:
 
     def report(self) -> dict[str, Any]:
         return {
-            "scenario": self.problem.scenario, "controller": self.problem.controller.name,
-            "description": self.problem.controller.description, "component": self.problem.component,
+            "scenario": self.problem.scenario,
+            "controller": self.problem.controller.name,
+            "description": self.problem.controller.description,
+            "component": self.problem.component,
             "overrides": list(self.problem.overrides),
             "objective_form": "Eq. 6.7" if self.problem.weight > 0 else "Eq. 6.3",
             "current_weight": self.problem.weight,
             "parameters": list(self.problem.controller.parameters),
             "bounds": [list(b) for b in self.problem.resolved_bounds],
-            "settings": self.settings, "gains": self.gains, "objective": self.objective, "best": self.best,
-            "global_stage": self.global_stage, "local_stage": self.local_stage,
-            "evaluations": len(self.history), "wall_time_s": self.wall_s, "history": self.history,
+            "settings": self.settings,
+            "gains": self.gains,
+            "objective": self.objective,
+            "best": self.best,
+            "global_stage": self.global_stage,
+            "local_stage": self.local_stage,
+            "evaluations": len(self.history),
+            "wall_time_s": self.wall_s,
+            "history": self.history,
         }
 
 
@@ -217,8 +300,11 @@ class _Evaluator:
         keys = [tuple(float(v) for v in x) for x in xs]
         todo = [k for k in dict.fromkeys(keys) if k not in self.cache]
         pairs = [(self.problem, k) for k in todo]
-        records = list(self.pool.map(_evaluate_pair, pairs)) if self.pool and len(pairs) > 1 \
+        records = (
+            list(self.pool.map(_evaluate_pair, pairs))
+            if self.pool and len(pairs) > 1
             else [evaluate(self.problem, k) for k in todo]
+        )
         for k, rec in zip(todo, records):
             rec["stage"] = self.stage
             rec["index"] = len(self.history)
@@ -244,19 +330,36 @@ def check_scenario(problem: TuningProblem, scenario: Any) -> None:
     """The controller component exists and runs the ``mode`` the tuned gains belong to."""
     comp = scenario.components.get(problem.component)
     if comp is None:
-        raise ValueError(f"component: the scenario has no component {problem.component!r} "
-                         f"(components: {sorted(scenario.components)})")
+        raise ValueError(
+            f"component: the scenario has no component {problem.component!r} "
+            f"(components: {sorted(scenario.components)})"
+        )
     mode = comp.parameters.get("mode")
     if problem.controller.mode and mode != problem.controller.mode:
-        raise ValueError(f"components.{problem.component}.parameters.mode: tuning {problem.controller.name!r} "
-                         f"needs mode {problem.controller.mode!r}, the scenario has {mode!r}")
+        raise ValueError(
+            f"components.{problem.component}.parameters.mode: tuning {problem.controller.name!r} "
+            f"needs mode {problem.controller.mode!r}, the scenario has {mode!r}"
+        )
 
 
-def tune(problem: TuningProblem, *, seed: int = 0, maxiter: int = 5, popsize: int = 4, local_maxfev: int = 30,
-         workers: int = 2, tol: float = 1e-3, progress: bool = True) -> TuningResult:
+def tune(
+    problem: TuningProblem,
+    *,
+    seed: int = 0,
+    maxiter: int = 5,
+    popsize: int = 4,
+    local_maxfev: int = 30,
+    workers: int = 2,
+    tol: float = 1e-3,
+    progress: bool = True,
+) -> TuningResult:
     """Differential evolution (global) then bounded Nelder-Mead (local); see the module docstring."""
-    for name, value, lo in (("maxiter", maxiter, 0), ("popsize", popsize, 1), ("local_maxfev", local_maxfev, 0),
-                            ("workers", workers, 1)):
+    for name, value, lo in (
+        ("maxiter", maxiter, 0),
+        ("popsize", popsize, 1),
+        ("local_maxfev", local_maxfev, 0),
+        ("workers", workers, 1),
+    ):
         if int(value) != value or value < lo:
             raise ValueError(f"{name}: expected an integer >= {lo}, got {value!r}")
     bounds = problem.resolved_bounds
@@ -275,22 +378,54 @@ def tune(problem: TuningProblem, *, seed: int = 0, maxiter: int = 5, popsize: in
     check_scenario(problem, prep.scenario)
     ev = _Evaluator(problem, workers, bar.update if bar else None)
     try:
-        de = differential_evolution(ev.objective, bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=tol,
-                                    polish=False, updating="deferred", workers=ev.map, init="latinhypercube")
-        global_stage = {"x": [float(v) for v in de.x], "objective": float(de.fun), "nfev": int(de.nfev),
-                        "nit": int(de.nit), "message": str(de.message)}
+        de = differential_evolution(
+            ev.objective,
+            bounds,
+            seed=seed,
+            maxiter=maxiter,
+            popsize=popsize,
+            tol=tol,
+            polish=False,
+            updating="deferred",
+            workers=ev.map,
+            init="latinhypercube",
+        )
+        global_stage = {
+            "x": [float(v) for v in de.x],
+            "objective": float(de.fun),
+            "nfev": int(de.nfev),
+            "nit": int(de.nit),
+            "message": str(de.message),
+        }
         x_best, f_best = np.asarray(de.x, dtype=float), float(de.fun)
         local_stage: dict[str, Any] = {"skipped": True}
         if local_maxfev > 0:
             ev.stage = "local"
             span = np.array([hi - lo for lo, hi in bounds])
-            simplex = np.vstack([x_best] + [np.clip(x_best + 0.05 * span * np.eye(n)[k] * (1 if x_best[k] + 0.05 *
-                                 span[k] <= bounds[k][1] else -1), [b[0] for b in bounds], [b[1] for b in bounds])
-                                 for k in range(n)])
-            loc = minimize(ev.objective, x_best, method="Nelder-Mead", bounds=bounds,
-                           options={"maxfev": local_maxfev, "initial_simplex": simplex, "xatol": 1e-6, "fatol": 1e-6})
-            local_stage = {"x": [float(v) for v in loc.x], "objective": float(loc.fun), "nfev": int(loc.nfev),
-                           "message": str(loc.message)}
+            simplex = np.vstack(
+                [x_best]
+                + [
+                    np.clip(
+                        x_best + 0.05 * span * np.eye(n)[k] * (1 if x_best[k] + 0.05 * span[k] <= bounds[k][1] else -1),
+                        [b[0] for b in bounds],
+                        [b[1] for b in bounds],
+                    )
+                    for k in range(n)
+                ]
+            )
+            loc = minimize(
+                ev.objective,
+                x_best,
+                method="Nelder-Mead",
+                bounds=bounds,
+                options={"maxfev": local_maxfev, "initial_simplex": simplex, "xatol": 1e-6, "fatol": 1e-6},
+            )
+            local_stage = {
+                "x": [float(v) for v in loc.x],
+                "objective": float(loc.fun),
+                "nfev": int(loc.nfev),
+                "message": str(loc.message),
+            }
             if loc.fun < f_best:
                 x_best, f_best = np.asarray(loc.x, dtype=float), float(loc.fun)
     finally:
@@ -298,12 +433,19 @@ def tune(problem: TuningProblem, *, seed: int = 0, maxiter: int = 5, popsize: in
         if bar is not None:
             bar.close()
     best = ev.cache[tuple(float(v) for v in x_best)]
-    settings = {"seed": seed, "maxiter": maxiter, "popsize": popsize, "local_maxfev": local_maxfev,
-                "workers": workers, "tol": tol, "global": "scipy.optimize.differential_evolution "
-                "(latinhypercube, deferred updating, no polish)", "local": "scipy.optimize.minimize Nelder-Mead "
-                "with bounds"}
-    return TuningResult(problem, x_best, f_best, best, ev.history, global_stage, local_stage, settings,
-                        time.perf_counter() - t0)
+    settings = {
+        "seed": seed,
+        "maxiter": maxiter,
+        "popsize": popsize,
+        "local_maxfev": local_maxfev,
+        "workers": workers,
+        "tol": tol,
+        "global": "scipy.optimize.differential_evolution (latinhypercube, deferred updating, no polish)",
+        "local": "scipy.optimize.minimize Nelder-Mead with bounds",
+    }
+    return TuningResult(
+        problem, x_best, f_best, best, ev.history, global_stage, local_stage, settings, time.perf_counter() - t0
+    )
 
 
 def write_outputs(result: TuningResult, out_dir: str | Path) -> dict[str, Path]:

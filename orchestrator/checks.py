@@ -4,6 +4,7 @@ Reports unknown components/variables (with a difflib "did you mean"), output→o
 input→input connections, type and causality mismatches, inputs connected twice, unconnected
 inputs, parameters that are not settable, and iterative groups whose FMUs cannot save state.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -37,8 +38,9 @@ def resolve_fmu_path(fmu: str, scenario_dir: Path, resolver: Resolver | None) ->
     return Path(resolver(fmu))
 
 
-def load_component_infos(scenario: Scenario, scenario_file: str | Path | None,
-                         resolver: Resolver | None = None) -> dict[str, FmuInfo]:
+def load_component_infos(
+    scenario: Scenario, scenario_file: str | Path | None, resolver: Resolver | None = None
+) -> dict[str, FmuInfo]:
     """Model descriptions of every component; unreadable or unknown FMUs are reported together."""
     base = Path(scenario_file).resolve().parent if scenario_file else Path.cwd()
     infos: dict[str, FmuInfo] = {}
@@ -69,8 +71,9 @@ def _variable_issue(infos: dict[str, FmuInfo], comp: str, var: str, where: str) 
     if comp not in infos:
         return Issue(where, f"unknown component '{comp}'{did_you_mean(comp, list(infos))}")
     if var not in infos[comp].variables:
-        return Issue(where, f"component '{comp}' has no variable '{var}'"
-                     f"{did_you_mean(var, list(infos[comp].variables))}")
+        return Issue(
+            where, f"component '{comp}' has no variable '{var}'{did_you_mean(var, list(infos[comp].variables))}"
+        )
     return None
 
 
@@ -132,8 +135,7 @@ class _Findings:
     warnings: list[str] = field(default_factory=list)
 
 
-def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo],
-                   scenario_file: str | Path | None = None) -> list[str]:
+def check_scenario(scenario: Scenario, infos: dict[str, FmuInfo], scenario_file: str | Path | None = None) -> list[str]:
     """Raise :class:`ScenarioError` listing every inconsistency; return warnings (strings)."""
     found = _Findings()
     for name, info in infos.items():
@@ -155,9 +157,12 @@ def _parameter_issue(name: str, info: FmuInfo, pname: str, value: object) -> Iss
         return Issue(where, f"component '{name}' has no variable '{pname}'{did_you_mean(pname, list(info.variables))}")
     v = info.variables[pname]
     if not settable_before_init(v):
-        return Issue(where, f"'{pname}' has causality '{v.causality}', variability '{v.variability}' and initial "
-                     f"'{v.initial}'; expected a parameter, an input or a variable with initial=\"exact\" "
-                     "(FMI 2.0 §3.2.3)")
+        return Issue(
+            where,
+            f"'{pname}' has causality '{v.causality}', variability '{v.variability}' and initial "
+            f"'{v.initial}'; expected a parameter, an input or a variable with initial=\"exact\" "
+            "(FMI 2.0 §3.2.3)",
+        )
     if not _value_type_ok(v.type, value):
         return Issue(where, f"'{pname}' is of type {v.type}; got {value!r}")
     bad = _range_problem(v, value)
@@ -168,11 +173,16 @@ def _check_parameters(scenario: Scenario, infos: dict[str, FmuInfo], found: _Fin
     for name, comp in scenario.components.items():
         info = infos[name]
         found.issues += [x for x in (_parameter_issue(name, info, p, v) for p, v in comp.parameters.items()) if x]
-        if comp.step is not None and comp.step != scenario.step \
-                and not info.md.coSimulation.canHandleVariableCommunicationStepSize \
-                and info.md.coSimulation.fixedInternalStepSize not in (None, comp.step):
-            found.warnings.append(f"component '{name}': fixedInternalStepSize "
-                                  f"{info.md.coSimulation.fixedInternalStepSize} differs from step {comp.step}")
+        if (
+            comp.step is not None
+            and comp.step != scenario.step
+            and not info.md.coSimulation.canHandleVariableCommunicationStepSize
+            and info.md.coSimulation.fixedInternalStepSize not in (None, comp.step)
+        ):
+            found.warnings.append(
+                f"component '{name}': fixedInternalStepSize "
+                f"{info.md.coSimulation.fixedInternalStepSize} differs from step {comp.step}"
+            )
 
 
 def _connection_issues(con, vs, vd, base: str) -> list[Issue]:  # noqa: ANN001 - Connection, ModelVariables
@@ -197,13 +207,13 @@ def _check_connections(scenario: Scenario, infos: dict[str, FmuInfo], found: _Fi
     for i, con in enumerate(scenario.connections):
         base = f"$.connections[{i}]"
         src, dst = con.source, con.target
-        unknown = [x for x in (_variable_issue(infos, *src, f"{base}.from"),
-                               _variable_issue(infos, *dst, f"{base}.to")) if x]
+        unknown = [
+            x for x in (_variable_issue(infos, *src, f"{base}.from"), _variable_issue(infos, *dst, f"{base}.to")) if x
+        ]
         found.issues += unknown
         if unknown:
             continue
-        found.issues += _connection_issues(con, infos[src[0]].variables[src[1]],
-                                           infos[dst[0]].variables[dst[1]], base)
+        found.issues += _connection_issues(con, infos[src[0]].variables[src[1]], infos[dst[0]].variables[dst[1]], base)
         if src[0] == dst[0]:
             found.warnings.append(f"connection {con.label()} feeds a component back to itself")
         if dst in connected:
@@ -213,8 +223,9 @@ def _check_connections(scenario: Scenario, infos: dict[str, FmuInfo], found: _Fi
     return connected
 
 
-def _check_inputs(scenario: Scenario, infos: dict[str, FmuInfo], connected: dict[tuple[str, str], int],
-                  found: _Findings) -> None:
+def _check_inputs(
+    scenario: Scenario, infos: dict[str, FmuInfo], connected: dict[tuple[str, str], int], found: _Findings
+) -> None:
     """Signal-input targets, and unconnected inputs: they keep the FMU's start value (FMI
     cross-check rule); an error where the FMU declares none."""
     from mr_cosim.orchestrator.signals import target_issues  # (files are read later, by load_signal_inputs)
@@ -225,9 +236,14 @@ def _check_inputs(scenario: Scenario, infos: dict[str, FmuInfo], connected: dict
         given = scenario.components[name].parameters
         for v in info.inputs:
             if (name, v.name) not in driven and v.name not in given and v.start is None:
-                found.issues.append(Issue(f"$.components.{name}", f"input '{name}.{v.name}' is not connected and "
-                                          "the FMU declares no start value; connect it, drive it from a file "
-                                          "(inputs) or give it a constant value in parameters"))
+                found.issues.append(
+                    Issue(
+                        f"$.components.{name}",
+                        f"input '{name}.{v.name}' is not connected and "
+                        "the FMU declares no start value; connect it, drive it from a file "
+                        "(inputs) or give it a constant value in parameters",
+                    )
+                )
 
 
 def _check_signals_used(scenario: Scenario, infos: dict[str, FmuInfo], found: _Findings) -> None:
@@ -239,12 +255,20 @@ def _check_signals_used(scenario: Scenario, infos: dict[str, FmuInfo], found: _F
         if bad:
             found.issues.append(bad)
         elif infos[c].variables[v].type not in NUMERIC_TYPES + ("String",):
-            found.issues.append(Issue(f"$.recording.signals[{i}]", f"'{sig}' is {infos[c].variables[v].type}; "
-                                      "expected a Real, Integer, Boolean, Enumeration or String variable"))
+            found.issues.append(
+                Issue(
+                    f"$.recording.signals[{i}]",
+                    f"'{sig}' is {infos[c].variables[v].type}; "
+                    "expected a Real, Integer, Boolean, Enumeration or String variable",
+                )
+            )
     recorded = set(rec) if rec else {f"{n}.{o.name}" for n, i in infos.items() for o in i.outputs}
     uses = [(f"$.kpis[{i}].signal", k.signal, "a KPI") for i, k in enumerate(scenario.kpis)]
-    uses += [(f"$.plots[{i}].signals[{j}]", s, "a plot") for i, p in enumerate(scenario.plots or [])
-             for j, s in enumerate(p.signals)]
+    uses += [
+        (f"$.plots[{i}].signals[{j}]", s, "a plot")
+        for i, p in enumerate(scenario.plots or [])
+        for j, s in enumerate(p.signals)
+    ]
     for where, sig, user in uses:
         c, v = sig.split(".", 1)
         bad = _variable_issue(infos, c, v, where)
@@ -257,8 +281,11 @@ def _check_signals_used(scenario: Scenario, infos: dict[str, FmuInfo], found: _F
 
 
 def _unknown_components(listed: list[str], infos: dict[str, FmuInfo], names: list[str], where: str) -> list[Issue]:
-    return [Issue(f"{where}[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}")
-            for j, n in enumerate(listed) if n not in infos]
+    return [
+        Issue(f"{where}[{j}]", f"unknown component '{n}'{did_you_mean(n, names)}")
+        for j, n in enumerate(listed)
+        if n not in infos
+    ]
 
 
 def _check_algorithm(scenario: Scenario, infos: dict[str, FmuInfo], found: _Findings) -> None:
@@ -274,8 +301,12 @@ def _check_algorithm(scenario: Scenario, infos: dict[str, FmuInfo], found: _Find
         labels = [c.label() for c in scenario.connections]
         for j, b in enumerate(alg.break_connections):
             if _norm(b) not in {_norm(x) for x in labels}:
-                found.issues.append(Issue(f"$.algorithm.break_connections[{j}]",
-                                          f"'{b}' is not a connection of the scenario{did_you_mean(b, labels)}"))
+                found.issues.append(
+                    Issue(
+                        f"$.algorithm.break_connections[{j}]",
+                        f"'{b}' is not a connection of the scenario{did_you_mean(b, labels)}",
+                    )
+                )
     if not isinstance(alg, IterativeSpec):
         return
     if alg.group is not None:
@@ -283,8 +314,13 @@ def _check_algorithm(scenario: Scenario, infos: dict[str, FmuInfo], found: _Find
         members = [(j, n) for j, n in enumerate(alg.group) if n in infos]
         for j, n in members:
             if not infos[n].can_get_set_state:
-                found.issues.append(Issue(f"$.algorithm.group[{j}]", f"component '{n}' cannot get/set its FMU state "
-                                          "(canGetAndSetFMUstate=false); it cannot be re-stepped"))
+                found.issues.append(
+                    Issue(
+                        f"$.algorithm.group[{j}]",
+                        f"component '{n}' cannot get/set its FMU state "
+                        "(canGetAndSetFMUstate=false); it cannot be re-stepped",
+                    )
+                )
         if len({scenario.ratio(n) for _, n in members}) > 1:
             found.issues.append(Issue("$.algorithm.group", "every group member must have the same communication step"))
     found.issues += _unknown_components(alg.unblended, infos, names, "$.algorithm.unblended")
@@ -300,8 +336,10 @@ def start_value_inputs(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[st
         for v in info.inputs:
             if (name, v.name) not in driven and v.name not in given and v.start is not None:
                 unit = getattr(v, "unit", None) or ""
-                out.append(f"input '{name}.{v.name}' is not connected: it keeps the FMU's start value "
-                           f"{v.start}{(' ' + unit) if unit else ''}")
+                out.append(
+                    f"input '{name}.{v.name}' is not connected: it keeps the FMU's start value "
+                    f"{v.start}{(' ' + unit) if unit else ''}"
+                )
     return out
 
 

@@ -11,6 +11,7 @@ samples outside the reference's band).  Inputs of the FMU that the ``_in.csv`` d
 keep their start values.  A model that cannot be read, loaded, initialised or run is a failed
 row with the reason; it never stops the others.
 """
+
 from __future__ import annotations
 
 import math
@@ -107,9 +108,15 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
         except Exception as err:  # noqa: BLE001
             raise _CaseFailed(f"{ref.name}: cannot read: {err}") from None
         comp = _identifier(name)
-        data: dict = {"name": f"cross-check {name}", "start_time": t0, "stop_time": t1, "step": step,
-                      "components": {comp: {"fmu": str(fmu.resolve())}},
-                      "algorithm": {"name": "jacobi"}, "inputs": []}
+        data: dict = {
+            "name": f"cross-check {name}",
+            "start_time": t0,
+            "stop_time": t1,
+            "step": step,
+            "components": {comp: {"fmu": str(fmu.resolve())}},
+            "algorithm": {"name": "jacobi"},
+            "inputs": [],
+        }
         scenario = scenario_from_dict(data, ref)
         infos = load_component_infos(scenario, folder / f"{name}.json")
         info = infos[comp]
@@ -118,8 +125,11 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
         if inp.is_file():
             columns = _csv_columns(inp)
             inputs = {v.name for v in info.inputs}
-            data["inputs"] = [{"to": f"{comp}.{c}", "file": str(inp.resolve()), "column": c,
-                               "time_column": columns[0]} for c in columns[1:] if c in inputs]
+            data["inputs"] = [
+                {"to": f"{comp}.{c}", "file": str(inp.resolve()), "column": c, "time_column": columns[0]}
+                for c in columns[1:]
+                if c in inputs
+            ]
             case.n_inputs = len(data["inputs"])
         if not data["recording"]["signals"]:
             raise _CaseFailed(f"none of the variables of {ref.name} is in the FMU")
@@ -146,8 +156,14 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
         for c in cols:
             if c == "time":
                 continue
-            *_, i_out = validate_signal(t=out["time"], y=out[c], t_ref=reference[reference.dtype.names[0]].copy(),
-                                        y_ref=reference[c], t_start=t0, t_stop=t1)
+            *_, i_out = validate_signal(
+                t=out["time"],
+                y=out[c],
+                t_ref=reference[reference.dtype.names[0]].copy(),
+                y_ref=reference[c],
+                t_start=t0,
+                t_stop=t1,
+            )
             case.outliers[c] = float(np.sum(i_out)) / max(len(i_out), 1)
         problem = validate_result(result=out, reference=reference, t_start=t0, t_stop=t1)
         if problem:

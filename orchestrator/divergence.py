@@ -9,6 +9,7 @@ more and the last is the largest of all.  A bump that decays, a ramp (constant p
 or an excitation that rises linearly does not meet this; a doubling every eighth of the run
 does.  Non-finite values are caught earlier, by the master's finite-output check.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,7 +33,7 @@ def diverging(x: np.ndarray) -> tuple[bool, float]:
     a = window_amplitudes(x)
     if len(a) < GROWING + 1 or not np.all(np.isfinite(a)):
         return False, 1.0
-    last = a[-(GROWING + 1):]
+    last = a[-(GROWING + 1) :]
     if last[0] <= 0.0:
         return False, 1.0
     ratios = last[1:] / np.maximum(last[:-1], np.finfo(float).tiny)
@@ -63,11 +64,13 @@ def detect_divergence(frame, signals: list[str]) -> dict | None:  # noqa: ANN001
         "growth_factor": found[0][0],
         "over_s": span,
         "max_abs": float(np.max(np.abs(x))),
-        "message": (f"coupled signal {worst} grows without bound (x{found[0][0]:.3g} in the last {span:.3g} s, "
-                    f"|max| {np.max(np.abs(x)):.3g}); also growing: {names}. The explicit coupling is unstable at "
-                    "this step: use a smaller step or algorithm 'iterative'"
-                    if len(found) > 1 else
-                    f"coupled signal {worst} grows without bound (x{found[0][0]:.3g} in the last {span:.3g} s, "
-                    f"|max| {np.max(np.abs(x)):.3g}). The explicit coupling is unstable at this step: use a "
-                    "smaller step or algorithm 'iterative'"),
+        "message": (
+            f"coupled signal {worst} grows without bound (x{found[0][0]:.3g} in the last {span:.3g} s, "
+            f"|max| {np.max(np.abs(x)):.3g}); also growing: {names}. The explicit coupling is unstable at "
+            "this step: use a smaller step or algorithm 'iterative'"
+            if len(found) > 1
+            else f"coupled signal {worst} grows without bound (x{found[0][0]:.3g} in the last {span:.3g} s, "
+            f"|max| {np.max(np.abs(x)):.3g}). The explicit coupling is unstable at this step: use a "
+            "smaller step or algorithm 'iterative'"
+        ),
     }

@@ -1,4 +1,5 @@
 """Exceptions raised by the orchestrator, each naming where the problem is."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -8,6 +8,7 @@ case, see :func:`mr_cosim.orchestrator.system.build_system`) is read by fmi2GetR
 signal vector (:meth:`FmuInstance.bind_signal_vector`).  Status codes above fmi2Warning raise
 :class:`SimulationError`.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -107,8 +108,16 @@ _DISPATCH = fmi2.fmi2CallbackLoggerTYPE(_dispatch)  # one C callback, alive for 
 class FmuInstance:
     """A live FMU instance (``name`` is the scenario's component name)."""
 
-    def __init__(self, name: str, info: FmuInfo, unzip_dir: str, ratio: int, base_step: float,
-                 log_sink: LogSink | None = None, logging_on: bool = True):
+    def __init__(
+        self,
+        name: str,
+        info: FmuInfo,
+        unzip_dir: str,
+        ratio: int,
+        base_step: float,
+        log_sink: LogSink | None = None,
+        logging_on: bool = True,
+    ):
         self.name = name
         self.info = info
         self.ratio = ratio
@@ -118,8 +127,9 @@ class FmuInstance:
         self._sink = log_sink
         cwd = os.getcwd()
         try:
-            self.slave = FMU2Slave(guid=info.guid, unzipDirectory=unzip_dir,
-                                   modelIdentifier=info.model_identifier, instanceName=name)
+            self.slave = FMU2Slave(
+                guid=info.guid, unzipDirectory=unzip_dir, modelIdentifier=info.model_identifier, instanceName=name
+            )
         except Exception as err:  # noqa: BLE001 - a missing/unloadable shared library, a missing symbol
             os.chdir(cwd)  # (fmpy changes into the binaries folder to load and stays there on failure)
             raise LoadError(name, 0.0, f"cannot load the FMU's shared library: {_reason(err)}") from None
@@ -148,8 +158,11 @@ class FmuInstance:
         self.c = ctypes.c_void_p(self.slave.component)  # fmi2Component, as the raw calls need it
         if not logging_on:
             # keep warnings and errors (cheap: no debug traffic), per the FMU's log categories
-            wanted = [c.name for c in info.md.logCategories
-                      if c.name in ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")]
+            wanted = [
+                c.name
+                for c in info.md.logCategories
+                if c.name in ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")
+            ]
             if wanted and str(info.md.generationTool or "").lower().startswith("pythonfmu"):
                 wanted.append("")  # pythonfmu reports a Python exception with an empty category
             if wanted:
@@ -244,8 +257,7 @@ class FmuInstance:
         return t_last
 
     # -- ports (set up once) --------------------------------------------------------------
-    def add_port(self, direction: str, fmi_type: str, vrs: list[int], index: np.ndarray,
-                 names: list[str] = ()) -> None:
+    def add_port(self, direction: str, fmi_type: str, vrs: list[int], index: np.ndarray, names: list[str] = ()) -> None:
         if not vrs:
             return
         kind = "Integer" if fmi_type == "Enumeration" else fmi_type
@@ -274,10 +286,16 @@ class FmuInstance:
         base = y.ctypes.data
         for _getter, port in self._out_fast:
             idx = port.index
-            if (port.is_real and y.dtype == np.float64 and y.flags.c_contiguous and port.n
-                    and int(idx[-1]) - int(idx[0]) == port.n - 1 and np.all(np.diff(idx) == 1)):
+            if (
+                port.is_real
+                and y.dtype == np.float64
+                and y.flags.c_contiguous
+                and port.n
+                and int(idx[-1]) - int(idx[0]) == port.n - 1
+                and np.all(np.diff(idx) == 1)
+            ):
                 port.direct = ctypes.cast(base + 8 * int(idx[0]), _DOUBLE_P)
-                port.view = y[int(idx[0]): int(idx[0]) + port.n]  # what read-back sees
+                port.view = y[int(idx[0]) : int(idx[0]) + port.n]  # what read-back sees
 
     # -- hot loop -----------------------------------------------------------------------
     def set_inputs(self, y: np.ndarray) -> None:
@@ -335,8 +353,9 @@ class FmuInstance:
         self.set_inputs(y)
         return True
 
-    def set_inputs_blended(self, y: np.ndarray, y_start: np.ndarray, blend: float,
-                           plan: list[tuple[np.ndarray | None, np.ndarray | None]]) -> None:
+    def set_inputs_blended(
+        self, y: np.ndarray, y_start: np.ndarray, blend: float, plan: list[tuple[np.ndarray | None, np.ndarray | None]]
+    ) -> None:
         """Like :meth:`set_inputs`, but the inputs at positions ``plan[k][0]`` of Real port ``k``
         get ``blend * y[src] + (1 - blend) * y_start[src]`` (``src = plan[k][1]``)."""
         c = self.c
@@ -408,8 +427,7 @@ class FmuInstance:
     def get_strings(self, vrs: list[int]) -> list[str]:
         """fmi2GetString of ``vrs`` (recording String outputs; not in the hot loop)."""
         try:
-            return [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
-                    for v in self.slave.getString(vrs)]
+            return [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v) for v in self.slave.getString(vrs)]
         except FMICallException as err:
             self._fail(err.function, err.status, self.time)
 

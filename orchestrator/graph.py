@@ -12,6 +12,7 @@ component graph are broken in tiers, and only inside strongly connected componen
 A cycle that survives all three is an algebraic loop (every input on it feeds an output on it
 instantaneously); it is reported with the connections that form it.
 """
+
 from __future__ import annotations
 
 import graphlib
@@ -41,9 +42,10 @@ class AlgebraicLoopError(ValueError):
         self.cycle = cycle
         self.connections = connections
         super().__init__(
-            "direct-feedthrough (algebraic) loop through " + " -> ".join(cycle)
+            "direct-feedthrough (algebraic) loop through "
+            + " -> ".join(cycle)
             + f" via {connections}; break it with algorithm.break_connections, mark a component "
-            "\"feedthrough\": false if its outputs are states, or use the iterative algorithm"
+            '"feedthrough": false if its outputs are states, or use the iterative algorithm'
         )
 
 
@@ -74,8 +76,9 @@ def input_feeds_coupling(scenario: Scenario, infos: dict[str, FmuInfo], componen
     info = infos[component]
     rate = scenario.ratio(component)
     # outputs read only by slower components do not count: those edges are delayed anyway
-    used = {c.source[1] for c in scenario.connections
-            if c.source[0] == component and scenario.ratio(c.target[0]) <= rate}
+    used = {
+        c.source[1] for c in scenario.connections if c.source[0] == component and scenario.ratio(c.target[0]) <= rate
+    }
     return any(info.has_feedthrough(o, input_name) for o in used)
 
 
@@ -99,8 +102,7 @@ def strongly_connected(nodes: list[str], edges: list[tuple[str, str]]) -> list[l
     return list(groups.values())
 
 
-def _ordered_toposort(nodes: list[str], edges: set[tuple[str, str]],
-                      ratios: dict[str, int] | None = None) -> list[str]:
+def _ordered_toposort(nodes: list[str], edges: set[tuple[str, str]], ratios: dict[str, int] | None = None) -> list[str]:
     """Kahn's algorithm; ties go to slower components first (they sample at the start of their
     step), then to the declaration order of ``nodes``; raises graphlib.CycleError on cycles."""
     ratios = ratios or {}
@@ -127,8 +129,9 @@ def _ordered_toposort(nodes: list[str], edges: set[tuple[str, str]],
     return order
 
 
-def stepping_order(nodes: list[str], edges: list[Edge],
-                   ratios: dict[str, int] | None = None) -> tuple[list[str], list[Edge]]:
+def stepping_order(
+    nodes: list[str], edges: list[Edge], ratios: dict[str, int] | None = None
+) -> tuple[list[str], list[Edge]]:
     """Order ``nodes`` for sequential stepping; returns the order and the edges dropped to get it.
 
     ``ratios``: communication step of each node in base steps (slower nodes first on ties).
@@ -184,7 +187,10 @@ def default_group(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[str]:
     """Base-rate components on coupling cycles (candidates for the iterative scheme)."""
     fast = [n for n in scenario.components if scenario.ratio(n) == 1]
     fast_set = set(fast)
-    edges = [(c.source[0], c.target[0]) for c in scenario.connections
-             if c.source[0] in fast_set and c.target[0] in fast_set and c.source[0] != c.target[0]]
+    edges = [
+        (c.source[0], c.target[0])
+        for c in scenario.connections
+        if c.source[0] in fast_set and c.target[0] in fast_set and c.source[0] != c.target[0]
+    ]
     members = {n for s in strongly_connected(fast, edges) if len(s) > 1 for n in s}
     return [n for n in scenario.components if n in members]

@@ -4,6 +4,7 @@ The orchestrator ships only generic statistics (:data:`GENERIC_KPIS`); domain KP
 comfort, energy …) are plugged in by the caller as extra registry entries.  A KPI function
 takes ``(time_s: ndarray, values: ndarray, **options)`` and returns a float.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -36,14 +37,18 @@ GENERIC_KPIS: dict[str, KpiFunction] = {
 
 
 def check_kpi_kinds(scenario: Scenario, registry: dict[str, KpiFunction], file: str | None = None) -> None:
-    issues = [Issue(f"$.kpis[{i}].kind", f"unknown KPI kind '{k.kind}'; expected one of {sorted(registry)}")
-              for i, k in enumerate(scenario.kpis) if k.kind not in registry]
+    issues = [
+        Issue(f"$.kpis[{i}].kind", f"unknown KPI kind '{k.kind}'; expected one of {sorted(registry)}")
+        for i, k in enumerate(scenario.kpis)
+        if k.kind not in registry
+    ]
     if issues:
         raise ScenarioError(file, issues)
 
 
-def compute_kpis(frame: pd.DataFrame, scenario: Scenario,
-                 registry: dict[str, KpiFunction] | None = None) -> dict[str, float | str]:
+def compute_kpis(
+    frame: pd.DataFrame, scenario: Scenario, registry: dict[str, KpiFunction] | None = None
+) -> dict[str, float | str]:
     """Evaluate the scenario's KPIs on ``frame``; a failing KPI reports its error as a string."""
     registry = GENERIC_KPIS if registry is None else registry
     out: dict[str, float | str] = {}

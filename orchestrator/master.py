@@ -20,6 +20,7 @@ run and restores it afterwards; results are the same (bit-identical frames on qu
 A failing FMU (discard/error/fatal), a non-finite output or Ctrl-C ends the run early with the
 samples recorded so far; :class:`RunResult` says why and where.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -116,9 +117,13 @@ def initialise(system: System, t_start: float) -> dict:
     for inst in system.instances:
         inst.call("exitInitializationMode")
     k2, c2 = _propagate(system, ini.tolerance, ini.max_iterations)
-    return {"iterations_in_init_mode": k1, "change_in_init_mode": c1,
-            "iterations_after_exit": k2, "change_after_exit": c2,
-            "converged": bool(c1 <= ini.tolerance and c2 <= ini.tolerance)}
+    return {
+        "iterations_in_init_mode": k1,
+        "change_in_init_mode": c1,
+        "iterations_after_exit": k2,
+        "change_after_exit": c2,
+        "converged": bool(c1 <= ini.tolerance and c2 <= ini.tolerance),
+    }
 
 
 class _Progress:
@@ -145,10 +150,18 @@ class _Progress:
             self.bar.close()
 
 
-def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path | None = None,
-             progress: bool = True, blas_threads: int | None = 1, native: bool | None = None,
-             time_fmi_calls: bool = False, observers: Sequence[Observer] = (),
-             hooks: Sequence[StepHook] = (), signal_inputs: SignalInputs | None = None) -> RunResult:
+def simulate(
+    scenario: Scenario,
+    infos: dict[str, FmuInfo],
+    log_file: str | Path | None = None,
+    progress: bool = True,
+    blas_threads: int | None = 1,
+    native: bool | None = None,
+    time_fmi_calls: bool = False,
+    observers: Sequence[Observer] = (),
+    hooks: Sequence[StepHook] = (),
+    signal_inputs: SignalInputs | None = None,
+) -> RunResult:
     """Run ``scenario`` with already-loaded model descriptions; never leaves FMUs alive.
 
     ``blas_threads``: BLAS thread-pool size during the run (None: leave it as it is).
@@ -160,8 +173,10 @@ def simulate(scenario: Scenario, infos: dict[str, FmuInfo], log_file: str | Path
     required when ``scenario.inputs`` is not empty), written into the signal vector before each macro
     step by a :class:`~mr_cosim.orchestrator.signals.SignalHook` and held over it."""
     if scenario.inputs and (signal_inputs is None or len(signal_inputs) != len(scenario.inputs)):
-        raise ValueError("the scenario has signal inputs: pass signal_inputs=mr_cosim.orchestrator.signals."
-                         "load_signal_inputs(scenario, scenario_file, infos)")
+        raise ValueError(
+            "the scenario has signal inputs: pass signal_inputs=mr_cosim.orchestrator.signals."
+            "load_signal_inputs(scenario, scenario_file, infos)"
+        )
     run = _Run(scenario, infos, log_file)
     try:
         run.load()
@@ -212,8 +227,9 @@ class _Run:
         """Instantiate every FMU and set up the recorder (nothing is left alive on an error)."""
         sc = self.scenario
         try:
-            self.system = build_system(sc, self.infos, log_sink=self._sink, needed=set(self.signals),
-                                       logging_on=sc.fmu_debug_logging)
+            self.system = build_system(
+                sc, self.infos, log_sink=self._sink, needed=set(self.signals), logging_on=sc.fmu_debug_logging
+            )
         except BaseException:
             self._close_log()
             raise
@@ -224,22 +240,41 @@ class _Run:
             self._close_log()
             raise
 
-    def _choose_loop(self, native: bool | None, watchers: list[Observer], hooks: list[StepHook],
-                     interrupt: Any, timing: bool) -> None:
+    def _choose_loop(
+        self, native: bool | None, watchers: list[Observer], hooks: list[StepHook], interrupt: Any, timing: bool
+    ) -> None:
         """The compiled loop when it can run this system (and ``native`` allows), else Python."""
         if native is False:
             return
         try:
-            self.kernel = NativeLoop.create(self.system, self.alg, watchers, self.t_init, self.h, self.n_settle,
-                                            self.clock, interrupt, timing=timing, hooks=list(hooks))
+            self.kernel = NativeLoop.create(
+                self.system,
+                self.alg,
+                watchers,
+                self.t_init,
+                self.h,
+                self.n_settle,
+                self.clock,
+                interrupt,
+                timing=timing,
+                hooks=list(hooks),
+            )
             self.loop_note = "native"
         except KernelUnavailable as why:
             if native:
                 raise RuntimeError(f"compiled stepping loop unavailable: {why}") from why
             self.loop_note = f"python ({why})"
 
-    def execute(self, progress: bool, blas_threads: int | None, native: bool | None, timing: bool,
-                watchers: list[Observer], hooks: list[StepHook], signal_inputs: SignalInputs | None) -> None:
+    def execute(
+        self,
+        progress: bool,
+        blas_threads: int | None,
+        native: bool | None,
+        timing: bool,
+        watchers: list[Observer],
+        hooks: list[StepHook],
+        signal_inputs: SignalInputs | None,
+    ) -> None:
         """Initialise and step; records how the run ended (complete, failed, terminated, interrupted)."""
         sc, system = self.scenario, self.system
         bar = _Progress(self.n_total, progress)
@@ -276,13 +311,23 @@ class _Run:
             _record_final(system, self.rec, err.time_s)
         except SimulationError as err:
             self.error = str(err)
-            self.failure = {"component": err.component, "time_s": err.time_s, "variable": err.variable,
-                            "message": err.detail, "phase": self.phase}
+            self.failure = {
+                "component": err.component,
+                "time_s": err.time_s,
+                "variable": err.variable,
+                "message": err.detail,
+                "phase": self.phase,
+            }
             self.exit_code = err.exit_code
         except KeyboardInterrupt:
             self.error = f"interrupted (Ctrl-C) at t = {self.clock[0]:.6g} s"
-            self.failure = {"component": None, "time_s": self.clock[0], "variable": None,
-                            "message": "KeyboardInterrupt", "phase": self.phase}
+            self.failure = {
+                "component": None,
+                "time_s": self.clock[0],
+                "variable": None,
+                "message": "KeyboardInterrupt",
+                "phase": self.phase,
+            }
             self.exit_code = 130
         finally:
             self.loop_end = time.perf_counter()
@@ -307,8 +352,9 @@ class _Run:
         finally:
             self.n_done = max(self.kernel.completed - self.n_settle, 0)
 
-    def _step_python(self, bar: _Progress, interrupted: _InterruptFlag, watchers: list[Observer],
-                     hooks: list[StepHook]) -> None:
+    def _step_python(
+        self, bar: _Progress, interrupted: _InterruptFlag, watchers: list[Observer], hooks: list[StepHook]
+    ) -> None:
         """The Python stepping loop: hooks, the algorithm's macro step, finiteness, observers."""
         system, clock, h, t_init, n_settle = self.system, self.clock, self.h, self.t_init, self.n_settle
         y = system.y
@@ -366,11 +412,17 @@ class _Run:
                 self.exit_code = DIVERGED_EXIT_CODE
         alg = self.alg
         return RunResult(
-            frame=frame, complete=self.complete, exit_code=self.exit_code, error=self.error, failure=self.failure,
+            frame=frame,
+            complete=self.complete,
+            exit_code=self.exit_code,
+            error=self.error,
+            failure=self.failure,
             algorithm=alg.describe() if alg else {"name": sc.algorithm.name},
             statistics=stats,
-            initialisation=self.init_info, wall_time_s=wall, simulated_time_s=self.n_done * self.h,
-            iterations=alg.stats.iterations[:self.n_done].copy() if alg else np.zeros(0, dtype=np.int32),
+            initialisation=self.init_info,
+            wall_time_s=wall,
+            simulated_time_s=self.n_done * self.h,
+            iterations=alg.stats.iterations[: self.n_done].copy() if alg else np.zeros(0, dtype=np.int32),
             signal_inputs=signal_inputs.describe() if signal_inputs is not None else [],
             warnings=warnings,
         )
@@ -396,11 +448,23 @@ def _record_final(system: System, rec: Recorder, t_end: float) -> None:
 def _failed_before_start(scenario: Scenario, err: SimulationError, phase: str, wall: float) -> RunResult:
     """The result of a run whose FMUs could not even be loaded/instantiated (nothing stepped)."""
     return RunResult(
-        frame=pd.DataFrame({"time": np.zeros(0)}), complete=False, exit_code=err.exit_code, error=str(err),
-        failure={"component": err.component, "time_s": err.time_s, "variable": err.variable,
-                 "message": err.detail, "phase": phase},
-        algorithm={"name": scenario.algorithm.name}, statistics={}, initialisation={},
-        wall_time_s=wall, simulated_time_s=0.0)
+        frame=pd.DataFrame({"time": np.zeros(0)}),
+        complete=False,
+        exit_code=err.exit_code,
+        error=str(err),
+        failure={
+            "component": err.component,
+            "time_s": err.time_s,
+            "variable": err.variable,
+            "message": err.detail,
+            "phase": phase,
+        },
+        algorithm={"name": scenario.algorithm.name},
+        statistics={},
+        initialisation={},
+        wall_time_s=wall,
+        simulated_time_s=0.0,
+    )
 
 
 class _InterruptFlag:

@@ -1,4 +1,5 @@
 """What the master needs to know about one FMU, read from its modelDescription.xml (fmpy)."""
+
 from __future__ import annotations
 
 import hashlib
@@ -82,8 +83,7 @@ def load_fmu_info(path: str | Path) -> FmuInfo:
     deps: dict[str, frozenset[str]] = {}
     for unknown in md.outputs:
         if unknown.dependencies is not None:  # None = depends on all inputs (FMI 2.0 §2.2.8)
-            deps[unknown.variable.name] = frozenset(
-                d.name for d in unknown.dependencies if d.causality == "input"
-            )
-    return FmuInfo(path=path, md=md, sha256=file_sha256(path), variables=variables,
-                   dependencies=deps, validation_warnings=notes)
+            deps[unknown.variable.name] = frozenset(d.name for d in unknown.dependencies if d.causality == "input")
+    return FmuInfo(
+        path=path, md=md, sha256=file_sha256(path), variables=variables, dependencies=deps, validation_warnings=notes
+    )

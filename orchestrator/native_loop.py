@@ -24,6 +24,7 @@ the compiler's offsets.  Without a compiler, with ``COSIM_NATIVE=0``, or for a s
 cover (an algorithm without a plan, an FMU without the functions its ports need, a group member
 without fmi2Get/Set/FreeFMUstate), the Python loop runs; ``NativeLoop.create`` says why.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -52,8 +53,18 @@ CHUNK = 256
 
 _DONE, _NEED_GROUP, _FMI_ERROR, _NON_FINITE, _INTERRUPTED, _HOOK_ERROR = 0, 1, 2, 3, 4, 5
 #: the kernel's function ids (enum F_* of step_kernel.c: F_SET + kind, F_GET + kind, ...)
-FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2GetReal", "fmi2GetInteger",
-             "fmi2GetBoolean", "fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate")
+FUNCTIONS = (
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2DoStep",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+)
 _KIND = {"Real": 0, "Integer": 1, "Boolean": 2}
 _STATE_FUNCTIONS = ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate")
 _P = ctypes.c_void_p
@@ -122,8 +133,15 @@ def _build_and_load() -> ctypes.CDLL:
         raise KernelUnavailable(f"no compiled loop on {sys.platform}")
     if not SOURCE.is_file():
         raise KernelUnavailable(f"kernel source {SOURCE} is missing (package data not installed)")
-    key = "\0".join([SOURCE.read_text(encoding="utf-8"), " ".join(_FLAGS), sys.platform, platform.machine(),
-                     platform.python_implementation()])
+    key = "\0".join(
+        [
+            SOURCE.read_text(encoding="utf-8"),
+            " ".join(_FLAGS),
+            sys.platform,
+            platform.machine(),
+            platform.python_implementation(),
+        ]
+    )
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     target = _cache_dir() / f"step_kernel_{digest}.so"
     if target.is_file():
@@ -139,8 +157,7 @@ def _build_and_load() -> ctypes.CDLL:
 
 
 #: -ffp-contract=off: no fused multiply-add may change a rounding (bit-identical to Python)
-_FLAGS = ("-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-ffp-contract=off", "-fno-fast-math",
-          "-shared", "-fPIC")
+_FLAGS = ("-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC")
 
 
 def _compile(target: Path) -> None:
@@ -159,16 +176,19 @@ def _compile(target: Path) -> None:
         except OSError:
             pass
         detail = getattr(err, "stderr", "") or str(err)
-        raise KernelUnavailable(f"compiling {SOURCE.name} into {target.parent} failed: "
-                                f"{detail.strip()[:500]}") from err
+        raise KernelUnavailable(f"compiling {SOURCE.name} into {target.parent} failed: {detail.strip()[:500]}") from err
 
 
 def _load(target: Path) -> ctypes.CDLL:
     """Load the kernel and check the generated structures against the compiler's layout."""
     try:
         lib = ctypes.PyDLL(str(target))
-        for name, args in (("cosim_run", [_P, _I, _I]), ("cosim_finish_step", [_P, _I, _I]),
-                           ("cosim_sweep", [_P, _D, _I]), ("cosim_layout", [_I, _P, _P])):
+        for name, args in (
+            ("cosim_run", [_P, _I, _I]),
+            ("cosim_finish_step", [_P, _I, _I]),
+            ("cosim_sweep", [_P, _D, _I]),
+            ("cosim_layout", [_I, _P, _P]),
+        ):
             fn = getattr(lib, name)
             fn.argtypes, fn.restype = args, _I
     except (OSError, AttributeError) as err:
@@ -179,8 +199,9 @@ def _load(target: Path) -> ctypes.CDLL:
         c_layout = [(ctypes.string_at(fields[i].name).decode(), fields[i].offset) for i in range(n)]
         py_layout = [(name, getattr(mirror, name).offset) for name, _t in mirror._fields_]
         if c_layout != py_layout or size.value != ctypes.sizeof(mirror):
-            raise KernelUnavailable(f"kernel structure {mirror.__name__} does not match the ctypes "
-                                    f"declaration generated from {SOURCE.name}")
+            raise KernelUnavailable(
+                f"kernel structure {mirror.__name__} does not match the ctypes declaration generated from {SOURCE.name}"
+            )
     return lib
 
 
@@ -192,9 +213,21 @@ class NativeLoop:
     reading); :attr:`fmi_seconds` and :attr:`fmi_calls` then hold the totals.
     """
 
-    def __init__(self, lib: ctypes.CDLL, system, alg: MasterAlgorithm, plan: StepPlan,  # noqa: ANN001
-                 observers: list[Observer], hooks: list[StepHook], t_init: float, h: float, n_settle: int,
-                 clock: ctypes.Array, interrupt: ctypes.c_int32, timing: bool = False):
+    def __init__(
+        self,
+        lib: ctypes.CDLL,
+        system,
+        alg: MasterAlgorithm,
+        plan: StepPlan,  # noqa: ANN001
+        observers: list[Observer],
+        hooks: list[StepHook],
+        t_init: float,
+        h: float,
+        n_settle: int,
+        clock: ctypes.Array,
+        interrupt: ctypes.c_int32,
+        timing: bool = False,
+    ):
         self.lib, self.system, self.alg, self.step_plan = lib, system, alg, plan
         self.t_init, self.h = t_init, h
         self._keep: list = []  # every buffer and callback the plan points into
@@ -230,9 +263,19 @@ class NativeLoop:
 
     # -- eligibility ----------------------------------------------------------------------
     @classmethod
-    def create(cls, system, alg: MasterAlgorithm, observers: list[Observer], t_init: float, h: float,  # noqa: ANN001
-               n_settle: int, clock: ctypes.Array, interrupt: ctypes.c_int32, timing: bool = False,
-               hooks: list[StepHook] = ()) -> NativeLoop:
+    def create(
+        cls,
+        system,
+        alg: MasterAlgorithm,
+        observers: list[Observer],
+        t_init: float,
+        h: float,  # noqa: ANN001
+        n_settle: int,
+        clock: ctypes.Array,
+        interrupt: ctypes.c_int32,
+        timing: bool = False,
+        hooks: list[StepHook] = (),
+    ) -> NativeLoop:
         """The loop for this run, or :class:`KernelUnavailable` saying why not."""
         if os.environ.get("COSIM_NATIVE", "1").strip().lower() in ("0", "false", "no", "off"):
             raise KernelUnavailable("disabled by COSIM_NATIVE")
@@ -247,15 +290,28 @@ class NativeLoop:
             for m in plan.group.members:
                 inst = system.instances[m.instance]
                 if not all(inst.c_function(f) for f in _STATE_FUNCTIONS):
-                    raise KernelUnavailable(f"component {inst.name}: an iterative group member lacks "
-                                            "fmi2Get/Set/FreeFMUstate")
+                    raise KernelUnavailable(
+                        f"component {inst.name}: an iterative group member lacks fmi2Get/Set/FreeFMUstate"
+                    )
         for ob in observers:
             prog = ob.record_program()
-            for inst, kind, _port, _cols in (prog.reads if prog else ()):
+            for inst, kind, _port, _cols in prog.reads if prog else ():
                 if kind not in _KIND or not inst.c_function(f"fmi2Get{kind}"):
                     raise KernelUnavailable(f"component {inst.name}: cannot read recorded {kind} values")
-        return cls(load_kernel(), system, alg, plan, list(observers), list(hooks), t_init, h, n_settle,
-                   clock, interrupt, timing)
+        return cls(
+            load_kernel(),
+            system,
+            alg,
+            plan,
+            list(observers),
+            list(hooks),
+            t_init,
+            h,
+            n_settle,
+            clock,
+            interrupt,
+            timing,
+        )
 
     # -- plan construction ------------------------------------------------------------------
     def _arr(self, a: np.ndarray) -> int:
@@ -420,8 +476,7 @@ class NativeLoop:
         alg.x_prev = self.x_prev[:n_if].tolist() if k >= 1 else None
         alg.x_prev2 = self.x_prev2[:n_if].tolist() if k >= 2 else None
         alg.w0ys = self.w0ys[: len(self.step_plan.group.blend_slots)].tolist()
-        first = (self.x_n[:n_if].tolist(), self.scale[:n_if].tolist(), self.x[:n_if].tolist(),
-                 self.hx[:n_if].tolist())
+        first = (self.x_n[:n_if].tolist(), self.scale[:n_if].tolist(), self.x[:n_if].tolist(), self.hx[:n_if].tolist())
         k_iter = alg.step_group(n, t, first=first)
         alg.record_iterations(n, k_iter)
         self._push_prev()

@@ -17,6 +17,7 @@ exception it raises ends the run as in the Python loop.  Observers that read typ
 cannot hold (e.g. String outputs) keep them on the Python side: return a program for the numeric
 part, or ``None`` and record in :meth:`Observer.observe`.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -1,6 +1,7 @@
 """The output directory of a run: checked before any FMU loads, locked for the run, and every
 result file written to a temporary name and renamed into place (``os.replace``, atomic on one
 file system), so a reader never sees a half-written file and a crash leaves the old one."""
+
 from __future__ import annotations
 
 import contextlib
@@ -70,8 +71,10 @@ def claim_output_dir(directory: str | Path) -> OutputLock:
     no permission, or another run holds the lock."""
     out = Path(directory)
     if out.exists() and not out.is_dir():
-        raise OutputDirError(f"output directory {out}: exists and is not a directory; expected a directory "
-                             "(or a path that does not exist yet)")
+        raise OutputDirError(
+            f"output directory {out}: exists and is not a directory; expected a directory "
+            "(or a path that does not exist yet)"
+        )
     created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -92,8 +95,10 @@ def claim_output_dir(directory: str | Path) -> OutputLock:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
                 os.close(fd)
-                raise OutputDirError(f"output directory {out}: another run is writing there{_who(lock)}; "
-                                     "wait for it to finish or choose another --out") from None
+                raise OutputDirError(
+                    f"output directory {out}: another run is writing there{_who(lock)}; "
+                    "wait for it to finish or choose another --out"
+                ) from None
             try:  # the holder unlinks the file on release: make sure ours is still the file at that path
                 same = os.fstat(fd).st_ino == os.stat(lock).st_ino
             except FileNotFoundError:
@@ -107,8 +112,10 @@ def claim_output_dir(directory: str | Path) -> OutputLock:
     try:  # pragma: no cover - non-POSIX fallback
         fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
     except FileExistsError:  # pragma: no cover
-        raise OutputDirError(f"output directory {out}: another run is writing there{_who(lock)} "
-                             f"(if not, delete {lock}); choose another --out") from None
+        raise OutputDirError(
+            f"output directory {out}: another run is writing there{_who(lock)} "
+            f"(if not, delete {lock}); choose another --out"
+        ) from None
     os.write(fd, stamp.encode())  # pragma: no cover
     return OutputLock(out, fd, lock, created)  # pragma: no cover
 

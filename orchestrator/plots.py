@@ -1,4 +1,5 @@
 """Default PNG plots: time series and single-sided amplitude spectrum (matplotlib, Agg)."""
+
 from __future__ import annotations
 
 import re

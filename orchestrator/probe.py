@@ -5,6 +5,7 @@ propagated as the master does, check the outputs are finite, then terminate and 
 Each FMU's own reason (its log message) is reported; an FMU that fails does not stop the others
 from being tried.  Nothing is stepped and no file is written.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Records chosen signals every ``every`` base steps into preallocated numpy arrays."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,8 +38,9 @@ class Recorder(Observer):
             if v.type not in NUMERIC_TYPES and v.type != "String":
                 raise ValueError(f"cannot record {s}: type {v.type}")
             groups.setdefault((comp, v.type), []).append((j, v.valueReference))
-        self.refresh = sorted({c for (c, _t) in groups if any(f"{c}.{v}" in observed for v in
-                                                            [x.name for x in system.infos[c].outputs])})
+        self.refresh = sorted(
+            {c for (c, _t) in groups if any(f"{c}.{v}" in observed for v in [x.name for x in system.infos[c].outputs])}
+        )
         #: String columns (as FMPy's String columns): one Python list of values per column
         self.text: dict[int, list] = {}
         for (comp, typ), items in groups.items():
@@ -66,8 +68,17 @@ class Recorder(Observer):
     def record_program(self) -> RecordProgram | None:
         if self.text:  # String columns are Python objects: the compiled loop calls observe() instead
             return None
-        return RecordProgram(self.time, self.data, self._rows, self.t0, self.h, self.cols_y, self.idx_y,
-                             list(self.refresh_instances), list(self.extra))
+        return RecordProgram(
+            self.time,
+            self.data,
+            self._rows,
+            self.t0,
+            self.h,
+            self.cols_y,
+            self.idx_y,
+            list(self.refresh_instances),
+            list(self.extra),
+        )
 
     def record(self, n: int) -> None:
         i = int(self._rows[0])

@@ -1,4 +1,5 @@
 """Write a run's results: CSV, Parquet, metadata JSON, iterations, KPIs JSON and plots."""
+
 from __future__ import annotations
 
 import json
@@ -31,8 +32,13 @@ def package_versions() -> dict[str, str]:
     return out
 
 
-def run_metadata(result: RunResult, scenario: Scenario, raw: dict[str, Any], infos: dict[str, FmuInfo],
-                 scenario_file: str | None = None) -> dict[str, Any]:
+def run_metadata(
+    result: RunResult,
+    scenario: Scenario,
+    raw: dict[str, Any],
+    infos: dict[str, FmuInfo],
+    scenario_file: str | None = None,
+) -> dict[str, Any]:
     return {
         "complete": result.complete,
         "error": result.error,
@@ -41,11 +47,18 @@ def run_metadata(result: RunResult, scenario: Scenario, raw: dict[str, Any], inf
         "scenario_file": scenario_file,
         "scenario": raw,
         "resolved": scenario.model_dump(mode="json", by_alias=True),
-        "fmus": {name: {"path": str(i.path), "guid": i.guid, "sha256": i.sha256,
-                        "model_name": i.md.modelName, "generation_tool": i.md.generationTool,
-                        "step_s": scenario.ratio(name) * scenario.step,
-                        "parameters": scenario.components[name].parameters}
-                 for name, i in infos.items()},
+        "fmus": {
+            name: {
+                "path": str(i.path),
+                "guid": i.guid,
+                "sha256": i.sha256,
+                "model_name": i.md.modelName,
+                "generation_tool": i.md.generationTool,
+                "step_s": scenario.ratio(name) * scenario.step,
+                "parameters": scenario.components[name].parameters,
+            }
+            for name, i in infos.items()
+        },
         "versions": package_versions(),
         "platform": platform.platform(),
         "command": sys.argv,
@@ -63,14 +76,25 @@ def run_metadata(result: RunResult, scenario: Scenario, raw: dict[str, Any], inf
     }
 
 
-def write_results(out_dir: str | Path, result: RunResult, scenario: Scenario, raw: dict[str, Any],
-                  infos: dict[str, FmuInfo], kpis: dict[str, Any] | None = None,
-                  scenario_file: str | None = None, plots: bool = True) -> dict[str, Path]:
+def write_results(
+    out_dir: str | Path,
+    result: RunResult,
+    scenario: Scenario,
+    raw: dict[str, Any],
+    infos: dict[str, FmuInfo],
+    kpis: dict[str, Any] | None = None,
+    scenario_file: str | None = None,
+    plots: bool = True,
+) -> dict[str, Path]:
     """Write every output file into ``out_dir``; returns the paths by kind."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / "results.csv", "parquet": out / "results.parquet",
-             "metadata": out / "metadata.json", "iterations": out / "iterations.csv"}
+    paths = {
+        "csv": out / "results.csv",
+        "parquet": out / "results.parquet",
+        "metadata": out / "metadata.json",
+        "iterations": out / "iterations.csv",
+    }
     frame = result.frame
     # every file goes to a temporary name first and is renamed into place; metadata.json last
     with atomic_path(paths["csv"]) as tmp:
@@ -79,8 +103,9 @@ def write_results(out_dir: str | Path, result: RunResult, scenario: Scenario, ra
         frame.to_parquet(tmp, index=False)
     n = len(result.iterations)
     with atomic_path(paths["iterations"]) as tmp:
-        pd.DataFrame({"time": scenario.start_time + np.arange(n) * scenario.step,
-                      "iterations": result.iterations}).to_csv(tmp, index=False)
+        pd.DataFrame(
+            {"time": scenario.start_time + np.arange(n) * scenario.step, "iterations": result.iterations}
+        ).to_csv(tmp, index=False)
     meta = run_metadata(result, scenario, raw, infos, scenario_file)
     if kpis is not None:
         paths["kpis"] = out / "kpis.json"
@@ -90,8 +115,11 @@ def write_results(out_dir: str | Path, result: RunResult, scenario: Scenario, ra
     if plots and len(frame) > 1 and numeric:
         from mr_cosim.orchestrator.plots import write_plots  # (matplotlib: only when plotting)
 
-        specs = scenario.plots if scenario.plots is not None else [
-            PlotSpec(signals=numeric[:8], title=scenario.name, fft=True)]
+        specs = (
+            scenario.plots
+            if scenario.plots is not None
+            else [PlotSpec(signals=numeric[:8], title=scenario.name, fft=True)]
+        )
         staging = Path(tempfile.mkdtemp(prefix=".plots.tmp-", dir=out))
         try:
             meta["plots"] = [str(p.name) for p in write_plots(frame, specs, staging)]

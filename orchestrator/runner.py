@@ -1,4 +1,5 @@
 """High-level entry points: validate a scenario file, run it and write its results."""
+
 from __future__ import annotations
 
 import os
@@ -34,8 +35,12 @@ class Prepared:
     notes: list[str] = field(default_factory=list)
 
 
-def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Resolver | None = None,
-            kpi_registry: dict[str, KpiFunction] | None = None) -> Prepared:
+def prepare(
+    path: str | Path,
+    overrides: list[str] | None = None,
+    resolver: Resolver | None = None,
+    kpi_registry: dict[str, KpiFunction] | None = None,
+) -> Prepared:
     """Schema, FMU and wiring checks; raises :class:`ScenarioError` (exit code 2) on any problem."""
     if str(path).lower().endswith(".ssp"):
         from mr_cosim.orchestrator.ssp_import import load_ssp_scenario
@@ -50,16 +55,22 @@ def prepare(path: str | Path, overrides: list[str] | None = None, resolver: Reso
     notes = unit_notes(scenario, infos) + start_value_inputs(scenario, infos)
     if isinstance(scenario.algorithm, GaussSeidelSpec) and scenario.algorithm.order is None:
         try:
-            stepping_order(list(scenario.components),
-                           coupling_edges(scenario, infos, scenario.algorithm.break_connections))
+            stepping_order(
+                list(scenario.components), coupling_edges(scenario, infos, scenario.algorithm.break_connections)
+            )
         except AlgebraicLoopError as err:
             raise ScenarioError(path, [Issue("$.algorithm", str(err))]) from None
     return Prepared(str(path), scenario, raw, infos, warnings, signals, notes)
 
 
-def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[str, KpiFunction] | None = None,
-                 progress: bool = True, plots: bool = True,
-                 lock: OutputLock | None = None) -> tuple[RunResult, dict[str, Path]]:
+def run_prepared(
+    prep: Prepared,
+    out_dir: str | Path | None,
+    kpi_registry: dict[str, KpiFunction] | None = None,
+    progress: bool = True,
+    plots: bool = True,
+    lock: OutputLock | None = None,
+) -> tuple[RunResult, dict[str, Path]]:
     """Simulate and (if ``out_dir``) write results, KPIs, plots and the FMU log there.
 
     The output directory is claimed (:func:`claim_output_dir`: writable, locked against a second
@@ -75,8 +86,7 @@ def run_prepared(prep: Prepared, out_dir: str | Path | None, kpi_registry: dict[
         if out_dir is not None:
             log_file = Path(out_dir) / "fmu.log"
             log_tmp = temporary_name(log_file)
-        result = simulate(prep.scenario, prep.infos, log_file=log_tmp, progress=progress,
-                          signal_inputs=prep.signals)
+        result = simulate(prep.scenario, prep.infos, log_file=log_tmp, progress=progress, signal_inputs=prep.signals)
         result.warnings = list(prep.warnings) + result.warnings
         paths: dict[str, Path] = {}
         if out_dir is not None:

@@ -25,6 +25,7 @@ Format (times in s)::
 built-in FMU that the caller's resolver turns into a path.  Connections are a list of
 ``{"from": "component.output", "to": "component.input"}`` objects.
 """
+
 from __future__ import annotations
 
 import copy
@@ -59,7 +60,8 @@ class ComponentSpec(_Strict):
         description="Start values set before initialisation: parameters, or constant values of inputs.",
     )
     step: float | None = Field(
-        default=None, gt=0,
+        default=None,
+        gt=0,
         description="Communication step [s]; an integer multiple of the scenario's base step (default: the base step).",
     )
     feedthrough: bool | None = Field(
@@ -99,18 +101,25 @@ class SignalInputSpec(_Strict):
     to: str = Field(pattern=_SIGNAL, description="Driven input: component.input")
     file: str = Field(description="CSV (.csv) or Parquet (.parquet/.pq) file, relative to the scenario file.")
     column: str | None = Field(default=None, description="Value column; default: the input's variable name.")
-    time_column: str = Field(default="time", description="Time column [s] (non-decreasing; a time repeated "
-                             "once is an event: the second row holds from that time on).")
+    time_column: str = Field(
+        default="time",
+        description="Time column [s] (non-decreasing; a time repeated "
+        "once is an event: the second row holds from that time on).",
+    )
     interpolation: Literal["linear", "hold"] | None = Field(
-        default=None, description="Between rows: 'linear', or 'hold' the last row (zero-order hold). "
-        "Default: linear for Real inputs, hold for Integer/Boolean/Enumeration inputs (which must hold).")
+        default=None,
+        description="Between rows: 'linear', or 'hold' the last row (zero-order hold). "
+        "Default: linear for Real inputs, hold for Integer/Boolean/Enumeration inputs (which must hold).",
+    )
     time_shift: float = Field(default=0.0, description="Added to the scaled file time [s].")
     time_scale: float = Field(default=1.0, gt=0, description="File time unit in seconds (e.g. 0.001 for ms).")
     scale: float = Field(default=1.0, description="Factor applied to the column values.")
     offset: float = Field(default=0.0, description="Added to the scaled values (in the input's unit).")
     unit: str | None = Field(
-        default=None, description="Unit of the scaled values; must equal the unit the FMU declares for the "
-        "input (no conversion). Not stated: the FMU's unit is assumed (cosim validate says so).")
+        default=None,
+        description="Unit of the scaled values; must equal the unit the FMU declares for the "
+        "input (no conversion). Not stated: the FMU's unit is assumed (cosim validate says so).",
+    )
 
     @property
     def target(self) -> tuple[str, str]:
@@ -156,7 +165,9 @@ class IterativeSpec(_Strict):
     relaxation: float = Field(default=0.5, gt=0, le=1, description="Initial/fixed under-relaxation factor.")
     reuse_steps: int = Field(default=2, ge=0, description="IQN-ILS: macro steps whose secant pairs are reused.")
     input_blend: float = Field(
-        default=0.5, ge=0.5, le=1.0,
+        default=0.5,
+        ge=0.5,
+        le=1.0,
         description="Group members step with inputs blend*end + (1-blend)*start of step (1 = implicit "
         "end-of-step value, 0.5 = trapezoidal); end-of-step values are set again before outputs are read.",
     )
@@ -166,12 +177,13 @@ class IterativeSpec(_Strict):
         "are algebraic in their held inputs, e.g. a sinkage lookup).",
     )
     predictor: Literal["constant", "linear", "quadratic"] = Field(
-        default="linear", description="Initial interface guess: hold, or extrapolate the last two "
-        "(linear) or three (quadratic) steps' start values."
+        default="linear",
+        description="Initial interface guess: hold, or extrapolate the last two "
+        "(linear) or three (quadratic) steps' start values.",
     )
     on_nonconvergence: Literal["accept", "fail"] = Field(
-        default="accept", description="After max_iterations: accept the last iterate (counted and "
-        "reported) or stop the run."
+        default="accept",
+        description="After max_iterations: accept the last iterate (counted and reported) or stop the run.",
     )
 
 
@@ -232,7 +244,8 @@ class Scenario(_Strict):
     components: dict[Annotated[str, Field(pattern=_NAME)], ComponentSpec] = Field(min_length=1)
     connections: list[Connection] = Field(default_factory=list)
     inputs: list[SignalInputSpec] = Field(
-        default_factory=list, description="Inputs driven from CSV/Parquet columns (time-varying signals).")
+        default_factory=list, description="Inputs driven from CSV/Parquet columns (time-varying signals)."
+    )
     algorithm: AlgorithmSpec = Field(default_factory=lambda: GaussSeidelSpec(name="gauss_seidel"))
     initialisation: InitialisationSpec = Field(default_factory=InitialisationSpec)
     recording: RecordingSpec = Field(default_factory=RecordingSpec)
@@ -264,8 +277,9 @@ class Scenario(_Strict):
         for name, comp in self.components.items():
             if comp.step is not None:
                 _ratio(comp.step, self.step, f"components.{name}.step")
-                _whole_steps(self.stop_time - self.start_time, comp.step,
-                             f"stop_time - start_time (for components.{name}.step)")
+                _whole_steps(
+                    self.stop_time - self.start_time, comp.step, f"stop_time - start_time (for components.{name}.step)"
+                )
         if self.recording.interval is not None:
             _ratio(self.recording.interval, self.step, "recording.interval")
         return self
@@ -294,10 +308,12 @@ def _whole_steps(duration: float, step: float, where: str) -> int:
     n = int(round(k))
     if n < 1 or not math.isclose(k, n, rel_tol=_RATIO_RTOL, abs_tol=1e-9):
         lo, hi = max(math.floor(k + 1e-9), 1), max(math.ceil(k - 1e-9), 1)
-        hint = (f"{lo * step:.12g} s or {hi * step:.12g} s" if hi != lo else f"{lo * step:.12g} s")
-        raise ValueError(f"{where} = {duration:.12g} s is {k:.6g} steps of {step} s, not a whole number "
-                         f"(the master does not round or step past stop_time); use {hint}, "
-                         "or a step that divides it")
+        hint = f"{lo * step:.12g} s or {hi * step:.12g} s" if hi != lo else f"{lo * step:.12g} s"
+        raise ValueError(
+            f"{where} = {duration:.12g} s is {k:.6g} steps of {step} s, not a whole number "
+            f"(the master does not round or step past stop_time); use {hint}, "
+            "or a step that divides it"
+        )
     return n
 
 
@@ -310,6 +326,7 @@ def _ratio(step: float, base: float, where: str) -> int:
 
 
 # -- loading ----------------------------------------------------------------------------
+
 
 def json_path(loc: tuple[Any, ...]) -> str:
     """``('components', 'body', 'step')`` → ``$.components.body.step``; list indices as ``[i]``."""
@@ -329,12 +346,17 @@ def _issues_from_validation(err: ValidationError) -> list[Issue]:
         # drop discriminator tags pydantic inserts into the location (e.g. 'iterative')
         clean = []
         for i, p in enumerate(loc):
-            if i > 0 and loc[i - 1] == "algorithm" and isinstance(p, str) and p in ("jacobi", "gauss_seidel", "iterative"):
+            if (
+                i > 0
+                and loc[i - 1] == "algorithm"
+                and isinstance(p, str)
+                and p in ("jacobi", "gauss_seidel", "iterative")
+            ):
                 continue
             clean.append(p)
         msg = e["msg"]
         if msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
+            msg = msg[len("Value error, ") :]
         got = e.get("input")
         if e["type"] not in ("missing",) and not isinstance(got, (dict, list)):
             msg = f"{msg} (got {got!r})"
@@ -422,8 +444,13 @@ def scenario_from_dict(data: Any, file: str | Path | None = None) -> Scenario:
     """Validate a raw scenario; on failure raise :class:`ScenarioError` with every issue."""
     bad = nonfinite_numbers(data)
     if bad:
-        raise ScenarioError(file, [Issue(json_path(loc), "expected a finite number (NaN and Infinity are not "
-                                         "valid JSON numbers)") for loc in bad])
+        raise ScenarioError(
+            file,
+            [
+                Issue(json_path(loc), "expected a finite number (NaN and Infinity are not valid JSON numbers)")
+                for loc in bad
+            ],
+        )
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:
@@ -440,7 +467,9 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> tuple
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:
-        raise ScenarioError(path, [Issue("$", f"invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}")]) from None
+        raise ScenarioError(
+            path, [Issue("$", f"invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}")]
+        ) from None
     if not isinstance(data, dict):
         raise ScenarioError(path, [Issue("$", f"expected a JSON object, got {type(data).__name__}")])
     data = apply_overrides(data, overrides or [], path)

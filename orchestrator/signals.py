@@ -14,6 +14,7 @@ given more than twice, NaN/inf, non-numeric cells, integer/boolean inputs with o
 a run longer than the data, a unit that differs from the FMU's.  Each problem is one
 :class:`~mr_cosim.orchestrator.errors.Issue` naming the file, the row (CSV: the line in the file) and the column.
 """
+
 from __future__ import annotations
 
 import math
@@ -74,10 +75,18 @@ class Signal:
         return np.where(before, vv[0], np.where(after, vv[-1], out))
 
     def describe(self) -> dict[str, Any]:
-        return {"to": self.target, "file": str(self.file), "sha256": self.sha256, "column": self.column,
-                "rows": int(len(self.time_s)), "first_time_s": float(self.time_s[0]),
-                "last_time_s": float(self.time_s[-1]), "interpolation": self.interpolation,
-                "unit": self.unit, "type": self.fmi_type}
+        return {
+            "to": self.target,
+            "file": str(self.file),
+            "sha256": self.sha256,
+            "column": self.column,
+            "rows": int(len(self.time_s)),
+            "first_time_s": float(self.time_s[0]),
+            "last_time_s": float(self.time_s[-1]),
+            "interpolation": self.interpolation,
+            "unit": self.unit,
+            "type": self.fmi_type,
+        }
 
 
 @dataclass
@@ -135,6 +144,7 @@ class SignalHook(StepHook):
 
 # -- targets (no file access) ------------------------------------------------------------
 
+
 def variable_unit(var: Any) -> str | None:
     """Unit an fmpy ModelVariable declares (its own or its declared type's), or None."""
     unit = getattr(var, "unit", None)
@@ -143,8 +153,7 @@ def variable_unit(var: Any) -> str | None:
     return unit or None
 
 
-def target_issues(scenario: Scenario, infos: dict[str, FmuInfo],
-                  connected: set[tuple[str, str]]) -> list[Issue]:
+def target_issues(scenario: Scenario, infos: dict[str, FmuInfo], connected: set[tuple[str, str]]) -> list[Issue]:
     """Each ``inputs[i].to`` must be a numeric input, driven by nothing else, in the FMU's unit."""
     from mr_cosim.orchestrator.checks import did_you_mean
 
@@ -157,8 +166,13 @@ def target_issues(scenario: Scenario, infos: dict[str, FmuInfo],
             issues.append(Issue(where, f"unknown component '{comp}'{did_you_mean(comp, list(infos))}"))
             continue
         if var not in infos[comp].variables:
-            issues.append(Issue(where, f"component '{comp}' has no variable '{var}'"
-                                f"{did_you_mean(var, [v.name for v in infos[comp].inputs])}"))
+            issues.append(
+                Issue(
+                    where,
+                    f"component '{comp}' has no variable '{var}'"
+                    f"{did_you_mean(var, [v.name for v in infos[comp].inputs])}",
+                )
+            )
             continue
         v = infos[comp].variables[var]
         if v.causality != "input":
@@ -175,12 +189,21 @@ def target_issues(scenario: Scenario, infos: dict[str, FmuInfo],
             issues.append(Issue(where, f"'{spec.to}' is already driven by inputs[{seen[(comp, var)]}]"))
         seen.setdefault((comp, var), i)
         if v.type != "Real" and spec.interpolation == "linear":
-            issues.append(Issue(f"$.inputs[{i}].interpolation",
-                                f"'{spec.to}' is {v.type}; expected 'hold' (only Real inputs interpolate)"))
+            issues.append(
+                Issue(
+                    f"$.inputs[{i}].interpolation",
+                    f"'{spec.to}' is {v.type}; expected 'hold' (only Real inputs interpolate)",
+                )
+            )
         declared = variable_unit(v)
         if spec.unit is not None and declared is not None and spec.unit != declared:
-            issues.append(Issue(f"$.inputs[{i}].unit", f"'{spec.unit}' differs from the unit '{declared}' that "
-                                f"{comp} declares for '{var}'; expected '{declared}' (scale/offset convert)"))
+            issues.append(
+                Issue(
+                    f"$.inputs[{i}].unit",
+                    f"'{spec.unit}' differs from the unit '{declared}' that "
+                    f"{comp} declares for '{var}'; expected '{declared}' (scale/offset convert)",
+                )
+            )
     return issues
 
 
@@ -193,8 +216,10 @@ def unit_notes(scenario: Scenario, infos: dict[str, FmuInfo]) -> list[str]:
         declared = variable_unit(v)
         unit = spec.unit or declared
         assumed = "" if spec.unit or not declared else " (unit not stated: the FMU's unit assumed)"
-        notes.append(f"input '{spec.to}' from {spec.file} column '{spec.column or var}'"
-                     f" [{unit or 'no unit'}], {_interpolation(spec, v.type)}{assumed}")
+        notes.append(
+            f"input '{spec.to}' from {spec.file} column '{spec.column or var}'"
+            f" [{unit or 'no unit'}], {_interpolation(spec, v.type)}{assumed}"
+        )
     return notes
 
 
@@ -203,6 +228,7 @@ def _interpolation(spec: SignalInputSpec, fmi_type: str) -> str:
 
 
 # -- files --------------------------------------------------------------------------------
+
 
 def _read_table(path: Path, columns: list[str]) -> tuple[dict[str, np.ndarray], Callable[[int], str]]:
     """Raw columns of a CSV/Parquet file and a function naming data row i (CSV: its line)."""
@@ -228,8 +254,10 @@ def _read_table(path: Path, columns: list[str]) -> tuple[dict[str, np.ndarray], 
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         c = missing[0]
-        raise _FileProblem(f"{path.name}: no column '{c}'{did_you_mean(c, list(frame.columns))} "
-                           f"(columns: {', '.join(frame.columns[:12])})")
+        raise _FileProblem(
+            f"{path.name}: no column '{c}'{did_you_mean(c, list(frame.columns))} "
+            f"(columns: {', '.join(frame.columns[:12])})"
+        )
     if len(frame) == 0:
         raise _FileProblem(f"{path.name}: the file has no data rows")
     return {c: frame[c].to_numpy() for c in columns}, label
@@ -258,8 +286,9 @@ def _numeric(raw: np.ndarray, path: Path, column: str, label: Callable[[int], st
         i = int(bad[0])
         kind = "NaN" if math.isnan(values[i]) else "infinite"
         more = f" ({len(bad) - 1} more)" if len(bad) > 1 else ""
-        raise _FileProblem(f"{path.name}, {label(i)}, column '{column}': value is {kind}{more}; "
-                           "expected a finite number")
+        raise _FileProblem(
+            f"{path.name}, {label(i)}, column '{column}': value is {kind}{more}; expected a finite number"
+        )
     return values
 
 
@@ -268,18 +297,21 @@ def _check_time(t: np.ndarray, path: Path, column: str, label: Callable[[int], s
     back = np.flatnonzero(d < 0)
     if len(back):
         i = int(back[0]) + 1
-        raise _FileProblem(f"{path.name}, {label(i)}, column '{column}': time {t[i]!r} is before the "
-                           f"previous row's {t[i - 1]!r}; expected non-decreasing time")
+        raise _FileProblem(
+            f"{path.name}, {label(i)}, column '{column}': time {t[i]!r} is before the "
+            f"previous row's {t[i - 1]!r}; expected non-decreasing time"
+        )
     same = d == 0
     triple = np.flatnonzero(same[1:] & same[:-1]) if len(same) > 1 else np.zeros(0, dtype=int)
     if len(triple):
         i = int(triple[0]) + 2
-        raise _FileProblem(f"{path.name}, {label(i)}, column '{column}': time {t[i]!r} appears more than "
-                           "twice; expected each time at most twice (a repeated time is an event)")
+        raise _FileProblem(
+            f"{path.name}, {label(i)}, column '{column}': time {t[i]!r} appears more than "
+            "twice; expected each time at most twice (a repeated time is an event)"
+        )
 
 
-def load_signal_inputs(scenario: Scenario, scenario_file: str | Path | None,
-                       infos: dict[str, FmuInfo]) -> SignalInputs:
+def load_signal_inputs(scenario: Scenario, scenario_file: str | Path | None, infos: dict[str, FmuInfo]) -> SignalInputs:
     """Read and check every signal file (targets already checked by :func:`target_issues`)."""
     base = Path(scenario_file).resolve().parent if scenario_file else Path.cwd()
     h = scenario.step
@@ -310,26 +342,45 @@ def load_signal_inputs(scenario: Scenario, scenario_file: str | Path | None,
             values = _numeric(raw[column], path, column, label) * spec.scale + spec.offset
             t = spec.time_scale * t_file + spec.time_shift
             if v.type in ("Integer", "Enumeration", "Boolean"):
-                bad = np.flatnonzero(values != np.round(values)) if v.type != "Boolean" \
+                bad = (
+                    np.flatnonzero(values != np.round(values))
+                    if v.type != "Boolean"
                     else np.flatnonzero((values != 0.0) & (values != 1.0))
+                )
                 if len(bad):
                     j = int(bad[0])
                     want = "0/1 or true/false" if v.type == "Boolean" else "an integer"
-                    raise _FileProblem(f"{path.name}, {label(j)}, column '{column}': {values[j]!r} for the "
-                                       f"{v.type} input '{spec.to}'; expected {want}")
+                    raise _FileProblem(
+                        f"{path.name}, {label(j)}, column '{column}': {values[j]!r} for the "
+                        f"{v.type} input '{spec.to}'; expected {want}"
+                    )
             if t[0] > scenario.start_time + tol:
-                raise _FileProblem(f"{path.name}, {label(0)}, column '{spec.time_column}': the data start at "
-                                   f"t = {t[0]!r} s, after start_time = {scenario.start_time!r} s")
+                raise _FileProblem(
+                    f"{path.name}, {label(0)}, column '{spec.time_column}': the data start at "
+                    f"t = {t[0]!r} s, after start_time = {scenario.start_time!r} s"
+                )
             if t[-1] < scenario.stop_time - tol:
-                raise _FileProblem(f"{path.name}, {label(len(t) - 1)}, column '{spec.time_column}': the run "
-                                   f"(stop_time = {scenario.stop_time!r} s) is longer than the data "
-                                   f"(last time {t[-1]!r} s)")
+                raise _FileProblem(
+                    f"{path.name}, {label(len(t) - 1)}, column '{spec.time_column}': the run "
+                    f"(stop_time = {scenario.stop_time!r} s) is longer than the data "
+                    f"(last time {t[-1]!r} s)"
+                )
         except _FileProblem as problem:
             issues.append(Issue(where, str(problem)))
             continue
-        signals.append(Signal(target=spec.to, fmi_type=v.type, file=path, column=column, time_s=t,
-                              values=values, interpolation=_interpolation(spec, v.type),
-                              unit=spec.unit or variable_unit(v), sha256=file_sha256(path)))
+        signals.append(
+            Signal(
+                target=spec.to,
+                fmi_type=v.type,
+                file=path,
+                column=column,
+                time_s=t,
+                values=values,
+                interpolation=_interpolation(spec, v.type),
+                unit=spec.unit or variable_unit(v),
+                sha256=file_sha256(path),
+            )
+        )
     if issues:
         raise ScenarioError(scenario_file, issues)
     return SignalInputs(signals)

@@ -10,6 +10,7 @@ One difference remains for multi-rate systems: libcosim makes a slower component
 visible at the *end* of its macro step, our master right after the step is taken (held from the
 sampling instant, the controller's ZOH of Eq. 6.8).
 """
+
 from __future__ import annotations
 
 import time
@@ -28,8 +29,14 @@ NS = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
-_KIND = {"input": "input", "output": "output", "parameter": "parameter", "calculatedParameter": "calculatedParameter",
-         "local": "output", "independent": "input"}
+_KIND = {
+    "input": "input",
+    "output": "output",
+    "parameter": "parameter",
+    "calculatedParameter": "calculatedParameter",
+    "local": "output",
+    "independent": "input",
+}
 
 
 def _el(parent: ET.Element | None, tag: str, **attrib: str) -> ET.Element:
@@ -72,8 +79,9 @@ def system_structure(scenario: Scenario, infos: dict[str, FmuInfo], sources: dic
             _el(c, f"ssc:{'Integer' if v.type == 'Enumeration' else v.type}")
         if comp.parameters:
             binding = _el(_el(el, "ssd:ParameterBindings"), "ssd:ParameterBinding")
-            pset = _el(_el(binding, "ssd:ParameterValues"), "ssv:ParameterSet", version="1.0",
-                       name=f"{name}_parameters")
+            pset = _el(
+                _el(binding, "ssd:ParameterValues"), "ssv:ParameterSet", version="1.0", name=f"{name}_parameters"
+            )
             params = _el(pset, "ssv:Parameters")
             for pname, value in comp.parameters.items():
                 v = info.variables[pname]
@@ -83,8 +91,14 @@ def system_structure(scenario: Scenario, infos: dict[str, FmuInfo], sources: dic
         _el(ann, "osp:StepSizeHint", value=repr(scenario.ratio(name) * scenario.step))
     connections = _el(system, "ssd:Connections")
     for con in scenario.connections:
-        _el(connections, "ssd:Connection", startElement=con.source[0], startConnector=con.source[1],
-            endElement=con.target[0], endConnector=con.target[1])
+        _el(
+            connections,
+            "ssd:Connection",
+            startElement=con.source[0],
+            startConnector=con.source[1],
+            endElement=con.target[0],
+            endConnector=con.target[1],
+        )
     exp = _el(root, "ssd:DefaultExperiment", startTime=repr(scenario.start_time), stopTime=repr(scenario.stop_time))
     ann = _el(_el(exp, "ssd:Annotations"), "ssc:Annotation", type=OSP_ANNOTATION)
     _el(_el(ann, "osp:Algorithm"), "osp:FixedStepAlgorithm", baseStepSize=repr(scenario.step))

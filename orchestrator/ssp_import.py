@@ -14,6 +14,7 @@ connection transformation, an SSP 2.0 namespace) is refused with the file and el
 
 The FMUs are extracted once per package content into a cache folder (``ssp_cache_dir``).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -51,8 +52,10 @@ class _Package:
         try:
             self.zip = zipfile.ZipFile(path)
         except (OSError, zipfile.BadZipFile) as err:
-            raise ScenarioError(path, [Issue("$", f"cannot open the SSP package: {err}; expected a zip "
-                                         "archive with SystemStructure.ssd")]) from None
+            raise ScenarioError(
+                path,
+                [Issue("$", f"cannot open the SSP package: {err}; expected a zip archive with SystemStructure.ssd")],
+            ) from None
         self.names = set(self.zip.namelist())
 
     def error(self, where: str, message: str) -> None:
@@ -96,8 +99,10 @@ def _values(pset: ET.Element, where: str, pkg: _Package) -> dict[str, tuple[str,
         name = p.get("name")
         typed = next(((t, p.find(_q(SSV, t))) for t in _TYPES if p.find(_q(SSV, t)) is not None), None)
         if not name or typed is None:
-            pkg.error(f"{where}/Parameter[{name}]", "expected a name and one of ssv:Real/Integer/Boolean/"
-                      "String/Enumeration with a value")
+            pkg.error(
+                f"{where}/Parameter[{name}]",
+                "expected a name and one of ssv:Real/Integer/Boolean/String/Enumeration with a value",
+            )
             continue
         out[name] = (typed[0], typed[1].get("value"))
     return out
@@ -122,8 +127,10 @@ def _mapping(binding: ET.Element, where: str, pkg: _Package) -> dict[str, tuple[
             offset = _number(lin.get("offset", "0"), f"{where}/MappingEntry[{s}]", pkg) or 0.0
         others = [c.tag.split("}")[-1] for c in entry if c.tag != _q(SSC, "LinearTransformation")]
         if others:
-            pkg.error(f"{where}/MappingEntry[{s}]", f"{others[0]} is not supported; expected a rename or "
-                      "an ssc:LinearTransformation")
+            pkg.error(
+                f"{where}/MappingEntry[{s}]",
+                f"{others[0]} is not supported; expected a rename or an ssc:LinearTransformation",
+            )
         if s and t:
             out[s] = (t, factor, offset)
     return out
@@ -131,7 +138,7 @@ def _mapping(binding: ET.Element, where: str, pkg: _Package) -> dict[str, tuple[
 
 def _member(source: str, where: str, pkg: _Package) -> str:
     """An archive member named by a ``source`` attribute (relative to the archive root)."""
-    ref = source[len("file:"):] if source.startswith("file:") else source
+    ref = source[len("file:") :] if source.startswith("file:") else source
     while ref.startswith("./"):
         ref = ref[2:]
     name = str(PurePosixPath(ref))
@@ -174,7 +181,7 @@ def _bindings(element: ET.Element, where: str, pkg: _Package) -> dict[str, tuple
             if prefix:
                 if not name.startswith(prefix):
                     continue  # (a binding with a prefix applies only to the names that carry it)
-                name = name[len(prefix):]
+                name = name[len(prefix) :]
             out[name] = (typ, raw)
     return out
 
@@ -234,8 +241,16 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
     root = pkg.xml("SystemStructure.ssd")
     if root.tag != _q(SSD, "SystemStructureDescription"):
         ns = root.tag.split("}")[0].lstrip("{") if "}" in root.tag else "(none)"
-        raise ScenarioError(path, [Issue("SystemStructure.ssd", f"root element {root.tag.split('}')[-1]} in "
-                                     f"namespace {ns}; expected ssd:SystemStructureDescription of SSP 1.0 ({SSD})")])
+        raise ScenarioError(
+            path,
+            [
+                Issue(
+                    "SystemStructure.ssd",
+                    f"root element {root.tag.split('}')[-1]} in "
+                    f"namespace {ns}; expected ssd:SystemStructureDescription of SSP 1.0 ({SSD})",
+                )
+            ],
+        )
     system = root.find(_q(SSD, "System"))
     if system is None:
         raise ScenarioError(path, [Issue("SystemStructure.ssd", "no ssd:System element")])
@@ -246,7 +261,7 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
     components: dict[str, Any] = {}
     infos = {}
     system_values = _bindings(system, "ssd:System", pkg)
-    for el in (elements.findall(_q(SSD, "Component")) if elements is not None else []):
+    for el in elements.findall(_q(SSD, "Component")) if elements is not None else []:
         name = el.get("name") or ""
         where = f"ssd:Component[{name}]"
         kind = el.get("type", "application/x-fmu-sharedlibrary")
@@ -272,8 +287,10 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
             if typ == "Enumeration" and var is not None and var.declaredType is not None:
                 items = {it.name: int(it.value) for it in var.declaredType.items}
                 if value not in items:
-                    pkg.error(f"{where}/{pname}", f"'{value}' is not an item of {var.declaredType.name}; "
-                              f"expected one of {sorted(items)}")
+                    pkg.error(
+                        f"{where}/{pname}",
+                        f"'{value}' is not an item of {var.declaredType.name}; expected one of {sorted(items)}",
+                    )
                     continue
                 value = items[value]
             if value is not None:
@@ -289,8 +306,9 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
         where = f"ssd:Connection[{k}]"
         a, b = c.get("startElement"), c.get("endElement")
         if not a or not b:
-            pkg.error(where, "a connection to a system connector is not supported; expected "
-                      "startElement and endElement")
+            pkg.error(
+                where, "a connection to a system connector is not supported; expected startElement and endElement"
+            )
             continue
         lin = c.find(_q(SSC, "LinearTransformation"))
         if lin is not None and (float(lin.get("factor", "1")), float(lin.get("offset", "0"))) != (1.0, 0.0):
@@ -300,14 +318,23 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
     driven = {c["to"] for c in connections}
     for name, info in infos.items():
         for v in info.inputs:
-            if f"{name}.{v.name}" not in driven and v.name not in components[name]["parameters"] \
-                    and v.start is not None:
+            if (
+                f"{name}.{v.name}" not in driven
+                and v.name not in components[name]["parameters"]
+                and v.start is not None
+            ):
                 components[name]["parameters"][v.name] = _typed(
-                    "Integer" if v.type == "Enumeration" else v.type, str(v.start).lower()
-                    if v.type == "Boolean" else str(v.start), f"{name}.{v.name}", pkg)
-    data: dict[str, Any] = {"name": system.get("name") or root.get("name") or path.stem,
-                            "components": components, "connections": connections,
-                            "algorithm": {"name": "jacobi"}}
+                    "Integer" if v.type == "Enumeration" else v.type,
+                    str(v.start).lower() if v.type == "Boolean" else str(v.start),
+                    f"{name}.{v.name}",
+                    pkg,
+                )
+    data: dict[str, Any] = {
+        "name": system.get("name") or root.get("name") or path.stem,
+        "components": components,
+        "connections": connections,
+        "algorithm": {"name": "jacobi"},
+    }
     if system.get("description"):
         data["description"] = system.get("description")
     exp = root.find(_q(SSD, "DefaultExperiment"))
@@ -329,9 +356,14 @@ def load_ssp_scenario(path: str | Path, overrides: list[str] | None = None):  # 
     from mr_cosim.orchestrator.scenario import apply_overrides, scenario_from_dict
 
     data = apply_overrides(scenario_dict_from_ssp(path), overrides or [], path)
-    missing = [Issue(f"$.{key}", f"the package has no {what}; give one with --set {key}=SECONDS")
-               for key, what in (("step", "base step (osp:FixedStepAlgorithm baseStepSize)"),
-                                 ("stop_time", "stopTime in ssd:DefaultExperiment")) if key not in data]
+    missing = [
+        Issue(f"$.{key}", f"the package has no {what}; give one with --set {key}=SECONDS")
+        for key, what in (
+            ("step", "base step (osp:FixedStepAlgorithm baseStepSize)"),
+            ("stop_time", "stopTime in ssd:DefaultExperiment"),
+        )
+        if key not in data
+    ]
     if missing:
         raise ScenarioError(path, missing)
     return scenario_from_dict(data, path), data

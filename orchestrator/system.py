@@ -4,6 +4,7 @@ Every numeric output of every component owns one slot of a float64 *signal vecto
 a connection ``a.y -> b.u`` is an index into ``y`` stored with ``b``'s input port.  The
 algorithms move values with those precomputed index arrays only.
 """
+
 from __future__ import annotations
 
 import shutil
@@ -37,8 +38,9 @@ class System:
     @property
     def signal_slots(self) -> np.ndarray:
         """Slots of the scenario's signal inputs (``inputs`` order) in ``y``."""
-        return np.array([self.slot[signal_slot_name(i, s.to)] for i, s in enumerate(self.scenario.inputs)],
-                        dtype=np.intp)
+        return np.array(
+            [self.slot[signal_slot_name(i, s.to)] for i, s in enumerate(self.scenario.inputs)], dtype=np.intp
+        )
 
     def close(self) -> None:
         fatal = {i.info.path for i in self.instances if i.worst_status >= 4}
@@ -57,8 +59,13 @@ def signal_slot_name(index: int, target: str) -> str:
     return f"$inputs[{index}].{target}"
 
 
-def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSink | None = None,
-                 logging_on: bool = True, needed: set[str] | None = None) -> System:
+def build_system(
+    scenario: Scenario,
+    infos: dict[str, FmuInfo],
+    log_sink: LogSink | None = None,
+    logging_on: bool = True,
+    needed: set[str] | None = None,
+) -> System:
     """Extract, instantiate and wire every component (no FMI mode changes yet).
 
     ``needed``: the outputs ('comp.var') read every step besides the connected ones (the
@@ -87,26 +94,45 @@ def build_system(scenario: Scenario, infos: dict[str, FmuInfo], log_sink: LogSin
     try:
         for name, info in infos.items():
             if info.path not in extracted:
-                extracted[info.path] = extract(str(info.path), unzipdir=str(workdir / f"{len(extracted)}_{info.path.stem}"))
-            inst = FmuInstance(name, info, extracted[info.path], scenario.ratio(name), scenario.step,
-                               log_sink=log_sink, logging_on=logging_on)
+                extracted[info.path] = extract(
+                    str(info.path), unzipdir=str(workdir / f"{len(extracted)}_{info.path.stem}")
+                )
+            inst = FmuInstance(
+                name,
+                info,
+                extracted[info.path],
+                scenario.ratio(name),
+                scenario.step,
+                log_sink=log_sink,
+                logging_on=logging_on,
+            )
             instances.append(inst)
             for t in _TYPES:
-                outs = [v for v in info.outputs if v.type == t
-                        and (needed is None or f"{name}.{v.name}" in needed)]
-                inst.add_port("out", t, [v.valueReference for v in outs],
-                              np.array([slot[f"{name}.{v.name}"] for v in outs], dtype=np.intp),
-                              [v.name for v in outs])
+                outs = [v for v in info.outputs if v.type == t and (needed is None or f"{name}.{v.name}" in needed)]
+                inst.add_port(
+                    "out",
+                    t,
+                    [v.valueReference for v in outs],
+                    np.array([slot[f"{name}.{v.name}"] for v in outs], dtype=np.intp),
+                    [v.name for v in outs],
+                )
             # (input name, source slot): connections, then signal inputs (slots after the outputs)
             cons = [(c.target[1], slot[c.from_]) for c in scenario.connections if c.target[0] == name]
-            cons += [(s.target[1], slot[signal_slot_name(i, s.to)]) for i, s in enumerate(scenario.inputs)
-                     if s.target[0] == name]
+            cons += [
+                (s.target[1], slot[signal_slot_name(i, s.to)])
+                for i, s in enumerate(scenario.inputs)
+                if s.target[0] == name
+            ]
             ordered: list[tuple[str, int]] = []
             for t in _TYPES:
                 mine = [c for c in cons if info.variables[c[0]].type == t]
-                inst.add_port("in", t, [info.variables[var].valueReference for var, _ in mine],
-                              np.array([s_ for _, s_ in mine], dtype=np.intp),
-                              [var for var, _ in mine])
+                inst.add_port(
+                    "in",
+                    t,
+                    [info.variables[var].valueReference for var, _ in mine],
+                    np.array([s_ for _, s_ in mine], dtype=np.intp),
+                    [var for var, _ in mine],
+                )
                 ordered += mine
             sources[name] = ordered
             inst.bind_signal_vector(y)

@@ -1,4 +1,5 @@
 """The public Python API (mr_cosim.run / validate / build_fmus / sweep) and README's example."""
+
 from __future__ import annotations
 
 import os

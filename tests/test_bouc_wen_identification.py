@@ -8,6 +8,7 @@ through ``alpha z_u``) and the offset ``f0``. ``gamma`` and ``beta`` are compare
 the envelope ``z_u = sqrt(A/(beta+gamma))``; ``k0``/``k1`` are not compared (a 10 mm loop barely
 separates them from the other terms).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,8 +25,9 @@ from mr_cosim.components.identification.damper_fit import (
 )
 
 #: RD-8041-scale truth at one current (Spencer's structure, A = 301, n = 2)
-TRUE = dict(c0=5000.0, c1=45000.0, k0=4690.0, k1=500.0, f0=-20.0, alpha=1.5e5,
-            gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0)
+TRUE = dict(
+    c0=5000.0, c1=45000.0, k0=4690.0, k1=500.0, f0=-20.0, alpha=1.5e5, gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0
+)
 FREQS = (1.0, 6.0, 15.0)
 
 
@@ -58,8 +60,9 @@ def test_joint_fit_recovers_the_force_and_the_identifiable_parameters(joint_fit)
     z_u = lambda q: np.sqrt(q["A"] / (q["beta"] + q["gamma"]))  # noqa: E731
     assert z_u(p) == pytest.approx(z_u(TRUE), rel=0.05)
     # the result's integration error meets its tolerance on every loop
-    assert len(fit.integration_error_N) == 3 and all(e <= 0.002 * np.max(np.abs(c.f_N)) + 1.0
-                                                      for e, c in zip(fit.integration_error_N, cases))
+    assert len(fit.integration_error_N) == 3 and all(
+        e <= 0.002 * np.max(np.abs(c.f_N)) + 1.0 for e, c in zip(fit.integration_error_N, cases)
+    )
 
 
 def test_fitted_parameters_reproduce_the_force_at_a_frequency_not_fitted(joint_fit) -> None:

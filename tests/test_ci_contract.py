@@ -1,4 +1,5 @@
 """CI runs exactly what README tells a new user to run, and the suite's time limits are in force."""
+
 from __future__ import annotations
 
 import re
@@ -16,7 +17,7 @@ def readme_test_command() -> str:
 
 def test_ci_runs_readmes_test_command_verbatim() -> None:
     command = readme_test_command()
-    assert "pip install -q -e \".[test]\"" in command and "pytest" in command
+    assert 'pip install -q -e ".[test]"' in command and "pytest" in command
     lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
     assert command in lines, f".ci/run does not contain README's test command {command!r}"
 

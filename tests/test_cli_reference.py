@@ -1,4 +1,5 @@
 """``cosim reference``: the interim quick-start job writes complete, consistent results."""
+
 from __future__ import annotations
 
 import json

@@ -9,6 +9,7 @@ FMUs built for this session.  Checks:
   analytic value of a 1 A step through the 3 ms current lag, ``V (T - tau (1 - exp(-T / tau)))``;
 * every commanded and effective current stays within 0 ... 1.1 A.
 """
+
 from __future__ import annotations
 
 import concurrent.futures
@@ -30,15 +31,21 @@ def _run(args: tuple[str, str]) -> dict:
     from mr_cosim.fmus.builder import ensure_built
     from mr_cosim.orchestrator.runner import prepare, run_prepared
 
-    prep = prepare(SCENARIOS / f"quarter_car_{name}.json", None, lambda n: ensure_built([n], build_dir)[n],
-                   kpi_registry())
+    prep = prepare(
+        SCENARIOS / f"quarter_car_{name}.json", None, lambda n: ensure_built([n], build_dir)[n], kpi_registry()
+    )
     result, _ = run_prepared(prep, None, progress=False, plots=False)
     from mr_cosim.orchestrator.kpi import compute_kpis
 
     assert result.complete, result.error
     f = result.frame
-    return {"kpis": compute_kpis(f, prep.scenario, kpi_registry()), "t": f["time"].to_numpy(),
-            "acc": f["body.Zdd_s"].to_numpy(), "I_cmd": f["ctl.I_cmd"].to_numpy(), "I_eff": f["damper.I_eff"].to_numpy()}
+    return {
+        "kpis": compute_kpis(f, prep.scenario, kpi_registry()),
+        "t": f["time"].to_numpy(),
+        "acc": f["body.Zdd_s"].to_numpy(),
+        "I_cmd": f["ctl.I_cmd"].to_numpy(),
+        "I_eff": f["damper.I_eff"].to_numpy(),
+    }
 
 
 @pytest.fixture(scope="module")

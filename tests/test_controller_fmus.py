@@ -4,6 +4,7 @@ Reuses the FMU engineer's harness (tests/fmu_support): the FMUs are built once p
 ``mr_cosim.fmus.builder.ensure_built`` and driven as compiled binaries, then compared with the
 components/control/classical laws stepped with the same held inputs.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,8 +46,13 @@ def data_file(tmp_path_factory) -> str:
 def qc_inputs(t: float) -> dict[str, float]:
     w = 2 * math.pi * 1.7
     zs, zus = 0.3 * math.cos(w * t), -0.4 * math.sin(2.3 * w * t)
-    return {"Zdd_s": -3.0 * math.sin(w * t + 0.4), "Zdot_s": zs, "Zdot_us": zus,
-            "x_rel": 0.01 * math.sin(w * t), "v_rel": zs - zus}
+    return {
+        "Zdd_s": -3.0 * math.sin(w * t + 0.4),
+        "Zdot_s": zs,
+        "Zdot_us": zus,
+        "x_rel": 0.01 * math.sin(w * t),
+        "v_rel": zs - zus,
+    }
 
 
 def fc_inputs(t: float) -> dict[str, float]:
@@ -89,16 +95,30 @@ def _quarter_cases(data_file):
 
     mapper = ForceToCurrent("modNVEP", load_damper_table(data_file, "modNVEP"))
     return {
-        "pid": ({"mode": "pid", "K_P": 0.4, "K_I": 1.5, "K_D": 0.01, "T_f": 0.015},
-                lambda: PID(0.4, 1.5, 0.01, tf_s=0.015)),
-        "adaptive_pid": ({"mode": "adaptive_pid", **ADAPTIVE, "x_norm": 0.03, "v_norm": 1.0},
-                         lambda: AdaptivePID(AdaptiveGains(**ADAPTIVE, x_norm_m=0.03, v_norm_mps=1.0))),
-        "skyhook": ({"mode": "skyhook", "c_sky": 2500.0, "data_file": data_file},
-                    lambda: HookController(mapper, "skyhook", "on_off", c_sky=2500.0)),
-        "hybrid": ({"mode": "hybrid", "variant": "continuous", "c_sky": 2000.0, "c_gnd": 1200.0, "mu": 0.4,
-                    "c_min": 50.0, "data_file": data_file},
-                   lambda: HookController(mapper, "hybrid", "continuous", c_sky=2000.0, c_gnd=1200.0, mu=0.4,
-                                          c_min=50.0)),
+        "pid": (
+            {"mode": "pid", "K_P": 0.4, "K_I": 1.5, "K_D": 0.01, "T_f": 0.015},
+            lambda: PID(0.4, 1.5, 0.01, tf_s=0.015),
+        ),
+        "adaptive_pid": (
+            {"mode": "adaptive_pid", **ADAPTIVE, "x_norm": 0.03, "v_norm": 1.0},
+            lambda: AdaptivePID(AdaptiveGains(**ADAPTIVE, x_norm_m=0.03, v_norm_mps=1.0)),
+        ),
+        "skyhook": (
+            {"mode": "skyhook", "c_sky": 2500.0, "data_file": data_file},
+            lambda: HookController(mapper, "skyhook", "on_off", c_sky=2500.0),
+        ),
+        "hybrid": (
+            {
+                "mode": "hybrid",
+                "variant": "continuous",
+                "c_sky": 2000.0,
+                "c_gnd": 1200.0,
+                "mu": 0.4,
+                "c_min": 50.0,
+                "data_file": data_file,
+            },
+            lambda: HookController(mapper, "hybrid", "continuous", c_sky=2000.0, c_gnd=1200.0, mu=0.4, c_min=50.0),
+        ),
     }
 
 
@@ -114,14 +134,23 @@ def test_quarter_car_fmu_matches_component_law(fmus, data_file, mode):
 
 def test_full_car_fmu_matches_component_laws(fmus):
     roll = {**ADAPTIVE}
-    params = {"mode": "cascade", "K_P": 0.3, "K_I": 0.2, "K_D": 0.0, "K_P_pitch": 0.8, "K_I_pitch": 0.1,
-              "K_D_pitch": 0.001, **roll}
+    params = {
+        "mode": "cascade",
+        "K_P": 0.3,
+        "K_I": 0.2,
+        "K_D": 0.0,
+        "K_P_pitch": 0.8,
+        "K_I_pitch": 0.1,
+        "K_D_pitch": 0.001,
+        **roll,
+    }
     record = [f"I_cmd_{c}" for c in CORNERS]
     got = run_fmu(fmus["FullCarController"], params, fc_inputs, STEPS, record)
     ref = run_component(AdaptiveCascadePID((0.3, 0.2, 0.0), (0.8, 0.1, 0.001), AdaptiveGains(**roll)), fc_inputs, STEPS)
     assert close(got, ref, rel=1e-12) and np.ptp(ref) > 0.1
-    got = run_fmu(fmus["FullCarController"], {"mode": "pid", "K_P": 0.3, "K_I": 0.9, "K_D": 0.01}, fc_inputs, STEPS,
-                  record)
+    got = run_fmu(
+        fmus["FullCarController"], {"mode": "pid", "K_P": 0.3, "K_I": 0.9, "K_D": 0.01}, fc_inputs, STEPS, record
+    )
     assert close(got, run_component(FullCarPID(0.3, 0.9, 0.01), fc_inputs, STEPS), rel=1e-12)
     assert np.all(got == got[:, :1])  # one current to all corners
 
@@ -170,25 +199,42 @@ def test_hard_mode_flags_the_30_s_limit(fmus):
         assert any(s == FMI_WARNING and "30 s" in m for s, _, m in inst.messages)
     finally:
         inst.free()
-    soft = run_fmu(fmus["QuarterCarController"], {"mode": "passive_soft"}, lambda t: {}, [1.0] * 40,
-                   ["I_cmd", "hard_limit_exceeded"])
+    soft = run_fmu(
+        fmus["QuarterCarController"],
+        {"mode": "passive_soft"},
+        lambda t: {},
+        [1.0] * 40,
+        ["I_cmd", "hard_limit_exceeded"],
+    )
     assert np.all(soft == 0.0)
 
 
-@pytest.mark.parametrize("name, bad", [
-    ("QuarterCarController", ("mode", "lqr")), ("QuarterCarController", ("K_P", math.nan)),
-    ("QuarterCarController", ("P2", -0.1)), ("QuarterCarController", ("I_max", 0.0)),
-    ("QuarterCarController", ("mu", 1.5)), ("QuarterCarController", ("model", "BoucWen")),
-    ("QuarterCarController", ("data_file", "no_such_damper.json")),
-    ("FullCarController", ("mode", "nmpc")), ("FullCarController", ("D3", -1.0)),
-    ("FullCarController", ("T_f", 0.0)),
-])
+@pytest.mark.parametrize(
+    "name, bad",
+    [
+        ("QuarterCarController", ("mode", "lqr")),
+        ("QuarterCarController", ("K_P", math.nan)),
+        ("QuarterCarController", ("P2", -0.1)),
+        ("QuarterCarController", ("I_max", 0.0)),
+        ("QuarterCarController", ("mu", 1.5)),
+        ("QuarterCarController", ("model", "BoucWen")),
+        ("QuarterCarController", ("data_file", "no_such_damper.json")),
+        ("FullCarController", ("mode", "nmpc")),
+        ("FullCarController", ("D3", -1.0)),
+        ("FullCarController", ("T_f", 0.0)),
+    ],
+)
 def test_invalid_parameter_is_fmi2error_naming_it(fmus, name, bad):
     pname, value = bad
     needs_hook = pname in ("mu", "model", "data_file")
     needs_adaptive = pname in ("P2", "D3")
-    mode = "hybrid" if needs_hook else ("adaptive_pid" if name == "QuarterCarController" else "cascade") \
-        if needs_adaptive else ("pid" if pname != "mode" else value)
+    mode = (
+        "hybrid"
+        if needs_hook
+        else ("adaptive_pid" if name == "QuarterCarController" else "cascade")
+        if needs_adaptive
+        else ("pid" if pname != "mode" else value)
+    )
     inst = Instance(fmus[name], "bad")
     try:
         params = {"mode": mode, pname: value} if pname != "mode" else {"mode": value}

@@ -1,4 +1,5 @@
 """Unit tests of the control laws (components/control/classical) on hand-made signals."""
+
 from __future__ import annotations
 
 import math
@@ -186,8 +187,9 @@ def test_pid_state_round_trip_is_bit_identical():
         a.step({"Zdd_s": sig(k)}, 0.01)
     b = PID(kp=0.2, ki=0.5, kd=0.03)
     b.set_state(a.get_state())
-    assert [a.step({"Zdd_s": sig(k)}, 0.01) for k in range(20, 60)] == [b.step({"Zdd_s": sig(k)}, 0.01)
-                                                                       for k in range(20, 60)]
+    assert [a.step({"Zdd_s": sig(k)}, 0.01) for k in range(20, 60)] == [
+        b.step({"Zdd_s": sig(k)}, 0.01) for k in range(20, 60)
+    ]
     with pytest.raises(ValueError, match="integral"):
         b.set_state({"pv_filtered": 0.0, "primed": 1.0})
 
@@ -203,8 +205,9 @@ def test_adaptive_gains_equal_static_gains_at_zero_motion():
 
 
 def test_adaptive_gains_follow_normalised_magnitudes():
-    g = AdaptiveGains(P1=0.3, P2=0.5, P3=0.7, I1=0.2, I2=1.0, I3=2.0, D1=0.01, D2=0.1, D3=0.2,
-                      x_norm_m=0.04, v_norm_mps=2.0)
+    g = AdaptiveGains(
+        P1=0.3, P2=0.5, P3=0.7, I1=0.2, I2=1.0, I3=2.0, D1=0.01, D2=0.1, D3=0.2, x_norm_m=0.04, v_norm_mps=2.0
+    )
     kp, ki, kd = g.gains(-0.02, 1.0)  # |x|' = 0.5, |v|' = 0.5
     assert (kp, ki, kd) == pytest.approx((0.3 + 0.25 + 0.35, 0.2 + 0.5 + 1.0, 0.01 + 0.05 + 0.1))
     assert g.gains(0.02, -1.0) == g.gains(-0.02, 1.0)  # magnitudes: sign-symmetric

@@ -1,6 +1,7 @@
 """``cosim crosscheck DIR`` on a folder in the FMI cross-check layout built from the toy FMUs:
 every model with a correct reference passes, a wrong reference and FMUs that cannot be read or
 loaded are failed rows, and the exit code says so."""
+
 from __future__ import annotations
 
 import argparse
@@ -32,11 +33,14 @@ def _records(**columns: np.ndarray) -> np.ndarray:
 def _fmpy_reference(fmu: Path, inputs: Path, out: Path, names: list[str]) -> None:
     """The reference of another tool: fmpy.simulate_fmu, in its own process (as a cross-check
     reference comes from another tool; two hosts of pythonfmu FMUs in one process are avoided)."""
-    code = ("import sys, fmpy; from fmpy.util import read_csv, write_csv; "
-            "r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, step_size=1e-3, output_interval=1e-3, "
-            "input=read_csv(sys.argv[2]), output=sys.argv[4].split(',')); write_csv(sys.argv[3], r)")
-    subprocess.run([sys.executable, "-c", code, str(fmu), str(inputs), str(out), ",".join(names)],
-                   check=True, timeout=120)
+    code = (
+        "import sys, fmpy; from fmpy.util import read_csv, write_csv; "
+        "r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, step_size=1e-3, output_interval=1e-3, "
+        "input=read_csv(sys.argv[2]), output=sys.argv[4].split(',')); write_csv(sys.argv[3], r)"
+    )
+    subprocess.run(
+        [sys.executable, "-c", code, str(fmu), str(inputs), str(out), ",".join(names)], check=True, timeout=120
+    )
 
 
 def _layout(root: Path, toys: dict[str, Path], lag_gain: float = 1.0) -> Path:
@@ -57,7 +61,9 @@ def _layout(root: Path, toys: dict[str, Path], lag_gain: float = 1.0) -> Path:
     # Oscillator: no inputs, analytic x = cos(2 pi t) on a coarser grid than the run
     shutil.copy(toys["ToyOscillator"], a / "ToyOscillator.fmu")
     tr = np.linspace(0.0, 1.0, 201)
-    write_csv(a / "ToyOscillator_ref.csv", _records(time=tr, x=np.cos(2 * np.pi * tr), v=-2 * np.pi * np.sin(2 * np.pi * tr)))
+    write_csv(
+        a / "ToyOscillator_ref.csv", _records(time=tr, x=np.cos(2 * np.pi * tr), v=-2 * np.pi * np.sin(2 * np.pi * tr))
+    )
     (a / "ToyOscillator_ref.opt").write_text(OPT)
     # Lag: unit step at 0.2 s (repeated time = event), analytic first-order response
     shutil.copy(toys["ToyLag"], b / "ToyLag.fmu")

@@ -1,4 +1,5 @@
 """Backward-Euler Bouc–Wen states used for fitting vs an independent tight ODE solution."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,8 +14,9 @@ from mr_cosim.components.identification.bouc_wen_simulation import (
 )
 
 #: Spencer et al. (1997) at 0 V, SI (docs/models.md §7.2); f0 = -k1 x0
-SPENCER = dict(c0=2100.0, c1=28300.0, k0=4690.0, k1=500.0, f0=-71.5, alpha=14000.0,
-               gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0)
+SPENCER = dict(
+    c0=2100.0, c1=28300.0, k0=4690.0, k1=500.0, f0=-71.5, alpha=14000.0, gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0
+)
 X, W = 0.01, 2 * np.pi
 
 
@@ -22,9 +24,15 @@ def _lsoda_force(freq_hz: float, t: np.ndarray) -> np.ndarray:
     w = 2 * np.pi * freq_hz
     xf = lambda s: X * np.sin(w * s)  # noqa: E731
     vf = lambda s: X * w * np.cos(w * s)  # noqa: E731
-    ref = solve_ivp(lambda s, y: bouc_wen_state_derivative(xf(s), vf(s), y[0], y[1], SPENCER),
-                    (t[0] - 1.0 / freq_hz, t[-1]), [xf(t[0] - 1.0 / freq_hz), 0.0], method="LSODA",
-                    t_eval=t, rtol=1e-10, atol=[1e-13, 1e-13])
+    ref = solve_ivp(
+        lambda s, y: bouc_wen_state_derivative(xf(s), vf(s), y[0], y[1], SPENCER),
+        (t[0] - 1.0 / freq_hz, t[-1]),
+        [xf(t[0] - 1.0 / freq_hz), 0.0],
+        method="LSODA",
+        t_eval=t,
+        rtol=1e-10,
+        atol=[1e-13, 1e-13],
+    )
     return bouc_wen_force(xf(t), vf(t), ref.y[0], ref.y[1], SPENCER), ref.y[1]
 
 
@@ -43,7 +51,7 @@ def test_backward_euler_states_converge_to_lsoda_at_first_order() -> None:
     y, z = simulate_bouc_wen_states(SPENCER, t, (0.0, 0.0, X, W))  # the plant's 0.25 ms sub-step
     f = bouc_wen_force(X * np.sin(W * t), X * W * np.cos(W * t), y, z, SPENCER)
     # force error below 0.1 % of the RMS force (185 N) at the plant's sub-step
-    assert np.sqrt(np.mean((f - f_ref) ** 2)) < 1e-3 * np.sqrt(np.mean(f_ref ** 2))
+    assert np.sqrt(np.mean((f - f_ref) ** 2)) < 1e-3 * np.sqrt(np.mean(f_ref**2))
 
 
 def test_spencer_scale_parameters_integrate_at_15_hz_and_the_error_estimate_is_honest() -> None:
@@ -56,7 +64,7 @@ def test_spencer_scale_parameters_integrate_at_15_hz_and_the_error_estimate_is_h
     f = bouc_wen_force(X * np.sin(w15 * t), X * w15 * np.cos(w15 * t), y, z, SPENCER)
     true_err = np.sqrt(np.mean((f - f_ref) ** 2))
     est = integration_error_N(SPENCER, t, fourier, 4)
-    assert true_err < 5e-3 * np.sqrt(np.mean(f_ref ** 2))  # 0.5 % of the 1.4 kN RMS force
+    assert true_err < 5e-3 * np.sqrt(np.mean(f_ref**2))  # 0.5 % of the 1.4 kN RMS force
     # the step-doubling estimate has the true error's size (first-order Richardson; the
     # reference carries its own sub-newton warm-up differences, hence the wide factor)
     assert 0.3 * true_err < est < 3.0 * true_err

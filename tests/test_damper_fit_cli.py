@@ -1,4 +1,5 @@
 """``cosim fit-damper``: outputs on good data; named errors and nothing written on bad data."""
+
 from __future__ import annotations
 
 import json
@@ -22,11 +23,17 @@ def _matrix(currents=(0.0, 0.5, 1.0), seed: int = 0) -> pd.DataFrame:
     for i in currents:
         loop = reference_loop(i)
         n = loop["t_s"].size
-        parts.append(pd.DataFrame({
-            "time_s": loop["t_s"][::2], "displacement_m": loop["x_m"][::2],
-            "force_N": loop["F_N"][::2] + rng.normal(0.0, 2.0, (n + 1) // 2),
-            "current_A": i, "frequency_Hz": 1.0,
-        }))
+        parts.append(
+            pd.DataFrame(
+                {
+                    "time_s": loop["t_s"][::2],
+                    "displacement_m": loop["x_m"][::2],
+                    "force_N": loop["F_N"][::2] + rng.normal(0.0, 2.0, (n + 1) // 2),
+                    "current_A": i,
+                    "frequency_Hz": 1.0,
+                }
+            )
+        )
     return pd.concat(parts, ignore_index=True)
 
 
@@ -39,18 +46,38 @@ def good_csv(tmp_path_factory) -> Path:
 
 def test_fit_damper_writes_tables_data_file_and_plots(good_csv: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "fit"
-    rc = main(["fit-damper", str(good_csv), "--model", "NonlinHBV", "--model", "modNVEP",
-               "--robust", "bisquare", "--leave-one-out", "0.5", "--out", str(out)])
+    rc = main(
+        [
+            "fit-damper",
+            str(good_csv),
+            "--model",
+            "NonlinHBV",
+            "--model",
+            "modNVEP",
+            "--robust",
+            "bisquare",
+            "--leave-one-out",
+            "0.5",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["damper_tables_1Hz.json", "parameters.csv", "parameters.md", "plots",
-                     "report.json", "rmse.csv", "rmse.md"]
+    assert names == [
+        "damper_tables_1Hz.json",
+        "parameters.csv",
+        "parameters.md",
+        "plots",
+        "report.json",
+        "rmse.csv",
+        "rmse.md",
+    ]
     assert sorted(p.name for p in (out / "plots").iterdir()) == ["0.5A_1Hz.png", "0A_1Hz.png", "1A_1Hz.png"]
     # RMSE table in the layout of Table 3.2: models as rows, currents as columns
     rmse = pd.read_csv(out / "rmse.csv")
     assert list(rmse["model"]) == ["NonlinHBV", "modNVEP"]
-    assert [c for c in rmse.columns if c.startswith("rmse_N_at_")] == [
-        "rmse_N_at_0A", "rmse_N_at_0.5A", "rmse_N_at_1A"]
+    assert [c for c in rmse.columns if c.startswith("rmse_N_at_")] == ["rmse_N_at_0A", "rmse_N_at_0.5A", "rmse_N_at_1A"]
     assert "| Model Type | 0 A | 0.5 A | 1 A |" in (out / "rmse.md").read_text()
     # the data file loads through the project's loader into valid current tables
     doc = load_damper_tables(out / "damper_tables_1Hz.json")
@@ -90,8 +117,7 @@ def _set(frame: pd.DataFrame, row: int, col: str, value) -> pd.DataFrame:
 
 BAD_CASES = {
     "missing column": (lambda f: f.drop(columns=["force_N"]), r"missing column\(s\) \['force_N'\]"),
-    "non-monotone time": (lambda f: _set(f, 10, "time_s", f.time_s[9]),
-                          r"time_s must be strictly increasing.*line 12"),
+    "non-monotone time": (lambda f: _set(f, 10, "time_s", f.time_s[9]), r"time_s must be strictly increasing.*line 12"),
     "NaN row": (lambda f: _set(f, 7, "force_N", "NaN"), r"column force_N, line 9: 'NaN' is not a finite number"),
     "empty cell": (lambda f: _set(f, 3, "displacement_m", ""), r"column displacement_m, line 5: empty"),
     "text cell": (lambda f: _set(f, 4, "current_A", "high"), r"column current_A, line 6: 'high'"),
@@ -104,8 +130,7 @@ BAD_CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_CASES))
-def test_malformed_csv_exits_nonzero_names_the_problem_and_writes_nothing(
-        case: str, tmp_path: Path, capsys) -> None:
+def test_malformed_csv_exits_nonzero_names_the_problem_and_writes_nothing(case: str, tmp_path: Path, capsys) -> None:
     mutate, pattern = BAD_CASES[case]
     path = _bad(tmp_path, mutate)
     before = sorted(p.name for p in tmp_path.iterdir())

@@ -24,6 +24,7 @@ The derived (tech-sheet, linear least squares) tables are compared to rtol 1e-12
 Rows checked: 0.5 A (an interpolated row of the linear current rule, not a tech-sheet current)
 and 1.1 A (the tech-sheet current where the joint 1/6/15 Hz fit matters most).
 """
+
 from __future__ import annotations
 
 import json
@@ -57,8 +58,7 @@ ROW_FIELDS = ("fit_rmse_N", "fit_converged", "fit_params_at_bound")
 @pytest.fixture(scope="module")
 def regenerated(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("defaults") / "damper_rd8041.json"
-    assert main(["fit-damper", "--defaults", "--currents", ",".join(f"{i:g}" for i in ROWS_A),
-                 "--out", str(out)]) == 0
+    assert main(["fit-damper", "--defaults", "--currents", ",".join(f"{i:g}" for i in ROWS_A), "--out", str(out)]) == 0
     return load_damper_tables(out)
 
 
@@ -72,8 +72,9 @@ def _rows(doc_part: dict, idx: list[int]) -> dict:
     return {
         "current_A": [doc_part["current_A"][k] for k in idx],
         "params": {n: [v[k] for k in idx] for n, v in doc_part["params"].items()},
-        "fit_rmse_N_by_frequency_Hz": {f: [v[k] for k in idx]
-                                       for f, v in doc_part["fit_rmse_N_by_frequency_Hz"].items()},
+        "fit_rmse_N_by_frequency_Hz": {
+            f: [v[k] for k in idx] for f, v in doc_part["fit_rmse_N_by_frequency_Hz"].items()
+        },
         **{f: [doc_part[f][k] for k in idx] for f in ROW_FIELDS},
     }
 
@@ -91,17 +92,20 @@ def test_shipped_rows_are_reproduced(regenerated: dict, shipped: dict) -> None:
                 kin = smooth_test_case(case)
                 diff = predict_force(m, p_mine, kin) - predict_force(m, p_ship, kin)
                 peak = float(np.max(np.abs(case.f_N)))
-                rms = float(np.sqrt(np.mean(diff ** 2)))
+                rms = float(np.sqrt(np.mean(diff**2)))
                 assert rms <= FORCE_RTOL * peak, (m, current, case.frequency_Hz, rms, peak)
         for f, v in mine["fit_rmse_N_by_frequency_Hz"].items():
-            np.testing.assert_allclose(v, ship["fit_rmse_N_by_frequency_Hz"][f], rtol=1e-6,
-                                       err_msg=f"{m} RMSE at {f} Hz")
+            np.testing.assert_allclose(
+                v, ship["fit_rmse_N_by_frequency_Hz"][f], rtol=1e-6, err_msg=f"{m} RMSE at {f} Hz"
+            )
         np.testing.assert_allclose(mine["fit_rmse_N"], ship["fit_rmse_N"], rtol=1e-6)
         assert mine["fit_converged"] == ship["fit_converged"], m
         assert mine["fit_params_at_bound"] == ship["fit_params_at_bound"], m
         mine, ship = regenerated["models"][m], shipped["models"][m]
         # everything that is not per row (status, provenance, units, frequency...) is identical
-        fixed = {k: v for k, v in mine.items() if k not in ("current_A", "params", "fit_rmse_N_by_frequency_Hz") + ROW_FIELDS}
+        fixed = {
+            k: v for k, v in mine.items() if k not in ("current_A", "params", "fit_rmse_N_by_frequency_Hz") + ROW_FIELDS
+        }
         assert fixed == {k: ship[k] for k in fixed}, m
         assert set(mine) == set(ship), m
 
@@ -111,17 +115,21 @@ def test_shipped_derived_parts_and_metadata_are_reproduced(regenerated: dict, sh
         mine, ship = regenerated["models"][m], shipped["models"][m]
         assert set(mine) == set(ship) and set(mine["params"]) == set(ship["params"]), m
         for name, values in mine["params"].items():
-            np.testing.assert_allclose(values, ship["params"][name], rtol=DERIVED_RTOL, atol=0,
-                                       err_msg=f"{m}.{name}")
+            np.testing.assert_allclose(values, ship["params"][name], rtol=DERIVED_RTOL, atol=0, err_msg=f"{m}.{name}")
         for key in ("tech_sheet_max_abs_residual_N", "tech_sheet_max_abs_slope_residual_Nspm"):
             # residuals of the same least squares: rounding of the parameters times the largest
             # tech-sheet force (~2 kN), i.e. ~1e-12 * 2e3 N
             for at, value in mine[key].items():
                 assert value == pytest.approx(ship[key][at], rel=1e-9, abs=1e-8), (m, key, at)
-        rest = {k for k in mine if k not in ("params", "tech_sheet_max_abs_residual_N",
-                                             "tech_sheet_max_abs_slope_residual_Nspm")}
+        rest = {
+            k
+            for k in mine
+            if k not in ("params", "tech_sheet_max_abs_residual_N", "tech_sheet_max_abs_slope_residual_Nspm")
+        }
         assert {k: mine[k] for k in rest} == {k: ship[k] for k in rest}, m
-    assert {k: v for k, v in regenerated.items() if k != "models"} == {k: v for k, v in shipped.items() if k != "models"}
+    assert {k: v for k, v in regenerated.items() if k != "models"} == {
+        k: v for k, v in shipped.items() if k != "models"
+    }
     assert shipped["generated_by"]["code"] == DEFAULTS_COMMAND
     assert shipped["models"]["NVEP"]["current_A"] == list(TABLE_CURRENTS_A)
 
@@ -130,7 +138,9 @@ def test_shipped_fitted_parts_say_how_they_were_made(shipped: dict) -> None:
     for m in FITTED_MODELS:
         part = shipped["models"][m]
         assert part["status"] == "fitted"
-        assert DEFAULTS_COMMAND in part["provenance"] and "components/identification/damper_fit.py" in part["provenance"]
+        assert (
+            DEFAULTS_COMMAND in part["provenance"] and "components/identification/damper_fit.py" in part["provenance"]
+        )
         assert part["fitted_to_frequencies_Hz"] == list(FIT_LOOPS_HZ[m])
         assert set(part["fit_rmse_N_by_frequency_Hz"]) == {f"{f:g}" for f in FIT_FREQUENCIES_HZ}
         assert part["fit_rmse_N"] == part["fit_rmse_N_by_frequency_Hz"]["1"]

@@ -7,6 +7,7 @@ recombine to the overall RMSE; (c) synthetic round trip over 1/6/15 Hz; (d) on t
 reference the joint fit identifies the post-yield slope that a 1 Hz fit leaves open (the reason
 the default NVEP/modNVEP tables are fitted jointly); (e) bad input is named.
 """
+
 from __future__ import annotations
 
 import numpy as np

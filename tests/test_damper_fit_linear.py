@@ -1,4 +1,5 @@
 """Fitting the linear damper F = C_d v (damper_fit and ``cosim fit-damper --model Linear/all``)."""
+
 from __future__ import annotations
 
 import argparse
@@ -73,8 +74,17 @@ def test_cli_fits_linear_into_a_loadable_table(tmp_path) -> None:
     rows = []
     for i, c_d in ((0.0, 1000.0), (1.0, 3000.0)):
         case = _linear_case(c_d, i, 1.0, seed=int(i))
-        rows.append(pd.DataFrame({"time_s": case.t_s, "displacement_m": case.x_m, "force_N": case.f_N,
-                                  "current_A": i, "frequency_Hz": 1.5}))
+        rows.append(
+            pd.DataFrame(
+                {
+                    "time_s": case.t_s,
+                    "displacement_m": case.x_m,
+                    "force_N": case.f_N,
+                    "current_A": i,
+                    "frequency_Hz": 1.5,
+                }
+            )
+        )
     csv = tmp_path / "lin.csv"
     pd.concat(rows).to_csv(csv, index=False)
     out = tmp_path / "fit"

@@ -13,6 +13,7 @@ loop, in units of σ. For an unbiased least-squares fit of p parameters to N sam
 dominant parameters (post-yield slope, yield force, force offset) are also checked directly,
 within a few per cent.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -36,10 +37,12 @@ TRUE = {
     "NonlinHBV": dict(C_pr=9600.0, C_po=918.0, F_y=116.0, V_0=5.5e-3),
     "modNonlinHBV": dict(C_pr=9600.0, C_po=918.0, F_y=116.0, V_0=5.5e-3, v_i=2e-3, c_i=-15.0),
     "NVEP": dict(K_ve=2000.0, C_ve=9000.0, v_y=0.008, eps_y=0.002, F_c=110.0, eps_c=0.003, C_vi=900.0),
-    "modNVEP": dict(K_ve=2000.0, C_ve=9000.0, v_y=0.008, eps_y=0.002, F_c=110.0, eps_c=0.003,
-                    C_vi=900.0, v_i=2e-3, c_i=-15.0),
-    "BoucWen": dict(c0=900.0, c1=20000.0, k0=3000.0, k1=500.0, f0=-15.0, alpha=15000.0,
-                    gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0),
+    "modNVEP": dict(
+        K_ve=2000.0, C_ve=9000.0, v_y=0.008, eps_y=0.002, F_c=110.0, eps_c=0.003, C_vi=900.0, v_i=2e-3, c_i=-15.0
+    ),
+    "BoucWen": dict(
+        c0=900.0, c1=20000.0, k0=3000.0, k1=500.0, f0=-15.0, alpha=15000.0, gamma=3.63e6, beta=3.63e6, A=301.0, n=2.0
+    ),
 }
 #: dominant parameters and their relative tolerance for the robust fits
 KEY_PARAMS = {

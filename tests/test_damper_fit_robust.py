@@ -1,4 +1,5 @@
 """Fourier smoothing (Section 3.4.1) and the robust NLS engine (Eq. 3.18, Table A.1)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -160,9 +161,7 @@ def test_confidence_interval_coverage_of_nonlinear_model() -> None:
 
 def test_bounds_are_respected_and_flagged() -> None:
     x, y = _line_with_outliers()
-    fit = robust_least_squares(
-        lambda p: p[0] + p[1] * x - y, [1.0, 1.0], lower=[-10.0, -10.0], upper=[10.0, 2.5]
-    )
+    fit = robust_least_squares(lambda p: p[0] + p[1] * x - y, [1.0, 1.0], lower=[-10.0, -10.0], upper=[10.0, 2.5])
     assert fit.params[1] == pytest.approx(2.5, abs=1e-6)
     assert fit.at_bound.tolist() == [False, True]
 

@@ -1,5 +1,6 @@
 """The synthetic measured RD-8041 carries asymmetry and an accumulator offset, and the shipped
 tables fitted to it are what the documented command produces (compared by produced force)."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -36,8 +37,7 @@ def test_truth_is_asymmetric_about_the_origin_and_offset_by_the_accumulator() ->
         # (yield saturated, tanh = +-1 to 1e-15) F(+v) + F(-v) = (C_comp - C_reb) v
         # - (C_comp + C_reb) v_i + 2 c_acc
         asym = f[0] + f[1]
-        expect = ((p["C_po_comp"] - p["C_po_reb"]) * 0.5 - (p["C_po_comp"] + p["C_po_reb"]) * p["v_i"]
-                  + 2 * p["c_acc"])
+        expect = (p["C_po_comp"] - p["C_po_reb"]) * 0.5 - (p["C_po_comp"] + p["C_po_reb"]) * p["v_i"] + 2 * p["c_acc"]
         assert asym == pytest.approx(expect, rel=1e-6)
         assert abs(asym) > 50.0  # N: far above the 2 N force noise
         # at rest in the middle of the stroke only the accumulator force remains (plus the

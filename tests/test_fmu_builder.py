@@ -1,5 +1,6 @@
 """The FMU builder: content-hash rebuilds, unique vendored module names, the ``cosim build``
 command, the modelDescription fix-up and the exact state codec."""
+
 from __future__ import annotations
 
 import math
@@ -73,8 +74,10 @@ def test_two_builds_of_one_fmu_load_side_by_side(tmp_path, monkeypatch):
 
 
 def test_vendoring_rewrites_imports_and_rejects_bare_package_imports():
-    src = ("from mr_cosim.components.vehicle.quarter_car import X\n    from mr_cosim.fmus import y\n"
-           "from mr_cosim import datafiles\nfrom pythonfmu import Fmi2Slave\nimport numpy as np\n")
+    src = (
+        "from mr_cosim.components.vehicle.quarter_car import X\n    from mr_cosim.fmus import y\n"
+        "from mr_cosim import datafiles\nfrom pythonfmu import Fmi2Slave\nimport numpy as np\n"
+    )
     out = builder._rewrite_imports(src, "vend")
     assert "from vend.components.vehicle.quarter_car import X" in out and "    from vend.fmus import y" in out
     assert "from vend import datafiles" in out and "from vend.pythonfmu import Fmi2Slave" in out
@@ -107,8 +110,11 @@ def test_ensure_built_returns_paths_and_honours_the_env_folder(tmp_path, monkeyp
 
 
 def test_model_description_fixup_adds_units_and_structure():
-    variables = (input_("u", 0.0, "N", "force"), output("y", "m", "position"),
-                 output("v", "m/s", "rate", depends_on=("u",)))
+    variables = (
+        input_("u", 0.0, "N", "force"),
+        output("y", "m", "position"),
+        output("v", "m/s", "rate", depends_on=("u",)),
+    )
     xml = b"""<?xml version="1.0"?><fmiModelDescription fmiVersion="2.0" modelName="T" guid="g">
 <CoSimulation modelIdentifier="T"/><ModelVariables>
 <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
@@ -135,8 +141,16 @@ def test_variable_declarations_are_validated():
 
 
 def test_state_codec_is_bit_exact_and_safe():
-    state = {"x": np.array([0.1, 1 / 3, -2.5e-308, math.pi]), "n": 3, "flag": True, "none": None,
-             "t": (1.0000000000000002, "a"), "nan": math.nan, "inf": -math.inf, "nested": [{"k": np.float64(0.7)}]}
+    state = {
+        "x": np.array([0.1, 1 / 3, -2.5e-308, math.pi]),
+        "n": 3,
+        "flag": True,
+        "none": None,
+        "t": (1.0000000000000002, "a"),
+        "nan": math.nan,
+        "inf": -math.inf,
+        "nested": [{"k": np.float64(0.7)}],
+    }
     back = state_from_bytes(state_to_bytes(state))
     assert back["x"].dtype == np.float64 and np.array_equal(back["x"].view(np.uint64), state["x"].view(np.uint64))
     assert back["t"] == state["t"] and isinstance(back["t"], tuple)

@@ -4,6 +4,7 @@ The FMUs are built once per test session (per xdist worker) into a temporary fol
 ``mr_cosim.fmus.builder.ensure_built``.  Each check drives the *built* FMU through fmpy's FMI 2.0 API
 (the compiled pythonfmu binary behind our status shim), never the Python class directly.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,8 +37,9 @@ NAMES = [n for n in fmu_names()]
 #: the registry gets the generic checks with default parameters and held inputs.
 NAMES_DEDICATED = [n for n in NAMES if n in DEDICATED_CASES]
 #: FMUs with Real inputs (RoadSource is a pure source).
-NAMES_WITH_INPUTS = [n for n in NAMES
-                     if any(v.causality == "input" and v.type == "Real" for v in slave_class(n).VARIABLES)]
+NAMES_WITH_INPUTS = [
+    n for n in NAMES if any(v.causality == "input" and v.type == "Real" for v in slave_class(n).VARIABLES)
+]
 #: FMUs whose states are exact for ZOH inputs over any step (TyreSoil is a per-step discrete
 #: model: Eq. 5.1 Euler speed update, backward-difference Zdot_us).
 NAMES_EXACT_ZOH = [n for n in NAMES_DEDICATED if n != "TyreSoil"]
@@ -291,8 +293,16 @@ def test_simulate_fmu_with_structured_input(fmus, cases, name):
             for k, v in case.inputs(float(t)).items():
                 signal[k][i] = v
         kwargs["input"] = signal
-    result = simulate_fmu(str(fmus[name]), start_time=0.0, stop_time=n * dt, step_size=dt, output_interval=dt,
-                          start_values=case.parameters, output=case.record, **kwargs)
+    result = simulate_fmu(
+        str(fmus[name]),
+        start_time=0.0,
+        stop_time=n * dt,
+        step_size=dt,
+        output_interval=dt,
+        start_values=case.parameters,
+        output=case.record,
+        **kwargs,
+    )
     got = np.column_stack([result[k] for k in case.record])
     assert np.all(np.isfinite(got))
     ref = case.reference(case, [dt] * n)  # fmpy applies u(t_k) before doStep(t_k): same ZOH inputs
@@ -435,7 +445,9 @@ def test_tyre_soil_fmu_slope_physics(fmus, cases):
         inst = Instance(fmus["TyreSoil"], "slope")
         try:
             assert inst.initialise(params) == FMI_OK
-            rows = inst.run(lambda t: {"Z_s": 0.0, "F_d": 0.0, "omega": 20.8325, "Z_r": 0.0}, [1e-3] * 300, ["V_x", "F_x"])
+            rows = inst.run(
+                lambda t: {"Z_s": 0.0, "F_d": 0.0, "omega": 20.8325, "Z_r": 0.0}, [1e-3] * 300, ["V_x", "F_x"]
+            )
         finally:
             inst.free()
         speeds[slope] = rows[-1, 0]

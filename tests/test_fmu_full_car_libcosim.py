@@ -9,6 +9,7 @@ max |phi error| = 1.5e-4 rad (1.5 % of the peak pitch) at h = 1 ms, both halving
 (first order).  The test (h = 1 ms) asserts the heave error below 2.5 % of the bump height and
 the pitch error below 5 % of the peak pitch.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -57,8 +58,13 @@ def run_full_car_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, n
 
     for i, c in enumerate(CORNERS):
         w, d = add("Wheel", f"wheel_{c}"), add("MRDamper", f"damper_{c}")
-        for name, value in (("m_us", p.m_w[i]), ("K_c", p.K_c[i]), ("K_t", p.K_t[i]),
-                            ("spring_ratio", p.h_c[i]), ("damper_ratio", p.h_d[i])):
+        for name, value in (
+            ("m_us", p.m_w[i]),
+            ("K_c", p.K_c[i]),
+            ("K_t", p.K_t[i]),
+            ("spring_ratio", p.h_c[i]),
+            ("damper_ratio", p.h_d[i]),
+        ):
             ex.real_initial_value(w, vr["Wheel"][name], float(value))
         ex.string_initial_value(d, vr["MRDamper"]["data_file"], data_file)
         ex.string_initial_value(d, vr["MRDamper"]["model"], "modNVEP")
@@ -95,8 +101,15 @@ def reference(data_file: str, t: np.ndarray) -> dict[str, np.ndarray]:
     road = FullCarRoad(bump, p.wheelbase, SPEED_MPS)
     law = MRDamperLaw("modNVEP", load_damper_table(data_file, "modNVEP"))
     delay = road.rear_delay_s
-    return simulate_full_car(law, current=CURRENT_A, road=road, t_end=float(t[-1]), t_out=t, params=p,
-                             breakpoints=(bump.start_s, bump.end_s, bump.start_s + delay, bump.end_s + delay))
+    return simulate_full_car(
+        law,
+        current=CURRENT_A,
+        road=road,
+        t_end=float(t[-1]),
+        t_out=t,
+        params=p,
+        breakpoints=(bump.start_s, bump.end_s, bump.start_s + delay, bump.end_s + delay),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -126,5 +139,7 @@ if __name__ == "__main__":
         tt, zb, ph = run_full_car_libcosim(fm, df, step)
         r = reference(df, tt)
         ez, ep = np.max(np.abs(zb - r["Z_b"])), np.max(np.abs(ph - r["phi"]))
-        print(f"h = {step * 1e3:.1f} ms: max |Z_b error| = {ez * 1e3:.4f} mm ({100 * ez / BUMP_HEIGHT_M:.2f} % of "
-              f"the bump), max |phi error| = {ep:.3e} rad ({100 * ep / np.max(np.abs(r['phi'])):.2f} % of peak pitch)")
+        print(
+            f"h = {step * 1e3:.1f} ms: max |Z_b error| = {ez * 1e3:.4f} mm ({100 * ez / BUMP_HEIGHT_M:.2f} % of "
+            f"the bump), max |phi error| = {ep:.3e} rad ({100 * ep / np.max(np.abs(r['phi'])):.2f} % of peak pitch)"
+        )

@@ -11,6 +11,7 @@ at h = 2 ms, 0.32 mm (1.6 %) at h = 1 ms, 0.12 mm (0.61 %) at h = 0.5 ms.  The t
 (a) below 2.5 % of the bump height at 1 ms and (b) at least first-order convergence (the error
 falls by a factor >= 1.8 when h halves).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,10 +54,16 @@ def run_libcosim(fmus, data_file: str, h: float) -> tuple[np.ndarray, np.ndarray
     ex.string_initial_value(idx["MRDamper"], vrs["MRDamper"]["data_file"], data_file)
     ex.string_initial_value(idx["MRDamper"], vrs["MRDamper"]["model"], "modNVEP")
     ex.real_initial_value(idx["MRDamper"], vrs["MRDamper"]["I_cmd"], CURRENT_A)
-    links = [("RoadSource", "Z_r", "Wheel", "Z_r"), ("Wheel", "Z_us", "SprungBody", "Z_us"),
-             ("Wheel", "Zdot_us", "SprungBody", "Zdot_us"), ("SprungBody", "Z_s", "Wheel", "Z_s"),
-             ("SprungBody", "x_rel", "MRDamper", "x_rel"), ("SprungBody", "v_rel", "MRDamper", "v_rel"),
-             ("MRDamper", "F_d", "Wheel", "F_d"), ("MRDamper", "F_d", "SprungBody", "F_d")]
+    links = [
+        ("RoadSource", "Z_r", "Wheel", "Z_r"),
+        ("Wheel", "Z_us", "SprungBody", "Z_us"),
+        ("Wheel", "Zdot_us", "SprungBody", "Zdot_us"),
+        ("SprungBody", "Z_s", "Wheel", "Z_s"),
+        ("SprungBody", "x_rel", "MRDamper", "x_rel"),
+        ("SprungBody", "v_rel", "MRDamper", "v_rel"),
+        ("MRDamper", "F_d", "Wheel", "F_d"),
+        ("MRDamper", "F_d", "SprungBody", "F_d"),
+    ]
     for src, out, dst, inp in links:
         assert ex.connect_real_variables(idx[src], vrs[src][out], idx[dst], vrs[dst][inp]) == 0, (src, out)
     observer = CosimObserver.create_last_value()
@@ -77,8 +84,9 @@ def reference_z_s(data_file: str, t: np.ndarray) -> np.ndarray:
 
     road = StepBump.for_speed(SPEED_MPS, height_m=BUMP_HEIGHT_M)
     law = MRDamperLaw("modNVEP", load_damper_table(data_file, "modNVEP"))
-    out = simulate_quarter_car(law, current=CURRENT_A, road=road, t_end=float(t[-1]), t_out=t,
-                               breakpoints=(road.start_s, road.end_s))
+    out = simulate_quarter_car(
+        law, current=CURRENT_A, road=road, t_end=float(t[-1]), t_out=t, breakpoints=(road.start_s, road.end_s)
+    )
     return np.asarray(out["Z_s"])
 
 
@@ -105,6 +113,8 @@ if __name__ == "__main__":  # print the measured co-simulation errors
     for step in (2e-3, 1e-3, 5e-4):
         tt, zz = run_libcosim(fm, df, step)
         err = np.max(np.abs(zz - reference_z_s(df, tt)))
-        print(f"h = {step * 1e3:.1f} ms: max |Z_s - Z_s_ref| = {err * 1e3:.4f} mm "
-              f"({100 * err / BUMP_HEIGHT_M:.2f} % of the bump height)")
+        print(
+            f"h = {step * 1e3:.1f} ms: max |Z_s - Z_s_ref| = {err * 1e3:.4f} mm "
+            f"({100 * err / BUMP_HEIGHT_M:.2f} % of the bump height)"
+        )
     sys.exit(0)

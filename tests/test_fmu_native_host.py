@@ -1,5 +1,6 @@
 """A non-Python FMI host (tests/fmu_support/c_host.c, plain C + dlopen) runs our FMU when
 libpython is preloaded, as docs/using_fmus.md describes, and fails cleanly when it is not."""
+
 from __future__ import annotations
 
 import os
@@ -51,8 +52,13 @@ def _run(host, env_extra: dict[str, str], steps: int) -> subprocess.CompletedPro
     exe, unzipped, guid, vr, _ = host
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     env.update(env_extra)
-    return subprocess.run([str(exe), str(unzipped), "RoadSource", guid, str(vr), str(steps), "0.001"],
-                          env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [str(exe), str(unzipped), "RoadSource", guid, str(vr), str(steps), "0.001"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_c_host_runs_the_fmu_with_libpython_preloaded(host):

@@ -1,4 +1,5 @@
 """Seven-DoF full car (thesis Section 4.3): Method 1 = Method 2, statics, sign conventions."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,8 +22,7 @@ T_END = 0.6
 
 
 def road(t: float) -> np.ndarray:
-    return LEFT_ONLY * np.array([FRONT.height(t), FRONT.height(t), REAR.height(t),
-                                 REAR.height(t)])
+    return LEFT_ONLY * np.array([FRONT.height(t), FRONT.height(t), REAR.height(t), REAR.height(t)])
 
 
 def road_rate(t: float) -> np.ndarray:
@@ -39,9 +39,19 @@ def rel_err(a: np.ndarray, b: np.ndarray) -> float:
 
 
 # ----------------------------------------------------------------------------- parameters
-@pytest.mark.parametrize("field,bad", [("M_b", 0.0), ("J_pitch", -5.0), ("J_roll", np.nan),
-                                       ("l_f", 0.0), ("m_w", [35, 35, 0, 32]),
-                                       ("K_c", [1, 2, 3]), ("h_c", -0.65), ("K_t", np.inf)])
+@pytest.mark.parametrize(
+    "field,bad",
+    [
+        ("M_b", 0.0),
+        ("J_pitch", -5.0),
+        ("J_roll", np.nan),
+        ("l_f", 0.0),
+        ("m_w", [35, 35, 0, 32]),
+        ("K_c", [1, 2, 3]),
+        ("h_c", -0.65),
+        ("K_t", np.inf),
+    ],
+)
 def test_params_validation_names_field(field: str, bad: object) -> None:
     with pytest.raises(ValueError, match=f"FullCarParams.{field}"):
         fc.FullCarParams(**{field: bad})
@@ -61,8 +71,7 @@ def method1_rhs(t: float, x: np.ndarray, ss: fc.StateSpace) -> np.ndarray:
     return ss.derivative(x, np.concatenate([damper(v_rel), road(t)]))
 
 
-def method2_rhs(t: float, x: np.ndarray, body: fc.StateSpace,
-                wheels: tuple[fc.StateSpace, ...]) -> np.ndarray:
+def method2_rhs(t: float, x: np.ndarray, body: fc.StateSpace, wheels: tuple[fc.StateSpace, ...]) -> np.ndarray:
     xb = x[:6]
     xw = x[6:].reshape(4, 2)  # per corner [Z_w, Zdot_w]
     probe = body.output(xb, np.concatenate([np.zeros(4), xw[:, 0], xw[:, 1]]))
@@ -139,8 +148,7 @@ def test_static_equilibrium_balances_weight_and_moments() -> None:
     assert eq.tyre_load[0] > eq.tyre_load[2]
 
 
-@pytest.mark.parametrize("q_target", [(0.01, 0.0, 0.0), (0.0, 0.004, 0.0), (0.0, 0.0, -0.006),
-                                      (-0.005, -0.002, 0.003)])
+@pytest.mark.parametrize("q_target", [(0.01, 0.0, 0.0), (0.0, 0.004, 0.0), (0.0, 0.0, -0.006), (-0.005, -0.002, 0.003)])
 def test_rigid_body_road_moves_body_as_documented(q_target: tuple[float, float, float]) -> None:
     """Road heights T_G^T q (a rigid tilt of the ground) give body pose q, no spring load."""
     q_target = np.asarray(q_target)
@@ -221,8 +229,9 @@ def test_energy_balance_with_nonlinear_dampers() -> None:
         return np.concatenate([dx, [F @ v_rel, -(M.K_t @ (x[6:10] - zr)) @ road_rate(t)]])
 
     t_eval = np.linspace(0.0, T_END, 201)
-    sol = solve_ivp(rhs, (0.0, T_END), np.zeros(16), method="DOP853", rtol=1e-11,
-                    atol=1e-14, t_eval=t_eval, max_step=2e-3)
+    sol = solve_ivp(
+        rhs, (0.0, T_END), np.zeros(16), method="DOP853", rtol=1e-11, atol=1e-14, t_eval=t_eval, max_step=2e-3
+    )
     E = fc.mechanical_energy(P, sol.y[:14], np.array([road(t) for t in sol.t]).T)
     diss, work = sol.y[14], sol.y[15]
     assert work.max() > 1.0 and diss[-1] > 0
@@ -243,8 +252,7 @@ def _x_rel(x: np.ndarray) -> np.ndarray:
 
 
 @settings(max_examples=40, deadline=None)
-@given(F=FORCES, zr=ROADS, dt=st.floats(1e-6, 0.05),
-       x0=st.lists(st.floats(-10.0, 10.0), min_size=14, max_size=14))
+@given(F=FORCES, zr=ROADS, dt=st.floats(1e-6, 0.05), x0=st.lists(st.floats(-10.0, 10.0), min_size=14, max_size=14))
 def test_full_car_steps_with_held_damper_forces_balance_energy(F, zr, dt, x0) -> None:
     """Eqs. 4.25-4.26 with F_d and Z_r held over each step: the damper forces do work
     -F_d . (change of x_rel), the springs and tyres are conservative, so the mechanical energy
@@ -287,9 +295,11 @@ def test_full_car_static_equilibrium_is_a_fixed_point_of_both_methods(F, zr, dt)
         body.step(np.concatenate([F, zw, np.zeros(4)]), dt)
         for i, w in enumerate(wheels):
             w.step([F[i], z_corner[i], zr[i]], dt)
-        states = [(m1.state[np.r_[0:3, 6:10]], x_eq[np.r_[0:3, 6:10]], m1.state[np.r_[3:6, 10:14]]),
-                  (body.state[:3], x_eq[0:3], body.state[3:])]
-        states += [(w.state[:1], zw[i:i + 1], w.state[1:]) for i, w in enumerate(wheels)]
+        states = [
+            (m1.state[np.r_[0:3, 6:10]], x_eq[np.r_[0:3, 6:10]], m1.state[np.r_[3:6, 10:14]]),
+            (body.state[:3], x_eq[0:3], body.state[3:]),
+        ]
+        states += [(w.state[:1], zw[i : i + 1], w.state[1:]) for i, w in enumerate(wheels)]
         for pos, want, vel in states:
             np.testing.assert_allclose(pos, want, rtol=0, atol=STEP_RTOL * scale)
             np.testing.assert_allclose(vel, 0.0, rtol=0, atol=STEP_RTOL * scale * w_max)

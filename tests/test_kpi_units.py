@@ -1,4 +1,5 @@
 """KPI acceleration-unit option: the thesis's Eq. 6.1/6.2 read in g as well as in m/s²."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,8 +10,12 @@ from mr_cosim.components.metrics.ride import STANDARD_GRAVITY_MPS2, kpi1, kpi2, 
 
 def _bump_response(fs: float = 1000.0) -> np.ndarray:
     t = np.arange(0.0, 5.0, 1.0 / fs)
-    return np.where(t > 0.4, 3.0 * np.exp(-1.5 * (t - 0.4)) * np.sin(2 * np.pi * 1.5 * (t - 0.4))
-                    + 0.4 * np.exp(-6 * (t - 0.4)) * np.sin(2 * np.pi * 12 * (t - 0.4)), 0.0)
+    return np.where(
+        t > 0.4,
+        3.0 * np.exp(-1.5 * (t - 0.4)) * np.sin(2 * np.pi * 1.5 * (t - 0.4))
+        + 0.4 * np.exp(-6 * (t - 0.4)) * np.sin(2 * np.pi * 12 * (t - 0.4)),
+        0.0,
+    )
 
 
 def test_g_option_equals_the_si_kpi_of_the_acceleration_divided_by_g() -> None:

@@ -7,6 +7,7 @@ output-directory checks and lock, Ctrl-C during start-up, divergence of explicit
 ``--set algorithm.name=...`` on every shipped scenario.  The toy FMUs are run through
 ``cosim run`` and compared with ``fmpy.simulate_fmu`` on the same FMU.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,8 +41,7 @@ def toys(tmp_path_factory):
 
 
 def _run(path, out, overrides=()) -> int:
-    args = argparse.Namespace(scenario=Path(path), overrides=list(overrides), out=out, no_plots=True,
-                              no_progress=True)
+    args = argparse.Namespace(scenario=Path(path), overrides=list(overrides), out=out, no_plots=True, no_progress=True)
     return run_cmd.main(args, resolver=lambda name: (_ for _ in ()).throw(LookupError(name)))
 
 
@@ -55,11 +55,19 @@ def _validate(path, overrides=(), no_init=False, resolver=None) -> int:
 def _fmpy(fmu: Path, stop: float, step: float, start_values: dict, outputs: list[str]):
     from fmpy import simulate_fmu
 
-    return simulate_fmu(str(fmu), stop_time=stop, step_size=step, output_interval=step, fmi_type="CoSimulation",
-                        start_values=start_values, output=outputs)
+    return simulate_fmu(
+        str(fmu),
+        stop_time=stop,
+        step_size=step,
+        output_interval=step,
+        fmi_type="CoSimulation",
+        start_values=start_values,
+        output=outputs,
+    )
 
 
 # -- row 1: String outputs (Feedthrough contract) ------------------------------------------
+
 
 def test_string_output_is_recorded_as_a_string_column_like_fmpy(toys, tmp_path):
     start = {"u": 1.5, "n_in": 3, "b_in": True, "label": "count"}
@@ -77,14 +85,18 @@ def test_string_output_is_recorded_as_a_string_column_like_fmpy(toys, tmp_path):
 
 
 def test_string_signal_in_a_kpi_is_refused_by_validate(toys, capsys):
-    sc = {"stop_time": 1.0, "step": 0.1,
-          "components": {"ft": {"fmu": "ToyText.fmu", "parameters": {"u": 1.0, "n_in": 1, "b_in": False}}},
-          "kpis": [{"name": "s", "kind": "rms", "signal": "ft.s_out"}]}
+    sc = {
+        "stop_time": 1.0,
+        "step": 0.1,
+        "components": {"ft": {"fmu": "ToyText.fmu", "parameters": {"u": 1.0, "n_in": 1, "b_in": False}}},
+        "kpis": [{"name": "s", "kind": "rms", "signal": "ft.s_out"}],
+    }
     assert _validate(write(toys, "text_kpi", sc), no_init=True) == 2
     assert "$.kpis[0].signal: 'ft.s_out' is String; a KPI needs a numeric signal" in capsys.readouterr().err
 
 
 # -- row 2: self-termination (Stair contract) ------------------------------------------------
+
 
 def test_fmu_that_ends_the_simulation_stops_cleanly_like_fmpy(toys, tmp_path, capsys):
     sc = {"stop_time": 12.0, "step": 0.5, "components": {"stair": {"fmu": "ToyStair.fmu"}}}
@@ -105,8 +117,10 @@ def test_fmu_that_ends_the_simulation_stops_cleanly_like_fmpy(toys, tmp_path, ca
 
 # -- row 3: stop_time not a multiple of the step ---------------------------------------------
 
-@pytest.mark.parametrize("stop, step, hint", [(0.5, 0.3, "0.3 s or 0.6 s"), (1.05, 0.3, "0.9 s or 1.2 s"),
-                                              (0.5, 1.0, "1 s")])
+
+@pytest.mark.parametrize(
+    "stop, step, hint", [(0.5, 0.3, "0.3 s or 0.6 s"), (1.05, 0.3, "0.9 s or 1.2 s"), (0.5, 1.0, "1 s")]
+)
 def test_stop_time_off_the_step_grid_is_refused(stop, step, hint):
     with pytest.raises(ScenarioError) as err:
         scenario_from_dict({"stop_time": stop, "step": step, "components": {"a": {"fmu": "A.fmu"}}}, "s.json")
@@ -123,6 +137,7 @@ def test_communication_points_are_start_plus_n_steps(toys, tmp_path):
 
 
 # -- row 4: start values of exact-initial outputs (BouncingBall / VanDerPol contract) -------
+
 
 def test_exact_initial_output_start_value_is_accepted_and_matches_fmpy(toys, tmp_path):
     start = {"h": 2.0, "v": 1.0, "e": 0.8}
@@ -142,29 +157,42 @@ def test_exact_initial_output_start_value_is_accepted_and_matches_fmpy(toys, tmp
 
 # -- row 5: declared ranges and enumeration items --------------------------------------------
 
+
 def test_start_values_outside_declared_range_or_enumeration_are_refused(toys):
     from fmpy.model_description import Item, SimpleType
 
     from mr_cosim.orchestrator.checks import check_scenario, load_component_infos
 
-    sc = scenario_from_dict({"stop_time": 1.0, "step": 0.1, "components": {
-        "m": {"fmu": str(toys / "ToyMass.fmu"), "parameters": {"m": -1.0, "F": 0.0}},
-        "f": {"fmu": str(toys / "ToyFaulty.fmu"), "parameters": {"mode": 7, "u": 0.0}}}})
+    sc = scenario_from_dict(
+        {
+            "stop_time": 1.0,
+            "step": 0.1,
+            "components": {
+                "m": {"fmu": str(toys / "ToyMass.fmu"), "parameters": {"m": -1.0, "F": 0.0}},
+                "f": {"fmu": str(toys / "ToyFaulty.fmu"), "parameters": {"mode": 7, "u": 0.0}},
+            },
+        }
+    )
     infos = load_component_infos(sc, None)
     infos["m"].variables["m"].min = "0"  # declared ranges, as a third-party FMU would have them
     infos["m"].variables["m"].unit = "kg"
     mode = infos["f"].variables["mode"]
     mode.type = "Enumeration"
-    mode.declaredType = SimpleType(name="Mode", type="Enumeration",
-                                   items=[Item(name="off", value="0"), Item(name="nan", value="1")])
+    mode.declaredType = SimpleType(
+        name="Mode", type="Enumeration", items=[Item(name="off", value="0"), Item(name="nan", value="1")]
+    )
     with pytest.raises(ScenarioError) as err:
         check_scenario(sc, infos)
     text = str(err.value)
     assert "$.components.m.parameters.m: -1.0 is outside the declared range [0, inf] kg of 'm'" in text
-    assert "$.components.f.parameters.mode: 7 is not an item of the enumeration Mode; expected one of 0 (off), 1 (nan)" in text
+    assert (
+        "$.components.f.parameters.mode: 7 is not an item of the enumeration Mode; expected one of 0 (off), 1 (nan)"
+        in text
+    )
 
 
 # -- row 6: validate initialises; NaN literals -----------------------------------------------
+
 
 def test_nan_literal_is_refused_with_its_json_path(tmp_path):
     p = tmp_path / "nan.json"
@@ -180,16 +208,20 @@ def test_validate_initialises_and_reports_the_fmus_own_reason(capsys):
     assert code == 2 and "$.components.body" in err
     assert "m_s" in err  # the FMU's own message names the parameter
     # --no-init: the wiring is fine, so the static checks pass unless the FMU declares a range
-    code = _validate(REPO / "scenarios" / "quarter_car_bump.json", ["body.m_s=561"], no_init=True,
-                     resolver=run_cmd.builtin_fmu)
+    code = _validate(
+        REPO / "scenarios" / "quarter_car_bump.json", ["body.m_s=561"], no_init=True, resolver=run_cmd.builtin_fmu
+    )
     assert code == 0 and "not initialised (--no-init)" in capsys.readouterr().out
 
 
 def test_validate_reports_every_failing_fmu_with_its_reason(capsys):
     """A slope of 15 deg (the model's range is 10 deg) and a missing damper data file: two FMUs fail
     fmi2ExitInitializationMode, both are reported (one failure does not hide the other)."""
-    code = _validate(REPO / "scenarios" / "offroad_slope_passive.json",
-                     ["tyre.slope=0.2618", "damper.data_file=/nonexistent/damper.json"], resolver=run_cmd.builtin_fmu)
+    code = _validate(
+        REPO / "scenarios" / "offroad_slope_passive.json",
+        ["tyre.slope=0.2618", "damper.data_file=/nonexistent/damper.json"],
+        resolver=run_cmd.builtin_fmu,
+    )
     err = capsys.readouterr().err
     assert code == 2 and "2 problem(s)" in err
     assert "$.components.tyre: fmi2ExitInitializationMode failed" in err and "10 deg" in err
@@ -198,10 +230,17 @@ def test_validate_reports_every_failing_fmu_with_its_reason(capsys):
 
 # -- row 7 and load failures: the FMU's reason, the right instance ---------------------------
 
+
 def test_fmu_log_names_the_instance_that_logged(toys, tmp_path, capsys):
-    sc = {"stop_time": 0.2, "step": 0.01, "algorithm": {"name": "jacobi"},
-          "components": {"bad": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": 3, "fail_time": 0.1, "u": 1.0}},
-                         "good": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": 0, "u": 1.0}}}}
+    sc = {
+        "stop_time": 0.2,
+        "step": 0.01,
+        "algorithm": {"name": "jacobi"},
+        "components": {
+            "bad": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": 3, "fail_time": 0.1, "u": 1.0}},
+            "good": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": 0, "u": 1.0}},
+        },
+    }
     out = tmp_path / "out"
     assert _run(write(toys, "two_faulty", sc), out) == 1
     err = capsys.readouterr().err
@@ -231,6 +270,7 @@ def test_unloadable_shared_library_is_one_line_in_console_and_metadata(toys, tmp
 
 
 # -- rows 8-10: output directory, Ctrl-C at start-up, lock ----------------------------------
+
 
 def test_out_that_is_a_file_is_refused_before_anything_loads(toys, tmp_path, capsys):
     target = tmp_path / "file"
@@ -277,6 +317,7 @@ def test_second_run_into_a_locked_out_refuses_and_files_are_renamed_into_place(t
 def test_ctrl_c_during_start_up_exits_130_without_traceback(monkeypatch, capsys):
     import mr_cosim.orchestrator.runner
     from mr_cosim import cli
+
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
@@ -287,20 +328,31 @@ def test_ctrl_c_during_start_up_exits_130_without_traceback(monkeypatch, capsys)
 
 # -- row 11: divergence of explicit coupling (the OSP quarter truck) ------------------------
 
+
 def _truck(algorithm: str, step: float) -> dict:
     """OSP quarter truck: 400/40 kg, suspension 15 kN/m + 1000 N s/m, tyre 150 kN/m, each a FMU."""
-    return {"stop_time": 10.0, "step": step, "algorithm": {"name": algorithm},
-            "components": {
-                "chassis": {"fmu": "ToyMass2.fmu", "parameters": {"m": 400.0, "x0": 0.1, "F2": 0.0}, "feedthrough": False},
-                "wheel": {"fmu": "ToyMass2.fmu", "parameters": {"m": 40.0}, "feedthrough": False},
-                "susp": {"fmu": "ToySpring.fmu", "parameters": {"k": 15e3, "c": 1000.0}},
-                "tyre": {"fmu": "ToySpring.fmu", "parameters": {"k": 150e3, "x1": 0.0, "v1": 0.0}}},
-            "connections": [
-                {"from": "wheel.x", "to": "susp.x1"}, {"from": "wheel.v", "to": "susp.v1"},
-                {"from": "chassis.x", "to": "susp.x2"}, {"from": "chassis.v", "to": "susp.v2"},
-                {"from": "susp.F2", "to": "chassis.F1"}, {"from": "susp.F1", "to": "wheel.F1"},
-                {"from": "wheel.x", "to": "tyre.x2"}, {"from": "wheel.v", "to": "tyre.v2"},
-                {"from": "tyre.F2", "to": "wheel.F2"}]}
+    return {
+        "stop_time": 10.0,
+        "step": step,
+        "algorithm": {"name": algorithm},
+        "components": {
+            "chassis": {"fmu": "ToyMass2.fmu", "parameters": {"m": 400.0, "x0": 0.1, "F2": 0.0}, "feedthrough": False},
+            "wheel": {"fmu": "ToyMass2.fmu", "parameters": {"m": 40.0}, "feedthrough": False},
+            "susp": {"fmu": "ToySpring.fmu", "parameters": {"k": 15e3, "c": 1000.0}},
+            "tyre": {"fmu": "ToySpring.fmu", "parameters": {"k": 150e3, "x1": 0.0, "v1": 0.0}},
+        },
+        "connections": [
+            {"from": "wheel.x", "to": "susp.x1"},
+            {"from": "wheel.v", "to": "susp.v1"},
+            {"from": "chassis.x", "to": "susp.x2"},
+            {"from": "chassis.v", "to": "susp.v2"},
+            {"from": "susp.F2", "to": "chassis.F1"},
+            {"from": "susp.F1", "to": "wheel.F1"},
+            {"from": "wheel.x", "to": "tyre.x2"},
+            {"from": "wheel.v", "to": "tyre.v2"},
+            {"from": "tyre.F2", "to": "wheel.F2"},
+        ],
+    }
 
 
 def test_jacobi_quarter_truck_at_10ms_is_flagged_diverging(toys, tmp_path, capsys):
@@ -336,6 +388,7 @@ def test_divergence_rule_ignores_decay_ramps_and_late_bumps():
 
 # -- row 12: --set algorithm.name on every shipped scenario ---------------------------------
 
+
 @pytest.mark.parametrize("name", ["jacobi", "gauss_seidel", "iterative"])
 def test_set_algorithm_name_works_on_every_shipped_scenario(name):
     files = sorted(p for p in (REPO / "scenarios").rglob("*.json") if p.name != "scenario.schema.json")
@@ -347,18 +400,21 @@ def test_set_algorithm_name_works_on_every_shipped_scenario(name):
 
 # -- row 14: lazy imports --------------------------------------------------------------------
 
+
 def test_cli_help_and_validate_import_no_heavy_modules():
-    code = ("import sys\nfrom cosim import cli\n"
-            "try:\n    cli.main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('pandas', 'matplotlib', 'scipy', 'scipy.stats') if m in sys.modules))")
+    code = (
+        "import sys\nfrom cosim import cli\n"
+        "try:\n    cli.main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+        "print(sorted(m for m in ('pandas', 'matplotlib', 'scipy', 'scipy.stats') if m in sys.modules))"
+    )
     for argv in (["--help"], ["validate", "--help"]):
-        out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120,
-                             cwd=REPO)
+        out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120, cwd=REPO)
         assert out.returncode == 0, out.stderr
         assert out.stdout.strip().splitlines()[-1] == "[]", (argv, out.stdout[-300:])
 
 
 # -- row 15: export ---------------------------------------------------------------------------
+
 
 def test_exported_ssd_is_world_readable_and_notes_say_what_libcosim_changes(toys, tmp_path, capsys):
     from mr_cosim.commands import export as export_cmd

@@ -1,4 +1,5 @@
 """Default RD-8041 tables: tech-sheet reproduction, monotone current rule, loop energy, data file."""
+
 from __future__ import annotations
 
 import math
@@ -32,9 +33,11 @@ from mr_cosim.datafiles import (
 #: three loops at 0, 0.5, 1.1 A; its displacement-driven hysteresis cannot follow the
 #: reference's velocity shift V_0 over 1-15 Hz (shipped: 68-256 N at 1 Hz, 88-132 N at 6/15 Hz),
 #: so it is held to 50 % (1 Hz) and 25 %: a regression guard rather than a quality claim.
-FIT_QUALITY = {"NVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
-               "modNVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
-               "BoucWen": {1.0: 0.50, 6.0: 0.25, 15.0: 0.25}}
+FIT_QUALITY = {
+    "NVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
+    "modNVEP": {1.0: 0.07, 6.0: 0.07, 15.0: 0.07},
+    "BoucWen": {1.0: 0.50, 6.0: 0.25, 15.0: 0.25},
+}
 
 
 def _sheet_inconsistency_bounds(current: float) -> tuple[float, float]:
@@ -93,8 +96,10 @@ def test_nonlin_hbv_reproduces_tech_sheet_up_to_its_offset(current: float) -> No
 
 def test_derived_values_agree_with_independent_hand_reading() -> None:
     """The hand numbers of docs/models.md §7.1 (2 significant digits) are reproduced by the solve."""
-    hand = {0.0: {"C_pr": 9.6e3, "V_0": 5.5e-3, "C_po": 918.0, "F_y": 116.0},
-            1.1: {"C_pr": 5.3e4, "V_0": 1.4e-2, "C_po": 4075.0, "F_y": 1086.0}}
+    hand = {
+        0.0: {"C_pr": 9.6e3, "V_0": 5.5e-3, "C_po": 918.0, "F_y": 116.0},
+        1.1: {"C_pr": 5.3e4, "V_0": 1.4e-2, "C_po": 4075.0, "F_y": 1086.0},
+    }
     for i, ref in hand.items():
         p = derive_hbv_parameters(i, shifted=True)
         for k, v in ref.items():
@@ -150,7 +155,7 @@ def test_linear_loop_energy_is_the_viscous_ellipse_at_every_current() -> None:
     """
     c_d = default_damper_table("Linear").at_scalar(0.0)["C_d"]
     assert c_d == 3035.0  # thesis Tables 8.1/8.2: K_d = 3035 N s/m
-    want = math.pi * c_d * (2 * math.pi * 1.0) * 0.01 ** 2
+    want = math.pi * c_d * (2 * math.pi * 1.0) * 0.01**2
     for i in (0.0, 0.55, 1.1):
         e, peak = _cycle_energy("Linear", i)
         assert e == pytest.approx(want, rel=1e-12), i
@@ -183,8 +188,7 @@ def test_shipped_file_is_consistent_with_its_provenance(tmp_path) -> None:
                 # smoothing are accurate to rounding of the peak force (~1e-13 x ~1 kN), which
                 # bounds the change of an RMSE; abs/rel 1e-9 leave a 10x margin (the smallest
                 # stored RMSE is 4e-4 of its loop's peak force)
-                assert rmse[f] == pytest.approx(part["fit_rmse_N_by_frequency_Hz"][f"{f:g}"][k],
-                                                rel=1e-9, abs=1e-9)
+                assert rmse[f] == pytest.approx(part["fit_rmse_N_by_frequency_Hz"][f"{f:g}"][k], rel=1e-9, abs=1e-9)
                 peak = np.max(np.abs(reference_case(i, f).f_N))
                 assert rmse[f] < FIT_QUALITY[m][f] * peak, (m, i, f, rmse[f], peak)
     # the Linear part is the thesis's coefficient, current-independent, not a fit
@@ -213,7 +217,10 @@ def test_knee_speed_is_reported_not_fitted() -> None:
     for i in (0.0, 1.1):
         p = derive_hbv_parameters(i)
         knee = p["F_y"] / (p["C_pr"] - p["C_po"]) * 1e3
-        assert math.isfinite(knee) and 0.5 * TECH_SHEET[i]["knee_speed_mm_s"] < knee < 1.5 * TECH_SHEET[i]["knee_speed_mm_s"]
+        assert (
+            math.isfinite(knee)
+            and 0.5 * TECH_SHEET[i]["knee_speed_mm_s"] < knee < 1.5 * TECH_SHEET[i]["knee_speed_mm_s"]
+        )
 
 
 def test_fitted_nvep_models_follow_the_sheet_at_vehicle_speeds() -> None:

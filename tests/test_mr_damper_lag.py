@@ -1,4 +1,5 @@
 """Current lag (Section 3.5), clipping, energy (Eq. 8.2)."""
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,7 @@ def test_step_response_reaches_99_percent_in_five_tau() -> None:
 
 def test_lag_matches_transfer_function_ode() -> None:
     """The exact discretisation agrees with the ODE d i/dt = (i_cmd - i)/tau integrated numerically."""
-    sol = solve_ivp(lambda t, y: [lag_derivative(y[0], 0.7)], (0.0, 0.01), [0.2],
-                    rtol=1e-12, atol=1e-14, t_eval=[0.01])
+    sol = solve_ivp(lambda t, y: [lag_derivative(y[0], 0.7)], (0.0, 0.01), [0.2], rtol=1e-12, atol=1e-14, t_eval=[0.01])
     assert lag_step(0.2, 0.7, 0.01) == pytest.approx(sol.y[0, -1], abs=1e-10)
 
 

@@ -5,6 +5,7 @@ product, so numpy, math and casadi must agree bit for bit or to one rounding), a
 current (no effect on the force), for dissipation, and in the stateful MRDamper, whose current
 lag and Eq. 8.2 energy still count a commanded current.
 """
+
 from __future__ import annotations
 
 import math
@@ -82,8 +83,11 @@ def test_nmpc_prediction_uses_the_same_law() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(v=st.floats(-1e3, 1e3, allow_nan=False), x=st.floats(-0.5, 0.5, allow_nan=False),
-       i=st.floats(-10.0, 10.0, allow_nan=False))
+@given(
+    v=st.floats(-1e3, 1e3, allow_nan=False),
+    x=st.floats(-0.5, 0.5, allow_nan=False),
+    i=st.floats(-10.0, 10.0, allow_nan=False),
+)
 def test_dissipative_for_every_motion(v: float, x: float, i: float) -> None:
     """F v >= 0: a linear damper with C_d >= 0 never returns power, saturated or not."""
     p = default_damper_table("Linear").at(i)

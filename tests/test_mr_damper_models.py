@@ -1,4 +1,5 @@
 """MR damper force laws: reductions, continuity, branch structure, casadi = numpy."""
+
 from __future__ import annotations
 
 import casadi as ca
@@ -28,14 +29,24 @@ RNG = np.random.default_rng(20211)
 
 def _random_hbv(rng: np.random.Generator) -> dict[str, float]:
     c_po = rng.uniform(100.0, 5e3)
-    return {"C_pr": c_po + rng.uniform(1e3, 8e4), "C_po": c_po, "F_y": rng.uniform(10.0, 2e3),
-            "V_0": rng.uniform(1e-4, 3e-2)}
+    return {
+        "C_pr": c_po + rng.uniform(1e3, 8e4),
+        "C_po": c_po,
+        "F_y": rng.uniform(10.0, 2e3),
+        "V_0": rng.uniform(1e-4, 3e-2),
+    }
 
 
 def _random_nvep(rng: np.random.Generator) -> dict[str, float]:
-    return {"K_ve": rng.uniform(0, 1e5), "C_ve": rng.uniform(0, 5e4), "v_y": rng.uniform(0, 0.05),
-            "eps_y": rng.uniform(1e-4, 1e-2), "F_c": rng.uniform(0, 2e3),
-            "eps_c": rng.uniform(1e-4, 1e-2), "C_vi": rng.uniform(0, 5e3)}
+    return {
+        "K_ve": rng.uniform(0, 1e5),
+        "C_ve": rng.uniform(0, 5e4),
+        "v_y": rng.uniform(0, 0.05),
+        "eps_y": rng.uniform(1e-4, 1e-2),
+        "F_c": rng.uniform(0, 2e3),
+        "eps_c": rng.uniform(1e-4, 1e-2),
+        "C_vi": rng.uniform(0, 5e3),
+    }
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -55,8 +66,7 @@ def test_mod_models_with_zero_shift_equal_originals_exactly(seed: int) -> None:
     f_mod = mod_nonlin_hbv_force(v, sign, {**ph, "v_i": 0.0, "c_i": 0.0})
     np.testing.assert_array_equal(f_mod, f_orig)
     pn = _random_nvep(rng)
-    np.testing.assert_array_equal(mod_nvep_force(x, v, {**pn, "v_i": 0.0, "c_i": 0.0}),
-                                  nvep_force(x, v, pn))
+    np.testing.assert_array_equal(mod_nvep_force(x, v, {**pn, "v_i": 0.0, "c_i": 0.0}), nvep_force(x, v, pn))
 
 
 def test_mod_shift_translates_the_curves() -> None:
@@ -69,9 +79,13 @@ def test_mod_shift_translates_the_curves() -> None:
     for s in (1.0, -1.0):
         np.testing.assert_allclose(
             mod_nonlin_hbv_force(v + v_i, s, {**ph, "v_i": v_i, "c_i": c_i}),
-            nonlin_hbv_force(v, s, ph) + c_i, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(mod_nvep_force(x, v + v_i, {**pn, "v_i": v_i, "c_i": c_i}),
-                               nvep_force(x, v, pn) + c_i, rtol=0, atol=1e-9)
+            nonlin_hbv_force(v, s, ph) + c_i,
+            rtol=0,
+            atol=1e-9,
+        )
+    np.testing.assert_allclose(
+        mod_nvep_force(x, v + v_i, {**pn, "v_i": v_i, "c_i": c_i}), nvep_force(x, v, pn) + c_i, rtol=0, atol=1e-9
+    )
 
 
 @pytest.mark.parametrize("model", ["NonlinHBV", "modNonlinHBV"])
@@ -107,8 +121,11 @@ def test_hbv_branches_follow_acceleration_sign() -> None:
     assert f_acc == pytest.approx(-p["C_pr"] * p["V_0"], rel=1e-12)
     assert f_dec == pytest.approx(p["C_pr"] * p["V_0"], rel=1e-12)
     # at high speed both branches are the same post-yield line C_po v + F_y
-    assert mod_nonlin_hbv_force(1.0, 1.0, p) == mod_nonlin_hbv_force(1.0, -1.0, p) == pytest.approx(
-        p["C_po"] + p["F_y"], rel=1e-12)
+    assert (
+        mod_nonlin_hbv_force(1.0, 1.0, p)
+        == mod_nonlin_hbv_force(1.0, -1.0, p)
+        == pytest.approx(p["C_po"] + p["F_y"], rel=1e-12)
+    )
 
 
 def test_saturation_limits_force() -> None:
@@ -154,8 +171,7 @@ def test_table_interpolation_symbolic_equals_numeric() -> None:
     # clipped at the table ends, and said so
     assert table.at(-3.0) == table.at(0.0) and table.at(7.0) == table.at(1.1)
     assert table.out_of_range(-3.0) and table.out_of_range(7.0) and not table.out_of_range(1.1)
-    np.testing.assert_array_equal(table.out_of_range(np.array([-0.1, 0.0, 0.5, 1.2])),
-                                  [True, False, False, True])
+    np.testing.assert_array_equal(table.out_of_range(np.array([-0.1, 0.0, 0.5, 1.2])), [True, False, False, True])
 
 
 def test_casadi_gradient_matches_finite_difference() -> None:
@@ -165,7 +181,7 @@ def test_casadi_gradient_matches_finite_difference() -> None:
     f = smooth_force_function(table, f_max_N=None)(xs, vs, is_)
     jac = ca.Function("j", [xs, vs, is_], [ca.jacobian(f, ca.vertcat(xs, vs))])
     f_np = smooth_force_function(table, f_max_N=None)
-    for (x, v, i) in [(0.003, 0.02, 0.35), (-0.01, -0.3, 0.95), (0.0, 0.08, 0.05)]:
+    for x, v, i in [(0.003, 0.02, 0.35), (-0.01, -0.3, 0.95), (0.0, 0.08, 0.05)]:
         g = np.array(jac(x, v, i)).ravel()
         h = 1e-7
         fd_x = (f_np(x + h, v, i) - f_np(x - h, v, i)) / (2 * h)
@@ -185,8 +201,7 @@ def test_model_force_dispatch_and_errors() -> None:
     with pytest.raises(ValueError, match="missing"):
         DamperTable.constant("NVEP", {"K_ve": 1.0})
     with pytest.raises(ValueError, match="strictly increasing"):
-        DamperTable("NonlinHBV", np.array([0.0, 0.0]),
-                    {k: np.array([v, v]) for k, v in _random_hbv(RNG).items()})
+        DamperTable("NonlinHBV", np.array([0.0, 0.0]), {k: np.array([v, v]) for k, v in _random_hbv(RNG).items()})
 
 
 def test_bouc_wen_envelope_and_sign() -> None:
@@ -202,7 +217,8 @@ def test_bouc_wen_envelope_and_sign() -> None:
     assert abs(bouc_wen_zdot(0.0, v, 0.0, z_u, p)) < 1e-9 * p["A"] * v
     # force = c1 ydot + k1 x + f0
     assert bouc_wen_force(0.01, 0.0, 0.0, 0.0, p) == pytest.approx(
-        p["c1"] * p["k0"] * 0.01 / (p["c0"] + p["c1"]) + p["k1"] * 0.01 + p["f0"], rel=1e-12)
+        p["c1"] * p["k0"] * 0.01 / (p["c0"] + p["c1"]) + p["k1"] * 0.01 + p["f0"], rel=1e-12
+    )
 
 
 @pytest.mark.parametrize("model", ["NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP", "BoucWen"])
@@ -216,8 +232,18 @@ def test_scalar_math_path_equals_numpy_arrays(model: str) -> None:
     s = rng.choice([-1.0, 1.0], 300)
     z = rng.uniform(-1e-3, 1e-3, 300)
     vec = model_force(model, x, v, table.at(i), accel_sign=s, y=0.5 * x, z=z, f_max_N=F_MAX_N)
-    sca = [model_force(model, float(a), float(b), table.at(float(c)), accel_sign=float(d),
-                       y=0.5 * float(a), z=float(e), f_max_N=F_MAX_N)
-           for a, b, c, d, e in zip(x, v, i, s, z)]
+    sca = [
+        model_force(
+            model,
+            float(a),
+            float(b),
+            table.at(float(c)),
+            accel_sign=float(d),
+            y=0.5 * float(a),
+            z=float(e),
+            f_max_N=F_MAX_N,
+        )
+        for a, b, c, d, e in zip(x, v, i, s, z)
+    ]
     assert all(type(f) is float for f in sca)
     np.testing.assert_allclose(sca, vec, rtol=1e-13, atol=1e-9)

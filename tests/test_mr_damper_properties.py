@@ -1,4 +1,5 @@
 """Hypothesis property tests: no NaN/inf from any damper model over wide input ranges."""
+
 from __future__ import annotations
 
 import math
@@ -12,8 +13,9 @@ from mr_cosim.components.damper.current_lag import CurrentClippedWarning
 from mr_cosim.components.damper.mr_damper import F_MAX_N, MODEL_NAMES, model_force
 from mr_cosim.datafiles import default_damper_table, default_mr_damper
 
-velocity = st.one_of(st.just(0.0), st.just(1e3), st.just(-1e3),
-                     st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False))
+velocity = st.one_of(
+    st.just(0.0), st.just(1e3), st.just(-1e3), st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
+)
 displacement = st.floats(-0.5, 0.5, allow_nan=False, allow_infinity=False)
 current = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)
 step = st.tuples(displacement, velocity, current, st.sampled_from([1e-5, 1e-4, 1e-3, 1e-2]))
@@ -43,12 +45,14 @@ def test_stateful_damper_stays_finite_and_bounded(model: str, steps: list) -> No
 
 
 @settings(max_examples=40, deadline=None)
-@given(model=st.sampled_from(MODEL_NAMES),
-       xs=st.lists(displacement, min_size=1, max_size=30),
-       vs=st.lists(velocity, min_size=30, max_size=30),
-       cur=st.lists(current, min_size=30, max_size=30),
-       sign=st.sampled_from([-1.0, 1.0]),
-       z_frac=st.floats(-1.0, 1.0))
+@given(
+    model=st.sampled_from(MODEL_NAMES),
+    xs=st.lists(displacement, min_size=1, max_size=30),
+    vs=st.lists(velocity, min_size=30, max_size=30),
+    cur=st.lists(current, min_size=30, max_size=30),
+    sign=st.sampled_from([-1.0, 1.0]),
+    z_frac=st.floats(-1.0, 1.0),
+)
 def test_pure_force_laws_are_finite_on_arrays(model, xs, vs, cur, sign, z_frac) -> None:
     n = len(xs)
     x, v, i = np.array(xs), np.array(vs[:n]), np.array(cur[:n])

@@ -1,4 +1,5 @@
 """Stateful MRDamper: state round trip, force() consistency, Bouc-Wen stepping vs ODE, errors."""
+
 from __future__ import annotations
 
 import json
@@ -25,8 +26,7 @@ def _drive(d: MRDamper, n: int, k0: int = 0) -> list[float]:
     for k in range(k0, k0 + n):
         t = 1e-3 * k
         i_cmd = 1.0 if (k // 37) % 2 else 0.15
-        out.append(d.step(0.02 * math.sin(9 * t), 0.18 * math.cos(9 * t) + 0.3 * math.sin(40 * t),
-                          i_cmd, 1e-3))
+        out.append(d.step(0.02 * math.sin(9 * t), 0.18 * math.cos(9 * t) + 0.3 * math.sin(40 * t), i_cmd, 1e-3))
     return out
 
 
@@ -83,11 +83,13 @@ def test_bouc_wen_stepping_converges_to_continuous_ode() -> None:
         return [yd, zd, lag_derivative(i, i_cmd(t))]
 
     t_eval = np.arange(1, 301) * 1e-3
-    sol = solve_ivp(rhs, (0, T), [0.0, 0.0, 0.2], method="Radau", rtol=1e-10, atol=1e-13,
-                    t_eval=t_eval, max_step=5e-4)
-    f_ref = np.array([bouc_wen_force(amp * math.sin(w * t), amp * w * math.cos(w * t), y, z,
-                                     table.at_scalar(i))
-                      for t, y, z, i in zip(t_eval, *sol.y)])
+    sol = solve_ivp(rhs, (0, T), [0.0, 0.0, 0.2], method="Radau", rtol=1e-10, atol=1e-13, t_eval=t_eval, max_step=5e-4)
+    f_ref = np.array(
+        [
+            bouc_wen_force(amp * math.sin(w * t), amp * w * math.cos(w * t), y, z, table.at_scalar(i))
+            for t, y, z, i in zip(t_eval, *sol.y)
+        ]
+    )
     errs = {}
     for sub in (1e-4, 1e-5):
         d = MRDamper("BoucWen", table, bw_max_substep_s=sub, i_eff0_A=0.2)
@@ -111,8 +113,16 @@ def test_model_force_matches_stepper_for_ode_users(model: str) -> None:
     d = default_mr_damper(model)
     _drive(d, 60)
     s = d.get_state()
-    f = model_force(model, 0.002, -0.07, d.params(), accel_sign=-1.0 if -0.07 < s["v_prev_mps"] else 1.0,
-                    y=s["bw_y_m"], z=s["bw_z_m"], f_max_N=d.f_max_N)
+    f = model_force(
+        model,
+        0.002,
+        -0.07,
+        d.params(),
+        accel_sign=-1.0 if -0.07 < s["v_prev_mps"] else 1.0,
+        y=s["bw_y_m"],
+        z=s["bw_z_m"],
+        f_max_N=d.f_max_N,
+    )
     assert float(f) == d.force(0.002, -0.07)
 
 

@@ -15,6 +15,7 @@ baseline SSE2 code has no fused multiply-add to contract to in any case.
 built with the kernel's flags *and* ``-march=native`` (FMA available where the CPU has it)
 must still round ``a * b`` before adding ``c``.
 """
+
 from __future__ import annotations
 
 import json
@@ -62,8 +63,9 @@ def _assert_identical(py, nat) -> None:
     assert list(nat.frame.columns) == list(py.frame.columns)
     assert np.array_equal(nat.iterations, py.iterations)
     assert nat.simulated_time_s == py.simulated_time_s
-    assert {k: v for k, v in nat.statistics.items() if k not in _TIMING} == \
-        {k: v for k, v in py.statistics.items() if k not in _TIMING}
+    assert {k: v for k, v in nat.statistics.items() if k not in _TIMING} == {
+        k: v for k, v in py.statistics.items() if k not in _TIMING
+    }
 
 
 def _quarter_car(algorithm: dict | None, controller: bool, stop_time: float = 1.0):
@@ -71,12 +73,19 @@ def _quarter_car(algorithm: dict | None, controller: bool, stop_time: float = 1.
     data["stop_time"] = stop_time
     data["kpis"], data["plots"] = [], []
     if controller:  # a skyhook controller FMU at 10 ms driving the damper current
-        data["components"]["ctl"] = {"fmu": "QuarterCarController", "step": 0.01,
-                                     "parameters": {"mode": "skyhook"}}
+        data["components"]["ctl"] = {"fmu": "QuarterCarController", "step": 0.01, "parameters": {"mode": "skyhook"}}
         data["components"]["damper"]["parameters"].pop("I_cmd", None)
-        data["connections"] += [{"from": a, "to": b} for a, b in [
-            ("body.Zdd_s", "ctl.Zdd_s"), ("body.Zdot_s", "ctl.Zdot_s"), ("wheel.Zdot_us", "ctl.Zdot_us"),
-            ("body.x_rel", "ctl.x_rel"), ("body.v_rel", "ctl.v_rel"), ("ctl.I_cmd", "damper.I_cmd")]]
+        data["connections"] += [
+            {"from": a, "to": b}
+            for a, b in [
+                ("body.Zdd_s", "ctl.Zdd_s"),
+                ("body.Zdot_s", "ctl.Zdot_s"),
+                ("wheel.Zdot_us", "ctl.Zdot_us"),
+                ("body.x_rel", "ctl.x_rel"),
+                ("body.v_rel", "ctl.v_rel"),
+                ("ctl.I_cmd", "damper.I_cmd"),
+            ]
+        ]
         data["recording"]["signals"].append("ctl.I_cmd")
     if algorithm is not None:
         data["algorithm"] = algorithm
@@ -90,8 +99,11 @@ def _quarter_car(algorithm: dict | None, controller: bool, stop_time: float = 1.
     return sc, infos
 
 
-@pytest.mark.parametrize("algorithm", [None, {"name": "jacobi"}, {"name": "gauss_seidel"}],
-                         ids=["default-iterative", "jacobi", "gauss_seidel"])
+@pytest.mark.parametrize(
+    "algorithm",
+    [None, {"name": "jacobi"}, {"name": "gauss_seidel"}],
+    ids=["default-iterative", "jacobi", "gauss_seidel"],
+)
 @pytest.mark.parametrize("controller", [False, True], ids=["4fmus", "5fmus-dual-rate"])
 def test_quarter_car_bit_identical(algorithm, controller):
     sc, infos = _quarter_car(algorithm, controller)
@@ -116,10 +128,12 @@ def test_toys_settle_interval_and_multi_rate_bit_identical(toys):
     # a 5 ms controller (Real ports only) over a 1 ms mass, Gauss-Seidel and Jacobi
     for alg in ("gauss_seidel", "jacobi"):
         dual = {
-            "stop_time": 0.1, "step": 0.001,
+            "stop_time": 0.1,
+            "step": 0.001,
             "components": {
                 "ctl": {"fmu": "ToyController.fmu", "step": 0.005, "parameters": {"gain": 50.0}},
-                "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False}},
+                "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False},
+            },
             "connections": [{"from": "m.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m.F"}],
             "algorithm": {"name": alg},
             "recording": {"signals": ["ctl.t_step", "ctl.u", "m.x", "m.F"]},
@@ -128,13 +142,17 @@ def test_toys_settle_interval_and_multi_rate_bit_identical(toys):
         _assert_identical(*_both(prep.scenario, prep.infos))
 
 
-@pytest.mark.parametrize("options", [
-    {"predictor": "constant", "input_blend": 1.0},
-    {"predictor": "linear", "unblended": ["spring"], "reuse_steps": 2},
-    {"acceleration": "none", "relaxation": 0.7, "predictor": "quadratic"},
-    {"acceleration": "aitken", "rtol": 1e-8, "atol": 1e-14},
-    {"group": []},
-], ids=["constant-unblended-inputs", "linear-unblended-member", "relaxation", "aitken-tight", "no-group"])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"predictor": "constant", "input_blend": 1.0},
+        {"predictor": "linear", "unblended": ["spring"], "reuse_steps": 2},
+        {"acceleration": "none", "relaxation": 0.7, "predictor": "quadratic"},
+        {"acceleration": "aitken", "rtol": 1e-8, "atol": 1e-14},
+        {"group": []},
+    ],
+    ids=["constant-unblended-inputs", "linear-unblended-member", "relaxation", "aitken-tight", "no-group"],
+)
 def test_iterative_variants_bit_identical(toys, options):
     """Predictors, input blending, unblended members, accelerators, a tight tolerance (many
     hand-backs) and no group at all, on the stiff two-mass toy system."""
@@ -147,28 +165,37 @@ def test_iterative_variants_bit_identical(toys, options):
 
 
 def test_nonconvergence_fail_raised_from_the_hand_back(toys):
-    data = two_mass({"name": "iterative", "max_iterations": 1, "on_nonconvergence": "fail",
-                     "acceleration": "none"}, stop_time=0.05)
+    data = two_mass(
+        {"name": "iterative", "max_iterations": 1, "on_nonconvergence": "fail", "acceleration": "none"}, stop_time=0.05
+    )
     prep = prepare(write(toys, "native_nonconv", data))
     py, nat = _both(prep.scenario, prep.infos)
     assert not py.complete and "did not converge" in py.error
     _assert_identical(py, nat)
 
 
-_FAILURES = [(mode, alg, ft) for mode in (1, 2, 3, 4, 5) for alg in ("gauss_seidel", "iterative")
-             for ft in (0.05, 0.3) if not (mode == 5 and alg == "iterative")]
+_FAILURES = [
+    (mode, alg, ft)
+    for mode in (1, 2, 3, 4, 5)
+    for alg in ("gauss_seidel", "iterative")
+    for ft in (0.05, 0.3)
+    if not (mode == 5 and alg == "iterative")
+]
 
 
-@pytest.mark.parametrize("mode, algorithm, fail_time", _FAILURES,
-                         ids=[f"{['', 'nan', 'discard', 'exception', 'ctrl-c', 'recorder-read'][m]}-{a}-{f}"
-                              for m, a, f in _FAILURES])
+@pytest.mark.parametrize(
+    "mode, algorithm, fail_time",
+    _FAILURES,
+    ids=[f"{['', 'nan', 'discard', 'exception', 'ctrl-c', 'recorder-read'][m]}-{a}-{f}" for m, a, f in _FAILURES],
+)
 def test_failure_paths_identical(toys, mode, algorithm, fail_time):
     """NaN output, doStep discard, exception, Ctrl-C and a failing read of a recorded output, in
     the first kernel chunk and after it (256 steps); Gauss–Seidel and inside an iterative group
     (where the failure can come from the kernel's first sweep or from the Python hand-back)."""
     if algorithm == "gauss_seidel":
         data = {
-            "stop_time": 0.4, "step": 0.001,
+            "stop_time": 0.4,
+            "step": 0.001,
             "components": {
                 "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": fail_time, "u": 2.0}},
                 "m": {"fmu": "ToyMass.fmu", "feedthrough": False},
@@ -178,7 +205,8 @@ def test_failure_paths_identical(toys, mode, algorithm, fail_time):
         }
     else:
         data = {
-            "stop_time": 0.4, "step": 0.001,
+            "stop_time": 0.4,
+            "step": 0.001,
             "components": {
                 "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": fail_time}},
                 "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}},
@@ -200,8 +228,17 @@ def test_failure_paths_identical(toys, mode, algorithm, fail_time):
 def test_late_nonconvergence_failure_from_the_hand_back_counts_steps_alike():
     """The quarter car with 3 iterations allowed fails past the first kernel chunk, inside the
     Python accelerator: steps, iterations and statistics must match the Python loop's."""
-    sc, infos = _quarter_car({"name": "iterative", "max_iterations": 3, "on_nonconvergence": "fail",
-                              "rtol": 1e-3, "atol": 1e-9, "predictor": "quadratic"}, False)
+    sc, infos = _quarter_car(
+        {
+            "name": "iterative",
+            "max_iterations": 3,
+            "on_nonconvergence": "fail",
+            "rtol": 1e-3,
+            "atol": 1e-9,
+            "predictor": "quadratic",
+        },
+        False,
+    )
     py, nat = _both(sc, infos)
     assert not py.complete and "did not converge" in py.error and py.simulated_time_s > 0.256
     _assert_identical(py, nat)
@@ -210,8 +247,11 @@ def test_late_nonconvergence_failure_from_the_hand_back_counts_steps_alike():
 def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
     """fmi2SetReal failing before any fmi2DoStep, with start_time 2 s: both loops name t = 2 s."""
     import mr_cosim.orchestrator.master as master
+
     data = {
-        "start_time": 2.0, "stop_time": 2.1, "step": 0.001,
+        "start_time": 2.0,
+        "stop_time": 2.1,
+        "step": 0.001,
         "components": {
             "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": 0, "u": 2.0}},
             "m": {"fmu": "ToyMass.fmu", "feedthrough": False},
@@ -252,8 +292,13 @@ def test_failure_in_the_first_step_reports_the_start_time(toys, monkeypatch):
         armed["on"] = False
         results.append(simulate(prep.scenario, prep.infos, progress=False, native=native))
     py, nat = results
-    assert py.failure == {"component": "m", "time_s": 2.0, "variable": None, "message": "fmi2SetReal returned Error",
-                          "phase": "step"}
+    assert py.failure == {
+        "component": "m",
+        "time_s": 2.0,
+        "variable": None,
+        "message": "fmi2SetReal returned Error",
+        "phase": "step",
+    }
     _assert_identical(py, nat)
 
 
@@ -263,9 +308,12 @@ def test_boolean_and_integer_ports_bit_identical(toys, algorithm):
     thermostat loop, on the compiled loop with the same switching instants and values as the
     Python loop; the relay switches several times, so the Boolean path is exercised both ways."""
     data = {  # (heating from 10 degC reaches 21 degC after 25 s; a cycle takes 25 s)
-        "stop_time": 60.0, "step": 0.05,
-        "components": {"relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
-                       "heater": {"fmu": "ToyHeater.fmu"}},
+        "stop_time": 60.0,
+        "step": 0.05,
+        "components": {
+            "relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
+            "heater": {"fmu": "ToyHeater.fmu"},
+        },
         "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "heater.on"}],
         "algorithm": {"name": algorithm},
         "recording": {"signals": ["relay.on", "relay.switches", "heater.T", "relay.x"]},
@@ -284,10 +332,12 @@ def test_boolean_and_integer_ports_bit_identical(toys, algorithm):
     assert np.array_equal(switches, np.cumsum(np.r_[0, np.abs(np.diff(on))]))  # one count per switch
     # an Integer output recorded but not connected (read by the recorder program)
     dual = {
-        "stop_time": 0.05, "step": 0.001,
+        "stop_time": 0.05,
+        "step": 0.001,
         "components": {
             "ctl": {"fmu": "ToyController.fmu", "step": 0.01, "parameters": {"gain": 50.0}},
-            "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False}},
+            "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False},
+        },
         "connections": [{"from": "m.x", "to": "ctl.y"}, {"from": "ctl.u", "to": "m.F"}],
         "algorithm": {"name": algorithm},
         "recording": {"signals": ["ctl.n", "m.x"]},
@@ -329,11 +379,16 @@ def test_python_observers_and_hooks_run_in_both_loops(toys, monkeypatch):
     loop at the same steps and times, with the same values, as the Python loop calls them; an
     exception in one ends both runs alike."""
     import mr_cosim.orchestrator.master as master
-    data = {"stop_time": 0.1, "step": 0.001,
-            "components": {"m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1, "F": 0.0}}},
-            "connections": [], "algorithm": {"name": "gauss_seidel"},
-            "initialisation": {"settle": {"duration": 0.003}},
-            "recording": {"signals": ["m.x", "m.v"]}}
+
+    data = {
+        "stop_time": 0.1,
+        "step": 0.001,
+        "components": {"m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1, "F": 0.0}}},
+        "connections": [],
+        "algorithm": {"name": "gauss_seidel"},
+        "initialisation": {"settle": {"duration": 0.003}},
+        "recording": {"signals": ["m.x", "m.v"]},
+    }
     prep = prepare(write(toys, "native_observers", data))
     build = master.build_system
     for fail_at in (None, 40):
@@ -362,12 +417,14 @@ def test_python_observers_and_hooks_run_in_both_loops(toys, monkeypatch):
                     holder.setdefault("push", made["push"]).before_step(n, t)
 
             if fail_at is None:
-                r = simulate(prep.scenario, prep.infos, progress=False, native=native,
-                             observers=[Lazy()], hooks=[LazyHook()])
+                r = simulate(
+                    prep.scenario, prep.infos, progress=False, native=native, observers=[Lazy()], hooks=[LazyHook()]
+                )
             else:  # the observer's own exception reaches the caller, the FMUs freed
                 with pytest.raises(ValueError, match="observer failed at step 40"):
-                    simulate(prep.scenario, prep.infos, progress=False, native=native,
-                             observers=[Lazy()], hooks=[LazyHook()])
+                    simulate(
+                        prep.scenario, prep.infos, progress=False, native=native, observers=[Lazy()], hooks=[LazyHook()]
+                    )
                 r = None
             runs.append((r, holder["peak"].seen, holder["push"].calls))
         (py, seen_py, calls_py), (nat, seen_nat, calls_nat) = runs
@@ -385,8 +442,9 @@ def test_python_observers_and_hooks_run_in_both_loops(toys, monkeypatch):
 def test_falls_back_to_python_and_says_why(toys, monkeypatch):
     # a group member whose FMU does not export the state functions: the Python loop runs
     c_function = FmuInstance.c_function
-    monkeypatch.setattr(FmuInstance, "c_function",
-                        lambda self, name: None if name == "fmi2FreeFMUstate" else c_function(self, name))
+    monkeypatch.setattr(
+        FmuInstance, "c_function", lambda self, name: None if name == "fmi2FreeFMUstate" else c_function(self, name)
+    )
     prep = prepare(write(toys, "native_nostate", two_mass({"name": "iterative"}, stop_time=0.02)))
     with pytest.raises(RuntimeError, match="compiled stepping loop unavailable: .*lacks fmi2Get/Set/FreeFMUstate"):
         simulate(prep.scenario, prep.infos, progress=False, native=True)
@@ -405,16 +463,17 @@ def test_the_kernel_compiler_keeps_every_rounding(tmp_path):
     import subprocess
     from fractions import Fraction
 
-    a, b, c = 1.0 + 2.0 ** -27, 1.0 - 2.0 ** -27, -1.0
-    assert a * b + c == 0.0 and float(Fraction(a) * Fraction(b) + Fraction(c)) == -2.0 ** -54
+    a, b, c = 1.0 + 2.0**-27, 1.0 - 2.0**-27, -1.0
+    assert a * b + c == 0.0 and float(Fraction(a) * Fraction(b) + Fraction(c)) == -(2.0**-54)
     cc = native_loop.find_c_compiler()
     assert cc is not None, "no C compiler: the compiled loop (and these tests) need one (set CC)"
     src = tmp_path / "probe.c"
     src.write_text("double mul_add(double a, double b, double c) { return a * b + c; }\n")
     for extra in (["-march=native"], []):  # -march=native is not accepted by every compiler
         lib = tmp_path / f"probe{len(extra)}.so"
-        run = subprocess.run([cc, *native_loop._FLAGS, *extra, "-o", str(lib), str(src)],
-                             capture_output=True, text=True, timeout=120)
+        run = subprocess.run(
+            [cc, *native_loop._FLAGS, *extra, "-o", str(lib), str(src)], capture_output=True, text=True, timeout=120
+        )
         if run.returncode == 0:
             break
     assert run.returncode == 0, f"{cc} rejects the kernel's flags {native_loop._FLAGS}: {run.stderr[:500]}"

@@ -6,6 +6,7 @@ tests/fmu_support/cases.py).  Here: the off-road prediction against the componen
 controller grid, the automatic Eq. 6.20 normalisation, the failure path (hold, status 2, in
 bounds) and preview behaviour.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,8 +48,9 @@ def data_file(tmp_path_factory) -> str:
 @pytest.fixture(scope="module")
 def plut_file(tmp_path_factory) -> str:
     loads = np.r_[np.arange(100.0, 1000.0, 100.0), np.arange(1000.0, 12001.0, 250.0)]
-    table = generate_plut(get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]),
-                          progress=False, workers=1)
+    table = generate_plut(
+        get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]), progress=False, workers=1
+    )
     return str(save_plut(tmp_path_factory.mktemp("plut") / "plut_dry_sand_small.npz", table))
 
 
@@ -62,9 +64,14 @@ def quiet_inputs(**extra: float) -> dict[str, float]:
 def offroad_inputs(t: float) -> dict[str, float]:
     w = 2 * math.pi * 2.0
     road = lambda tau: 0.015 * (1 - math.cos(2 * math.pi * 3.0 * tau)) / 2  # noqa: E731
-    u = quiet_inputs(Z_s=0.005 * math.sin(w * t), Zdot_s=0.005 * w * math.cos(w * t),
-                     Z_us=0.003 * math.sin(w * t + 0.5), Zdot_us=0.003 * w * math.cos(w * t + 0.5),
-                     I_eff=0.2 + 0.1 * math.sin(w * t), Z_r=road(t))
+    u = quiet_inputs(
+        Z_s=0.005 * math.sin(w * t),
+        Zdot_s=0.005 * w * math.cos(w * t),
+        Z_us=0.003 * math.sin(w * t + 0.5),
+        Zdot_us=0.003 * w * math.cos(w * t + 0.5),
+        I_eff=0.2 + 0.1 * math.sin(w * t),
+        Z_r=road(t),
+    )
     u.update({f"preview[{k}]": road(t + 0.01 * k) for k in range(1, 31)})
     return u
 
@@ -81,23 +88,39 @@ def run(fmu, params, inputs, steps, name="nmpc"):
 def test_offroad_fmu_matches_component(fmu, data_file, plut_file):
     """Off-road prediction (Section 6.6.4): FMU = OffroadQuarterCarNMPC with the same settings and
     the road linearly interpolated to samples k+1 ... k+N, to 1e-12, over 6 dual-rate steps."""
-    params = {"prediction": "off_road", "plut_file": plut_file, "data_file": data_file, "N_p": 4,
-              "slip": 0.2, "sr_eq_plant": 0.1, **SCALE_PARAMS}
+    params = {
+        "prediction": "off_road",
+        "plut_file": plut_file,
+        "data_file": data_file,
+        "N_p": 4,
+        "slip": 0.2,
+        "sr_eq_plant": 0.1,
+        **SCALE_PARAMS,
+    }
     steps = [0.01] * 6
     got = run(fmu, params, offroad_inputs, steps)
     from mr_cosim.datafiles import load_plut
 
     table = load_damper_table(data_file, "modNVEP")
     params_qc = QuarterCarParams()
-    nmpc = OffroadQuarterCarNMPC(discretise_quarter_car(params_qc, 1e-3), load_plut(plut_file), params_qc,
-                                 prediction_damper_force("modNVEP", table), 8896.0, np.array(SCALES), 0.2,
-                                 NMPCSettings(n_p=4), sr_eq_plant=0.1)
+    nmpc = OffroadQuarterCarNMPC(
+        discretise_quarter_car(params_qc, 1e-3),
+        load_plut(plut_file),
+        params_qc,
+        prediction_damper_force("modNVEP", table),
+        8896.0,
+        np.array(SCALES),
+        0.2,
+        NMPCSettings(n_p=4),
+        sr_eq_plant=0.1,
+    )
     rows, t = [], 0.0
     for k, dt in enumerate(steps):
         u = offroad_inputs(t)
         x = np.array([u["Z_s"], u["Zdot_s"], u["Z_us"], u["Zdot_us"], u["I_eff"], u["Zdot_s"] - u["Zdot_us"], 1.0])
-        road = np.interp(1e-3 * np.arange(1, 41), 0.01 * np.arange(31),
-                         [u["Z_r"]] + [u[f"preview[{j}]"] for j in range(1, 31)])
+        road = np.interp(
+            1e-3 * np.arange(1, 41), 0.01 * np.arange(31), [u["Z_r"]] + [u[f"preview[{j}]"] for j in range(1, 31)]
+        )
         res = nmpc.step(x, road)
         rows.append([res.current_A, {"optimal": 0, "max_iter": 1}[res.status], res.iterations, res.cost, k + 1, 0])
         t += dt
@@ -223,8 +246,17 @@ def test_offroad_takes_the_measured_slip_or_the_parameter(data_file, plut_file, 
 
     def solve_with(source: str, sr_in: float) -> float:
         slave = QuarterCarNMPCController(instance_name=f"off_{source}", resources=str(tmp_path))
-        slave.values.update({"prediction": "off_road", "plut_file": plut_file, "data_file": data_file,
-                             "N_p": 3, "slip": 0.2, "slip_source": source, **SCALE_PARAMS})
+        slave.values.update(
+            {
+                "prediction": "off_road",
+                "plut_file": plut_file,
+                "data_file": data_file,
+                "N_p": 3,
+                "slip": 0.2,
+                "slip_source": source,
+                **SCALE_PARAMS,
+            }
+        )
         slave.initialise()
         step = slave.nmpc.step
         slave.nmpc.step = lambda *a: seen.append(a[2:]) or step(*a)  # record the held-slip argument

@@ -31,8 +31,9 @@ PARAMS = QuarterCarParams()
 @pytest.fixture(scope="module")
 def parts():
     loads = np.r_[np.arange(100.0, 1000.0, 100.0), np.arange(1000.0, 12001.0, 250.0)]
-    plut = generate_plut(get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]),
-                         progress=False, workers=1)
+    plut = generate_plut(
+        get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]), progress=False, workers=1
+    )
     table = default_damper_table("modNVEP")  # the shipped RD-8041 table
     return plut, table, prediction_damper_force("modNVEP", table), discretise_quarter_car(PARAMS, DT)
 
@@ -54,8 +55,7 @@ def test_offroad_prediction_reproduces_plant_shipped_damper(parts, sr_eq_ctrl, s
     currents and a 0.03 m road ramp (1 m/s road rate)."""
     plut, table, force, model = parts
     theta = math.radians(slope_deg)
-    plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table), plut, PARAMS, SR, DT, sr_eq=SR,
-                                   slope_rad=theta)
+    plant = OffroadQuarterCarPlant(MRDamper("modNVEP", table), plut, PARAMS, SR, DT, sr_eq=SR, slope_rad=theta)
     n = 150
     rng = np.random.default_rng(2)
     cur = np.repeat(rng.uniform(0.0, 1.1, n // 10), 10)
@@ -120,24 +120,39 @@ def test_rest_gives_zero_current_and_a_still_horizon(parts):
     answers with a few per cent of the 1.1 A range) and the predicted wheel stays still."""
     plut, table, force, model = parts
     s = NMPCSettings(n_p=10, hold_samples=10)
-    c = OffroadQuarterCarNMPC(model, plut, PARAMS, force, 8896.0, np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 5.0]),
-                              SR, s, sr_eq_plant=SR, sr_eq_controller=SR)
+    c = OffroadQuarterCarNMPC(
+        model,
+        plut,
+        PARAMS,
+        force,
+        8896.0,
+        np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 5.0]),
+        SR,
+        s,
+        sr_eq_plant=SR,
+        sr_eq_controller=SR,
+    )
     x = np.zeros(N_STATE)
     x[6] = 1.0
     res = c.step(x, np.zeros(s.n_samples))
     assert res.success and 0.0 <= res.current_A < 0.05
-    X = np.asarray(c.prediction.function(s.n_samples)(x, np.zeros(s.n_samples), np.zeros(s.n_samples),
-                                                      c.prediction.window(plut, SR, x))[0])
+    X = np.asarray(
+        c.prediction.function(s.n_samples)(
+            x, np.zeros(s.n_samples), np.zeros(s.n_samples), c.prediction.window(plut, SR, x)
+        )[0]
+    )
     assert np.max(np.abs(X[2])) < 1e-4 and np.max(np.abs(X[3])) < 0.01
 
 
 def test_offroad_nmpc_measured_slip_bounds_and_hold(parts):
     plut, table, force, model = parts
     s = NMPCSettings(n_p=3, hold_samples=10)
-    c = OffroadQuarterCarNMPC(model, plut, PARAMS, force, 8896.0, np.ones(7), SR, s,
-                              sr_eq_plant=0.0, sr_eq_controller=0.2)
-    assert c.z_corr_m == pytest.approx(static_equilibrium(plut, PARAMS, 0.0).z_eq_m
-                                       - static_equilibrium(plut, PARAMS, 0.2).z_eq_m)
+    c = OffroadQuarterCarNMPC(
+        model, plut, PARAMS, force, 8896.0, np.ones(7), SR, s, sr_eq_plant=0.0, sr_eq_controller=0.2
+    )
+    assert c.z_corr_m == pytest.approx(
+        static_equilibrium(plut, PARAMS, 0.0).z_eq_m - static_equilibrium(plut, PARAMS, 0.2).z_eq_m
+    )
     x = np.zeros(N_STATE)
     x[6] = 1.0
     bump = np.full(s.n_samples, 0.01)
@@ -196,8 +211,11 @@ def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
         if comp["fmu"] == "TractionController":
             comp["parameters"]["plut_file"] = plut_file
     sc["components"]["ctl"]["parameters"]["plut_file"] = plut_file
-    sc["recording"]["signals"] += [n for n in ("body.Zdot_s", "tyre.Zdot_us", "tyre.F_z", "damper.accel_sign")
-                                   if n not in sc["recording"]["signals"]]
+    sc["recording"]["signals"] += [
+        n
+        for n in ("body.Zdot_s", "tyre.Zdot_us", "tyre.F_z", "damper.accel_sign")
+        if n not in sc["recording"]["signals"]
+    ]
     sc["kpis"], sc["plots"] = [], []
     path = tmp_path / "offroad_short.json"
     path.write_text(json.dumps(sc))
@@ -212,11 +230,15 @@ def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
     r = df.iloc[k0]
     damper = MRDamper("modNVEP", table, warn_on_clip=False)
     st = damper.get_state()
-    st.update(i_eff_A=float(r["damper.I_eff"]), v_prev_mps=float(r["body.Zdot_s"] - r["tyre.Zdot_us"]),
-              accel_sign=float(r["damper.accel_sign"]))
+    st.update(
+        i_eff_A=float(r["damper.I_eff"]),
+        v_prev_mps=float(r["body.Zdot_s"] - r["tyre.Zdot_us"]),
+        accel_sign=float(r["damper.accel_sign"]),
+    )
     damper.set_state(st)
-    plant = OffroadQuarterCarPlant(damper, plut, PARAMS, 0.0, DT, sr_eq=0.0,
-                                   slope_rad=sc["components"]["tyre"]["parameters"]["slope"])
+    plant = OffroadQuarterCarPlant(
+        damper, plut, PARAMS, 0.0, DT, sr_eq=0.0, slope_rad=sc["components"]["tyre"]["parameters"]["slope"]
+    )
     plant.xs = np.array([r["body.Z_s"], r["body.Zdot_s"]])
     plant.Z_us_m, plant.Zdot_us_m_s = float(r["tyre.Z_us"]), float(r["tyre.Zdot_us"])
     plant.F_d_N, plant.load_N = float(r["damper.F_d"]), float(r["tyre.F_z"])
@@ -227,7 +249,7 @@ def test_plant_helper_matches_the_cosimulated_fmu_plant(tmp_path):
         plant.step(I_cmd[k + 1], 0.0, slip[k + 1])
         got.append([plant.xs[0], plant.Z_us_m, plant.F_d_N])
     got = np.array(got)
-    ref = df[["body.Z_s", "tyre.Z_us", "damper.F_d"]].to_numpy()[k0 + 1:k0 + n + 1]
+    ref = df[["body.Z_s", "tyre.Z_us", "damper.F_d"]].to_numpy()[k0 + 1 : k0 + n + 1]
     err = np.max(np.abs(got - ref), axis=0)
     assert err[0] < 5e-5 and err[1] < 5e-5 and err[2] < 5.0, err
     assert np.ptp(ref[:, 2]) > 50.0  # the damper force moved over the window

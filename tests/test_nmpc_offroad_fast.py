@@ -27,8 +27,9 @@ N_KNOTS = 16
 @pytest.fixture(scope="module")
 def parts():
     loads = np.r_[np.arange(100.0, 1000.0, 100.0), np.arange(1000.0, 12001.0, 250.0)]
-    plut = generate_plut(get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]),
-                         progress=False, workers=1)
+    plut = generate_plut(
+        get_soil("dry_sand"), loads_N=loads, slips=np.array([0.0, 0.1, 0.2, 0.3]), progress=False, workers=1
+    )
     table = default_damper_table("modNVEP")
     return plut, table, prediction_damper_force("modNVEP", table), discretise_quarter_car(PARAMS, DT)
 
@@ -36,9 +37,21 @@ def parts():
 def controller(parts, horizon="condensed", compile_functions=None, **settings):
     plut, _, force, model = parts
     s = NMPCSettings(n_p=settings.pop("n_p", 5), hold_samples=10, **settings)
-    return OffroadQuarterCarNMPC(model, plut, PARAMS, force, 8896.0, SCALES, SR, s, sr_eq_plant=0.0,
-                                 sr_eq_controller=SR, n_knots=N_KNOTS, horizon=horizon,
-                                 compile_functions=compile_functions)
+    return OffroadQuarterCarNMPC(
+        model,
+        plut,
+        PARAMS,
+        force,
+        8896.0,
+        SCALES,
+        SR,
+        s,
+        sr_eq_plant=0.0,
+        sr_eq_controller=SR,
+        n_knots=N_KNOTS,
+        horizon=horizon,
+        compile_functions=compile_functions,
+    )
 
 
 def ramp(k: int, n: int) -> np.ndarray:
@@ -137,7 +150,7 @@ def test_no_compiler_falls_back_to_the_interpreted_solver(parts, compiled, cases
     # same control step as the compiled controller
     u, p = cases[1]
     x = p[:7] + np.array([fallback.z_corr_m, 0, fallback.z_corr_m, 0, 0, 0, 0])  # plant coordinates
-    road = p[7:7 + c.settings.n_samples]
+    road = p[7 : 7 + c.settings.n_samples]
     c.reset()
     a, b = c.step(x, road, SR), fallback.step(x, road, SR)
     assert a.status == b.status == "optimal"
@@ -188,13 +201,31 @@ def test_fmu_codegen_parameter_outputs_and_fallback(parts, tmp_path, monkeypatch
     plut_file = str(save_plut(tmp_path / "plut_dry_sand_small.npz", parts[0]))
     data_file = str(damper_data_file(tmp_path / "damper"))
     scales = {f"y_scale[{i}]": v for i, v in enumerate(SCALES, start=1)}
-    inputs = {"Z_s": 0.002, "Zdot_s": 0.05, "Z_us": 0.001, "Zdot_us": -0.02, "I_eff": 0.3, "accel_sign": 1.0,
-              "Z_r": 0.0, "sr_measured": SR, **{f"preview[{k}]": 0.002 * k for k in range(1, 31)}}
+    inputs = {
+        "Z_s": 0.002,
+        "Zdot_s": 0.05,
+        "Z_us": 0.001,
+        "Zdot_us": -0.02,
+        "I_eff": 0.3,
+        "accel_sign": 1.0,
+        "Z_r": 0.0,
+        "sr_measured": SR,
+        **{f"preview[{k}]": 0.002 * k for k in range(1, 31)},
+    }
     out = {}
     for codegen_on in (True, False):
         slave = QuarterCarNMPCController(instance_name=f"cg_{codegen_on}", resources=str(tmp_path))
-        slave.values.update({"prediction": "off_road", "plut_file": plut_file, "data_file": data_file, "N_p": 3,
-                             "n_knots": N_KNOTS, "codegen": codegen_on, **scales})
+        slave.values.update(
+            {
+                "prediction": "off_road",
+                "plut_file": plut_file,
+                "data_file": data_file,
+                "N_p": 3,
+                "n_knots": N_KNOTS,
+                "codegen": codegen_on,
+                **scales,
+            }
+        )
         slave.initialise()
         slave.values.update(inputs)
         slave.step(0.0, 0.01)

@@ -175,8 +175,9 @@ def test_optimum_beats_alternatives_and_respects_bounds(setup, model):
     rng = np.random.default_rng(11)
     for u in [np.zeros(10), np.full(10, 1.1), *rng.uniform(0, 1.1, (5, 10))]:
         assert res.cost <= gn.cost(u, x0, preview) + 1e-9
-    ip = QuarterCarNMPC(model, force, F_MAX, scales,
-                        NMPCSettings(n_p=10, hold_samples=10, method="ipopt", max_iter=200))
+    ip = QuarterCarNMPC(
+        model, force, F_MAX, scales, NMPCSettings(n_p=10, hold_samples=10, method="ipopt", max_iter=200)
+    )
     r_ip = ip.step(x0, preview)
     assert r_ip.success
     assert res.cost <= r_ip.cost * (1.0 + 1e-4)  # GN at least as good as ipopt
@@ -258,8 +259,7 @@ def closed_loop_runs(setup, model):
     table, force, _, scales = setup
     runs = {}
     for name, current in (("soft", 0.0), ("hard", 1.0)):
-        runs[name] = simulate_closed_loop(settled_plant(table), BUMP, 1.5,
-                                          constant_current_A=current)
+        runs[name] = simulate_closed_loop(settled_plant(table), BUMP, 1.5, constant_current_A=current)
     c = QuarterCarNMPC(model, force, F_MAX, scales, NMPCSettings(n_p=10, hold_samples=10))
     runs["nmpc"] = simulate_closed_loop(settled_plant(table), BUMP, 1.5, controller=c)
     return runs
@@ -295,8 +295,7 @@ def test_mapaccum_horizon_equals_unrolled(setup, model):
     """The JIT-able mapaccum form of the horizon gives the same cost and GN matrices."""
     _, force, x_eq, scales = setup
     a = QuarterCarNMPC(model, force, F_MAX, scales, NMPCSettings(n_p=5, hold_samples=10))
-    b = QuarterCarNMPC(model, force, F_MAX, scales,
-                       NMPCSettings(n_p=5, hold_samples=10, horizon_form="mapaccum"))
+    b = QuarterCarNMPC(model, force, F_MAX, scales, NMPCSettings(n_p=5, hold_samples=10, horizon_form="mapaccum"))
     p = np.concatenate([x_eq, BUMP.height(0.37 + DT * np.arange(50))])
     u = np.linspace(0.0, 1.1, 5)
     for xa, xb in zip(a.solver.gauss_newton_terms(u, p), b.solver.gauss_newton_terms(u, p)):

@@ -30,6 +30,7 @@ higher (the settling time there swings with small preview details).  The co-simu
 the same scenarios (``python benchmarks/controllers_table.py``, FMUs and the iterative master)
 gives the same ranking; see README "Controllers on the thesis bumps".
 """
+
 from __future__ import annotations
 
 import json
@@ -73,6 +74,7 @@ def _settled_plant(table: Any) -> QuarterCarPlant:
 
 def _classical_policy(ctl: Any) -> Callable[[QuarterCarPlant, float], float]:
     """PID / adaptive PID on the plant's measurements at the sampling instant (FMU inputs)."""
+
     def policy(plant: QuarterCarPlant, t: float) -> float:  # noqa: ARG001
         zs, vs = plant.sprung.state
         zus, vus = plant.unsprung.state
@@ -80,6 +82,7 @@ def _classical_policy(ctl: Any) -> Callable[[QuarterCarPlant, float], float]:
         f_d = plant.damper.force(x_rel, v_rel)
         zdd_s = float(plant.sprung.output(np.array([f_d, zus, vus]))[6])
         return ctl.step({"Zdd_s": zdd_s, "x_rel": x_rel, "v_rel": v_rel}, HOLD * DT_S)
+
     return policy
 
 
@@ -88,9 +91,9 @@ def _nmpc_policy(nmpc: QuarterCarNMPC, road: Any, preview: bool) -> Callable[[Qu
     nmpc.reset()
 
     def policy(plant: QuarterCarPlant, t: float) -> float:
-        ahead = (preview_heights(road, t, n, DT_S, first_index=0) if preview
-                 else np.full(n, float(road.height(t))))
+        ahead = preview_heights(road, t, n, DT_S, first_index=0) if preview else np.full(n, float(road.height(t)))
         return nmpc.step(plant.nmpc_state(), ahead).current_A
+
     return policy
 
 
@@ -105,9 +108,14 @@ def _run(plant: QuarterCarPlant, road: Any, policy: Callable[[QuarterCarPlant, f
             i_cmd = policy(plant, t[k])
         zs[k], current[k] = plant.sprung.state[0], i_cmd
         acc[k] = plant.step(i_cmd, float(road.height(t[k])))[1]
-    return {"acc": acc, "current": current, "rms": rm.rms(rm.kpi_filtered_acceleration(acc, 1.0 / DT_S, "low")),
-            "settling": rm.settling_time_s(t, zs, t_start_s=0.4), "peak": rm.peak_abs(acc),
-            "energy": plant.damper.energy_J - e0}
+    return {
+        "acc": acc,
+        "current": current,
+        "rms": rm.rms(rm.kpi_filtered_acceleration(acc, 1.0 / DT_S, "low")),
+        "settling": rm.settling_time_s(t, zs, t_start_s=0.4),
+        "peak": rm.peak_abs(acc),
+        "energy": plant.damper.energy_J - e0,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -116,16 +124,24 @@ def runs() -> dict[str, dict[str, dict]]:
     model = discretise_quarter_car(dt_s=DT_S)
     # Eq. 6.20 normalisation from the MRPassive step-bump response (as the NMPC FMU's default)
     scales = passive_output_scales(_settled_plant(table), ROADS["step"], 3.0)
-    nmpc = QuarterCarNMPC(model, prediction_damper_force("modNVEP", table), F_MAX_N, scales,
-                          NMPCSettings(n_p=10, hold_samples=HOLD, max_iter=35))
+    nmpc = QuarterCarNMPC(
+        model,
+        prediction_damper_force("modNVEP", table),
+        F_MAX_N,
+        scales,
+        NMPCSettings(n_p=10, hold_samples=HOLD, max_iter=35),
+    )
     pid, apid = _ctl_params("pid"), _ctl_params("adaptive_pid")
     out: dict[str, dict[str, dict]] = {}
     for name, road in ROADS.items():
         out[name] = {
             "soft": _run(_settled_plant(table), road, lambda plant, t: 0.0),
             "pid": _run(_settled_plant(table), road, _classical_policy(PID(pid["K_P"], pid["K_I"], pid["K_D"]))),
-            "adaptive_pid": _run(_settled_plant(table), road, _classical_policy(
-                AdaptivePID(AdaptiveGains(**{c: apid[c] for c in COMPONENT_NAMES})))),
+            "adaptive_pid": _run(
+                _settled_plant(table),
+                road,
+                _classical_policy(AdaptivePID(AdaptiveGains(**{c: apid[c] for c in COMPONENT_NAMES}))),
+            ),
             "nmpc_preview": _run(_settled_plant(table), road, _nmpc_policy(nmpc, road, True)),
             "nmpc_no_preview": _run(_settled_plant(table), road, _nmpc_policy(nmpc, road, False)),
         }
@@ -136,8 +152,7 @@ def runs() -> dict[str, dict[str, dict]]:
 
 
 def test_harness_is_the_component_closed_loop(runs):
-    np.testing.assert_allclose(runs["step"]["nmpc_preview"]["acc"], runs["reference_acc"]["acc"],
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(runs["step"]["nmpc_preview"]["acc"], runs["reference_acc"]["acc"], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("road", list(ROADS))
@@ -201,13 +216,17 @@ def main() -> None:
     """Print the measured numbers of the module docstring: ``python tests/test_nmpc_vs_classical.py``."""
     out = runs.__wrapped__() if hasattr(runs, "__wrapped__") else runs._fixture_function()
     t_bump = ROADS["step"].start_s
-    print("| road | controller | RMS KPI1-filt. [m/s²] | settling [s] | peak [m/s²] | energy [J] | "
-          "max current before the bump [A] |\n|---|---|---|---|---|---|---|")
+    print(
+        "| road | controller | RMS KPI1-filt. [m/s²] | settling [s] | peak [m/s²] | energy [J] | "
+        "max current before the bump [A] |\n|---|---|---|---|---|---|---|"
+    )
     for road in ROADS:
         for name, r in out[road].items():
             before = np.max(r["current"][np.arange(r["current"].size) * DT_S < t_bump])
-            print(f"| {road} | {name} | {r['rms']:.4f} | {r['settling']:.3f} | {r['peak']:.3f} | "
-                  f"{r['energy']:.3f} | {before:.3f} |")
+            print(
+                f"| {road} | {name} | {r['rms']:.4f} | {r['settling']:.3f} | {r['peak']:.3f} | "
+                f"{r['energy']:.3f} | {before:.3f} |"
+            )
 
 
 if __name__ == "__main__":

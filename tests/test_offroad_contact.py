@@ -2,6 +2,7 @@
 
 Thesis Sections 5.2, 5.3, 5.6; :mod:`mr_cosim.components.terrain.longitudinal_contact`, :mod:`mr_cosim.components.control.traction`.
 """
+
 from __future__ import annotations
 
 import math
@@ -164,8 +165,10 @@ def test_single_wheel_4000_N_slope_ordering(plut) -> None:
     +4 deg not within 20 s, with its slip falling and speed rising (2 ms steps to keep the test short;
     docs/studies.md gives the 1 ms times)."""
     target = 0.95 * OMEGA_30KMH_RAD_S * plut.wheel.radius_m
-    runs = {deg: simulate_longitudinal(plut, 4000.0, omega_profile_constant, 20.0, 2 * DT,
-                                       theta_rad=math.radians(deg)) for deg in (-4, 0, 4)}
+    runs = {
+        deg: simulate_longitudinal(plut, 4000.0, omega_profile_constant, 20.0, 2 * DT, theta_rad=math.radians(deg))
+        for deg in (-4, 0, 4)
+    }
     t = {deg: r.time_to_reach(target) for deg, r in runs.items()}
     assert t[-4] < t[0] < 20.0 and math.isinf(t[4])
     up = runs[4]

@@ -4,6 +4,7 @@ Stiff split two-mass system (light mass on a ground spring, heavy mass, stiff da
 direct feedthrough between them; c*h/m1 = 1.5 at h = 1 ms) against its exact matrix-exponential
 solution; dual-rate controller; a Boolean discrete-event relay loop; initialisation.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -38,7 +39,7 @@ def _run(toys, name, data, out=None):
 def _rel_rms_error(frame: pd.DataFrame) -> np.ndarray:
     ref = two_mass_reference(frame["time"].to_numpy())
     sim = frame[["m1.x", "m2.x"]].to_numpy()
-    return np.sqrt(np.mean((sim - ref) ** 2, axis=0) / np.mean(ref ** 2, axis=0))
+    return np.sqrt(np.mean((sim - ref) ** 2, axis=0) / np.mean(ref**2, axis=0))
 
 
 def test_stiff_split_jacobi_diverges_iterative_matches_exact_solution(toys):
@@ -63,18 +64,20 @@ def test_iterative_order_of_accuracy(toys):
     errs = {}
     for blend in (1.0, 0.5):
         for h in (1e-3, 1e-4):
-            r, _ = _run(toys, f"ord{blend}_{h}", two_mass({"name": "iterative", "input_blend": blend},
-                                                        stop_time=0.1, step=h))
+            r, _ = _run(
+                toys, f"ord{blend}_{h}", two_mass({"name": "iterative", "input_blend": blend}, stop_time=0.1, step=h)
+            )
             errs[blend, h] = _rel_rms_error(r.frame)[0]
-    assert 6 < errs[1.0, 1e-3] / errs[1.0, 1e-4] < 15      # ~10x for 10x smaller step
-    assert errs[0.5, 1e-3] / errs[0.5, 1e-4] > 50          # ~100x
+    assert 6 < errs[1.0, 1e-3] / errs[1.0, 1e-4] < 15  # ~10x for 10x smaller step
+    assert errs[0.5, 1e-3] / errs[0.5, 1e-4] > 50  # ~100x
 
 
 @pytest.mark.parametrize("acc", ["aitken", "none"])
 def test_accelerations_reach_the_same_fixed_point(toys, acc):
     ref, _ = _run(toys, "iqn", two_mass({"name": "iterative", "rtol": 1e-10}))
-    r, _ = _run(toys, f"acc_{acc}", two_mass({"name": "iterative", "acceleration": acc, "rtol": 1e-10,
-                                              "max_iterations": 100}))
+    r, _ = _run(
+        toys, f"acc_{acc}", two_mass({"name": "iterative", "acceleration": acc, "rtol": 1e-10, "max_iterations": 100})
+    )
     assert r.statistics["nonconverged_steps"] == 0
     scale = np.abs(ref.frame["m1.x"]).max()
     assert np.max(np.abs(r.frame["m1.x"] - ref.frame["m1.x"])) < 1e-7 * scale
@@ -82,13 +85,30 @@ def test_accelerations_reach_the_same_fixed_point(toys, acc):
 
 
 def test_nonconvergence_is_counted_or_fails(toys):
-    r, _ = _run(toys, "cap", two_mass({"name": "iterative", "acceleration": "none", "max_iterations": 1,
-                                       "predictor": "constant"}, stop_time=0.05))
+    r, _ = _run(
+        toys,
+        "cap",
+        two_mass(
+            {"name": "iterative", "acceleration": "none", "max_iterations": 1, "predictor": "constant"}, stop_time=0.05
+        ),
+    )
     assert r.complete
     assert r.statistics["nonconverged_steps"] > 0
     assert r.statistics["first_nonconverged_times_s"][0] == pytest.approx(0.0)
-    r, _ = _run(toys, "capfail", two_mass({"name": "iterative", "acceleration": "none", "max_iterations": 1,
-                                           "predictor": "constant", "on_nonconvergence": "fail"}, stop_time=0.05))
+    r, _ = _run(
+        toys,
+        "capfail",
+        two_mass(
+            {
+                "name": "iterative",
+                "acceleration": "none",
+                "max_iterations": 1,
+                "predictor": "constant",
+                "on_nonconvergence": "fail",
+            },
+            stop_time=0.05,
+        ),
+    )
     assert not r.complete and r.exit_code == 1
     assert r.failure["component"] == "spring" and r.failure["variable"] in ("F1", "F2")
     assert "did not converge" in r.error
@@ -122,7 +142,8 @@ def test_gauss_seidel_order_and_algebraic_loops(toys):
 
 def _dual_rate(algorithm: str, controller_step: float = 0.01) -> dict:
     return {
-        "stop_time": 0.1, "step": 0.001,
+        "stop_time": 0.1,
+        "step": 0.001,
         "components": {
             "ctl": {"fmu": "ToyController.fmu", "step": controller_step, "parameters": {"gain": 50.0}},
             "m": {"fmu": "ToyMass.fmu", "parameters": {"m": 1.0, "k0": 100.0, "x0": 0.1}, "feedthrough": False},
@@ -153,16 +174,19 @@ def test_dual_rate_controller_stepped_every_10_ms_and_held(toys, algorithm):
     for j in range(9):
         row = 1 + 10 * j
         assert f["ctl.u"].iloc[row] == pytest.approx(-50.0 * f["m.x"].iloc[10 * j], rel=1e-12, abs=1e-15)
-        held = f["m.F"].iloc[row + lag - 1:row + lag + 9].to_numpy()
+        held = f["m.F"].iloc[row + lag - 1 : row + lag + 9].to_numpy()
         assert np.all(held == f["ctl.u"].iloc[row])
 
 
 def test_relay_heater_discrete_event_loop(toys, tmp_path):
     """Boolean/Integer connections; limit cycle period against the exact first-order solution."""
     data = {
-        "stop_time": 130.0, "step": 0.01,
-        "components": {"relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
-                       "heater": {"fmu": "ToyHeater.fmu"}},
+        "stop_time": 130.0,
+        "step": 0.01,
+        "components": {
+            "relay": {"fmu": "ToyRelay.fmu", "parameters": {"lo": 19.0, "hi": 21.0}},
+            "heater": {"fmu": "ToyHeater.fmu"},
+        },
         "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "heater.on"}],
         "algorithm": {"name": "gauss_seidel", "break_connections": ["relay.on -> heater.on"]},
         "kpis": [{"name": "T_max", "kind": "max", "signal": "heater.T"}],
@@ -174,10 +198,10 @@ def test_relay_heater_discrete_event_loop(toys, tmp_path):
     sw = np.flatnonzero(np.diff(on) != 0) + 1
     assert f["relay.switches"].iloc[-1] == len(sw) >= 9
     settled = f["heater.T"].to_numpy()[f["time"].to_numpy() > 20.0]
-    assert settled.min() > 19.0 - 0.01 and settled.max() < 21.0 + 0.01   # <= 2 steps at <= 0.41 K/s
+    assert settled.min() > 19.0 - 0.01 and settled.max() < 21.0 + 0.01  # <= 2 steps at <= 0.41 K/s
     ons = f["time"].to_numpy()[sw][on[sw] == 1]
     period = np.diff(ons)[1:].mean()
-    exact = 100.0 * (math.log(41.0 / 39.0) + math.log(11.0 / 9.0))   # C/G ln(...) heat + cool
+    exact = 100.0 * (math.log(41.0 / 39.0) + math.log(11.0 / 9.0))  # C/G ln(...) heat + cool
     # each switch lags <= 2 steps; the overshoot (<= 0.008 K) costs <= 0.08 s to undo at 0.11 K/s
     assert period == pytest.approx(exact, abs=0.15)
     kpis = json.loads(paths["kpis"].read_text())
@@ -216,9 +240,10 @@ def test_results_files_and_metadata(toys, tmp_path):
 
 def test_settle_phase_reaches_static_equilibrium_before_t0(toys):
     """A damped mass under a constant force starts the recorded run at x = F / k0."""
-    k0, c0, m, force = 400.0, 40.0, 1.0, 2.0   # zeta = 1 (critically damped), tau = 2m/c0 = 0.05 s
+    k0, c0, m, force = 400.0, 40.0, 1.0, 2.0  # zeta = 1 (critically damped), tau = 2m/c0 = 0.05 s
     data = {
-        "stop_time": 0.05, "step": 0.001,
+        "stop_time": 0.05,
+        "step": 0.001,
         "components": {"m": {"fmu": "ToyMass.fmu", "parameters": {"m": m, "k0": k0, "c0": c0, "F": force}}},
         "initialisation": {"settle": {"duration": 1.0}},
     }
@@ -235,11 +260,11 @@ def test_settle_phase_reaches_static_equilibrium_before_t0(toys):
 
 def test_slower_component_steps_first_whatever_the_declaration_order(toys):
     data = _dual_rate("gauss_seidel")
-    data["components"] = dict(reversed(list(data["components"].items())))   # plant declared first
+    data["components"] = dict(reversed(list(data["components"].items())))  # plant declared first
     r, _ = _run(toys, "dual_rev", data)
     assert r.algorithm["order"] == ["ctl", "m"]
     f = r.frame
-    for j in range(9):   # the controller samples x at its own step instant t_k = 10 j ms
+    for j in range(9):  # the controller samples x at its own step instant t_k = 10 j ms
         assert f["ctl.u"].iloc[1 + 10 * j] == pytest.approx(-50.0 * f["m.x"].iloc[10 * j], rel=1e-12, abs=1e-15)
 
 
@@ -251,7 +276,7 @@ def test_variable_level_algebraic_loops(toys):
     data = two_mass()
     path = write(toys, "loops", data)
     sc = scenario_from_dict(data, path)
-    assert algebraic_loops(sc, load_component_infos(sc, path)) == []   # masses declared state-output
+    assert algebraic_loops(sc, load_component_infos(sc, path)) == []  # masses declared state-output
     for c in data["components"].values():
         c.pop("feedthrough", None)
     sc = scenario_from_dict(data, path)

@@ -3,6 +3,7 @@
 Each stops the run cleanly: results up to the failure are written and flagged incomplete,
 the message names component, time and (for NaN) variable, the exit code is non-zero.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,7 +28,8 @@ def toys(tmp_path_factory):
 
 def _scenario(mode: int) -> dict:
     return {
-        "stop_time": 0.2, "step": STEP,
+        "stop_time": 0.2,
+        "step": STEP,
         "components": {
             "f": {"fmu": "ToyFaulty.fmu", "parameters": {"mode": mode, "fail_time": FAIL_TIME, "u": 2.0}},
             "m": {"fmu": "ToyMass.fmu", "feedthrough": False},
@@ -55,7 +57,7 @@ def test_fmu_failure_stops_cleanly_with_partial_results(toys, tmp_path, capsys, 
     assert meta["complete"] is False and meta["exit_code"] == 1
     assert meta["failure"]["component"] == "f" and meta["failure"]["variable"] == variable
     frame = pd.read_csv(out / "results.csv")
-    assert frame["time"].iloc[-1] == pytest.approx(FAIL_TIME, abs=0.5 * STEP)   # up to the failure
+    assert frame["time"].iloc[-1] == pytest.approx(FAIL_TIME, abs=0.5 * STEP)  # up to the failure
     assert frame["f.y"].notna().all()
     assert frame["f.y"].iloc[-1] == pytest.approx(2.0 * FAIL_TIME, rel=1e-9)  # the good samples are right
     if mode == 3:

@@ -2,6 +2,7 @@
 reference (mr_cosim.components.vehicle.reference, solve_ivp at rtol 1e-10): the scenario default (iterative,
 trapezoidal coupling) is within 1 % RMS on the sprung acceleration at the 1 ms plant step,
 while Jacobi's explicit coupling of the stiff 1.1 A damper fails."""
+
 from __future__ import annotations
 
 import argparse
@@ -32,14 +33,18 @@ def _reference(current: float, data: dict) -> np.ndarray:
     road = data["components"]["road"]["parameters"]
     model = data["components"]["damper"]["parameters"]["model"]
     t = np.round(np.arange(0.0, T_END + 5e-4, 1e-3), 9)
-    res = ref.simulate_quarter_car(ref.MRDamperLaw(model, default_damper_table(model)), current,
-                                   StepBump.for_speed(road["speed"], height_m=road["height"], start_s=road["start"]),
-                                   t_end=T_END, t_out=t)
+    res = ref.simulate_quarter_car(
+        ref.MRDamperLaw(model, default_damper_table(model)),
+        current,
+        StepBump.for_speed(road["speed"], height_m=road["height"], start_s=road["start"]),
+        t_end=T_END,
+        t_out=t,
+    )
     return np.asarray(res["Zdd_s"])
 
 
 def _rel_error(a: np.ndarray, a_ref: np.ndarray) -> float:
-    return float(np.sqrt(np.mean((a - a_ref) ** 2) / np.mean(a_ref ** 2)))
+    return float(np.sqrt(np.mean((a - a_ref) ** 2) / np.mean(a_ref**2)))
 
 
 @pytest.mark.parametrize("current", [0.0, 1.1])
@@ -58,18 +63,19 @@ def test_default_algorithm_within_one_percent_jacobi_fails_at_1_1_A(scenario_dat
             assert r.statistics["nonconverged_steps"] == 0
     assert errs["default"] <= 0.01
     if current == 1.1:
-        assert errs["jacobi"] > 0.1       # c*h/m ~ 1.5 at 1 ms: the explicit coupling chatters
+        assert errs["jacobi"] > 0.1  # c*h/m ~ 1.5 at 1 ms: the explicit coupling chatters
 
 
 def test_cosim_run_quarter_car_writes_results_and_kpis(tmp_path, capsys):
-    args = argparse.Namespace(scenario=SCENARIO, overrides=["stop_time=0.5"], out=tmp_path / "qc",
-                              no_plots=False, no_progress=True)
+    args = argparse.Namespace(
+        scenario=SCENARIO, overrides=["stop_time=0.5"], out=tmp_path / "qc", no_plots=False, no_progress=True
+    )
     assert run_cmd.main(args) == 0
     assert "complete" in capsys.readouterr().out
     kpis = json.loads((tmp_path / "qc" / "kpis.json").read_text())["kpis"]
     assert 0.0 <= kpis["KPI1"] <= 10.0 and 0.0 <= kpis["KPI2"] <= 10.0
     assert kpis["Zdd_s_peak"] >= kpis["Zdd_s_rms"] > 0.0
-    assert kpis["energy"] == pytest.approx(0.0, abs=1e-12)   # 0 A passive: no electrical energy
+    assert kpis["energy"] == pytest.approx(0.0, abs=1e-12)  # 0 A passive: no electrical energy
     meta = json.loads((tmp_path / "qc" / "metadata.json").read_text())
     assert set(meta["fmus"]) == {"road", "wheel", "body", "damper"}
     assert meta["algorithm"]["group"] == ["wheel", "body", "damper"]

@@ -1,4 +1,5 @@
 """``cosim export --ssp``: the SSP package runs in libcosim and matches our Jacobi run."""
+
 from __future__ import annotations
 
 import argparse
@@ -43,8 +44,12 @@ def test_ssp_package_structure(toys, tmp_path, capsys):
     with zipfile.ZipFile(out) as z:
         names = set(z.namelist())
         ssd = ET.fromstring(z.read("SystemStructure.ssd"))
-    assert {"SystemStructure.ssd", "resources/ToyMass.fmu", "resources/ToySpring.fmu",
-            "resources/ToyController.fmu"} <= names
+    assert {
+        "SystemStructure.ssd",
+        "resources/ToyMass.fmu",
+        "resources/ToySpring.fmu",
+        "resources/ToyController.fmu",
+    } <= names
     comps = {c.get("name"): c for c in ssd.iter(f"{{{NS['ssd']}}}Component")}
     assert comps["m1"].get("source") == comps["m2"].get("source") == "resources/ToyMass.fmu"
     hint = comps["ctl"].find(f".//{{{NS['osp']}}}StepSizeHint")

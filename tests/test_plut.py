@@ -1,4 +1,5 @@
 """P-LUT and plain LUT (thesis Section 5.5, Figs. 5.5 / 5.6) and their data files."""
+
 from __future__ import annotations
 
 import json
@@ -41,7 +42,13 @@ def test_thesis_grid() -> None:
     assert 0.0 in THESIS_SLIPS
     zones = thesis_load_zones()
     assert [z.size for z in zones] == [10, 9, 99, 120, 30]
-    assert [(z[0], z[-1]) for z in zones] == [(0.1, 1.0), (2.0, 10.0), (20.0, 1000.0), (1050.0, 7000.0), (7100.0, 10000.0)]
+    assert [(z[0], z[-1]) for z in zones] == [
+        (0.1, 1.0),
+        (2.0, 10.0),
+        (20.0, 1000.0),
+        (1050.0, 7000.0),
+        (7100.0, 10000.0),
+    ]
     assert np.all(np.diff(THESIS_LOADS_N) > 0) and THESIS_LOADS_N.size == 268
 
 
@@ -124,8 +131,14 @@ def test_plut_fx_is_smooth_in_load_where_a_three_load_lut_is_triangular(tables) 
 
 
 def test_lift_off_over_capacity_and_extrapolation_are_finite() -> None:
-    P = generate_plut(SOILS["upland_sandy_loam"], loads_N=[1000.0, 5000.0, 10000.0], slips=[-5.0, 0.0, 0.99],
-                      tol_N=0.01, workers=1, progress=False)
+    P = generate_plut(
+        SOILS["upland_sandy_loam"],
+        loads_N=[1000.0, 5000.0, 10000.0],
+        slips=[-5.0, 0.0, 0.99],
+        tol_N=0.01,
+        workers=1,
+        progress=False,
+    )
     # W(R_u, sr = -5) is about 6.4 kN on this soil: 10 kN would sink the wheel past its axle
     assert P.status[2, 0] == OVER_CAPACITY and P.z_m[2, 0] == DEFAULT_WHEEL.radius_m
     assert np.all(P.status[:2] == CONVERGED)
@@ -142,7 +155,9 @@ def test_lift_off_over_capacity_and_extrapolation_are_finite() -> None:
 
 
 def test_parallel_generation_equals_serial() -> None:
-    kw = dict(loads_N=THESIS_LOADS_N[100:116], slips=THESIS_SLIPS[480:540], tol_N=0.01, progress=False, rows_per_chunk=4)
+    kw = dict(
+        loads_N=THESIS_LOADS_N[100:116], slips=THESIS_SLIPS[480:540], tol_N=0.01, progress=False, rows_per_chunk=4
+    )
     a = generate_plut(SOILS["rubicon_sandy_loam"], workers=1, **kw)
     b = generate_plut(SOILS["rubicon_sandy_loam"], workers=2, **kw)
     np.testing.assert_array_equal(a.z_m, b.z_m)
@@ -183,8 +198,16 @@ def test_save_load_round_trip_and_refusals(tmp_path, tables) -> None:
 
 def test_plut_constructor_validates_shapes() -> None:
     with pytest.raises(ValueError, match="z_m"):
-        PLUT(SOILS["dry_sand"], DEFAULT_WHEEL, np.array([1.0, 2.0]), np.array([0.0, 0.1]),
-             np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
+        PLUT(
+            SOILS["dry_sand"],
+            DEFAULT_WHEEL,
+            np.array([1.0, 2.0]),
+            np.array([0.0, 0.1]),
+            np.zeros((3, 2)),
+            np.zeros((2, 2)),
+            np.zeros((2, 2)),
+            0.1,
+        )
     with pytest.raises(ValueError, match="strictly increasing"):
         generate_plut(SOILS["dry_sand"], loads_N=[2.0, 1.0], slips=[0.0, 0.1], workers=1, progress=False)
 
@@ -197,8 +220,14 @@ _COARSE: dict[str, PLUT] = {}
 
 def _coarse(name: str) -> PLUT:
     if name not in _COARSE:
-        _COARSE[name] = generate_plut(SOILS[name], loads_N=[0.1, 10.0, 1000.0, 5000.0, 10000.0],
-                                      slips=[-5.0, -1.0, 0.0, 0.5, 0.99], tol_N=0.01, workers=1, progress=False)
+        _COARSE[name] = generate_plut(
+            SOILS[name],
+            loads_N=[0.1, 10.0, 1000.0, 5000.0, 10000.0],
+            slips=[-5.0, -1.0, 0.0, 0.5, 0.99],
+            tol_N=0.01,
+            workers=1,
+            progress=False,
+        )
     return _COARSE[name]
 
 

@@ -1,4 +1,5 @@
 """Quarter car (thesis Section 4.2) and exact ZOH discretisation."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,8 +35,7 @@ def test_zoh_matches_closed_form_integral() -> None:
     dt = 1e-3
     Ad, Bd = zoh(A, B, dt)
     np.testing.assert_allclose(Ad, expm(A * dt), rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(Bd, np.linalg.solve(A, (Ad - np.eye(4)) @ B), rtol=1e-9,
-                               atol=1e-14)
+    np.testing.assert_allclose(Bd, np.linalg.solve(A, (Ad - np.eye(4)) @ B), rtol=1e-9, atol=1e-14)
 
 
 def test_zoh_stepping_matches_solve_ivp_for_piecewise_constant_input() -> None:
@@ -48,8 +48,9 @@ def test_zoh_stepping_matches_solve_ivp_for_piecewise_constant_input() -> None:
     x_ref = np.zeros(4)
     for k in range(n):
         stepper.step(u_seq[k], dt)
-        sol = solve_ivp(lambda t, x: ss.derivative(x, u_seq[k]), (0.0, dt), x_ref,
-                        method="DOP853", rtol=1e-12, atol=1e-15)
+        sol = solve_ivp(
+            lambda t, x: ss.derivative(x, u_seq[k]), (0.0, dt), x_ref, method="DOP853", rtol=1e-12, atol=1e-15
+        )
         x_ref = sol.y[:, -1]
     np.testing.assert_allclose(stepper.state, x_ref, rtol=1e-8, atol=1e-12)
 
@@ -89,8 +90,7 @@ def test_zoh_rejects_bad_dt(dt: float) -> None:
 
 def test_state_space_rejects_inconsistent_shapes() -> None:
     with pytest.raises(ValueError, match="B must have shape"):
-        StateSpace(np.eye(2), np.zeros((3, 1)), np.eye(2), np.zeros((2, 1)),
-                   ("a", "b"), ("u",), ("a", "b"))
+        StateSpace(np.eye(2), np.zeros((3, 1)), np.eye(2), np.zeros((2, 1)), ("a", "b"), ("u",), ("a", "b"))
 
 
 def test_stepper_rejects_wrong_input_length() -> None:
@@ -145,8 +145,7 @@ def test_method1_and_method2_trajectories_agree_on_bump() -> None:
     def rhs2(t: float, x: np.ndarray) -> np.ndarray:
         xs, xu = x[:2], x[2:]
         F = nonlinear_damper(s.output(xs, [0.0, xu[0], xu[1]])[s.output_index("v_rel")])
-        return np.concatenate([s.derivative(xs, [F, xu[0], xu[1]]),
-                               u.derivative(xu, [F, xs[0], BUMP.height(t)])])
+        return np.concatenate([s.derivative(xs, [F, xu[0], xu[1]]), u.derivative(xu, [F, xs[0], BUMP.height(t)])])
 
     t_eval = np.linspace(0.0, T_END, 601)
     kw = dict(method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_eval, max_step=2e-3)
@@ -173,7 +172,7 @@ def test_sprung_subsystem_alone_is_harmonic_about_wheel_position() -> None:
         t += 1e-3
     assert y[0] == pytest.approx(c + (0.01 - c) * np.cos(w * t), abs=1e-12)
     assert y[sprung.system.output_index("x_rel")] == pytest.approx(y[0] - c, abs=1e-15)
-    assert y[sprung.system.output_index("Zdd_s")] == pytest.approx(-w**2 * (y[0] - c), rel=1e-9)
+    assert y[sprung.system.output_index("Zdd_s")] == pytest.approx(-(w**2) * (y[0] - c), rel=1e-9)
 
 
 def test_unsprung_subsystem_alone_settles_to_force_balance() -> None:
@@ -185,7 +184,7 @@ def test_unsprung_subsystem_alone_settles_to_force_balance() -> None:
     t_end = 0.123
     y = wheel.step([F, zs, zr], t_end)
     assert y[0] == pytest.approx(z_eq * (1.0 - np.cos(w * t_end)), abs=1e-13)
-    assert y[2] == pytest.approx(-w**2 * (y[0] - z_eq), rel=1e-9)
+    assert y[2] == pytest.approx(-(w**2) * (y[0] - z_eq), rel=1e-9)
 
 
 # ----------------------------------------------------------------------------- statics, modes
@@ -219,8 +218,7 @@ def test_free_vibration_in_a_mode_oscillates_at_its_frequency() -> None:
         for dt in (0.0137, 0.2, 0.0551):
             stepper.step([0.0, 0.0], dt)
             t += dt
-            np.testing.assert_allclose(stepper.state[:2], x0[:2] * np.cos(omega[k] * t),
-                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(stepper.state[:2], x0[:2] * np.cos(omega[k] * t), rtol=0, atol=1e-12)
 
 
 def test_energy_balance_with_nonlinear_damper() -> None:
@@ -231,12 +229,12 @@ def test_energy_balance_with_nonlinear_damper() -> None:
         x = y[:4]
         zr = BUMP.height(t)
         F = nonlinear_damper(x[2] - x[3])
-        return np.concatenate([m1.derivative(x, [F, zr]),
-                               [F * (x[2] - x[3]), -P.K_t * (x[1] - zr) * BUMP.rate(t)]])
+        return np.concatenate([m1.derivative(x, [F, zr]), [F * (x[2] - x[3]), -P.K_t * (x[1] - zr) * BUMP.rate(t)]])
 
     t_eval = np.linspace(0.0, T_END, 301)
-    sol = solve_ivp(rhs, (0.0, T_END), np.zeros(6), method="DOP853", rtol=1e-11, atol=1e-14,
-                    t_eval=t_eval, max_step=2e-3)
+    sol = solve_ivp(
+        rhs, (0.0, T_END), np.zeros(6), method="DOP853", rtol=1e-11, atol=1e-14, t_eval=t_eval, max_step=2e-3
+    )
     E = qc.mechanical_energy(P, sol.y[:4], BUMP.height(sol.t))
     diss, road = sol.y[4], sol.y[5]
     assert road[-1] > 1.0 and diss[-1] > 0.5 * road[-1]
@@ -253,8 +251,12 @@ STEP_RTOL = 1e-9
 
 
 @settings(max_examples=60, deadline=None)
-@given(F=finite, zr=st.floats(-1.0, 1.0), dt=st.floats(1e-6, 0.05),
-       x0=st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4))
+@given(
+    F=finite,
+    zr=st.floats(-1.0, 1.0),
+    dt=st.floats(1e-6, 0.05),
+    x0=st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4),
+)
 def test_steps_with_a_held_damper_force_balance_energy(F: float, zr: float, dt: float, x0: list[float]) -> None:
     """Eqs. 4.1-4.2 with F_d and Z_r held over each step: the tyre and spring are conservative and
     the damper force does work -F_d * (change of x_rel) (its power is -F_d v_rel), so the

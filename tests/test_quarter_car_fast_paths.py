@@ -5,6 +5,7 @@ general ``isinstance`` scan), and ``DiscreteLTI.step`` / ``output`` / ``state`` 
 finiteness on Python floats and reuse ``C x`` (must equal the plain matrix expressions bit
 for bit, and still reject non-finite values with a clear error).
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -51,8 +52,7 @@ def _reference(lti: DiscreteLTI, dt: float):
     return M, C, D
 
 
-@pytest.mark.parametrize("make", [qc.make_sprung_stepper, qc.make_unsprung_stepper,
-                                  qc.make_method1_stepper])
+@pytest.mark.parametrize("make", [qc.make_sprung_stepper, qc.make_unsprung_stepper, qc.make_method1_stepper])
 def test_step_and_output_equal_the_plain_expressions_bit_for_bit(make) -> None:
     p = qc.QuarterCarParams()
     lti = make(p)
@@ -96,8 +96,7 @@ def test_non_finite_values_are_still_rejected(bad: float) -> None:
     lti = qc.make_sprung_stepper()
     with pytest.raises(ValueError, match="input must contain only finite values"):
         lti.output(np.array([1.0, bad, 0.0]))
-    with np.errstate(invalid="ignore"), pytest.raises(ValueError,
-                                                      match="input must contain only finite values"):
+    with np.errstate(invalid="ignore"), pytest.raises(ValueError, match="input must contain only finite values"):
         lti.step(np.array([bad, 0.0, 0.0]), 1e-3)
     with pytest.raises(ValueError, match="state must contain only finite values"):
         lti.state = [0.0, bad]
@@ -112,8 +111,7 @@ def test_finite_values_whose_sum_overflows_are_accepted() -> None:
     C, D = lti.system.C, lti.system.D
     with np.errstate(over="ignore", invalid="ignore"):
         y = lti.output(np.array([1e308, 1e308, 0.0]))
-        assert np.array_equal(y, C @ np.array([1e308, 1e308]) + D @ np.array([1e308, 1e308, 0.0]),
-                              equal_nan=True)
+        assert np.array_equal(y, C @ np.array([1e308, 1e308]) + D @ np.array([1e308, 1e308, 0.0]), equal_nan=True)
 
 
 def test_slip_ratio_scalar_equals_the_vectorised_slip_ratio() -> None:

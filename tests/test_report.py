@@ -1,5 +1,6 @@
 """cosim report: thesis-layout tables from run/sweep folders, findings verdicts, self-contained HTML
 (rendered in headless Chromium when it is installed)."""
+
 from __future__ import annotations
 
 import json
@@ -19,11 +20,13 @@ from mr_cosim.report import collect, write_report
 
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 
-KPI_SPECS = [{"name": "KPI1", "kind": "kpi1", "signal": "body.Zdd_s"},
-             {"name": "KPI2", "kind": "kpi2", "signal": "body.Zdd_s"},
-             {"name": "settling_time", "kind": "settling_time", "signal": "body.Z_s"},
-             {"name": "energy_FL", "kind": "energy", "signal": "damper.I_eff"},
-             {"name": "energy_FR", "kind": "energy", "signal": "damper.I_eff"}]
+KPI_SPECS = [
+    {"name": "KPI1", "kind": "kpi1", "signal": "body.Zdd_s"},
+    {"name": "KPI2", "kind": "kpi2", "signal": "body.Zdd_s"},
+    {"name": "settling_time", "kind": "settling_time", "signal": "body.Z_s"},
+    {"name": "energy_FL", "kind": "energy", "signal": "damper.I_eff"},
+    {"name": "energy_FR", "kind": "energy", "signal": "damper.I_eff"},
+]
 
 
 def fake_run(folder: Path, name: str, zeta: float, current_A: float) -> dict[str, float]:
@@ -37,14 +40,28 @@ def fake_run(folder: Path, name: str, zeta: float, current_A: float) -> dict[str
     cur = np.full_like(t, current_A)
     frame = pd.DataFrame({"time": t, "body.Z_s": z, "body.Zdd_s": acc, "damper.I_eff": cur})
     e = rm.damper_energy_J(t, cur)
-    kpis = {"KPI1": rm.kpi1(acc), "KPI2": rm.kpi2(acc), "settling_time": rm.settling_time_s(t, z, final_value=0.0),
-            "energy_FL": e, "energy_FR": e}
+    kpis = {
+        "KPI1": rm.kpi1(acc),
+        "KPI2": rm.kpi2(acc),
+        "settling_time": rm.settling_time_s(t, z, final_value=0.0),
+        "energy_FL": e,
+        "energy_FR": e,
+    }
     folder.mkdir(parents=True)
     frame.to_parquet(folder / "results.parquet")
-    meta = {"complete": True, "error": None, "scenario_file": f"scenarios/{name}.json", "scenario": {"name": name},
-            "resolved": {"kpis": KPI_SPECS}, "fmus": {"body": {"model_name": "SprungBody", "sha256": "ab" * 32}},
-            "versions": {"python": "3.x", "numpy": np.__version__}, "platform": "test", "kpis": kpis,
-            "wall_time_s": 1.0, "simulated_time_s": 3.0}
+    meta = {
+        "complete": True,
+        "error": None,
+        "scenario_file": f"scenarios/{name}.json",
+        "scenario": {"name": name},
+        "resolved": {"kpis": KPI_SPECS},
+        "fmus": {"body": {"model_name": "SprungBody", "sha256": "ab" * 32}},
+        "versions": {"python": "3.x", "numpy": np.__version__},
+        "platform": "test",
+        "kpis": kpis,
+        "wall_time_s": 1.0,
+        "simulated_time_s": 3.0,
+    }
     (folder / "metadata.json").write_text(json.dumps(meta))
     return kpis
 
@@ -58,19 +75,51 @@ def sweep_dir(tmp_path: Path) -> tuple[Path, dict[str, dict[str, float]]]:
         cid = f"case_{i:03d}"
         kpis[label] = fake_run(out / "cases" / cid, label, zeta, cur)
         rows.append({"case_id": cid, "label": label, "status": "complete", "error": "", "result_dir": f"cases/{cid}"})
-        cases.append({"case_id": cid, "label": label, "thesis": {"settling_time": 2.725} if label == "MRPassive" else {}})
-    rows.append({"case_id": "case_003", "label": "crashed", "status": "failed", "error": "worker process died",
-                 "result_dir": "cases/case_003"})
+        cases.append(
+            {"case_id": cid, "label": label, "thesis": {"settling_time": 2.725} if label == "MRPassive" else {}}
+        )
+    rows.append(
+        {
+            "case_id": "case_003",
+            "label": "crashed",
+            "status": "failed",
+            "error": "worker process died",
+            "result_dir": "cases/case_003",
+        }
+    )
     pd.DataFrame(rows).to_parquet(out / "results.parquet")
-    findings = [{"claim": "controllers settle faster", "kpi": "settling_time", "better": "lower",
-                 "cases": ["soft ctl", "firm ctl", "NMPC"], "than": ["MRPassive"]},
-                {"claim": "the passive damper uses more energy", "kpi": "energy", "better": "higher",
-                 "cases": ["MRPassive"], "than": ["firm ctl"]},
-                {"claim": "firm control gains more settling time over soft than soft over passive", "mode": "gain",
-                 "kpi": "settling_time", "better": "lower", "cases": ["firm ctl", "soft ctl"],
-                 "than": ["soft ctl", "MRPassive"]},
-                {"claim": "gain with a case not run", "mode": "gain", "kpi": "kpi1", "better": "higher",
-                 "cases": ["NMPC", "MRPassive"], "than": ["soft ctl", "MRPassive"]}]
+    findings = [
+        {
+            "claim": "controllers settle faster",
+            "kpi": "settling_time",
+            "better": "lower",
+            "cases": ["soft ctl", "firm ctl", "NMPC"],
+            "than": ["MRPassive"],
+        },
+        {
+            "claim": "the passive damper uses more energy",
+            "kpi": "energy",
+            "better": "higher",
+            "cases": ["MRPassive"],
+            "than": ["firm ctl"],
+        },
+        {
+            "claim": "firm control gains more settling time over soft than soft over passive",
+            "mode": "gain",
+            "kpi": "settling_time",
+            "better": "lower",
+            "cases": ["firm ctl", "soft ctl"],
+            "than": ["soft ctl", "MRPassive"],
+        },
+        {
+            "claim": "gain with a case not run",
+            "mode": "gain",
+            "kpi": "kpi1",
+            "better": "higher",
+            "cases": ["NMPC", "MRPassive"],
+            "than": ["soft ctl", "MRPassive"],
+        },
+    ]
     (out / "sweep.json").write_text(json.dumps({"sweep": {"name": "toy study", "findings": findings}, "cases": cases}))
     return out, kpis
 
@@ -94,7 +143,9 @@ def test_tables_follow_the_thesis_layout_and_findings_are_checked(sweep_dir, tmp
     assert "DISAGREES: MRPassive not better than firm ctl" in md
     # mode gain compares the two differences; 'better' sets the sign (lower settling time: more negative)
     g_firm, g_soft = st["firm ctl"] - st["soft ctl"], st["soft ctl"] - st["MRPassive"]
-    verdict = "agrees" if g_firm < g_soft else "DISAGREES: gain firm ctl − soft ctl not better than soft ctl − MRPassive"
+    verdict = (
+        "agrees" if g_firm < g_soft else "DISAGREES: gain firm ctl − soft ctl not better than soft ctl − MRPassive"
+    )
     assert f"{verdict} (firm ctl − soft ctl = {g_firm:+.4g} vs soft ctl − MRPassive = {g_soft:+.4g})" in md
     assert "cannot check; not run: NMPC" in md.split("gain with a case not run")[1].split("\n")[0]
     assert "crashed: failed — worker process died" in md
@@ -143,14 +194,27 @@ class _Tables(HTMLParser):
 
 
 #: Flags for a headless Chromium that does not touch the network, the GPU or the user's profile.
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
 
 
 def _chromium(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
     profile = tmp_path / f"profile{len(list(tmp_path.glob('profile*')))}"  # a fresh one per start
-    return subprocess.run([CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args],
-                          check=True, timeout=120, capture_output=True, text=True)
+    return subprocess.run(
+        [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args],
+        check=True,
+        timeout=120,
+        capture_output=True,
+        text=True,
+    )
 
 
 @pytest.mark.timeout(600)  # two Chromium starts: 30-80 s on a loaded 2-core machine
@@ -174,11 +238,15 @@ def test_html_renders_in_headless_chromium(sweep_dir, tmp_path: Path) -> None:
     st = {k: v["settling_time"] for k, v in kpis.items()}
     # Table 8.3 layout as in the markdown: (case, settling time) pairs, and the thesis comparison
     assert ["MRPassive", f"{st['MRPassive']:.4f}", "firm ctl", f"{st['firm ctl']:.4f}"] in rows
-    assert ["MRPassive", "Settling Time [s]", f"{st['MRPassive']:.4f}", "2.7250",
-            f"{st['MRPassive'] - 2.725:.4f}"] in rows
+    assert [
+        "MRPassive",
+        "Settling Time [s]",
+        f"{st['MRPassive']:.4f}",
+        "2.7250",
+        f"{st['MRPassive'] - 2.725:.4f}",
+    ] in rows
     assert any(r[0] == "soft ctl" and f"{st['soft ctl']:.4f}" in r for r in rows)
-    assert len(dom.images) >= 4 and all(str(i.get("src", "")).startswith("data:image/png;base64,")
-                                        for i in dom.images)
+    assert len(dom.images) >= 4 and all(str(i.get("src", "")).startswith("data:image/png;base64,") for i in dom.images)
     shot = tmp_path / "shot.png"
     _chromium(tmp_path, "--window-size=1200,4000", "--hide-scrollbars", f"--screenshot={shot}", url)
     img = mpimg.imread(shot)[..., :3]  # RGB floats in [0, 1]

@@ -1,4 +1,5 @@
 """Ride KPIs (Eqs. 6.1-6.2), energy (Eq. 8.2), settling time, spectrum, ISO 2631-1 W_k."""
+
 from __future__ import annotations
 
 import math
@@ -209,8 +210,17 @@ def test_rms_peak_and_amplitude_spectrum() -> None:
 
 # ISO 2631-1 Table 3 (W_k, x 1e-3) at selected 1/3-octave centre frequencies
 ISO_WK_TABLE = {
-    0.5: 418, 1.0: 482, 2.0: 531, 4.0: 967, 5.0: 1039, 6.3: 1054,
-    8.0: 1036, 10.0: 988, 16.0: 768, 31.5: 405, 63.0: 186,
+    0.5: 418,
+    1.0: 482,
+    2.0: 531,
+    4.0: 967,
+    5.0: 1039,
+    6.3: 1054,
+    8.0: 1036,
+    10.0: 988,
+    16.0: 768,
+    31.5: 405,
+    63.0: 186,
 }
 
 
@@ -222,8 +232,10 @@ def wk_independent(f: np.ndarray) -> np.ndarray:
     hh = np.polyval([1, 0, 0], s) / np.polyval([1, w(0.4) / q, w(0.4) ** 2], s)
     hl = w(100) ** 2 / np.polyval([1, w(100) / q, w(100) ** 2], s)
     ht = np.polyval([1 / w(12.5), 1], s) / np.polyval([1 / w(12.5) ** 2, 1 / (0.63 * w(12.5)), 1], s)
-    hs = (w(2.37) ** 2 / w(3.35) ** 2) * np.polyval([1 / w(2.37) ** 2, 1 / (0.91 * w(2.37)), 1], s) / np.polyval(
-        [1 / w(3.35) ** 2, 1 / (0.91 * w(3.35)), 1], s
+    hs = (
+        (w(2.37) ** 2 / w(3.35) ** 2)
+        * np.polyval([1 / w(2.37) ** 2, 1 / (0.91 * w(2.37)), 1], s)
+        / np.polyval([1 / w(3.35) ** 2, 1 / (0.91 * w(3.35)), 1], s)
     )
     return np.abs(hh * hl * ht * hs)
 
@@ -276,8 +288,16 @@ def test_ride_kpis_collects_everything_consistently() -> None:
     zs = 0.02 + 0.01 * np.exp(-2 * t) * np.cos(2 * np.pi * 1.2 * t)
     cur = np.where(t > 1.0, 0.6, 0.0)
     out = ride_kpis(
-        t, acc, z_s_m=zs, current_A=cur, x_rel_m=zs - 0.02, z_us_m=zs * 0.1, z_r_m=np.zeros_like(t),
-        k_t_N_per_m=270e3, static_tyre_load_N=5847.0, settling_final_value_m=0.02,
+        t,
+        acc,
+        z_s_m=zs,
+        current_A=cur,
+        x_rel_m=zs - 0.02,
+        z_us_m=zs * 0.1,
+        z_r_m=np.zeros_like(t),
+        k_t_N_per_m=270e3,
+        static_tyre_load_N=5847.0,
+        settling_final_value_m=0.02,
     )
     assert out["kpi1"] == kpi1(acc) and out["kpi2"] == kpi2(acc)
     assert out["energy_J"] == pytest.approx(12 * 0.6 * 4.0, rel=1e-3)

@@ -1,4 +1,5 @@
 """Thesis bumps (Eq. 8.1), speed-dependent rise time, round bump, rear-axle delay, road specs."""
+
 from __future__ import annotations
 
 import math
@@ -106,7 +107,9 @@ def test_round_bump_thesis_profile_30mph() -> None:
     tau = np.linspace(0.0, 0.05, 41)
     np.testing.assert_allclose(bump.height(mid + tau), bump.height(mid - tau), atol=1e-15)
     # area = A * delay (difference of two equal steps shifted by the delay)
-    area, _ = integrate.quad(lambda x: float(bump.height(x)), 0.0, 1.0, points=[TB, TB + te, 0.438, 0.438 + te], limit=200)
+    area, _ = integrate.quad(
+        lambda x: float(bump.height(x)), 0.0, 1.0, points=[TB, TB + te, 0.438, 0.438 + te], limit=200
+    )
     assert area == pytest.approx(A * bump.fall_delay_s, rel=1e-9)
     # rate integrates to zero and matches finite differences
     t = np.linspace(TB + 1e-4, bump.end_s - 1e-4, 37)

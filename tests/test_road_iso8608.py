@@ -1,4 +1,5 @@
 """ISO 8608 random road: class levels, PSD, variance, reproducibility, derivatives."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -92,9 +93,7 @@ def test_uniform_grid_fast_path_equals_direct_sum() -> None:
     s = np.arange(1000.0, 1020.0, 0.01)  # uniform: fast path
     direct = p.height_at_distance(s[:, None])[:, 0]  # 2-D input: direct cosine sum
     np.testing.assert_allclose(p.height_at_distance(s), direct, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(
-        p.slope_at_distance(s), p.slope_at_distance(s[:, None])[:, 0], rtol=0, atol=1e-11
-    )
+    np.testing.assert_allclose(p.slope_at_distance(s), p.slope_at_distance(s[:, None])[:, 0], rtol=0, atol=1e-11)
     # non-uniform arrays take the direct path and agree pointwise
     s_irregular = np.sort(np.random.default_rng(0).uniform(0.0, 50.0, 100))
     pointwise = np.array([p.height_at_distance(x) for x in s_irregular])

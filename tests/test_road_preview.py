@@ -1,4 +1,5 @@
 """Preview sampler: what the controller sees ahead of the plant (Section 6.6)."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,6 +1,7 @@
 """Measured road profiles: mr_cosim.components.road.profiles.MeasuredProfile, the profile file reader
 (fmus/road_profile_file.py), RoadSource ``road_type = profile`` (rear axle, preview, too-short
 profile) and the shipped measured-road quarter car against the monolithic reference."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -49,13 +50,16 @@ def test_shipped_example_profile_is_what_its_generator_writes(tmp_path):
     assert "NOT a measurement" in PROFILE.read_text().splitlines()[0]
 
 
-@pytest.mark.parametrize("text, fragment", [
-    ("distance_m,height_m\n0,0\n1,0.1\n1,0.2\n", "p.csv, line 4, column 'distance_m'"),
-    ("distance_m,height_m\n0,0\n1,abc\n2,0\n", "p.csv, line 3, column 'height_m': 'abc' is not a number"),
-    ("distance_m,height_m\n0,0\n1,nan\n2,0\n", "p.csv, line 3, column 'height_m': value is nan"),
-    ("# provenance\ndistance,height_m\n0,0\n1,0\n", "p.csv, line 2: no column 'distance_m'"),
-    ("distance_m,height_m\n0,0\n", "expected a header row and at least two data rows"),
-])
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("distance_m,height_m\n0,0\n1,0.1\n1,0.2\n", "p.csv, line 4, column 'distance_m'"),
+        ("distance_m,height_m\n0,0\n1,abc\n2,0\n", "p.csv, line 3, column 'height_m': 'abc' is not a number"),
+        ("distance_m,height_m\n0,0\n1,nan\n2,0\n", "p.csv, line 3, column 'height_m': value is nan"),
+        ("# provenance\ndistance,height_m\n0,0\n1,0\n", "p.csv, line 2: no column 'distance_m'"),
+        ("distance_m,height_m\n0,0\n", "expected a header row and at least two data rows"),
+    ],
+)
 def test_bad_profile_file_names_file_line_and_column(tmp_path, text, fragment):
     (tmp_path / "p.csv").write_text(text)
     with pytest.raises(ProfileFileError) as err:
@@ -80,12 +84,24 @@ def test_profile_parquet_mm_and_bad_parquet(tmp_path):
 def _road_only(tmp_path: Path, stop_time: float, extra: dict | None = None):
     import json
 
-    data = {"stop_time": stop_time, "step": 0.001,
-            "components": {"road": {"fmu": "RoadSource", "parameters": {
-                "road_type": "profile", "profile_file": str(PROFILE), "speed": SPEED, "wheelbase": 2.7,
-                "preview_spacing": 0.01, **(extra or {})}}},
-            "recording": {"signals": ["road.Z_r", "road.Zdot_r", "road.Z_r_rear", "road.preview[1]",
-                                      "road.preview[30]"]}}
+    data = {
+        "stop_time": stop_time,
+        "step": 0.001,
+        "components": {
+            "road": {
+                "fmu": "RoadSource",
+                "parameters": {
+                    "road_type": "profile",
+                    "profile_file": str(PROFILE),
+                    "speed": SPEED,
+                    "wheelbase": 2.7,
+                    "preview_spacing": 0.01,
+                    **(extra or {}),
+                },
+            }
+        },
+        "recording": {"signals": ["road.Z_r", "road.Zdot_r", "road.Z_r_rear", "road.preview[1]", "road.preview[30]"]},
+    }
     (tmp_path / "road.json").write_text(json.dumps(data))
     prep = prepare(tmp_path / "road.json", None, run_cmd.builtin_fmu)
     return run_prepared(prep, None, progress=False)[0]
@@ -125,8 +141,9 @@ def test_measured_road_quarter_car_matches_the_monolithic_reference():
     t = np.round(np.arange(0.0, t_end + 5e-4, 1e-3), 9)
     road = ProfileAtSpeed(read_road_profile(PROFILE), SPEED)
     model = "modNVEP"
-    res = ref.simulate_quarter_car(ref.MRDamperLaw(model, default_damper_table(model)), 0.0, road,
-                                   t_end=t_end, t_out=t, rtol=1e-7, atol=1e-10)
+    res = ref.simulate_quarter_car(
+        ref.MRDamperLaw(model, default_damper_table(model)), 0.0, road, t_end=t_end, t_out=t, rtol=1e-7, atol=1e-10
+    )
     prep = prepare(SCENARIO, [f"stop_time={t_end}"], run_cmd.builtin_fmu, run_cmd.kpi_registry())
     r, _ = run_prepared(prep, None, progress=False)
     assert r.complete, r.error

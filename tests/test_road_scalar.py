@@ -7,6 +7,7 @@ the AVX-512 ones, numpy issue #23523) that differ from libm's ``math.sin``/``mat
 a few ulp, so values are compared to ``ULPS`` ulp of the road's amplitude (the terms of Eq. 8.1
 are at most the amplitude, or amplitude x angular rate for ``rate``).
 """
+
 from __future__ import annotations
 
 import numpy as np

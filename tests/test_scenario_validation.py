@@ -1,4 +1,5 @@
 """Scenario schema, overrides and the checks made before any FMU runs (``cosim validate``)."""
+
 from __future__ import annotations
 
 import argparse
@@ -26,8 +27,10 @@ def toys(tmp_path_factory):
     return next(iter(paths.values())).parent
 
 
-REGENERATE = ("regenerate: python -c 'from mr_cosim.orchestrator.scenario import schema_text; "
-              "open(\"scenarios/scenario.schema.json\",\"w\").write(schema_text())'")
+REGENERATE = (
+    "regenerate: python -c 'from mr_cosim.orchestrator.scenario import schema_text; "
+    'open("scenarios/scenario.schema.json","w").write(schema_text())\''
+)
 
 
 def _shape(schema: dict) -> dict:
@@ -35,6 +38,7 @@ def _shape(schema: dict) -> dict:
     entry) its keys, which are required, whether others are allowed, and each key's
     ``type``/``enum``/``const``/``$ref`` targets and bounds. Wording (titles, descriptions) and the
     way a pydantic version spells the same constraint (e.g. ``anyOf`` order) are left out."""
+
     def leaves(node) -> set:
         out = set()
         if isinstance(node, dict):
@@ -52,9 +56,11 @@ def _shape(schema: dict) -> dict:
         return out
 
     def obj(node: dict) -> dict:
-        return {"keys": {k: sorted(leaves(v)) for k, v in node.get("properties", {}).items()},
-                "required": sorted(node.get("required", [])),
-                "extra": node.get("additionalProperties", True) is not False}
+        return {
+            "keys": {k: sorted(leaves(v)) for k, v in node.get("properties", {}).items()},
+            "required": sorted(node.get("required", [])),
+            "extra": node.get("additionalProperties", True) is not False,
+        }
 
     return {"": obj(schema), **{name: obj(d) for name, d in schema.get("$defs", {}).items()}}
 
@@ -75,10 +81,12 @@ def test_schema_comparison_sees_a_stale_schema():
     """The comparison above fails when a key, a bound or a requirement changes."""
     schema = json.loads(schema_text())
     base = _shape(schema)
-    for mutate in (lambda d: d["properties"].pop("step"),
-                   lambda d: d["required"].append("recording"),
-                   lambda d: d["$defs"]["KpiSpec"]["properties"].update({"new": {"type": "number"}}),
-                   lambda d: d["properties"]["step"].update({"exclusiveMinimum": 1.0})):
+    for mutate in (
+        lambda d: d["properties"].pop("step"),
+        lambda d: d["required"].append("recording"),
+        lambda d: d["$defs"]["KpiSpec"]["properties"].update({"new": {"type": "number"}}),
+        lambda d: d["properties"]["step"].update({"exclusiveMinimum": 1.0}),
+    ):
         stale = copy.deepcopy(schema)
         mutate(stale)
         assert _shape(stale) != base
@@ -106,14 +114,17 @@ def test_schema_rejects_what_the_model_rejects():
     assert "s.json: $.components.m1.stepp: unknown key" in str(err.value)
 
 
-@pytest.mark.parametrize("path, value, expected", [
-    (("step",), -1.0, "$.step: Input should be greater than 0"),
-    (("stop_time",), "soon", "$.stop_time: Input should be a valid number"),
-    (("algorithm", "name"), "newton", "$.algorithm: Input tag 'newton'"),
-    (("algorithm", "max_iterations"), 0, None),
-    (("connections", 0, "from"), "m1x", "$.connections[0].from: expected 'component.variable'"),
-    (("components", "m2", "step"), 0.0015, "not an integer multiple of the base step"),
-])
+@pytest.mark.parametrize(
+    "path, value, expected",
+    [
+        (("step",), -1.0, "$.step: Input should be greater than 0"),
+        (("stop_time",), "soon", "$.stop_time: Input should be a valid number"),
+        (("algorithm", "name"), "newton", "$.algorithm: Input tag 'newton'"),
+        (("algorithm", "max_iterations"), 0, None),
+        (("connections", 0, "from"), "m1x", "$.connections[0].from: expected 'component.variable'"),
+        (("components", "m2", "step"), 0.0015, "not an integer multiple of the base step"),
+    ],
+)
 def test_schema_errors_name_file_path_and_expectation(path, value, expected):
     data = two_mass({"name": "iterative"} if path[0] == "algorithm" else None)
     node = data
@@ -159,31 +170,55 @@ def test_unknown_variables_get_did_you_mean(toys):
     data["connections"][0]["from"] = "m1.xx"
     data["components"]["spring"]["parameters"]["kk"] = 1.0
     data["recording"]["signals"].append("m3.x")
-    err = _expect_issue(toys, "dym", data, "$.connections[0].from: component 'm1' has no variable 'xx'; did you mean 'x'",
-                        "$.components.spring.parameters.kk", "did you mean 'k'",
-                        "unknown component 'm3'; did you mean 'm2' or 'm1'")
+    err = _expect_issue(
+        toys,
+        "dym",
+        data,
+        "$.connections[0].from: component 'm1' has no variable 'xx'; did you mean 'x'",
+        "$.components.spring.parameters.kk",
+        "did you mean 'k'",
+        "unknown component 'm3'; did you mean 'm2' or 'm1'",
+    )
     assert str(err).startswith(str(toys / "dym.json"))
 
 
 def test_causality_and_type_mismatches(toys):
     data = two_mass()
-    data["connections"].append({"from": "m1.x", "to": "m2.x"})          # output -> output
-    data["connections"].append({"from": "spring.x1", "to": "m2.x0"})    # input -> parameter
-    _expect_issue(toys, "caus", data, "'m2.x' is not an input (output→output connection)",
-                  "'spring.x1' has causality 'input'; expected an output",
-                  "'m2.x0' is not an input (causality 'parameter')")
+    data["connections"].append({"from": "m1.x", "to": "m2.x"})  # output -> output
+    data["connections"].append({"from": "spring.x1", "to": "m2.x0"})  # input -> parameter
+    _expect_issue(
+        toys,
+        "caus",
+        data,
+        "'m2.x' is not an input (output→output connection)",
+        "'spring.x1' has causality 'input'; expected an output",
+        "'m2.x0' is not an input (causality 'parameter')",
+    )
 
 
 def test_type_mismatch_and_double_drive(toys):
     data = {
-        "stop_time": 1.0, "step": 0.1,
-        "components": {"relay": {"fmu": "ToyRelay.fmu"}, "heater": {"fmu": "ToyHeater.fmu"},
-                       "m": {"fmu": "ToyMass.fmu"}},
-        "connections": [{"from": "heater.T", "to": "relay.x"}, {"from": "relay.on", "to": "m.F"},
-                        {"from": "relay.on", "to": "heater.on"}, {"from": "m.x", "to": "relay.x"}],
+        "stop_time": 1.0,
+        "step": 0.1,
+        "components": {
+            "relay": {"fmu": "ToyRelay.fmu"},
+            "heater": {"fmu": "ToyHeater.fmu"},
+            "m": {"fmu": "ToyMass.fmu"},
+        },
+        "connections": [
+            {"from": "heater.T", "to": "relay.x"},
+            {"from": "relay.on", "to": "m.F"},
+            {"from": "relay.on", "to": "heater.on"},
+            {"from": "m.x", "to": "relay.x"},
+        ],
     }
-    _expect_issue(toys, "types", data, "type mismatch: 'relay.on' is Boolean but 'm.F' is Real",
-                  "'relay.x' is already driven by connection [0]")
+    _expect_issue(
+        toys,
+        "types",
+        data,
+        "type mismatch: 'relay.on' is Boolean but 'm.F' is Real",
+        "'relay.x' is already driven by connection [0]",
+    )
 
 
 def test_unconnected_input_and_parameter_value_type(toys):
@@ -196,7 +231,7 @@ def test_unconnected_input_and_parameter_value_type(toys):
     # the unconnected m2.F keeps the start value ToyMass declares (FMI cross-check rule), said by validate
     notes = prepare(write(toys, "uncon_ok", fixed)).notes
     assert "input 'm2.F' is not connected: it keeps the FMU's start value 0" in notes
-    fixed["components"]["m2"]["parameters"]["F"] = 0.0   # a constant input is fine too
+    fixed["components"]["m2"]["parameters"]["F"] = 0.0  # a constant input is fine too
     assert prepare(write(toys, "uncon_const", fixed)).notes == []
 
 
@@ -205,7 +240,10 @@ def test_missing_fmu_and_unknown_builtin(toys):
     data["components"]["m1"]["fmu"] = "missing/ToyMass.fmu"
     data["components"]["m2"]["fmu"] = "NoSuchBuiltin"
     with pytest.raises(ScenarioError) as err:
-        prepare(write(toys, "missing", data), resolver=lambda n: (_ for _ in ()).throw(LookupError(f"unknown built-in FMU '{n}'")))
+        prepare(
+            write(toys, "missing", data),
+            resolver=lambda n: (_ for _ in ()).throw(LookupError(f"unknown built-in FMU '{n}'")),
+        )
     text = str(err.value)
     assert "$.components.m1.fmu: FMU file not found" in text and "missing/ToyMass.fmu" in text
     assert "$.components.m2.fmu: unknown built-in FMU 'NoSuchBuiltin'" in text

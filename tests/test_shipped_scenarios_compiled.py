@@ -7,6 +7,7 @@ compiled loop (no FMI mode change, so controllers that build an optimiser at ini
 nothing); the ones without an NMPC controller also run a few macro steps with ``native=True``.
 Skipped without a C compiler (then the Python loop runs and records why).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -30,11 +31,15 @@ FILES = sorted(f for f in set(ROOT.glob("*.json")) | set(ROOT.glob("**/*.json"))
 
 def _structure(path: Path) -> tuple:
     d = json.loads(path.read_text())
-    comps = tuple(sorted((n, c["fmu"], c.get("step"), tuple(sorted(c.get("parameters", {}))))
-                         for n, c in d["components"].items()))
+    comps = tuple(
+        sorted((n, c["fmu"], c.get("step"), tuple(sorted(c.get("parameters", {})))) for n, c in d["components"].items())
+    )
     cons = tuple(sorted((c["from"], c["to"]) for c in d["connections"]))
-    alg = {k: v for k, v in d.get("algorithm", {}).items() if k in ("name", "group", "unblended", "input_blend",
-                                                                     "order", "break_connections")}
+    alg = {
+        k: v
+        for k, v in d.get("algorithm", {}).items()
+        if k in ("name", "group", "unblended", "input_blend", "order", "break_connections")
+    }
     rec = d.get("recording", {})
     return comps, cons, json.dumps(alg, sort_keys=True), tuple(rec.get("signals") or ()), rec.get("refresh_outputs")
 

@@ -1,5 +1,6 @@
 """Signal inputs from CSV/Parquet files (orchestrator/signals.py), start values of unconnected
 inputs and results.csv precision, on toy pythonfmu FMUs (tests/signal_toys)."""
+
 from __future__ import annotations
 
 import argparse
@@ -38,9 +39,14 @@ def _signal_rows() -> pd.DataFrame:
 
 
 def _scenario(folder: Path, fmu: Path, inputs: list[dict], **extra) -> Path:
-    data = {"stop_time": 1.0, "step": H, "components": {"toy": {"fmu": str(fmu)}},
-            "inputs": inputs, "algorithm": {"name": "jacobi"},
-            "recording": {"signals": ["toy.y", "toy.u_out", "toy.n_out"]}}
+    data = {
+        "stop_time": 1.0,
+        "step": H,
+        "components": {"toy": {"fmu": str(fmu)}},
+        "inputs": inputs,
+        "algorithm": {"name": "jacobi"},
+        "recording": {"signals": ["toy.y", "toy.u_out", "toy.n_out"]},
+    }
     data.update(extra)
     path = folder / "scenario.json"
     path.write_text(json.dumps(data))
@@ -56,20 +62,35 @@ def test_csv_input_reproduces_fmpy_simulate_fmu(toys, tmp_path):
 
     rows = _signal_rows()
     rows.to_csv(tmp_path / "signals.csv", index=False)
-    path = _scenario(tmp_path, toys["ToyIntegrator"],
-                     [{"to": "toy.u", "file": "signals.csv"}, {"to": "toy.n", "file": "signals.csv"}],
-                     recording={"signals": ["toy.y", "toy.u_out", "toy.n_out"], "refresh_outputs": False})
+    path = _scenario(
+        tmp_path,
+        toys["ToyIntegrator"],
+        [{"to": "toy.u", "file": "signals.csv"}, {"to": "toy.n", "file": "signals.csv"}],
+        recording={"signals": ["toy.y", "toy.u_out", "toy.n_out"], "refresh_outputs": False},
+    )
     prep = prepare(path)
     result, _ = run_prepared(prep, None, progress=False)
     assert result.complete, result.error
     assert result.statistics["stepping_loop"] == "native" or find_c_compiler() is None
     # fmpy in its own process (one host of pythonfmu FMUs per process); its CSV is round-trip exact
-    code = ("import sys, fmpy; from fmpy.util import read_csv, write_csv; "
-            "r = fmpy.simulate_fmu(sys.argv[1], start_time=0.0, stop_time=1.0, step_size=1e-3, "
-            "output_interval=1e-3, input=read_csv(sys.argv[2]), output=['y', 'u_out', 'n_out']); "
-            "write_csv(sys.argv[3], r)")
-    subprocess.run([sys.executable, "-c", code, str(toys["ToyIntegrator"]), str(tmp_path / "signals.csv"),
-                    str(tmp_path / "fmpy.csv")], check=True, timeout=120)
+    code = (
+        "import sys, fmpy; from fmpy.util import read_csv, write_csv; "
+        "r = fmpy.simulate_fmu(sys.argv[1], start_time=0.0, stop_time=1.0, step_size=1e-3, "
+        "output_interval=1e-3, input=read_csv(sys.argv[2]), output=['y', 'u_out', 'n_out']); "
+        "write_csv(sys.argv[3], r)"
+    )
+    subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            code,
+            str(toys["ToyIntegrator"]),
+            str(tmp_path / "signals.csv"),
+            str(tmp_path / "fmpy.csv"),
+        ],
+        check=True,
+        timeout=120,
+    )
     ref = read_csv(tmp_path / "fmpy.csv")
     frame = result.frame
     assert len(frame) == len(ref) == 1001
@@ -90,10 +111,23 @@ def test_parquet_hold_time_shift_scale_and_unit(toys, tmp_path):
     """Parquet file in ms, time_scale 1e-3, shift 0.2 s, value scale/offset, hold: y is the exact
     integral of the piecewise-constant input."""
     pd.DataFrame({"t_ms": [-200.0, 300.0, 1000.0], "v": [1.0, 3.0, 3.0]}).to_parquet(tmp_path / "u.parquet")
-    path = _scenario(tmp_path, toys["ToyIntegrator"],
-                     [{"to": "toy.u", "file": "u.parquet", "column": "v", "time_column": "t_ms",
-                       "time_scale": 1e-3, "time_shift": 0.2, "scale": 0.5, "offset": 1.0,
-                       "interpolation": "hold"}])
+    path = _scenario(
+        tmp_path,
+        toys["ToyIntegrator"],
+        [
+            {
+                "to": "toy.u",
+                "file": "u.parquet",
+                "column": "v",
+                "time_column": "t_ms",
+                "time_scale": 1e-3,
+                "time_shift": 0.2,
+                "scale": 0.5,
+                "offset": 1.0,
+                "interpolation": "hold",
+            }
+        ],
+    )
     prep = prepare(path)
     assert any("u.parquet" in n and "hold" in n for n in prep.notes)
     result, paths = run_prepared(prep, tmp_path / "out", progress=False, plots=False)
@@ -109,8 +143,7 @@ def test_parquet_hold_time_shift_scale_and_unit(toys, tmp_path):
 
 def test_results_csv_round_trips_the_parquet_values(toys, tmp_path):
     _signal_rows().to_csv(tmp_path / "signals.csv", index=False)
-    path = _scenario(tmp_path, toys["ToyIntegrator"], [{"to": "toy.u", "file": "signals.csv"}],
-                     stop_time=0.2)
+    path = _scenario(tmp_path, toys["ToyIntegrator"], [{"to": "toy.u", "file": "signals.csv"}], stop_time=0.2)
     result, paths = run_prepared(prepare(path), tmp_path / "out", progress=False, plots=False)
     assert result.complete
     csv = pd.read_csv(paths["csv"])
@@ -155,6 +188,7 @@ def test_unconnected_input_without_start_value_is_an_error(toys, tmp_path):
 
 
 # -- every bad-file case: one issue naming the file, the row/line and the column ---------------
+
 
 def _write(folder: Path, name: str, text: str) -> None:
     (folder / name).write_text(text)
@@ -201,14 +235,20 @@ def test_bad_parquet_names_the_row(toys, tmp_path):
         prepare(path)
 
 
-@pytest.mark.parametrize("spec, where, fragment", [
-    ({"to": "toy.u", "file": "missing.csv"}, "$.inputs[0]", "signal file not found"),
-    ({"to": "toy.u", "file": "data.txt"}, "$.inputs[0]", "unsupported file type '.txt'"),
-    ({"to": "toy.y", "file": "ok.csv"}, "$.inputs[0].to", "causality 'output'; expected an input"),
-    ({"to": "toy.uu", "file": "ok.csv"}, "$.inputs[0].to", "did you mean 'u'"),
-    ({"to": "toy.n", "file": "ok.csv", "column": "u", "interpolation": "linear"}, "$.inputs[0].interpolation",
-     "expected 'hold'"),
-])
+@pytest.mark.parametrize(
+    "spec, where, fragment",
+    [
+        ({"to": "toy.u", "file": "missing.csv"}, "$.inputs[0]", "signal file not found"),
+        ({"to": "toy.u", "file": "data.txt"}, "$.inputs[0]", "unsupported file type '.txt'"),
+        ({"to": "toy.y", "file": "ok.csv"}, "$.inputs[0].to", "causality 'output'; expected an input"),
+        ({"to": "toy.uu", "file": "ok.csv"}, "$.inputs[0].to", "did you mean 'u'"),
+        (
+            {"to": "toy.n", "file": "ok.csv", "column": "u", "interpolation": "linear"},
+            "$.inputs[0].interpolation",
+            "expected 'hold'",
+        ),
+    ],
+)
 def test_bad_signal_target_or_file(toys, tmp_path, spec, where, fragment):
     _write(tmp_path, "ok.csv", "time,u\n0,1\n1,2\n")
     _write(tmp_path, "data.txt", "time,u\n0,1\n1,2\n")
@@ -221,9 +261,12 @@ def test_bad_signal_target_or_file(toys, tmp_path, spec, where, fragment):
 
 def test_input_driven_twice_is_an_error(toys, tmp_path):
     _write(tmp_path, "ok.csv", "time,u\n0,1\n1,2\n")
-    path = _scenario(tmp_path, toys["ToyIntegrator"],
-                     [{"to": "toy.u", "file": "ok.csv"}, {"to": "toy.u", "file": "ok.csv"}],
-                     components={"toy": {"fmu": str(toys["ToyIntegrator"]), "parameters": {"n": 1}}})
+    path = _scenario(
+        tmp_path,
+        toys["ToyIntegrator"],
+        [{"to": "toy.u", "file": "ok.csv"}, {"to": "toy.u", "file": "ok.csv"}],
+        components={"toy": {"fmu": str(toys["ToyIntegrator"]), "parameters": {"n": 1}}},
+    )
     data = json.loads(path.read_text())
     data["inputs"].append({"to": "toy.n", "file": "ok.csv", "column": "u"})
     path.write_text(json.dumps(data))
@@ -276,13 +319,18 @@ def test_settle_holds_the_first_value_and_a_slower_component_samples_at_its_step
     rows = pd.DataFrame({"time": np.round(np.arange(0.0, 0.3 + 1e-9, 0.01), 10)})
     rows["u"] = np.floor(rows["time"] * 100.0 + 1e-9)  # 0, 1, 2, ... per 10 ms row
     rows.to_csv(tmp_path / "s.csv", index=False)
-    data = {"stop_time": 0.3, "step": H,
-            "components": {"lag": {"fmu": str(toys["ToyLag"])},
-                           "toy": {"fmu": str(toys["ToyIntegrator"]), "step": 0.005}},
-            "inputs": [{"to": "lag.u", "file": "s.csv", "offset": 1.0, "scale": 0.0},
-                       {"to": "toy.u", "file": "s.csv", "interpolation": "hold"}],
-            "algorithm": {"name": "gauss_seidel"}, "initialisation": {"settle": {"duration": 0.5}},
-            "recording": {"signals": ["lag.x", "toy.y"]}}
+    data = {
+        "stop_time": 0.3,
+        "step": H,
+        "components": {"lag": {"fmu": str(toys["ToyLag"])}, "toy": {"fmu": str(toys["ToyIntegrator"]), "step": 0.005}},
+        "inputs": [
+            {"to": "lag.u", "file": "s.csv", "offset": 1.0, "scale": 0.0},
+            {"to": "toy.u", "file": "s.csv", "interpolation": "hold"},
+        ],
+        "algorithm": {"name": "gauss_seidel"},
+        "initialisation": {"settle": {"duration": 0.5}},
+        "recording": {"signals": ["lag.x", "toy.y"]},
+    }
     (tmp_path / "s.json").write_text(json.dumps(data))
     result, _ = run_prepared(prepare(tmp_path / "s.json"), None, progress=False)
     assert result.complete, result.error
@@ -328,8 +376,11 @@ def test_signal_inputs_compiled_and_python_loops_agree_bit_for_bit(toys, tmp_pat
     if find_c_compiler() is None:
         pytest.skip("no C compiler: only the Python loop exists here")
     _signal_rows().to_csv(tmp_path / "signals.csv", index=False)
-    path = _scenario(tmp_path, toys["ToyIntegrator"],
-                     [{"to": "toy.u", "file": "signals.csv"}, {"to": "toy.n", "file": "signals.csv"}])
+    path = _scenario(
+        tmp_path,
+        toys["ToyIntegrator"],
+        [{"to": "toy.u", "file": "signals.csv"}, {"to": "toy.n", "file": "signals.csv"}],
+    )
     prep = prepare(path)
     frames = {}
     for native in (True, False):

@@ -3,6 +3,7 @@
 Upland sandy loam braking at 4024 N, sr = -4.77: W(z) = F_z at z = 0.270, 0.312 and 0.339 m; the rule
 is the first root met as the wheel sinks from the surface.
 """
+
 from __future__ import annotations
 
 import numpy as np

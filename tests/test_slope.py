@@ -1,4 +1,5 @@
 """Longitudinal motion, slip (Eqs. 5.1-5.3) and gentle slopes (Section 5.6, Figs. 5.8-5.10)."""
+
 from __future__ import annotations
 
 import math

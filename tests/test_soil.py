@@ -1,4 +1,5 @@
 """Soil catalogue and wheel geometry (thesis Tables 2.2 / 5.1, docs/models.md §7.3, Section 5.3.2)."""
+
 from __future__ import annotations
 
 import math
@@ -95,8 +96,12 @@ def test_user_soil_round_trip_and_unknown_keys() -> None:
 def test_wheel_geometry_and_validation() -> None:
     assert (DEFAULT_WHEEL.radius_m, DEFAULT_WHEEL.width_m, DEFAULT_WHEEL.treaded) == (0.4, 0.2, False)
     assert Wheel(void_ratio=0.3).treaded
-    for kwargs, field in [(dict(radius_m=0.0), "radius_m"), (dict(width_m=-1.0), "width_m"),
-                          (dict(void_ratio=0.95), "void_ratio"), (dict(radius_m=float("inf")), "radius_m")]:
+    for kwargs, field in [
+        (dict(radius_m=0.0), "radius_m"),
+        (dict(width_m=-1.0), "width_m"),
+        (dict(void_ratio=0.95), "void_ratio"),
+        (dict(radius_m=float("inf")), "radius_m"),
+    ]:
         with pytest.raises(ValueError, match=field):
             Wheel(**kwargs)
     assert Wheel.from_dict(Wheel(0.5, 0.3, 0.2).to_dict()) == Wheel(0.5, 0.3, 0.2)

@@ -5,6 +5,7 @@ Jacobi run bit for bit) and on a package we did not export: a SystemStructure.ss
 hand after the SSP 1.0 standard's examples (inline and .ssv parameter sets, a .ssm parameter
 mapping with a linear transformation, OSP step annotations), run by us and by libcosim.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,26 +40,35 @@ def _cache(tmp_path, monkeypatch):
 
 
 def _run(path, out, overrides=()) -> int:
-    args = argparse.Namespace(scenario=Path(path), overrides=list(overrides), out=out, no_plots=True,
-                              no_progress=True)
+    args = argparse.Namespace(scenario=Path(path), overrides=list(overrides), out=out, no_plots=True, no_progress=True)
     return run_cmd.main(args, resolver=_no_builtin)
 
 
 def _two_body(step: float = 0.001, stop: float = 0.5) -> dict:
     """Body on a spring-damper on a wheel on a tyre spring (stable with Jacobi at 1 ms)."""
-    return {"stop_time": stop, "step": step, "algorithm": {"name": "jacobi"},
-            "components": {
-                "body": {"fmu": "ToyMass2.fmu", "parameters": {"m": 400.0, "x0": 0.05, "F2": 0.0}},
-                "wheel": {"fmu": "ToyMass2.fmu", "parameters": {"m": 40.0}},
-                "susp": {"fmu": "ToySpring.fmu", "parameters": {"k": 15e3, "c": 1000.0}},
-                "tyre": {"fmu": "ToySpring.fmu", "parameters": {"k": 150e3, "x1": 0.0, "v1": 0.0}}},
-            "connections": [
-                {"from": "wheel.x", "to": "susp.x1"}, {"from": "wheel.v", "to": "susp.v1"},
-                {"from": "body.x", "to": "susp.x2"}, {"from": "body.v", "to": "susp.v2"},
-                {"from": "susp.F2", "to": "body.F1"}, {"from": "susp.F1", "to": "wheel.F1"},
-                {"from": "wheel.x", "to": "tyre.x2"}, {"from": "wheel.v", "to": "tyre.v2"},
-                {"from": "tyre.F2", "to": "wheel.F2"}],
-            "recording": {"signals": ["body.x", "wheel.x", "susp.F1"], "refresh_outputs": False}}
+    return {
+        "stop_time": stop,
+        "step": step,
+        "algorithm": {"name": "jacobi"},
+        "components": {
+            "body": {"fmu": "ToyMass2.fmu", "parameters": {"m": 400.0, "x0": 0.05, "F2": 0.0}},
+            "wheel": {"fmu": "ToyMass2.fmu", "parameters": {"m": 40.0}},
+            "susp": {"fmu": "ToySpring.fmu", "parameters": {"k": 15e3, "c": 1000.0}},
+            "tyre": {"fmu": "ToySpring.fmu", "parameters": {"k": 150e3, "x1": 0.0, "v1": 0.0}},
+        },
+        "connections": [
+            {"from": "wheel.x", "to": "susp.x1"},
+            {"from": "wheel.v", "to": "susp.v1"},
+            {"from": "body.x", "to": "susp.x2"},
+            {"from": "body.v", "to": "susp.v2"},
+            {"from": "susp.F2", "to": "body.F1"},
+            {"from": "susp.F1", "to": "wheel.F1"},
+            {"from": "wheel.x", "to": "tyre.x2"},
+            {"from": "wheel.v", "to": "tyre.v2"},
+            {"from": "tyre.F2", "to": "wheel.F2"},
+        ],
+        "recording": {"signals": ["body.x", "wheel.x", "susp.F1"], "refresh_outputs": False},
+    }
 
 
 def test_round_trip_of_our_export_reproduces_the_json_run(toys, tmp_path, capsys):
@@ -245,8 +255,12 @@ def libcosim_subset(ssd: str) -> str:
     ssd = ssd.replace(_MAPPED, _INLINE)
     head, tail = ssd.split('<ssd:Component name="ground"', 1)
     comp, rest = tail.split("</ssd:Component>", 1)
-    ssd = head + '<ssd:Component name="ground"' + comp.replace("</ssd:Connectors>", "</ssd:Connectors>" + _GROUND, 1) \
-        .rstrip() + rest
+    ssd = (
+        head
+        + '<ssd:Component name="ground"'
+        + comp.replace("</ssd:Connectors>", "</ssd:Connectors>" + _GROUND, 1).rstrip()
+        + rest
+    )
     return ssd.replace('<ssv:Parameter name="ground.k"><ssv:Real value="150000"/></ssv:Parameter>', "")
 
 
@@ -295,8 +309,10 @@ def test_hand_written_package_matches_libcosim(toys, tmp_path):
 
 
 def test_unsupported_or_broken_packages_name_the_element(toys, tmp_path):
-    bad = SSD.replace('<ssd:Component name="ground" source="resources/ToySpring.fmu">',
-                      '<ssd:Component name="ground" source="resources/Missing.fmu">')
+    bad = SSD.replace(
+        '<ssd:Component name="ground" source="resources/ToySpring.fmu">',
+        '<ssd:Component name="ground" source="resources/Missing.fmu">',
+    )
     with pytest.raises(ScenarioError) as err:
         scenario_dict_from_ssp(_hand_written(toys, tmp_path / "bad.ssp", bad))
     assert "ssd:Component[ground]: source 'resources/Missing.fmu' is not in the package" in str(err.value)

@@ -3,6 +3,7 @@ shortened stop time; the study generator reproduces the committed study files; s
 
 (That each file matches the published JSON schema is ``test_scenario_validation``'s job; running
 cases on Dask is ``test_sweep``'s.)"""
+
 from __future__ import annotations
 
 import json
@@ -48,8 +49,9 @@ def _overrides(data: dict, pluts: dict[str, Path]) -> list[str]:
     overrides = [f"stop_time={STOP_S}"]
     for name, comp in data["components"].items():
         params = comp.get("parameters", {})
-        if comp["fmu"] in ("TyreSoil", "TractionController") or (comp["fmu"] == "QuarterCarNMPCController"
-                                         and params.get("prediction") == "off_road"):
+        if comp["fmu"] in ("TyreSoil", "TractionController") or (
+            comp["fmu"] == "QuarterCarNMPCController" and params.get("prediction") == "off_road"
+        ):
             soil = params.get("soil", "dry_sand")
             overrides.append(f"{name}.plut_file={json.dumps(str(pluts[soil]))}")
     if data.get("initialisation", {}).get("settle"):
@@ -93,8 +95,7 @@ def test_scenario_validates_and_runs_shortened(path: Path, coarse_pluts: dict[st
         assert set(kpis) == {k.name for k in prep.scenario.kpis}
         for spec in prep.scenario.kpis:  # only a settling time can need more than STOP_S of run
             value = kpis[spec.name]
-            assert (isinstance(value, float) and np.isfinite(value)) or spec.kind == "settling_time", \
-                (spec.name, value)
+            assert (isinstance(value, float) and np.isfinite(value)) or spec.kind == "settling_time", (spec.name, value)
 
 
 def test_study_generator_matches_committed_files() -> None:

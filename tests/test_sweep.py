@@ -1,5 +1,6 @@
 """cosim sweep: sweep-file validation, case expansion, Dask execution with retries and a killed worker,
 identical per-case results to serial runs."""
+
 from __future__ import annotations
 
 import json
@@ -63,10 +64,14 @@ def toy_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("sweep_toy")
     (d / "ToyCase.py").write_text(TOY_SOURCE)
     FmuBuilder.build_FMU(d / "ToyCase.py", dest=d)
-    scenario = {"name": "toy", "stop_time": STOP_S, "step": 0.001,
-                "components": {"toy": {"fmu": "ToyCase.fmu", "parameters": {"rate": 1.0}}},
-                "algorithm": {"name": "jacobi"},
-                "kpis": [{"name": "y_final", "kind": "final", "signal": "toy.y"}]}
+    scenario = {
+        "name": "toy",
+        "stop_time": STOP_S,
+        "step": 0.001,
+        "components": {"toy": {"fmu": "ToyCase.fmu", "parameters": {"rate": 1.0}}},
+        "algorithm": {"name": "jacobi"},
+        "kpis": [{"name": "y_final", "kind": "final", "signal": "toy.y"}],
+    }
     (d / "toy.json").write_text(json.dumps(scenario))
     return d
 
@@ -92,8 +97,16 @@ def test_bad_sweep_file_names_file_and_json_path(tmp_path: Path) -> None:
     with pytest.raises(sw.SweepError) as info:  # only the range branch of list | range is reported
         sw.load_sweep(f)
     assert [i.json_path for i in info.value.issues] == ["$.grid.a.b.num"]
-    f = write_sweep(tmp_path / "bad5.json", {"scenario": "x.json", "grid": {"a.b": [1]}, "findings": [
-        {"claim": "c", "kpi": "kpi1", "better": "higher", "mode": "gain", "cases": ["A"], "than": ["B", "B0"]}]})
+    f = write_sweep(
+        tmp_path / "bad5.json",
+        {
+            "scenario": "x.json",
+            "grid": {"a.b": [1]},
+            "findings": [
+                {"claim": "c", "kpi": "kpi1", "better": "higher", "mode": "gain", "cases": ["A"], "than": ["B", "B0"]}
+            ],
+        },
+    )
     with pytest.raises(sw.SweepError, match=r"\$\.findings\[0\].*mode 'gain' needs cases = \[case, its baseline\]"):
         sw.load_sweep(f)
     assert cli_main(["sweep", str(tmp_path / "missing.json")]) == 2
@@ -103,11 +116,18 @@ def test_bad_sweep_file_names_file_and_json_path(tmp_path: Path) -> None:
 
 
 def test_expansion_crosses_cases_with_grid_and_scales_ranges(tmp_path: Path) -> None:
-    f = write_sweep(tmp_path / "s.json", {
-        "scenario": "base.json", "set": {"stop_time": 1.0},
-        "grid": {"tyre.slope": {"start": -10, "stop": 10, "step": 5, "scale": math.pi / 180}},
-        "cases": [{"label": "sand", "set": {"tyre.soil": "dry_sand"}},
-                  {"label": "loam", "scenario": "other.json", "set": {"tyre.soil": "upland_sandy_loam"}}]})
+    f = write_sweep(
+        tmp_path / "s.json",
+        {
+            "scenario": "base.json",
+            "set": {"stop_time": 1.0},
+            "grid": {"tyre.slope": {"start": -10, "stop": 10, "step": 5, "scale": math.pi / 180}},
+            "cases": [
+                {"label": "sand", "set": {"tyre.soil": "dry_sand"}},
+                {"label": "loam", "scenario": "other.json", "set": {"tyre.soil": "upland_sandy_loam"}},
+            ],
+        },
+    )
     cases = sw.expand_cases(sw.load_sweep(f), f)
     assert len(cases) == 10 and [c.case_id for c in cases][:2] == ["case_000", "case_001"]
     slopes = [c.varied["tyre.slope"] for c in cases[:5]]
@@ -125,25 +145,36 @@ def test_dask_sweep_retries_records_a_killed_worker_and_matches_serial(toy_dir: 
     case that fails once succeeds on the retry; a case that always raises fails with its message."""
     qc_set = {"stop_time": 0.15, "road.start": 0.05}
     toy = str(toy_dir / "toy.json")
-    f = write_sweep(tmp_path / "mixed.json", {
-        "name": "mixed",
-        "cases": [
-            {"label": "qc soft", "scenario": str(QC_SCENARIO), "set": {**qc_set, "damper.I_cmd": 0.0}},
-            {"label": "qc hard", "scenario": str(QC_SCENARIO), "set": {**qc_set, "damper.I_cmd": 1.0}},
-            {"label": "toy 2", "scenario": toy, "set": {"toy.rate": 2.0}},
-            {"label": "toy crash", "scenario": toy, "set": {"toy.mode": 1}},
-            {"label": "toy flaky", "scenario": toy, "set": {"toy.mode": 3, "toy.marker": str(tmp_path / "marker")}},
-            {"label": "toy raises", "scenario": toy, "set": {"toy.mode": 2}},
-            {"label": "toy 3", "scenario": toy, "set": {"toy.rate": 3.0}},
-        ]})
+    f = write_sweep(
+        tmp_path / "mixed.json",
+        {
+            "name": "mixed",
+            "cases": [
+                {"label": "qc soft", "scenario": str(QC_SCENARIO), "set": {**qc_set, "damper.I_cmd": 0.0}},
+                {"label": "qc hard", "scenario": str(QC_SCENARIO), "set": {**qc_set, "damper.I_cmd": 1.0}},
+                {"label": "toy 2", "scenario": toy, "set": {"toy.rate": 2.0}},
+                {"label": "toy crash", "scenario": toy, "set": {"toy.mode": 1}},
+                {"label": "toy flaky", "scenario": toy, "set": {"toy.mode": 3, "toy.marker": str(tmp_path / "marker")}},
+                {"label": "toy raises", "scenario": toy, "set": {"toy.mode": 2}},
+                {"label": "toy 3", "scenario": toy, "set": {"toy.rate": 3.0}},
+            ],
+        },
+    )
     out = tmp_path / "out"
     code = cli_main(["sweep", str(f), "--out", str(out), "--workers", "2", "--no-progress"])
     assert code == 1  # some cases failed
     table = pd.read_parquet(out / "results.parquet")
     assert len(pd.read_csv(out / "results.csv")) == len(table) == 7
     st = dict(zip(table["label"], table["status"]))
-    assert st == {"qc soft": "complete", "qc hard": "complete", "toy 2": "complete", "toy crash": "failed",
-                  "toy flaky": "complete", "toy raises": "failed", "toy 3": "complete"}
+    assert st == {
+        "qc soft": "complete",
+        "qc hard": "complete",
+        "toy 2": "complete",
+        "toy crash": "failed",
+        "toy flaky": "complete",
+        "toy raises": "failed",
+        "toy 3": "complete",
+    }
     row = table.set_index("label")
     assert "worker process died" in row.loc["toy crash", "error"] and row.loc["toy crash", "attempts"] == 2
     assert "stopped early" in row.loc["toy raises", "error"] and row.loc["toy raises", "attempts"] == 2
@@ -193,13 +224,28 @@ def test_local_cluster_starts_in_the_background_with_case_modules_preloaded() ->
     try:
         with Client(sw.cluster_from(starting, timeout_s=90)) as client:
             sw.wait_for_workers(client, 1, timeout_s=90)
-            loaded = client.run(lambda: [m for m in ("mr_cosim.orchestrator.runner", "mr_cosim.commands.run",
-                                                     "mr_cosim.fmus.mr_damper_fmu", "mr_cosim.fmus.nmpc_quarter_car_fmu")
-                                         if m in sys.modules])
+            loaded = client.run(
+                lambda: [
+                    m
+                    for m in (
+                        "mr_cosim.orchestrator.runner",
+                        "mr_cosim.commands.run",
+                        "mr_cosim.fmus.mr_damper_fmu",
+                        "mr_cosim.fmus.nmpc_quarter_car_fmu",
+                    )
+                    if m in sys.modules
+                ]
+            )
     finally:
         sw.discard_cluster(starting)
-    assert list(loaded.values()) == [["mr_cosim.orchestrator.runner", "mr_cosim.commands.run", "mr_cosim.fmus.mr_damper_fmu",
-                                      "mr_cosim.fmus.nmpc_quarter_car_fmu"]]
+    assert list(loaded.values()) == [
+        [
+            "mr_cosim.orchestrator.runner",
+            "mr_cosim.commands.run",
+            "mr_cosim.fmus.mr_damper_fmu",
+            "mr_cosim.fmus.nmpc_quarter_car_fmu",
+        ]
+    ]
 
 
 def _in_process_cluster(n_workers: int):
@@ -230,8 +276,9 @@ def test_a_sweep_whose_workers_all_died_says_so_instead_of_waiting(tmp_path: Pat
                 assert not client.nthreads()
 
         t0 = time.monotonic()
-        outcomes = sw.run_cases_dask(cases, tmp_path, client, retries=0, progress=progress,
-                                     worker_timeout_s=2.0, poll_s=0.1)
+        outcomes = sw.run_cases_dask(
+            cases, tmp_path, client, retries=0, progress=progress, worker_timeout_s=2.0, poll_s=0.1
+        )
         waited = time.monotonic() - t0
     assert [oc.status for oc in outcomes] == ["complete", "failed", "failed"]
     assert reported == ["case_000", "case_001", "case_002"]  # every case reported once
@@ -248,6 +295,7 @@ def test_waiting_for_workers_that_never_come_is_a_clear_error() -> None:
     with _in_process_cluster(0) as cluster, Client(cluster) as client:
         with pytest.raises(sw.NoWorkers, match=r"waited 1 s for 2 Dask worker\(s\) at .*; 0 came up"):
             sw.wait_for_workers(client, 2, timeout_s=1.0)
-        oc, = sw.run_cases_dask([sw.Case("case_000", "c", Path("s.json"), (), {})], Path("."), client,
-                                worker_timeout_s=1.0, poll_s=0.1)
+        (oc,) = sw.run_cases_dask(
+            [sw.Case("case_000", "c", Path("s.json"), (), {})], Path("."), client, worker_timeout_s=1.0, poll_s=0.1
+        )
     assert oc.status == "failed" and oc.attempts == 0 and "no Dask worker alive" in oc.error

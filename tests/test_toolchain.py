@@ -1,4 +1,5 @@
 """Cache folder and compiler lookup shared by the builder, the compiled loop and the P-LUT cache."""
+
 from __future__ import annotations
 
 from pathlib import Path

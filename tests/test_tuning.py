@@ -1,4 +1,5 @@
 """Offline tuning (mr_cosim.tuning): objective of Eqs. 6.3 / 6.7 and reproducibility with a seed."""
+
 from __future__ import annotations
 
 import json
@@ -41,8 +42,9 @@ def test_bad_bounds_are_named():
 
 def test_same_seed_gives_the_same_gains(tmp_path, monkeypatch):
     monkeypatch.setenv("MRCOSIM_FMU_DIR", str(tmp_path / "fmus"))
-    problem = TuningProblem(str(SCENARIO), CONTROLLERS["pid"],
-                            overrides=("stop_time=0.6", 'algorithm={"name": "jacobi"}'))
+    problem = TuningProblem(
+        str(SCENARIO), CONTROLLERS["pid"], overrides=("stop_time=0.6", 'algorithm={"name": "jacobi"}')
+    )
     kw = dict(seed=7, maxiter=0, popsize=2, local_maxfev=3, workers=2, progress=False)
     a, b = tune(problem, **kw), tune(problem, **kw)
     assert np.array_equal(a.x, b.x) and a.objective == b.objective

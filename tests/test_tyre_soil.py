@@ -1,4 +1,5 @@
 """Rigid-wheel force model (Eqs. 5.5-5.13) and bisection sinkage (Section 5.3.2, Appendix D)."""
+
 from __future__ import annotations
 
 import math
@@ -33,9 +34,11 @@ def _quad_forces(m: RigidWheelModel, z: float, sr: float) -> tuple[float, float,
         return float(m.shear_stress(t, z, sr))
 
     out = []
-    for f in (lambda t: (1 - v) * p(t) * math.cos(t) + tau(t) * math.sin(t),
-              lambda t: tau(t) * math.cos(t) - (1 - v) * p(t) * math.sin(t),
-              tau):
+    for f in (
+        lambda t: (1 - v) * p(t) * math.cos(t) + tau(t) * math.sin(t),
+        lambda t: tau(t) * math.cos(t) - (1 - v) * p(t) * math.sin(t),
+        tau,
+    ):
         val = sum(quad(f, a, b, epsabs=1e-12, epsrel=1e-12, limit=400)[0] for a, b in ((thr, thM), (thM, th0)))
         out.append(val)
     Rr, b = m.wheel.radius_m, m.wheel.width_m
@@ -72,7 +75,9 @@ def test_batch_and_scalar_paths_agree() -> None:
     for i in range(0, 50, 7):
         for j in range(0, 50, 5):
             sc = m.forces_scalar(z[i], s[j])
-            np.testing.assert_allclose(sc, [batch.W_N[i, j], batch.Fx_N[i, j], batch.torque_Nm[i, j]], rtol=1e-11, atol=1e-9)
+            np.testing.assert_allclose(
+                sc, [batch.W_N[i, j], batch.Fx_N[i, j], batch.torque_Nm[i, j]], rtol=1e-11, atol=1e-9
+            )
 
 
 def test_lift_off_gives_exact_zero_and_sinkage_is_clipped_to_radius() -> None:
@@ -150,7 +155,9 @@ def test_zero_slip_sinkage_is_of_the_order_of_bekkers_closed_form(name: str) -> 
     """docs/models.md §7.3: z0 = [3W / ((3 - n)(k_c + b k_phi) sqrt(D))]^(2/(2n+1)), within a factor 1.5."""
     s = SOILS[name]
     F = np.array([4000.0, 5000.0, 6000.0])
-    bekker = (3 * F / ((3 - s.n) * (s.k_c_N_per_m_n1 + B * s.k_phi_N_per_m_n2) * math.sqrt(2 * R))) ** (2 / (2 * s.n + 1))
+    bekker = (3 * F / ((3 - s.n) * (s.k_c_N_per_m_n1 + B * s.k_phi_N_per_m_n2) * math.sqrt(2 * R))) ** (
+        2 / (2 * s.n + 1)
+    )
     expected = {"dry_sand": [0.095, 0.109, 0.122], "upland_sandy_loam": [0.071, 0.081, 0.091]}[name]
     np.testing.assert_allclose(bekker, expected, atol=1e-3)  # our reading of the check itself
     z = static_sinkage(RigidWheelModel(s), F, 0.0, tol_N=0.1).z_m

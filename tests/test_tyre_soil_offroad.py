@@ -1,4 +1,5 @@
 """Quarter car on soft soil: static equilibrium (Fig. 5.13) and quasi-static unsprung motion (5.7.1)."""
+
 from __future__ import annotations
 
 import math

@@ -13,6 +13,7 @@ so that the wheel torque ``T(F_n, sr)`` stays at or below ``T_max``, and so that
 
 Forward drive only (``V_x < 0`` is treated as standstill: the wheel keeps turning forwards).
 """
+
 from __future__ import annotations
 
 import math
@@ -61,8 +62,14 @@ class TractionController:
         slope_rad: terrain slope; the load normal to the terrain is ``F_z cos(slope)``.
     """
 
-    def __init__(self, plut: PLUT, T_max_Nm: float = 1500.0, omega_max_rad_s: float = OMEGA_30KMH_RAD_S,
-                 slip_target: float | None = None, slope_rad: float = 0.0) -> None:
+    def __init__(
+        self,
+        plut: PLUT,
+        T_max_Nm: float = 1500.0,
+        omega_max_rad_s: float = OMEGA_30KMH_RAD_S,
+        slip_target: float | None = None,
+        slope_rad: float = 0.0,
+    ) -> None:
         if not isinstance(plut, PLUT):
             raise TypeError(f"plut must be a mr_cosim.components.terrain.plut.PLUT, got {type(plut).__name__}")
         for name, v in (("T_max_Nm", T_max_Nm), ("omega_max_rad_s", omega_max_rad_s)):

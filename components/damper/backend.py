@@ -13,6 +13,7 @@ Usage::
 ``resolve_backend`` also accepts the ``numpy`` or ``casadi`` module itself (``xp=np``),
 which is how callers state a backend explicitly.
 """
+
 from __future__ import annotations
 
 import math

@@ -16,6 +16,7 @@ along the same exponential.
 All functions are elementwise and accept floats or numpy arrays; the ones marked "any
 backend" also accept casadi symbols (the NMPC discretises the lag with them).
 """
+
 from __future__ import annotations
 
 import math
@@ -54,8 +55,7 @@ class CurrentClippedWarning(UserWarning):
 
 
 def _check_tau_dt(tau_s: float, dt_s: Any) -> None:
-    if (type(tau_s) is float and type(dt_s) is float
-            and 0.0 < tau_s < math.inf and 0.0 <= dt_s < math.inf):
+    if type(tau_s) is float and type(dt_s) is float and 0.0 < tau_s < math.inf and 0.0 <= dt_s < math.inf:
         return  # the per-step case (two valid Python floats; NaN fails the comparisons)
     if not (isinstance(tau_s, (int, float)) and math.isfinite(tau_s) and tau_s > 0.0):
         raise ValueError(f"tau_s: expected a finite time constant > 0 s, got {tau_s!r}")
@@ -74,8 +74,7 @@ def lag_decay(dt_s: Any, tau_s: float = TAU_S) -> Any:
     return np.exp(-np.asarray(dt_s, dtype=float) / tau_s)
 
 
-def lag_step(i_eff_A: Any, i_cmd_A: Any, dt_s: Any, tau_s: float = TAU_S,
-             xp: Backend | None = None) -> Any:
+def lag_step(i_eff_A: Any, i_cmd_A: Any, dt_s: Any, tau_s: float = TAU_S, xp: Backend | None = None) -> Any:
     """Effective current after one step ``dt_s`` [s] with ``i_cmd_A`` held (exact ZOH).
 
     ``i_eff[k+1] = i_cmd + (i_eff[k] - i_cmd) exp(-dt/tau)`` (Section 3.5). Any backend:
@@ -127,8 +126,9 @@ def lag_mean_current(i_eff_A: Any, i_cmd_A: Any, dt_s: float, tau_s: float = TAU
     return float(out) if np.ndim(out) == 0 else out
 
 
-def lag_energy_J(i_eff_A: Any, i_cmd_A: Any, dt_s: float, tau_s: float = TAU_S,
-                 voltage_V: float = SUPPLY_VOLTAGE_V) -> Any:
+def lag_energy_J(
+    i_eff_A: Any, i_cmd_A: Any, dt_s: float, tau_s: float = TAU_S, voltage_V: float = SUPPLY_VOLTAGE_V
+) -> Any:
     """Electrical energy ``V int |i_eff| dt`` [J] over one ZOH step (Eq. 8.2, exact).
 
     The current stays between ``i_eff`` and ``i_cmd`` along the exponential, so with both
@@ -140,8 +140,14 @@ def lag_energy_J(i_eff_A: Any, i_cmd_A: Any, dt_s: float, tau_s: float = TAU_S,
     return voltage_V * np.abs(mean) * float(dt_s)
 
 
-def clip_current(i_cmd_A: Any, i_min_A: float = CURRENT_MIN_A, i_max_A: float = CURRENT_MAX_A,
-                 *, warn: bool = False, name: str = "i_cmd") -> tuple[Any, bool]:
+def clip_current(
+    i_cmd_A: Any,
+    i_min_A: float = CURRENT_MIN_A,
+    i_max_A: float = CURRENT_MAX_A,
+    *,
+    warn: bool = False,
+    name: str = "i_cmd",
+) -> tuple[Any, bool]:
     """Clip a commanded current to ``[i_min_A, i_max_A]`` and report whether it was clipped.
 
     Returns ``(clipped, was_clipped)``. Non-finite input raises ``ValueError`` (naming
@@ -149,9 +155,7 @@ def clip_current(i_cmd_A: Any, i_min_A: float = CURRENT_MIN_A, i_max_A: float = 
     :class:`CurrentClippedWarning` is issued.
     """
     if not (-math.inf < i_min_A <= i_max_A < math.inf):  # finite, ordered (NaN fails)
-        raise ValueError(
-            f"current bounds: expected finite i_min_A <= i_max_A, got {i_min_A!r}, {i_max_A!r}"
-        )
+        raise ValueError(f"current bounds: expected finite i_min_A <= i_max_A, got {i_min_A!r}, {i_max_A!r}")
     if type(i_cmd_A) is float and not warn:  # fast scalar path
         if not math.isfinite(i_cmd_A):
             raise ValueError(f"{name}: expected a finite current in A, got {i_cmd_A!r}")

@@ -24,6 +24,7 @@ slopes are the sheet's rows, linear in current. Sign convention as everywhere: `
 
 Pure numpy; the CLI (``cosim fit-damper --measured``) writes the CSV and the fitted tables.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,9 +36,20 @@ import numpy as np
 from mr_cosim.components.damper import defaults as dd
 
 __all__ = [
-    "MEASURED_CURRENTS_A", "MEASURED_FREQUENCIES_HZ", "MEASURED_CYCLES", "K_ACC_N_PER_M",
-    "TAU_F_S", "A_HYST_MPS2", "NOISE_F_N", "NOISE_X_M", "SEED", "truth_parameters",
-    "truth_force", "measured_test", "measured_tests", "description",
+    "MEASURED_CURRENTS_A",
+    "MEASURED_FREQUENCIES_HZ",
+    "MEASURED_CYCLES",
+    "K_ACC_N_PER_M",
+    "TAU_F_S",
+    "A_HYST_MPS2",
+    "NOISE_F_N",
+    "NOISE_X_M",
+    "SEED",
+    "truth_parameters",
+    "truth_force",
+    "measured_test",
+    "measured_tests",
+    "description",
 ]
 
 #: Test currents [A] (the default-table currents) and frequencies [Hz], 10 mm amplitude, 1 ms.
@@ -68,10 +80,13 @@ def truth_parameters(current_A: float) -> dict[str, float]:
     s = i / 1.1
     lin = {k: (1.0 - s) * lo[k] + s * hi[k] for k in ("C_pr", "V_0", "F_y", "v_i")}
     hs0, hs1 = dd.TECH_SHEET[0.0]["high_speed_damping"], dd.TECH_SHEET[1.1]["high_speed_damping"]
-    return {**lin,
-            "C_po_comp": (1.0 - s) * hs0["compression"] + s * hs1["compression"],
-            "C_po_reb": (1.0 - s) * hs0["rebound"] + s * hs1["rebound"],
-            "c_acc": float(lo["c_i"]), "k_acc": K_ACC_N_PER_M}
+    return {
+        **lin,
+        "C_po_comp": (1.0 - s) * hs0["compression"] + s * hs1["compression"],
+        "C_po_reb": (1.0 - s) * hs0["rebound"] + s * hs1["rebound"],
+        "c_acc": float(lo["c_i"]),
+        "k_acc": K_ACC_N_PER_M,
+    }
 
 
 def truth_force(x: np.ndarray, v: np.ndarray, a: np.ndarray, p: Mapping[str, float]) -> np.ndarray:
@@ -84,9 +99,15 @@ def truth_force(x: np.ndarray, v: np.ndarray, a: np.ndarray, p: Mapping[str, flo
     return p["c_acc"] + p["k_acc"] * x + mr
 
 
-def measured_test(current_A: float, frequency_Hz: float, *, seed: int = SEED,
-                  amplitude_m: float = dd.LOOP_AMPLITUDE_M, dt_s: float = dd.LOOP_DT_S,
-                  noise: bool = True) -> dict[str, np.ndarray | float]:
+def measured_test(
+    current_A: float,
+    frequency_Hz: float,
+    *,
+    seed: int = SEED,
+    amplitude_m: float = dd.LOOP_AMPLITUDE_M,
+    dt_s: float = dd.LOOP_DT_S,
+    noise: bool = True,
+) -> dict[str, np.ndarray | float]:
     """One constant-current sinusoidal test: ``t_s, x_m`` (measured), ``f_N`` (measured),
     ``current_A``, ``frequency_Hz``. Deterministic for a given ``seed``."""
     f_hz = float(frequency_Hz)
@@ -123,9 +144,11 @@ def measured_test(current_A: float, frequency_Hz: float, *, seed: int = SEED,
     return {"t_s": t, "x_m": xm, "f_N": fm, "current_A": float(current_A), "frequency_Hz": f_hz}
 
 
-def measured_tests(currents_A: Sequence[float] = MEASURED_CURRENTS_A,
-                   frequencies_Hz: Sequence[float] = MEASURED_FREQUENCIES_HZ,
-                   seed: int = SEED) -> list[dict[str, np.ndarray | float]]:
+def measured_tests(
+    currents_A: Sequence[float] = MEASURED_CURRENTS_A,
+    frequencies_Hz: Sequence[float] = MEASURED_FREQUENCIES_HZ,
+    seed: int = SEED,
+) -> list[dict[str, np.ndarray | float]]:
     """The whole test matrix (currents × frequencies), in that order."""
     return [measured_test(i, f, seed=seed) for i in currents_A for f in frequencies_Hz]
 

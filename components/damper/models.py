@@ -30,6 +30,7 @@ the *unsaturated* model force; :func:`saturate_force` applies the +-8896 N limit
   *effective* current, and the first-order current lag (tau = 3 ms, Section 3.5) takes the
   place of Spencer's control filter, so all models share one control filter.
 """
+
 from __future__ import annotations
 
 import math
@@ -162,8 +163,7 @@ def nvep_force(x: Any, v: Any, p: Params, xp: Backend | None = None) -> Any:
     t = b.tanh((b.fabs(v) - p["v_y"]) / (4.0 * p["eps_y"]))
     s_ve = 0.5 * (1.0 - t)
     s_vi = 0.5 * (1.0 + t)
-    return (s_ve * (p["K_ve"] * x + p["C_ve"] * v) + s_vi * (p["C_vi"] * v)
-            + p["F_c"] * b.tanh(v / (4.0 * p["eps_c"])))
+    return s_ve * (p["K_ve"] * x + p["C_ve"] * v) + s_vi * (p["C_vi"] * v) + p["F_c"] * b.tanh(v / (4.0 * p["eps_c"]))
 
 
 def mod_nvep_force(x: Any, v: Any, p: Params, xp: Backend | None = None) -> Any:
@@ -214,7 +214,7 @@ def _abs_pow(z: Any, n: Any, b: Backend) -> Any:
 def bouc_wen_zdot(x: Any, v: Any, y: Any, z: Any, p: Params, xp: Backend | None = None) -> Any:
     """Evolutionary variable rate [m/s] (Spencer 1997)::
 
-        zdot = -gamma |w| z |z|^(n-1) - beta w |z|^n + A w,   w = v - ydot
+    zdot = -gamma |w| z |z|^(n-1) - beta w |z|^n + A w,   w = v - ydot
     """
     b = resolve_backend(xp, x, v, y, z, *p.values())
     w = v - bouc_wen_ydot(x, v, y, z, p)
@@ -227,8 +227,7 @@ def bouc_wen_zdot(x: Any, v: Any, y: Any, z: Any, p: Params, xp: Backend | None 
     return -p["gamma"] * b.fabs(w) * z_zn1 - p["beta"] * w * zn + p["A"] * w
 
 
-def bouc_wen_state_derivative(x: Any, v: Any, y: Any, z: Any, p: Params,
-                              xp: Backend | None = None) -> tuple[Any, Any]:
+def bouc_wen_state_derivative(x: Any, v: Any, y: Any, z: Any, p: Params, xp: Backend | None = None) -> tuple[Any, Any]:
     """``(ydot, zdot)`` of the modified Bouc-Wen internal states (for ODE solvers)."""
     return bouc_wen_ydot(x, v, y, z, p), bouc_wen_zdot(x, v, y, z, p, xp=xp)
 
@@ -253,8 +252,7 @@ def bouc_wen_be_ydot_coefficients(x: Any, v: Any, y0: Any, p: Params, h: Any) ->
     return p["alpha"] / den, (p["c0"] * v + p["k0"] * (x - y0)) / den
 
 
-def bouc_wen_be_residual(z1: Any, z0: Any, v: Any, gain: Any, base: Any, p: Params, h: Any,
-                         abs_fn: Any = abs) -> Any:
+def bouc_wen_be_residual(z1: Any, z0: Any, v: Any, gain: Any, base: Any, p: Params, h: Any, abs_fn: Any = abs) -> Any:
     """Backward-Euler residual ``z1 - z0 - h zdot(z1)`` [m] of the evolutionary variable.
 
     The one definition of the implicit step, used by the plant (:func:`bouc_wen_backward_euler`,
@@ -267,12 +265,11 @@ def bouc_wen_be_residual(z1: Any, z0: Any, v: Any, gain: Any, base: Any, p: Para
     if isinstance(n, (int, float)) and float(n) == 2.0:
         zn, z_zn1 = z1 * z1, z1 * az
     else:
-        zn, z_zn1 = az ** n, z1 * az ** (n - 1.0)
+        zn, z_zn1 = az**n, z1 * az ** (n - 1.0)
     return z1 - z0 - h * (-p["gamma"] * abs_fn(w) * z_zn1 - p["beta"] * w * zn + p["A"] * w)
 
 
-def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params,
-                            h: float) -> tuple[float, float]:
+def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params, h: float) -> tuple[float, float]:
     """One backward-Euler step ``h`` [s] of ``(y, z)`` with ``x``, ``v`` held (scalars).
 
     Backward Euler is L-stable, so the stiff ``z`` relaxation (time constant
@@ -304,8 +301,7 @@ def bouc_wen_backward_euler(x: float, v: float, y0: float, z0: float, p: Params,
     r_lo = resid(-z_u)
     if not (math.isfinite(r_hi) and math.isfinite(r_lo)):
         raise FloatingPointError(
-            f"Bouc-Wen backward Euler: non-finite residual (x={x!r}, v={v!r}, y0={y0!r}, "
-            f"z0={z0!r}, h={h!r})"
+            f"Bouc-Wen backward Euler: non-finite residual (x={x!r}, v={v!r}, y0={y0!r}, z0={z0!r}, h={h!r})"
         )
     if r_hi <= 0.0:
         z1 = z_u

@@ -32,6 +32,7 @@ energy is 0 J.
 No file I/O here: tables are passed in. The shipped default tables are loaded by
 ``mr_cosim.datafiles.default_damper_table(model)`` / ``mr_cosim.datafiles.default_mr_damper(model)``.
 """
+
 from __future__ import annotations
 
 import math
@@ -120,21 +121,30 @@ BW_MAX_SUBSTEP_S: float = 2.5e-4
 
 #: Keys of :meth:`MRDamper.get_state` (all plain floats).
 STATE_KEYS: tuple[str, ...] = (
-    "time_s",            # simulated time advanced by step() [s]
-    "i_eff_A",           # effective (lagged) current [A]
-    "v_prev_mps",        # v_rel of the previous step() [m/s]
-    "accel_sign",        # +1 / -1: sign of the piston acceleration used by (mod)NonlinHBV
-    "bw_y_m",            # Bouc-Wen internal displacement y [m]
-    "bw_z_m",            # Bouc-Wen evolutionary variable z [m]
-    "energy_J",          # electrical energy E = int V i_eff dt (Eq. 8.2) [J]
-    "force_N",           # force returned by the last step() [N]
+    "time_s",  # simulated time advanced by step() [s]
+    "i_eff_A",  # effective (lagged) current [A]
+    "v_prev_mps",  # v_rel of the previous step() [m/s]
+    "accel_sign",  # +1 / -1: sign of the piston acceleration used by (mod)NonlinHBV
+    "bw_y_m",  # Bouc-Wen internal displacement y [m]
+    "bw_z_m",  # Bouc-Wen evolutionary variable z [m]
+    "energy_J",  # electrical energy E = int V i_eff dt (Eq. 8.2) [J]
+    "force_N",  # force returned by the last step() [N]
     "n_current_clipped",  # number of step() calls whose i_cmd was clipped to the bounds
 )
 
 
-def model_force(model: str, x: Any, v: Any, p: Mapping[str, Any], *, accel_sign: Any = 1.0,
-                y: Any = 0.0, z: Any = 0.0, f_max_N: float | None = None,
-                xp: Backend | None = None) -> Any:
+def model_force(
+    model: str,
+    x: Any,
+    v: Any,
+    p: Mapping[str, Any],
+    *,
+    accel_sign: Any = 1.0,
+    y: Any = 0.0,
+    z: Any = 0.0,
+    f_max_N: float | None = None,
+    xp: Backend | None = None,
+) -> Any:
     """Force [N] of ``model`` at deflection ``x`` [m], rate ``v`` [m/s] and parameters ``p``.
 
     ``accel_sign`` is used by NonlinHBV/modNonlinHBV (Eqs. 3.7/3.8), ``y``/``z`` [m] by
@@ -161,8 +171,7 @@ def model_force(model: str, x: Any, v: Any, p: Mapping[str, Any], *, accel_sign:
     return f
 
 
-def smooth_force_function(table: DamperTable, f_max_N: float | None = F_MAX_N
-                          ) -> Callable[[Any, Any, Any], Any]:
+def smooth_force_function(table: DamperTable, f_max_N: float | None = F_MAX_N) -> Callable[[Any, Any, Any], Any]:
     """``f(x, v, i_eff) -> F_d`` [N] for a smooth model's table, numpy or casadi alike.
 
     The table is interpolated at ``i_eff`` (clipped to its range) with
@@ -171,9 +180,7 @@ def smooth_force_function(table: DamperTable, f_max_N: float | None = F_MAX_N
     unsaturated). The same code serves plant and NMPC prediction.
     """
     if table.model not in SMOOTH_MODELS:
-        raise ValueError(
-            f"table.model: smooth_force_function needs one of {SMOOTH_MODELS}, got {table.model!r}"
-        )
+        raise ValueError(f"table.model: smooth_force_function needs one of {SMOOTH_MODELS}, got {table.model!r}")
     model = table.model
 
     def force(x: Any, v: Any, i_eff: Any) -> Any:
@@ -212,19 +219,32 @@ class MRDamper:
     i_eff0_A: initial effective current [A] (default ``i_min_A``).
     """
 
-    def __init__(self, model: str, table: DamperTable, *, tau_s: float = TAU_S,
-                 f_max_N: float = F_MAX_N, i_min_A: float = CURRENT_MIN_A,
-                 i_max_A: float = CURRENT_MAX_A, voltage_V: float = SUPPLY_VOLTAGE_V,
-                 bw_max_substep_s: float = BW_MAX_SUBSTEP_S, warn_on_clip: bool = True,
-                 i_eff0_A: float | None = None) -> None:
+    def __init__(
+        self,
+        model: str,
+        table: DamperTable,
+        *,
+        tau_s: float = TAU_S,
+        f_max_N: float = F_MAX_N,
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+        voltage_V: float = SUPPLY_VOLTAGE_V,
+        bw_max_substep_s: float = BW_MAX_SUBSTEP_S,
+        warn_on_clip: bool = True,
+        i_eff0_A: float | None = None,
+    ) -> None:
         if model not in MODEL_NAMES:
             raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
         if not isinstance(table, DamperTable):
             raise TypeError(f"table: expected a DamperTable, got {type(table).__name__}")
         if table.model != model:
             raise ValueError(f"table: holds {table.model!r} parameters, model is {model!r}")
-        for name, val in (("tau_s", tau_s), ("f_max_N", f_max_N), ("voltage_V", voltage_V),
-                          ("bw_max_substep_s", bw_max_substep_s)):
+        for name, val in (
+            ("tau_s", tau_s),
+            ("f_max_N", f_max_N),
+            ("voltage_V", voltage_V),
+            ("bw_max_substep_s", bw_max_substep_s),
+        ):
             if not (math.isfinite(val) and val > 0.0):
                 raise ValueError(f"{name}: expected a finite value > 0, got {val!r}")
         clip_current(0.0, i_min_A, i_max_A)  # validates the bounds
@@ -259,8 +279,9 @@ class MRDamper:
             raise ValueError(f"state: missing keys {missing} / unexpected keys {extra}")
         new = {k: _finite(f"state[{k!r}]", state[k]) for k in STATE_KEYS}
         if not self.i_min_A <= new["i_eff_A"] <= self.i_max_A:
-            raise ValueError(f"state['i_eff_A']: expected a current in [{self.i_min_A}, "
-                             f"{self.i_max_A}] A, got {new['i_eff_A']!r}")
+            raise ValueError(
+                f"state['i_eff_A']: expected a current in [{self.i_min_A}, {self.i_max_A}] A, got {new['i_eff_A']!r}"
+            )
         if new["accel_sign"] not in (1.0, -1.0):
             raise ValueError(f"state['accel_sign']: expected +1.0 or -1.0, got {new['accel_sign']!r}")
         self._s = new
@@ -280,8 +301,7 @@ class MRDamper:
         return self.table.at_scalar(self._s["i_eff_A"])
 
     # ------------------------------------------------------------------ physics
-    def _force(self, x: float, v: float, p: Mapping[str, float], accel_sign: float,
-               y: float, z: float) -> float:
+    def _force(self, x: float, v: float, p: Mapping[str, float], accel_sign: float, y: float, z: float) -> float:
         # x, v and the table row are floats (checked by the callers): plain math, no detection
         f = float(model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z, xp=MATH))
         return min(max(f, -self.f_max_N), self.f_max_N)
@@ -319,7 +339,9 @@ class MRDamper:
                 warnings.warn(
                     f"MRDamper: i_cmd={i_cmd!r} A outside [{self.i_min_A}, {self.i_max_A}] A, "
                     f"clipped (counted in state['n_current_clipped']; warned once)",
-                    CurrentClippedWarning, stacklevel=2)
+                    CurrentClippedWarning,
+                    stacklevel=2,
+                )
         i0 = s["i_eff_A"]
         s["energy_J"] += float(lag_energy_J(i0, i_cmd_c, dt, self.tau_s, self.voltage_V))
         if self.model == "BoucWen":

@@ -13,6 +13,7 @@ Which parameters each model needs, their units and their admissible ranges are l
 :data:`PARAM_SPECS`; a table is validated on construction (a clear ``ValueError`` names the
 model, parameter and table row).
 """
+
 from __future__ import annotations
 
 import bisect
@@ -90,14 +91,16 @@ _LINEAR = _specs(
 )
 
 #: Parameters of each model, in a fixed order (the order of fitted parameter vectors).
-PARAM_SPECS: Mapping[str, tuple[ParamSpec, ...]] = MappingProxyType({
-    "NonlinHBV": _HBV,
-    "modNonlinHBV": _HBV + _SHIFT,
-    "NVEP": _NVEP,
-    "modNVEP": _NVEP + _SHIFT,
-    "BoucWen": _BW,
-    "Linear": _LINEAR,
-})
+PARAM_SPECS: Mapping[str, tuple[ParamSpec, ...]] = MappingProxyType(
+    {
+        "NonlinHBV": _HBV,
+        "modNonlinHBV": _HBV + _SHIFT,
+        "NVEP": _NVEP,
+        "modNVEP": _NVEP + _SHIFT,
+        "BoucWen": _BW,
+        "Linear": _LINEAR,
+    }
+)
 
 
 def param_names(model: str) -> tuple[str, ...]:
@@ -119,8 +122,7 @@ def _validate_row(model: str, row: Mapping[str, float], where: str) -> None:
         if (spec.strict and not val > spec.lower) or (not spec.strict and val < spec.lower):
             op = ">" if spec.strict else ">="
             raise ValueError(
-                f"{model} table {where}: parameter {spec.name} [{spec.unit}] must be "
-                f"{op} {spec.lower}, got {val!r}"
+                f"{model} table {where}: parameter {spec.name} [{spec.unit}] must be {op} {spec.lower}, got {val!r}"
             )
     if model in ("NonlinHBV", "modNonlinHBV") and not row["C_pr"] > row["C_po"]:
         raise ValueError(
@@ -168,16 +170,14 @@ class DamperTable:
         extra = sorted(given - set(names))
         if missing or extra:
             raise ValueError(
-                f"{self.model} table: parameters missing {missing} / unexpected {extra}; "
-                f"expected exactly {list(names)}"
+                f"{self.model} table: parameters missing {missing} / unexpected {extra}; expected exactly {list(names)}"
             )
         arrays: dict[str, np.ndarray] = {}
         for n in names:
             a = np.array(self.params[n], dtype=float).ravel()
             if a.size != cur.size:
                 raise ValueError(
-                    f"{self.model} table: parameter {n} has {a.size} values, expected one per "
-                    f"current ({cur.size})"
+                    f"{self.model} table: parameter {n} has {a.size} values, expected one per current ({cur.size})"
                 )
             a.setflags(write=False)
             arrays[n] = a
@@ -189,8 +189,7 @@ class DamperTable:
         # plain-float copies for the fast scalar path used once per simulation step
         object.__setattr__(self, "_names", names)
         object.__setattr__(self, "_cur_list", cur.tolist())
-        object.__setattr__(self, "_rows_list", [[float(arrays[n][k]) for n in names]
-                                                for k in range(cur.size)])
+        object.__setattr__(self, "_rows_list", [[float(arrays[n][k]) for n in names] for k in range(cur.size)])
 
     # ------------------------------------------------------------------ access
     @property
@@ -260,8 +259,7 @@ class DamperTable:
         for n in self.names:
             f = self._casadi_cache.get(n)
             if f is None:
-                f = ca.interpolant(f"{self.model}_{n}", "linear", [self.current_A.tolist()],
-                                   self.params[n].tolist())
+                f = ca.interpolant(f"{self.model}_{n}", "linear", [self.current_A.tolist()], self.params[n].tolist())
                 self._casadi_cache[n] = f
             out[n] = f(i_c)
         return out
@@ -282,12 +280,14 @@ class DamperTable:
         for key in ("model", "current_A", "params"):
             if key not in data:
                 raise ValueError(f"damper table: missing field {key!r}")
-        return cls(model=str(data["model"]), current_A=np.asarray(data["current_A"], float),
-                   params={k: np.asarray(v, float) for k, v in dict(data["params"]).items()},
-                   frequency_Hz=float(data.get("frequency_Hz", 1.0)))
+        return cls(
+            model=str(data["model"]),
+            current_A=np.asarray(data["current_A"], float),
+            params={k: np.asarray(v, float) for k, v in dict(data["params"]).items()},
+            frequency_Hz=float(data.get("frequency_Hz", 1.0)),
+        )
 
     @classmethod
     def constant(cls, model: str, params: Mapping[str, float], current_A: float = 0.0) -> DamperTable:
         """A one-row table (parameters independent of current)."""
-        return cls(model=model, current_A=np.array([current_A]),
-                   params={k: np.array([v]) for k, v in params.items()})
+        return cls(model=model, current_A=np.array([current_A]), params={k: np.array([v]) for k, v in params.items()})

@@ -18,6 +18,7 @@ error-controlled backward-Euler simulation of :mod:`mr_cosim.components.identifi
 per test chosen at the start, re-checked at the result). The result tabulates exactly into a
 :class:`~mr_cosim.components.damper.table.DamperTable` (linear interpolation of an affine law).
 """
+
 from __future__ import annotations
 
 import math
@@ -45,8 +46,15 @@ from mr_cosim.components.identification.damper_fit import (
 )
 from mr_cosim.components.identification.robust_least_squares import ROBUST_OPTIONS, robust_least_squares
 
-__all__ = ["AFFINE_PARAMS", "SHARED_PARAMS", "COEFFICIENTS", "AffineBoucWenFit", "params_at",
-           "fit_bouc_wen_current_affine", "affine_table"]
+__all__ = [
+    "AFFINE_PARAMS",
+    "SHARED_PARAMS",
+    "COEFFICIENTS",
+    "AffineBoucWenFit",
+    "params_at",
+    "fit_bouc_wen_current_affine",
+    "affine_table",
+]
 
 AFFINE_PARAMS: tuple[str, ...] = ("alpha", "c0", "c1")
 SHARED_PARAMS: tuple[str, ...] = ("k0", "k1", "f0", "gamma", "beta")
@@ -116,8 +124,9 @@ def _start(cases: Sequence[DamperTestCase], kins: Sequence[Kinematics]) -> dict[
     return out
 
 
-def _start_of(cases: list[DamperTestCase], kins: list[Kinematics], start: Mapping[str, float] | None,
-              fixed: dict[str, float]) -> dict[str, float]:
+def _start_of(
+    cases: list[DamperTestCase], kins: list[Kinematics], start: Mapping[str, float] | None, fixed: dict[str, float]
+) -> dict[str, float]:
     """Every coefficient's start: the given ones (or estimates from the loops), the fixed ones held."""
     st = dict(_start(cases, kins) if start is None else {k: float(v) for k, v in start.items()})
     unknown = sorted(set(fixed) - set(COEFFICIENTS))
@@ -130,8 +139,9 @@ def _start_of(cases: list[DamperTestCase], kins: list[Kinematics], start: Mappin
     return st
 
 
-def _bounds_and_scale(names: list[str], st: Mapping[str, float],
-                      fscale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _bounds_and_scale(
+    names: list[str], st: Mapping[str, float], fscale: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bounds and typical magnitudes of the fitted coefficients (``fscale``: the tests' peak force [N])."""
     lo, hi, sc = [], [], []
     for n in names:
@@ -155,8 +165,12 @@ def _bounds_and_scale(names: list[str], st: Mapping[str, float],
 
 
 def fit_bouc_wen_current_affine(
-    cases: Sequence[DamperTestCase], *, robust: str = "off", start: Mapping[str, float] | None = None,
-    fixed: Mapping[str, float] | None = None, max_nfev: int | None = None,
+    cases: Sequence[DamperTestCase],
+    *,
+    robust: str = "off",
+    start: Mapping[str, float] | None = None,
+    fixed: Mapping[str, float] | None = None,
+    max_nfev: int | None = None,
 ) -> AffineBoucWenFit:
     """Identify the current-affine Bouc–Wen coefficients from tests at several currents.
 
@@ -188,8 +202,15 @@ def fit_bouc_wen_current_affine(
 
     def residual(p: np.ndarray) -> np.ndarray:
         cf = coefs(p)
-        return np.concatenate([predict_force("BoucWen", params_at(cf, c.current_A), k, bw_substeps=m)
-                               for c, k, m in zip(cases, kins, subs)]) - f_all
+        return (
+            np.concatenate(
+                [
+                    predict_force("BoucWen", params_at(cf, c.current_A), k, bw_substeps=m)
+                    for c, k, m in zip(cases, kins, subs)
+                ]
+            )
+            - f_all
+        )
 
     p0 = np.array([st[n] for n in names])
     kw = dict(lower=lo_a, upper=hi_a, scale=sc_a, robust=robust, max_nfev=max_nfev)
@@ -197,8 +218,9 @@ def fit_bouc_wen_current_affine(
     errs: list[float] = []
     for _ in range(3):
         cf = coefs(res.params)
-        checks = [bw_substeps(params_at(cf, c.current_A), k, tol, start=m)
-                  for c, k, tol, m in zip(cases, kins, tols, subs)]
+        checks = [
+            bw_substeps(params_at(cf, c.current_A), k, tol, start=m) for c, k, tol, m in zip(cases, kins, tols, subs)
+        ]
         if [m for m, _ in checks] == subs:
             errs = [e for _, e in checks]
             break
@@ -206,11 +228,16 @@ def fit_bouc_wen_current_affine(
         res = robust_least_squares(residual, res.params, **kw)  # type: ignore[arg-type]
     else:
         cf = coefs(res.params)
-        errs = [integration_error_N(params_at(cf, c.current_A), k.t_s, _fourier_tuple(k), m)
-                for c, k, m in zip(cases, kins, subs)]
+        errs = [
+            integration_error_N(params_at(cf, c.current_A), k.t_s, _fourier_tuple(k), m)
+            for c, k, m in zip(cases, kins, subs)
+        ]
     at_bound = tuple(n for n, b in zip(names, res.at_bound) if b)
-    not_moved = tuple(n for n, pf, ps, s in zip(names, res.params, p0, sc_a)
-                      if abs(pf - ps) <= NOT_MOVED_REL * max(abs(s), abs(ps)) and n not in at_bound)
+    not_moved = tuple(
+        n
+        for n, pf, ps, s in zip(names, res.params, p0, sc_a)
+        if abs(pf - ps) <= NOT_MOVED_REL * max(abs(s), abs(ps)) and n not in at_bound
+    )
     failure = []
     if not res.converged:
         failure.append(f"solver did not converge ({res.message})")
@@ -219,8 +246,11 @@ def fit_bouc_wen_current_affine(
     ev = explained_variance(res.rmse, f_all)
     if ev < MIN_EXPLAINED_VARIANCE:
         failure.append(f"the fit explains {100 * ev:.3g} % of the force variance: the model does not describe the data")
-    bad = [f"{e:.3g} N > {t:.3g} N at {c.label or (c.current_A, c.frequency_Hz)}"
-           for e, t, c in zip(errs, tols, cases) if not e <= t]
+    bad = [
+        f"{e:.3g} N > {t:.3g} N at {c.label or (c.current_A, c.frequency_Hz)}"
+        for e, t, c in zip(errs, tols, cases)
+        if not e <= t
+    ]
     if bad:
         failure.append("Bouc-Wen integration error above tolerance: " + "; ".join(bad))
     parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
@@ -229,21 +259,31 @@ def fit_bouc_wen_current_affine(
         rmse_N=float(res.rmse),
         case_rmse_N=tuple(float(np.sqrt(np.mean(r * r))) for r in parts),
         case_currents_A=tuple(float(c.current_A) for c in cases),
-        case_frequencies_Hz=tuple(float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz)
-                                  for c, k in zip(cases, kins)),
-        converged=not failure, failure="; ".join(failure), at_bound=at_bound, not_moved=not_moved,
-        bw_substeps=tuple(int(m) for m in subs), integration_error_N=tuple(float(e) for e in errs),
-        start={n: float(st[n]) for n in COEFFICIENTS}, robust=robust,
+        case_frequencies_Hz=tuple(
+            float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz) for c, k in zip(cases, kins)
+        ),
+        converged=not failure,
+        failure="; ".join(failure),
+        at_bound=at_bound,
+        not_moved=not_moved,
+        bw_substeps=tuple(int(m) for m in subs),
+        integration_error_N=tuple(float(e) for e in errs),
+        start={n: float(st[n]) for n in COEFFICIENTS},
+        robust=robust,
     )
 
 
-def affine_table(fit: AffineBoucWenFit | Mapping[str, float], currents_A: Sequence[float],
-                 frequency_Hz: float = 1.0) -> DamperTable:
+def affine_table(
+    fit: AffineBoucWenFit | Mapping[str, float], currents_A: Sequence[float], frequency_Hz: float = 1.0
+) -> DamperTable:
     """The affine law tabulated at ``currents_A`` (exact between rows: the law is linear)."""
     cf = fit.coefficients if isinstance(fit, AffineBoucWenFit) else fit
     rows = [params_at(cf, i) for i in currents_A]
     if any(not math.isfinite(v) for r in rows for v in r.values()):
         raise ValueError("fit: non-finite Bouc-Wen coefficients")
-    return DamperTable(model="BoucWen", current_A=np.array([float(i) for i in currents_A]),
-                       params={n: np.array([r[n] for r in rows]) for n in param_names("BoucWen")},
-                       frequency_Hz=frequency_Hz)
+    return DamperTable(
+        model="BoucWen",
+        current_A=np.array([float(i) for i in currents_A]),
+        params={n: np.array([r[n] for r in rows]) for n in param_names("BoucWen")},
+        frequency_Hz=frequency_Hz,
+    )

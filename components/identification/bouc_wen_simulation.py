@@ -26,6 +26,7 @@ least-squares solver's finite-difference Jacobians stay clean. The loop is compi
 JIT (``compiler="shell"``) when a C compiler is available and falls back to casadi's virtual
 machine otherwise.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,8 +42,14 @@ import numpy as np
 from mr_cosim.components.damper.models import bouc_wen_be_residual, bouc_wen_be_ydot_coefficients, bouc_wen_force
 from mr_cosim.components.damper.table import param_names
 
-__all__ = ["PLANT_SUBSTEP_S", "MAX_SUBSTEPS", "simulate_bouc_wen_states", "integration_error_N",
-           "choose_substeps", "substeps_for"]
+__all__ = [
+    "PLANT_SUBSTEP_S",
+    "MAX_SUBSTEPS",
+    "simulate_bouc_wen_states",
+    "integration_error_N",
+    "choose_substeps",
+    "substeps_for",
+]
 
 #: The plant's largest backward-Euler sub-step [s] (``mr_damper.BW_MAX_SUBSTEP_S``): the
 #: coarsest sub-step the fitting simulation starts its error control from.
@@ -90,11 +97,13 @@ def _substep(n_exp: float) -> ca.Function:
     st = ca.vertcat(y + h * (gain * z1 + base), z1)
     try:
         jit_opts = {"flags": ["-O1"], "directory": os.path.join(tempfile.gettempdir(), "")}
-        return ca.Function("bw_be", [s, u, p, q], [st],
-                           {"jit": True, "compiler": "shell", "jit_options": jit_opts})
+        return ca.Function("bw_be", [s, u, p, q], [st], {"jit": True, "compiler": "shell", "jit_options": jit_opts})
     except RuntimeError as exc:  # no C compiler: casadi's virtual machine is exact, just slower
-        warnings.warn(f"Bouc-Wen fitting: casadi JIT unavailable ({str(exc).splitlines()[0]}); "
-                      "using the interpreter", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"Bouc-Wen fitting: casadi JIT unavailable ({str(exc).splitlines()[0]}); using the interpreter",
+            RuntimeWarning,
+            stacklevel=3,
+        )
         return ca.Function("bw_be", [s, u, p, q], [st])
 
 
@@ -147,8 +156,10 @@ def simulate_bouc_wen_states(
         raise ValueError(f"substeps: expected an integer >= 1, got {substeps}")
     bad = [n for n in ("A", "beta", "gamma") if not float(params[n]) >= 0.0]
     if bad or not float(params["beta"]) + float(params["gamma"]) > 0.0:
-        raise ValueError(f"params: Bouc-Wen needs A, beta, gamma >= 0 and beta + gamma > 0, got "
-                         f"{ {n: float(params[n]) for n in ('A', 'beta', 'gamma')} }")
+        raise ValueError(
+            f"params: Bouc-Wen needs A, beta, gamma >= 0 and beta + gamma > 0, got "
+            f"{ {n: float(params[n]) for n in ('A', 'beta', 'gamma')} }"
+        )
     n_warm = int(np.ceil(warmup_periods * 2.0 * np.pi / omega / dt_mean - 1e-9)) if warmup_periods > 0 else 0
     grid = np.concatenate([t[0] - dt_mean * np.arange(n_warm, 0, -1), t])
     dts = np.diff(grid)
@@ -158,7 +169,7 @@ def simulate_bouc_wen_states(
     pvec = np.array([float(params[n]) for n in _NAMES])
     x_start = a0 + a1 * np.cos(omega * grid[0]) + b1 * np.sin(omega * grid[0])
     loop = _loop(float(params["n"]), int(u.shape[1]))
-    states = np.asarray(loop([x_start, 0.0], u, pvec, np.array([a0, a1, b1, omega])))[:, m - 1::m]
+    states = np.asarray(loop([x_start, 0.0], u, pvec, np.array([a0, a1, b1, omega])))[:, m - 1 :: m]
     if not np.all(np.isfinite(states)):
         raise ValueError("params: Bouc-Wen states became non-finite")
     at_grid = np.concatenate([np.array([[x_start], [0.0]]), states], axis=1)
@@ -166,8 +177,9 @@ def simulate_bouc_wen_states(
     return out[0], out[1]
 
 
-def _force(params: Mapping[str, float], t: np.ndarray, fourier: tuple[float, float, float, float],
-           substeps: int) -> np.ndarray:
+def _force(
+    params: Mapping[str, float], t: np.ndarray, fourier: tuple[float, float, float, float], substeps: int
+) -> np.ndarray:
     a0, a1, b1, om = fourier
     x = a0 + a1 * np.cos(om * t) + b1 * np.sin(om * t)
     v = om * (b1 * np.cos(om * t) - a1 * np.sin(om * t))
@@ -175,17 +187,22 @@ def _force(params: Mapping[str, float], t: np.ndarray, fourier: tuple[float, flo
     return np.asarray(bouc_wen_force(x, v, y, z, params), dtype=float)
 
 
-def integration_error_N(params: Mapping[str, float], t_s: np.ndarray,
-                        fourier: tuple[float, float, float, float], substeps: int) -> float:
+def integration_error_N(
+    params: Mapping[str, float], t_s: np.ndarray, fourier: tuple[float, float, float, float], substeps: int
+) -> float:
     """Estimated RMS force error [N] of the ``substeps`` run: ``2 RMS(F_m − F_2m)`` (first order)."""
     t = np.asarray(t_s, dtype=float)
     d = _force(params, t, fourier, substeps) - _force(params, t, fourier, 2 * int(substeps))
     return float(2.0 * np.sqrt(np.mean(d * d)))
 
 
-def choose_substeps(params: Mapping[str, float], t_s: np.ndarray,
-                    fourier: tuple[float, float, float, float], tol_N: float,
-                    start: int | None = None) -> tuple[int, float]:
+def choose_substeps(
+    params: Mapping[str, float],
+    t_s: np.ndarray,
+    fourier: tuple[float, float, float, float],
+    tol_N: float,
+    start: int | None = None,
+) -> tuple[int, float]:
     """Fewest sub-steps (doubling from the plant's, or ``start``) whose :func:`integration_error_N`
     is at most ``tol_N`` [N]; returns ``(substeps, error_N)``. If :data:`MAX_SUBSTEPS` is not
     enough it returns that count and its (too large) error: the caller decides."""

@@ -49,6 +49,7 @@ orbit). NonlinHBV branches use the sign of the analytic acceleration (``≥ 0`` 
 
 Pure numpy/scipy; no file I/O (the CLI and data-file writers live in ``cosim/``).
 """
+
 from __future__ import annotations
 
 import math
@@ -119,7 +120,7 @@ MIN_EXPLAINED_VARIANCE: float = 0.1
 def explained_variance(rmse_N: float, f_N: np.ndarray) -> float:
     """``1 - RMSE² / var(F)`` of a fit to forces ``f_N`` (1: exact; <= 0: no better than the mean)."""
     var = float(np.var(np.asarray(f_N, float)))
-    return 1.0 - rmse_N ** 2 / var if var > 0.0 else 0.0
+    return 1.0 - rmse_N**2 / var if var > 0.0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -179,8 +180,10 @@ def smooth_test_case(case: DamperTestCase) -> Kinematics:
     """First-order Fourier smoothing and analytic differentiation of a test (Section 3.4.1)."""
     ff = fit_first_order_fourier(case.t_s, case.x_m, case.frequency_Hz)
     if not ff.amplitude_m > 1e-9 * max(1.0, float(np.max(np.abs(case.x_m)))):
-        raise ValueError(f"x_m: no sinusoidal motion in test case {case.label or case.current_A!r} "
-                         f"(fitted amplitude {ff.amplitude_m:g} m)")
+        raise ValueError(
+            f"x_m: no sinusoidal motion in test case {case.label or case.current_A!r} "
+            f"(fitted amplitude {ff.amplitude_m:g} m)"
+        )
     t = case.t_s
     return Kinematics(t, ff.displacement(t), ff.velocity(t), ff.acceleration(t), ff)
 
@@ -190,8 +193,9 @@ def _fourier_tuple(kin: Kinematics) -> tuple[float, float, float, float]:
     return (ff.a0_m, ff.a1_m, ff.b1_m, ff.omega_rad_s)
 
 
-def _bouc_wen_states(p: Mapping[str, float], kin: Kinematics,
-                     substeps: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _bouc_wen_states(
+    p: Mapping[str, float], kin: Kinematics, substeps: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Internal states (y, z) [m] of the modified Bouc–Wen model along the test, periodic start."""
     return simulate_bouc_wen_states(p, kin.t_s, _fourier_tuple(kin), substeps=substeps)
 
@@ -201,15 +205,17 @@ def bw_integration_tolerance_N(f_N: np.ndarray) -> float:
     return max(BW_INTEGRATION_TOL_N, BW_INTEGRATION_REL_TOL * float(np.max(np.abs(f_N))))
 
 
-def bw_substeps(params: Mapping[str, float], kin: Kinematics, tol_N: float,
-                start: int | None = None) -> tuple[int, float]:
+def bw_substeps(
+    params: Mapping[str, float], kin: Kinematics, tol_N: float, start: int | None = None
+) -> tuple[int, float]:
     """Backward-Euler sub-steps per sample meeting ``tol_N`` on this case, and the error [N]
     (:func:`mr_cosim.components.identification.bouc_wen_simulation.choose_substeps`)."""
     return choose_substeps(params, kin.t_s, _fourier_tuple(kin), tol_N, start=start)
 
 
-def predict_force(model: str, params: Mapping[str, float], kin: Kinematics, *,
-                  bw_substeps: int | None = None) -> np.ndarray:
+def predict_force(
+    model: str, params: Mapping[str, float], kin: Kinematics, *, bw_substeps: int | None = None
+) -> np.ndarray:
     """Model force [N] along the smoothed test kinematics, using :mod:`mr_cosim.components.damper.mr_damper`.
 
     NonlinHBV/modNonlinHBV take the branch from the sign of the analytic acceleration;
@@ -221,8 +227,7 @@ def predict_force(model: str, params: Mapping[str, float], kin: Kinematics, *,
     if model == "BoucWen":
         y, z = _bouc_wen_states(params, kin, bw_substeps)
         return np.asarray(bouc_wen_force(kin.x_m, kin.v_mps, y, z, params), dtype=float)
-    return np.asarray(model_force(model, kin.x_m, kin.v_mps, params, accel_sign=kin.accel_sign),
-                      dtype=float)
+    return np.asarray(model_force(model, kin.x_m, kin.v_mps, params, accel_sign=kin.accel_sign), dtype=float)
 
 
 # ---------------------------------------------------------------------------- fits
@@ -291,8 +296,9 @@ def _as_cases(case: DamperTestCase | Sequence[DamperTestCase]) -> list[DamperTes
         raise ValueError(f"case: expected DamperTestCase objects, got {bad}")
     currents = sorted({c.current_A for c in cases})
     if len(currents) > 1:
-        raise ValueError(f"case: a joint fit identifies one parameter set at one current; "
-                         f"the cases have currents {currents} A")
+        raise ValueError(
+            f"case: a joint fit identifies one parameter set at one current; the cases have currents {currents} A"
+        )
     return cases
 
 
@@ -348,14 +354,21 @@ def fit_damper_model(
 
     def residual(p: np.ndarray) -> np.ndarray:
         params = dict(zip(names, p.tolist()), **fixed)
-        return np.concatenate([predict_force(model, params, k, bw_substeps=m)
-                               for k, m in zip(kins, subs)]) - f_all
+        return np.concatenate([predict_force(model, params, k, bw_substeps=m) for k, m in zip(kins, subs)]) - f_all
 
     p0 = [start_d[n] for n in names]
 
     def solve(p_start: Sequence[float]) -> RobustFitResult:
-        return robust_least_squares(residual, p_start, lower=lo, upper=hi, scale=sc, robust=robust,  # type: ignore[arg-type]
-                                    confidence=confidence, max_nfev=max_nfev)
+        return robust_least_squares(
+            residual,
+            p_start,
+            lower=lo,
+            upper=hi,
+            scale=sc,
+            robust=robust,  # type: ignore[arg-type]
+            confidence=confidence,
+            max_nfev=max_nfev,
+        )
 
     res = solve(p0)
     errs: list[float] = []
@@ -363,13 +376,16 @@ def fit_damper_model(
         res, subs, errs = _settle_bouc_wen_substeps(res, solve, names, fixed, kins, tols, subs)
     params = dict(zip(names, res.params.tolist()), **fixed)
     at_bound = tuple(n for n, b in zip(names, res.at_bound) if b)
-    not_moved = tuple(n for n, p_fit, p_start, s_n in zip(names, res.params, p0, sc)
-                      if abs(p_fit - p_start) <= NOT_MOVED_REL * max(abs(s_n), abs(p_start))
-                      and n not in at_bound)
+    not_moved = tuple(
+        n
+        for n, p_fit, p_start, s_n in zip(names, res.params, p0, sc)
+        if abs(p_fit - p_start) <= NOT_MOVED_REL * max(abs(s_n), abs(p_start)) and n not in at_bound
+    )
     failure = _failures(res, not_moved, f_all, errs, tols, cases)
     parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
-    freqs = tuple(float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz)
-                  for c, k in zip(cases, kins))
+    freqs = tuple(
+        float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz) for c, k in zip(cases, kins)
+    )
     return ModelFit(
         model=model,
         params={n: float(params[n]) for n in param_names(model)},
@@ -385,7 +401,7 @@ def fit_damper_model(
         converged=not failure,
         at_bound=at_bound,
         start={n: float(start_d[n]) for n in param_names(model)},
-        case_rmse_N=tuple(float(np.sqrt(np.mean(r ** 2))) for r in parts),
+        case_rmse_N=tuple(float(np.sqrt(np.mean(r**2))) for r in parts),
         case_frequencies_Hz=freqs,
         failure="; ".join(failure),
         not_moved=not_moved,
@@ -394,8 +410,9 @@ def fit_damper_model(
     )
 
 
-def _kinematics_of(cases: list[DamperTestCase],
-                   kinematics: Kinematics | Sequence[Kinematics] | None) -> list[Kinematics]:
+def _kinematics_of(
+    cases: list[DamperTestCase], kinematics: Kinematics | Sequence[Kinematics] | None
+) -> list[Kinematics]:
     if kinematics is None:
         return [smooth_test_case(c) for c in cases]
     kins = [kinematics] if isinstance(kinematics, Kinematics) else list(kinematics)
@@ -404,8 +421,9 @@ def _kinematics_of(cases: list[DamperTestCase],
     return kins
 
 
-def _start_of(model: str, start: Mapping[str, float] | None, kins: Sequence[Kinematics],
-              fs: Sequence[np.ndarray]) -> dict[str, float]:
+def _start_of(
+    model: str, start: Mapping[str, float] | None, kins: Sequence[Kinematics], fs: Sequence[np.ndarray]
+) -> dict[str, float]:
     """The given starting values (every free parameter), or Table 3.1's from a seed fit."""
     if start is None:
         start_d = _default_start(model, kins, fs)
@@ -433,8 +451,14 @@ def _settle_bouc_wen_substeps(res: RobustFitResult, solve, names, fixed, kins, t
     return res, subs, [integration_error_N(fitted, k.t_s, _fourier_tuple(k), m) for k, m in zip(kins, subs)]
 
 
-def _failures(res: RobustFitResult, not_moved: tuple[str, ...], f_all: np.ndarray, errs: list[float],
-              tols: list[float], cases: list[DamperTestCase]) -> list[str]:
+def _failures(
+    res: RobustFitResult,
+    not_moved: tuple[str, ...],
+    f_all: np.ndarray,
+    errs: list[float],
+    tols: list[float],
+    cases: list[DamperTestCase],
+) -> list[str]:
     """Why a fit is not to be trusted (empty: converged)."""
     failure = []
     if not res.converged:
@@ -443,10 +467,15 @@ def _failures(res: RobustFitResult, not_moved: tuple[str, ...], f_all: np.ndarra
         failure.append(f"parameters {list(not_moved)} did not move from their start")
     ev = explained_variance(res.rmse, f_all)
     if ev < MIN_EXPLAINED_VARIANCE:
-        failure.append(f"the fit explains {100 * ev:.3g} % of the force variance "
-                       f"(< {100 * MIN_EXPLAINED_VARIANCE:g} %): the model does not describe the data")
-    too_big = [f"{e:.3g} N > {tol:.3g} N at {c.label or c.frequency_Hz}"
-               for e, tol, c in zip(errs, tols, cases) if not e <= tol]
+        failure.append(
+            f"the fit explains {100 * ev:.3g} % of the force variance "
+            f"(< {100 * MIN_EXPLAINED_VARIANCE:g} %): the model does not describe the data"
+        )
+    too_big = [
+        f"{e:.3g} N > {tol:.3g} N at {c.label or c.frequency_Hz}"
+        for e, tol, c in zip(errs, tols, cases)
+        if not e <= tol
+    ]
     if too_big:
         failure.append("Bouc-Wen integration error above tolerance: " + "; ".join(too_big))
     return failure
@@ -473,8 +502,12 @@ def _default_start(model: str, kins: Sequence[Kinematics], fs: Sequence[np.ndarr
 
 # ---------------------------------------------------------------------------- batch
 def fit_test_matrix(
-    cases: Sequence[DamperTestCase], model: str, *, robust: str = "off",
-    confidence: float = 0.95, joint_frequencies: bool = False,
+    cases: Sequence[DamperTestCase],
+    model: str,
+    *,
+    robust: str = "off",
+    confidence: float = 0.95,
+    joint_frequencies: bool = False,
 ) -> list[ModelFit]:
     """Fit ``model`` to every case of a test matrix (currents × frequencies), in order.
 
@@ -517,7 +550,8 @@ def tables_from_fits(fits: Sequence[ModelFit]) -> dict[float, DamperTable]:
         if len(set(cur)) != len(cur):
             raise ValueError(f"fits: current repeated at {freq} Hz: {cur}")
         tables[freq] = DamperTable(
-            model=model, current_A=np.array(cur),
+            model=model,
+            current_A=np.array(cur),
             params={n: np.array([g.params[n] for g in group]) for n in param_names(model)},
             frequency_Hz=freq,
         )
@@ -538,7 +572,9 @@ class LeaveOneOut:
 
 
 def leave_one_out(
-    cases: Sequence[DamperTestCase], fits: Sequence[ModelFit], current_A: float,
+    cases: Sequence[DamperTestCase],
+    fits: Sequence[ModelFit],
+    current_A: float,
     frequency_Hz: float | None = None,
 ) -> LeaveOneOut:
     """Hold out the case at ``current_A`` (and ``frequency_Hz``), interpolate its parameters
@@ -549,12 +585,16 @@ def leave_one_out(
     """
     if len(cases) != len(fits):
         raise ValueError(f"cases and fits must correspond one-to-one, got {len(cases)} and {len(fits)}")
-    idx = [k for k, ft in enumerate(fits)
-           if abs(ft.current_A - current_A) < 1e-9
-           and (frequency_Hz is None or _frequency_key(ft.frequency_Hz) == _frequency_key(frequency_Hz))]
+    idx = [
+        k
+        for k, ft in enumerate(fits)
+        if abs(ft.current_A - current_A) < 1e-9
+        and (frequency_Hz is None or _frequency_key(ft.frequency_Hz) == _frequency_key(frequency_Hz))
+    ]
     if len(idx) != 1:
-        raise ValueError(f"current_A/frequency_Hz: expected exactly one case at {current_A} A, "
-                         f"{frequency_Hz} Hz, found {len(idx)}")
+        raise ValueError(
+            f"current_A/frequency_Hz: expected exactly one case at {current_A} A, {frequency_Hz} Hz, found {len(idx)}"
+        )
     k = idx[0]
     held = fits[k]
     freq = _frequency_key(held.frequency_Hz)
@@ -569,8 +609,9 @@ def leave_one_out(
     kin = smooth_test_case(cases[k])
     f_int = predict_force(held.model, p_int, kin)
     rmse_int = float(np.sqrt(np.mean((f_int - cases[k].f_N) ** 2)))
-    return LeaveOneOut(held.model, held.current_A, held.frequency_Hz, dict(p_int), dict(held.params),
-                       rmse_int, held.rmse_N)
+    return LeaveOneOut(
+        held.model, held.current_A, held.frequency_Hz, dict(p_int), dict(held.params), rmse_int, held.rmse_N
+    )
 
 
 def rmse_table(fits_by_model: Mapping[str, Sequence[ModelFit]]) -> tuple[list[str], list[float], np.ndarray]:

@@ -27,6 +27,7 @@ The NonlinHBV / modNonlinHBV parts are the tech-sheet derivation of
 Pure: returns the JSON-ready document; the CLI writes it with
 ``mr_cosim.datafiles.save_damper_tables``.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
@@ -73,8 +74,17 @@ def reference_cases(current_A: float) -> tuple[DamperTestCase, ...]:
     at each of :data:`~mr_cosim.components.damper.defaults.FIT_FREQUENCIES_HZ` (second simulated cycle)."""
     i = float(current_A)
     loops = dd.reference_loops(dd.hbv_table("modNonlinHBV").at_scalar(i))
-    return tuple(DamperTestCase(lp["t_s"], lp["x_m"], lp["F_N"], i, float(lp["frequency_Hz"]),
-                                label=f"reference {i:g} A, {lp['frequency_Hz']:g} Hz") for lp in loops)
+    return tuple(
+        DamperTestCase(
+            lp["t_s"],
+            lp["x_m"],
+            lp["F_N"],
+            i,
+            float(lp["frequency_Hz"]),
+            label=f"reference {i:g} A, {lp['frequency_Hz']:g} Hz",
+        )
+        for lp in loops
+    )
 
 
 def reference_case(current_A: float, frequency_Hz: float = dd.LOOP_FREQUENCY_HZ) -> DamperTestCase:
@@ -105,7 +115,9 @@ def rmse_by_frequency(model: str, params: Mapping[str, float], current_A: float)
 
 
 def fit_default_table(
-    model: str, currents_A: Sequence[float] = dd.TABLE_CURRENTS_A, robust: str = "off",
+    model: str,
+    currents_A: Sequence[float] = dd.TABLE_CURRENTS_A,
+    robust: str = "off",
     progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
 ) -> tuple[DamperTable, list[ModelFit], dict[float, list[float]]]:
     """Fit every row of ``model``'s default table independently.
@@ -123,9 +135,12 @@ def fit_default_table(
         fits.append(ft)
         for f in rmse:
             rmse[f].append(errs[f])
-    table = DamperTable(model=model, current_A=np.array([f.current_A for f in fits]),
-                        params={n: np.array([f.params[n] for f in fits]) for n in param_names(model)},
-                        frequency_Hz=dd.LOOP_FREQUENCY_HZ)
+    table = DamperTable(
+        model=model,
+        current_A=np.array([f.current_A for f in fits]),
+        params={n: np.array([f.params[n] for f in fits]) for n in param_names(model)},
+        frequency_Hz=dd.LOOP_FREQUENCY_HZ,
+    )
     return table, fits, rmse
 
 
@@ -133,14 +148,20 @@ def fit_default_table(
 def fit_bouc_wen_default(robust: str = "off") -> AffineBoucWenFit:
     """Spencer's current-affine Bouc-Wen fitted jointly to the 1/6/15 Hz reference loops at
     :data:`~mr_cosim.components.damper.defaults.BW_AFFINE_FIT_CURRENTS_A` (one law for all currents)."""
-    cases = [c for i in dd.BW_AFFINE_FIT_CURRENTS_A for c in reference_cases(i)
-             if c.frequency_Hz in dd.FIT_LOOPS_HZ["BoucWen"]]
+    cases = [
+        c
+        for i in dd.BW_AFFINE_FIT_CURRENTS_A
+        for c in reference_cases(i)
+        if c.frequency_Hz in dd.FIT_LOOPS_HZ["BoucWen"]
+    ]
     return fit_bouc_wen_current_affine(cases, robust=robust)
 
 
-def _bouc_wen_default_table(currents_A: Sequence[float], robust: str,
-                            progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
-                            ) -> tuple[DamperTable, AffineBoucWenFit, dict[float, list[float]]]:
+def _bouc_wen_default_table(
+    currents_A: Sequence[float],
+    robust: str,
+    progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
+) -> tuple[DamperTable, AffineBoucWenFit, dict[float, list[float]]]:
     fit = fit_bouc_wen_default(robust)
     table = affine_table(fit, currents_A, frequency_Hz=dd.LOOP_FREQUENCY_HZ)
     rmse: dict[float, list[float]] = {f: [] for f in dd.FIT_FREQUENCIES_HZ}
@@ -167,10 +188,9 @@ def _hbv_part(model: str) -> dict[str, Any]:
         "provenance": (
             "Linear least squares (scipy.linalg.lstsq) of the thesis Appendix B tech-sheet "
             "forces at 5 and 50 mm/s and high-speed damping slopes at 0 A and 1.1 A "
-            + ("(modNonlinHBV, Eqs. 3.1-3.8, with v_i and c_i); " if shifted else
-               "(NonlinHBV: v_i = c_i = 0); ")
+            + ("(modNonlinHBV, Eqs. 3.1-3.8, with v_i and c_i); " if shifted else "(NonlinHBV: v_i = c_i = 0); ")
             + "intermediate currents linear in current (thesis Section 3.5 table "
-              "interpolation between the two tested currents). components/damper/defaults.py"
+            "interpolation between the two tested currents). components/damper/defaults.py"
         ),
         "tech_sheet_max_abs_residual_N": {
             k: max(abs(r["residual"]) for r in v if r["kind"] != "slope") for k, v in res.items()
@@ -181,33 +201,49 @@ def _hbv_part(model: str) -> dict[str, Any]:
     }
 
 
-def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
-                 rmse: Mapping[float, Sequence[float]], robust: str, n_rows: int | None = None,
-                 bw: AffineBoucWenFit | None = None) -> dict[str, Any]:
+def _fitted_part(
+    model: str,
+    table: DamperTable,
+    fits: Sequence[ModelFit],
+    rmse: Mapping[float, Sequence[float]],
+    robust: str,
+    n_rows: int | None = None,
+    bw: AffineBoucWenFit | None = None,
+) -> dict[str, Any]:
     fit_hz = dd.FIT_LOOPS_HZ[model]
     freqs = ", ".join(f"{f:g}" for f in fit_hz)
     if len(fit_hz) > 1:
-        how = (f"one parameter set per current fitted jointly to the {freqs} Hz loops (Eq. 3.18 "
-               "summed over the samples of all of them; the 1 Hz loop alone reaches only 63 mm/s "
-               "and leaves the post-yield slope unidentified)")
+        how = (
+            f"one parameter set per current fitted jointly to the {freqs} Hz loops (Eq. 3.18 "
+            "summed over the samples of all of them; the 1 Hz loop alone reaches only 63 mm/s "
+            "and leaves the post-yield slope unidentified)"
+        )
     else:
-        how = (f"each current fitted to the {freqs} Hz loop (thesis protocol); its RMSE on the "
-               "other loops in fit_rmse_N_by_frequency_Hz is extrapolation")
+        how = (
+            f"each current fitted to the {freqs} Hz loop (thesis protocol); its RMSE on the "
+            "other loops in fit_rmse_N_by_frequency_Hz is extrapolation"
+        )
     extra = ""
     if model == "BoucWen":
-        how = ("Spencer's current-affine structure (alpha, c0, c1 affine in the effective current; "
-               "k0, k1, f0, gamma, beta shared; components/identification/bouc_wen_fit.py) fitted jointly to the "
-               f"{freqs} Hz loops at {', '.join(f'{i:g}' for i in dd.BW_AFFINE_FIT_CURRENTS_A)} A "
-               "(Eq. 3.18 summed over all of them), the affine law tabulated at every table current")
-        extra = (f" n = {BOUC_WEN_FIXED['n']:g} and A = {BOUC_WEN_FIXED['A']:g} held fixed (Spencer "
-                 "1997; (alpha, A, beta, gamma) -> (alpha/s, sA, beta/s, gamma/s) leaves the force "
-                 "unchanged); k1 identified (Spencer's accumulator stiffness; the reference loops "
-                 "carry none, so it is expected near 0); f0 = -k1*x0 of Spencer; internal states by "
-                 "the plant's backward Euler with error-controlled sub-steps "
-                 "(components/identification/bouc_wen_simulation.py) after one warm-up period.")
+        how = (
+            "Spencer's current-affine structure (alpha, c0, c1 affine in the effective current; "
+            "k0, k1, f0, gamma, beta shared; components/identification/bouc_wen_fit.py) fitted jointly to the "
+            f"{freqs} Hz loops at {', '.join(f'{i:g}' for i in dd.BW_AFFINE_FIT_CURRENTS_A)} A "
+            "(Eq. 3.18 summed over all of them), the affine law tabulated at every table current"
+        )
+        extra = (
+            f" n = {BOUC_WEN_FIXED['n']:g} and A = {BOUC_WEN_FIXED['A']:g} held fixed (Spencer "
+            "1997; (alpha, A, beta, gamma) -> (alpha/s, sA, beta/s, gamma/s) leaves the force "
+            "unchanged); k1 identified (Spencer's accumulator stiffness; the reference loops "
+            "carry none, so it is expected near 0); f0 = -k1*x0 of Spencer; internal states by "
+            "the plant's backward Euler with error-controlled sub-steps "
+            "(components/identification/bouc_wen_simulation.py) after one warm-up period."
+        )
     # (kept independent of which rows were fitted, so a partial run writes the same text)
-    extra += (" fit_params_at_bound lists, per row, fitted parameters that ended on a bound "
-              "(the reference loops carry no information that needs them).")
+    extra += (
+        " fit_params_at_bound lists, per row, fitted parameters that ended on a bound "
+        "(the reference loops carry no information that needs them)."
+    )
     return {
         **table.to_dict(),
         "units": _units(model),
@@ -225,19 +261,26 @@ def _fitted_part(model: str, table: DamperTable, fits: Sequence[ModelFit],
         "fit_rmse_N": list(rmse[dd.LOOP_FREQUENCY_HZ]),
         "fit_rmse_N_by_frequency_Hz": {f"{f:g}": list(v) for f, v in rmse.items()},
         "fit_converged": ([bool(f.converged) for f in fits] if bw is None else [bool(bw.converged)] * int(n_rows or 0)),
-        "fit_params_at_bound": ([list(f.at_bound) for f in fits] if bw is None else [list(bw.at_bound)] * int(n_rows or 0)),
-        **({} if bw is None else {
-            "current_affine_coefficients": dict(bw.coefficients),
-            "fit_failure": bw.failure,
-            "fit_integration_error_N": list(bw.integration_error_N),
-            "fit_substeps_per_sample": list(bw.bw_substeps),
-            "fit_cases": [f"{i:g} A {f:g} Hz" for i, f in zip(bw.case_currents_A, bw.case_frequencies_Hz)],
-        }),
+        "fit_params_at_bound": (
+            [list(f.at_bound) for f in fits] if bw is None else [list(bw.at_bound)] * int(n_rows or 0)
+        ),
+        **(
+            {}
+            if bw is None
+            else {
+                "current_affine_coefficients": dict(bw.coefficients),
+                "fit_failure": bw.failure,
+                "fit_integration_error_N": list(bw.integration_error_N),
+                "fit_substeps_per_sample": list(bw.bw_substeps),
+                "fit_cases": [f"{i:g} A {f:g} Hz" for i, f in zip(bw.case_currents_A, bw.case_frequencies_Hz)],
+            }
+        ),
     }
 
 
 def build_fitted_damper_data(
-    robust: str = "off", progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
+    robust: str = "off",
+    progress: Callable[[ModelFit, Mapping[float, float]], None] | None = None,
     currents_A: Sequence[float] = dd.TABLE_CURRENTS_A,
 ) -> dict[str, Any]:
     """The complete damper data document (format ``mr-cosim-damper-tables`` v1), no file I/O.
@@ -269,16 +312,29 @@ def build_fitted_damper_data(
             "rows = v_rel > 0, 'rebound' rows = v_rel < 0, forces unchanged "
             "(SHEET_TO_PROJECT_SIGN = +1, see components/damper/defaults.py)."
         ),
-        "reference_loops": {"model": "modNonlinHBV", "frequency_Hz": dd.LOOP_FREQUENCY_HZ,
-                            "fit_frequencies_Hz": list(dd.FIT_FREQUENCIES_HZ),
-                            "fitted_loops_Hz": {m: list(dd.FIT_LOOPS_HZ[m]) for m in FITTED_MODELS},
-                            "amplitude_m": dd.LOOP_AMPLITUDE_M, "dt_s": dd.LOOP_DT_S,
-                            "cycles_simulated": 2, "cycles_compared": 1},
-        "current_rule": ("HBV: parameters linear in current between the 0 A and 1.1 A tech-sheet "
-                         "fits; NVEP/modNVEP/BoucWen: one independent fit per table current"),
-        "tech_sheet": {f"{k:g}": {kk: (dict(vv) if isinstance(vv, Mapping) else vv)
-                                  for kk, vv in v.items()} for k, v in dd.TECH_SHEET.items()},
-        "generated_by": {"code": DEFAULTS_COMMAND, "numpy": np.__version__,
-                         "scipy": scipy.__version__, "casadi": casadi.__version__},
+        "reference_loops": {
+            "model": "modNonlinHBV",
+            "frequency_Hz": dd.LOOP_FREQUENCY_HZ,
+            "fit_frequencies_Hz": list(dd.FIT_FREQUENCIES_HZ),
+            "fitted_loops_Hz": {m: list(dd.FIT_LOOPS_HZ[m]) for m in FITTED_MODELS},
+            "amplitude_m": dd.LOOP_AMPLITUDE_M,
+            "dt_s": dd.LOOP_DT_S,
+            "cycles_simulated": 2,
+            "cycles_compared": 1,
+        },
+        "current_rule": (
+            "HBV: parameters linear in current between the 0 A and 1.1 A tech-sheet "
+            "fits; NVEP/modNVEP/BoucWen: one independent fit per table current"
+        ),
+        "tech_sheet": {
+            f"{k:g}": {kk: (dict(vv) if isinstance(vv, Mapping) else vv) for kk, vv in v.items()}
+            for k, v in dd.TECH_SHEET.items()
+        },
+        "generated_by": {
+            "code": DEFAULTS_COMMAND,
+            "numpy": np.__version__,
+            "scipy": scipy.__version__,
+            "casadi": casadi.__version__,
+        },
         "models": models,
     }

@@ -4,6 +4,7 @@
 NonlinHBV/modNonlinHBV parameter set by Table 3.1's rules (module docstring of
 :mod:`mr_cosim.components.identification.damper_fit`).  SI units: m/s, N, N s/m, N/m.
 """
+
 from __future__ import annotations
 
 import math
@@ -78,17 +79,31 @@ def starting_values(model: str, seed: Mapping[str, float], omega_rad_s: float) -
         return out
     if model in ("NVEP", "modNVEP"):
         v_y = max(float(seed["V_0"]), 1e-5)
-        out = {"K_ve": 0.0, "C_ve": float(seed["C_pr"]), "v_y": v_y, "eps_y": v_y / 4.0,
-               "F_c": float(seed["F_y"]), "eps_c": v_y / 4.0, "C_vi": float(seed["C_po"])}
+        out = {
+            "K_ve": 0.0,
+            "C_ve": float(seed["C_pr"]),
+            "v_y": v_y,
+            "eps_y": v_y / 4.0,
+            "F_c": float(seed["F_y"]),
+            "eps_c": v_y / 4.0,
+            "C_vi": float(seed["C_po"]),
+        }
         if model == "modNVEP":
             out.update(v_i=0.0, c_i=0.0)
         return out
     if model == "BoucWen":
         z_env = math.sqrt(BOUC_WEN_FIXED["A"] / (2.0 * _BW_BETA_GAMMA0))
-        return {"c0": max(float(seed["C_po"]), 1.0), "c1": float(seed["C_pr"]),
-                "k0": 4690.0, "k1": 0.0, "f0": float(seed.get("c_i", 0.0)),
-                "alpha": float(seed["F_y"]) / z_env, "gamma": _BW_BETA_GAMMA0,
-                "beta": _BW_BETA_GAMMA0, **BOUC_WEN_FIXED}
+        return {
+            "c0": max(float(seed["C_po"]), 1.0),
+            "c1": float(seed["C_pr"]),
+            "k0": 4690.0,
+            "k1": 0.0,
+            "f0": float(seed.get("c_i", 0.0)),
+            "alpha": float(seed["F_y"]) / z_env,
+            "gamma": _BW_BETA_GAMMA0,
+            "beta": _BW_BETA_GAMMA0,
+            **BOUC_WEN_FIXED,
+        }
     if model == "Linear":
         return {"C_d": float(seed["C_po"])}
     raise ValueError(f"model: expected one of {MODEL_NAMES}, got {model!r}")
@@ -102,8 +117,9 @@ def free_names(model: str) -> tuple[str, ...]:
     return names
 
 
-def bounds_and_scale(model: str, names: Sequence[str], start: Mapping[str, float],
-                      vmax: float, fscale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bounds_and_scale(
+    model: str, names: Sequence[str], start: Mapping[str, float], vmax: float, fscale: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bounds and typical magnitudes of the free parameters, from the test's peak velocity
     ``vmax`` [m/s] and peak force ``fscale`` [N]."""
     spec = {s.name: s for s in PARAM_SPECS[model]}
@@ -140,5 +156,4 @@ def bounds_and_scale(model: str, names: Sequence[str], start: Mapping[str, float
     return np.array(lo), np.array(hi), np.array(sc)
 
 
-__all__ = ["BOUC_WEN_FIXED", "bounds_and_scale", "free_names", "hbv_graphical_start", "linear_start",
-           "starting_values"]
+__all__ = ["BOUC_WEN_FIXED", "bounds_and_scale", "free_names", "hbv_graphical_start", "linear_start", "starting_values"]

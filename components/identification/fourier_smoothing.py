@@ -15,6 +15,7 @@ the periodogram peak, followed by a Levenberg–Marquardt polish of all four coe
 
 Pure numpy/scipy, no file I/O.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -135,9 +136,7 @@ def _polish_omega(t: np.ndarray, x: np.ndarray, omega0: float) -> float:
     return float(sol.x[3])
 
 
-def fit_first_order_fourier(
-    t_s: np.ndarray, x_m: np.ndarray, frequency_Hz: float | None = None
-) -> FourierFit:
+def fit_first_order_fourier(t_s: np.ndarray, x_m: np.ndarray, frequency_Hz: float | None = None) -> FourierFit:
     """Fit x(t) = a0 + a1 cos ωt + b1 sin ωt to measured displacement (Section 3.4.1).
 
     Args:
@@ -159,9 +158,7 @@ def fit_first_order_fourier(
         span = tt[-1]
         w_peak, dw = _periodogram_peak(tt, x)
         if w_peak * span < np.pi:
-            raise ValueError(
-                "cannot estimate the test frequency from less than half a cycle; pass frequency_Hz"
-            )
+            raise ValueError("cannot estimate the test frequency from less than half a cycle; pass frequency_Hz")
         res = minimize_scalar(
             lambda w: _linear_coefficients(tt, x, w)[1],
             bounds=(max(w_peak - 2.0 * dw, 0.5 * w_peak), w_peak + 2.0 * dw),

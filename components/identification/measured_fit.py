@@ -11,6 +11,7 @@ lowest RMSE over all tests. The thesis's Linear damping (K_d = 3035 N s/m) is co
 Pure: returns the JSON-ready document (format ``mr-cosim-damper-tables`` v1); the CLI
 (``cosim fit-damper --measured --out mr_cosim/data/damper_rd8041_measured.json``) writes it.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
@@ -33,8 +34,16 @@ from mr_cosim.components.identification.damper_fit import (
     smooth_test_case,
 )
 
-__all__ = ["MEASURED_COMMAND", "PER_CURRENT_MODELS", "BW_FIT_CURRENTS_A", "measured_cases",
-           "fit_measured_row", "case_rmse", "build_measured_damper_data", "best_model"]
+__all__ = [
+    "MEASURED_COMMAND",
+    "PER_CURRENT_MODELS",
+    "BW_FIT_CURRENTS_A",
+    "measured_cases",
+    "fit_measured_row",
+    "case_rmse",
+    "build_measured_damper_data",
+    "best_model",
+]
 
 MEASURED_COMMAND: str = "cosim fit-damper --measured --out mr_cosim/data/damper_rd8041_measured.json"
 PER_CURRENT_MODELS: tuple[str, ...] = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")
@@ -46,8 +55,11 @@ def measured_cases(current_A: float) -> list[DamperTestCase]:
     out = []
     for f in meas.MEASURED_FREQUENCIES_HZ:
         d = meas.measured_test(current_A, f)
-        out.append(DamperTestCase(d["t_s"], d["x_m"], d["f_N"], float(current_A), float(f),
-                                  label=f"measured {current_A:g} A, {f:g} Hz"))
+        out.append(
+            DamperTestCase(
+                d["t_s"], d["x_m"], d["f_N"], float(current_A), float(f), label=f"measured {current_A:g} A, {f:g} Hz"
+            )
+        )
     return out
 
 
@@ -74,18 +86,25 @@ def best_model(doc: Mapping[str, Any]) -> str:
         if "fit_rmse_N_by_frequency_Hz" not in part:
             continue
         vals = np.array([v for per_f in part["fit_rmse_N_by_frequency_Hz"].values() for v in per_f])
-        score[m] = float(np.sqrt(np.mean(vals ** 2)))
+        score[m] = float(np.sqrt(np.mean(vals**2)))
     return min(score, key=score.__getitem__)
 
 
-def _part(model: str, table: DamperTable, rmse: Mapping[float, Sequence[float]], converged: list[bool],
-          at_bound: list[list[str]], how: str, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def _part(
+    model: str,
+    table: DamperTable,
+    rmse: Mapping[float, Sequence[float]],
+    converged: list[bool],
+    at_bound: list[list[str]],
+    how: str,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     return {
         **table.to_dict(),
         "units": {s.name: s.unit for s in PARAM_SPECS[model]},
         "status": "fitted",
         "provenance": f"{MEASURED_COMMAND}: components/identification/damper_fit.py (thesis Section 3.4, Eq. 3.18) on "
-                      f"the synthetic measured RD-8041 tests; {how}",
+        f"the synthetic measured RD-8041 tests; {how}",
         "fitted_to_frequencies_Hz": list(meas.MEASURED_FREQUENCIES_HZ),
         "fit_rmse_N": list(rmse[1.0]),
         "fit_rmse_N_by_frequency_Hz": {f"{f:g}": list(v) for f, v in rmse.items()},
@@ -96,7 +115,8 @@ def _part(model: str, table: DamperTable, rmse: Mapping[float, Sequence[float]],
 
 
 def build_measured_damper_data(
-    robust: str = "off", currents_A: Sequence[float] = meas.MEASURED_CURRENTS_A,
+    robust: str = "off",
+    currents_A: Sequence[float] = meas.MEASURED_CURRENTS_A,
     progress: Callable[[str, float, Mapping[float, float]], None] | None = None,
 ) -> dict[str, Any]:
     """The damper data document of every model fitted to the synthetic measured RD-8041."""
@@ -111,12 +131,21 @@ def build_measured_damper_data(
             fits.append(ft)
             for f in rmse:
                 rmse[f].append(errs[f])
-        table = DamperTable(model=m, current_A=np.array([float(i) for i in currents_A]),
-                            params={n: np.array([f.params[n] for f in fits]) for n in param_names(m)},
-                            frequency_Hz=1.0)
-        models[m] = _part(m, table, rmse, [bool(f.converged) for f in fits], [list(f.at_bound) for f in fits],
-                          "one parameter set per current, fitted jointly to its 1, 6 and 15 Hz tests, "
-                          "starting values after Table 3.1 from a NonlinHBV seed fit.")
+        table = DamperTable(
+            model=m,
+            current_A=np.array([float(i) for i in currents_A]),
+            params={n: np.array([f.params[n] for f in fits]) for n in param_names(m)},
+            frequency_Hz=1.0,
+        )
+        models[m] = _part(
+            m,
+            table,
+            rmse,
+            [bool(f.converged) for f in fits],
+            [list(f.at_bound) for f in fits],
+            "one parameter set per current, fitted jointly to its 1, 6 and 15 Hz tests, "
+            "starting values after Table 3.1 from a NonlinHBV seed fit.",
+        )
     bw_cases = [c for i in BW_FIT_CURRENTS_A for c in measured_cases(i)]
     bw = fit_bouc_wen_current_affine(bw_cases, robust=robust)
     table = affine_table(bw, currents_A)
@@ -128,17 +157,26 @@ def build_measured_damper_data(
         for f in rmse:
             rmse[f].append(errs[f])
     models["BoucWen"] = _part(
-        "BoucWen", table, rmse, [bool(bw.converged)] * len(currents_A), [list(bw.at_bound)] * len(currents_A),
+        "BoucWen",
+        table,
+        rmse,
+        [bool(bw.converged)] * len(currents_A),
+        [list(bw.at_bound)] * len(currents_A),
         "Spencer's current-affine structure (alpha, c0, c1 affine in the effective current, k0, k1, "
         "f0, gamma, beta shared, A = 301 and n = 2 fixed; components/identification/bouc_wen_fit.py) fitted jointly "
         f"to the 1, 6 and 15 Hz tests at {', '.join(f'{i:g}' for i in BW_FIT_CURRENTS_A)} A; k1 identified "
         "(the accumulator's gas spring).",
-        {"current_affine_coefficients": dict(bw.coefficients), "fit_failure": bw.failure,
-         "fit_integration_error_N": list(bw.integration_error_N),
-         "fit_substeps_per_sample": list(bw.bw_substeps)})
+        {
+            "current_affine_coefficients": dict(bw.coefficients),
+            "fit_failure": bw.failure,
+            "fit_integration_error_N": list(bw.integration_error_N),
+            "fit_substeps_per_sample": list(bw.bw_substeps),
+        },
+    )
     models["Linear"] = {
         **DamperTable.constant("Linear", {"C_d": THESIS_LINEAR_DAMPING_NSPM}).to_dict(),
-        "units": {"C_d": "N*s/m"}, "status": "thesis",
+        "units": {"C_d": "N*s/m"},
+        "status": "thesis",
         "provenance": "Linear damping K_d = 3035 N s/m of thesis Tables 8.1/8.2 (not fitted).",
     }
     for m in models:
@@ -148,19 +186,30 @@ def build_measured_damper_data(
         "format_version": dd.DATA_FORMAT_VERSION,
         "damper": "synthetic 'measured' LORD RD-8041 (derived from the thesis Appendix B sheet)",
         "units": {"current_A": "A", "frequency_Hz": "Hz", "fit_rmse_N": "N"},
-        "sign_convention": ("x_rel = Z_s - Z_us [m], v_rel = Zdot_s - Zdot_us [m/s], extension positive; "
-                            "F_d [N] positive when resisting extension; sheet 'compression' = v_rel > 0."),
+        "sign_convention": (
+            "x_rel = Z_s - Z_us [m], v_rel = Zdot_s - Zdot_us [m/s], extension positive; "
+            "F_d [N] positive when resisting extension; sheet 'compression' = v_rel > 0."
+        ),
         "measured_data": {
             "description": meas.description(),
             "truth_parameters": {f"{i:g}": meas.truth_parameters(i) for i in currents_A},
-            "frequencies_Hz": list(meas.MEASURED_FREQUENCIES_HZ), "cycles": {f"{k:g}": v for k, v in meas.MEASURED_CYCLES.items()},
-            "amplitude_m": dd.LOOP_AMPLITUDE_M, "dt_s": dd.LOOP_DT_S, "seed": meas.SEED,
+            "frequencies_Hz": list(meas.MEASURED_FREQUENCIES_HZ),
+            "cycles": {f"{k:g}": v for k, v in meas.MEASURED_CYCLES.items()},
+            "amplitude_m": dd.LOOP_AMPLITUDE_M,
+            "dt_s": dd.LOOP_DT_S,
+            "seed": meas.SEED,
         },
-        "generated_by": {"code": MEASURED_COMMAND, "numpy": np.__version__, "scipy": scipy.__version__,
-                         "casadi": casadi.__version__},
+        "generated_by": {
+            "code": MEASURED_COMMAND,
+            "numpy": np.__version__,
+            "scipy": scipy.__version__,
+            "casadi": casadi.__version__,
+        },
         "models": models,
     }
     doc["plant_model"] = best_model(doc)
-    doc["plant_model_rule"] = ("the fitted model with the lowest RMS error over every measured test "
-                               "(components/identification/measured_fit.py best_model); Study 1's plant damper")
+    doc["plant_model_rule"] = (
+        "the fitted model with the lowest RMS error over every measured test "
+        "(components/identification/measured_fit.py best_model); Study 1's plant damper"
+    )
     return doc

@@ -33,6 +33,7 @@ Student-t quantiles with ``N − p`` degrees of freedom (``scipy.stats.t``).
 
 Pure numpy/scipy; no file I/O.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
@@ -109,7 +110,7 @@ def leverages(jac: np.ndarray) -> np.ndarray:
 def mad_sigma(r: np.ndarray, n_params: int) -> float:
     """Robust scale ``median(|r| without the p−1 smallest) / 0.6745`` (MATLAB ``madsigma``)."""
     rs = np.sort(np.abs(np.asarray(r, dtype=float)))
-    return float(np.median(rs[max(0, n_params - 1):]) / 0.6745)
+    return float(np.median(rs[max(0, n_params - 1) :]) / 0.6745)
 
 
 def bisquare_weights(r: np.ndarray, h: np.ndarray, n_params: int, tuning: float = BISQUARE_TUNING) -> np.ndarray:
@@ -194,10 +195,20 @@ def robust_least_squares(
     span_tol = 1e-6 * np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     at_bound = (params - lo <= span_tol) | (hi - params <= span_tol)
     return RobustFitResult(
-        params=params, residuals=r, weights=weights, jacobian=jac, covariance=cov,
-        ci_low=ci_lo, ci_high=ci_hi, confidence=confidence, dof=dof,
-        rmse=float(np.sqrt(np.mean(r * r))), at_bound=at_bound, irls_iterations=iterations,
-        converged=bool(sol.success and irls_ok), message=str(sol.message),
+        params=params,
+        residuals=r,
+        weights=weights,
+        jacobian=jac,
+        covariance=cov,
+        ci_low=ci_lo,
+        ci_high=ci_hi,
+        confidence=confidence,
+        dof=dof,
+        rmse=float(np.sqrt(np.mean(r * r))),
+        at_bound=at_bound,
+        irls_iterations=iterations,
+        converged=bool(sol.success and irls_ok),
+        message=str(sol.message),
     )
 
 
@@ -214,9 +225,17 @@ class _Problem:
     max_nfev: int | None
 
     @classmethod
-    def build(cls, residual: Callable[[np.ndarray], np.ndarray], p0: Sequence[float], lower: Sequence[float] | None,
-              upper: Sequence[float] | None, scale: Sequence[float] | None, ftol: float, xtol: float,
-              max_nfev: int | None) -> tuple[_Problem, np.ndarray, np.ndarray]:
+    def build(
+        cls,
+        residual: Callable[[np.ndarray], np.ndarray],
+        p0: Sequence[float],
+        lower: Sequence[float] | None,
+        upper: Sequence[float] | None,
+        scale: Sequence[float] | None,
+        ftol: float,
+        xtol: float,
+        max_nfev: int | None,
+    ) -> tuple[_Problem, np.ndarray, np.ndarray]:
         """Checked problem, the start strictly inside the box, and the residual there."""
         p0 = np.asarray(p0, dtype=float)
         n_p = p0.size
@@ -249,13 +268,23 @@ class _Problem:
 
     def solve(self, theta0: np.ndarray, sqrt_w: np.ndarray | None, loss: str = "linear", f_scale: float = 1.0):
         """One ``scipy.optimize.least_squares`` pass (trust-region reflective) of the weighted residual."""
+
         def fun(theta: np.ndarray) -> np.ndarray:
             r = self.r(theta)
             return r if sqrt_w is None else sqrt_w * r
 
         return least_squares(
-            fun, theta0, bounds=(self.lo / self.sc, self.hi / self.sc), method="trf", x_scale=1.0, loss=loss,
-            f_scale=f_scale, ftol=self.ftol, xtol=self.xtol, gtol=1e-12, max_nfev=self.max_nfev,
+            fun,
+            theta0,
+            bounds=(self.lo / self.sc, self.hi / self.sc),
+            method="trf",
+            x_scale=1.0,
+            loss=loss,
+            f_scale=f_scale,
+            ftol=self.ftol,
+            xtol=self.xtol,
+            gtol=1e-12,
+            max_nfev=self.max_nfev,
         )
 
     def jac(self, theta: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -286,8 +315,14 @@ def _lar(prob: _Problem, theta: np.ndarray, sol, lar_delta: float):  # noqa: ANN
     return theta, sol, weights / weights.max(), iterations, ok
 
 
-def _bisquare(prob: _Problem, theta: np.ndarray, sol, max_irls: int, irls_rtol: float,  # noqa: ANN001, ANN202
-              irls_wtol: float):
+def _bisquare(
+    prob: _Problem,
+    theta: np.ndarray,
+    sol,
+    max_irls: int,
+    irls_rtol: float,  # noqa: ANN001, ANN202
+    irls_wtol: float,
+):
     """Tukey bisquare by iteratively reweighted least squares (MATLAB ``fit``'s rule, module
     docstring). Returns ``(theta, sol, weights, passes, converged)``."""
     r = prob.r(theta)
@@ -313,14 +348,17 @@ def _lar_stages(final_rel: float) -> list[float]:
     """Soft-L1 scales 1e-1, 1e-2, ... down to ``final_rel`` (relative to the LS residual RMS)."""
     if not 0.0 < final_rel < 1.0:
         raise ValueError(f"lar_delta must lie in (0, 1), got {final_rel}")
-    stages = [10.0 ** -k for k in range(1, 1 + int(np.ceil(-np.log10(final_rel) - 1e-9)))]
+    stages = [10.0**-k for k in range(1, 1 + int(np.ceil(-np.log10(final_rel) - 1e-9)))]
     stages[-1] = final_rel
     return stages
 
 
 def _fd_jacobian(
-    fun: Callable[[np.ndarray], np.ndarray], theta: np.ndarray, f0: np.ndarray,
-    lo: np.ndarray, hi: np.ndarray,
+    fun: Callable[[np.ndarray], np.ndarray],
+    theta: np.ndarray,
+    f0: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
 ) -> np.ndarray:
     """Finite-difference Jacobian in the normalised variables ``theta`` (|theta| ~ 1).
 

@@ -53,6 +53,7 @@ Suspension working space = RMS and peak of ``|Z_s - Z_us|``; dynamic tyre load =
 peak) of ``K_t (Z_us - Z_r)`` (displacements from static equilibrium), absolute and relative
 to the static tyre load; a relative peak >= 1 means the (linear) tyre would lift off.
 """
+
 from __future__ import annotations
 
 import math
@@ -167,8 +168,7 @@ def sampling_rate_hz(t_s: ArrayLike, rtol: float = 1e-6) -> float:
     mean = float(np.mean(dt))
     if np.max(np.abs(dt - mean)) > rtol * mean:
         raise ValueError(
-            f"t_s must be uniformly sampled (spacing varies by more than {rtol:g} relative); "
-            "resample first"
+            f"t_s must be uniformly sampled (spacing varies by more than {rtol:g} relative); resample first"
         )
     return 1.0 / mean
 
@@ -215,8 +215,7 @@ def kpi_filtered_acceleration(
     a = _signal("acceleration_mps2", acceleration_mps2)
     if a.size <= pad:
         raise ValueError(
-            f"acceleration_mps2 needs more than {pad} samples for the zero-phase order-{order} "
-            f"filter, got {a.size}"
+            f"acceleration_mps2 needs more than {pad} samples for the zero-phase order-{order} filter, got {a.size}"
         )
     return signal.sosfiltfilt(sos, a, padtype="odd", padlen=pad)
 
@@ -258,7 +257,9 @@ def kpi2(acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ, acceleration
 
 
 def kpi_time_series(
-    acceleration_mps2: ArrayLike, fs_hz: float = THESIS_FS_HZ, which: int = 1,
+    acceleration_mps2: ArrayLike,
+    fs_hz: float = THESIS_FS_HZ,
+    which: int = 1,
     acceleration_unit: str = "m/s2",
 ) -> np.ndarray:
     """Running KPI(t_k) of Eq. 6.1 (``which=1``) or 6.2 (``which=2``), t_k = (k+1)/fs.
@@ -267,8 +268,9 @@ def kpi_time_series(
     """
     if which not in (1, 2):
         raise ValueError(f"which must be 1 (Eq. 6.1) or 2 (Eq. 6.2), got {which!r}")
-    f = kpi_filtered_acceleration(kpi_input(acceleration_mps2, acceleration_unit), fs_hz,
-                                  "low" if which == 1 else "high")
+    f = kpi_filtered_acceleration(
+        kpi_input(acceleration_mps2, acceleration_unit), fs_hz, "low" if which == 1 else "high"
+    )
     limit = KPI1_RMS_LIMIT_MPS2 if which == 1 else KPI2_RMS_LIMIT_MPS2
     running_rms = np.sqrt(np.cumsum(f**2) / np.arange(1, f.size + 1))
     return np.clip(10.0 * (limit - running_rms) / limit, 0.0, 10.0)
@@ -277,9 +279,7 @@ def kpi_time_series(
 # --------------------------------------------------------------------------------------------
 # energy
 # --------------------------------------------------------------------------------------------
-def _energy_inputs(
-    t_s: ArrayLike, current_A: ArrayLike, voltage_V: float | ArrayLike
-) -> tuple[np.ndarray, np.ndarray]:
+def _energy_inputs(t_s: ArrayLike, current_A: ArrayLike, voltage_V: float | ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     t = _signal("t_s", t_s, min_len=1)
     i = _signal("current_A", current_A, min_len=1)
     _same_length(t_s=t, current_A=i)
@@ -411,8 +411,10 @@ def wk_analog_response(f_hz: ArrayLike) -> np.ndarray:
     h_h = s**2 / (s**2 + w["f1"] * s / p["Q1"] + w["f1"] ** 2)
     h_l = w["f2"] ** 2 / (s**2 + w["f2"] * s / p["Q2"] + w["f2"] ** 2)
     h_t = (1.0 + s / w["f3"]) / (1.0 + s / (p["Q4"] * w["f4"]) + s**2 / w["f4"] ** 2)
-    h_s = (w["f5"] ** 2 / w["f6"] ** 2) * (1.0 + s / (p["Q5"] * w["f5"]) + s**2 / w["f5"] ** 2) / (
-        1.0 + s / (p["Q6"] * w["f6"]) + s**2 / w["f6"] ** 2
+    h_s = (
+        (w["f5"] ** 2 / w["f6"] ** 2)
+        * (1.0 + s / (p["Q5"] * w["f5"]) + s**2 / w["f5"] ** 2)
+        / (1.0 + s / (p["Q6"] * w["f6"]) + s**2 / w["f6"] ** 2)
     )
     return h_h * h_l * h_t * h_s
 
@@ -541,9 +543,7 @@ def ride_kpis(
     if z_s_m is not None:
         zs = _signal("z_s_m", z_s_m)
         _same_length(t_s=t, z_s_m=zs)
-        out["settling_time_s"] = settling_time_s(
-            t, zs, settling_fraction, settling_final_value_m, settling_start_s
-        )
+        out["settling_time_s"] = settling_time_s(t, zs, settling_fraction, settling_final_value_m, settling_start_s)
         out["z_s_peak_m"] = peak_abs(zs)
     if x_rel_m is not None:
         xr = _signal("x_rel_m", x_rel_m)
@@ -552,9 +552,7 @@ def ride_kpis(
     tyre = (z_us_m, z_r_m, k_t_N_per_m, static_tyre_load_N)
     if any(v is not None for v in tyre):
         if any(v is None for v in tyre):
-            raise ValueError(
-                "dynamic tyre load needs all of z_us_m, z_r_m, k_t_N_per_m and static_tyre_load_N"
-            )
+            raise ValueError("dynamic tyre load needs all of z_us_m, z_r_m, k_t_N_per_m and static_tyre_load_N")
         zu = _signal("z_us_m", z_us_m)
         _same_length(t_s=t, z_us_m=zu)
         out.update(dynamic_tyre_load(zu, z_r_m, k_t_N_per_m, static_tyre_load_N))  # type: ignore[arg-type]

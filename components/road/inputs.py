@@ -1,4 +1,5 @@
 """Argument checks and array conventions shared by the road models (SI: s, m, m/s)."""
+
 from __future__ import annotations
 
 import math

@@ -21,6 +21,7 @@ Distance-based preview (a sensor that samples the road every ``spacing_m`` metre
 axle) uses ``preview_heights_at_distance(profile, s, n_points, spacing_m)`` with the same index
 convention.
 """
+
 from __future__ import annotations
 
 import math
@@ -77,9 +78,7 @@ def preview_times(t: ArrayLike, n_points: int, spacing_s: float, first_index: in
     return tt[..., None] + preview_offsets(n_points, spacing_s, first_index)
 
 
-def preview_heights(
-    road: Any, t: ArrayLike, n_points: int, spacing_s: float, first_index: int = 1
-) -> np.ndarray:
+def preview_heights(road: Any, t: ArrayLike, n_points: int, spacing_s: float, first_index: int = 1) -> np.ndarray:
     """Road heights Z_r [m] at the preview times of :func:`preview_times` from any road with
     ``height(t)``; shape ``np.shape(t) + (n_points,)``."""
     if not callable(getattr(road, "height", None)):
@@ -87,9 +86,7 @@ def preview_heights(
     return np.asarray(road.height(preview_times(t, n_points, spacing_s, first_index)), dtype=float)
 
 
-def preview_rates(
-    road: Any, t: ArrayLike, n_points: int, spacing_s: float, first_index: int = 1
-) -> np.ndarray:
+def preview_rates(road: Any, t: ArrayLike, n_points: int, spacing_s: float, first_index: int = 1) -> np.ndarray:
     """Road height rates dZ_r/dt [m/s] at the preview times (for Zdot_r-driven wheel models)."""
     if not callable(getattr(road, "rate", None)):
         raise TypeError(f"road must provide rate(t), got {type(road).__name__}")

@@ -56,6 +56,7 @@ frequency drawn uniformly inside the bin (so the profile does not repeat every
 ``1/delta_n`` metres), with a uniform random phase; all drawn from
 ``numpy.random.default_rng(seed)`` -- reproducible for a seed, different across seeds.
 """
+
 from __future__ import annotations
 
 import math
@@ -121,9 +122,9 @@ ROUND_BUMP_FALL_DELAY_S: float = 0.038
 ROUND_BUMP_FALL_LENGTH_M: float = ROUND_BUMP_FALL_DELAY_S * SPEED_30MPH_MPS
 
 
-
 #: Corner order of :meth:`FullCarRoad.corner_heights`: front-left, front-right, rear-left, rear-right.
 CORNER_ORDER: tuple[str, ...] = ("FL", "FR", "RL", "RR")
+
 
 # --------------------------------------------------------------------------------------------
 # validation helpers
@@ -329,8 +330,7 @@ class RoundBump:
         ts = scalar_time(t)
         if ts is not None:
             a, t_b, t_e = self.height_m, self.start_s, self.rise_time_s
-            return np.float64(_step_height(a, t_b, t_e, ts)
-                              - _step_height(a, t_b + self.fall_delay_s, t_e, ts))
+            return np.float64(_step_height(a, t_b, t_e, ts) - _step_height(a, t_b + self.fall_delay_s, t_e, ts))
         tt = as_time(t)
         return out_array(np.asarray(self._rise.height(tt) - self._fall.height(tt)))
 
@@ -339,8 +339,7 @@ class RoundBump:
         ts = scalar_time(t)
         if ts is not None:
             a, t_b, t_e = self.height_m, self.start_s, self.rise_time_s
-            return np.float64(_step_rate(a, t_b, t_e, ts)
-                              - _step_rate(a, t_b + self.fall_delay_s, t_e, ts))
+            return np.float64(_step_rate(a, t_b, t_e, ts) - _step_rate(a, t_b + self.fall_delay_s, t_e, ts))
         tt = as_time(t)
         return out_array(np.asarray(self._rise.rate(tt) - self._fall.rate(tt)))
 

@@ -5,6 +5,7 @@ A spatial profile has ``height_at_distance(s)`` [m] and ``slope_at_distance(s)``
 travelled distance ``s`` [m]; :class:`ProfileAtSpeed` turns one into a road of time
 (``height(t)``, ``rate(t)``, see :mod:`mr_cosim.components.road.profiles`).
 """
+
 from __future__ import annotations
 
 import bisect
@@ -32,16 +33,12 @@ _UNIFORM_MIN_SAMPLES = 64
 _UNIFORM_TOL_M = 1e-9
 
 
-
-
 # --------------------------------------------------------------------------------------------
 # ISO 8608
 # --------------------------------------------------------------------------------------------
 def _class_index(road_class: str) -> int:
     if not isinstance(road_class, str) or road_class.upper() not in ISO8608_CLASSES:
-        raise ValueError(
-            f"road_class must be one of {', '.join(ISO8608_CLASSES)} (ISO 8608), got {road_class!r}"
-        )
+        raise ValueError(f"road_class must be one of {', '.join(ISO8608_CLASSES)} (ISO 8608), got {road_class!r}")
     return ISO8608_CLASSES.index(road_class.upper())
 
 
@@ -119,9 +116,7 @@ class ISO8608Profile:
             )
         if count > 200_000:
             raise ValueError(f"delta_n_cpm ({dn}) gives {count} cosines; use at most 200000")
-        gd = iso8608_gd_n0(self.road_class) if self.gd_n0_m3 is None else positive_float(
-            "gd_n0_m3", self.gd_n0_m3
-        )
+        gd = iso8608_gd_n0(self.road_class) if self.gd_n0_m3 is None else positive_float("gd_n0_m3", self.gd_n0_m3)
         edges = np.linspace(n_min, n_max, count + 1)
         rng = np.random.default_rng(int(self.seed))
         phase = rng.uniform(0.0, _TWO_PI, count)
@@ -230,8 +225,10 @@ class MeasuredProfile:
         step = np.flatnonzero(np.diff(d) <= 0.0)
         if step.size:
             i = int(step[0]) + 1
-            raise ValueError(f"distance_m must be strictly increasing: distance_m[{i}] = {d[i]!r} <= "
-                             f"distance_m[{i - 1}] = {d[i - 1]!r}")
+            raise ValueError(
+                f"distance_m must be strictly increasing: distance_m[{i}] = {d[i]!r} <= "
+                f"distance_m[{i - 1}] = {d[i - 1]!r}"
+            )
         d.flags.writeable = False
         z.flags.writeable = False
         object.__setattr__(self, "distance_m", d)
@@ -251,8 +248,9 @@ class MeasuredProfile:
     def _check(self, s: np.ndarray) -> np.ndarray:
         arr = as_time(s, "s")
         if arr.size and float(np.max(arr)) > self._end_tol:
-            raise ValueError(f"distance {float(np.max(arr))!r} m is past the end of the measured profile "
-                             f"({self.end_m!r} m)")
+            raise ValueError(
+                f"distance {float(np.max(arr))!r} m is past the end of the measured profile ({self.end_m!r} m)"
+            )
         return arr
 
     def _segment(self, s: float) -> int:
@@ -301,9 +299,7 @@ class ProfileAtSpeed:
             if not callable(getattr(self.profile, attr, None)):
                 raise TypeError(f"profile must provide {attr}(s), got {type(self.profile).__name__}")
         object.__setattr__(self, "speed_mps", positive_float("speed_mps", self.speed_mps))
-        object.__setattr__(
-            self, "start_distance_m", finite_float("start_distance_m", self.start_distance_m)
-        )
+        object.__setattr__(self, "start_distance_m", finite_float("start_distance_m", self.start_distance_m))
 
     def distance(self, t: ArrayLike) -> np.ndarray:
         """Distance travelled s(t) = s_0 + V t [m]."""
@@ -345,5 +341,13 @@ def iso8608_road(
     )
 
 
-__all__ = ["ISO8608_CLASSES", "ISO8608_N0_CPM", "ISO8608Profile", "MeasuredProfile", "ProfileAtSpeed",
-           "iso8608_gd_n0", "iso8608_psd", "iso8608_road"]
+__all__ = [
+    "ISO8608_CLASSES",
+    "ISO8608_N0_CPM",
+    "ISO8608Profile",
+    "MeasuredProfile",
+    "ProfileAtSpeed",
+    "iso8608_gd_n0",
+    "iso8608_psd",
+    "iso8608_road",
+]

@@ -8,6 +8,7 @@ blended ``(1 - b) * start + b * end``).  :func:`implicit_sample` is written in p
 that the off-road NMPC (:mod:`mr_cosim.components.control.nmpc.offroad`) evaluates the same sample
 on casadi symbols.  SI units; displacements from the static equilibrium on the soil.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,23 +42,44 @@ class ImplicitCoupling:
     blend: float = INPUT_BLEND_DEFAULT
 
     @classmethod
-    def build(cls, model: CoupledDiscreteQuarterCar, params: QuarterCarParams, z_eq_m: float,
-              slope_rad: float = 0.0, blend: float = INPUT_BLEND_DEFAULT) -> ImplicitCoupling:
+    def build(
+        cls,
+        model: CoupledDiscreteQuarterCar,
+        params: QuarterCarParams,
+        z_eq_m: float,
+        slope_rad: float = 0.0,
+        blend: float = INPUT_BLEND_DEFAULT,
+    ) -> ImplicitCoupling:
         if not 0.0 <= blend <= 1.0:
             raise ValueError(f"blend: expected 0 <= blend <= 1, got {blend!r}")
-        return cls(model, params.K_c, (params.m_s + params.m_us) * params.g, float(z_eq_m),
-                   math.cos(check_slope(slope_rad)), float(blend))
+        return cls(
+            model,
+            params.K_c,
+            (params.m_s + params.m_us) * params.g,
+            float(z_eq_m),
+            math.cos(check_slope(slope_rad)),
+            float(blend),
+        )
 
     def explicit_part(self, xs: Any, F_d: Any, Z_us: Any, Zdot_us: Any) -> tuple[Any, Any]:
         """Start-of-sample part of the sprung ZOH step: ``A_d x_s + (1-b)(B_d F_d + G_d w_s)``."""
         A, B, G, b = self.model.A_d, self.model.B_d[:, 0], self.model.G_d, 1.0 - self.blend
-        c = [A[i, 0] * xs[0] + A[i, 1] * xs[1] + b * (B[i] * F_d + G[i, 0] * Z_us + G[i, 1] * Zdot_us)
-             for i in range(2)]
+        c = [
+            A[i, 0] * xs[0] + A[i, 1] * xs[1] + b * (B[i] * F_d + G[i, 0] * Z_us + G[i, 1] * Zdot_us) for i in range(2)
+        ]
         return c[0], c[1]
 
 
-def implicit_sample(cp: ImplicitCoupling, L: Any, z_vert: Any, c0: Any, c1: Any, Z_us_prev: Any,
-                    Z_r_next: Any, damper_end: Callable[[Any, Any], Any]) -> tuple[Any, ...]:
+def implicit_sample(
+    cp: ImplicitCoupling,
+    L: Any,
+    z_vert: Any,
+    c0: Any,
+    c1: Any,
+    Z_us_prev: Any,
+    Z_r_next: Any,
+    damper_end: Callable[[Any, Any], Any],
+) -> tuple[Any, ...]:
     """End-of-sample ``(r, F_d, Z_s, Zdot_s, Z_us, Zdot_us)`` at the trial load ``L`` [N] with
     vertical wheel-centre sinkage ``z_vert`` [m] (module docstring).  ``c0, c1``:
     :meth:`ImplicitCoupling.explicit_part`; ``damper_end(x_rel, v_rel)``: saturated damper
@@ -90,9 +112,17 @@ class OffroadQuarterCarPlant:
     (How closely it follows the co-simulated FMU plant: docs/design-notes.md.)
     """
 
-    def __init__(self, damper: MRDamper, plut: PLUT, params: QuarterCarParams, sr: float,
-                 dt_s: float = 1e-3, sr_eq: float = 0.0, slope_rad: float = 0.0,
-                 blend: float = INPUT_BLEND_DEFAULT) -> None:
+    def __init__(
+        self,
+        damper: MRDamper,
+        plut: PLUT,
+        params: QuarterCarParams,
+        sr: float,
+        dt_s: float = 1e-3,
+        sr_eq: float = 0.0,
+        slope_rad: float = 0.0,
+        blend: float = INPUT_BLEND_DEFAULT,
+    ) -> None:
         self.damper, self.plut, self.params = damper, plut, params
         self.sr, self.dt_s = float(sr), float(dt_s)
         self.equilibrium = static_equilibrium(plut, params, sr_eq)
@@ -106,8 +136,7 @@ class OffroadQuarterCarPlant:
 
     def nmpc_state(self) -> np.ndarray:
         d = self.damper.get_state()
-        return np.array([*self.xs, self.Z_us_m, self.Zdot_us_m_s, d["i_eff_A"], d["v_prev_mps"],
-                         d["accel_sign"]])
+        return np.array([*self.xs, self.Z_us_m, self.Zdot_us_m_s, d["i_eff_A"], d["v_prev_mps"], d["accel_sign"]])
 
     def sinkage_vertical_m(self, L: float, sr: float) -> float:
         c = self.cp.cos_theta
@@ -120,14 +149,18 @@ class OffroadQuarterCarPlant:
         sr = self.sr if sr is None else float(sr)
         zs, vs = self.xs
         zus, zdus, F0 = self.Z_us_m, self.Zdot_us_m_s, self.F_d_N
-        zdd = float(self.cp.model.C_d[6] @ self.xs + self.cp.model.D_d[6, 0] * F0
-                    + self.cp.model.G_d1[6] @ np.array([zus, zdus]))
+        zdd = float(
+            self.cp.model.C_d[6] @ self.xs
+            + self.cp.model.D_d[6, 0] * F0
+            + self.cp.model.G_d1[6] @ np.array([zus, zdus])
+        )
         self.damper.step(zs - zus, vs - zdus, i_cmd_A, self.dt_s)  # lag -> t + dt; v_prev = v_k
         c0, c1 = self.cp.explicit_part(self.xs, F0, zus, zdus)
 
         def sample(L: float) -> tuple[float, ...]:
-            return implicit_sample(self.cp, L, self.sinkage_vertical_m(L, sr), c0, c1, zus,
-                                   float(z_r_next_m), self.damper.force)
+            return implicit_sample(
+                self.cp, L, self.sinkage_vertical_m(L, sr), c0, c1, zus, float(z_r_next_m), self.damper.force
+            )
 
         lo, hi, width = self.load_N - 200.0, self.load_N + 200.0, 200.0
         while sample(lo)[0] < 0.0 or sample(hi)[0] > 0.0:  # r decreases in L: widen the bracket

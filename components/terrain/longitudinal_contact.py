@@ -41,6 +41,7 @@ the P-LUT (:mod:`mr_cosim.components.terrain.plut`), which describes a wheel tra
    slower than ``v_stuck`` for ``t_stuck_hold`` without a break; the time the stuck interval began is
    latched (:attr:`LongitudinalContact.t_stuck_s`, ``-1`` while never stuck).
 """
+
 from __future__ import annotations
 
 import math
@@ -92,15 +93,18 @@ class ContactSettings:
         if not (math.isfinite(self.dig_ratio) and 0.0 <= self.dig_ratio <= 0.1):
             raise ValueError(f"ContactSettings.dig_ratio must be in [0, 0.1], got {self.dig_ratio!r}")
         if self.v_stick_m_s >= V_EPS_M_S:
-            raise ValueError(f"ContactSettings.v_stick_m_s must be below the slip regularisation "
-                             f"{V_EPS_M_S} m/s, got {self.v_stick_m_s!r}")
+            raise ValueError(
+                f"ContactSettings.v_stick_m_s must be below the slip regularisation "
+                f"{V_EPS_M_S} m/s, got {self.v_stick_m_s!r}"
+            )
 
 
 DEFAULT_CONTACT = ContactSettings()
 
 
-def travel_slip(omega_rad_s: float, V_m_s: float, radius_m: float, v_eps_m_s: float = V_EPS_M_S,
-                sr_min: float = SR_MIN) -> tuple[float, float]:
+def travel_slip(
+    omega_rad_s: float, V_m_s: float, radius_m: float, v_eps_m_s: float = V_EPS_M_S, sr_min: float = SR_MIN
+) -> tuple[float, float]:
     """(sr, d): slip of Eq. 5.3 in the travel frame and the travel direction d = +-1 (module docstring)."""
     w, v = float(omega_rad_s), float(V_m_s)
     if not (math.isfinite(w) and math.isfinite(v)):
@@ -174,8 +178,14 @@ class LongitudinalContact:
         self.t_stuck_s = -1.0
 
     def get_state(self) -> dict[str, Any]:
-        return {"V_body_m_s": self.V_body_m_s, "z_dig_m": self.z_dig_m, "time_s": self.time_s,
-                "slow_since_s": self.slow_since_s, "stuck": self.stuck, "t_stuck_s": self.t_stuck_s}
+        return {
+            "V_body_m_s": self.V_body_m_s,
+            "z_dig_m": self.z_dig_m,
+            "time_s": self.time_s,
+            "slow_since_s": self.slow_since_s,
+            "stuck": self.stuck,
+            "t_stuck_s": self.t_stuck_s,
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
         self.V_body_m_s = float(state["V_body_m_s"])
@@ -197,8 +207,17 @@ class LongitudinalContact:
         return rut_wall_resistance_N(self.plut.soil, self.plut.wheel.width_m, self.z_dig_m, self.g)
 
     # ------------------------------------------------------------------- step
-    def advance(self, dt_s: float, omega_rad_s: float, F_n_N: float, F_par_N: float, mass_kg: float,
-                ws: WheelState, sr: float, V_slip_m_s: float | None = None) -> ContactStep:
+    def advance(
+        self,
+        dt_s: float,
+        omega_rad_s: float,
+        F_n_N: float,
+        F_par_N: float,
+        mass_kg: float,
+        ws: WheelState,
+        sr: float,
+        V_slip_m_s: float | None = None,
+    ) -> ContactStep:
         """Advance the body speed, the dig-in depth and the stuck flag over ``dt_s``.
 
         Args:

@@ -28,6 +28,7 @@ the wheel (Eq. 4.2).
   ``Zdd_us`` from ``m_us Zdd_us = K_c x_rel + F_d + W(z) - (m_s + m_us) g`` with the sinkage from
   the geometry, ``z = z_eq - (Z_us - Z_r)``.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -242,7 +243,9 @@ class QuasiStaticUnsprung:
         ws = self.plut.evaluate_scalar(F_z_N, sr, self.tol_N)
         Z_us = float(Z_r_m) - (ws.z_m - self.equilibrium.z_eq_m)
         zdot = self._advance(Z_us, dt_s)
-        return UnsprungState(Z_us, zdot, float(max(F_z_N, 0.0)), ws.z_m, ws.W_N, ws.Fx_N, ws.torque_Nm, ws.fallback, ws.status)
+        return UnsprungState(
+            Z_us, zdot, float(max(F_z_N, 0.0)), ws.z_m, ws.W_N, ws.Fx_N, ws.torque_Nm, ws.fallback, ws.status
+        )
 
     def solve_load(self, Z_s_m: float, F_d_N: float, sr: float, Z_r_m: float = 0.0, theta_rad: float = 0.0) -> float:
         """Load F_z [N] closing the algebraic loop F_z = F_static - K_c (Z_s - Z_us(F_z)) - F_d.
@@ -400,8 +403,12 @@ class TyreSoilCorner:
         return self.longitudinal.V_body_m_s
 
     def get_state(self) -> dict[str, Any]:
-        return {"V_x_m_s": self.V_x_m_s, "z_prev_m": self.z_prev_m,
-                "vertical": self.vertical.get_state(), "longitudinal": self.longitudinal.get_state()}
+        return {
+            "V_x_m_s": self.V_x_m_s,
+            "z_prev_m": self.z_prev_m,
+            "vertical": self.vertical.get_state(),
+            "longitudinal": self.longitudinal.get_state(),
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
         self.V_x_m_s = float(state["V_x_m_s"])
@@ -458,9 +465,24 @@ class TyreSoilCorner:
         zdot = 0.0 if self.z_prev_m is None else (z - self.z_prev_m) / dt_s
         self.z_prev_m = z
         self.V_x_m_s = out.V_body_m_s + zdot * sn  # Eq. 5.21 (non-accumulating form)
-        return CornerOutputs(Z_us, Zdot_us, out.Fx_net_N, W, self.V_x_m_s, sr, z, max(F, 0.0), d * ws.torque_Nm,
-                             ws.fallback, ws.status, out.z_dig_m, out.held, out.stuck, out.t_stuck_s,
-                             out.V_body_m_s)
+        return CornerOutputs(
+            Z_us,
+            Zdot_us,
+            out.Fx_net_N,
+            W,
+            self.V_x_m_s,
+            sr,
+            z,
+            max(F, 0.0),
+            d * ws.torque_Nm,
+            ws.fallback,
+            ws.status,
+            out.z_dig_m,
+            out.held,
+            out.stuck,
+            out.t_stuck_s,
+            out.V_body_m_s,
+        )
 
 
 __all__ += ["CONVERGED", "LIFT_OFF"]

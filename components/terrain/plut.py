@@ -33,6 +33,7 @@ interpolates both, without the force model; it is kept for the comparison of Fig
 File I/O lives in :mod:`mr_cosim.datafiles` (``save_plut`` / ``load_plut``); this module only turns a
 table into plain arrays and metadata and back.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -136,9 +137,8 @@ def bilinear(
     j = np.clip(np.searchsorted(y_grid, ya, side="right") - 1, 0, y_grid.size - 2)
     t = (xa - x_grid[i]) / (x_grid[i + 1] - x_grid[i])
     u = (ya - y_grid[j]) / (y_grid[j + 1] - y_grid[j])
-    return (
-        (1.0 - t) * ((1.0 - u) * table[i, j] + u * table[i, j + 1])
-        + t * ((1.0 - u) * table[i + 1, j] + u * table[i + 1, j + 1])
+    return (1.0 - t) * ((1.0 - u) * table[i, j] + u * table[i, j + 1]) + t * (
+        (1.0 - u) * table[i + 1, j] + u * table[i + 1, j + 1]
     )
 
 
@@ -503,14 +503,18 @@ def generate_plut(
     try:
         if nw == 1 or len(tasks) == 1:
             for k, t in enumerate(tasks):
-                z[offsets[k] : offsets[k + 1]], st[offsets[k] : offsets[k + 1]], rs[offsets[k] : offsets[k + 1]] = _solve_rows(t)
+                z[offsets[k] : offsets[k + 1]], st[offsets[k] : offsets[k + 1]], rs[offsets[k] : offsets[k + 1]] = (
+                    _solve_rows(t)
+                )
                 bar.update(1)
         else:
             with ProcessPoolExecutor(max_workers=nw) as pool:
                 futs = {pool.submit(_solve_rows, t): k for k, t in enumerate(tasks)}
                 for f in as_completed(futs):
                     k = futs[f]
-                    z[offsets[k] : offsets[k + 1]], st[offsets[k] : offsets[k + 1]], rs[offsets[k] : offsets[k + 1]] = f.result()
+                    z[offsets[k] : offsets[k + 1]], st[offsets[k] : offsets[k + 1]], rs[offsets[k] : offsets[k + 1]] = (
+                        f.result()
+                    )
                     bar.update(1)
     finally:
         bar.close()

@@ -29,6 +29,7 @@ Limits (no NaN is ever returned):
 * bracket collapsed to floating-point resolution without meeting the tolerance: status
   :data:`NOT_CONVERGED` (best sinkage and its residual are returned).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -159,9 +160,19 @@ class _Batch:
     status: np.ndarray
 
 
-def _bracket(model: RigidWheelModel, F: np.ndarray, s: np.ndarray, tol: float, act: np.ndarray,
-             z0: np.ndarray, step: np.ndarray, cap: float, R: float, out: _Batch,
-             max_evaluations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _bracket(
+    model: RigidWheelModel,
+    F: np.ndarray,
+    s: np.ndarray,
+    tol: float,
+    act: np.ndarray,
+    z0: np.ndarray,
+    step: np.ndarray,
+    cap: float,
+    R: float,
+    out: _Batch,
+    max_evaluations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bracket the root from the start point with a doubling step (capped at ``cap``); returns
     the elements still to bisect with their brackets ``[lo, hi]``."""
     z, res, iters, status = out.z, out.res, out.iters, out.status
@@ -207,8 +218,17 @@ def _bracket(model: RigidWheelModel, F: np.ndarray, s: np.ndarray, tol: float, a
     return act[m], lo[m], hi[m]
 
 
-def _bisect(model: RigidWheelModel, F: np.ndarray, s: np.ndarray, tol: float, act: np.ndarray,
-            lo: np.ndarray, hi: np.ndarray, out: _Batch, max_evaluations: int) -> None:
+def _bisect(
+    model: RigidWheelModel,
+    F: np.ndarray,
+    s: np.ndarray,
+    tol: float,
+    act: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    out: _Batch,
+    max_evaluations: int,
+) -> None:
     """Bisection on ``[lo, hi]`` until the load tolerance, a collapsed bracket or the evaluation cap."""
     z, res, iters, status = out.z, out.res, out.iters, out.status
     while act.size:

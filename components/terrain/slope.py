@@ -23,6 +23,7 @@ than the load itself); their stated intent is implemented here (docs/models.md Â
 Sign convention: ``theta > 0`` is uphill in the direction of travel. At ``theta = 0`` every
 expression reduces exactly (bit for bit) to the flat model because cos 0 = 1 and sin 0 = 0.
 """
+
 from __future__ import annotations
 
 import math

@@ -18,6 +18,7 @@ The wheel (Section 5.3.2) is rigid with unloaded radius ``R_u`` and width ``b``;
 is described by its void ratio (groove area / tread area, 0 for a treadless slick), which
 :mod:`mr_cosim.components.terrain.tyre_soil` uses to split normal and shear load paths.
 """
+
 from __future__ import annotations
 
 import math
@@ -211,7 +212,15 @@ _CC = "c1 = 0.43, c2 = 0.32 (Wong-Reece, docs/models.md §7.3)"
 
 SOILS: dict[str, Soil] = {
     "dry_sand": Soil.from_table_units(
-        "dry_sand", 1.1, 0.99, 1528.43, 1.04, 28.0, rho_kg_m3=2000.0, k_x_m=0.025, c1=0.18,
+        "dry_sand",
+        1.1,
+        0.99,
+        1528.43,
+        1.04,
+        28.0,
+        rho_kg_m3=2000.0,
+        k_x_m=0.025,
+        c1=0.18,
         provenance=(
             f"{_WONG}, Table 5.1 Soil 1; k_x = 0.025 m (Iagnemma 2004); c1 = 0.18, c2 = 0.32 "
             "(the loose-sand values of docs/models.md §7.3: with c1 = 0.43 the slip-sinkage on this "
@@ -219,23 +228,54 @@ SOILS: dict[str, Soil] = {
         ),
     ),
     "upland_sandy_loam": Soil.from_table_units(
-        "upland_sandy_loam", 1.10, 74.6, 2080.0, 3.3, 33.7, rho_kg_m3=1557.0,
+        "upland_sandy_loam",
+        1.10,
+        74.6,
+        2080.0,
+        3.3,
+        33.7,
+        rho_kg_m3=1557.0,
         provenance=f"{_WONG}, Table 5.1 Soil 2 (51 % moisture); {_KX_NONE}; {_CC}",
     ),
     "rubicon_sandy_loam": Soil.from_table_units(
-        "rubicon_sandy_loam", 0.66, 6.9, 752.0, 3.7, 29.8, rho_kg_m3=1561.0,
+        "rubicon_sandy_loam",
+        0.66,
+        6.9,
+        752.0,
+        3.7,
+        29.8,
+        rho_kg_m3=1561.0,
         provenance=f"{_WONG}, Table 5.1 Soil 3 (43 % moisture); {_KX_NONE}; {_CC}",
     ),
     "lete_sand": Soil.from_table_units(
-        "lete_sand", 0.79, 102.0, 5301.0, 1.3, 31.1, rho_kg_m3=1600.0, k_x_m=0.012,
+        "lete_sand",
+        0.79,
+        102.0,
+        5301.0,
+        1.3,
+        31.1,
+        rho_kg_m3=1600.0,
+        k_x_m=0.012,
         provenance=f"{_WONG}, Table 2.2; k_x = 0.012 m (Project Chrono LETE preset); {_CC}",
     ),
     "grenville_loam": Soil.from_table_units(
-        "grenville_loam", 1.01, 0.06, 5880.0, 3.1, 29.8, rho_kg_m3=1326.0,
+        "grenville_loam",
+        1.01,
+        0.06,
+        5880.0,
+        3.1,
+        29.8,
+        rho_kg_m3=1326.0,
         provenance=f"{_WONG}, Table 2.2 (24 % moisture); {_KX_NONE}; {_CC}",
     ),
     "soft_soil": Soil.from_table_units(
-        "soft_soil", 0.8, 16.5, 911.0, 3.71, 25.6, rho_kg_m3=None,
+        "soft_soil",
+        0.8,
+        16.5,
+        911.0,
+        3.71,
+        25.6,
+        rho_kg_m3=None,
         provenance=f"thesis Table 2.2 'Soft soil' row (no density given); {_KX_NONE}; {_CC}",
     ),
 }

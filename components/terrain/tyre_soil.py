@@ -54,6 +54,7 @@ kink at ``theta_M``) after the substitution ``distance-to-end = L v^2`` that rem
 ``(theta_0 - theta)^n`` / ``(theta - theta_r)^n`` end-point singularity of the pressure;
 vectorised over the angle nodes and over any batch of (z, sr).
 """
+
 from __future__ import annotations
 
 import math
@@ -137,7 +138,9 @@ class RigidWheelModel:
         """K_p [Pa] in ``p = K_p (cos theta - cos theta_0)^n``."""
         return self._kp  # type: ignore[attr-defined]
 
-    def angles(self, z_m: ArrayLike, sr: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def angles(
+        self, z_m: ArrayLike, sr: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(theta_0, theta_M, theta_r) [rad] for sinkage z [m] and slip sr (Eqs. 5.6, 5.8)."""
         R = self.wheel.radius_m
         z = np.clip(np.asarray(z_m, dtype=float), 0.0, R)

@@ -20,6 +20,7 @@ direction of travel, ``V_x = V_body + Zdot_x``. (Eq. 5.21 as printed adds ``Zdot
 velocity recursion every step, which would integrate a velocity into a velocity; adding it to the
 output keeps its intent without accumulating it.)
 """
+
 from __future__ import annotations
 
 import math

@@ -38,8 +38,18 @@ from mr_cosim.components.road.preview import preview_heights
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams, make_sprung_stepper, make_unsprung_stepper
 
 #: Recorded per-sample signals of :class:`PlantRecord`.
-SIGNALS: tuple[str, ...] = ("t_s", "Z_s_m", "Zdot_s_mps", "Z_us_m", "Zdot_us_mps",
-                            "Zddot_s_mps2", "F_d_N", "i_cmd_A", "i_eff_A", "Z_r_m")
+SIGNALS: tuple[str, ...] = (
+    "t_s",
+    "Z_s_m",
+    "Zdot_s_mps",
+    "Z_us_m",
+    "Zdot_us_mps",
+    "Zddot_s_mps2",
+    "F_d_N",
+    "i_cmd_A",
+    "i_eff_A",
+    "Z_r_m",
+)
 
 
 @dataclass
@@ -69,8 +79,13 @@ class PlantRecord:
 class QuarterCarPlant:
     """Method-2 quarter car + MR damper stepped at ``dt_s`` (see module docstring)."""
 
-    def __init__(self, damper: MRDamper, params: QuarterCarParams | None = None,
-                 dt_s: float = 1e-3, state0: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        damper: MRDamper,
+        params: QuarterCarParams | None = None,
+        dt_s: float = 1e-3,
+        state0: np.ndarray | None = None,
+    ) -> None:
         if not (np.isfinite(dt_s) and dt_s > 0):
             raise ValueError(f"dt_s: expected a positive plant step in s, got {dt_s}")
         self.params = params or QuarterCarParams()
@@ -113,8 +128,7 @@ def _record(n: int) -> dict[str, np.ndarray]:
     return {name: np.zeros(n) for name in SIGNALS}
 
 
-def _store(rec: dict[str, np.ndarray], k: int, t: float, plant: QuarterCarPlant, i_cmd: float,
-           z_r: float) -> None:
+def _store(rec: dict[str, np.ndarray], k: int, t: float, plant: QuarterCarPlant, i_cmd: float, z_r: float) -> None:
     zs, vs = plant.sprung.state
     zus, vus = plant.unsprung.state
     rec["t_s"][k], rec["Z_s_m"][k], rec["Zdot_s_mps"][k] = t, zs, vs
@@ -122,8 +136,7 @@ def _store(rec: dict[str, np.ndarray], k: int, t: float, plant: QuarterCarPlant,
     rec["i_cmd_A"][k], rec["i_eff_A"][k], rec["Z_r_m"][k] = i_cmd, plant.damper.i_eff_A, z_r
 
 
-def simulate_open_loop(plant: QuarterCarPlant, currents_A: np.ndarray, road_m: np.ndarray
-                       ) -> PlantRecord:
+def simulate_open_loop(plant: QuarterCarPlant, currents_A: np.ndarray, road_m: np.ndarray) -> PlantRecord:
     """Replay a given current sequence and sampled road (one value per plant step).
 
     This is the plant the NMPC prediction must reproduce (same inputs, same damper code,
@@ -132,8 +145,7 @@ def simulate_open_loop(plant: QuarterCarPlant, currents_A: np.ndarray, road_m: n
     cur = np.asarray(currents_A, dtype=float).ravel()
     road = np.asarray(road_m, dtype=float).ravel()
     if cur.size != road.size:
-        raise ValueError(f"currents_A ({cur.size}) and road_m ({road.size}) must have one value "
-                         "per plant step each")
+        raise ValueError(f"currents_A ({cur.size}) and road_m ({road.size}) must have one value per plant step each")
     rec = _record(cur.size)
     e0 = plant.damper.energy_J
     t0 = time.perf_counter()
@@ -143,9 +155,13 @@ def simulate_open_loop(plant: QuarterCarPlant, currents_A: np.ndarray, road_m: n
     return PlantRecord(rec, plant.damper.energy_J - e0, wall_time_s=time.perf_counter() - t0)
 
 
-def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
-                         controller: QuarterCarNMPC | None = None,
-                         constant_current_A: float = 0.0) -> PlantRecord:
+def simulate_closed_loop(
+    plant: QuarterCarPlant,
+    road: Any,
+    t_end_s: float,
+    controller: QuarterCarNMPC | None = None,
+    constant_current_A: float = 0.0,
+) -> PlantRecord:
     """Closed-loop run over ``[0, t_end_s)`` on ``road`` (anything with ``height(t)``).
 
     With ``controller=None`` the damper gets ``constant_current_A`` (MRPassive soft 0 A /
@@ -163,8 +179,7 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
     i_cmd = float(constant_current_A)
     if controller is not None:
         if abs(controller.settings.dt_s - dt) > 1e-12:
-            raise ValueError(f"controller dt_s ({controller.settings.dt_s}) must equal the "
-                             f"plant step ({dt})")
+            raise ValueError(f"controller dt_s ({controller.settings.dt_s}) must equal the plant step ({dt})")
         controller.reset()
         hold, n_prev = controller.settings.hold_samples, controller.settings.n_samples
     e0 = plant.damper.energy_J
@@ -172,8 +187,7 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
     for k in range(n):
         t = k * dt
         if controller is not None and k % hold == 0:
-            res = controller.step(plant.nmpc_state(),
-                                  preview_heights(road, t, n_prev, dt, first_index=0))
+            res = controller.step(plant.nmpc_state(), preview_heights(road, t, n_prev, dt, first_index=0))
             i_cmd = res.current_A
             times.append(res.solve_time_s)
             status.append(res.status)
@@ -182,8 +196,7 @@ def simulate_closed_loop(plant: QuarterCarPlant, road: Any, t_end_s: float,
         _store(rec, k, t, plant, i_cmd, z_r)
         rec["F_d_N"][k], rec["Zddot_s_mps2"][k] = plant.step(i_cmd, z_r)
     wall = time.perf_counter() - t_wall
-    return PlantRecord(rec, plant.damper.energy_J - e0, np.asarray(times), status,
-                       np.asarray(iters, dtype=int), wall)
+    return PlantRecord(rec, plant.damper.energy_J - e0, np.asarray(times), status, np.asarray(iters, dtype=int), wall)
 
 
 def record_outputs(rec: PlantRecord) -> np.ndarray:
@@ -193,12 +206,10 @@ def record_outputs(rec: PlantRecord) -> np.ndarray:
     return np.vstack([zs, zus, zs - zus, vs, vus, vs - vus, rec["Zddot_s_mps2"]])
 
 
-def passive_output_scales(plant: QuarterCarPlant, road: Any, t_end_s: float,
-                          current_A: float = 0.0) -> np.ndarray:
+def passive_output_scales(plant: QuarterCarPlant, road: Any, t_end_s: float, current_A: float = 0.0) -> np.ndarray:
     """Eq. 6.20 normalisation: twice the absolute maxima of the MRPassive response.
 
     Runs ``plant`` (from its present state) at constant ``current_A`` over ``road`` for
     ``t_end_s`` and applies :func:`mr_cosim.components.control.nmpc.quarter_car.output_scales`.
     """
-    return output_scales(record_outputs(
-        simulate_closed_loop(plant, road, t_end_s, constant_current_A=current_A)))
+    return output_scales(record_outputs(simulate_closed_loop(plant, road, t_end_s, constant_current_A=current_A)))

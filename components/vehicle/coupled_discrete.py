@@ -2,6 +2,7 @@
 thesis Eqs. 6.9-6.12, the exact zero-order hold of the coupled subsystems of Eqs. 4.6-4.9, and
 the discrete current lag of Eqs. 6.13-6.14.  SI units.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -53,9 +54,15 @@ class CoupledDiscreteQuarterCar:
         if not (np.isfinite(self.dt_s) and self.dt_s > 0.0):
             raise ValueError(f"dt_s: expected a positive step in s, got {self.dt_s}")
         shapes = {
-            "A_d": (2, 2), "B_d": (2, 1), "G_d": (2, 2),
-            "C_d": (7, 2), "D_d": (7, 1), "G_d1": (7, 2),
-            "A_d1": (2, 2), "B_d1": (2, 1), "G_k": (2, 2),
+            "A_d": (2, 2),
+            "B_d": (2, 1),
+            "G_d": (2, 2),
+            "C_d": (7, 2),
+            "D_d": (7, 1),
+            "G_d1": (7, 2),
+            "A_d1": (2, 2),
+            "B_d1": (2, 1),
+            "G_k": (2, 2),
         }
         for name, shape in shapes.items():
             object.__setattr__(self, name, _as_matrix(name, getattr(self, name), shape))
@@ -79,8 +86,9 @@ def _split_zoh(ss: StateSpace, dt_s: float) -> tuple[np.ndarray, ...]:
     return Ad, Bd[:, :1], Bd[:, 1:], ss.C, ss.D[:, :1], ss.D[:, 1:]
 
 
-def discretise_quarter_car(params: QuarterCarParams | None = None, dt_s: float = 1e-3,
-                           tau_s: float = TAU_S) -> CoupledDiscreteQuarterCar:
+def discretise_quarter_car(
+    params: QuarterCarParams | None = None, dt_s: float = 1e-3, tau_s: float = TAU_S
+) -> CoupledDiscreteQuarterCar:
     """Eqs. 6.9-6.12 from the vehicle model's Method-2 subsystems (Eqs. 4.6-4.9), exact ZOH.
 
     Uses :func:`mr_cosim.components.vehicle.quarter_car.method2_state_spaces` and
@@ -89,8 +97,9 @@ def discretise_quarter_car(params: QuarterCarParams | None = None, dt_s: float =
     sprung, unsprung = method2_state_spaces(params or QuarterCarParams())
     A_d, B_d, G_d, C_d, D_d, G_d1 = _split_zoh(sprung, dt_s)
     A_d1, B_d1, G_k, _, _, _ = _split_zoh(unsprung, dt_s)
-    return CoupledDiscreteQuarterCar(dt_s=dt_s, A_d=A_d, B_d=B_d, G_d=G_d, C_d=C_d, D_d=D_d,
-                                     G_d1=G_d1, A_d1=A_d1, B_d1=B_d1, G_k=G_k, tau_s=tau_s)
+    return CoupledDiscreteQuarterCar(
+        dt_s=dt_s, A_d=A_d, B_d=B_d, G_d=G_d, C_d=C_d, D_d=D_d, G_d1=G_d1, A_d1=A_d1, B_d1=B_d1, G_k=G_k, tau_s=tau_s
+    )
 
 
 __all__ = ["CoupledDiscreteQuarterCar", "discretise_quarter_car"]

@@ -12,6 +12,7 @@ obtained from one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] 
 
 Units: ``dt`` in seconds; the state, input and output units are those of the system.
 """
+
 from __future__ import annotations
 
 import math
@@ -212,10 +213,7 @@ class DiscreteLTI:
     def state(self, x: ArrayLike) -> None:
         x = np.asarray(x, dtype=float).reshape(-1)
         if x.shape != (self._n,):
-            raise ValueError(
-                f"state must have {self._n} entries "
-                f"{self.system.state_names}, got shape {x.shape}"
-            )
+            raise ValueError(f"state must have {self._n} entries {self.system.state_names}, got shape {x.shape}")
         if not _all_finite(x):
             _check_finite("state", x)
         self._xu[: self._n] = x
@@ -226,10 +224,7 @@ class DiscreteLTI:
             return u  # already what the conversion below would return (a float64 1-D array)
         u = np.asarray(u, dtype=float).reshape(-1)
         if u.shape != self._u_shape:
-            raise ValueError(
-                f"input must have {self._m} entries "
-                f"{self.system.input_names}, got shape {u.shape}"
-            )
+            raise ValueError(f"input must have {self._m} entries {self.system.input_names}, got shape {u.shape}")
         return u
 
     def _matrix(self, dt: float) -> FloatArray:
@@ -258,13 +253,11 @@ class DiscreteLTI:
         u = self._input(u)
         M = self._matrix(dt if type(dt) is float and dt > 0.0 else _check_dt(dt))
         xu = self._xu
-        xu[self._n:] = u
+        xu[self._n :] = u
         r = M @ xu
         if not _all_finite(r):
             _check_finite("input", u)
-            raise FloatingPointError(
-                f"state became non-finite after a step of dt={dt} s with input {u!r}"
-            )
+            raise FloatingPointError(f"state became non-finite after a step of dt={dt} s with input {u!r}")
         xu[: self._n] = r[: self._n]
         self._cx = None
-        return r[self._n:]
+        return r[self._n :]

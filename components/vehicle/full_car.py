@@ -39,6 +39,7 @@ unsprung subsystem :func:`mr_cosim.components.vehicle.quarter_car.unsprung_state
 ``h_c^2 K_c``, damper force ratio ``h_d`` and ``Z_s`` = the body corner height ``z_corner``
 (because ``(H_c K_c T_c^T q)_i = h_c,i^2 K_c,i z_corner,i``).
 """
+
 from __future__ import annotations
 
 import math
@@ -58,39 +59,64 @@ BODY_COORDS = ("Z_b", "phi", "theta")
 
 #: Eq. 4.18 state ordering.
 METHOD1_STATES = (
-    "Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot",
-    *(f"Z_w_{c}" for c in CORNERS), *(f"Zdot_w_{c}" for c in CORNERS),
+    "Z_b",
+    "phi",
+    "theta",
+    "Zdot_b",
+    "phidot",
+    "thetadot",
+    *(f"Z_w_{c}" for c in CORNERS),
+    *(f"Zdot_w_{c}" for c in CORNERS),
 )
 METHOD1_INPUTS = (*(f"F_d_{c}" for c in CORNERS), *(f"Z_r_{c}" for c in CORNERS))
 #: Eq. 4.25 outputs followed by the body corner heights z_corner = T_G^T q.
 METHOD1_OUTPUTS = (
-    "Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot", "Zdd_b", "phidd", "thetadd",
-    *(f"Z_w_{c}" for c in CORNERS), *(f"Zdot_w_{c}" for c in CORNERS),
-    *(f"Zdd_w_{c}" for c in CORNERS), *(f"x_rel_{c}" for c in CORNERS),
-    *(f"v_rel_{c}" for c in CORNERS), *(f"z_corner_{c}" for c in CORNERS),
+    "Z_b",
+    "phi",
+    "theta",
+    "Zdot_b",
+    "phidot",
+    "thetadot",
+    "Zdd_b",
+    "phidd",
+    "thetadd",
+    *(f"Z_w_{c}" for c in CORNERS),
+    *(f"Zdot_w_{c}" for c in CORNERS),
+    *(f"Zdd_w_{c}" for c in CORNERS),
+    *(f"x_rel_{c}" for c in CORNERS),
+    *(f"v_rel_{c}" for c in CORNERS),
+    *(f"z_corner_{c}" for c in CORNERS),
 )
 
 #: Eq. 4.26 body states.
 BODY_STATES = ("Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot")
-BODY_INPUTS = (*(f"F_d_{c}" for c in CORNERS), *(f"Z_w_{c}" for c in CORNERS),
-               *(f"Zdot_w_{c}" for c in CORNERS))
+BODY_INPUTS = (*(f"F_d_{c}" for c in CORNERS), *(f"Z_w_{c}" for c in CORNERS), *(f"Zdot_w_{c}" for c in CORNERS))
 #: Eq. 4.29 outputs followed by the body corner heights and their rates (wheel inputs).
 BODY_OUTPUTS = (
-    "Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot", "Zdd_b", "phidd", "thetadd",
-    *(f"Z_w_{c}" for c in CORNERS), *(f"Zdot_w_{c}" for c in CORNERS),
-    *(f"x_rel_{c}" for c in CORNERS), *(f"v_rel_{c}" for c in CORNERS),
-    *(f"z_corner_{c}" for c in CORNERS), *(f"zdot_corner_{c}" for c in CORNERS),
+    "Z_b",
+    "phi",
+    "theta",
+    "Zdot_b",
+    "phidot",
+    "thetadot",
+    "Zdd_b",
+    "phidd",
+    "thetadd",
+    *(f"Z_w_{c}" for c in CORNERS),
+    *(f"Zdot_w_{c}" for c in CORNERS),
+    *(f"x_rel_{c}" for c in CORNERS),
+    *(f"v_rel_{c}" for c in CORNERS),
+    *(f"z_corner_{c}" for c in CORNERS),
+    *(f"zdot_corner_{c}" for c in CORNERS),
 )
 
 
-def _corner_vector(name: str, value: ArrayLike, positive: bool = True,
-                   allow_zero: bool = False) -> FloatArray:
+def _corner_vector(name: str, value: ArrayLike, positive: bool = True, allow_zero: bool = False) -> FloatArray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(4, float(arr))
     if arr.shape != (4,):
-        raise ValueError(f"FullCarParams.{name} must be a scalar or 4 values "
-                         f"(FL, FR, RL, RR), got shape {arr.shape}")
+        raise ValueError(f"FullCarParams.{name} must be a scalar or 4 values (FL, FR, RL, RR), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"FullCarParams.{name} must be finite, got {arr!r}")
     if positive and (np.any(arr < 0.0) if allow_zero else np.any(arr <= 0.0)):
@@ -133,8 +159,7 @@ class FullCarParams:
     J_pitch: float = 2100.0
     J_roll: float = 680.0
     m_w: FloatArray = field(default_factory=lambda: np.array([35.0, 35.0, 32.0, 32.0]))
-    K_c: FloatArray = field(
-        default_factory=lambda: np.array([130e3, 130e3, 123e3, 123e3]))
+    K_c: FloatArray = field(default_factory=lambda: np.array([130e3, 130e3, 123e3, 123e3]))
     K_t: FloatArray = field(default_factory=lambda: np.full(4, 270e3))
     K_d: FloatArray = field(default_factory=lambda: np.full(4, 3035.0))
     l_f: float = 1.20
@@ -165,29 +190,31 @@ class FullCarParams:
 class FullCarMatrices:
     """Matrices of Eqs. 4.10-4.22 (SI units)."""
 
-    T_G: FloatArray      # 3x4, Eq. 4.10
-    T_c: FloatArray      # T_G H_c
-    T_d: FloatArray      # T_G H_d
-    H_c: FloatArray      # 4x4 diagonal
+    T_G: FloatArray  # 3x4, Eq. 4.10
+    T_c: FloatArray  # T_G H_c
+    T_d: FloatArray  # T_G H_d
+    H_c: FloatArray  # 4x4 diagonal
     H_d: FloatArray
-    K_c: FloatArray      # 4x4 diagonal
+    K_c: FloatArray  # 4x4 diagonal
     K_t: FloatArray
     Theta_b: FloatArray  # diag(M_b, J_pitch, J_roll)
     Theta_w: FloatArray  # diag(m_w)
-    A_star: FloatArray   # Eq. 4.19
-    B_star: FloatArray   # Eq. 4.20
-    H_star: FloatArray   # Eq. 4.21
-    T_star: FloatArray   # Eq. 4.22
+    A_star: FloatArray  # Eq. 4.19
+    B_star: FloatArray  # Eq. 4.20
+    H_star: FloatArray  # Eq. 4.21
+    T_star: FloatArray  # Eq. 4.22
 
 
 def transformation_matrix(p: FullCarParams) -> FloatArray:
     """``T_G`` of Eq. 4.10 (3x4): rows heave, pitch moment arm, roll moment arm."""
     lfl, lfr, lrl, lrr = p.half_track
-    return np.array([
-        [1.0, 1.0, 1.0, 1.0],
-        [-p.l_f, -p.l_f, p.l_r, p.l_r],
-        [lfl, -lfr, lrl, -lrr],
-    ])
+    return np.array(
+        [
+            [1.0, 1.0, 1.0, 1.0],
+            [-p.l_f, -p.l_f, p.l_r, p.l_r],
+            [lfl, -lfr, lrl, -lrr],
+        ]
+    )
 
 
 def full_car_matrices(p: FullCarParams = FullCarParams()) -> FullCarMatrices:
@@ -197,9 +224,18 @@ def full_car_matrices(p: FullCarParams = FullCarParams()) -> FullCarMatrices:
     K_c, K_t = np.diag(p.K_c), np.diag(p.K_t)
     T_c, T_d = T_G @ H_c, T_G @ H_d
     return FullCarMatrices(
-        T_G=T_G, T_c=T_c, T_d=T_d, H_c=H_c, H_d=H_d, K_c=K_c, K_t=K_t,
-        Theta_b=np.diag([p.M_b, p.J_pitch, p.J_roll]), Theta_w=np.diag(p.m_w),
-        A_star=T_c @ K_c @ T_c.T, B_star=T_c @ K_c @ H_c, H_star=H_c @ K_c @ T_c.T,
+        T_G=T_G,
+        T_c=T_c,
+        T_d=T_d,
+        H_c=H_c,
+        H_d=H_d,
+        K_c=K_c,
+        K_t=K_t,
+        Theta_b=np.diag([p.M_b, p.J_pitch, p.J_roll]),
+        Theta_w=np.diag(p.m_w),
+        A_star=T_c @ K_c @ T_c.T,
+        B_star=T_c @ K_c @ H_c,
+        H_star=H_c @ K_c @ T_c.T,
         T_star=H_c @ K_c @ H_c,
     )
 
@@ -216,12 +252,14 @@ def method1_state_space(p: FullCarParams = FullCarParams()) -> StateSpace:
     Z34, Z43, Z33, Z44 = np.zeros((3, 4)), np.zeros((4, 3)), np.zeros((3, 3)), np.zeros((4, 4))
     body_acc = np.hstack([-Tb_inv @ m.A_star, Z33, Tb_inv @ m.B_star, Z34])
     wheel_acc = np.hstack([Tw_inv @ m.H_star, Z43, -Tw_inv @ (m.T_star + m.K_t), Z44])
-    A = np.vstack([
-        np.hstack([Z33, np.eye(3), Z34, Z34]),
-        body_acc,
-        np.hstack([Z43, Z43, Z44, np.eye(4)]),
-        wheel_acc,
-    ])
+    A = np.vstack(
+        [
+            np.hstack([Z33, np.eye(3), Z34, Z34]),
+            body_acc,
+            np.hstack([Z43, Z43, Z44, np.eye(4)]),
+            wheel_acc,
+        ]
+    )
     B_body = np.hstack([-Tb_inv @ m.T_d, Z34])
     B_wheel = np.hstack([Tw_inv @ m.H_d, Tw_inv @ m.K_t])
     B = np.vstack([np.zeros((3, 8)), B_body, np.zeros((4, 8)), B_wheel])
@@ -247,28 +285,34 @@ def body_state_space(p: FullCarParams = FullCarParams()) -> StateSpace:
     Tb_inv = np.linalg.inv(m.Theta_b)
     Z33, Z34, Z43, Z44 = np.zeros((3, 3)), np.zeros((3, 4)), np.zeros((4, 3)), np.zeros((4, 4))
     A = np.block([[Z33, np.eye(3)], [-Tb_inv @ m.A_star, Z33]])
-    B = np.block([
-        [Z34, Z34, Z34],
-        [-Tb_inv @ m.T_d, Tb_inv @ m.B_star, Z34],
-    ])
-    C = np.vstack([
-        np.eye(6),
-        A[3:6],
-        np.zeros((8, 6)),
-        np.hstack([m.T_d.T, Z43]),
-        np.hstack([Z43, m.T_d.T]),
-        np.hstack([m.T_G.T, Z43]),
-        np.hstack([Z43, m.T_G.T]),
-    ])
-    D = np.vstack([
-        np.zeros((6, 12)),
-        B[3:6],
-        np.hstack([Z44, np.eye(4), Z44]),
-        np.hstack([Z44, Z44, np.eye(4)]),
-        np.hstack([Z44, -m.H_d, Z44]),
-        np.hstack([Z44, Z44, -m.H_d]),
-        np.zeros((8, 12)),
-    ])
+    B = np.block(
+        [
+            [Z34, Z34, Z34],
+            [-Tb_inv @ m.T_d, Tb_inv @ m.B_star, Z34],
+        ]
+    )
+    C = np.vstack(
+        [
+            np.eye(6),
+            A[3:6],
+            np.zeros((8, 6)),
+            np.hstack([m.T_d.T, Z43]),
+            np.hstack([Z43, m.T_d.T]),
+            np.hstack([m.T_G.T, Z43]),
+            np.hstack([Z43, m.T_G.T]),
+        ]
+    )
+    D = np.vstack(
+        [
+            np.zeros((6, 12)),
+            B[3:6],
+            np.hstack([Z44, np.eye(4), Z44]),
+            np.hstack([Z44, Z44, np.eye(4)]),
+            np.hstack([Z44, -m.H_d, Z44]),
+            np.hstack([Z44, Z44, -m.H_d]),
+            np.zeros((8, 12)),
+        ]
+    )
     return StateSpace(A, B, C, D, BODY_STATES, BODY_INPUTS, BODY_OUTPUTS)
 
 
@@ -279,9 +323,7 @@ def wheel_state_spaces(p: FullCarParams = FullCarParams()) -> tuple[StateSpace, 
     and damper ratio ``h_d``; inputs ``[F_d, z_corner, Z_r]`` (N, m, m).
     """
     return tuple(
-        unsprung_state_space(p.m_w[i], p.h_c[i] ** 2 * p.K_c[i], p.K_t[i],
-                             damper_ratio=p.h_d[i])
-        for i in range(4)
+        unsprung_state_space(p.m_w[i], p.h_c[i] ** 2 * p.K_c[i], p.K_t[i], damper_ratio=p.h_d[i]) for i in range(4)
     )
 
 
@@ -319,17 +361,21 @@ def natural_frequencies_hz(p: FullCarParams = FullCarParams()) -> FloatArray:
     return np.sqrt(w2) / (2.0 * np.pi)
 
 
-def static_response(p: FullCarParams, body_load: ArrayLike = (0.0, 0.0, 0.0),
-                    wheel_load: ArrayLike = (0.0, 0.0, 0.0, 0.0),
-                    Z_r: ArrayLike = (0.0, 0.0, 0.0, 0.0)) -> tuple[FloatArray, FloatArray]:
+def static_response(
+    p: FullCarParams,
+    body_load: ArrayLike = (0.0, 0.0, 0.0),
+    wheel_load: ArrayLike = (0.0, 0.0, 0.0, 0.0),
+    Z_r: ArrayLike = (0.0, 0.0, 0.0, 0.0),
+) -> tuple[FloatArray, FloatArray]:
     """Static ``(q, Z_w)`` under generalised loads and road heights.
 
     ``body_load = [F_z (N, up), M_phi (N m, nose-down positive), M_theta (N m, left-up
     positive)]`` acts on ``q``; ``wheel_load`` [N, up] on the wheels; ``Z_r`` [m] road heights.
     """
     m = full_car_matrices(p)
-    f = np.concatenate([np.asarray(body_load, dtype=float),
-                        np.asarray(wheel_load, dtype=float) + m.K_t @ np.asarray(Z_r, float)])
+    f = np.concatenate(
+        [np.asarray(body_load, dtype=float), np.asarray(wheel_load, dtype=float) + m.K_t @ np.asarray(Z_r, float)]
+    )
     if f.shape != (7,) or not np.all(np.isfinite(f)):
         raise ValueError("body_load needs 3, wheel_load and Z_r 4 finite values each")
     sol = np.linalg.solve(stiffness_matrix(p), f)
@@ -358,8 +404,7 @@ def static_equilibrium(p: FullCarParams = FullCarParams()) -> FullCarEquilibrium
     q, zw = static_response(p, body_load=(-p.M_b * p.g, 0.0, 0.0), wheel_load=-p.m_w * p.g)
     m = full_car_matrices(p)
     z_rel_c = m.T_c.T @ q - m.H_c @ zw
-    return FullCarEquilibrium(q_abs=q, Z_w_abs=zw, spring_force=m.K_c @ z_rel_c,
-                              tyre_load=-m.K_t @ zw)
+    return FullCarEquilibrium(q_abs=q, Z_w_abs=zw, spring_force=m.K_c @ z_rel_c, tyre_load=-m.K_t @ zw)
 
 
 def mechanical_energy(p: FullCarParams, x: ArrayLike, Z_r: ArrayLike) -> FloatArray:
@@ -368,10 +413,12 @@ def mechanical_energy(p: FullCarParams, x: ArrayLike, Z_r: ArrayLike) -> FloatAr
     x = np.asarray(x, dtype=float)
     Z_r = np.asarray(Z_r, dtype=float)
     q, qd, zw, zwd = x[0:3], x[3:6], x[6:10], x[10:14]
-    kin = 0.5 * (np.einsum("i...,ij,j...->...", qd, m.Theta_b, qd)
-                 + np.einsum("i...,ij,j...->...", zwd, m.Theta_w, zwd))
+    kin = 0.5 * (
+        np.einsum("i...,ij,j...->...", qd, m.Theta_b, qd) + np.einsum("i...,ij,j...->...", zwd, m.Theta_w, zwd)
+    )
     z_rel_c = np.tensordot(m.T_c.T, q, axes=1) - np.tensordot(m.H_c, zw, axes=1)
     tyre = zw - Z_r
-    pot = 0.5 * (np.einsum("i...,ij,j...->...", z_rel_c, m.K_c, z_rel_c)
-                 + np.einsum("i...,ij,j...->...", tyre, m.K_t, tyre))
+    pot = 0.5 * (
+        np.einsum("i...,ij,j...->...", z_rel_c, m.K_c, z_rel_c) + np.einsum("i...,ij,j...->...", tyre, m.K_t, tyre)
+    )
     return kin + pot

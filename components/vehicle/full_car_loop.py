@@ -4,6 +4,7 @@ every coupling signal held over the step (Jacobi), and its closed loop with a co
 
 Units SI; corner order FL, FR, RL, RR (docs/models.md §1).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -28,8 +29,7 @@ _I_ZC = [_IDX[f"z_corner_{c}"] for c in CORNERS]
 class FullCarPlant:
     """Method-2 full car (body + four wheels) with four MRDampers at ``dt_s`` (Jacobi)."""
 
-    def __init__(self, dampers: tuple[MRDamper, ...], params: FullCarParams | None = None,
-                 dt_s: float = 1e-3) -> None:
+    def __init__(self, dampers: tuple[MRDamper, ...], params: FullCarParams | None = None, dt_s: float = 1e-3) -> None:
         if len(dampers) != 4:
             raise ValueError("dampers: expected four MRDamper (FL, FR, RL, RR)")
         self.params = params or FullCarParams()
@@ -40,9 +40,16 @@ class FullCarPlant:
 
     def nmpc_state(self) -> np.ndarray:
         d = [dm.get_state() for dm in self.dampers]
-        return np.concatenate([self.body.state, [w.state[0] for w in self.wheels],
-                               [w.state[1] for w in self.wheels], [x["i_eff_A"] for x in d],
-                               [x["v_prev_mps"] for x in d], [x["accel_sign"] for x in d]])
+        return np.concatenate(
+            [
+                self.body.state,
+                [w.state[0] for w in self.wheels],
+                [w.state[1] for w in self.wheels],
+                [x["i_eff_A"] for x in d],
+                [x["v_prev_mps"] for x in d],
+                [x["accel_sign"] for x in d],
+            ]
+        )
 
     def step(self, currents_A: np.ndarray, road_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One step with currents and corner road heights held; returns (F_d(4), body outputs)."""
@@ -60,9 +67,9 @@ class FullCarPlant:
         return F, y
 
 
-def simulate_full_car(plant: FullCarPlant, road, t_end_s: float,
-                      controller: Any = None,
-                      constant_current_A: float = 0.0) -> dict[str, np.ndarray]:
+def simulate_full_car(
+    plant: FullCarPlant, road, t_end_s: float, controller: Any = None, constant_current_A: float = 0.0
+) -> dict[str, np.ndarray]:
     """Closed loop on a :class:`mr_cosim.components.road.profiles.FullCarRoad` (``corner_heights(t)``).
 
     Returns ``t_s``, body outputs ``Y`` (n x N), currents ``I`` (4 x N), forces ``F`` (4 x N),
@@ -87,6 +94,12 @@ def simulate_full_car(plant: FullCarPlant, road, t_end_s: float,
             status.append(res.status)
         F[:, k], Y[:, k] = plant.step(cur, road.corner_heights(t))
         currents[:, k] = cur
-    return {"t_s": dt * np.arange(n), "Y": Y, "I": currents, "F": F,
-            "solve_time_s": np.asarray(times), "status": status,
-            "energy_J": sum(d.energy_J for d in plant.dampers) - e0}
+    return {
+        "t_s": dt * np.arange(n),
+        "Y": Y,
+        "I": currents,
+        "F": F,
+        "solve_time_s": np.asarray(times),
+        "status": status,
+        "energy_J": sum(d.energy_J for d in plant.dampers) - e0,
+    }

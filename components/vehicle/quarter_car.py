@@ -18,6 +18,7 @@ Two formulations:
   (Section 4.3.2): there it sees an effective spring ``h_c^2 K_c`` and a damper force ratio
   ``h_d`` (see :mod:`mr_cosim.components.vehicle.full_car`).
 """
+
 from __future__ import annotations
 
 import math
@@ -83,11 +84,9 @@ class QuarterCarParams:
 
     def __post_init__(self) -> None:
         for name in ("m_s", "m_us", "K_c", "K_t"):
-            object.__setattr__(self, name, _require_positive(f"QuarterCarParams.{name}",
-                                                             getattr(self, name)))
+            object.__setattr__(self, name, _require_positive(f"QuarterCarParams.{name}", getattr(self, name)))
         for name in ("K_d", "g"):
-            object.__setattr__(self, name, _require_nonnegative(f"QuarterCarParams.{name}",
-                                                                getattr(self, name)))
+            object.__setattr__(self, name, _require_nonnegative(f"QuarterCarParams.{name}", getattr(self, name)))
 
 
 # --------------------------------------------------------------------------- Method 1
@@ -100,27 +99,33 @@ def method1_state_space(p: QuarterCarParams = QuarterCarParams()) -> StateSpace:
     ms, mus, kc, kt = p.m_s, p.m_us, p.K_c, p.K_t
     acc_s = np.array([[-kc / ms, kc / ms, 0.0, 0.0]])
     acc_us = np.array([[kc / mus, -(kc + kt) / mus, 0.0, 0.0]])
-    A = np.block([
-        [np.zeros((2, 2)), np.eye(2)],
-        [acc_s],
-        [acc_us],
-    ])
-    B = np.array([
-        [0.0, 0.0],
-        [0.0, 0.0],
-        [-1.0 / ms, 0.0],
-        [1.0 / mus, kt / mus],
-    ])
-    C = np.vstack([
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [1.0, -1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [0.0, 0.0, 1.0, -1.0],
-        acc_s,
-        acc_us,
-    ])
+    A = np.block(
+        [
+            [np.zeros((2, 2)), np.eye(2)],
+            [acc_s],
+            [acc_us],
+        ]
+    )
+    B = np.array(
+        [
+            [0.0, 0.0],
+            [0.0, 0.0],
+            [-1.0 / ms, 0.0],
+            [1.0 / mus, kt / mus],
+        ]
+    )
+    C = np.vstack(
+        [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [1.0, -1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0, -1.0],
+            acc_s,
+            acc_us,
+        ]
+    )
     D = np.zeros((8, 2))
     D[6] = B[2]
     D[7] = B[3]
@@ -141,29 +146,32 @@ def sprung_state_space(m_s: float, K_c: float) -> StateSpace:
     kc = _require_positive("K_c", K_c)
     A = np.array([[0.0, 1.0], [-kc / ms, 0.0]])
     B = np.array([[0.0, 0.0, 0.0], [-1.0 / ms, kc / ms, 0.0]])
-    C = np.array([
-        [1.0, 0.0],
-        [0.0, 0.0],
-        [1.0, 0.0],
-        [0.0, 1.0],
-        [0.0, 0.0],
-        [0.0, 1.0],
-        [-kc / ms, 0.0],
-    ])
-    D = np.array([
-        [0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, -1.0, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0],
-        [0.0, 0.0, -1.0],
-        [-1.0 / ms, kc / ms, 0.0],
-    ])
+    C = np.array(
+        [
+            [1.0, 0.0],
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [0.0, 0.0],
+            [0.0, 1.0],
+            [-kc / ms, 0.0],
+        ]
+    )
+    D = np.array(
+        [
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+            [-1.0 / ms, kc / ms, 0.0],
+        ]
+    )
     return StateSpace(A, B, C, D, SPRUNG_STATES, SPRUNG_INPUTS, SPRUNG_OUTPUTS)
 
 
-def unsprung_state_space(m_us: float, K_c: float, K_t: float,
-                         damper_ratio: float = 1.0) -> StateSpace:
+def unsprung_state_space(m_us: float, K_c: float, K_t: float, damper_ratio: float = 1.0) -> StateSpace:
     """Unsprung-mass (wheel) subsystem of Method 2, Eqs. 4.8-4.9; also the full-car wheel.
 
     ``m_us Z''_us = K_c (Z_s - Z_us) + r F_d - K_t (Z_us - Z_r)`` with force ratio
@@ -185,8 +193,7 @@ def unsprung_state_space(m_us: float, K_c: float, K_t: float,
     return StateSpace(A, B, C, D, UNSPRUNG_STATES, UNSPRUNG_INPUTS, UNSPRUNG_OUTPUTS)
 
 
-def method2_state_spaces(p: QuarterCarParams = QuarterCarParams()) -> tuple[StateSpace,
-                                                                            StateSpace]:
+def method2_state_spaces(p: QuarterCarParams = QuarterCarParams()) -> tuple[StateSpace, StateSpace]:
     """``(sprung, unsprung)`` subsystems of Method 2 for parameters ``p`` (Eqs. 4.6-4.9)."""
     return sprung_state_space(p.m_s, p.K_c), unsprung_state_space(p.m_us, p.K_c, p.K_t)
 
@@ -257,8 +264,11 @@ def static_equilibrium(p: QuarterCarParams = QuarterCarParams()) -> QuarterCarEq
     spring = -(z_s - z_us)
     tyre = -z_us
     return QuarterCarEquilibrium(
-        Z_s_abs=float(z_s), Z_us_abs=float(z_us), spring_compression=float(spring),
-        tyre_compression=float(tyre), spring_force=float(p.K_c * spring),
+        Z_s_abs=float(z_s),
+        Z_us_abs=float(z_us),
+        spring_compression=float(spring),
+        tyre_compression=float(tyre),
+        spring_force=float(p.K_c * spring),
         tyre_load=float(p.K_t * tyre),
     )
 
@@ -270,5 +280,9 @@ def mechanical_energy(p: QuarterCarParams, x: FloatArray, Z_r: FloatArray | floa
     """
     x = np.asarray(x, dtype=float)
     zs, zus, vs, vus = x[0], x[1], x[2], x[3]
-    return (0.5 * p.m_s * vs**2 + 0.5 * p.m_us * vus**2
-            + 0.5 * p.K_c * (zs - zus) ** 2 + 0.5 * p.K_t * (zus - np.asarray(Z_r)) ** 2)
+    return (
+        0.5 * p.m_s * vs**2
+        + 0.5 * p.m_us * vus**2
+        + 0.5 * p.K_c * (zs - zus) ** 2
+        + 0.5 * p.K_t * (zus - np.asarray(Z_r)) ** 2
+    )

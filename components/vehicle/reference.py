@@ -39,6 +39,7 @@ hysteresis that keeps a restart from re-triggering at once where both branches c
 Results are dicts of numpy arrays on the requested output grid (see
 :func:`simulate_quarter_car`, :func:`simulate_full_car`).
 """
+
 from __future__ import annotations
 
 import math
@@ -64,8 +65,7 @@ DEFAULT_VOLTAGE_V = 12.0
 
 
 # =============================================================================== inputs
-def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
-                                                Callable[[float], FloatArray] | None]:
+def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray], Callable[[float], FloatArray] | None]:
     """``(height(t) -> (n,), rate(t) -> (n,) | None)`` from a Road object or a callable."""
     if hasattr(road, "corner_heights"):  # mr_cosim.components.road.profiles.FullCarRoad
         h_fn = road.corner_heights
@@ -76,8 +76,10 @@ def _road_functions(road: Any, n: int) -> tuple[Callable[[float], FloatArray],
     elif callable(road):
         h_fn, r_fn = road, None
     else:
-        raise TypeError("road must be a callable t -> Z_r [m] or an object with "
-                        f".height(t) (and optionally .rate(t)); got {type(road).__name__}")
+        raise TypeError(
+            "road must be a callable t -> Z_r [m] or an object with "
+            f".height(t) (and optionally .rate(t)); got {type(road).__name__}"
+        )
 
     last_h: list[Any] = [None, None]
 
@@ -130,8 +132,7 @@ def _clipped_command(value: Any, n: int, i_min: float, i_max: float, t: float) -
     return np.clip(i, i_min, i_max)
 
 
-def _current_function(current: Any, n: int, i_min: float, i_max: float
-                      ) -> Callable[[float], FloatArray]:
+def _current_function(current: Any, n: int, i_min: float, i_max: float) -> Callable[[float], FloatArray]:
     if not callable(current):
         const = _clipped_command(current, n, i_min, i_max, 0.0)
         return lambda t: const
@@ -152,10 +153,10 @@ class _Plant:
     """Method 1 system plus the rows that pick damper deflections/rates."""
 
     ss: StateSpace
-    n: int                # number of dampers
-    Cx: FloatArray        # (n, nx) damper deflection x_rel
-    Cv: FloatArray        # (n, nx) damper rate v_rel
-    K_t: FloatArray       # (n,) tyre stiffnesses [N/m]
+    n: int  # number of dampers
+    Cx: FloatArray  # (n, nx) damper deflection x_rel
+    Cv: FloatArray  # (n, nx) damper rate v_rel
+    K_t: FloatArray  # (n,) tyre stiffnesses [N/m]
     wheel_rows: FloatArray  # (n,) indices of the wheel heights in the state vector
 
 
@@ -246,16 +247,16 @@ def _output_grid(t_end: float, t_out: ArrayLike | None) -> FloatArray:
     return t_grid
 
 
-def _initial_state(plant: _Plant, lay: _Layout, x0: ArrayLike | None, i_eff0: ArrayLike | None,
-                   i_min_A: float) -> FloatArray:
+def _initial_state(
+    plant: _Plant, lay: _Layout, x0: ArrayLike | None, i_eff0: ArrayLike | None, i_min_A: float
+) -> FloatArray:
     y0 = np.zeros(lay.n_y)
     if x0 is not None:
         x0 = np.asarray(x0, dtype=float).ravel()
         if x0.shape != (lay.nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must hold {lay.nx} finite values {plant.ss.state_names}")
-        y0[:lay.nx] = x0
-    y0[lay.o_i:lay.o_int] = (i_min_A if i_eff0 is None
-                             else np.broadcast_to(np.asarray(i_eff0, dtype=float), (lay.n,)))
+        y0[: lay.nx] = x0
+    y0[lay.o_i : lay.o_int] = i_min_A if i_eff0 is None else np.broadcast_to(np.asarray(i_eff0, dtype=float), (lay.n,))
     if not np.all(np.isfinite(y0)):
         raise ValueError("i_eff0 must be finite")
     return y0
@@ -264,8 +265,7 @@ def _initial_state(plant: _Plant, lay: _Layout, x0: ArrayLike | None, i_eff0: Ar
 class _ReferenceODE:
     """Right-hand side, damper forces and acceleration-sign events of the monolithic system."""
 
-    def __init__(self, plant: _Plant, dampers: Sequence[DamperLaw], road: Any, current: Any,
-                 st: _Settings) -> None:
+    def __init__(self, plant: _Plant, dampers: Sequence[DamperLaw], road: Any, current: Any, st: _Settings) -> None:
         self.plant, self.dampers, self.st = plant, list(dampers), st
         self.lay = _Layout.of(plant, dampers)
         self.height, self.rate = _road_functions(road, plant.n)
@@ -275,8 +275,14 @@ class _ReferenceODE:
         self.any_internal = any(self.lay.n_int)
         n = plant.n
         # one stateless law at every corner: evaluate the four forces in one vectorised call
-        self.shared_law = (dampers[0] if n > 1 and all(d is dampers[0] for d in dampers)
-                           and hasattr(dampers[0], "forces") and dampers[0].n_internal == 0 else None)
+        self.shared_law = (
+            dampers[0]
+            if n > 1
+            and all(d is dampers[0] for d in dampers)
+            and hasattr(dampers[0], "forces")
+            and dampers[0].n_internal == 0
+            else None
+        )
         self._u = np.empty(2 * n)
         self._accel_key: Any = None
         self._accel_value: Any = None
@@ -284,17 +290,19 @@ class _ReferenceODE:
     def forces(self, t: float, y: FloatArray, signs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(F_d, x_rel, v_rel)`` of every damper at state ``y``."""
         lay, d = self.lay, self.dampers
-        x = y[:lay.nx]
+        x = y[: lay.nx]
         xr = self.plant.Cx @ x
         vr = self.plant.Cv @ x
         if self.shared_law is not None:
-            F = self.shared_law.forces(xr, vr, y[lay.o_i:lay.o_int], signs)
+            F = self.shared_law.forces(xr, vr, y[lay.o_i : lay.o_int], signs)
         elif lay.n == 1:
-            F = np.array([d[0].force(float(xr[0]), float(vr[0]), float(y[lay.o_i]),
-                                     float(signs[0]), y[lay.int_slices[0]])])
+            F = np.array(
+                [d[0].force(float(xr[0]), float(vr[0]), float(y[lay.o_i]), float(signs[0]), y[lay.int_slices[0]])]
+            )
         else:
-            F = np.array([d[k].force(xr[k], vr[k], y[lay.o_i + k], signs[k], y[lay.int_slices[k]])
-                          for k in range(lay.n)])
+            F = np.array(
+                [d[k].force(xr[k], vr[k], y[lay.o_i + k], signs[k], y[lay.int_slices[k]]) for k in range(lay.n)]
+            )
         return F, xr, vr
 
     def rhs(self, t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
@@ -306,22 +314,22 @@ class _ReferenceODE:
         self._u[n:] = zr
         dy = np.empty(lay.n_y)
         dy[:nx] = plant.ss.A @ y[:nx] + plant.ss.B @ self._u
-        i_eff = y[lay.o_i:lay.o_int]
+        i_eff = y[lay.o_i : lay.o_int]
         if self.uses_current:
-            dy[lay.o_i:lay.o_int] = (self.i_cmd_fn(t) - i_eff) / self.st.tau_s
-            dy[lay.o_e:lay.o_wd] = self.st.voltage_V * np.abs(i_eff)
+            dy[lay.o_i : lay.o_int] = (self.i_cmd_fn(t) - i_eff) / self.st.tau_s
+            dy[lay.o_e : lay.o_wd] = self.st.voltage_V * np.abs(i_eff)
         else:
-            dy[lay.o_i:lay.o_int] = 0.0
-            dy[lay.o_e:lay.o_wd] = 0.0
+            dy[lay.o_i : lay.o_int] = 0.0
+            dy[lay.o_e : lay.o_wd] = 0.0
         if self.any_internal:
             for k in range(n):
                 if lay.n_int[k]:
-                    dy[lay.int_slices[k]] = self.dampers[k].internal_rate(xr[k], vr[k], i_eff[k],
-                                                                          y[lay.int_slices[k]])
-        dy[lay.o_wd:lay.o_wr] = F * vr
+                    dy[lay.int_slices[k]] = self.dampers[k].internal_rate(xr[k], vr[k], i_eff[k], y[lay.int_slices[k]])
+        dy[lay.o_wd : lay.o_wr] = F * vr
         # power the road puts into the tyres: sum K_t (Z_r - Z_w) Zdot_r [W]
-        dy[lay.o_wr] = (float(np.sum(plant.K_t * (zr - y[plant.wheel_rows]) * self.rate(t)))
-                        if self.rate is not None else 0.0)
+        dy[lay.o_wr] = (
+            float(np.sum(plant.K_t * (zr - y[plant.wheel_rows]) * self.rate(t))) if self.rate is not None else 0.0
+        )
         return dy
 
     def accel_rel(self, t: float, y: FloatArray, signs: FloatArray) -> FloatArray:
@@ -354,8 +362,10 @@ class _ReferenceODE:
             return None
         evs = []
         for k in np.flatnonzero(self.hyst):
+
             def ev(t: float, y: FloatArray, s: FloatArray, k: int = int(k)) -> float:
                 return float(s[k] * self.accel_rel(t, y, s)[k] + ACCEL_SIGN_EPS_MPS2)
+
             ev.terminal = True
             ev.direction = -1
             evs.append(ev)
@@ -363,8 +373,7 @@ class _ReferenceODE:
 
     def switch_signs(self, sol: Any, signs: FloatArray) -> tuple[float, FloatArray, FloatArray]:
         """After a sign event: ``(t_event, y_event, new signs)``."""
-        fired = [(float(te[0]), j, ye[0]) for j, (te, ye)
-                 in enumerate(zip(sol.t_events, sol.y_events)) if len(te)]
+        fired = [(float(te[0]), j, ye[0]) for j, (te, ye) in enumerate(zip(sol.t_events, sol.y_events)) if len(te)]
         te, j_ev, ye = min(fired, key=lambda f: f[0])
         new = self.resolve_signs(te, ye, signs)
         k_ev = int(np.flatnonzero(self.hyst)[j_ev])
@@ -401,8 +410,9 @@ class _Samples:
             raise RuntimeError("reference: some output times were not reached")
         T, Y, S = np.array(self.t), np.array(self.y).T, np.array(self.s).T
         if not np.all(np.isfinite(Y)):
-            raise FloatingPointError("reference: the solution became non-finite; check the damper "
-                                     "parameters, inputs and tolerances")
+            raise FloatingPointError(
+                "reference: the solution became non-finite; check the damper parameters, inputs and tolerances"
+            )
         order = np.argsort(T, kind="stable")
         return T[order], Y[:, order], S[:, order]
 
@@ -418,9 +428,18 @@ def _integrate(ode: _ReferenceODE, y0: FloatArray, stops: list[float], samples: 
     for stop in stops:
         while t0 < stop:
             inside = samples.t_grid[(samples.t_grid >= t0) & (samples.t_grid <= stop)]
-            sol = solve_ivp(ode.rhs, (t0, stop), y, method=st.method, t_eval=np.union1d(inside, [t0, stop]),
-                            args=(signs,), rtol=st.rtol, atol=st.atol, max_step=st.max_step,
-                            events=ode.events())
+            sol = solve_ivp(
+                ode.rhs,
+                (t0, stop),
+                y,
+                method=st.method,
+                t_eval=np.union1d(inside, [t0, stop]),
+                args=(signs,),
+                rtol=st.rtol,
+                atol=st.atol,
+                max_step=st.max_step,
+                events=ode.events(),
+            )
             if sol.status < 0:
                 raise RuntimeError(f"reference integration failed after t={t0} s: {sol.message}")
             samples.add(sol.t, sol.y, signs)
@@ -434,15 +453,24 @@ def _integrate(ode: _ReferenceODE, y0: FloatArray, stops: list[float], samples: 
                 raise RuntimeError(
                     f"reference: more than {st.max_sign_switches} acceleration-sign switches "
                     f"by t={te:.6g} s (chattering hysteretic damper?); raise "
-                    "max_sign_switches or check the damper parameters")
+                    "max_sign_switches or check the damper parameters"
+                )
             signs, t0, y = new, te, ye
     return n_switch
 
 
-def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: Any,
-              t_end: float, t_out: ArrayLike | None, x0: ArrayLike | None,
-              i_eff0: ArrayLike | None, breakpoints: Sequence[float],
-              st: _Settings) -> dict[str, FloatArray]:
+def _simulate(
+    plant: _Plant,
+    dampers: Sequence[DamperLaw],
+    current: Any,
+    road: Any,
+    t_end: float,
+    t_out: ArrayLike | None,
+    x0: ArrayLike | None,
+    i_eff0: ArrayLike | None,
+    breakpoints: Sequence[float],
+    st: _Settings,
+) -> dict[str, FloatArray]:
     _check_dampers(plant, dampers)
     if not (math.isfinite(t_end) and t_end > 0.0):
         raise ValueError(f"t_end must be a finite value > 0, got {t_end!r}")
@@ -450,15 +478,15 @@ def _simulate(plant: _Plant, dampers: Sequence[DamperLaw], current: Any, road: A
     ode = _ReferenceODE(plant, dampers, road, current, st)
     samples = _Samples(_output_grid(t_end, t_out))
     y0 = _initial_state(plant, ode.lay, x0, i_eff0, st.i_min_A)
-    stops = sorted({float(b) for b in [*breakpoints, *road_breakpoints(road)] if 0.0 < float(b) < t_end}
-                   | {float(t_end)})
+    stops = sorted(
+        {float(b) for b in [*breakpoints, *road_breakpoints(road)] if 0.0 < float(b) < t_end} | {float(t_end)}
+    )
     n_switch = _integrate(ode, y0, stops, samples)
     T, Y, S = samples.arrays()
     return _collect(ode, T, Y, S, n_switch)
 
 
-def _collect(ode: _ReferenceODE, T: FloatArray, Y: FloatArray, S: FloatArray,
-             n_switch: int) -> dict[str, FloatArray]:
+def _collect(ode: _ReferenceODE, T: FloatArray, Y: FloatArray, S: FloatArray, n_switch: int) -> dict[str, FloatArray]:
     plant, lay, dampers = ode.plant, ode.lay, ode.dampers
     n, nx = lay.n, lay.nx
     nt = T.size
@@ -481,7 +509,7 @@ def _collect(ode: _ReferenceODE, T: FloatArray, Y: FloatArray, S: FloatArray,
     res["Z_r"] = squeeze(ZR)
     res["F_d"] = squeeze(F)
     res["i_cmd"] = squeeze(IC)
-    res["i_eff"] = squeeze(Y[lay.o_i:lay.o_int].T)
+    res["i_eff"] = squeeze(Y[lay.o_i : lay.o_int].T)
     res["a_rel"] = squeeze((plant.Cv @ xdot).T)
     if any(d.uses_accel_sign for d in dampers):
         res["accel_sign"] = squeeze(S.T)
@@ -490,8 +518,8 @@ def _collect(ode: _ReferenceODE, T: FloatArray, Y: FloatArray, S: FloatArray,
             suffix = "" if n == 1 else f"_{fc.CORNERS[k]}"
             res[f"bw_y{suffix}"] = Y[lay.int_slices[k]][0].copy()
             res[f"bw_z{suffix}"] = Y[lay.int_slices[k]][1].copy()
-    res["energy_J"] = squeeze(Y[lay.o_e:lay.o_wd].T)
-    res["damper_work_J"] = squeeze(Y[lay.o_wd:lay.o_wr].T)
+    res["energy_J"] = squeeze(Y[lay.o_e : lay.o_wd].T)
+    res["damper_work_J"] = squeeze(Y[lay.o_wd : lay.o_wr].T)
     if ode.rate is not None:
         res["road_work_J"] = Y[lay.o_wr].copy()
     res["n_sign_switches"] = np.asarray(n_switch)
@@ -505,16 +533,26 @@ def _laws(damper: DamperLaw | Sequence[DamperLaw], n: int) -> list[DamperLaw]:
     return [damper] * n
 
 
-def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | float = 0.0,
-                         road: Any = None, t_end: float = 3.0,
-                         t_out: ArrayLike | None = None,
-                         params: qc.QuarterCarParams = qc.QuarterCarParams(),
-                         x0: ArrayLike | None = None, i_eff0: float | None = None,
-                         breakpoints: Sequence[float] = (), rtol: float = 1e-10,
-                         atol: float = 1e-12, method: str = "LSODA", max_step: float = 1e-3,
-                         tau_s: float = 0.003, i_min_A: float = 0.0, i_max_A: float = 1.1,
-                         voltage_V: float = DEFAULT_VOLTAGE_V,
-                         max_sign_switches: int = 100_000) -> dict[str, FloatArray]:
+def simulate_quarter_car(
+    damper: DamperLaw,
+    current: Callable[[float], float] | float = 0.0,
+    road: Any = None,
+    t_end: float = 3.0,
+    t_out: ArrayLike | None = None,
+    params: qc.QuarterCarParams = qc.QuarterCarParams(),
+    x0: ArrayLike | None = None,
+    i_eff0: float | None = None,
+    breakpoints: Sequence[float] = (),
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = "LSODA",
+    max_step: float = 1e-3,
+    tau_s: float = 0.003,
+    i_min_A: float = 0.0,
+    i_max_A: float = 1.1,
+    voltage_V: float = DEFAULT_VOLTAGE_V,
+    max_sign_switches: int = 100_000,
+) -> dict[str, FloatArray]:
     """Monolithic quarter car (Eqs. 4.1-4.5) + damper + current lag, integrated with solve_ivp.
 
     Args:
@@ -542,21 +580,40 @@ def simulate_quarter_car(damper: DamperLaw, current: Callable[[float], float] | 
     """
     if road is None:
         raise ValueError("road: a road (e.g. mr_cosim.components.road.profiles.StepBump()) is required")
-    return _simulate(_quarter_plant(params), _laws(damper, 1), current, road, t_end, t_out, x0, i_eff0,
-                     breakpoints, _Settings(rtol, atol, method, max_step, tau_s, i_min_A, i_max_A,
-                                            voltage_V, max_sign_switches))
+    return _simulate(
+        _quarter_plant(params),
+        _laws(damper, 1),
+        current,
+        road,
+        t_end,
+        t_out,
+        x0,
+        i_eff0,
+        breakpoints,
+        _Settings(rtol, atol, method, max_step, tau_s, i_min_A, i_max_A, voltage_V, max_sign_switches),
+    )
 
 
-def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
-                      current: Callable[[float], ArrayLike] | ArrayLike = 0.0,
-                      road: Any = None, t_end: float = 3.0, t_out: ArrayLike | None = None,
-                      params: fc.FullCarParams = fc.FullCarParams(),
-                      x0: ArrayLike | None = None, i_eff0: ArrayLike | None = None,
-                      breakpoints: Sequence[float] = (), rtol: float = 1e-10,
-                      atol: float = 1e-12, method: str = "LSODA", max_step: float = 1e-3,
-                      tau_s: float = 0.003, i_min_A: float = 0.0, i_max_A: float = 1.1,
-                      voltage_V: float = DEFAULT_VOLTAGE_V,
-                      max_sign_switches: int = 100_000) -> dict[str, FloatArray]:
+def simulate_full_car(
+    damper: DamperLaw | Sequence[DamperLaw],
+    current: Callable[[float], ArrayLike] | ArrayLike = 0.0,
+    road: Any = None,
+    t_end: float = 3.0,
+    t_out: ArrayLike | None = None,
+    params: fc.FullCarParams = fc.FullCarParams(),
+    x0: ArrayLike | None = None,
+    i_eff0: ArrayLike | None = None,
+    breakpoints: Sequence[float] = (),
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = "LSODA",
+    max_step: float = 1e-3,
+    tau_s: float = 0.003,
+    i_min_A: float = 0.0,
+    i_max_A: float = 1.1,
+    voltage_V: float = DEFAULT_VOLTAGE_V,
+    max_sign_switches: int = 100_000,
+) -> dict[str, FloatArray]:
     """Monolithic 7-DoF full car (Eqs. 4.18-4.25) + four dampers + current lags.
 
     ``damper`` is one law (used at every corner) or four (FL, FR, RL, RR); ``current`` a
@@ -570,10 +627,28 @@ def simulate_full_car(damper: DamperLaw | Sequence[DamperLaw],
     """
     if road is None:
         raise ValueError("road: a four-corner road (e.g. mr_cosim.components.road.profiles.FullCarRoad) is required")
-    return _simulate(_full_plant(params), _laws(damper, 4), current, road, t_end, t_out, x0, i_eff0,
-                     breakpoints, _Settings(rtol, atol, method, max_step, tau_s, i_min_A, i_max_A,
-                                            voltage_V, max_sign_switches))
+    return _simulate(
+        _full_plant(params),
+        _laws(damper, 4),
+        current,
+        road,
+        t_end,
+        t_out,
+        x0,
+        i_eff0,
+        breakpoints,
+        _Settings(rtol, atol, method, max_step, tau_s, i_min_A, i_max_A, voltage_V, max_sign_switches),
+    )
 
 
-__all__ = ["ACCEL_SIGN_EPS_MPS2", "CallableDamper", "DEFAULT_VOLTAGE_V", "DamperLaw", "LinearDamper",
-           "MRDamperLaw", "road_breakpoints", "simulate_full_car", "simulate_quarter_car"]
+__all__ = [
+    "ACCEL_SIGN_EPS_MPS2",
+    "CallableDamper",
+    "DEFAULT_VOLTAGE_V",
+    "DamperLaw",
+    "LinearDamper",
+    "MRDamperLaw",
+    "road_breakpoints",
+    "simulate_full_car",
+    "simulate_quarter_car",
+]

@@ -4,6 +4,7 @@ A law gives the damper force [N] (positive resisting extension, docs/models.md Â
 deflection [m], rate [m/s], effective current [A], acceleration sign and internal states, and
 the rates of those internal states (Boucâ€“Wen ``y, z``; thesis Section 3.4.2).
 """
+
 from __future__ import annotations
 
 import math
@@ -32,11 +33,9 @@ class DamperLaw(Protocol):
     uses_accel_sign: bool
     uses_current: bool
 
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float: ...
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float, internal: FloatArray) -> float: ...
 
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray: ...
+    def internal_rate(self, x: float, v: float, i_eff: float, internal: FloatArray) -> FloatArray: ...
 
 
 @dataclass(frozen=True)
@@ -52,12 +51,10 @@ class LinearDamper:
         if not (math.isfinite(self.K_d) and self.K_d >= 0.0):
             raise ValueError(f"LinearDamper.K_d must be a finite value >= 0 N s/m, got {self.K_d!r}")
 
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float:
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float, internal: FloatArray) -> float:
         return self.K_d * v
 
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray:
+    def internal_rate(self, x: float, v: float, i_eff: float, internal: FloatArray) -> FloatArray:
         return np.empty(0)
 
 
@@ -70,12 +67,10 @@ class CallableDamper:
     n_internal: int = 0
     uses_accel_sign: bool = False
 
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float:
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float, internal: FloatArray) -> float:
         return float(self.function(x, v, i_eff))
 
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray:
+    def internal_rate(self, x: float, v: float, i_eff: float, internal: FloatArray) -> FloatArray:
         return np.empty(0)
 
 
@@ -94,8 +89,7 @@ class MRDamperLaw:
         if model not in mr.MODEL_NAMES:
             raise ValueError(f"model: expected one of {mr.MODEL_NAMES}, got {model!r}")
         if getattr(table, "model", None) != model:
-            raise ValueError(f"table: holds {getattr(table, 'model', None)!r} parameters, "
-                             f"model is {model!r}")
+            raise ValueError(f"table: holds {getattr(table, 'model', None)!r} parameters, model is {model!r}")
         if not (math.isfinite(f_max_N) and f_max_N > 0.0):
             raise ValueError(f"f_max_N must be a finite force > 0 N, got {f_max_N!r}")
         self.model = model
@@ -106,28 +100,23 @@ class MRDamperLaw:
         self.uses_accel_sign = model in mr.HYSTERETIC_SIGN_MODELS
         self.uses_current = True
 
-    def force(self, x: float, v: float, i_eff: float, accel_sign: float,
-              internal: FloatArray) -> float:
+    def force(self, x: float, v: float, i_eff: float, accel_sign: float, internal: FloatArray) -> float:
         p = self.table.at_scalar(float(i_eff))
         y, z = (float(internal[0]), float(internal[1])) if self.n_internal else (0.0, 0.0)
         f = float(self._mr.model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z))
         return min(max(f, -self.f_max_N), self.f_max_N)
 
-    def forces(self, x: FloatArray, v: FloatArray, i_eff: FloatArray,
-               accel_sign: FloatArray) -> FloatArray:
+    def forces(self, x: FloatArray, v: FloatArray, i_eff: FloatArray, accel_sign: FloatArray) -> FloatArray:
         """Vectorised :meth:`force` for several dampers without internal states."""
         p = self.table.at(np.asarray(i_eff, dtype=float))
-        f = self._mr.model_force(self.model, np.asarray(x), np.asarray(v), p,
-                                 accel_sign=np.asarray(accel_sign))
+        f = self._mr.model_force(self.model, np.asarray(x), np.asarray(v), p, accel_sign=np.asarray(accel_sign))
         return np.clip(np.asarray(f, dtype=float), -self.f_max_N, self.f_max_N)
 
-    def internal_rate(self, x: float, v: float, i_eff: float,
-                      internal: FloatArray) -> FloatArray:
+    def internal_rate(self, x: float, v: float, i_eff: float, internal: FloatArray) -> FloatArray:
         if not self.n_internal:
             return np.empty(0)
         p = self.table.at_scalar(float(i_eff))
-        ydot, zdot = self._mr.bouc_wen_state_derivative(x, v, float(internal[0]),
-                                                         float(internal[1]), p)
+        ydot, zdot = self._mr.bouc_wen_state_derivative(x, v, float(internal[0]), float(internal[1]), p)
         return np.array([float(ydot), float(zdot)])
 
 

@@ -4,6 +4,7 @@ Builds into ``--out`` (default ``$MRCOSIM_FMU_DIR`` or ``./build/fmus``); see
 :mod:`mr_cosim.fmus.builder` for what goes into each FMU.  Prints one line per FMU with its path,
 whether it was rebuilt and the build time.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -12,13 +13,12 @@ import sys
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
-        "build", help="build the subsystem FMUs (pythonfmu) into a build folder",
+        "build",
+        help="build the subsystem FMUs (pythonfmu) into a build folder",
         description="Build FMI 2.0 Co-Simulation FMUs of the subsystems; unchanged FMUs are reused.",
     )
-    parser.add_argument("names", nargs="*", metavar="NAME",
-                        help="FMUs to build (default: all); see --list")
-    parser.add_argument("--out", default=None,
-                        help="build folder (default: $MRCOSIM_FMU_DIR or ./build/fmus)")
+    parser.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all); see --list")
+    parser.add_argument("--out", default=None, help="build folder (default: $MRCOSIM_FMU_DIR or ./build/fmus)")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
     parser.add_argument("--list", action="store_true", help="list the FMU names and exit")
     parser.set_defaults(func=run)

@@ -8,6 +8,7 @@ with ``<Name>_ref.csv`` by the cross-check's rule (fmpy's ``validate_result``: a
 variable's samples outside the reference band).  Prints a pass/fail table; exit code 0 when every
 model passes, 1 when any fails, 2 when DIR holds no FMU.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,12 +17,24 @@ from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("crosscheck", help="run a folder of FMUs in the FMI cross-check layout",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("folder", type=Path, metavar="DIR", help="folder with <Name>.fmu, <Name>_ref.opt, "
-                   "<Name>_ref.csv [, <Name>_in.csv]")
-    p.add_argument("--out", type=Path, default=None,
-                   help="write the <Name>_out.csv files here (same sub-folders) instead of beside the FMUs")
+    p = subparsers.add_parser(
+        "crosscheck",
+        help="run a folder of FMUs in the FMI cross-check layout",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "folder",
+        type=Path,
+        metavar="DIR",
+        help="folder with <Name>.fmu, <Name>_ref.opt, <Name>_ref.csv [, <Name>_in.csv]",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write the <Name>_out.csv files here (same sub-folders) instead of beside the FMUs",
+    )
     p.set_defaults(func=main)
 
 

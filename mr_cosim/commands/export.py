@@ -9,6 +9,7 @@ a multi-rate component (a 10 ms controller) publishes its outputs at the end of 
 one slow step later than here.  The notes printed by the command say which applies.
 Exit code 0 written, 2 scenario error.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,8 +21,12 @@ from mr_cosim.orchestrator.errors import ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("export", help="export a scenario as an SSP package (libcosim)",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "export",
+        help="export a scenario as an SSP package (libcosim)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_scenario_arguments(p)
     p.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="SSP archive to write")
     p.set_defaults(func=main)
@@ -31,19 +36,25 @@ def export_notes(scenario) -> list[str]:  # noqa: ANN001 - a Scenario
     """What a Jacobi-like fixed-step engine (libcosim) does differently with this scenario."""
     notes = []
     if scenario.algorithm.name != "jacobi":
-        notes.append(f"libcosim runs the exported system with its fixed-step (Jacobi-like) master, not "
-                     f"'{scenario.algorithm.name}': every simulator steps on the values of the step's start, "
-                     "so strongly coupled parts (a stiff tyre or soil contact) can oscillate or diverge "
-                     "where our coupling is stable; compare with `cosim run --set algorithm.name=jacobi` first")
+        notes.append(
+            f"libcosim runs the exported system with its fixed-step (Jacobi-like) master, not "
+            f"'{scenario.algorithm.name}': every simulator steps on the values of the step's start, "
+            "so strongly coupled parts (a stiff tyre or soil contact) can oscillate or diverge "
+            "where our coupling is stable; compare with `cosim run --set algorithm.name=jacobi` first"
+        )
     slow = sorted(n for n in scenario.components if scenario.ratio(n) > 1)
     if slow:
-        notes.append(f"multi-rate: libcosim publishes the outputs of {', '.join(slow)} at the END of their "
-                     "macro step, this master right after the step is taken (a ZOH from the sampling instant), "
-                     "so their commands reach the plant one slow step later in libcosim")
+        notes.append(
+            f"multi-rate: libcosim publishes the outputs of {', '.join(slow)} at the END of their "
+            "macro step, this master right after the step is taken (a ZOH from the sampling instant), "
+            "so their commands reach the plant one slow step later in libcosim"
+        )
     if scenario.recording.refresh_outputs:
-        notes.append("recording.refresh_outputs is true here: recorded feed-through outputs (accelerations) are "
-                     "re-read at the sampling instant; libcosim's observers read them as left by the step, so "
-                     "compare with --set recording.refresh_outputs=false")
+        notes.append(
+            "recording.refresh_outputs is true here: recorded feed-through outputs (accelerations) are "
+            "re-read at the sampling instant; libcosim's observers read them as left by the step, so "
+            "compare with --set recording.refresh_outputs=false"
+        )
     return notes
 
 
@@ -57,9 +68,11 @@ def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
         print(f"cosim export: scenario error\n{err}", file=sys.stderr)
         return err.exit_code
     if prep.scenario.inputs:
-        print(f"cosim export: {args.scenario}: $.inputs: signal inputs from files are not part of an SSP 1.0 "
-              "system structure; expected a scenario without 'inputs' (drive them by an FMU instead)",
-              file=sys.stderr)
+        print(
+            f"cosim export: {args.scenario}: $.inputs: signal inputs from files are not part of an SSP 1.0 "
+            "system structure; expected a scenario without 'inputs' (drive them by an FMU instead)",
+            file=sys.stderr,
+        )
         return 2
     for line in export_notes(prep.scenario):
         print(f"note: {line}", file=sys.stderr)

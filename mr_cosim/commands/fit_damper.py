@@ -61,6 +61,7 @@ Linear Damping case of Section 8.3) as a one-row, current-independent table
 viscous) damper ``F = C_d v`` to each case: Eq. 3.18 is linear in ``C_d``, so the closed-form
 least-squares slope is the start and the fit (components/identification/damper_fit.py).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -97,25 +98,59 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("csv", nargs="?", type=Path, help="test data CSV (see the column table above)")
-    p.add_argument("--model", action="append", choices=MODEL_NAMES + ("all",), default=None,
-                   help="model to fit; repeat for several, 'all' for every model including Linear "
-                        "(F = C_d v, linear least squares) (default: modNVEP)")
-    p.add_argument("--robust", choices=ROBUST_OPTIONS, default="off",
-                   help="robust option of Table A.1: off (plain Eq. 3.18), lar, bisquare (default: %(default)s)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default: results/fit_damper_<csv name>); with --defaults the JSON file")
-    p.add_argument("--leave-one-out", type=float, default=None, metavar="CURRENT_A",
-                   help="hold out the case at this current and check table interpolation (Fig. 3.6)")
+    p.add_argument(
+        "--model",
+        action="append",
+        choices=MODEL_NAMES + ("all",),
+        default=None,
+        help="model to fit; repeat for several, 'all' for every model including Linear "
+        "(F = C_d v, linear least squares) (default: modNVEP)",
+    )
+    p.add_argument(
+        "--robust",
+        choices=ROBUST_OPTIONS,
+        default="off",
+        help="robust option of Table A.1: off (plain Eq. 3.18), lar, bisquare (default: %(default)s)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: results/fit_damper_<csv name>); with --defaults the JSON file",
+    )
+    p.add_argument(
+        "--leave-one-out",
+        type=float,
+        default=None,
+        metavar="CURRENT_A",
+        help="hold out the case at this current and check table interpolation (Fig. 3.6)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plots")
-    p.add_argument("--defaults", action="store_true",
-                   help="regenerate the default RD-8041 damper data file (needs --out FILE, no CSV)")
-    p.add_argument("--currents", type=str, default=None, metavar="I1,I2,...",
-                   help="with --defaults: fit only these table currents [A] (quick partial document)")
-    p.add_argument("--measured", action="store_true",
-                   help="fit every model to the synthetic 'measured' RD-8041 tests (Study 1's damper "
-                        "data, components/damper/measured.py); needs --out FILE, no CSV")
-    p.add_argument("--write-measured-csv", type=Path, default=None, metavar="CSV",
-                   help="with --measured: also write the synthetic tests in this command's CSV format")
+    p.add_argument(
+        "--defaults",
+        action="store_true",
+        help="regenerate the default RD-8041 damper data file (needs --out FILE, no CSV)",
+    )
+    p.add_argument(
+        "--currents",
+        type=str,
+        default=None,
+        metavar="I1,I2,...",
+        help="with --defaults: fit only these table currents [A] (quick partial document)",
+    )
+    p.add_argument(
+        "--measured",
+        action="store_true",
+        help="fit every model to the synthetic 'measured' RD-8041 tests (Study 1's damper "
+        "data, components/damper/measured.py); needs --out FILE, no CSV",
+    )
+    p.add_argument(
+        "--write-measured-csv",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="with --measured: also write the synthetic tests in this command's CSV format",
+    )
     p.set_defaults(func=run)
 
 
@@ -142,7 +177,8 @@ def read_test_csv(path: Path) -> list[Any]:
     if missing:
         raise InputError(
             f"{path}: missing column(s) {missing}; expected {list(REQUIRED_COLUMNS)} "
-            f"(optional {list(OPTIONAL_COLUMNS)}), found {list(frame.columns)}")
+            f"(optional {list(OPTIONAL_COLUMNS)}), found {list(frame.columns)}"
+        )
     if frame.empty:
         raise InputError(f"{path}: no data rows")
     cols = list(REQUIRED_COLUMNS) + [c for c in OPTIONAL_COLUMNS if c in frame.columns]
@@ -159,11 +195,15 @@ def read_test_csv(path: Path) -> list[Any]:
     line = np.arange(len(frame)) + 2
     if np.any(values["current_A"] < 0.0):
         k = int(np.argmax(values["current_A"] < 0.0))
-        raise InputError(f"{path}: column current_A, line {line[k]}: current must be >= 0 A, got {values['current_A'][k]}")
+        raise InputError(
+            f"{path}: column current_A, line {line[k]}: current must be >= 0 A, got {values['current_A'][k]}"
+        )
     has_f = "frequency_Hz" in values
     if has_f and np.any(values["frequency_Hz"] <= 0.0):
         k = int(np.argmax(values["frequency_Hz"] <= 0.0))
-        raise InputError(f"{path}: column frequency_Hz, line {line[k]}: frequency must be > 0 Hz, got {values['frequency_Hz'][k]}")
+        raise InputError(
+            f"{path}: column frequency_Hz, line {line[k]}: frequency must be > 0 Hz, got {values['frequency_Hz'][k]}"
+        )
     keys = list(zip(values["current_A"], values["frequency_Hz"] if has_f else [None] * len(frame)))
     order: list[tuple[float, float | None]] = []
     for key in keys:
@@ -182,12 +222,21 @@ def read_test_csv(path: Path) -> list[Any]:
             ln = line[sel]
             raise InputError(
                 f"{path}: {name}: column time_s must be strictly increasing within a case; "
-                f"line {ln[k + 1]} ({t[k + 1]} s) follows line {ln[k]} ({t[k]} s)")
+                f"line {ln[k + 1]} ({t[k + 1]} s) follows line {ln[k]} ({t[k]} s)"
+            )
         if np.ptp(values["displacement_m"][sel]) == 0.0:
             raise InputError(f"{path}: {name}: column displacement_m is constant (no motion to fit)")
         try:
-            cases.append(DamperTestCase(t, values["displacement_m"][sel], values["force_N"][sel],
-                                        float(cur), None if freq is None else float(freq), label=name))
+            cases.append(
+                DamperTestCase(
+                    t,
+                    values["displacement_m"][sel],
+                    values["force_N"][sel],
+                    float(cur),
+                    None if freq is None else float(freq),
+                    label=name,
+                )
+            )
         except ValueError as exc:
             raise InputError(f"{path}: {name}: {exc}") from None
     return cases
@@ -215,10 +264,20 @@ def _write_tables(tmp: Path, fits_by_model: dict[str, list[Any]]) -> None:
         units = {s.name: s.unit for s in PARAM_SPECS[model]}
         for ft in fits:
             for n, v in ft.params.items():
-                rows.append({"model": model, "current_A": ft.current_A, "frequency_Hz": ft.frequency_Hz,
-                             "parameter": n, "unit": units[n], "value": v,
-                             "ci95_low": ft.ci_low.get(n, v), "ci95_high": ft.ci_high.get(n, v),
-                             "at_bound": n in ft.at_bound, "fixed": n not in ft.ci_low})
+                rows.append(
+                    {
+                        "model": model,
+                        "current_A": ft.current_A,
+                        "frequency_Hz": ft.frequency_Hz,
+                        "parameter": n,
+                        "unit": units[n],
+                        "value": v,
+                        "ci95_low": ft.ci_low.get(n, v),
+                        "ci95_high": ft.ci_high.get(n, v),
+                        "at_bound": n in ft.at_bound,
+                        "fixed": n not in ft.ci_low,
+                    }
+                )
     pd.DataFrame(rows).to_csv(tmp / "parameters.csv", index=False, float_format="%.10g")
 
     md = ["# Fitted damper parameters\n"]
@@ -237,14 +296,25 @@ def _write_tables(tmp: Path, fits_by_model: dict[str, list[Any]]) -> None:
         models, currents, rm = rmse_table(per)
         for i, m in enumerate(models):
             for j, c in enumerate(currents):
-                rm_rows.append({"frequency_Hz": f, "model": m, "current_A": c,
-                                "rmse_N": None if not math.isfinite(rm[i, j]) else rm[i, j]})
+                rm_rows.append(
+                    {
+                        "frequency_Hz": f,
+                        "model": m,
+                        "current_A": c,
+                        "rmse_N": None if not math.isfinite(rm[i, j]) else rm[i, j],
+                    }
+                )
         rm_md.append(f"\n## {f:g} Hz\n\n")
-        rm_md.append(_markdown_table(["Model Type"] + [f"{c:g} A" for c in currents],
-                                     [[m] + [_fmt(v) for v in rm[i]] for i, m in enumerate(models)]))
+        rm_md.append(
+            _markdown_table(
+                ["Model Type"] + [f"{c:g} A" for c in currents],
+                [[m] + [_fmt(v) for v in rm[i]] for i, m in enumerate(models)],
+            )
+        )
     (tmp / "parameters.md").write_text("".join(md))
-    wide = pd.DataFrame(rm_rows).pivot_table(index=["frequency_Hz", "model"], columns="current_A",
-                                             values="rmse_N", sort=False)
+    wide = pd.DataFrame(rm_rows).pivot_table(
+        index=["frequency_Hz", "model"], columns="current_A", values="rmse_N", sort=False
+    )
     wide.columns = [f"rmse_N_at_{c:g}A" for c in wide.columns]
     wide.to_csv(tmp / "rmse.csv", float_format="%.6g")
     (tmp / "rmse.md").write_text("".join(rm_md))
@@ -268,22 +338,34 @@ def _data_documents(fits_by_model: dict[str, list[Any]], source: str, robust: st
     for model, fits in fits_by_model.items():
         for f, table in tables_from_fits(fits).items():
             group = sorted((g for g in fits if _fkey(g.frequency_Hz) == f), key=lambda g: g.current_A)
-            doc = docs.setdefault(f, {
-                "format": DAMPER_FORMAT, "format_version": 1,
-                "damper": f"identified from {source}",
-                "units": {"current_A": "A", "frequency_Hz": "Hz", "fit_rmse_N": "N"},
-                "sign_convention": ("x_rel [m], v_rel [m/s] extension positive; F_d [N] positive "
-                                    "when resisting extension (as in the input CSV)"),
-                "generated_by": {"code": "cosim fit-damper", "mr-cosim": __version__,
-                                 "numpy": np.__version__, "scipy": scipy.__version__},
-                "models": {},
-            })
+            doc = docs.setdefault(
+                f,
+                {
+                    "format": DAMPER_FORMAT,
+                    "format_version": 1,
+                    "damper": f"identified from {source}",
+                    "units": {"current_A": "A", "frequency_Hz": "Hz", "fit_rmse_N": "N"},
+                    "sign_convention": (
+                        "x_rel [m], v_rel [m/s] extension positive; F_d [N] positive "
+                        "when resisting extension (as in the input CSV)"
+                    ),
+                    "generated_by": {
+                        "code": "cosim fit-damper",
+                        "mr-cosim": __version__,
+                        "numpy": np.__version__,
+                        "scipy": scipy.__version__,
+                    },
+                    "models": {},
+                },
+            )
             doc["models"][model] = {
                 **table.to_dict(),
                 "units": {s.name: s.unit for s in PARAM_SPECS[model]},
                 "status": "fitted",
-                "provenance": (f"cosim fit-damper {source} (components/identification/damper_fit.py, Eq. 3.18, "
-                               f"robust={robust!r}, Table 3.1 starts, Fourier-smoothed kinematics)"),
+                "provenance": (
+                    f"cosim fit-damper {source} (components/identification/damper_fit.py, Eq. 3.18, "
+                    f"robust={robust!r}, Table 3.1 starts, Fourier-smoothed kinematics)"
+                ),
                 "fit_rmse_N": [g.rmse_N for g in group],
                 "fit_converged": [bool(g.converged) for g in group],
             }
@@ -330,8 +412,7 @@ def _check_replaceable(out: Path) -> None:
                 return
         except (OSError, ValueError):
             pass
-    raise InputError(f"--out {out}: exists and is not an earlier cosim fit-damper output folder; "
-                     "choose a new folder")
+    raise InputError(f"--out {out}: exists and is not an earlier cosim fit-damper output folder; choose a new folder")
 
 
 def _move_into_place(tmp: Path, out: Path) -> None:
@@ -383,8 +464,10 @@ def _run_csv(args: argparse.Namespace) -> int:
         if not any(abs(c - args.leave_one_out) < 1e-9 for c in currents):
             raise InputError(f"--leave-one-out: no case at {args.leave_one_out} A (cases at {currents} A)")
         if not currents[0] < args.leave_one_out < currents[-1]:
-            raise InputError(f"--leave-one-out: {args.leave_one_out} A must lie strictly between the "
-                             f"lowest and highest tested currents ({currents[0]} ... {currents[-1]} A)")
+            raise InputError(
+                f"--leave-one-out: {args.leave_one_out} A must lie strictly between the "
+                f"lowest and highest tested currents ({currents[0]} ... {currents[-1]} A)"
+            )
     out: Path = args.out or Path("results") / f"fit_damper_{args.csv.stem}"
     _check_replaceable(out)
 
@@ -394,30 +477,60 @@ def _run_csv(args: argparse.Namespace) -> int:
         for m in models:
             ft = fit_damper_model(m, case, robust=args.robust, kinematics=kin)
             fits_by_model[m].append(ft)
-            print(f"  {case.label:24s} {m:13s} RMSE {ft.rmse_N:9.4g} N"
-                  f"{'' if ft.converged else '  (not converged)'}", flush=True)
+            print(
+                f"  {case.label:24s} {m:13s} RMSE {ft.rmse_N:9.4g} N{'' if ft.converged else '  (not converged)'}",
+                flush=True,
+            )
     loo = {}
     if args.leave_one_out is not None:
         for m in models:
             r = leave_one_out(cases, fits_by_model[m], args.leave_one_out)
-            loo[m] = {"current_A": r.current_A, "frequency_Hz": r.frequency_Hz,
-                      "rmse_interpolated_N": r.rmse_interpolated_N, "rmse_best_fit_N": r.rmse_best_fit_N,
-                      "params_interpolated": r.params_interpolated, "params_best_fit": r.params_best_fit}
-            print(f"  leave-one-out {m} at {r.current_A:g} A: interpolated RMSE "
-                  f"{r.rmse_interpolated_N:.4g} N vs best fit {r.rmse_best_fit_N:.4g} N")
+            loo[m] = {
+                "current_A": r.current_A,
+                "frequency_Hz": r.frequency_Hz,
+                "rmse_interpolated_N": r.rmse_interpolated_N,
+                "rmse_best_fit_N": r.rmse_best_fit_N,
+                "params_interpolated": r.params_interpolated,
+                "params_best_fit": r.params_best_fit,
+            }
+            print(
+                f"  leave-one-out {m} at {r.current_A:g} A: interpolated RMSE "
+                f"{r.rmse_interpolated_N:.4g} N vs best fit {r.rmse_best_fit_N:.4g} N"
+            )
     source = args.csv.name
     docs = _data_documents(fits_by_model, source, args.robust)
     report = {
-        "command": "cosim fit-damper", "csv": str(args.csv),
+        "command": "cosim fit-damper",
+        "csv": str(args.csv),
         "csv_sha256": hashlib.sha256(args.csv.read_bytes()).hexdigest(),
-        "models": models, "robust": args.robust,
-        "cases": [{"label": c.label, "current_A": c.current_A, "frequency_Hz": k.fourier.frequency_Hz,
-                   "frequency_given": c.frequency_Hz is not None, "n_samples": int(c.t_s.size),
-                   "displacement_amplitude_m": k.fourier.amplitude_m,
-                   "fourier_rms_residual_m": k.fourier.rms_residual_m} for c, k in zip(cases, kins)],
-        "fits": {m: [{"current_A": f.current_A, "frequency_Hz": f.frequency_Hz, "rmse_N": f.rmse_N,
-                      "converged": f.converged, "at_bound": list(f.at_bound), "start": f.start}
-                     for f in fits] for m, fits in fits_by_model.items()},
+        "models": models,
+        "robust": args.robust,
+        "cases": [
+            {
+                "label": c.label,
+                "current_A": c.current_A,
+                "frequency_Hz": k.fourier.frequency_Hz,
+                "frequency_given": c.frequency_Hz is not None,
+                "n_samples": int(c.t_s.size),
+                "displacement_amplitude_m": k.fourier.amplitude_m,
+                "fourier_rms_residual_m": k.fourier.rms_residual_m,
+            }
+            for c, k in zip(cases, kins)
+        ],
+        "fits": {
+            m: [
+                {
+                    "current_A": f.current_A,
+                    "frequency_Hz": f.frequency_Hz,
+                    "rmse_N": f.rmse_N,
+                    "converged": f.converged,
+                    "at_bound": list(f.at_bound),
+                    "start": f.start,
+                }
+                for f in fits
+            ]
+            for m, fits in fits_by_model.items()
+        },
         "leave_one_out": loo,
         "versions": {"mr-cosim": __version__, "python": platform.python_version()},
     }
@@ -441,9 +554,11 @@ def _run_csv(args: argparse.Namespace) -> int:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    print(f"wrote {out}/ (parameters.csv/.md, rmse.csv/.md, "
-          f"{', '.join(f'damper_tables_{f:g}Hz.json' for f in docs)}, report.json"
-          f"{'' if args.no_plot else ', plots/'})")
+    print(
+        f"wrote {out}/ (parameters.csv/.md, rmse.csv/.md, "
+        f"{', '.join(f'damper_tables_{f:g}Hz.json' for f in docs)}, report.json"
+        f"{'' if args.no_plot else ', plots/'})"
+    )
     return 0
 
 
@@ -461,12 +576,14 @@ def linear_damper_part() -> dict[str, Any]:
         **table.to_dict(),
         "units": {s.name: s.unit for s in PARAM_SPECS["Linear"]},
         "status": "thesis",
-        "provenance": ("Linear Damping case of thesis Section 8.3 (Tables 8.3, 8.6, 8.8): K_d = 3035 "
-                       "N s/m of Tables 8.1 (quarter car) and 8.2 (full car, 3035 I_4x4), 'the linear "
-                       "damping of the damper when there is no current supplied to the MR Damper'; "
-                       "F = C_d v (components/damper/models.linear_force), independent of current "
-                       "(one row at 0 A). Not fitted: cosim fit-damper --defaults copies it "
-                       "(mr_cosim.components.damper.models.THESIS_LINEAR_DAMPING_NSPM)."),
+        "provenance": (
+            "Linear Damping case of thesis Section 8.3 (Tables 8.3, 8.6, 8.8): K_d = 3035 "
+            "N s/m of Tables 8.1 (quarter car) and 8.2 (full car, 3035 I_4x4), 'the linear "
+            "damping of the damper when there is no current supplied to the MR Damper'; "
+            "F = C_d v (components/damper/models.linear_force), independent of current "
+            "(one row at 0 A). Not fitted: cosim fit-damper --defaults copies it "
+            "(mr_cosim.components.damper.models.THESIS_LINEAR_DAMPING_NSPM)."
+        ),
     }
 
 
@@ -480,8 +597,10 @@ def _run_defaults(args: argparse.Namespace) -> int:
     if args.out is None:
         raise InputError("--defaults needs --out FILE (the shipped file is mr_cosim/data/damper_rd8041.json)")
     if args.model is not None or args.leave_one_out is not None:
-        raise InputError("--defaults fits NVEP, modNVEP and BoucWen itself (and adds the thesis's "
-                         "Linear K_d); drop --model/--leave-one-out")
+        raise InputError(
+            "--defaults fits NVEP, modNVEP and BoucWen itself (and adds the thesis's "
+            "Linear K_d); drop --model/--leave-one-out"
+        )
     currents: Sequence[float] = TABLE_CURRENTS_A
     if args.currents is not None:
         try:
@@ -490,13 +609,16 @@ def _run_defaults(args: argparse.Namespace) -> int:
             raise InputError(f"--currents: expected comma-separated currents in A, got {args.currents!r}") from None
         unknown = [c for c in currents if not any(abs(c - t) < 1e-12 for t in TABLE_CURRENTS_A)]
         if not currents or unknown or sorted(set(currents)) != currents:
-            raise InputError(f"--currents: expected increasing table currents from {list(TABLE_CURRENTS_A)}, "
-                             f"got {args.currents!r}")
+            raise InputError(
+                f"--currents: expected increasing table currents from {list(TABLE_CURRENTS_A)}, got {args.currents!r}"
+            )
 
     def progress(ft: Any, rmse_by_hz: Any) -> None:
         txt = "  ".join(f"{f:g} Hz {e:8.3f} N" for f, e in rmse_by_hz.items())
-        print(f"  {ft.model:8s} I={ft.current_A:4.2f} A  RMSE {txt}"
-              f"{'' if ft.converged else '  (not converged)'}", flush=True)
+        print(
+            f"  {ft.model:8s} I={ft.current_A:4.2f} A  RMSE {txt}{'' if ft.converged else '  (not converged)'}",
+            flush=True,
+        )
 
     doc = build_fitted_damper_data(robust=args.robust, progress=progress, currents_A=currents)
     doc["models"]["Linear"] = linear_damper_part()
@@ -531,8 +653,10 @@ def _run_measured(args: argparse.Namespace) -> int:
     if args.write_measured_csv is not None:
         rows = ["time_s,displacement_m,force_N,current_A,frequency_Hz"]
         for d in meas.measured_tests():
-            rows += [f"{t:.6f},{x:.9e},{f:.6e},{d['current_A']:g},{d['frequency_Hz']:g}"
-                     for t, x, f in zip(d["t_s"], d["x_m"], d["f_N"])]
+            rows += [
+                f"{t:.6f},{x:.9e},{f:.6e},{d['current_A']:g},{d['frequency_Hz']:g}"
+                for t, x, f in zip(d["t_s"], d["x_m"], d["f_N"])
+            ]
         args.write_measured_csv.parent.mkdir(parents=True, exist_ok=True)
         args.write_measured_csv.write_text("\n".join(rows) + "\n")
         print(f"wrote {args.write_measured_csv}")

@@ -14,6 +14,7 @@ profile file driven at ``--speed``), and writes into ``--out``:
 Everything is written to a temporary folder first and moved into place at the end, so a failed
 run leaves no half-written results.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,19 +42,29 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--out", type=Path, default=Path("results/quarter_bump"),
-                   help="output folder (default: %(default)s)")
-    p.add_argument("--model", choices=MODEL_NAMES, default="modNVEP",
-                   help="damper model (default tables from mr_cosim/data; default: %(default)s)")
-    p.add_argument("--current", type=float, default=0.0,
-                   help="constant commanded current [A], 0 ... 1.1 (default: %(default)s)")
+    p.add_argument(
+        "--out", type=Path, default=Path("results/quarter_bump"), help="output folder (default: %(default)s)"
+    )
+    p.add_argument(
+        "--model",
+        choices=MODEL_NAMES,
+        default="modNVEP",
+        help="damper model (default tables from mr_cosim/data; default: %(default)s)",
+    )
+    p.add_argument(
+        "--current", type=float, default=0.0, help="constant commanded current [A], 0 ... 1.1 (default: %(default)s)"
+    )
     p.add_argument("--bump", choices=BUMPS, default="step", help="Eq. 8.1 profile")
-    p.add_argument("--profile", type=Path, default=None, metavar="FILE",
-                   help="drive over a distance-height road profile file (CSV/Parquet, columns distance_m, "
-                        "height_m) at --speed instead of a bump; e.g. mr_cosim/data/road_profile_iso8608_C.csv")
+    p.add_argument(
+        "--profile",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="drive over a distance-height road profile file (CSV/Parquet, columns distance_m, "
+        "height_m) at --speed instead of a bump; e.g. mr_cosim/data/road_profile_iso8608_C.csv",
+    )
     p.add_argument("--height", type=float, default=0.02, help="bump height A [m]")
-    p.add_argument("--speed", type=float, default=None,
-                   help="vehicle speed [m/s] (default: 30 mph = 13.4112 m/s)")
+    p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: 30 mph = 13.4112 m/s)")
     p.add_argument("--t-end", type=float, default=3.0, help="simulated time [s]")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
     p.set_defaults(func=run)
@@ -94,13 +105,20 @@ def run(args: argparse.Namespace) -> int:
             print(f"cosim reference: --profile: {exc}", file=sys.stderr)
             return 2
         if speed * args.t_end > profile.end_m:
-            print(f"cosim reference: --profile: {args.profile.name} ends at {profile.end_m:g} m; "
-                  f"--t-end {args.t_end:g} s at {speed:g} m/s needs {speed * args.t_end:g} m", file=sys.stderr)
+            print(
+                f"cosim reference: --profile: {args.profile.name} ends at {profile.end_m:g} m; "
+                f"--t-end {args.t_end:g} s at {speed:g} m/s needs {speed * args.t_end:g} m",
+                file=sys.stderr,
+            )
             return 2
         road = rd.ProfileAtSpeed(profile, speed)
         breaks = ()
-        road_meta = {"profile_file": str(args.profile), "speed_mps": speed, "samples": len(profile.distance_m),
-                     "length_m": profile.end_m}
+        road_meta = {
+            "profile_file": str(args.profile),
+            "speed_mps": speed,
+            "samples": len(profile.distance_m),
+            "length_m": profile.end_m,
+        }
     elif args.bump == "step":
         road = rd.StepBump.for_speed(speed, height_m=args.height)
         breaks = (road.start_s, road.end_s)
@@ -114,15 +132,24 @@ def run(args: argparse.Namespace) -> int:
     t_out = np.round(np.arange(0.0, args.t_end + 5e-13, 1e-3), 12)
 
     wall = time.perf_counter()
-    res = simulate_quarter_car(law, current=args.current, road=road, t_end=args.t_end,
-                               t_out=t_out, params=params, breakpoints=breaks)
+    res = simulate_quarter_car(
+        law, current=args.current, road=road, t_end=args.t_end, t_out=t_out, params=params, breakpoints=breaks
+    )
     wall = time.perf_counter() - wall
 
     columns = {
-        "t_s": res["t"], "Z_r_m": res["Z_r"], "Z_s_m": res["Z_s"], "Z_us_m": res["Z_us"],
-        "Zdot_s_mps": res["Zdot_s"], "Zdot_us_mps": res["Zdot_us"],
-        "Zdd_s_mps2": res["Zdd_s"], "x_rel_m": res["x_rel"], "v_rel_mps": res["v_rel"],
-        "F_d_N": res["F_d"], "i_cmd_A": res["i_cmd"], "i_eff_A": res["i_eff"],
+        "t_s": res["t"],
+        "Z_r_m": res["Z_r"],
+        "Z_s_m": res["Z_s"],
+        "Z_us_m": res["Z_us"],
+        "Zdot_s_mps": res["Zdot_s"],
+        "Zdot_us_mps": res["Zdot_us"],
+        "Zdd_s_mps2": res["Zdd_s"],
+        "x_rel_m": res["x_rel"],
+        "v_rel_mps": res["v_rel"],
+        "F_d_N": res["F_d"],
+        "i_cmd_A": res["i_cmd"],
+        "i_eff_A": res["i_eff"],
         "energy_J": res["energy_J"],
     }
     frame = pd.DataFrame({k: np.asarray(v, dtype=float).reshape(-1) for k, v in columns.items()})
@@ -131,19 +158,33 @@ def run(args: argparse.Namespace) -> int:
         print(f"cosim reference: non-finite values in {bad}; nothing written", file=sys.stderr)
         return 1
     kpis = ride_kpis(
-        frame["t_s"], frame["Zdd_s_mps2"], z_s_m=frame["Z_s_m"], current_A=frame["i_eff_A"],
-        x_rel_m=frame["x_rel_m"], z_us_m=frame["Z_us_m"], z_r_m=frame["Z_r_m"],
-        k_t_N_per_m=params.K_t, static_tyre_load_N=(params.m_s + params.m_us) * params.g,
+        frame["t_s"],
+        frame["Zdd_s_mps2"],
+        z_s_m=frame["Z_s_m"],
+        current_A=frame["i_eff_A"],
+        x_rel_m=frame["x_rel_m"],
+        z_us_m=frame["Z_us_m"],
+        z_r_m=frame["Z_r_m"],
+        k_t_N_per_m=params.K_t,
+        static_tyre_load_N=(params.m_s + params.m_us) * params.g,
         settling_final_value_m=None if args.profile is not None else args.height,
     )
     meta: dict[str, Any] = {
         "job": "monolithic quarter-car reference (mr_cosim.components.vehicle.reference.simulate_quarter_car)",
-        "damper_model": args.model, "damper_file": str(DEFAULT_DAMPER_FILE.name),
-        "current_A": args.current, "road": road_meta,
-        "t_end_s": args.t_end, "vehicle": params.__dict__, "wall_time_s": wall,
+        "damper_model": args.model,
+        "damper_file": str(DEFAULT_DAMPER_FILE.name),
+        "current_A": args.current,
+        "road": road_meta,
+        "t_end_s": args.t_end,
+        "vehicle": params.__dict__,
+        "wall_time_s": wall,
         "real_time_factor": args.t_end / wall if wall > 0 else None,
-        "versions": {"mr-cosim": __version__, "python": platform.python_version(),
-                     "numpy": np.__version__, "pandas": pd.__version__},
+        "versions": {
+            "mr-cosim": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "pandas": pd.__version__,
+        },
     }
 
     out: Path = args.out
@@ -156,8 +197,11 @@ def run(args: argparse.Namespace) -> int:
         (tmp / "kpis.json").write_text(json.dumps(finite, indent=2, allow_nan=False) + "\n")
         (tmp / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
         if not args.no_plot:
-            what = (f"profile {args.profile.name}" if args.profile is not None
-                    else f"{args.bump} bump {args.height * 1000:g} mm")
+            what = (
+                f"profile {args.profile.name}"
+                if args.profile is not None
+                else f"{args.bump} bump {args.height * 1000:g} mm"
+            )
             _plot(frame, tmp / "signals.png", f"{args.model}, {args.current:g} A, {what} at {speed:.2f} m/s")
         if out.exists():
             shutil.rmtree(out)
@@ -165,8 +209,10 @@ def run(args: argparse.Namespace) -> int:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    print(f"wrote {out}/ (signals.csv, kpis.json, metadata.json"
-          f"{'' if args.no_plot else ', signals.png'}) in {wall:.2f} s wall")
+    print(
+        f"wrote {out}/ (signals.csv, kpis.json, metadata.json"
+        f"{'' if args.no_plot else ', signals.png'}) in {wall:.2f} s wall"
+    )
     for key in ("kpi1", "kpi2", "acc_rms_mps2", "settling_time_s", "energy_J"):
         if key in kpis:
             print(f"  {key:16s} {kpis[key]:.4g}")

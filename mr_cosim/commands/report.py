@@ -6,6 +6,7 @@ output folder.  Writes ``OUT/report.html`` (self-contained: PNG plots embedded a
 energy, KPI1/KPI2), time-series and FFT plots and each run's provenance (see
 :mod:`mr_cosim.report`).  Exit codes: 0 written, 2 a folder holds no results.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -14,10 +15,16 @@ from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("report", help="HTML/Markdown report of run or sweep results", description=__doc__,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "report",
+        help="HTML/Markdown report of run or sweep results",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("results", type=Path, nargs="+", metavar="RESULTS_DIR", help="run, runs or sweep folder(s)")
-    p.add_argument("--out", type=Path, default=Path("results") / "report", help="output folder (default results/report)")
+    p.add_argument(
+        "--out", type=Path, default=Path("results") / "report", help="output folder (default results/report)"
+    )
     p.add_argument("--title", default="mr-cosim study report", help="report title")
     p.set_defaults(func=main)
 

@@ -15,6 +15,7 @@ SCENARIO may also be an SSP 1.0 package (``system.ssp``): its FMUs, connections,
 bindings, default experiment and OSP step-size annotations become the scenario (algorithm
 jacobi, as libcosim runs it); ``--set`` works on it as on a JSON scenario.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -49,10 +50,14 @@ def builtin_fmu(name: str) -> Path:
 
 #: ride metrics of ``mr_cosim.components.metrics.ride``: KPI kind -> (function name, passes fs_hz, passes options)
 _RIDE_KPIS = {
-    "kpi1": ("kpi1", True, False), "kpi2": ("kpi2", True, False),
-    "energy": ("damper_energy_J", None, True), "settling_time": ("settling_time_s", None, True),
-    "rms": ("rms", False, False), "peak": ("peak_abs", False, False),
-    "wk_rms": ("wk_weighted_rms", True, False), "vdv": ("vibration_dose_value", True, False),
+    "kpi1": ("kpi1", True, False),
+    "kpi2": ("kpi2", True, False),
+    "energy": ("damper_energy_J", None, True),
+    "settling_time": ("settling_time_s", None, True),
+    "rms": ("rms", False, False),
+    "peak": ("peak_abs", False, False),
+    "wk_rms": ("wk_weighted_rms", True, False),
+    "vdv": ("vibration_dose_value", True, False),
 }
 
 
@@ -65,6 +70,7 @@ def _ride_kpi(function: str, fs: bool | None, options: bool) -> KpiFunction:
             return f(t, x, **o)
         # (kpi1/kpi2 take the option acceleration_unit "m/s2" | "g", docs/studies.md)
         return f(x, fs_hz=rm.sampling_rate_hz(t), **o) if fs else f(x)
+
     return kpi
 
 
@@ -83,16 +89,25 @@ def kpi_registry() -> dict[str, KpiFunction]:
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario JSON file")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="COMP.PARAM=VALUE",
-                   help="override a component parameter (or any dotted scenario key, e.g. algorithm.name=jacobi)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="COMP.PARAM=VALUE",
+        help="override a component parameter (or any dotted scenario key, e.g. algorithm.name=jacobi)",
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("run", help="run a co-simulation scenario",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "run",
+        help="run a co-simulation scenario",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_scenario_arguments(p)
-    p.add_argument("--out", type=Path, default=None,
-                   help="output directory (default: results/<scenario file stem>)")
+    p.add_argument("--out", type=Path, default=None, help="output directory (default: results/<scenario file stem>)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     p.set_defaults(func=main)
@@ -125,8 +140,9 @@ def _run(args: argparse.Namespace, resolver: Callable[[str], Path], out: Path, l
     for w in prep.warnings:
         print(f"warning: {w}", file=sys.stderr)
     try:
-        result, paths = run_prepared(prep, out, registry, progress=not args.no_progress,
-                                     plots=not args.no_plots, lock=lock)
+        result, paths = run_prepared(
+            prep, out, registry, progress=not args.no_progress, plots=not args.no_plots, lock=lock
+        )
     except ScenarioError as err:
         print(f"cosim run: scenario error\n{err}", file=sys.stderr)
         return err.exit_code
@@ -135,26 +151,32 @@ def _run(args: argparse.Namespace, resolver: Callable[[str], Path], out: Path, l
         return 1
     st = result.statistics
     state = ("DIVERGED" if st.get("divergence") else "complete") if result.complete else "INCOMPLETE"
-    print(f"{prep.scenario.name}: {state}; "
-          f"{result.simulated_time_s:.6g} s simulated in {result.wall_time_s:.3g} s "
-          f"(real-time factor {result.real_time_factor:.3g}); "
-          f"{result.algorithm.get('name')} mean iterations {st.get('iterations_mean', 0):.3g}")
+    print(
+        f"{prep.scenario.name}: {state}; "
+        f"{result.simulated_time_s:.6g} s simulated in {result.wall_time_s:.3g} s "
+        f"(real-time factor {result.real_time_factor:.3g}); "
+        f"{result.algorithm.get('name')} mean iterations {st.get('iterations_mean', 0):.3g}"
+    )
     if st.get("nonconverged_steps"):
-        print(f"warning: {st['nonconverged_steps']} macro steps did not converge "
-              f"(max scaled residual {st['max_final_residual_scaled']:.3g}); the smallest-residual iterate was accepted",
-              file=sys.stderr)
+        print(
+            f"warning: {st['nonconverged_steps']} macro steps did not converge "
+            f"(max scaled residual {st['max_final_residual_scaled']:.3g}); the smallest-residual iterate was accepted",
+            file=sys.stderr,
+        )
     ended = st.get("terminated_by")
     if ended:
-        print(f"note: component '{ended['component']}' ended the simulation at t = {ended['time_s']:.6g} s "
-              "(fmi2Discard + fmi2Terminated); results end there")
+        print(
+            f"note: component '{ended['component']}' ended the simulation at t = {ended['time_s']:.6g} s "
+            "(fmi2Discard + fmi2Terminated); results end there"
+        )
     div = st.get("divergence")
     if div:
         print(f"cosim run: DIVERGING: {div['message']}", file=sys.stderr)
     print(f"results: {out}")
     if not result.complete and (result.failure or {}).get("phase") == "load":
-        print(f"cosim run: could not start: {result.error}; nothing ran ({paths['metadata']} says why)",
-              file=sys.stderr)
+        print(
+            f"cosim run: could not start: {result.error}; nothing ran ({paths['metadata']} says why)", file=sys.stderr
+        )
     elif not result.complete:
-        print(f"cosim run: stopped early: {result.error}; partial results written to {paths['csv']}",
-              file=sys.stderr)
+        print(f"cosim run: stopped early: {result.error}; partial results written to {paths['csv']}", file=sys.stderr)
     return result.exit_code

@@ -10,6 +10,7 @@ A local cluster starts in the background while the cases are validated and the F
 Exit codes: 0 every case complete, 1 some case failed (recorded in the table) or no Dask worker came
 up, 2 the sweep file or a case's scenario is invalid (nothing ran), 130 Ctrl-C.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,14 +25,24 @@ from mr_cosim.orchestrator.errors import Issue, ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("sweep", help="run a parameter sweep on Dask", description=__doc__,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a parameter sweep on Dask",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("sweep", type=Path, help="sweep JSON file")
-    p.add_argument("--out", type=Path, default=None, help="output directory (default: results/sweeps/<sweep file stem>)")
+    p.add_argument(
+        "--out", type=Path, default=None, help="output directory (default: results/sweeps/<sweep file stem>)"
+    )
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
-    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                       help="address of an existing Dask scheduler (e.g. tcp://host:8786)")
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of an existing Dask scheduler (e.g. tcp://host:8786)",
+    )
     where.add_argument("--serial", action="store_true", help="run the cases one by one in this process (no Dask)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)
@@ -45,12 +56,21 @@ def _require_dask() -> None:
     import importlib.util
 
     if importlib.util.find_spec("distributed") is None:
-        raise DaskMissing("running cases on Dask needs the 'sweep' extra: pip install 'mr-cosim[sweep]' "
-                          "(or run the cases one by one with --serial)")
+        raise DaskMissing(
+            "running cases on Dask needs the 'sweep' extra: pip install 'mr-cosim[sweep]' "
+            "(or run the cases one by one with --serial)"
+        )
 
 
-def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = None, serial: bool = False,
-              out: Path | None = None, progress: bool = False) -> tuple[pd.DataFrame, dict[str, Path], dict]:
+def run_sweep(
+    sweep_file: Path,
+    *,
+    workers: int = 2,
+    scheduler: str | None = None,
+    serial: bool = False,
+    out: Path | None = None,
+    progress: bool = False,
+) -> tuple[pd.DataFrame, dict[str, Path], dict]:
     """Run every case of ``sweep_file``; returns (table, written paths, timing).
 
     Raises :class:`ScenarioError` for an invalid sweep or case (nothing ran), :class:`DaskMissing`
@@ -102,8 +122,9 @@ def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = Non
                     if cluster is not None:
                         sw.wait_for_workers(client, workers)
                     t_ready = time.perf_counter()
-                    outcomes = sw.run_cases_dask(cases, out, client, spec.retries, spec.plots, report,
-                                                 fmu_paths=fmu_paths)
+                    outcomes = sw.run_cases_dask(
+                        cases, out, client, spec.retries, spec.plots, report, fmu_paths=fmu_paths
+                    )
                     t_cases = time.perf_counter()
             finally:
                 if cluster is not None:
@@ -116,9 +137,13 @@ def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = Non
         bar.close()
     table = sw.results_table(outcomes, out)
     paths = sw.write_table(table, out)
-    timing = {"prepare_s": t_prepared - t_start, "wait_for_workers_s": t_ready - t_prepared,
-              "cases_s": t_cases - t_ready, "total_s": time.perf_counter() - t_start,
-              "mode": "serial" if serial else ("scheduler" if scheduler else f"local {workers} workers")}
+    timing = {
+        "prepare_s": t_prepared - t_start,
+        "wait_for_workers_s": t_ready - t_prepared,
+        "cases_s": t_cases - t_ready,
+        "total_s": time.perf_counter() - t_start,
+        "mode": "serial" if serial else ("scheduler" if scheduler else f"local {workers} workers"),
+    }
     (out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
     paths["timing"] = out / "timing.json"
     table.attrs["name"] = spec.name
@@ -127,8 +152,14 @@ def run_sweep(sweep_file: Path, *, workers: int = 2, scheduler: str | None = Non
 
 def main(args: argparse.Namespace) -> int:
     try:
-        table, paths, timing = run_sweep(args.sweep, workers=args.workers, scheduler=args.scheduler,
-                                         serial=args.serial, out=args.out, progress=not args.no_progress)
+        table, paths, timing = run_sweep(
+            args.sweep,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            serial=args.serial,
+            out=args.out,
+            progress=not args.no_progress,
+        )
     except ScenarioError as err:
         print(f"cosim sweep: sweep error\n{err}", file=sys.stderr)
         return 2
@@ -144,6 +175,8 @@ def main(args: argparse.Namespace) -> int:
         return 1
     n_ok = int((table["status"] == "complete").sum())
     print(f"{table.attrs['name']}: {n_ok}/{len(table)} cases complete; table {paths['parquet']} and {paths['csv']}")
-    print(f"time: {timing['total_s']:.1f} s (validate + build {timing['prepare_s']:.1f} s, waiting for workers "
-          f"{timing['wait_for_workers_s']:.1f} s, cases {timing['cases_s']:.1f} s); {paths['timing']}")
+    print(
+        f"time: {timing['total_s']:.1f} s (validate + build {timing['prepare_s']:.1f} s, waiting for workers "
+        f"{timing['wait_for_workers_s']:.1f} s, cases {timing['cases_s']:.1f} s); {paths['timing']}"
+    )
     return 0 if n_ok == len(table) else 1

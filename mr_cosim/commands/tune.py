@@ -12,6 +12,7 @@ Controllers: pid, adaptive_pid, skyhook, groundhook, hybrid (quarter car, Quarte
 full_car_pid, cascade (FullCarController; the cascade keeps the scenario's heave gains, Section 7.2.3).
 Exit codes: 0 done, 2 bad arguments or scenario.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,13 +33,23 @@ def _bounds(text: str) -> list[tuple[float, float]]:
 def register(subparsers: argparse._SubParsersAction) -> None:
     from mr_cosim.tuning import CONTROLLERS
 
-    p = subparsers.add_parser("tune", help="tune controller gains by co-simulation (Eq. 6.3 / 6.7)",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "tune",
+        help="tune controller gains by co-simulation (Eq. 6.3 / 6.7)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("scenario", type=Path, help="scenario JSON file with a controller component")
     p.add_argument("--controller", required=True, choices=sorted(CONTROLLERS), help="what to tune")
     p.add_argument("--component", default="ctl", help="controller component name in the scenario (default ctl)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="scenario override applied to every evaluation (as in cosim run)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="scenario override applied to every evaluation (as in cosim run)",
+    )
     p.add_argument("--bounds", type=_bounds, default=None, help="JSON list of [lo, hi] per tuned parameter")
     p.add_argument("--current-weight", type=float, default=None, help="w_i of Eq. 6.7 (default per controller)")
     p.add_argument("--seed", type=int, default=0, help="differential-evolution seed (default 0)")
@@ -59,11 +70,23 @@ def main(args: argparse.Namespace) -> int:
         print(f"cosim tune: scenario file {args.scenario} not found", file=sys.stderr)
         return 2
     try:
-        problem = TuningProblem(str(args.scenario), CONTROLLERS[args.controller], args.component,
-                                tuple(args.overrides), tuple(args.bounds) if args.bounds else None,
-                                args.current_weight)
-        result = tune(problem, seed=args.seed, maxiter=args.maxiter, popsize=args.popsize,
-                      local_maxfev=args.local_maxfev, workers=args.workers, progress=not args.no_progress)
+        problem = TuningProblem(
+            str(args.scenario),
+            CONTROLLERS[args.controller],
+            args.component,
+            tuple(args.overrides),
+            tuple(args.bounds) if args.bounds else None,
+            args.current_weight,
+        )
+        result = tune(
+            problem,
+            seed=args.seed,
+            maxiter=args.maxiter,
+            popsize=args.popsize,
+            local_maxfev=args.local_maxfev,
+            workers=args.workers,
+            progress=not args.no_progress,
+        )
     except ScenarioError as err:
         print(f"cosim tune: scenario error\n{err}", file=sys.stderr)
         return err.exit_code
@@ -73,9 +96,11 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / f"tune_{args.scenario.stem}_{args.controller}"
     paths = write_outputs(result, out)
     best = result.best
-    print(f"{args.controller}: J = {result.objective:.6g} (KPI1 {best.get('kpi1', float('nan')):.4f}, "
-          f"KPI2 {best.get('kpi2', float('nan')):.4f}) after {len(result.history)} co-simulations in "
-          f"{result.wall_s:.1f} s")
+    print(
+        f"{args.controller}: J = {result.objective:.6g} (KPI1 {best.get('kpi1', float('nan')):.4f}, "
+        f"KPI2 {best.get('kpi2', float('nan')):.4f}) after {len(result.history)} co-simulations in "
+        f"{result.wall_s:.1f} s"
+    )
     print("gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items()))
     print(f"fragment: {paths['fragment']}\nreport: {paths['report']}")
     return 0

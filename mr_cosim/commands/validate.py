@@ -11,6 +11,7 @@ file, a slope out of range).  ``--no-init`` skips that step.  SCENARIO may be an
 A valid scenario's report also lists the signal inputs and the unconnected inputs that keep their
 FMU's start value.  Exit code 0 valid, 2 invalid.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,11 +22,16 @@ from mr_cosim.orchestrator.errors import ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("validate", help="validate a scenario without running it",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "validate",
+        help="validate a scenario without running it",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_scenario_arguments(p)
-    p.add_argument("--no-init", action="store_true",
-                   help="skip loading and initialising the FMUs (schema and wiring checks only)")
+    p.add_argument(
+        "--no-init", action="store_true", help="skip loading and initialising the FMUs (schema and wiring checks only)"
+    )
     p.set_defaults(func=main)
 
 
@@ -47,8 +53,10 @@ def main(args: argparse.Namespace, resolver=builtin_fmu) -> int:  # noqa: ANN001
         return err.exit_code
     sc = prep.scenario
     init = "not initialised (--no-init)" if getattr(args, "no_init", False) else "every FMU initialised"
-    print(f"{args.scenario}: valid ({len(sc.components)} components, {len(sc.connections)} connections, "
-          f"algorithm {sc.algorithm.name}, {sc.n_steps()} steps of {sc.step} s; {init})")
+    print(
+        f"{args.scenario}: valid ({len(sc.components)} components, {len(sc.connections)} connections, "
+        f"algorithm {sc.algorithm.name}, {sc.n_steps()} steps of {sc.step} s; {init})"
+    )
     for note in prep.notes:
         print(f"  {note}")
     return 0

@@ -1,4 +1,5 @@
 """Master algorithms: Jacobi, Gauss–Seidel and the iterative (re-stepping) scheme."""
+
 from __future__ import annotations
 
 from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm, StepStatistics

@@ -11,6 +11,7 @@ obtained by re-stepping the group with it, ``r = hx - x``.
   (Degroote et al. 2009): V = [Δr], W = [Δx̃]; c = argmin ‖V c + r_k‖; x ← x̃_k + W c, with the
   secant pairs of the last ``reuse_steps`` macro steps kept.
 """
+
 from __future__ import annotations
 
 from collections import deque

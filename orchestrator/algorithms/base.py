@@ -4,6 +4,7 @@ Multi-rate: component *i* steps every ``ratio_i`` base steps, from the base-step
 ``t_n`` over ``ratio_i * h``.  Between its steps its outputs stay in the signal vector
 unchanged (zero-order hold) and its inputs are only read at its own step instants (sampling).
 """
+
 from __future__ import annotations
 
 import math

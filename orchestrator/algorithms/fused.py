@@ -12,6 +12,7 @@ for blended inputs, ``y[s]`` otherwise), so results are bit-identical.
 Members with a non-Real or large input port, or a Real output port not read in place, use
 :class:`GenericMember` (the :class:`FmuInstance` methods).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -27,8 +28,9 @@ SMALL_PORT = FmuInstance.SMALL_PORT
 class GenericMember:
     """One member's sweep step through the :class:`FmuInstance` methods (any port kinds)."""
 
-    def __init__(self, inst: FmuInstance, plan: list | None, refresh: bool, y: np.ndarray,
-                 y_start: np.ndarray, blend: float):
+    def __init__(
+        self, inst: FmuInstance, plan: list | None, refresh: bool, y: np.ndarray, y_start: np.ndarray, blend: float
+    ):
         self.inst, self.plan, self.refresh = inst, plan, refresh
         self.y, self.y_start, self.blend = y, y_start, blend
 
@@ -51,8 +53,15 @@ class FusedMember:
     ``(1 - blend) * y_start[slot]`` values the caller computes once per macro step.
     """
 
-    def __init__(self, inst: FmuInstance, plan: list | None, refresh: bool, yc: ctypes.Array,
-                 blend: float, blend_pos: dict[int, int]):
+    def __init__(
+        self,
+        inst: FmuInstance,
+        plan: list | None,
+        refresh: bool,
+        yc: ctypes.Array,
+        blend: float,
+        blend_pos: dict[int, int],
+    ):
         self.inst = inst
         self.c = inst.c
         self.yc = yc
@@ -74,8 +83,9 @@ class FusedMember:
     @staticmethod
     def eligible(inst: FmuInstance) -> bool:
         """Small Real input ports only, every output port read in place."""
-        return (all(p.is_real and p.n <= SMALL_PORT for _s, p in inst._in_fast)
-                and all(p.direct is not None for _g, p in inst._out_fast))
+        return all(p.is_real and p.n <= SMALL_PORT for _s, p in inst._in_fast) and all(
+            p.direct is not None for _g, p in inst._out_fast
+        )
 
     def step(self, t: float, w0ys: list[float]) -> None:
         c, yc, blend, inst = self.c, self.yc, self.blend, self.inst

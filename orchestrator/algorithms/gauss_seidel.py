@@ -3,6 +3,7 @@
 The order comes from :func:`mr_cosim.orchestrator.graph.stepping_order` (ModelStructure dependencies,
 rates, the scenario's ``break_connections``) unless the scenario gives ``order``.
 """
+
 from __future__ import annotations
 
 from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm
@@ -39,5 +40,8 @@ class GaussSeidel(MasterAlgorithm):
         return StepPlan(jacobi=False, period=self.period, schedule=self.schedule(self._due))
 
     def describe(self) -> dict:
-        return {"name": self.name, "order": self.order,
-                "delayed_connections": sorted({e.connection.label() for e in self.dropped})}
+        return {
+            "name": self.name,
+            "order": self.order,
+            "delayed_connections": sorted({e.connection.label() for e in self.dropped}),
+        }

@@ -21,6 +21,7 @@ After ``max_iterations`` the iterate with the smallest residual is stepped once 
 accepted, counted and reported (``on_nonconvergence: accept``), or the run stops with a
 :class:`SimulationError` naming the worst interface variable (``fail``).
 """
+
 from __future__ import annotations
 
 import math
@@ -59,8 +60,9 @@ class Iterative(MasterAlgorithm):
         # discard_checkpoint inlined), when every member has them
         self._raw_checkpoints = None
         if all(m._get_state is not None and m._free_state is not None for m in self.members):
-            self._raw_checkpoints = [(m._get_state, m.c, m._checkpoint_ref, m._free_state, m._checkpoint, m)
-                                     for m in self.members]
+            self._raw_checkpoints = [
+                (m._get_state, m.c, m._checkpoint_ref, m._free_state, m._checkpoint, m) for m in self.members
+            ]
         m_if = len(inter)
         if spec.acceleration == "iqn-ils":
             self.accel: Relaxation = IQNILS(spec.relaxation, spec.reuse_steps, max(m_if, 1))
@@ -73,14 +75,21 @@ class Iterative(MasterAlgorithm):
         self.x_prev2: list[float] | None = None  # ... and of the one before
         self.interface_names = [_slot_name(system, s) for s in inter]
 
-
     def _group(self, system, spec) -> list[str]:  # noqa: ANN001
         """The iterated components: the scenario's group, or every base-rate member of a coupling cycle."""
         group = list(spec.group) if spec.group is not None else default_group(system.scenario, system.infos)
         bad = [g for g in group if not system.infos[g].can_get_set_state]
         if bad:
-            raise ScenarioError(None, [Issue("$.algorithm.group", f"components {bad} cannot get/set their "
-                                             "FMU state (canGetAndSetFMUstate=false); list a group explicitly")])
+            raise ScenarioError(
+                None,
+                [
+                    Issue(
+                        "$.algorithm.group",
+                        f"components {bad} cannot get/set their "
+                        "FMU state (canGetAndSetFMUstate=false); list a group explicitly",
+                    )
+                ],
+            )
         self.group_names = group
         if not group:
             self.stats.notes.append("no coupling cycle found: iterative scheme reduces to Gauss-Seidel")
@@ -137,7 +146,7 @@ class Iterative(MasterAlgorithm):
         whether its feed-through outputs need the end-of-step inputs set again, and its sweeper."""
         scenario, blend = system.scenario, spec.input_blend
         g_ratio = self.group_unit.ratio if gset else 0
-        upstream = set(self.order[:self.order.index(_GROUP)]) if gset else set()
+        upstream = set(self.order[: self.order.index(_GROUP)]) if gset else set()
         blend_sources = gset | {u for u in upstream if system.by_name[u].ratio == g_ratio}
         self.plans = []  # per member: per input port (positions blended, their source slots) or None
         self.refresh = []  # per member: must the end-of-step inputs be set before reading outputs?
@@ -157,12 +166,23 @@ class Iterative(MasterAlgorithm):
             self.refresh.append(any(m.info.has_feedthrough(o, inp, override) for o in used for inp in blended))
         # the hot path works on Python floats: y read/written through a ctypes view of it
         self.yc = double_view(self.y)
-        self.blend_slots = sorted({int(s_) for plan in self.plans if plan is not None
-                                   for pos, src in plan if pos is not None for s_ in src.tolist()})
+        self.blend_slots = sorted(
+            {
+                int(s_)
+                for plan in self.plans
+                if plan is not None
+                for pos, src in plan
+                if pos is not None
+                for s_ in src.tolist()
+            }
+        )
         blend_pos = {s_: i for i, s_ in enumerate(self.blend_slots)}
-        self.sweepers = [FusedMember(m, plan, refresh, self.yc, blend, blend_pos) if FusedMember.eligible(m)
-                         else GenericMember(m, plan, refresh, self.y, self.y_start, blend)
-                         for m, plan, refresh in zip(self.members, self.plans, self.refresh)]
+        self.sweepers = [
+            FusedMember(m, plan, refresh, self.yc, blend, blend_pos)
+            if FusedMember.eligible(m)
+            else GenericMember(m, plan, refresh, self.y, self.y_start, blend)
+            for m, plan, refresh in zip(self.members, self.plans, self.refresh)
+        ]
         self._need_y_start = any(isinstance(s_, GenericMember) for s_ in self.sweepers)
         self.w0ys: list[float] = []  # (1 - blend) * start-of-step value per blended source slot
 
@@ -185,8 +205,9 @@ class Iterative(MasterAlgorithm):
                 unit.get_outputs(y)
         self.record_iterations(n, k)
 
-    def step_group(self, n: int, t: float,
-                   first: tuple[list[float], list[float], list[float], list[float]] | None = None) -> int:
+    def step_group(
+        self, n: int, t: float, first: tuple[list[float], list[float], list[float], list[float]] | None = None
+    ) -> int:
         """One macro step of the group; interface vectors are Python float lists (tiny), the
         same IEEE operations as elementwise numpy, so results do not depend on the choice.
 
@@ -267,8 +288,12 @@ class Iterative(MasterAlgorithm):
             if spec.on_nonconvergence == "fail":
                 j = int(np.argmax(scaled))
                 comp, var = self.interface_names[j].split(".", 1)
-                raise SimulationError(comp, t, f"interface did not converge in {spec.max_iterations} "
-                                      f"iterations (scaled residual {res:.3g})", var)
+                raise SimulationError(
+                    comp,
+                    t,
+                    f"interface did not converge in {spec.max_iterations} iterations (scaled residual {res:.3g})",
+                    var,
+                )
         return k
 
     def free_checkpoints(self) -> None:
@@ -320,15 +345,27 @@ class Iterative(MasterAlgorithm):
                     ports.append(tuple(b))
                 members.append(MemberPlan(index[id(m)], tuple(ports), bool(refresh)))
             spec = self.spec
-            group = GroupPlan(tuple(members), tuple(self.cidx_list), tuple(self.blend_slots), spec.input_blend,
-                              spec.predictor, spec.atol, spec.rtol)
+            group = GroupPlan(
+                tuple(members),
+                tuple(self.cidx_list),
+                tuple(self.blend_slots),
+                spec.input_blend,
+                spec.predictor,
+                spec.atol,
+                spec.rtol,
+            )
         return StepPlan(jacobi=False, period=self.period, schedule=self.schedule(self._due), group=group)
 
     def describe(self) -> dict:
-        return {"name": self.name, "group": self.group_names, "order": self.order,
-                "inner_order": self.inner_order,
-                "interface": self.interface_names, "acceleration": self.spec.acceleration,
-                "delayed_connections": sorted({e.connection.label() for e in self.dropped})}
+        return {
+            "name": self.name,
+            "group": self.group_names,
+            "order": self.order,
+            "inner_order": self.inner_order,
+            "interface": self.interface_names,
+            "acceleration": self.spec.acceleration,
+            "delayed_connections": sorted({e.connection.label() for e in self.dropped}),
+        }
 
 
 def _max_finite(values: list[float]) -> float:

@@ -1,4 +1,5 @@
 """Jacobi: every due component reads the start-of-step outputs, then all step, then all publish."""
+
 from __future__ import annotations
 
 from mr_cosim.orchestrator.algorithms.base import MasterAlgorithm

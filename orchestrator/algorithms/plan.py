@@ -14,6 +14,7 @@ loop (:mod:`mr_cosim.orchestrator.native_loop`) executes the plan.  The three st
 Instances are referred to by their index in ``system.instances``; signals by their slot in the
 signal vector ``y``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

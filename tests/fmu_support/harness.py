@@ -5,6 +5,7 @@ workers build their own copy).  :class:`Instance` wraps ``fmpy.fmi2.FMU2Slave`` 
 by name, a capturing logger (through fmpy's native printf proxy) and the raw FMI status of
 ``fmi2ExitInitializationMode`` / ``fmi2DoStep`` so tests can assert ``fmi2Error``.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -63,13 +64,27 @@ def damper_data_file(directory: Path) -> Path:
     from mr_cosim.components.damper.defaults import hbv_table
 
     def two_rows(model: str, at0: Mapping[str, float], at1: Mapping[str, float]) -> dict[str, Any]:
-        return {"model": model, "current_A": [0.0, 1.1], "frequency_Hz": 1.0,
-                "params": {k: [at0[k], at1[k]] for k in at0}}
+        return {
+            "model": model,
+            "current_A": [0.0, 1.1],
+            "frequency_Hz": 1.0,
+            "params": {k: [at0[k], at1[k]] for k in at0},
+        }
 
     nvep0 = {"K_ve": 2.0e4, "C_ve": 1.2e3, "v_y": 0.02, "eps_y": 0.005, "F_c": 80.0, "eps_c": 0.004, "C_vi": 950.0}
     nvep1 = {"K_ve": 9.0e4, "C_ve": 6.0e3, "v_y": 0.02, "eps_y": 0.005, "F_c": 950.0, "eps_c": 0.004, "C_vi": 4000.0}
-    bw0 = {"c0": 900.0, "c1": 2.0e4, "k0": 50.0, "k1": 500.0, "f0": -20.0, "alpha": 3.0e4,
-           "gamma": 3.0e5, "beta": 3.0e5, "A": 301.0, "n": 2.0}
+    bw0 = {
+        "c0": 900.0,
+        "c1": 2.0e4,
+        "k0": 50.0,
+        "k1": 500.0,
+        "f0": -20.0,
+        "alpha": 3.0e4,
+        "gamma": 3.0e5,
+        "beta": 3.0e5,
+        "A": 301.0,
+        "n": 2.0,
+    }
     bw1 = {**bw0, "c0": 4000.0, "c1": 1.0e5, "alpha": 2.0e5}
     models = {
         "NonlinHBV": hbv_table("NonlinHBV").to_dict(),
@@ -102,8 +117,12 @@ class Instance:
         md, unzipdir = _unzipped(self.path)
         self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self.slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
 
         def log(_env: Any, _inst: bytes, status: int, category: bytes, message: bytes) -> None:
             self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
@@ -144,8 +163,12 @@ class Instance:
         return [v.name for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
 
     # ------------------------------------------------------------- lifecycle
-    def initialise(self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0,
-                   inputs: Mapping[str, float] | None = None) -> int:
+    def initialise(
+        self,
+        parameters: Mapping[str, Any] | None = None,
+        start_time: float = 0.0,
+        inputs: Mapping[str, float] | None = None,
+    ) -> int:
         self.slave.setupExperiment(startTime=start_time)
         self.slave.enterInitializationMode()
         self.set(**(parameters or {}))
@@ -162,8 +185,9 @@ class Instance:
             self.time += dt
         return status
 
-    def run(self, inputs: Callable[[float], Mapping[str, float]], steps: Iterable[float],
-            record: Iterable[str]) -> np.ndarray:
+    def run(
+        self, inputs: Callable[[float], Mapping[str, float]], steps: Iterable[float], record: Iterable[str]
+    ) -> np.ndarray:
         """Step with ``inputs(t)`` set before each step; rows of ``record`` after each step."""
         record = list(record)
         rows = []
@@ -199,5 +223,16 @@ def close(a: np.ndarray, b: np.ndarray, rel: float = 1e-12) -> bool:
     return bool(np.all(np.abs(a - b) <= rel * scale))
 
 
-__all__ = ["FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "FMI_OK", "Instance", "built_fmus", "close",
-           "damper_data_file", "exit_init_status", "finite", "math"]
+__all__ = [
+    "FMI_DISCARD",
+    "FMI_ERROR",
+    "FMI_FATAL",
+    "FMI_OK",
+    "Instance",
+    "built_fmus",
+    "close",
+    "damper_data_file",
+    "exit_init_status",
+    "finite",
+    "math",
+]

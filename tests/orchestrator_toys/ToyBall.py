@@ -1,5 +1,6 @@
 """Toy FMU after the Reference-FMUs' BouncingBall/VanDerPol contract: outputs whose start value
 (initial="exact") is set by the importer before initialisation."""
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial
 
@@ -14,10 +15,12 @@ class ToyBall(Fmi2Slave):
         self.v = 0.0
         self.g = 9.81
         self.e = 0.7
-        self.register_variable(Real("h", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.exact))
-        self.register_variable(Real("v", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.exact))
+        self.register_variable(
+            Real("h", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact)
+        )
+        self.register_variable(
+            Real("v", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact)
+        )
         self.register_variable(Real("g", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
         self.register_variable(Real("e", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
 

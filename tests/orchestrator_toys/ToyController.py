@@ -1,4 +1,5 @@
 """Toy FMU: a sampled proportional controller with a step counter and the time of its last step."""
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 

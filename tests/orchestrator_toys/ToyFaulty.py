@@ -1,4 +1,5 @@
 """Toy FMU: integrates its input, then fails at fail_time in the way 'mode' says."""
+
 import os
 import signal
 
@@ -8,8 +9,10 @@ from pythonfmu.enums import Fmi2Status
 
 class ToyFaulty(Fmi2Slave):
     author = "mr-cosim tests"
-    description = ("mode 0 = never fails, 1 = NaN output, 2 = doStep discard, 3 = exception (fatal), 4 = SIGINT, "
-                   "5 = reading the output z fails")
+    description = (
+        "mode 0 = never fails, 1 = NaN output, 2 = doStep discard, 3 = exception (fatal), 4 = SIGINT, "
+        "5 = reading the output z fails"
+    )
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -1,4 +1,5 @@
 """Toy FMU: a first-order thermal mass heated when a Boolean input is true."""
+
 import math
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real

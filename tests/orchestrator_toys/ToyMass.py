@@ -1,4 +1,5 @@
 """Toy FMU: a mass on a ground spring-damper driven by an input force (exact ZOH over each step)."""
+
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from scipy.linalg import expm

@@ -1,4 +1,5 @@
 """Toy FMU: a mass driven by two input forces (a body between two force elements)."""
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 

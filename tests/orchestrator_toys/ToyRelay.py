@@ -1,4 +1,5 @@
 """Toy FMU: a hysteresis relay (discrete event, Boolean output, Integer switch count)."""
+
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 
@@ -17,7 +18,9 @@ class ToyRelay(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
         self.register_variable(Real("x", causality=Fmi2Causality.input))
         self.register_variable(Boolean("on", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
-        self.register_variable(Integer("switches", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
+        self.register_variable(
+            Integer("switches", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete)
+        )
 
     def do_step(self, current_time, step_size):
         if self.on and self.x > self.hi:

@@ -1,4 +1,5 @@
 """Toy FMU: a massless spring-damper between two bodies (direct feedthrough, computed on get)."""
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 

@@ -1,5 +1,6 @@
 """Toy FMU after the Reference-FMUs' Stair contract: an Integer counter that steps up every
 second and ends the simulation itself (doStep returns false -> fmi2Discard + fmi2Terminated)."""
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 

@@ -1,5 +1,6 @@
 """Toy FMU after the Reference-FMUs' Feedthrough contract: Real/Integer/Boolean feed-through
 and a String parameter passed to a String output."""
+
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 
 
@@ -19,10 +20,15 @@ class ToyText(Fmi2Slave):
         self.register_variable(Integer("n_in", causality=Fmi2Causality.input, variability=d))
         self.register_variable(Boolean("b_in", causality=Fmi2Causality.input, variability=d))
         self.register_variable(Real("y", causality=Fmi2Causality.output, getter=lambda: self.u))
-        self.register_variable(Integer("n_out", causality=Fmi2Causality.output, variability=d, getter=lambda: self.n_in))
-        self.register_variable(Boolean("b_out", causality=Fmi2Causality.output, variability=d, getter=lambda: self.b_in))
-        self.register_variable(String("s_out", causality=Fmi2Causality.output, variability=d,
-                                      getter=lambda: f"{self.label} {self.n_in}"))
+        self.register_variable(
+            Integer("n_out", causality=Fmi2Causality.output, variability=d, getter=lambda: self.n_in)
+        )
+        self.register_variable(
+            Boolean("b_out", causality=Fmi2Causality.output, variability=d, getter=lambda: self.b_in)
+        )
+        self.register_variable(
+            String("s_out", causality=Fmi2Causality.output, variability=d, getter=lambda: f"{self.label} {self.n_in}")
+        )
 
     def do_step(self, current_time, step_size):
         return True

@@ -1,5 +1,6 @@
 """Toy FMU with time-varying inputs: y = y0 + integral of gain * u (inputs held over each step,
 exact for the zero-order hold), u_out = u (direct feedthrough, computed on get), n_out = 2 n."""
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 

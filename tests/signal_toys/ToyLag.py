@@ -1,4 +1,5 @@
 """Toy FMU: first-order lag T x' = u - x, advanced exactly over each step with u held (ZOH)."""
+
 import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real

@@ -1,4 +1,5 @@
 """Toy FMU without inputs: x = amplitude cos(omega t), v = dx/dt (exact at every communication point)."""
+
 import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -14,7 +15,9 @@ class ToyOscillator(Fmi2Slave):
         self.omega = 2.0 * math.pi
         self.x = 1.0
         self.v = 0.0
-        self.register_variable(Real("amplitude", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
+        self.register_variable(
+            Real("amplitude", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
+        )
         self.register_variable(Real("omega", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
         self.register_variable(Real("x", causality=Fmi2Causality.output))
         self.register_variable(Real("v", causality=Fmi2Causality.output))

@@ -1,4 +1,5 @@
 """Build the signal-input / cross-check toy FMUs (pythonfmu) once per test session."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -17,6 +17,7 @@ gains non-negative for any motion); with ``x_rel = v_rel = 0`` the gains are ``P
 static PID.  The loop itself is :class:`mr_cosim.components.control.classical.pid.PIDLoop` (set point 0 on
 ``Zdd_s``, clamping anti-windup, derivative on the filtered measurement, current 0 ... 1.1 A).
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -59,9 +60,11 @@ class AdaptiveGains:
         """``(K_P, K_I, K_D)`` at deflection ``x_rel`` [m] and rate ``v_rel`` [m/s] (Eqs. 6.4-6.6)."""
         xn = abs(finite("x_rel", x_rel)) / self.x_norm_m
         vn = abs(finite("v_rel", v_rel)) / self.v_norm_mps
-        return (self.P1 + self.P2 * xn + self.P3 * vn,
-                self.I1 + self.I2 * xn + self.I3 * vn,
-                self.D1 + self.D2 * xn + self.D3 * vn)
+        return (
+            self.P1 + self.P2 * xn + self.P3 * vn,
+            self.I1 + self.I2 * xn + self.I3 * vn,
+            self.D1 + self.D2 * xn + self.D3 * vn,
+        )
 
     @classmethod
     def from_sequence(cls, values: list[float] | tuple[float, ...], **norms: float) -> AdaptiveGains:
@@ -77,8 +80,15 @@ class AdaptivePID(Controller):
     MEASUREMENTS: ClassVar[tuple[str, ...]] = ("Zdd_s", "x_rel", "v_rel")
     STATE_KEYS: ClassVar[tuple[str, ...]] = PIDLoop.STATE_KEYS
 
-    def __init__(self, gains: AdaptiveGains, *, tf_s: float = DEFAULT_TF_S, setpoint: float = 0.0,
-                 i_min_A: float = CURRENT_MIN_A, i_max_A: float = CURRENT_MAX_A) -> None:
+    def __init__(
+        self,
+        gains: AdaptiveGains,
+        *,
+        tf_s: float = DEFAULT_TF_S,
+        setpoint: float = 0.0,
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+    ) -> None:
         super().__init__(i_min_A, i_max_A)
         if not isinstance(gains, AdaptiveGains):
             raise ValueError(f"gains: expected AdaptiveGains, got {type(gains).__name__}")

@@ -13,6 +13,7 @@ Every controller is a sampled-data law with explicit state:
 
 Commands are clipped to ``[i_min_A, i_max_A]`` (0 ... 1.1 A, Section 3.5).
 """
+
 from __future__ import annotations
 
 import math
@@ -25,8 +26,9 @@ from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A
 def check_current_bounds(i_min_A: float, i_max_A: float) -> tuple[float, float]:
     """Validated ``(i_min_A, i_max_A)`` with ``0 <= i_min_A < i_max_A``."""
     if not (math.isfinite(i_min_A) and math.isfinite(i_max_A) and 0.0 <= i_min_A < i_max_A):
-        raise ValueError(f"i_min_A/i_max_A: expected finite bounds 0 <= i_min_A < i_max_A [A], got "
-                         f"{i_min_A!r}, {i_max_A!r}")
+        raise ValueError(
+            f"i_min_A/i_max_A: expected finite bounds 0 <= i_min_A < i_max_A [A], got {i_min_A!r}, {i_max_A!r}"
+        )
     return float(i_min_A), float(i_max_A)
 
 
@@ -77,8 +79,9 @@ class Controller:
         out = {}
         for name in self.MEASUREMENTS:
             if name not in values:
-                raise ValueError(f"measurements: {type(self).__name__} needs {name!r} "
-                                 f"(expected keys {list(self.MEASUREMENTS)})")
+                raise ValueError(
+                    f"measurements: {type(self).__name__} needs {name!r} (expected keys {list(self.MEASUREMENTS)})"
+                )
             value = float(values[name])
             if not math.isfinite(value):
                 raise ValueError(f"measurements[{name!r}]: expected a finite value, got {value!r}")
@@ -97,8 +100,9 @@ class Controller:
         """Restore :meth:`get_state` output; ``ValueError`` naming missing or non-finite keys."""
         missing = [k for k in self.STATE_KEYS if k not in state]
         if missing:
-            raise ValueError(f"state: missing keys {missing} for {type(self).__name__} "
-                             f"(expected {list(self.STATE_KEYS)})")
+            raise ValueError(
+                f"state: missing keys {missing} for {type(self).__name__} (expected {list(self.STATE_KEYS)})"
+            )
         for key in self.STATE_KEYS:
             value = float(state[key])
             if math.isnan(value):

@@ -16,6 +16,7 @@ Sign convention (docs/ARCHITECTURE.md): ``F_d`` resists extension, so a dissipat
 the sign of ``v_rel``; the force grows with current in the direction of the motion, and a demand
 below the 0 A force in that direction (e.g. against the motion) maps to the lowest current.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,11 +35,20 @@ INVERTIBLE_MODELS = ("NonlinHBV", "modNonlinHBV", "NVEP", "modNVEP")
 class ForceToCurrent:
     """Map a demanded damper force [N] to the current [A] that produces it (clipped to bounds)."""
 
-    def __init__(self, model: str, table: DamperTable, *, i_min_A: float = CURRENT_MIN_A,
-                 i_max_A: float = CURRENT_MAX_A, xtol_A: float = 1e-6) -> None:
+    def __init__(
+        self,
+        model: str,
+        table: DamperTable,
+        *,
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+        xtol_A: float = 1e-6,
+    ) -> None:
         if model not in INVERTIBLE_MODELS:
-            raise ValueError(f"model: the force-to-current map needs a memoryless damper law, one of "
-                             f"{INVERTIBLE_MODELS}; got {model!r}")
+            raise ValueError(
+                f"model: the force-to-current map needs a memoryless damper law, one of "
+                f"{INVERTIBLE_MODELS}; got {model!r}"
+            )
         if table.model != model:
             raise ValueError(f"table: expected a {model!r} table, got {table.model!r}")
         if not (math.isfinite(i_min_A) and math.isfinite(i_max_A) and 0.0 <= i_min_A < i_max_A):
@@ -58,8 +68,9 @@ class ForceToCurrent:
 
     def force(self, x_rel: float, v_rel: float, current_A: float, accel_sign: float = 1.0) -> float:
         """Model force [N] at ``current_A`` (parameters interpolated over current, Section 3.5)."""
-        return float(model_force(self.model, x_rel, v_rel, self.table.at_scalar(float(current_A)),
-                                 accel_sign=accel_sign))
+        return float(
+            model_force(self.model, x_rel, v_rel, self.table.at_scalar(float(current_A)), accel_sign=accel_sign)
+        )
 
     def force_band(self, x_rel: float, v_rel: float, accel_sign: float = 1.0) -> tuple[float, float]:
         """Forces [N] at the lowest and highest current for this motion."""
@@ -74,8 +85,9 @@ class ForceToCurrent:
         for name, value in (("force_N", force_N), ("x_rel", x_rel), ("v_rel", v_rel)):
             if not math.isfinite(value):
                 raise ValueError(f"{name}: expected a finite value, got {value!r}")
-        grid_forces = np.asarray(model_force(self.model, x_rel, v_rel, self._grid_params,
-                                             accel_sign=accel_sign), dtype=float)
+        grid_forces = np.asarray(
+            model_force(self.model, x_rel, v_rel, self._grid_params, accel_sign=accel_sign), dtype=float
+        )
         spread = float(grid_forces[-1] - grid_forces[0])
         if spread == 0.0:  # the current has no authority at this motion
             return self.i_min_A
@@ -94,14 +106,13 @@ class ForceToCurrent:
             return lo
         if f_hi <= 0.0:  # non-monotone cell (running maximum): take its upper end
             return hi
-        root = brentq(lambda i: direction * self.force(x_rel, v_rel, i, accel_sign) - demand, lo, hi,
-                      xtol=self.xtol_A)
+        root = brentq(lambda i: direction * self.force(x_rel, v_rel, i, accel_sign) - demand, lo, hi, xtol=self.xtol_A)
         return float(min(max(root, self.i_min_A), self.i_max_A))
 
-    def current_for_damping(self, damping_Ns_per_m: float, x_rel: float, v_rel: float,
-                            accel_sign: float = 1.0) -> float:
+    def current_for_damping(
+        self, damping_Ns_per_m: float, x_rel: float, v_rel: float, accel_sign: float = 1.0
+    ) -> float:
         """Current [A] for a damping-coefficient demand: force ``c * v_rel`` (c >= 0 N s/m)."""
         if not (math.isfinite(damping_Ns_per_m) and damping_Ns_per_m >= 0.0):
             raise ValueError(f"damping_Ns_per_m: expected a finite coefficient >= 0 N s/m, got {damping_Ns_per_m!r}")
         return self.current(damping_Ns_per_m * v_rel, x_rel, v_rel, accel_sign)
-

@@ -25,6 +25,7 @@ outputs are set points).  As in Section 7.2.3 the four corners share one set of 
 components.  :data:`PITCH_SIGN` and :data:`ROLL_SIGN` are the process-variable signs per corner
 (``e = r - sign * acceleration``).
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -52,8 +53,16 @@ class FullCarPID(Controller):
     MEASUREMENTS: ClassVar[tuple[str, ...]] = ("Zdd_b",)
     STATE_KEYS: ClassVar[tuple[str, ...]] = PIDLoop.STATE_KEYS
 
-    def __init__(self, kp: float, ki: float, kd: float, *, tf_s: float = DEFAULT_TF_S,
-                 i_min_A: float = CURRENT_MIN_A, i_max_A: float = CURRENT_MAX_A) -> None:
+    def __init__(
+        self,
+        kp: float,
+        ki: float,
+        kd: float,
+        *,
+        tf_s: float = DEFAULT_TF_S,
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+    ) -> None:
         super().__init__(i_min_A, i_max_A)
         self.kp, self.ki, self.kd = finite("kp", kp), finite("ki", ki), finite("kd", kd)
         self.loop = PIDLoop(tf_s, (self.i_min_A, self.i_max_A))
@@ -80,11 +89,23 @@ class AdaptiveCascadePID(Controller):
     """Heave -> pitch -> roll cascade with an adaptive PID per corner (Section 7.2.2, Fig. 7.2)."""
 
     MEASUREMENTS: ClassVar[tuple[str, ...]] = (
-        "Zdd_b", "phidd", "thetadd", *(f"x_rel_{c}" for c in CORNERS), *(f"v_rel_{c}" for c in CORNERS))
+        "Zdd_b",
+        "phidd",
+        "thetadd",
+        *(f"x_rel_{c}" for c in CORNERS),
+        *(f"v_rel_{c}" for c in CORNERS),
+    )
 
-    def __init__(self, heave: tuple[float, float, float], pitch: tuple[float, float, float],
-                 roll: AdaptiveGains, *, tf_s: float = DEFAULT_TF_S, i_min_A: float = CURRENT_MIN_A,
-                 i_max_A: float = CURRENT_MAX_A) -> None:
+    def __init__(
+        self,
+        heave: tuple[float, float, float],
+        pitch: tuple[float, float, float],
+        roll: AdaptiveGains,
+        *,
+        tf_s: float = DEFAULT_TF_S,
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+    ) -> None:
         super().__init__(i_min_A, i_max_A)
         if len(heave) != 3 or len(pitch) != 3:
             raise ValueError("heave/pitch: expected (kp, ki, kd) triples")

@@ -7,6 +7,7 @@
   :class:`HardCurrentLimitWarning`, once) when it passes ``hard_limit_s``.  The current itself is
   not changed: the flag is a report, the user decides.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -32,9 +33,16 @@ class MRPassive(Controller):
     MEASUREMENTS: ClassVar[tuple[str, ...]] = ()
     STATE_KEYS: ClassVar[tuple[str, ...]] = ("time_at_high_current_s", "limit_exceeded")
 
-    def __init__(self, current_A: float = SOFT_CURRENT_A, *, hard_threshold_A: float = HARD_CURRENT_A,
-                 hard_limit_s: float = HARD_LIMIT_S, i_min_A: float = CURRENT_MIN_A,
-                 i_max_A: float = CURRENT_MAX_A, warn: bool = True) -> None:
+    def __init__(
+        self,
+        current_A: float = SOFT_CURRENT_A,
+        *,
+        hard_threshold_A: float = HARD_CURRENT_A,
+        hard_limit_s: float = HARD_LIMIT_S,
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+        warn: bool = True,
+    ) -> None:
         super().__init__(i_min_A, i_max_A)
         current_A = nonneg("current_A", current_A)
         if not (self.i_min_A <= current_A <= self.i_max_A):
@@ -77,7 +85,10 @@ class MRPassive(Controller):
         if self._time_at_high_current_s > self.hard_limit_s and not self.limit_exceeded:
             self._limit_exceeded = 1.0
             if self.warn:
-                warnings.warn(f"MRPassive: {self.current_A} A held for more than {self.hard_limit_s} s "
-                              "(RD-8041 limit at the hard current, Section 6.2.1)", HardCurrentLimitWarning,
-                              stacklevel=2)
+                warnings.warn(
+                    f"MRPassive: {self.current_A} A held for more than {self.hard_limit_s} s "
+                    "(RD-8041 limit at the hard current, Section 6.2.1)",
+                    HardCurrentLimitWarning,
+                    stacklevel=2,
+                )
         return self.current_A

@@ -19,6 +19,7 @@ Discrete realisation (sampled data, any step ``dt``; state advanced exactly for 
 Units: ``K_P`` [A/(m/s^2)], ``K_I`` [A/(m/s^2 s)], ``K_D`` [A s/(m/s^2)].  The gains may have
 either sign (the current is clipped); tuning bounds are the tuner's business.
 """
+
 from __future__ import annotations
 
 import math
@@ -81,7 +82,8 @@ class PIDLoop:
         """Advance the integral (clamped) and the filter over ``dt`` with ``pv`` held."""
         rate = ki * out.error
         frozen = self.limits is not None and (
-            (out.unsaturated > self.limits[1] and rate > 0.0) or (out.unsaturated < self.limits[0] and rate < 0.0))
+            (out.unsaturated > self.limits[1] and rate > 0.0) or (out.unsaturated < self.limits[0] and rate < 0.0)
+        )
         if not frozen:
             self.integral += rate * dt
         pv_f = self.pv_filtered if self.primed else pv
@@ -106,8 +108,18 @@ class PID(Controller):
 
     STATE_KEYS: ClassVar[tuple[str, ...]] = PIDLoop.STATE_KEYS
 
-    def __init__(self, kp: float, ki: float, kd: float, *, tf_s: float = DEFAULT_TF_S, setpoint: float = 0.0,
-                 measurement: str = "Zdd_s", i_min_A: float = CURRENT_MIN_A, i_max_A: float = CURRENT_MAX_A) -> None:
+    def __init__(
+        self,
+        kp: float,
+        ki: float,
+        kd: float,
+        *,
+        tf_s: float = DEFAULT_TF_S,
+        setpoint: float = 0.0,
+        measurement: str = "Zdd_s",
+        i_min_A: float = CURRENT_MIN_A,
+        i_max_A: float = CURRENT_MAX_A,
+    ) -> None:
         super().__init__(i_min_A, i_max_A)
         self.kp, self.ki, self.kd = finite("kp", kp), finite("ki", ki), finite("kd", kd)
         self.setpoint = finite("setpoint", setpoint)

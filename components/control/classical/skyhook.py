@@ -22,6 +22,7 @@ mapped to a current through the damper model (:class:`ForceToCurrent`, Section 3
 command is always within ``[i_min_A, i_max_A]``; a zero or non-dissipative demand (hook off
 without minimum damping, ``v_rel = 0``) gives ``i_min_A``.  The law is memoryless (no state).
 """
+
 from __future__ import annotations
 
 import math
@@ -40,8 +41,18 @@ def hook_conditions(zdot_s: float, zdot_us: float, v_rel: float) -> tuple[bool, 
     return zdot_s * v_rel > 0.0, -zdot_us * v_rel > 0.0
 
 
-def hook_force_demand(kind: str, variant: str, zdot_s: float, zdot_us: float, v_rel: float, *,
-                      c_sky: float, c_gnd: float, c_min: float, mu: float) -> float:
+def hook_force_demand(
+    kind: str,
+    variant: str,
+    zdot_s: float,
+    zdot_us: float,
+    v_rel: float,
+    *,
+    c_sky: float,
+    c_gnd: float,
+    c_min: float,
+    mu: float,
+) -> float:
     """Demanded damper force [N] of Eqs. 2.2-2.5 (see the module docstring for the variants)."""
     if kind not in HOOK_KINDS:
         raise ValueError(f"kind: expected one of {HOOK_KINDS}, got {kind!r}")
@@ -65,8 +76,17 @@ class HookController(Controller):
 
     MEASUREMENTS: ClassVar[tuple[str, ...]] = ("Zdot_s", "Zdot_us", "x_rel", "v_rel")
 
-    def __init__(self, mapper: ForceToCurrent, kind: str = "skyhook", variant: str = "on_off", *,
-                 c_sky: float = 3000.0, c_gnd: float = 3000.0, c_min: float = 0.0, mu: float = 0.5) -> None:
+    def __init__(
+        self,
+        mapper: ForceToCurrent,
+        kind: str = "skyhook",
+        variant: str = "on_off",
+        *,
+        c_sky: float = 3000.0,
+        c_gnd: float = 3000.0,
+        c_min: float = 0.0,
+        mu: float = 0.5,
+    ) -> None:
         super().__init__(mapper.i_min_A, mapper.i_max_A)
         if kind not in HOOK_KINDS:
             raise ValueError(f"kind: expected one of {HOOK_KINDS}, got {kind!r}")
@@ -85,13 +105,31 @@ class HookController(Controller):
 
     def force_demand(self, measurements: Mapping[str, float]) -> float:
         m = self.measurements(measurements)
-        return hook_force_demand(self.kind, self.variant, m["Zdot_s"], m["Zdot_us"], m["v_rel"],
-                                 c_sky=self.c_sky, c_gnd=self.c_gnd, c_min=self.c_min, mu=self.mu)
+        return hook_force_demand(
+            self.kind,
+            self.variant,
+            m["Zdot_s"],
+            m["Zdot_us"],
+            m["v_rel"],
+            c_sky=self.c_sky,
+            c_gnd=self.c_gnd,
+            c_min=self.c_min,
+            mu=self.mu,
+        )
 
     def output(self, measurements: Mapping[str, float]) -> float:
         m = self.measurements(measurements)
-        force = hook_force_demand(self.kind, self.variant, m["Zdot_s"], m["Zdot_us"], m["v_rel"],
-                                  c_sky=self.c_sky, c_gnd=self.c_gnd, c_min=self.c_min, mu=self.mu)
+        force = hook_force_demand(
+            self.kind,
+            self.variant,
+            m["Zdot_s"],
+            m["Zdot_us"],
+            m["v_rel"],
+            c_sky=self.c_sky,
+            c_gnd=self.c_gnd,
+            c_min=self.c_min,
+            mu=self.mu,
+        )
         if force * m["v_rel"] <= 0.0:  # hook off without minimum damping, or v_rel = 0: lowest current
             return self.i_min_A
         accel_sign = 1.0 if m["v_rel"] >= 0.0 else -1.0  # HBV laws: loading branch of the motion

@@ -5,6 +5,7 @@ A subclass builds ``self.solver`` (:class:`~mr_cosim.components.control.nmpc.sol
 from its own prediction, then calls :meth:`reset`; it implements ``_params(...)`` (the solver
 parameters from the measured state and the preview) and its ``step``.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -22,16 +23,19 @@ class NMPCBase:
     settings: Any
     solver: Any
 
-    def _checked_scales(self, model_dt_s: float, output_scales: Any, output_names: tuple[str, ...],
-                        f_max_N: float | None = None) -> np.ndarray:
+    def _checked_scales(
+        self, model_dt_s: float, output_scales: Any, output_names: tuple[str, ...], f_max_N: float | None = None
+    ) -> np.ndarray:
         """The Eq. 6.20 normalisation as an array, after checking the prediction's sample time and
         the force saturation against the settings."""
         if abs(model_dt_s - self.settings.dt_s) > 1e-12:
             raise ValueError(f"model.dt_s ({model_dt_s}) must equal settings.dt_s ({self.settings.dt_s})")
         scales = np.asarray(output_scales, dtype=float).ravel()
         if scales.size != len(output_names) or not np.all(np.isfinite(scales) & (scales > 0)):
-            raise ValueError(f"output_scales: expected {len(output_names)} positive finite values for "
-                             f"{output_names}, got {output_scales}")
+            raise ValueError(
+                f"output_scales: expected {len(output_names)} positive finite values for "
+                f"{output_names}, got {output_scales}"
+            )
         if f_max_N is not None and not (np.isfinite(f_max_N) and f_max_N > 0):
             raise ValueError(f"f_max_N: expected a positive force in N, got {f_max_N}")
         return scales

@@ -53,9 +53,16 @@ from mr_cosim.components.vehicle.full_car import (
 #: The 25 weighted body outputs (Eq. 4.29, the thesis's Q has 25 entries).
 FC_OUTPUT_NAMES: tuple[str, ...] = BODY_OUTPUTS[:25]
 FC_STATE_NAMES: tuple[str, ...] = (
-    "Z_b", "phi", "theta", "Zdot_b", "phidot", "thetadot",
-    *(f"Z_w_{c}" for c in CORNERS), *(f"Zdot_w_{c}" for c in CORNERS),
-    *(f"i_eff_{c}" for c in CORNERS), *(f"v_prev_{c}" for c in CORNERS),
+    "Z_b",
+    "phi",
+    "theta",
+    "Zdot_b",
+    "phidot",
+    "thetadot",
+    *(f"Z_w_{c}" for c in CORNERS),
+    *(f"Zdot_w_{c}" for c in CORNERS),
+    *(f"i_eff_{c}" for c in CORNERS),
+    *(f"v_prev_{c}" for c in CORNERS),
     *(f"accel_sign_{c}" for c in CORNERS),
 )
 FC_N_STATE: int = len(FC_STATE_NAMES)
@@ -74,18 +81,19 @@ class CoupledDiscreteFullCar:
     """ZOH matrices of the Method-2 full car (Eqs. 7.2-7.3 and the four wheel systems)."""
 
     dt_s: float
-    A_d: np.ndarray   # 6x6
-    B_d: np.ndarray   # 6x4 (damper forces)
-    G_d: np.ndarray   # 6x8 (Z_w, Zdot_w)
-    C_d: np.ndarray   # n_y x 6 (BODY_OUTPUTS)
-    D_d: np.ndarray   # n_y x 4
+    A_d: np.ndarray  # 6x6
+    B_d: np.ndarray  # 6x4 (damper forces)
+    G_d: np.ndarray  # 6x8 (Z_w, Zdot_w)
+    C_d: np.ndarray  # n_y x 6 (BODY_OUTPUTS)
+    D_d: np.ndarray  # n_y x 4
     G_d1: np.ndarray  # n_y x 8
     wheels: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]  # (A_d1, B_d1, G_k) x 4
     tau_s: float = TAU_S
 
 
-def discretise_full_car(params: FullCarParams | None = None, dt_s: float = 1e-3,
-                        tau_s: float = TAU_S) -> CoupledDiscreteFullCar:
+def discretise_full_car(
+    params: FullCarParams | None = None, dt_s: float = 1e-3, tau_s: float = TAU_S
+) -> CoupledDiscreteFullCar:
     """Exact ZOH of the vehicle engineer's Method-2 body and wheel subsystems."""
     p = params or FullCarParams()
     body = body_state_space(p)
@@ -94,13 +102,19 @@ def discretise_full_car(params: FullCarParams | None = None, dt_s: float = 1e-3,
     for ss in wheel_state_spaces(p):
         Aw, Bw = zoh(ss.A, ss.B, dt_s)
         wheels.append((Aw, Bw[:, :1], Bw[:, 1:]))
-    return CoupledDiscreteFullCar(dt_s, Ad, Bd[:, :4], Bd[:, 4:], body.C, body.D[:, :4],
-                                  body.D[:, 4:], tuple(wheels), tau_s)
+    return CoupledDiscreteFullCar(
+        dt_s, Ad, Bd[:, :4], Bd[:, 4:], body.C, body.D[:, :4], body.D[:, 4:], tuple(wheels), tau_s
+    )
 
 
-def predict_full_car(model: CoupledDiscreteFullCar, damper_force: DamperForce, f_max_N: float,
-                     state0: ca.SX, currents_A: ca.SX, road_m: ca.SX
-                     ) -> tuple[ca.SX, ca.SX, ca.SX]:
+def predict_full_car(
+    model: CoupledDiscreteFullCar,
+    damper_force: DamperForce,
+    f_max_N: float,
+    state0: ca.SX,
+    currents_A: ca.SX,
+    road_m: ca.SX,
+) -> tuple[ca.SX, ca.SX, ca.SX]:
     """Unroll Fig. 7.3 over ``N`` samples: ``currents_A`` and ``road_m`` are 4 x N.
 
     Returns ``(Y, X, F)``: all body outputs (len(BODY_OUTPUTS) x N+1), states (26 x N+1),
@@ -123,8 +137,7 @@ def predict_full_car(model: CoupledDiscreteFullCar, damper_force: DamperForce, f
         for c in range(4):
             v_rel = y0[_I_VREL[c]]
             sg[c] = accel_sign_next(v_rel, vp[c], sg[c])
-            forces.append(saturate_force(damper_force(y0[_I_XREL[c]], v_rel, ie[c], sg[c]),
-                                         f_max_N, xp=ca))
+            forces.append(saturate_force(damper_force(y0[_I_XREL[c]], v_rel, ie[c], sg[c]), f_max_N, xp=ca))
         F = ca.vertcat(*forces)
         y = y0 + ca.mtimes(D, F)
         ys.append(y)
@@ -134,8 +147,11 @@ def predict_full_car(model: CoupledDiscreteFullCar, damper_force: DamperForce, f
             break
         xb_next = ca.mtimes(A, xb) + ca.mtimes(B, F) + ca.mtimes(G, wb)
         for c, (Aw, Bw, Gk) in enumerate(model.wheels):
-            xw = ca.mtimes(ca.DM(Aw), ca.vertcat(zw[c], vw[c])) + ca.DM(Bw) * forces[c] \
+            xw = (
+                ca.mtimes(ca.DM(Aw), ca.vertcat(zw[c], vw[c]))
+                + ca.DM(Bw) * forces[c]
                 + ca.mtimes(ca.DM(Gk), ca.vertcat(y[_I_ZC[c]], road_m[c, k]))
+            )
             zw[c], vw[c] = xw[0], xw[1]
             vp[c] = y0[_I_VREL[c]]
             ie[c] = lag_step(ie[c], currents_A[c, k], model.dt_s, model.tau_s)
@@ -167,8 +183,7 @@ class FullCarNMPCSettings:
             if not (isinstance(getattr(self, name), (int, np.integer)) and getattr(self, name) >= 1):
                 raise ValueError(f"{name}: expected an integer >= 1, got {getattr(self, name)!r}")
         if len(self.q) != len(FC_OUTPUT_NAMES) or any(not (np.isfinite(w) and w >= 0) for w in self.q):
-            raise ValueError(f"q: expected {len(FC_OUTPUT_NAMES)} finite weights >= 0 for "
-                             f"{FC_OUTPUT_NAMES}")
+            raise ValueError(f"q: expected {len(FC_OUTPUT_NAMES)} finite weights >= 0 for {FC_OUTPUT_NAMES}")
         if not any(w > 0 for w in self.q):
             raise ValueError("q: at least one output weight must be > 0")
         if len(self.r) != 4 or any(not (np.isfinite(w) and w >= 0) for w in self.r):
@@ -222,8 +237,14 @@ class FullCarNMPC(NMPCBase):
 
     currents_per_move = 4
 
-    def __init__(self, model: CoupledDiscreteFullCar, damper_force: DamperForce, f_max_N: float,
-                 output_scales: np.ndarray, settings: FullCarNMPCSettings | None = None) -> None:
+    def __init__(
+        self,
+        model: CoupledDiscreteFullCar,
+        damper_force: DamperForce,
+        f_max_N: float,
+        output_scales: np.ndarray,
+        settings: FullCarNMPCSettings | None = None,
+    ) -> None:
         self.settings = s = settings or FullCarNMPCSettings()
         scales = self._checked_scales(model.dt_s, output_scales, FC_OUTPUT_NAMES, f_max_N)
         nm, ns = s.n_moves, s.n_samples
@@ -234,18 +255,29 @@ class FullCarNMPC(NMPCBase):
         P = ca.vertcat(x0, road)
         cols = []
         for m in range(nm):
-            cols.extend([U[4 * m:4 * m + 4]] * s.hold_samples)
+            cols.extend([U[4 * m : 4 * m + 4]] * s.hold_samples)
         cols.extend([ca.DM.ones(4) * s.i_passive_A] * (ns - nm * s.hold_samples))
         cur = ca.horzcat(*cols)
         road_m = ca.reshape(road, ns, 4).T
         Y, _, _ = predict_full_car(model, damper_force, f_max_N, x0, cur, road_m)
         w = np.sqrt(np.asarray(s.q) / scales**2)
         rows = np.flatnonzero(w > 0)
-        resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(np.diag(w)[rows]), Y[:25, 1:])),
-                           np.sqrt(np.tile(np.asarray(s.r, dtype=float), nm)) * U)
+        resid = ca.vertcat(
+            ca.vec(ca.mtimes(ca.DM(np.diag(w)[rows]), Y[:25, 1:])),
+            np.sqrt(np.tile(np.asarray(s.r, dtype=float), nm)) * U,
+        )
         self.solver = BoxLeastSquaresSolver(
-            U, P, resid, np.full(self._n_u, s.i_min_A), np.full(self._n_u, s.i_max_A),
-            s.method, s.max_iter, s.tol, s.rtol_cost, JIT_OPTIONS if s.jit else {})
+            U,
+            P,
+            resid,
+            np.full(self._n_u, s.i_min_A),
+            np.full(self._n_u, s.i_max_A),
+            s.method,
+            s.max_iter,
+            s.tol,
+            s.rtol_cost,
+            JIT_OPTIONS if s.jit else {},
+        )
         self.reset()
 
     def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:
@@ -254,8 +286,10 @@ class FullCarNMPC(NMPCBase):
         if x0.size != FC_N_STATE:
             raise ValueError(f"state0: expected {FC_N_STATE} values {FC_STATE_NAMES}")
         if road.shape != (4, self.settings.n_samples):
-            raise ValueError(f"preview_m: expected shape (4, {self.settings.n_samples}) "
-                             f"(corners FL, FR, RL, RR x samples), got {road.shape}")
+            raise ValueError(
+                f"preview_m: expected shape (4, {self.settings.n_samples}) "
+                f"(corners FL, FR, RL, RR x samples), got {road.shape}"
+            )
         return np.concatenate([x0, road.ravel()])
 
     def step(self, state0: np.ndarray, preview_m: np.ndarray) -> FullCarNMPCStep:

@@ -155,7 +155,7 @@ def column_window(loads_N: np.ndarray, z_col: np.ndarray, load_N: float, n_knots
     n = loads_N.size
     w = min(int(n_knots), n)
     i0 = int(np.clip(np.searchsorted(loads_N, load_N) - w // 2, 0, n - w))
-    return np.concatenate([loads_N[i0:i0 + w], z_col[i0:i0 + w]])
+    return np.concatenate([loads_N[i0 : i0 + w], z_col[i0 : i0 + w]])
 
 
 class OffroadPrediction:
@@ -168,8 +168,14 @@ class OffroadPrediction:
     (:meth:`solve_load`).
     """
 
-    def __init__(self, cp: ImplicitCoupling, damper_force: DamperForce,
-                 f_max_N: float, n_knots: int = N_KNOTS_DEFAULT, n_iter: int = N_ITER_DEFAULT) -> None:
+    def __init__(
+        self,
+        cp: ImplicitCoupling,
+        damper_force: DamperForce,
+        f_max_N: float,
+        n_knots: int = N_KNOTS_DEFAULT,
+        n_iter: int = N_ITER_DEFAULT,
+    ) -> None:
         for name, val, low in (("n_knots", n_knots, 2), ("n_iter", n_iter, 1)):
             if not (isinstance(val, (int, np.integer)) and val >= low):
                 raise ValueError(f"{name}: expected an integer >= {low}, got {val!r}")
@@ -189,11 +195,11 @@ class OffroadPrediction:
         v_c = ca.substitute(v_of, ca.vertcat(Ls, zs), ca.DM.zeros(2))
         win = ca.SX.sym("window", 2 * self.n_knots)
         # knots of the window as vertical load / vertical sinkage (normal-load table on a slope)
-        L_kn, z_kn = win[:self.n_knots] / cp.cos_theta, win[self.n_knots:] / cp.cos_theta
+        L_kn, z_kn = win[: self.n_knots] / cp.cos_theta, win[self.n_knots :] / cp.cos_theta
         #: ``coefficients(window) -> hc``: hinge coefficients of L(u), z(u), computed once per solve
-        self.coefficients = ca.Function("offroad_hinge", [win],
-                                        [hinge_coefficients(v_L * L_kn + v_z * z_kn, L_kn, z_kn)],
-                                        {"cse": True})
+        self.coefficients = ca.Function(
+            "offroad_hinge", [win], [hinge_coefficients(v_L * L_kn + v_z * z_kn, L_kn, z_kn)], {"cse": True}
+        )
         hc = ca.SX.sym("hc", 3 * self.n_knots - 1)
         L, z_vert = hinge_eval(hc, v - v_c, self.n_knots)
         sign_box: list = []
@@ -203,15 +209,16 @@ class OffroadPrediction:
             sign_box.append(sgn)
             return saturate_force(damper_force(x, v_, i_eff, sgn), f_max_N, xp=ca)
 
-        r, F_d, Z_s, Zdot_s, Z_us, Zdot_us = implicit_sample(cp, L, z_vert, c0, c1, zus_k, zr,
-                                                             damper_end)
+        r, F_d, Z_s, Zdot_s, Z_us, Zdot_us = implicit_sample(cp, L, z_vert, c0, c1, zus_k, zr, damper_end)
         #: ``residual(v_rel, pre, hc) -> (r, dr/dv_rel)``
-        self.residual = ca.Function("offroad_residual", [v, pre, hc], [r, ca.jacobian(r, v)],
-                                    {"cse": True})
+        self.residual = ca.Function("offroad_residual", [v, pre, hc], [r, ca.jacobian(r, v)], {"cse": True})
         #: ``evaluate(v_rel, pre, hc) -> [Z_s, Zdot_s, Z_us, Zdot_us, F_d, sign, r, L]``
-        self.evaluate = ca.Function("offroad_sample", [v, pre, hc],
-                                    [ca.vertcat(Z_s, Zdot_s, Z_us, Zdot_us, F_d, sign_box[0], r, L)],
-                                    {"cse": True})
+        self.evaluate = ca.Function(
+            "offroad_sample",
+            [v, pre, hc],
+            [ca.vertcat(Z_s, Zdot_s, Z_us, Zdot_us, F_d, sign_box[0], r, L)],
+            {"cse": True},
+        )
         x0 = ca.SX.sym("state0", N_STATE)
         self.start_function = ca.Function("offroad_start", [x0], [ca.vertcat(*self.start(x0))])
 
@@ -245,8 +252,9 @@ class OffroadPrediction:
             r, d = self.residual(L, pre, hc)
         return L
 
-    def predict(self, state0: ca.SX, currents_A: ca.SX, road_next_m: ca.SX,
-                window: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    def predict(
+        self, state0: ca.SX, currents_A: ca.SX, road_next_m: ca.SX, window: ca.SX
+    ) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         """Unroll ``N = currents_A.numel()`` samples; ``road_next_m[j]`` = road at sample k+1+j,
         ``window`` = :func:`column_window` of the held-slip sinkage column.
 
@@ -274,8 +282,9 @@ class OffroadPrediction:
             Rs.append(out[6])
         return ca.horzcat(*X), ca.horzcat(*Fs), ca.horzcat(*Ls), ca.horzcat(*Rs)
 
-    def carried_sample(self, z: ca.SX, i_cmd: ca.SX, z_r_next: ca.SX, hc: ca.SX,
-                       rate: ca.SX | None = None) -> tuple[ca.SX, ca.SX, ca.SX]:
+    def carried_sample(
+        self, z: ca.SX, i_cmd: ca.SX, z_r_next: ca.SX, hc: ca.SX, rate: ca.SX | None = None
+    ) -> tuple[ca.SX, ca.SX, ca.SX]:
         """One sample of :meth:`predict` on the carried state ``z = [Z_s, Zdot_s, Z_us, Zdot_us,
         i_eff, F_d, sign]`` with the command ``i_cmd`` held: ``(z_next, pre, v_rel)``.  ``rate``:
         end-of-sample deflection rate to use instead of :meth:`solve_rate` (sensitivities)."""
@@ -314,9 +323,13 @@ class OffroadPrediction:
         """``pred(state0, currents[N], road_next[N], window) -> (X, F, L, R)`` (tests, analysis)."""
         x0, cur = ca.SX.sym("state0", N_STATE), ca.SX.sym("currents_A", n_samples)
         road, win = ca.SX.sym("road_next_m", n_samples), ca.SX.sym("window", 2 * self.n_knots)
-        return ca.Function("offroad_prediction", [x0, cur, road, win],
-                           list(self.predict(x0, cur, road, win)),
-                           ["state0", "currents_A", "road_next_m", "window"], ["X", "F", "L", "R"])
+        return ca.Function(
+            "offroad_prediction",
+            [x0, cur, road, win],
+            list(self.predict(x0, cur, road, win)),
+            ["state0", "currents_A", "road_next_m", "window"],
+            ["X", "F", "L", "R"],
+        )
 
     def window(self, plut: PLUT, sr: float, state0: np.ndarray) -> np.ndarray:
         """Solver parameters of the sinkage column at ``sr`` around the load of ``state0``."""
@@ -334,13 +347,25 @@ class OffroadQuarterCarNMPC(NMPCBase):
     geometry (TyreSoil's ``slope``); ``blend``: sprung-input blend (the master's input_blend).
     """
 
-    def __init__(self, model: CoupledDiscreteQuarterCar, plut: PLUT, params: QuarterCarParams,
-                 damper_force: DamperForce, f_max_N: float, output_scales: np.ndarray,
-                 sr: float, settings: NMPCSettings | None = None, sr_eq_plant: float = 0.0,
-                 sr_eq_controller: float = 0.2, slope_rad: float = 0.0,
-                 blend: float = INPUT_BLEND_DEFAULT, n_knots: int = N_KNOTS_DEFAULT,
-                 n_iter: int = N_ITER_DEFAULT, horizon: str = "condensed",
-                 compile_functions: FunctionCompiler | None = None) -> None:
+    def __init__(
+        self,
+        model: CoupledDiscreteQuarterCar,
+        plut: PLUT,
+        params: QuarterCarParams,
+        damper_force: DamperForce,
+        f_max_N: float,
+        output_scales: np.ndarray,
+        sr: float,
+        settings: NMPCSettings | None = None,
+        sr_eq_plant: float = 0.0,
+        sr_eq_controller: float = 0.2,
+        slope_rad: float = 0.0,
+        blend: float = INPUT_BLEND_DEFAULT,
+        n_knots: int = N_KNOTS_DEFAULT,
+        n_iter: int = N_ITER_DEFAULT,
+        horizon: str = "condensed",
+        compile_functions: FunctionCompiler | None = None,
+    ) -> None:
         self.settings = s = settings or NMPCSettings()
         scales = self._checked_scales(model.dt_s, output_scales, OUTPUT_NAMES, f_max_N)
         self.plut, self.sr = plut, float(sr)
@@ -350,8 +375,7 @@ class OffroadQuarterCarNMPC(NMPCBase):
         #: Eqs. 6.21-6.22 (equal for a rigid wheel): plant -> controller coordinates.
         self.z_corr_m = z_plant - z_ctrl
         cp = ImplicitCoupling.build(model, params, z_ctrl, slope_rad, blend)
-        self.prediction = OffroadPrediction(cp, damper_force, f_max_N,
-                                            n_knots, n_iter)
+        self.prediction = OffroadPrediction(cp, damper_force, f_max_N, n_knots, n_iter)
         if horizon not in HORIZON_FORMS:
             raise ValueError(f"horizon: expected one of {HORIZON_FORMS}, got {horizon!r}")
         self.horizon = horizon
@@ -360,7 +384,8 @@ class OffroadQuarterCarNMPC(NMPCBase):
         if horizon == "condensed":
             cost, gn = self._condensed_functions(factor)
             self.solver = BoxLeastSquaresSolver.from_functions(
-                cost, gn, *bounds, s.method, s.max_iter, s.tol, s.rtol_cost, compile_functions)
+                cost, gn, *bounds, s.method, s.max_iter, s.tol, s.rtol_cost, compile_functions
+            )
         else:
             U = ca.SX.sym("U", s.n_moves)
             x0 = ca.SX.sym("state0", N_STATE)
@@ -369,9 +394,18 @@ class OffroadQuarterCarNMPC(NMPCBase):
             X, F, _, _ = self.prediction.predict(x0, move_to_sample_currents(U, s), road, col)
             Z = ca.vertcat(X[0:4, 1:], F[:, 1:])  # outputs are linear in these (Eq. 6.10)
             resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(factor), Z)), np.sqrt(s.r) * U)
-            self.solver = BoxLeastSquaresSolver(U, ca.vertcat(x0, road, col), resid, *bounds,
-                                                s.method, s.max_iter, s.tol, s.rtol_cost,
-                                                JIT_OPTIONS if s.jit else {}, compile_functions)
+            self.solver = BoxLeastSquaresSolver(
+                U,
+                ca.vertcat(x0, road, col),
+                resid,
+                *bounds,
+                s.method,
+                s.max_iter,
+                s.tol,
+                s.rtol_cost,
+                JIT_OPTIONS if s.jit else {},
+                compile_functions,
+            )
         self.reset()
 
     def _condensed_functions(self, factor: np.ndarray) -> tuple[ca.Function, ca.Function]:
@@ -395,20 +429,23 @@ class OffroadQuarterCarNMPC(NMPCBase):
         # cost-only stage (line search)
         z1 = step(z, i, zr, hc)
         r1 = ca.mtimes(L, z1[sel])
-        cost_stage = ca.Function("offroad_cost_stage", [ca.vertcat(z, c), i, zr, hc],
-                                 [ca.vertcat(z1, c + ca.sumsqr(r1))], {"cse": True})
+        cost_stage = ca.Function(
+            "offroad_cost_stage", [ca.vertcat(z, c), i, zr, hc], [ca.vertcat(z1, c + ca.sumsqr(r1))], {"cse": True}
+        )
         # Gauss-Newton stage
         z2, jac = sens(rate(z, i, zr, hc), z, i, zr, hc)
         S2 = ca.mtimes(jac[:, :7], S) + ca.mtimes(jac[:, 7], e.T)
         r2, J2 = ca.mtimes(L, z2[sel]), ca.mtimes(L, S2[sel, :])
         acc = ca.vertcat(z, ca.vec(S), c, ca.vec(H), g)
-        gn_stage = ca.Function("offroad_gn_stage", [acc, i, e, zr, hc],
-                               [ca.vertcat(z2, ca.vec(S2), c + ca.sumsqr(r2),
-                                           ca.vec(H + ca.mtimes(J2.T, J2)), g + ca.mtimes(J2.T, r2))],
-                               {"cse": True})
+        gn_stage = ca.Function(
+            "offroad_gn_stage",
+            [acc, i, e, zr, hc],
+            [ca.vertcat(z2, ca.vec(S2), c + ca.sumsqr(r2), ca.vec(H + ca.mtimes(J2.T, J2)), g + ca.mtimes(J2.T, r2))],
+            {"cse": True},
+        )
         # horizon in MX
         U, P = ca.MX.sym("U", n_u), ca.MX.sym("P", N_STATE + n_s + n_w)
-        x0, road, win = P[:N_STATE], P[N_STATE:N_STATE + n_s], P[N_STATE + n_s:]
+        x0, road, win = P[:N_STATE], P[N_STATE : N_STATE + n_s], P[N_STATE + n_s :]
         x0s = ca.SX.sym("state0", N_STATE)
         start = ca.Function("offroad_start_z", [x0s], [ca.vertcat(x0s[:5], *pr.start(x0s)[:2])])
         usx = ca.SX.sym("u", n_u)
@@ -425,8 +462,8 @@ class OffroadQuarterCarNMPC(NMPCBase):
         a_end = gn_stage.mapaccum("offroad_gn_horizon", n_s)(a0, cur, ca.DM(E), road.T, h)[:, -1]
         o = 7 + 7 * n_u
         J_gn = a_end[o] + s.r * ca.sumsqr(U)
-        H_gn = 2.0 * (ca.reshape(a_end[o + 1:o + 1 + n_u * n_u], n_u, n_u) + s.r * ca.DM.eye(n_u))
-        g_gn = 2.0 * (a_end[o + 1 + n_u * n_u:] + s.r * U)
+        H_gn = 2.0 * (ca.reshape(a_end[o + 1 : o + 1 + n_u * n_u], n_u, n_u) + s.r * ca.DM.eye(n_u))
+        g_gn = 2.0 * (a_end[o + 1 + n_u * n_u :] + s.r * U)
         gn = ca.Function("nmpc_gn", [U, P], [J_gn, H_gn, g_gn])
         return cost, gn
 
@@ -437,14 +474,15 @@ class OffroadQuarterCarNMPC(NMPCBase):
         x[2] -= self.z_corr_m
         return x
 
-    def parameters(self, state0: np.ndarray, preview_next_m: np.ndarray,
-                   sr: float | None = None) -> np.ndarray:
+    def parameters(self, state0: np.ndarray, preview_next_m: np.ndarray, sr: float | None = None) -> np.ndarray:
         """Solver parameters: corrected state, road k+1 ... k+N, sinkage-column window at ``sr``."""
         x = np.asarray(state0, dtype=float).ravel()
         road = np.asarray(preview_next_m, dtype=float).ravel()
         if x.size != N_STATE or road.size != self.settings.n_samples:
-            raise ValueError(f"state0/preview_next_m: expected {N_STATE} and "
-                             f"{self.settings.n_samples} values, got {x.size}, {road.size}")
+            raise ValueError(
+                f"state0/preview_next_m: expected {N_STATE} and "
+                f"{self.settings.n_samples} values, got {x.size}, {road.size}"
+            )
         xc = self.corrected_state(x)
         win = self.prediction.window(self.plut, self.sr if sr is None else float(sr), xc)
         return np.concatenate([xc, road, win])

@@ -61,8 +61,7 @@ OUTPUT_NAMES: tuple[str, ...] = (
 #: Prediction state order: ``[Z_s, Zdot_s, Z_us, Zdot_us, x_m, v_prev, accel_sign]``
 #: (x_m = current-lag state = effective current [A]; ``v_prev`` [m/s] and ``accel_sign``
 #: (+1/-1) are the damper's hysteresis memory, used by the NonlinHBV models only).
-STATE_NAMES: tuple[str, ...] = ("Z_s_m", "Zdot_s_mps", "Z_us_m", "Zdot_us_mps", "i_eff_A",
-                                "v_prev_mps", "accel_sign")
+STATE_NAMES: tuple[str, ...] = ("Z_s_m", "Zdot_s_mps", "Z_us_m", "Zdot_us_mps", "i_eff_A", "v_prev_mps", "accel_sign")
 N_STATE: int = len(STATE_NAMES)
 
 DamperForce = Callable[[object, object, object, object], object]
@@ -115,9 +114,11 @@ def prediction_damper_force(model: str, table: DamperTable) -> DamperForce:
     if table.model != model:
         raise ValueError(f"table: holds {table.model!r} parameters, model is {model!r}")
     if model not in SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS:
-        raise ValueError(f"model: the NMPC prediction supports "
-                         f"{SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS} (BoucWen's implicit internal "
-                         f"states have no casadi form), got {model!r}")
+        raise ValueError(
+            f"model: the NMPC prediction supports "
+            f"{SMOOTH_MODELS + HYSTERETIC_SIGN_MODELS} (BoucWen's implicit internal "
+            f"states have no casadi form), got {model!r}"
+        )
 
     def force(x: object, v: object, i_eff: object, accel_sign: object) -> object:
         return model_force(model, x, v, table_at_sx(table, i_eff), accel_sign=accel_sign, xp=ca)
@@ -127,8 +128,7 @@ def prediction_damper_force(model: str, table: DamperTable) -> DamperForce:
 
 def accel_sign_next(v: object, v_prev: object, sign_prev: object) -> object:
     """casadi form of :func:`mr_cosim.components.damper.models.accel_sign_update` (same rule)."""
-    return ca.if_else(v > v_prev, 1.0, ca.if_else(v < v_prev, -1.0,
-                                                  ca.if_else(sign_prev >= 0, 1.0, -1.0)))
+    return ca.if_else(v > v_prev, 1.0, ca.if_else(v < v_prev, -1.0, ca.if_else(sign_prev >= 0, 1.0, -1.0)))
 
 
 def predict_outputs(
@@ -200,12 +200,10 @@ def prediction_function(
     cur = ca.SX.sym("currents_A", n_samples)
     road = ca.SX.sym("road_m", n_samples)
     Y, X, F = predict_outputs(model, damper_force, f_max_N, x0, cur, road)
-    return ca.Function("qc_prediction", [x0, cur, road], [Y, X, F],
-                       ["state0", "currents_A", "road_m"], ["Y", "X", "F"])
+    return ca.Function("qc_prediction", [x0, cur, road], [Y, X, F], ["state0", "currents_A", "road_m"], ["Y", "X", "F"])
 
 
-def step_function(model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
-                  f_max_N: float) -> ca.Function:
+def step_function(model: CoupledDiscreteQuarterCar, damper_force: DamperForce, f_max_N: float) -> ca.Function:
     """One Fig. 6.5 sample as a casadi Function (for ``mapaccum`` / JIT code generation).
 
     ``qc_step(z[7], i_cmd, z_r) -> (z_next[7], zf[5])`` with ``zf = [Z_s, Zdot_s, Z_us,
@@ -217,5 +215,6 @@ def step_function(model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
     i_cmd = ca.SX.sym("i_cmd")
     z_r = ca.SX.sym("z_r")
     _, X, F = predict_outputs(model, damper_force, f_max_N, z, i_cmd, z_r)
-    return ca.Function("qc_step", [z, i_cmd, z_r], [X[:, 1], ca.vertcat(X[0:4, 0], F[0, 0])],
-                       ["z", "i_cmd", "z_r"], ["z_next", "zf"])
+    return ca.Function(
+        "qc_step", [z, i_cmd, z_r], [X[:, 1], ca.vertcat(X[0:4, 0], F[0, 0])], ["z", "i_cmd", "z_r"], ["z_next", "zf"]
+    )

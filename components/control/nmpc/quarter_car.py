@@ -108,19 +108,15 @@ class NMPCSettings:
         if not (np.isfinite(self.dt_s) and self.dt_s > 0):
             raise ValueError(f"dt_s: expected a positive step in s, got {self.dt_s}")
         if len(self.q) != len(OUTPUT_NAMES) or any(not (np.isfinite(w) and w >= 0) for w in self.q):
-            raise ValueError(f"q: expected {len(OUTPUT_NAMES)} finite weights >= 0 for "
-                             f"{OUTPUT_NAMES}, got {self.q}")
+            raise ValueError(f"q: expected {len(OUTPUT_NAMES)} finite weights >= 0 for {OUTPUT_NAMES}, got {self.q}")
         if not (np.isfinite(self.r) and self.r >= 0):
             raise ValueError(f"r: expected a finite weight >= 0, got {self.r}")
         if not (0.0 <= self.i_min_A < self.i_max_A):
-            raise ValueError(f"i_min_A/i_max_A: expected 0 <= i_min_A < i_max_A, got "
-                             f"{self.i_min_A}, {self.i_max_A}")
+            raise ValueError(f"i_min_A/i_max_A: expected 0 <= i_min_A < i_max_A, got {self.i_min_A}, {self.i_max_A}")
         if not (self.i_min_A <= self.i_passive_A <= self.i_max_A):
-            raise ValueError(f"i_passive_A: expected within [{self.i_min_A}, {self.i_max_A}] A, "
-                             f"got {self.i_passive_A}")
+            raise ValueError(f"i_passive_A: expected within [{self.i_min_A}, {self.i_max_A}] A, got {self.i_passive_A}")
         if self.horizon_form not in ("unrolled", "mapaccum"):
-            raise ValueError(f"horizon_form: expected 'unrolled' or 'mapaccum', got "
-                             f"{self.horizon_form!r}")
+            raise ValueError(f"horizon_form: expected 'unrolled' or 'mapaccum', got {self.horizon_form!r}")
         if self.method not in METHODS:
             raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
 
@@ -182,8 +178,10 @@ def output_scales(outputs: np.ndarray, floor: float = 1e-9) -> np.ndarray:
     scales = 2.0 * np.max(np.abs(Y), axis=1)
     bad = [OUTPUT_NAMES[j] for j in range(len(scales)) if not (scales[j] >= floor)]
     if bad:
-        raise ValueError(f"passive response: outputs {bad} never leave zero on this road; "
-                         "pass a road with a disturbance to normalise Eq. 6.20")
+        raise ValueError(
+            f"passive response: outputs {bad} never leave zero on this road; "
+            "pass a road with a disturbance to normalise Eq. 6.20"
+        )
     return scales
 
 
@@ -192,8 +190,9 @@ def output_map(model: CoupledDiscreteQuarterCar) -> np.ndarray:
     return np.hstack([model.C_d, model.G_d1, model.D_d])
 
 
-def weighted_output_factor(model: CoupledDiscreteQuarterCar, q: tuple[float, ...],
-                           scales: np.ndarray, rel_eig_tol: float = 1e-12) -> np.ndarray:
+def weighted_output_factor(
+    model: CoupledDiscreteQuarterCar, q: tuple[float, ...], scales: np.ndarray, rel_eig_tol: float = 1e-12
+) -> np.ndarray:
     """Rows ``L`` with ``L^T L = M^T diag(q / scales^2) M`` (cost of one sample, Eq. 6.20).
 
     From the symmetric eigen-decomposition, keeping eigenvalues above ``rel_eig_tol`` times
@@ -205,11 +204,12 @@ def weighted_output_factor(model: CoupledDiscreteQuarterCar, q: tuple[float, ...
     keep = lam > rel_eig_tol * max(float(lam.max()), 0.0)
     if not np.any(keep):
         raise ValueError("q: all output weights are zero; the cost of Eq. 6.20 needs at least one")
-    return (np.sqrt(lam[keep])[:, None] * V[:, keep].T)
+    return np.sqrt(lam[keep])[:, None] * V[:, keep].T
 
 
-def output_cost_terms(model: CoupledDiscreteQuarterCar, q: tuple[float, ...], scales: np.ndarray,
-                      Y: np.ndarray) -> float:
+def output_cost_terms(
+    model: CoupledDiscreteQuarterCar, q: tuple[float, ...], scales: np.ndarray, Y: np.ndarray
+) -> float:
     """Direct form of the output part of Eq. 6.20, ``sum_k sum_j q_j (Y_jk / s_j)^2`` (tests)."""
     w = np.asarray(q, dtype=float)[:, None] / np.asarray(scales, dtype=float)[:, None] ** 2
     return float(np.sum(w * np.asarray(Y, dtype=float) ** 2))
@@ -247,16 +247,14 @@ class QuarterCarNMPC(NMPCBase):
             self._build_sx(model, damper_force, f_max_N)
         self.reset()
 
-    def _build_sx(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
-                  f_max_N: float) -> None:
+    def _build_sx(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce, f_max_N: float) -> None:
         """Unrolled SX prediction (fastest in casadi's virtual machine)."""
         s = self.settings
         U = ca.SX.sym("U", self._n_u)
         x0 = ca.SX.sym("state0", N_STATE)
         road = ca.SX.sym("road", s.n_samples)
         P = ca.vertcat(x0, road)
-        _, X, F = predict_outputs(model, damper_force, f_max_N, x0,
-                                  move_to_sample_currents(U, s), road)
+        _, X, F = predict_outputs(model, damper_force, f_max_N, x0, move_to_sample_currents(U, s), road)
         # The outputs are linear in z = [Z_s, Zdot_s, Z_us, Zdot_us, F_d] (Eq. 6.10):
         # y = M z, so sum_j Q_j (y_j/s_j)^2 = |L z|^2 with L^T L = M^T diag(Q/s^2) M.
         # Using L (rank <= 5 rows) instead of the 7 weighted outputs gives the same cost
@@ -264,8 +262,7 @@ class QuarterCarNMPC(NMPCBase):
         Z = ca.vertcat(X[0:4, 1:], F[:, 1:])
         self._finish(U, P, Z, {})
 
-    def _build_mapaccum(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce,
-                        f_max_N: float) -> None:
+    def _build_mapaccum(self, model: CoupledDiscreteQuarterCar, damper_force: DamperForce, f_max_N: float) -> None:
         """MX ``mapaccum`` of one SX sample, JIT-compiled (small code, compiles in seconds)."""
         s = self.settings
         n_s = s.n_samples
@@ -274,19 +271,26 @@ class QuarterCarNMPC(NMPCBase):
         currents = ca.Function("repelem", [u_sx], [move_to_sample_currents(u_sx, s)])
         U = ca.MX.sym("U", self._n_u)
         P = ca.MX.sym("P", N_STATE + n_s)
-        z_all, zf = step.mapaccum("qc_horizon", n_s)(P[:N_STATE], currents(U).T,
-                                                     P[N_STATE:].T)
+        z_all, zf = step.mapaccum("qc_horizon", n_s)(P[:N_STATE], currents(U).T, P[N_STATE:].T)
         _, zf_last = step(z_all[:, -1], 0.0, 0.0)  # force and states at sample k+N
         Z = ca.horzcat(zf[:, 1:], zf_last)
         self._finish(U, P, Z, JIT_OPTIONS if s.jit else {})
 
-    def _finish(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, Z: ca.SX | ca.MX,
-                opts: dict) -> None:
+    def _finish(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, Z: ca.SX | ca.MX, opts: dict) -> None:
         s = self.settings
         resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(self._output_factor), Z)), np.sqrt(s.r) * U)
         self.solver = BoxLeastSquaresSolver(
-            U, P, resid, np.full(self._n_u, s.i_min_A), np.full(self._n_u, s.i_max_A),
-            s.method, s.max_iter, s.tol, s.rtol_cost, opts)
+            U,
+            P,
+            resid,
+            np.full(self._n_u, s.i_min_A),
+            np.full(self._n_u, s.i_max_A),
+            s.method,
+            s.max_iter,
+            s.tol,
+            s.rtol_cost,
+            opts,
+        )
         self._lb, self._ub = self.solver.lb, self.solver.ub
 
     # ------------------------------------------------------------------ evaluation
@@ -296,8 +300,9 @@ class QuarterCarNMPC(NMPCBase):
         if x0.size != N_STATE:
             raise ValueError(f"state0: expected {N_STATE} values {STATE_NAMES}, got {x0.size}")
         if road.size != self.settings.n_samples:
-            raise ValueError(f"preview_m: expected {self.settings.n_samples} road samples "
-                             f"(N_p * hold_samples), got {road.size}")
+            raise ValueError(
+                f"preview_m: expected {self.settings.n_samples} road samples (N_p * hold_samples), got {road.size}"
+            )
         return np.concatenate([x0, road])
 
     # ------------------------------------------------------------------ solve

@@ -34,8 +34,7 @@ METHODS: tuple[str, ...] = ("gauss-newton", "rti", "ipopt", "sqpmethod")
 FunctionCompiler = Callable[[Sequence[ca.Function]], "Sequence[ca.Function] | None"]
 
 #: casadi options to JIT-compile a Function with the system C compiler.
-JIT_OPTIONS: dict = {"jit": True, "compiler": "shell",
-                     "jit_options": {"flags": ["-O1"], "verbose": False}}
+JIT_OPTIONS: dict = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
 
 
 class BoxLeastSquaresSolver:
@@ -47,11 +46,20 @@ class BoxLeastSquaresSolver:
     Gauss-Newton functions.
     """
 
-    def __init__(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, resid: ca.SX | ca.MX,
-                 lb: np.ndarray, ub: np.ndarray, method: str = "gauss-newton",
-                 max_iter: int = 35, tol: float = 1e-5, rtol_cost: float = 1e-6,
-                 function_options: dict | None = None,
-                 compile_functions: FunctionCompiler | None = None) -> None:
+    def __init__(
+        self,
+        U: ca.SX | ca.MX,
+        P: ca.SX | ca.MX,
+        resid: ca.SX | ca.MX,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        method: str = "gauss-newton",
+        max_iter: int = 35,
+        tol: float = 1e-5,
+        rtol_cost: float = 1e-6,
+        function_options: dict | None = None,
+        compile_functions: FunctionCompiler | None = None,
+    ) -> None:
         opts = dict(function_options or {})
         self._setup(int(U.numel()), int(P.numel()), lb, ub, method, max_iter, tol, rtol_cost)
         J = ca.sumsqr(resid)
@@ -63,45 +71,81 @@ class BoxLeastSquaresSolver:
             rj = ca.Function("nmpc_residual", [U, P], [resid, ca.jacobian(resid, U)], opts)
             Um, Pm = ca.MX.sym("U", self.n_u), ca.MX.sym("P", self.n_p)
             r_mx, jr_mx = rj(Um, Pm)
-            self._gn = ca.Function("nmpc_gn", [Um, Pm],
-                                   [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx),
-                                    2.0 * ca.mtimes(jr_mx.T, r_mx)])
+            self._gn = ca.Function(
+                "nmpc_gn", [Um, Pm], [ca.sumsqr(r_mx), 2.0 * ca.mtimes(jr_mx.T, jr_mx), 2.0 * ca.mtimes(jr_mx.T, r_mx)]
+            )
             self._compile(compile_functions)
         else:
             nlp = {"x": U, "p": P, "f": J}
             if method == "ipopt":
-                nopts = {"print_time": False, "error_on_fail": False,
-                         "ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter,
-                                   "tol": 1e-6, "warm_start_init_point": "yes"}}
+                nopts = {
+                    "print_time": False,
+                    "error_on_fail": False,
+                    "ipopt": {
+                        "print_level": 0,
+                        "sb": "yes",
+                        "max_iter": max_iter,
+                        "tol": 1e-6,
+                        "warm_start_init_point": "yes",
+                    },
+                }
             else:
-                nopts = {"print_time": False, "print_header": False, "print_iteration": False,
-                         "print_status": False, "error_on_fail": False, "qpsol": "qrqp",
-                         "max_iter": max_iter, "tol_du": 1e-6,
-                         "qpsol_options": {"print_iter": False, "print_header": False,
-                                           "print_info": False, "error_on_fail": False}}
+                nopts = {
+                    "print_time": False,
+                    "print_header": False,
+                    "print_iteration": False,
+                    "print_status": False,
+                    "error_on_fail": False,
+                    "qpsol": "qrqp",
+                    "max_iter": max_iter,
+                    "tol_du": 1e-6,
+                    "qpsol_options": {
+                        "print_iter": False,
+                        "print_header": False,
+                        "print_info": False,
+                        "error_on_fail": False,
+                    },
+                }
             self._nlp = ca.nlpsol("nmpc_nlp", method, nlp, nopts)
 
     @classmethod
-    def from_functions(cls, cost: ca.Function, gauss_newton: ca.Function, lb: np.ndarray,
-                       ub: np.ndarray, method: str = "gauss-newton", max_iter: int = 35,
-                       tol: float = 1e-5, rtol_cost: float = 1e-6,
-                       compile_functions: FunctionCompiler | None = None) -> BoxLeastSquaresSolver:
+    def from_functions(
+        cls,
+        cost: ca.Function,
+        gauss_newton: ca.Function,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        method: str = "gauss-newton",
+        max_iter: int = 35,
+        tol: float = 1e-5,
+        rtol_cost: float = 1e-6,
+        compile_functions: FunctionCompiler | None = None,
+    ) -> BoxLeastSquaresSolver:
         """Solver over given functions ``cost(U, P) -> J`` and ``gauss_newton(U, P) -> (J, H, g)``
         (``H = 2 J_r^T J_r``, ``g = 2 J_r^T r``; e.g. a condensed horizon that propagates its own
         sensitivities).  Gauss-Newton / RTI only."""
         if method not in ("gauss-newton", "rti"):
-            raise ValueError(f"method: expected 'gauss-newton' or 'rti' for a Gauss-Newton "
-                             f"function pair, got {method!r}")
+            raise ValueError(
+                f"method: expected 'gauss-newton' or 'rti' for a Gauss-Newton function pair, got {method!r}"
+            )
         self = cls.__new__(cls)
-        self._setup(int(cost.size1_in(0)), int(cost.size1_in(1)), lb, ub, method, max_iter, tol,
-                    rtol_cost)
+        self._setup(int(cost.size1_in(0)), int(cost.size1_in(1)), lb, ub, method, max_iter, tol, rtol_cost)
         self._cost, self._gn = cost, gauss_newton
         self.trial_gauss_newton = True
         self._compile(compile_functions)
         return self
 
-    def _setup(self, n_u: int, n_p: int, lb: np.ndarray, ub: np.ndarray, method: str,
-               max_iter: int, tol: float, rtol_cost: float) -> None:
+    def _setup(
+        self,
+        n_u: int,
+        n_p: int,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        method: str,
+        max_iter: int,
+        tol: float,
+        rtol_cost: float,
+    ) -> None:
         if method not in METHODS:
             raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
         self.n_u, self.n_p = n_u, n_p
@@ -116,10 +160,12 @@ class BoxLeastSquaresSolver:
         #: True when the cost / Gauss-Newton functions run as compiled C (``compile_functions``).
         self.compiled = False
         if method in ("gauss-newton", "rti"):
-            self._qp = ca.conic("nmpc_qp", "qrqp",
-                                {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity(0, n_u)},
-                                {"print_iter": False, "print_header": False,
-                                 "print_info": False, "error_on_fail": False})
+            self._qp = ca.conic(
+                "nmpc_qp",
+                "qrqp",
+                {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity(0, n_u)},
+                {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+            )
 
     def _compile(self, compile_functions: FunctionCompiler | None) -> None:
         """Swap the cost and Gauss-Newton functions for compiled ones (same names, inputs and
@@ -181,8 +227,7 @@ class BoxLeastSquaresSolver:
             step_norm = float(np.max(np.abs(trial - u)))
             decrease = cost - c_trial
             u, cost = trial, c_trial
-            if (step_norm <= self.tol or float(np.max(np.abs(d))) <= self.tol
-                    or decrease <= self.rtol_cost * abs(cost)):
+            if step_norm <= self.tol or float(np.max(np.abs(d))) <= self.tol or decrease <= self.rtol_cost * abs(cost):
                 converged = True
                 break
         if self.method == "rti":
@@ -250,11 +295,12 @@ class SolveOrHold:
         moves = np.asarray(state["moves"], dtype=float).ravel()
         last = np.asarray(state["last"], dtype=float).ravel()
         if moves.shape != self._moves.shape or last.shape != self._last.shape:
-            raise ValueError(f"NMPC state: expected {self._moves.size} moves and {self._last.size} "
-                             f"last currents, got {moves.size} and {last.size}")
+            raise ValueError(
+                f"NMPC state: expected {self._moves.size} moves and {self._last.size} "
+                f"last currents, got {moves.size} and {last.size}"
+            )
         lo, hi = float(np.min(self.solver.lb)), float(np.max(self.solver.ub))
-        if not (np.all(np.isfinite(moves)) and np.all(np.isfinite(last))
-                and np.all((last >= lo) & (last <= hi))):
+        if not (np.all(np.isfinite(moves)) and np.all(np.isfinite(last)) and np.all((last >= lo) & (last <= hi))):
             raise ValueError("NMPC state: moves and last currents must be finite and within the bounds")
         self._moves, self._last = moves.copy(), last.copy()
 
@@ -275,5 +321,5 @@ class SolveOrHold:
             moves = np.tile(self._last, self.solver.n_u // self.group)
         else:
             moves = np.clip(moves, self.solver.lb, self.solver.ub)
-        self._moves, self._last = moves, moves[:self.group].copy()
+        self._moves, self._last = moves, moves[: self.group].copy()
         return moves.copy(), status, int(iters), dt, float(cost)
