@@ -12,7 +12,43 @@ from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.control.nmpc.solver import SolveOrHold
+from mr_cosim.components.control.nmpc.solver import METHODS, SolveOrHold
+
+
+class HorizonSettings:
+    """Checks and horizon sizes shared by the NMPC settings records (dataclasses with the fields
+    ``n_p``, ``hold_samples``, ``dt_s``, ``n_moves_max``, ``max_iter``, ``i_min_A``, ``i_max_A``,
+    ``i_passive_A`` and ``method``)."""
+
+    def check_horizon(self) -> None:
+        """ValueError naming the field for a horizon, bound or method that cannot be used."""
+        for name in ("n_p", "hold_samples", "n_moves_max", "max_iter"):
+            val = getattr(self, name)
+            if not (isinstance(val, (int, np.integer)) and val >= 1):
+                raise ValueError(f"{name}: expected an integer >= 1, got {val!r}")
+        if not (np.isfinite(self.dt_s) and self.dt_s > 0):
+            raise ValueError(f"dt_s: expected a positive step in s, got {self.dt_s}")
+        if not (0.0 <= self.i_min_A < self.i_max_A):
+            raise ValueError(f"i_min_A/i_max_A: expected 0 <= i_min_A < i_max_A, got {self.i_min_A}, {self.i_max_A}")
+        if not (self.i_min_A <= self.i_passive_A <= self.i_max_A):
+            raise ValueError(f"i_passive_A: expected within [{self.i_min_A}, {self.i_max_A}] A, got {self.i_passive_A}")
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
+
+    @property
+    def n_moves(self) -> int:
+        """Control-horizon length (optimised moves per current)."""
+        return min(self.n_p, self.n_moves_max)
+
+    @property
+    def n_samples(self) -> int:
+        """Prediction / preview horizon in samples of ``dt_s``."""
+        return self.n_p * self.hold_samples
+
+    @property
+    def control_period_s(self) -> float:
+        """Controller step [s] (Eq. 6.8 ZOH period): one move."""
+        return self.hold_samples * self.dt_s
 
 
 class NMPCBase:
@@ -62,4 +98,4 @@ class NMPCBase:
         return self.solver.cost(np.asarray(moves_A, dtype=float).ravel(), self._params(*args))
 
 
-__all__ = ["NMPCBase"]
+__all__ = ["HorizonSettings", "NMPCBase"]

@@ -36,9 +36,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from mr_cosim.components.control.nmpc.base import NMPCBase
+from mr_cosim.components.control.nmpc.base import HorizonSettings, NMPCBase
 from mr_cosim.components.control.nmpc.prediction import DamperForce, accel_sign_next
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver
 from mr_cosim.components.damper.current_lag import TAU_S, lag_step
 from mr_cosim.components.damper.models import saturate_force
 from mr_cosim.components.vehicle.discretise import zoh
@@ -160,7 +160,7 @@ def predict_full_car(
 
 
 @dataclass(frozen=True)
-class FullCarNMPCSettings:
+class FullCarNMPCSettings(HorizonSettings):
     """Horizons, weights and solver options of the full-car NMPC (see module docstring)."""
 
     n_p: int = 3
@@ -179,27 +179,13 @@ class FullCarNMPCSettings:
     jit: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("n_p", "hold_samples", "n_moves_max", "max_iter"):
-            if not (isinstance(getattr(self, name), (int, np.integer)) and getattr(self, name) >= 1):
-                raise ValueError(f"{name}: expected an integer >= 1, got {getattr(self, name)!r}")
+        self.check_horizon()
         if len(self.q) != len(FC_OUTPUT_NAMES) or any(not (np.isfinite(w) and w >= 0) for w in self.q):
             raise ValueError(f"q: expected {len(FC_OUTPUT_NAMES)} finite weights >= 0 for {FC_OUTPUT_NAMES}")
         if not any(w > 0 for w in self.q):
             raise ValueError("q: at least one output weight must be > 0")
         if len(self.r) != 4 or any(not (np.isfinite(w) and w >= 0) for w in self.r):
             raise ValueError(f"r: expected 4 finite weights >= 0 (FL, FR, RL, RR), got {self.r}")
-        if not (0.0 <= self.i_min_A <= self.i_passive_A <= self.i_max_A and self.i_min_A < self.i_max_A):
-            raise ValueError("i_min_A <= i_passive_A <= i_max_A with i_min_A < i_max_A expected")
-        if self.method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
-
-    @property
-    def n_moves(self) -> int:
-        return min(self.n_p, self.n_moves_max)
-
-    @property
-    def n_samples(self) -> int:
-        return self.n_p * self.hold_samples
 
 
 @dataclass

@@ -42,7 +42,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from mr_cosim.components.control.nmpc.base import NMPCBase
+from mr_cosim.components.control.nmpc.base import HorizonSettings, NMPCBase
 from mr_cosim.components.control.nmpc.prediction import (
     N_STATE,
     OUTPUT_NAMES,
@@ -52,7 +52,7 @@ from mr_cosim.components.control.nmpc.prediction import (
     predict_outputs,
     step_function,
 )
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, METHODS, BoxLeastSquaresSolver
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver
 
 #: Table 8.1 output weights for OUTPUT_NAMES.
 Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
@@ -63,7 +63,7 @@ Method = Literal["gauss-newton", "rti", "ipopt", "sqpmethod"]
 
 
 @dataclass(frozen=True)
-class NMPCSettings:
+class NMPCSettings(HorizonSettings):
     """Horizons, weights, bounds and solver options of the quarter-car NMPC.
 
     ``n_p``: prediction steps at the controller rate (thesis N_p); the prediction / preview
@@ -99,41 +99,13 @@ class NMPCSettings:
     horizon_form: str = "unrolled"
 
     def __post_init__(self) -> None:
-        for name in ("n_p", "hold_samples", "n_moves_max"):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, np.integer)) and val >= 1):
-                raise ValueError(f"{name}: expected an integer >= 1, got {val!r}")
-        if not (self.max_iter >= 1):
-            raise ValueError(f"max_iter: expected >= 1, got {self.max_iter}")
-        if not (np.isfinite(self.dt_s) and self.dt_s > 0):
-            raise ValueError(f"dt_s: expected a positive step in s, got {self.dt_s}")
+        self.check_horizon()
         if len(self.q) != len(OUTPUT_NAMES) or any(not (np.isfinite(w) and w >= 0) for w in self.q):
             raise ValueError(f"q: expected {len(OUTPUT_NAMES)} finite weights >= 0 for {OUTPUT_NAMES}, got {self.q}")
         if not (np.isfinite(self.r) and self.r >= 0):
             raise ValueError(f"r: expected a finite weight >= 0, got {self.r}")
-        if not (0.0 <= self.i_min_A < self.i_max_A):
-            raise ValueError(f"i_min_A/i_max_A: expected 0 <= i_min_A < i_max_A, got {self.i_min_A}, {self.i_max_A}")
-        if not (self.i_min_A <= self.i_passive_A <= self.i_max_A):
-            raise ValueError(f"i_passive_A: expected within [{self.i_min_A}, {self.i_max_A}] A, got {self.i_passive_A}")
         if self.horizon_form not in ("unrolled", "mapaccum"):
             raise ValueError(f"horizon_form: expected 'unrolled' or 'mapaccum', got {self.horizon_form!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
-
-    @property
-    def n_moves(self) -> int:
-        """Control-horizon length (number of optimised current moves)."""
-        return min(self.n_p, self.n_moves_max)
-
-    @property
-    def n_samples(self) -> int:
-        """Prediction / preview horizon in samples of ``dt_s``."""
-        return self.n_p * self.hold_samples
-
-    @property
-    def control_period_s(self) -> float:
-        """Controller step [s] (Eq. 6.8 ZOH period): one move."""
-        return self.hold_samples * self.dt_s
 
 
 @dataclass
