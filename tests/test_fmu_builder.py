@@ -166,7 +166,7 @@ def test_without_a_c_compiler_errors_surface_as_discard(tmp_path, monkeypatch):
 
     from fmu_support.harness import FMI_DISCARD, has_status_shim
 
-    monkeypatch.setattr(builder, "_compiler", lambda: None)
+    monkeypatch.setattr(builder, "find_c_compiler", lambda: None)
     result = builder.build_fmu("SprungBody", tmp_path, force=True)
     assert not result.shim and not has_status_shim(result.path)
     inst = Instance(result.path, "noshim")

@@ -403,7 +403,7 @@ def test_set_algorithm_name_works_on_every_shipped_scenario(name):
 
 def test_cli_help_and_validate_import_no_heavy_modules():
     code = (
-        "import sys\nfrom cosim import cli\n"
+        "import sys\nfrom mr_cosim import cli\n"
         "try:\n    cli.main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
         "print(sorted(m for m in ('pandas', 'matplotlib', 'scipy', 'scipy.stats') if m in sys.modules))"
     )
