@@ -30,6 +30,7 @@ from __future__ import annotations
 import ast
 import contextlib
 import fcntl
+import functools
 import hashlib
 import importlib
 import importlib.metadata
@@ -89,21 +90,54 @@ class BuildResult:
 
 
 # --------------------------------------------------------------------------- sources
-def _module_path(module: str) -> Path | None:
-    """Source file of project module ``module`` (wherever the install put its package)."""
-    if module != NAMESPACE and not module.startswith(NAMESPACE + "."):
-        return None
+#: The namespace's top-level packages that may live in folders of their own (package-dir mapping).
+_MAPPED = ("components", "fmus", "orchestrator")
+
+
+@functools.cache
+def _package_root(name: str) -> Path | None:
+    """Folder of ``mr_cosim`` or one of its mapped subpackages (finding it imports only the
+    light namespace root, never the subpackage)."""
     try:
-        found = importlib.util.find_spec(module)
+        found = importlib.util.find_spec(name)
     except (ImportError, ValueError):
         return None
-    if found is None or not found.origin or not found.origin.endswith(".py"):
+    if found is None or not found.submodule_search_locations:
         return None
-    return Path(found.origin)
+    return Path(list(found.submodule_search_locations)[0])
+
+
+def _module_path(module: str) -> Path | None:
+    """Source file of project module ``module``, wherever the install put its package; by path,
+    without importing it (an import would run every package ``__init__`` on the way)."""
+    parts = module.split(".")
+    if parts[0] != NAMESPACE:
+        return None
+    if len(parts) > 1 and parts[1] in _MAPPED:
+        root, rest = _package_root(f"{NAMESPACE}.{parts[1]}"), parts[2:]
+    else:
+        root, rest = _package_root(NAMESPACE), parts[1:]
+    if root is None:
+        return None
+    base = root.joinpath(*rest)
+    if base.with_suffix(".py").is_file() and rest:
+        return base.with_suffix(".py")
+    if (base / "__init__.py").is_file():
+        return base / "__init__.py"
+    return None
 
 
 def _imports_of(path: Path, module: str) -> tuple[set[str], set[str]]:
     """(project modules, third-party top-level names) imported anywhere in ``path``."""
+    st = path.stat()
+    project, third = _imports_cached(str(path), module, st.st_mtime_ns, st.st_size)
+    return set(project), set(third)
+
+
+@functools.lru_cache(maxsize=1024)
+def _imports_cached(path_s: str, module: str, _mtime_ns: int, _size: int) -> tuple[frozenset[str], frozenset[str]]:
+    """:func:`_imports_of`, parsed once per file version and process (the FMUs share most modules)."""
+    path = Path(path_s)
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     project: set[str] = set()
@@ -133,7 +167,7 @@ def _imports_of(path: Path, module: str) -> tuple[set[str], set[str]]:
             add(base)
             for alias in node.names:
                 add(f"{base}.{alias.name}")
-    return project, third
+    return frozenset(project), frozenset(third)
 
 
 def project_closure(module: str) -> tuple[dict[str, Path], set[str]]:

@@ -6,9 +6,10 @@ import hashlib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from fmpy import read_model_description
-from fmpy.model_description import ModelDescription, ModelVariable, ValidationError
+if TYPE_CHECKING:  # fmpy (and numpy under it) load when a model description is first read
+    from fmpy.model_description import ModelDescription, ModelVariable
 
 #: FMI 2.0 types the master can connect and record (Enumeration is carried as an Integer).
 NUMERIC_TYPES = ("Real", "Integer", "Boolean", "Enumeration")
@@ -69,6 +70,9 @@ def load_fmu_info(path: str | Path) -> FmuInfo:
     """Read an FMU's model description; a description fmpy rejects is read leniently with warnings."""
     path = Path(path)
     notes: list[str] = []
+    from fmpy import read_model_description
+    from fmpy.model_description import ValidationError
+
     try:
         md = read_model_description(str(path), validate=True)
     except ValidationError as err:
