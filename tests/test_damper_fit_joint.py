@@ -17,11 +17,11 @@ from mr_cosim.components.damper.table import param_names
 from mr_cosim.components.identification.damper_fit import (
     DamperTestCase,
     fit_damper_model,
-    fit_test_matrix,
     predict_force,
     smooth_test_case,
 )
 from mr_cosim.components.identification.defaults_fit import reference_cases
+from mr_cosim.components.identification.fit_batch import fit_test_matrix
 
 TRUE_NVEP = dict(K_ve=2000.0, C_ve=9000.0, v_y=0.008, eps_y=0.002, F_c=110.0, eps_c=0.003, C_vi=900.0)
 

@@ -24,13 +24,10 @@ from mr_cosim.components.identification.damper_fit import (
     DamperTestCase,
     Kinematics,
     fit_damper_model,
-    fit_test_matrix,
-    leave_one_out,
     predict_force,
-    rmse_table,
     smooth_test_case,
-    tables_from_fits,
 )
+from mr_cosim.components.identification.fit_batch import fit_test_matrix, leave_one_out, rmse_table, tables_from_fits
 from mr_cosim.components.identification.fourier_smoothing import fit_first_order_fourier
 
 TRUE = {

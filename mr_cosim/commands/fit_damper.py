@@ -257,7 +257,7 @@ def _write_tables(tmp: Path, fits_by_model: dict[str, list[Any]]) -> None:
     import pandas as pd
 
     from mr_cosim.components.damper.table import PARAM_SPECS
-    from mr_cosim.components.identification.damper_fit import rmse_table
+    from mr_cosim.components.identification.fit_batch import rmse_table
 
     rows = []
     for model, fits in fits_by_model.items():
@@ -321,7 +321,7 @@ def _write_tables(tmp: Path, fits_by_model: dict[str, list[Any]]) -> None:
 
 
 def _fkey(f: float) -> float:
-    from mr_cosim.components.identification.damper_fit import _frequency_key
+    from mr_cosim.components.identification.fit_batch import _frequency_key
 
     return _frequency_key(f)
 
@@ -331,7 +331,7 @@ def _data_documents(fits_by_model: dict[str, list[Any]], source: str, robust: st
     import scipy
 
     from mr_cosim.components.damper.table import PARAM_SPECS
-    from mr_cosim.components.identification.damper_fit import tables_from_fits
+    from mr_cosim.components.identification.fit_batch import tables_from_fits
     from mr_cosim.datafiles import DAMPER_FORMAT
 
     docs: dict[float, dict[str, Any]] = {}
@@ -451,7 +451,8 @@ def _models(args: argparse.Namespace) -> list[str]:
 
 
 def _run_csv(args: argparse.Namespace) -> int:
-    from mr_cosim.components.identification.damper_fit import fit_damper_model, leave_one_out, smooth_test_case
+    from mr_cosim.components.identification.damper_fit import fit_damper_model, smooth_test_case
+    from mr_cosim.components.identification.fit_batch import leave_one_out
 
     if args.csv is None:
         raise InputError("give a test-data CSV (or --defaults)")
