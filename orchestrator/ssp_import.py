@@ -234,11 +234,37 @@ def _mkdir(p: Path) -> Path:
 def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
     """The raw scenario (as a JSON scenario would hold it) of the SSP package at ``path``;
     component ``fmu`` paths point into the extracted package."""
-    from mr_cosim.orchestrator.model_info import load_fmu_info
-
     path = Path(path)
     pkg = _Package(path)
     root = pkg.xml("SystemStructure.ssd")
+    system, elements = _system_of(root, path, pkg)
+    base = _extract(pkg)
+    components: dict[str, Any] = {}
+    infos: dict[str, Any] = {}
+    system_values = _bindings(system, "ssd:System", pkg)
+    for el in elements.findall(_q(SSD, "Component")) if elements is not None else []:
+        name = el.get("name") or ""
+        comp = _component(el, name, base, pkg, system_values, infos)
+        if comp is not None:
+            components[name] = comp
+    connections = _connections(system, pkg)
+    _keep_start_values(components, infos, connections, pkg)
+    data: dict[str, Any] = {
+        "name": system.get("name") or root.get("name") or path.stem,
+        "components": components,
+        "connections": connections,
+        "algorithm": {"name": "jacobi"},
+    }
+    if system.get("description"):
+        data["description"] = system.get("description")
+    _experiment(root, pkg, data)
+    if pkg.issues:
+        raise ScenarioError(path, pkg.issues)
+    return data
+
+
+def _system_of(root: Any, path: Path, pkg: _Package) -> tuple[Any, Any]:
+    """The package's ``ssd:System`` and its ``ssd:Elements`` (FMU components only)."""
     if root.tag != _q(SSD, "SystemStructureDescription"):
         ns = root.tag.split("}")[0].lstrip("{") if "}" in root.tag else "(none)"
         raise ScenarioError(
@@ -257,49 +283,57 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
     elements = system.find(_q(SSD, "Elements"))
     if elements is not None and elements.find(_q(SSD, "System")) is not None:
         pkg.error("ssd:System/ssd:Elements", "nested systems are not supported; expected FMU components only")
-    base = _extract(pkg)
-    components: dict[str, Any] = {}
-    infos = {}
-    system_values = _bindings(system, "ssd:System", pkg)
-    for el in elements.findall(_q(SSD, "Component")) if elements is not None else []:
-        name = el.get("name") or ""
-        where = f"ssd:Component[{name}]"
-        kind = el.get("type", "application/x-fmu-sharedlibrary")
-        if kind != "application/x-fmu-sharedlibrary":
-            pkg.error(where, f"type '{kind}' is not supported; expected application/x-fmu-sharedlibrary")
-            continue
-        source = el.get("source") or ""
-        member = _member(source, where, pkg)
-        if member not in pkg.names:
-            continue
-        fmu = base / member
-        try:
-            infos[name] = load_fmu_info(fmu)
-        except Exception as err:  # noqa: BLE001 - reported with the element
-            pkg.error(where, f"cannot read {source}: {err}")
-            continue
-        values = {k.split(".", 1)[1]: v for k, v in system_values.items() if k.startswith(f"{name}.")}
-        values.update(_bindings(el, where, pkg))
-        params: dict[str, Any] = {}
-        for pname, (typ, raw) in values.items():
-            value = _typed(typ, raw, f"{where}/{pname}", pkg)
-            var = infos[name].variables.get(pname)
-            if typ == "Enumeration" and var is not None and var.declaredType is not None:
-                items = {it.name: int(it.value) for it in var.declaredType.items}
-                if value not in items:
-                    pkg.error(
-                        f"{where}/{pname}",
-                        f"'{value}' is not an item of {var.declaredType.name}; expected one of {sorted(items)}",
-                    )
-                    continue
-                value = items[value]
-            if value is not None:
-                params[pname] = value
-        comp: dict[str, Any] = {"fmu": str(fmu), "parameters": params}
-        hint = _osp(el, "StepSizeHint")
-        if hint is not None:
-            comp["step"] = _number(hint.get("value"), f"{where}/osp:StepSizeHint", pkg)
-        components[name] = comp
+    return system, elements
+
+
+def _component(
+    el: Any, name: str, base: Path, pkg: _Package, system_values: dict[str, Any], infos: dict[str, Any]
+) -> dict[str, Any] | None:
+    """One ``ssd:Component`` as a scenario component (its FMU, parameter values, OSP step hint);
+    ``None`` (with the problem recorded) when it cannot be one."""
+    from mr_cosim.orchestrator.model_info import load_fmu_info
+
+    where = f"ssd:Component[{name}]"
+    kind = el.get("type", "application/x-fmu-sharedlibrary")
+    if kind != "application/x-fmu-sharedlibrary":
+        pkg.error(where, f"type '{kind}' is not supported; expected application/x-fmu-sharedlibrary")
+        return None
+    source = el.get("source") or ""
+    member = _member(source, where, pkg)
+    if member not in pkg.names:
+        return None
+    fmu = base / member
+    try:
+        infos[name] = load_fmu_info(fmu)
+    except Exception as err:  # noqa: BLE001 - reported with the element
+        pkg.error(where, f"cannot read {source}: {err}")
+        return None
+    values = {k.split(".", 1)[1]: v for k, v in system_values.items() if k.startswith(f"{name}.")}
+    values.update(_bindings(el, where, pkg))
+    params: dict[str, Any] = {}
+    for pname, (typ, raw) in values.items():
+        value = _typed(typ, raw, f"{where}/{pname}", pkg)
+        var = infos[name].variables.get(pname)
+        if typ == "Enumeration" and var is not None and var.declaredType is not None:
+            items = {it.name: int(it.value) for it in var.declaredType.items}
+            if value not in items:
+                pkg.error(
+                    f"{where}/{pname}",
+                    f"'{value}' is not an item of {var.declaredType.name}; expected one of {sorted(items)}",
+                )
+                continue
+            value = items[value]
+        if value is not None:
+            params[pname] = value
+    comp: dict[str, Any] = {"fmu": str(fmu), "parameters": params}
+    hint = _osp(el, "StepSizeHint")
+    if hint is not None:
+        comp["step"] = _number(hint.get("value"), f"{where}/osp:StepSizeHint", pkg)
+    return comp
+
+
+def _connections(system: Any, pkg: _Package) -> list[dict[str, str]]:
+    """The ``ssd:Connection`` elements between components (no system connectors, no transforms)."""
     connections = []
     cons = system.find(_q(SSD, "Connections"))
     for k, c in enumerate(cons.findall(_q(SSD, "Connection")) if cons is not None else []):
@@ -314,7 +348,13 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
         if lin is not None and (float(lin.get("factor", "1")), float(lin.get("offset", "0"))) != (1.0, 0.0):
             pkg.error(where, "a linear transformation on a connection is not supported")
         connections.append({"from": f"{a}.{c.get('startConnector')}", "to": f"{b}.{c.get('endConnector')}"})
-    # inputs nobody drives keep their start value (as libcosim and OMSimulator run them)
+    return connections
+
+
+def _keep_start_values(
+    components: dict[str, Any], infos: dict[str, Any], connections: list[dict[str, str]], pkg: _Package
+) -> None:
+    """Inputs nobody drives keep their start value (as libcosim and OMSimulator run them)."""
     driven = {c["to"] for c in connections}
     for name, info in infos.items():
         for v in info.inputs:
@@ -329,26 +369,20 @@ def scenario_dict_from_ssp(path: str | Path) -> dict[str, Any]:
                     f"{name}.{v.name}",
                     pkg,
                 )
-    data: dict[str, Any] = {
-        "name": system.get("name") or root.get("name") or path.stem,
-        "components": components,
-        "connections": connections,
-        "algorithm": {"name": "jacobi"},
-    }
-    if system.get("description"):
-        data["description"] = system.get("description")
+
+
+def _experiment(root: Any, pkg: _Package, data: dict[str, Any]) -> None:
+    """Start and stop time of the default experiment and the OSP base step, where given."""
     exp = root.find(_q(SSD, "DefaultExperiment"))
-    if exp is not None:
-        for key, attr in (("start_time", "startTime"), ("stop_time", "stopTime")):
-            value = _number(exp.get(attr), f"ssd:DefaultExperiment/@{attr}", pkg)
-            if value is not None:
-                data[key] = value
-        algo = _osp(exp, "FixedStepAlgorithm")
-        if algo is not None:
-            data["step"] = _number(algo.get("baseStepSize"), "osp:FixedStepAlgorithm/@baseStepSize", pkg)
-    if pkg.issues:
-        raise ScenarioError(path, pkg.issues)
-    return data
+    if exp is None:
+        return
+    for key, attr in (("start_time", "startTime"), ("stop_time", "stopTime")):
+        value = _number(exp.get(attr), f"ssd:DefaultExperiment/@{attr}", pkg)
+        if value is not None:
+            data[key] = value
+    algo = _osp(exp, "FixedStepAlgorithm")
+    if algo is not None:
+        data["step"] = _number(algo.get("baseStepSize"), "osp:FixedStepAlgorithm/@baseStepSize", pkg)
 
 
 def load_ssp_scenario(path: str | Path, overrides: list[str] | None = None):  # noqa: ANN201
