@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -71,106 +72,10 @@ def _identifier(name: str) -> str:
 
 def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
     """Run one model of the cross-check layout; never raises for a problem of the model."""
-    from fmpy.cross_check import validate_result, validate_signal
-    from fmpy.util import read_csv, read_ref_opt_file, write_csv
-
-    from mr_cosim.orchestrator.checks import check_scenario, load_component_infos
-    from mr_cosim.orchestrator.master import simulate
-    from mr_cosim.orchestrator.scenario import scenario_from_dict
-    from mr_cosim.orchestrator.signals import load_signal_inputs
-
     name = fmu.stem
     case = CrossCheckCase(name, fmu)
-    folder = fmu.parent
-    opt, ref, inp = (folder / f"{name}{s}" for s in ("_ref.opt", "_ref.csv", "_in.csv"))
     try:
-        if not opt.is_file():
-            raise _CaseFailed(f"no {opt.name}")
-        if not ref.is_file():
-            raise _CaseFailed(f"no {ref.name}")
-        try:
-            opts = read_ref_opt_file(str(opt))
-        except Exception as err:  # noqa: BLE001 - fmpy raises a plain Exception
-            raise _CaseFailed(f"{opt.name}: {err}") from None
-        t0, t1, step = opts["StartTime"], opts["StopTime"], opts["StepSize"]
-        if not (math.isfinite(t0) and math.isfinite(t1) and math.isfinite(step)):
-            raise _CaseFailed(f"{opt.name}: StartTime/StopTime/StepSize must be finite")
-        note = ""
-        if step <= 0:
-            step = (t1 - t0) / DEFAULT_INTERVALS
-        n_float = (t1 - t0) / step
-        if not math.isclose(n_float, round(n_float), rel_tol=1e-9):
-            # a fixed-step master ends exactly at StopTime only on a whole number of steps
-            step = (t1 - t0) / math.ceil(n_float)
-            note = f"; step {step:.6g} s (StepSize does not divide the run)"
-        try:
-            reference = read_csv(str(ref))
-        except Exception as err:  # noqa: BLE001
-            raise _CaseFailed(f"{ref.name}: cannot read: {err}") from None
-        comp = _identifier(name)
-        data: dict = {
-            "name": f"cross-check {name}",
-            "start_time": t0,
-            "stop_time": t1,
-            "step": step,
-            "components": {comp: {"fmu": str(fmu.resolve())}},
-            "algorithm": {"name": "jacobi"},
-            "inputs": [],
-        }
-        scenario = scenario_from_dict(data, ref)
-        infos = load_component_infos(scenario, folder / f"{name}.json")
-        info = infos[comp]
-        wanted = [c for c in reference.dtype.names[1:]]
-        data["recording"] = {"signals": [f"{comp}.{c}" for c in wanted if c in info.variables]}
-        if inp.is_file():
-            columns = _csv_columns(inp)
-            inputs = {v.name for v in info.inputs}
-            data["inputs"] = [
-                {"to": f"{comp}.{c}", "file": str(inp.resolve()), "column": c, "time_column": columns[0]}
-                for c in columns[1:]
-                if c in inputs
-            ]
-            case.n_inputs = len(data["inputs"])
-        if not data["recording"]["signals"]:
-            raise _CaseFailed(f"none of the variables of {ref.name} is in the FMU")
-        scenario = scenario_from_dict(data, ref)
-        check_scenario(scenario, infos, folder / f"{name}.json")
-        signals = load_signal_inputs(scenario, folder / f"{name}.json", infos)
-        result = simulate(scenario, infos, progress=False, signal_inputs=signals)
-        case.n_steps = int(result.statistics.get("macro_steps", 0))
-        frame = result.frame
-        time_s = frame["time"].to_numpy().copy()
-        if len(time_s) and math.isclose(time_s[-1], t1, rel_tol=1e-9, abs_tol=1e-12):
-            time_s[-1] = t1  # the last point is the stop time (t0 + n h rounds to within an ulp)
-        cols = {"time": time_s}
-        for c in wanted:
-            if f"{comp}.{c}" in frame:
-                cols[c] = frame[f"{comp}.{c}"].to_numpy(dtype=float)
-        out = _structured(cols)
-        target = (out_dir or folder) / f"{name}_out.csv"
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_csv(str(target), out)
-        case.out_csv = target
-        if not result.complete:
-            raise _CaseFailed(f"run stopped: {result.error}")
-        for c in cols:
-            if c == "time":
-                continue
-            *_, i_out = validate_signal(
-                t=out["time"],
-                y=out[c],
-                t_ref=reference[reference.dtype.names[0]].copy(),
-                y_ref=reference[c],
-                t_start=t0,
-                t_stop=t1,
-            )
-            case.outliers[c] = float(np.sum(i_out)) / max(len(i_out), 1)
-        problem = validate_result(result=out, reference=reference, t_start=t0, t_stop=t1)
-        if problem:
-            raise _CaseFailed(str(problem))
-        case.passed = True
-        worst = case.worst
-        case.reason = (f"max {100 * worst[1]:.1f} % outside the band ({worst[0]})" if worst else "ok") + note
+        _run(case, fmu, out_dir)
     except _CaseFailed as err:
         case.reason = str(err)
     except ScenarioError as err:
@@ -180,6 +85,124 @@ def run_case(fmu: Path, out_dir: Path | None = None) -> CrossCheckCase:
         text = str(err).strip().splitlines()
         case.reason = f"{type(err).__name__}: {text[0] if text else ''}"
     return case
+
+
+def _experiment(opt: Path) -> tuple[float, float, float, str]:
+    """``(start, stop, step, note)`` from ``_ref.opt``; a step that does not divide the run becomes
+    the nearest smaller one that does (a fixed-step master ends exactly at StopTime only then)."""
+    from fmpy.util import read_ref_opt_file
+
+    try:
+        opts = read_ref_opt_file(str(opt))
+    except Exception as err:  # noqa: BLE001 - fmpy raises a plain Exception
+        raise _CaseFailed(f"{opt.name}: {err}") from None
+    t0, t1, step = opts["StartTime"], opts["StopTime"], opts["StepSize"]
+    if not (math.isfinite(t0) and math.isfinite(t1) and math.isfinite(step)):
+        raise _CaseFailed(f"{opt.name}: StartTime/StopTime/StepSize must be finite")
+    note = ""
+    if step <= 0:
+        step = (t1 - t0) / DEFAULT_INTERVALS
+    n_float = (t1 - t0) / step
+    if not math.isclose(n_float, round(n_float), rel_tol=1e-9):
+        step = (t1 - t0) / math.ceil(n_float)
+        note = f"; step {step:.6g} s (StepSize does not divide the run)"
+    return t0, t1, step, note
+
+
+def _scenario(
+    case: CrossCheckCase, fmu: Path, ref: Path, inp: Path, reference: Any, t0: float, t1: float, step: float
+) -> tuple[Any, dict, str, list[str]]:
+    """The one-component Jacobi scenario of a model, its inputs from ``_in.csv``; returns
+    ``(scenario, infos, component, reference columns)``."""
+    from mr_cosim.orchestrator.checks import check_scenario, load_component_infos
+    from mr_cosim.orchestrator.scenario import scenario_from_dict
+
+    name, folder = fmu.stem, fmu.parent
+    comp = _identifier(name)
+    data: dict = {
+        "name": f"cross-check {name}",
+        "start_time": t0,
+        "stop_time": t1,
+        "step": step,
+        "components": {comp: {"fmu": str(fmu.resolve())}},
+        "algorithm": {"name": "jacobi"},
+        "inputs": [],
+    }
+    infos = load_component_infos(scenario_from_dict(data, ref), folder / f"{name}.json")
+    info = infos[comp]
+    wanted = [c for c in reference.dtype.names[1:]]
+    data["recording"] = {"signals": [f"{comp}.{c}" for c in wanted if c in info.variables]}
+    if inp.is_file():
+        columns = _csv_columns(inp)
+        inputs = {v.name for v in info.inputs}
+        data["inputs"] = [
+            {"to": f"{comp}.{c}", "file": str(inp.resolve()), "column": c, "time_column": columns[0]}
+            for c in columns[1:]
+            if c in inputs
+        ]
+        case.n_inputs = len(data["inputs"])
+    if not data["recording"]["signals"]:
+        raise _CaseFailed(f"none of the variables of {ref.name} is in the FMU")
+    scenario = scenario_from_dict(data, ref)
+    check_scenario(scenario, infos, folder / f"{name}.json")
+    return scenario, infos, comp, wanted
+
+
+def _run(case: CrossCheckCase, fmu: Path, out_dir: Path | None) -> None:
+    from fmpy.cross_check import validate_result, validate_signal
+    from fmpy.util import read_csv, write_csv
+
+    from mr_cosim.orchestrator.master import simulate
+    from mr_cosim.orchestrator.signals import load_signal_inputs
+
+    name, folder = fmu.stem, fmu.parent
+    opt, ref, inp = (folder / f"{name}{s}" for s in ("_ref.opt", "_ref.csv", "_in.csv"))
+    if not opt.is_file():
+        raise _CaseFailed(f"no {opt.name}")
+    if not ref.is_file():
+        raise _CaseFailed(f"no {ref.name}")
+    t0, t1, step, note = _experiment(opt)
+    try:
+        reference = read_csv(str(ref))
+    except Exception as err:  # noqa: BLE001
+        raise _CaseFailed(f"{ref.name}: cannot read: {err}") from None
+    scenario, infos, comp, wanted = _scenario(case, fmu, ref, inp, reference, t0, t1, step)
+    signals = load_signal_inputs(scenario, folder / f"{name}.json", infos)
+    result = simulate(scenario, infos, progress=False, signal_inputs=signals)
+    case.n_steps = int(result.statistics.get("macro_steps", 0))
+    frame = result.frame
+    time_s = frame["time"].to_numpy().copy()
+    if len(time_s) and math.isclose(time_s[-1], t1, rel_tol=1e-9, abs_tol=1e-12):
+        time_s[-1] = t1  # the last point is the stop time (t0 + n h rounds to within an ulp)
+    cols = {"time": time_s}
+    for c in wanted:
+        if f"{comp}.{c}" in frame:
+            cols[c] = frame[f"{comp}.{c}"].to_numpy(dtype=float)
+    out = _structured(cols)
+    target = (out_dir or folder) / f"{name}_out.csv"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    write_csv(str(target), out)
+    case.out_csv = target
+    if not result.complete:
+        raise _CaseFailed(f"run stopped: {result.error}")
+    for c in cols:
+        if c == "time":
+            continue
+        *_, i_out = validate_signal(
+            t=out["time"],
+            y=out[c],
+            t_ref=reference[reference.dtype.names[0]].copy(),
+            y_ref=reference[c],
+            t_start=t0,
+            t_stop=t1,
+        )
+        case.outliers[c] = float(np.sum(i_out)) / max(len(i_out), 1)
+    problem = validate_result(result=out, reference=reference, t_start=t0, t_stop=t1)
+    if problem:
+        raise _CaseFailed(str(problem))
+    case.passed = True
+    worst = case.worst
+    case.reason = (f"max {100 * worst[1]:.1f} % outside the band ({worst[0]})" if worst else "ok") + note
 
 
 class _CaseFailed(Exception):
