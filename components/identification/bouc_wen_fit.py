@@ -31,7 +31,6 @@ from mr_cosim.components.damper.table import DamperTable, param_names
 from mr_cosim.components.identification.bouc_wen_simulation import integration_error_N
 from mr_cosim.components.identification.damper_fit import (
     BOUC_WEN_FIXED,
-    MIN_EXPLAINED_VARIANCE,
     NOT_MOVED_REL,
     DamperTestCase,
     Kinematics,
@@ -39,7 +38,7 @@ from mr_cosim.components.identification.damper_fit import (
     _graphical_start,
     bw_integration_tolerance_N,
     bw_substeps,
-    explained_variance,
+    fit_failures,
     predict_force,
     smooth_test_case,
     starting_values,
@@ -238,21 +237,7 @@ def fit_bouc_wen_current_affine(
         for n, pf, ps, s in zip(names, res.params, p0, sc_a)
         if abs(pf - ps) <= NOT_MOVED_REL * max(abs(s), abs(ps)) and n not in at_bound
     )
-    failure = []
-    if not res.converged:
-        failure.append(f"solver did not converge ({res.message})")
-    if not_moved:
-        failure.append(f"coefficients {list(not_moved)} did not move from their start")
-    ev = explained_variance(res.rmse, f_all)
-    if ev < MIN_EXPLAINED_VARIANCE:
-        failure.append(f"the fit explains {100 * ev:.3g} % of the force variance: the model does not describe the data")
-    bad = [
-        f"{e:.3g} N > {t:.3g} N at {c.label or (c.current_A, c.frequency_Hz)}"
-        for e, t, c in zip(errs, tols, cases)
-        if not e <= t
-    ]
-    if bad:
-        failure.append("Bouc-Wen integration error above tolerance: " + "; ".join(bad))
+    failure = fit_failures(res, not_moved, f_all, errs, tols, cases, what="coefficients")
     parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
     return AffineBoucWenFit(
         coefficients={n: float(v) for n, v in coefs(res.params).items()},

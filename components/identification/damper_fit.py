@@ -353,17 +353,10 @@ def fit_damper_model(
 
     p0 = [start_d[n] for n in names]
 
+    kw = dict(lower=lo, upper=hi, scale=sc, robust=robust, confidence=confidence, max_nfev=max_nfev)
+
     def solve(p_start: Sequence[float]) -> RobustFitResult:
-        return robust_least_squares(
-            residual,
-            p_start,
-            lower=lo,
-            upper=hi,
-            scale=sc,
-            robust=robust,  # type: ignore[arg-type]
-            confidence=confidence,
-            max_nfev=max_nfev,
-        )
+        return robust_least_squares(residual, p_start, **kw)  # type: ignore[arg-type]
 
     res = solve(p0)
     errs: list[float] = []
@@ -376,11 +369,8 @@ def fit_damper_model(
         for n, p_fit, p_start, s_n in zip(names, res.params, p0, sc)
         if abs(p_fit - p_start) <= NOT_MOVED_REL * max(abs(s_n), abs(p_start)) and n not in at_bound
     )
-    failure = _failures(res, not_moved, f_all, errs, tols, cases)
-    parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
-    freqs = tuple(
-        float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz) for c, k in zip(cases, kins)
-    )
+    failure = fit_failures(res, not_moved, f_all, errs, tols, cases)
+    case_rmse, freqs = _per_case(res, fs, cases, kins)
     return ModelFit(
         model=model,
         params={n: float(params[n]) for n in param_names(model)},
@@ -396,13 +386,24 @@ def fit_damper_model(
         converged=not failure,
         at_bound=at_bound,
         start={n: float(start_d[n]) for n in param_names(model)},
-        case_rmse_N=tuple(float(np.sqrt(np.mean(r**2))) for r in parts),
+        case_rmse_N=case_rmse,
         case_frequencies_Hz=freqs,
         failure="; ".join(failure),
         not_moved=not_moved,
         bw_substeps=tuple(int(m) for m in subs if m is not None),
         integration_error_N=tuple(float(e) for e in errs),
     )
+
+
+def _per_case(
+    res: RobustFitResult, fs: list[np.ndarray], cases: list[DamperTestCase], kins: list[Kinematics]
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """RMSE [N] and frequency [Hz] of each case of a (joint) fit."""
+    parts = np.split(np.asarray(res.residuals, float), np.cumsum([f.size for f in fs])[:-1])
+    freqs = tuple(
+        float(c.frequency_Hz if c.frequency_Hz is not None else k.fourier.frequency_Hz) for c, k in zip(cases, kins)
+    )
+    return tuple(float(np.sqrt(np.mean(r**2))) for r in parts), freqs
 
 
 def _kinematics_of(
@@ -446,20 +447,23 @@ def _settle_bouc_wen_substeps(res: RobustFitResult, solve, names, fixed, kins, t
     return res, subs, [integration_error_N(fitted, k.t_s, _fourier_tuple(k), m) for k, m in zip(kins, subs)]
 
 
-def _failures(
+def fit_failures(
     res: RobustFitResult,
     not_moved: tuple[str, ...],
     f_all: np.ndarray,
     errs: list[float],
     tols: list[float],
     cases: list[DamperTestCase],
+    what: str = "parameters",
 ) -> list[str]:
-    """Why a fit is not to be trusted (empty: converged)."""
+    """Why a fit is not to be trusted (empty: converged): the solver failed, fitted ``what``
+    never moved, the model explains too little of the force, or the Bouc–Wen integration error
+    exceeds its tolerance."""
     failure = []
     if not res.converged:
         failure.append(f"solver did not converge ({res.message})")
     if not_moved:
-        failure.append(f"parameters {list(not_moved)} did not move from their start")
+        failure.append(f"{what} {list(not_moved)} did not move from their start")
     ev = explained_variance(res.rmse, f_all)
     if ev < MIN_EXPLAINED_VARIANCE:
         failure.append(
@@ -467,7 +471,7 @@ def _failures(
             f"(< {100 * MIN_EXPLAINED_VARIANCE:g} %): the model does not describe the data"
         )
     too_big = [
-        f"{e:.3g} N > {tol:.3g} N at {c.label or c.frequency_Hz}"
+        f"{e:.3g} N > {tol:.3g} N at {c.label or (c.current_A, c.frequency_Hz)}"
         for e, tol, c in zip(errs, tols, cases)
         if not e <= tol
     ]
