@@ -202,7 +202,14 @@ def test_mod_nonlin_hbv_recovers_the_tech_sheet_table_from_its_stepped_loop(curr
     fit = fit_damper_model("modNonlinHBV", case)
     want = hbv_table("modNonlinHBV").at_scalar(current_A)
     assert fit.rmse_N < 0.5
-    # v_i, c_i are ~0 at 1.1 A; 1e-5 m/s of v_i is C_pr·1e-5 ≈ 0.5 N of force there
-    abs_tol = {"v_i": 1e-5, "c_i": 0.5}
+    # v_i, c_i are ~0 at 1.1 A; 1e-5 m/s of v_i is C_pr·1e-5 ≈ 0.5 N of force there. The slopes
+    # are known to the force they produce over the loop's velocity range: 0.5 N / max|v| [N s/m]
+    # (the 1 Hz loop stays below ~63 mm/s, so the post-yield slope at 1.1 A moves by a few N s/m
+    # with the BLAS kernel while the force stays within the 0.5 N RMS above)
+    v_max = float(np.max(np.abs(np.gradient(loop["x_m"], loop["t_s"]))))
+    # and the yield force and the knee velocity likewise (F_y and C_po trade against each other
+    # over a narrow post-yield range): each to the parameter change that moves the force by 0.5 N
+    abs_tol = {"v_i": 1e-5, "c_i": 0.5, "C_po": 0.5 / v_max, "C_pr": 0.5 / v_max, "F_y": 0.5,
+               "V_0": 0.5 / want["C_pr"]}
     for name, value in want.items():
         assert fit.params[name] == pytest.approx(value, rel=1e-5, abs=abs_tol.get(name, 0.0)), name
