@@ -209,7 +209,6 @@ def test_mod_nonlin_hbv_recovers_the_tech_sheet_table_from_its_stepped_loop(curr
     v_max = float(np.max(np.abs(np.gradient(loop["x_m"], loop["t_s"]))))
     # and the yield force and the knee velocity likewise (F_y and C_po trade against each other
     # over a narrow post-yield range): each to the parameter change that moves the force by 0.5 N
-    abs_tol = {"v_i": 1e-5, "c_i": 0.5, "C_po": 0.5 / v_max, "C_pr": 0.5 / v_max, "F_y": 0.5,
-               "V_0": 0.5 / want["C_pr"]}
+    abs_tol = {"v_i": 1e-5, "c_i": 0.5, "C_po": 0.5 / v_max, "C_pr": 0.5 / v_max, "F_y": 0.5, "V_0": 0.5 / want["C_pr"]}
     for name, value in want.items():
         assert fit.params[name] == pytest.approx(value, rel=1e-5, abs=abs_tol.get(name, 0.0)), name
