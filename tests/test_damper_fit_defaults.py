@@ -15,8 +15,10 @@ produce, not by their values:
   Two optima within ftol differ in cost by <= 1e-10 relative, i.e. in force by about
   sqrt(1e-10) * RMSE ~ 1e-5 * 7 % of the peak; a stale file (a change of data, protocol or
   model) moves the curves by percent;
-* RMSE on every loop to rtol 1e-6: the RMSE is stationary at the optimum (first-order parameter
-  changes change it at second order), so solver noise moves it by ~1e-10 relative.
+* the fit's RMSE to rtol 1e-6: it is stationary at the optimum (first-order parameter changes
+  change it at second order), so solver noise moves it by ~1e-10 relative; one loop's RMSE in a
+  joint fit is not stationary, and is compared to the force tolerance above (it moves by at most
+  the RMS force difference).
 
 The derived (tech-sheet, linear least squares) tables are compared to rtol 1e-12: LAPACK
 ``gelsd`` on those 6-unknown systems differs by up to 5e-14 relative between kernels.
@@ -94,17 +96,33 @@ def test_shipped_rows_are_reproduced(regenerated: dict, shipped: dict) -> None:
                 peak = float(np.max(np.abs(case.f_N)))
                 rms = float(np.sqrt(np.mean(diff**2)))
                 assert rms <= FORCE_RTOL * peak, (m, current, case.frequency_Hz, rms, peak)
-        for f, v in mine["fit_rmse_N_by_frequency_Hz"].items():
-            np.testing.assert_allclose(
-                v, ship["fit_rmse_N_by_frequency_Hz"][f], rtol=1e-6, err_msg=f"{m} RMSE at {f} Hz"
-            )
+        # one loop's RMSE is not stationary (a joint fit trades error between loops), but it moves
+        # by no more than the RMS of the force difference (triangle inequality), bounded above
+        for k, current in enumerate(ROWS_A):
+            peaks = {float(c.frequency_Hz): float(np.max(np.abs(c.f_N))) for c in reference_cases(current)}
+            for f, v in mine["fit_rmse_N_by_frequency_Hz"].items():
+                got, want = v[k], ship["fit_rmse_N_by_frequency_Hz"][f][k]
+                assert abs(got - want) <= FORCE_RTOL * peaks[float(f)], (m, current, f, got, want)
         np.testing.assert_allclose(mine["fit_rmse_N"], ship["fit_rmse_N"], rtol=1e-6)
         assert mine["fit_converged"] == ship["fit_converged"], m
         assert mine["fit_params_at_bound"] == ship["fit_params_at_bound"], m
         mine, ship = regenerated["models"][m], shipped["models"][m]
-        # everything that is not per row (status, provenance, units, frequency...) is identical
+        # numbers of the fit itself are compared by what they produce: the current-affine Bouc-Wen
+        # coefficients through the rows' force curves above; its integration-error estimates (the
+        # difference of two force curves of the fitted law) to twice the force tolerance
+        fitted = ("current_affine_coefficients", "fit_integration_error_N")
+        if "current_affine_coefficients" in mine:
+            assert set(mine["current_affine_coefficients"]) == set(ship["current_affine_coefficients"]), m
+        if "fit_integration_error_N" in mine:
+            peak = max(float(np.max(np.abs(c.f_N))) for i in ROWS_A for c in reference_cases(i))
+            np.testing.assert_allclose(
+                mine["fit_integration_error_N"], ship["fit_integration_error_N"], rtol=0, atol=2 * FORCE_RTOL * peak
+            )
+        # everything else that is not per row (status, provenance, units, frequency...) is identical
         fixed = {
-            k: v for k, v in mine.items() if k not in ("current_A", "params", "fit_rmse_N_by_frequency_Hz") + ROW_FIELDS
+            k: v
+            for k, v in mine.items()
+            if k not in ("current_A", "params", "fit_rmse_N_by_frequency_Hz", *fitted) + ROW_FIELDS
         }
         assert fixed == {k: ship[k] for k in fixed}, m
         assert set(mine) == set(ship), m
