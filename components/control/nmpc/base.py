@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from mr_cosim.components.control.nmpc.solver import METHODS, SolveOrHold
+from mr_cosim.components.control.nmpc.solver import METHODS, BoxLeastSquaresSolver, SolveOrHold
 
 
 class HorizonSettings:
@@ -75,6 +75,25 @@ class NMPCBase:
         if f_max_N is not None and not (np.isfinite(f_max_N) and f_max_N > 0):
             raise ValueError(f"f_max_N: expected a positive force in N, got {f_max_N}")
         return scales
+
+    def _least_squares_solver(self, U: Any, P: Any, resid: Any, opts: dict, compile_functions: Any = None) -> None:
+        """``self.solver``: Eq. 6.20's least squares ``|resid(U, P)|^2`` over the moves ``U`` within
+        the settings' current bounds, with the settings' method and stopping rules."""
+        s = self.settings
+        n_u = int(U.numel())
+        self.solver = BoxLeastSquaresSolver(
+            U,
+            P,
+            resid,
+            np.full(n_u, s.i_min_A),
+            np.full(n_u, s.i_max_A),
+            s.method,
+            s.max_iter,
+            s.tol,
+            s.rtol_cost,
+            opts,
+            compile_functions,
+        )
 
     def reset(self) -> None:
         """Forget the warm start; hold MRPassive until the first successful solve (a new

@@ -38,7 +38,7 @@ import numpy as np
 
 from mr_cosim.components.control.nmpc.base import HorizonSettings, NMPCBase
 from mr_cosim.components.control.nmpc.prediction import DamperForce, accel_sign_next
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS
 from mr_cosim.components.damper.current_lag import TAU_S, lag_step
 from mr_cosim.components.damper.models import saturate_force
 from mr_cosim.components.vehicle.discretise import zoh
@@ -252,18 +252,7 @@ class FullCarNMPC(NMPCBase):
             ca.vec(ca.mtimes(ca.DM(np.diag(w)[rows]), Y[:25, 1:])),
             np.sqrt(np.tile(np.asarray(s.r, dtype=float), nm)) * U,
         )
-        self.solver = BoxLeastSquaresSolver(
-            U,
-            P,
-            resid,
-            np.full(self._n_u, s.i_min_A),
-            np.full(self._n_u, s.i_max_A),
-            s.method,
-            s.max_iter,
-            s.tol,
-            s.rtol_cost,
-            JIT_OPTIONS if s.jit else {},
-        )
+        self._least_squares_solver(U, P, resid, JIT_OPTIONS if s.jit else {})
         self.reset()
 
     def _params(self, state0: np.ndarray, preview_m: np.ndarray) -> np.ndarray:

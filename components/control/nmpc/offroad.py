@@ -394,17 +394,8 @@ class OffroadQuarterCarNMPC(NMPCBase):
             X, F, _, _ = self.prediction.predict(x0, move_to_sample_currents(U, s), road, col)
             Z = ca.vertcat(X[0:4, 1:], F[:, 1:])  # outputs are linear in these (Eq. 6.10)
             resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(factor), Z)), np.sqrt(s.r) * U)
-            self.solver = BoxLeastSquaresSolver(
-                U,
-                ca.vertcat(x0, road, col),
-                resid,
-                *bounds,
-                s.method,
-                s.max_iter,
-                s.tol,
-                s.rtol_cost,
-                JIT_OPTIONS if s.jit else {},
-                compile_functions,
+            self._least_squares_solver(
+                U, ca.vertcat(x0, road, col), resid, JIT_OPTIONS if s.jit else {}, compile_functions
             )
         self.reset()
 

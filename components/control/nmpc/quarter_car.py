@@ -52,7 +52,7 @@ from mr_cosim.components.control.nmpc.prediction import (
     predict_outputs,
     step_function,
 )
-from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS, BoxLeastSquaresSolver
+from mr_cosim.components.control.nmpc.solver import JIT_OPTIONS
 
 #: Table 8.1 output weights for OUTPUT_NAMES.
 Q_TABLE_8_1: tuple[float, ...] = (5.0, 1e-4, 1.0, 5.0, 1e-4, 1e-4, 10.0)
@@ -251,18 +251,7 @@ class QuarterCarNMPC(NMPCBase):
     def _finish(self, U: ca.SX | ca.MX, P: ca.SX | ca.MX, Z: ca.SX | ca.MX, opts: dict) -> None:
         s = self.settings
         resid = ca.vertcat(ca.vec(ca.mtimes(ca.DM(self._output_factor), Z)), np.sqrt(s.r) * U)
-        self.solver = BoxLeastSquaresSolver(
-            U,
-            P,
-            resid,
-            np.full(self._n_u, s.i_min_A),
-            np.full(self._n_u, s.i_max_A),
-            s.method,
-            s.max_iter,
-            s.tol,
-            s.rtol_cost,
-            opts,
-        )
+        self._least_squares_solver(U, P, resid, opts)
         self._lb, self._ub = self.solver.lb, self.solver.ub
 
     # ------------------------------------------------------------------ evaluation
