@@ -35,6 +35,7 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import json
 import logging
 import os
 import re
@@ -52,6 +53,7 @@ import pythonfmu
 from mr_cosim.fmus.model_description import fix_model_description
 from mr_cosim.fmus.registry import FMU_SPECS, FmuSpec, fmu_names, spec
 from mr_cosim.fmus.variables import FmuVariable
+from mr_cosim.toolchain import cache_dir as user_cache_dir
 from mr_cosim.toolchain import find_c_compiler
 
 logger = logging.getLogger(__name__)
@@ -135,15 +137,11 @@ def _imports_of(path: Path, module: str) -> tuple[set[str], set[str]]:
 
 
 @functools.lru_cache(maxsize=1024)
-def _imports_cached(path_s: str, module: str, _mtime_ns: int, _size: int) -> tuple[frozenset[str], frozenset[str]]:
-    """:func:`_imports_of`, parsed once per file version and process (the FMUs share most modules)."""
-    path = Path(path_s)
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+def _imports_cached(path_s: str, module: str, mtime_ns: int, size: int) -> tuple[frozenset[str], frozenset[str]]:
+    """:func:`_imports_of`, resolved once per file version and process (the FMUs share most modules)."""
     project: set[str] = set()
     third: set[str] = set()
-
-    def add(name: str) -> None:
+    for name in _import_names(path_s, module, mtime_ns, size):
         top = name.split(".")[0]
         if top == NAMESPACE:
             if _module_path(name) is not None:
@@ -152,11 +150,17 @@ def _imports_cached(path_s: str, module: str, _mtime_ns: int, _size: int) -> tup
                 project.add(name.rpartition(".")[0])
         elif top not in sys.stdlib_module_names and top != "pythonfmu" and top != "__future__":
             third.add(top)
+    return frozenset(project), frozenset(third)
 
+
+def _parse_imports(path: Path, module: str) -> list[str]:
+    """Every absolute name ``path`` imports (``import a.b``; ``from a import b`` gives ``a`` and ``a.b``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    names: list[str] = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            for alias in node.names:
-                add(alias.name)
+            names.extend(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base_parts = package.split(".")
@@ -164,10 +168,52 @@ def _imports_cached(path_s: str, module: str, _mtime_ns: int, _size: int) -> tup
                 base = ".".join(base_parts + ([node.module] if node.module else []))
             else:
                 base = node.module or ""
-            add(base)
-            for alias in node.names:
-                add(f"{base}.{alias.name}")
-    return frozenset(project), frozenset(third)
+            names.append(base)
+            names.extend(f"{base}.{alias.name}" for alias in node.names)
+    return sorted(set(names))
+
+
+#: The parsed import names of every project file, by path, module, mtime and size, kept on disk
+#: between processes (parsing the ~40 sources of the FMUs is most of ``cosim validate --no-init``).
+_IMPORT_INDEX_FILE = "import_index_v1.json"
+_import_index: dict[str, list[str]] | None = None
+_import_index_dirty = False
+
+
+def _import_names(path_s: str, module: str, mtime_ns: int, size: int) -> list[str]:
+    global _import_index, _import_index_dirty
+    if _import_index is None:
+        try:
+            loaded = json.loads((user_cache_dir("build") / _IMPORT_INDEX_FILE).read_text(encoding="utf-8"))
+            _import_index = loaded if isinstance(loaded, dict) else {}
+        except (OSError, ValueError):
+            _import_index = {}
+    key = f"{path_s}|{module}|{mtime_ns}|{size}"
+    names = _import_index.get(key)
+    if not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
+        names = _parse_imports(Path(path_s), module)
+        _import_index = {k: v for k, v in _import_index.items() if not k.startswith(path_s + "|")}
+        _import_index[key] = names
+        _import_index_dirty = True
+    return names
+
+
+def _save_import_index() -> None:
+    """Write the index if it changed, atomically (a concurrent writer's version may win: both are valid)."""
+    global _import_index_dirty
+    index = _import_index
+    if not _import_index_dirty or index is None:
+        return
+    _import_index_dirty = False
+    folder = user_cache_dir("build")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".import_index_", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(index, fh)
+        os.replace(tmp, folder / _IMPORT_INDEX_FILE)
+    except OSError:  # a read-only cache only costs the parse next time
+        pass
 
 
 def project_closure(module: str) -> tuple[dict[str, Path], set[str]]:
@@ -192,6 +238,7 @@ def project_closure(module: str) -> tuple[dict[str, Path], set[str]]:
         project, others = _imports_of(path, name)
         todo.extend(project)
         third |= others
+    _save_import_index()
     return found, third
 
 

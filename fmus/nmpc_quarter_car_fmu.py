@@ -84,7 +84,6 @@ from mr_cosim.components.terrain.slope import check_slope
 from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.vehicle.closed_loop import QuarterCarPlant, passive_output_scales, simulate_closed_loop
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
-from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.mr_damper_fmu import load_damper_table
 from mr_cosim.fmus.nmpc_common import (
     N_PREVIEW_MAX,
@@ -96,6 +95,7 @@ from mr_cosim.fmus.nmpc_common import (
     solver_parameters,
 )
 from mr_cosim.fmus.slave_base import ParameterError
+from mr_cosim.fmus.soil_plut import soil_plut
 from mr_cosim.fmus.variables import array_names, input_, output, parameter
 
 PREDICTIONS = ("on_road", "off_road")
@@ -323,16 +323,7 @@ class QuarterCarNMPCController(NMPCControllerSlave):
         self.start(built_controller(self, tuple(files), build), s, {"I_cmd": s.i_passive_A})
 
     def _plut(self) -> Any:
-        soil = str(self.values["soil"])
-        if soil not in soil_names():
-            raise ParameterError("soil", f"one of {list(soil_names())}", soil)
-        if str(self.values["plut_file"]):
-            path = self.data_file("plut_file")
-            try:
-                return load_plut(path, expected_soil=soil)
-            except (OSError, ValueError) as exc:
-                raise ParameterError("plut_file", f"a P-LUT file for soil {soil!r} ({exc})", path) from None
-        return cached_plut(soil, progress=False)
+        return soil_plut(self)
 
     # ------------------------------------------------------------------ stepping
     def measured_state(self) -> np.ndarray:

@@ -17,8 +17,8 @@ from mr_cosim.components.control.traction import TractionController as _Drive
 from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
 from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.terrain.wheel_longitudinal import OMEGA_30KMH_RAD_S
-from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.soil_plut import CODEGEN_DESCRIPTION, soil_plut
 from mr_cosim.fmus.variables import input_, output, parameter
 
 _IN = ("V_slope", "F_z")
@@ -40,6 +40,7 @@ class TractionController(SubsystemSlave):
         ),
         parameter("slope", 0.0, "rad", f"terrain slope (normal load F_z cos slope), |slope| <= {MAX_SLOPE_DEG:g} deg"),
         parameter("T_max", 1500.0, "N.m", "maximum wheel torque"),
+        parameter("codegen", True, "1", CODEGEN_DESCRIPTION, type="Boolean"),
         parameter("omega_max", OMEGA_30KMH_RAD_S, "rad/s", "maximum wheel angular velocity (profile 1 = 30 km/h)"),
         parameter(
             "slip_target",
@@ -56,9 +57,6 @@ class TractionController(SubsystemSlave):
     )
 
     def initialise(self) -> None:
-        soil_name = str(self.values["soil"])
-        if soil_name not in soil_names():
-            raise ParameterError("soil", f"one of {list(soil_names())}", soil_name)
         try:
             theta = check_slope(float(self.values["slope"]))
         except ValueError as exc:
@@ -66,14 +64,7 @@ class TractionController(SubsystemSlave):
         target = self.positive("slip_target", allow_zero=True)
         if target > MAX_SLIP_TARGET:
             raise ParameterError("slip_target", f"0 (peak pull) or a slip in (0, {MAX_SLIP_TARGET}]", target)
-        if str(self.values["plut_file"]):
-            path = self.data_file("plut_file")
-            try:
-                plut = load_plut(path, expected_soil=soil_name)
-            except (OSError, ValueError) as exc:
-                raise ParameterError("plut_file", f"a P-LUT file for soil {soil_name!r} ({exc})", path) from None
-        else:
-            plut = cached_plut(soil_name, progress=False)
+        plut = soil_plut(self, codegen=bool(self.values["codegen"]))
         self.drive = _Drive(
             plut,
             T_max_Nm=self.positive("T_max"),
@@ -95,7 +86,8 @@ class TractionController(SubsystemSlave):
         )
 
     def step(self, t: float, dt: float) -> None:
-        self.refresh_outputs()
+        if self._outputs_stale:  # a get since the last set evaluated the command for these inputs
+            self.refresh_outputs()
 
     def get_internal_state(self) -> Any:
         return {}

@@ -28,8 +28,8 @@ from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
 from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S
 from mr_cosim.components.vehicle.quarter_car import QuarterCarParams
-from mr_cosim.datafiles import cached_plut, load_plut
 from mr_cosim.fmus.slave_base import ParameterError, SubsystemSlave
+from mr_cosim.fmus.soil_plut import CODEGEN_DESCRIPTION, soil_plut
 from mr_cosim.fmus.variables import input_, output, parameter
 
 _DEFAULT = QuarterCarParams()
@@ -52,6 +52,7 @@ class TyreSoil(SubsystemSlave):
         parameter(
             "slope", 0.0, "rad", f"terrain slope along the travel, uphill positive, |slope| <= {MAX_SLOPE_DEG:g} deg"
         ),
+        parameter("codegen", True, "1", CODEGEN_DESCRIPTION, type="Boolean"),
         parameter("m_s", _DEFAULT.m_s, "kg", "sprung (quarter body) mass, Table 4.1"),
         parameter("m_us", _DEFAULT.m_us, "kg", "unsprung (wheel) mass, Table 4.1"),
         parameter("K_c", _DEFAULT.K_c, "N/m", "suspension spring stiffness, Table 4.1"),
@@ -104,9 +105,6 @@ class TyreSoil(SubsystemSlave):
     )
 
     def initialise(self) -> None:
-        soil_name = str(self.values["soil"])
-        if soil_name not in soil_names():
-            raise ParameterError("soil", f"one of {list(soil_names())}", soil_name)
         try:
             self.theta = check_slope(float(self.values["slope"]))
         except ValueError as exc:
@@ -114,14 +112,7 @@ class TyreSoil(SubsystemSlave):
         params = QuarterCarParams(
             m_s=self.positive("m_s"), m_us=self.positive("m_us"), K_c=self.positive("K_c"), g=self.positive("g")
         )
-        if str(self.values["plut_file"]):
-            path = self.data_file("plut_file")
-            try:
-                plut = load_plut(path, expected_soil=soil_name)
-            except (OSError, ValueError) as exc:
-                raise ParameterError("plut_file", f"a P-LUT file for soil {soil_name!r} ({exc})", path) from None
-        else:
-            plut = cached_plut(soil_name, progress=False)
+        plut = soil_plut(self, codegen=bool(self.values["codegen"]))
         self.plut = plut
         v_stick = self.positive("v_stick")
         if v_stick >= V_EPS_M_S:

@@ -17,6 +17,7 @@ Compiler: ``$CC`` if set, else ``cc``, ``gcc`` or ``clang`` on the PATH.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import logging
 import os
@@ -90,14 +91,82 @@ def compile_functions(
     functions: Sequence[ca.Function], prefix: str = "nmpc", cache_dir: str | os.PathLike[str] | None = None
 ) -> list[ca.Function] | None:
     """Compiled twins of ``functions`` (module docstring), or ``None`` (keep the interpreted ones)."""
+    lib = _library(functions, prefix, cache_dir, "the NMPC solver runs interpreted")
+    return None if lib is None else [ca.external(f.name(), str(lib)) for f in functions]
+
+
+def compile_scalar(
+    function: ca.Function, prefix: str, cache_dir: str | os.PathLike[str] | None = None
+) -> ScalarKernel | None:
+    """A :class:`ScalarKernel` running ``function`` (scalar inputs and outputs) as compiled C, or
+    ``None`` (no compiler, codegen off, or the compile failed: one warning, keep the interpreted)."""
+    for kind, sizes in (("input", function.sparsity_in), ("output", function.sparsity_out)):
+        n = function.n_in() if kind == "input" else function.n_out()
+        if any(sizes(i).numel() != 1 or sizes(i).nnz() != 1 for i in range(n)):
+            raise ValueError(f"compile_scalar: every {kind} of {function.name()} must be a dense scalar")
+    lib = _library([function], prefix, cache_dir, f"{prefix} runs interpreted")
+    if lib is None:
+        return None
+    try:
+        return ScalarKernel(lib, function)
+    except (OSError, AttributeError) as exc:
+        _warn_once(f"load:{lib}", f"loading {lib.name} failed ({exc}): {prefix} runs interpreted (same results)")
+        return None
+
+
+class ScalarKernel:
+    """``kernel(*floats) -> tuple of floats``: one casadi-generated C function called through ctypes.
+
+    casadi's own ``external`` costs about 20 us per call from Python in argument conversion; the
+    generated entry point called directly with preallocated buffers costs about 1-2 us.  The call
+    holds the GIL (``PyDLL``), so a kernel shared by FMU instances on several threads is safe.
+    """
+
+    def __init__(self, lib: Path, function: ca.Function) -> None:
+        self.name = function.name()
+        self.library = lib
+        dll = ctypes.PyDLL(str(lib))
+        fn = getattr(dll, self.name)
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+        n_in, n_out = function.n_in(), function.n_out()
+        dbl = ctypes.c_double
+        self._x = (dbl * max(n_in, 1))()
+        self._y = (dbl * max(n_out, 1))()
+        ptr = ctypes.POINTER(dbl)
+        self._arg = (ptr * max(function.sz_arg(), 1))(
+            *[ctypes.cast(ctypes.byref(self._x, 8 * i), ptr) for i in range(n_in)]
+        )
+        self._res = (ptr * max(function.sz_res(), 1))(
+            *[ctypes.cast(ctypes.byref(self._y, 8 * i), ptr) for i in range(n_out)]
+        )
+        self._iw = (ctypes.c_longlong * max(function.sz_iw(), 1))()
+        self._w = (dbl * max(function.sz_w(), 1))()
+        self._fn, self._n_in, self._n_out = fn, n_in, n_out
+        self._keep = dll
+
+    def __call__(self, *args: float) -> tuple[float, ...]:
+        x = self._x
+        for i, v in enumerate(args):
+            x[i] = v
+        if self._fn(self._arg, self._res, self._iw, self._w, 0):
+            raise RuntimeError(f"compiled {self.name} returned an error")
+        return tuple(self._y[: self._n_out])
+
+    def __reduce__(self):  # noqa: ANN204 - a loaded library does not pickle; rebuild from the file
+        raise TypeError("a ScalarKernel holds a loaded library and cannot be pickled")
+
+
+def _library(
+    functions: Sequence[ca.Function], prefix: str, cache_dir: str | os.PathLike[str] | None, fallback: str
+) -> Path | None:
+    """The cached shared library of ``functions`` (compiled when missing), or ``None`` with one
+    warning ending in ``fallback`` (no compiler, codegen disabled, compile failed)."""
     if not codegen_enabled():
         return None
     cc = find_compiler()
     if cc is None:
-        _warn_once(
-            "cc",
-            "no C compiler found (set CC or install cc/gcc): the NMPC solver runs interpreted (same results, slower)",
-        )
+        _warn_once("cc", f"no C compiler found (set CC or install cc/gcc): {fallback} (same results, slower)")
         return None
     source = generate_source(functions)
     folder = Path(cache_dir) if cache_dir is not None else codegen_cache_dir()
@@ -105,13 +174,10 @@ def compile_functions(
     try:
         if not lib.is_file():
             _compile(source, lib, cc)
-        return [ca.external(f.name(), str(lib)) for f in functions]
+        return lib
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        _warn_once(
-            f"fail:{lib}",
-            f"compiling {lib.name} failed ({first}): the NMPC solver runs interpreted (same results, slower)",
-        )
+        _warn_once(f"fail:{lib}", f"compiling {lib.name} failed ({first}): {fallback} (same results, slower)")
         return None
 
 

@@ -41,11 +41,13 @@ def test_measured_profile_is_linear_between_samples_and_refuses_past_the_end():
 
 
 def test_shipped_example_profile_is_what_its_generator_writes(tmp_path):
-    """The shipped file is reproducible from its documented command (same numbers, to the last bit)."""
+    """The shipped file is reproducible from its documented command: the same distances, and heights
+    to 1e-12 m (a sum of sinusoids whose last bits follow the machine's libm and numpy kernels; a
+    picometre is nine orders below the profile's millimetre features)."""
     made = write_example_profile(tmp_path / "p.csv")
     shipped = read_road_profile(PROFILE)
     np.testing.assert_array_equal(shipped.distance_m, made.distance_m)
-    np.testing.assert_array_equal(shipped.height_m, made.height_m)
+    np.testing.assert_allclose(shipped.height_m, made.height_m, rtol=0.0, atol=1e-12)
     assert shipped.end_m == EXAMPLE["length_m"]
     assert "NOT a measurement" in PROFILE.read_text().splitlines()[0]
 

@@ -66,7 +66,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mr_cosim.components.terrain.soil import DEFAULT_WHEEL, Soil, Wheel
 
-__all__ = ["RigidWheelModel", "WheelForces", "PRESSURE_FORMS", "slip_magnitude"]
+__all__ = ["FLOAT_OPS", "RigidWheelModel", "WheelForces", "PRESSURE_FORMS", "slip_magnitude"]
 
 PRESSURE_FORMS: tuple[str, ...] = ("bekker", "thesis_printed")
 
@@ -124,6 +124,9 @@ class RigidWheelModel:
         object.__setattr__(self, "_uf", 1.0 - v * v)  # front zone: theta = theta_M + L1 u
         object.__setattr__(self, "_ur", v * v)  # rear zone: theta = theta_r + L2 u
         object.__setattr__(self, "_wq", 2.0 * v * wv)  # weights for both zones
+        for name in ("_uf", "_ur", "_wq"):  # the scalar path loops over plain floats
+            object.__setattr__(self, name + "_list", getattr(self, name).tolist())
+        object.__setattr__(self, "_kernel", None)
         s, R, b = self.soil, self.wheel.radius_m, self.wheel.width_m
         if self.pressure_form == "bekker":
             kp = (s.k_c_N_per_m_n1 / b + s.k_phi_N_per_m_n2) * R**s.n
@@ -222,53 +225,87 @@ class RigidWheelModel:
         return W, Fx, T
 
     def forces_scalar(self, z_m: float, sr: float) -> tuple[float, float, float]:
-        """Fast single-wheel path of :meth:`forces` for Python floats: (W [N], F_x [N], T [N m]).
+        """:meth:`forces` for one wheel and Python floats: (W [N], F_x [N], T [N m]).
 
-        Same quadrature and formulas, written to keep the per-call numpy overhead small
-        (the P-LUT online path for one wheel).
+        Runs the compiled twin installed by :meth:`use_scalar_kernel` when there is one, else
+        :meth:`forces_arith` on Python floats (same quadrature, summed node by node).
+        """
+        kernel = self._kernel  # type: ignore[attr-defined]
+        if kernel is not None:
+            return kernel(float(z_m), float(sr))
+        z = float(z_m)
+        if z <= 0.0:  # lift-off (correction 6); forces_arith gives the same zeros, slower
+            return 0.0, 0.0, 0.0
+        return self.forces_arith(z, float(sr), FLOAT_OPS)
+
+    def forces_arith(self, z_m, sr, op):  # noqa: ANN001, ANN201 - floats or casadi SX
+        """(W [N], F_x [N], T [N m]) of Eqs. 5.5-5.13 as plain arithmetic on scalars.
+
+        ``op`` supplies ``cos, sin, acos, expm1, copysign, fabs, fmax, fmin`` for the scalar
+        type: :data:`FLOAT_OPS` for Python floats, casadi's functions for SX symbols (the
+        compiled kernel is generated from this same code).  No branch depends on ``z`` or ``sr``,
+        so one expression covers every case: ``z <= 0`` gives zero-length zones and exact zeros.
         """
         R, b = self.wheel.radius_m, self.wheel.width_m
         soil = self.soil
-        z = min(max(float(z_m), 0.0), R)
-        if z <= 0.0:
-            return 0.0, 0.0, 0.0
-        th0 = math.acos(1.0 - z / R)
+        z = op.fmin(op.fmax(z_m, 0.0), R)
+        th0 = op.acos(1.0 - z / R)
         lam = soil.rebound_ratio
-        thr = -math.acos(1.0 - lam * z / R) if lam > 0.0 else 0.0
-        sr_f = float(sr)
-        sm = sr_f if sr_f >= 0.0 else -sr_f / (1.0 - sr_f)
-        sm = 1.0 if sm > 1.0 else sm
+        thr = -op.acos(1.0 - lam * z / R) if lam > 0.0 else 0.0
+        neg = op.fmin(sr, 0.0)
+        sm = op.fmin(op.fmax(sr, 0.0) - neg / (1.0 - neg), 1.0)  # slip_magnitude (correction 5)
         thM = (soil.c1 + soil.c2 * sm) * th0
-        L1 = th0 - thM
-        L2 = thM - thr
-        uf = self._uf  # type: ignore[attr-defined]
-        ur = self._ur  # type: ignore[attr-defined]
-        w = self._wq  # type: ignore[attr-defined]
-        th_front = thM + L1 * uf
-        th = np.concatenate((th_front, thr + L2 * ur))
-        ph = np.concatenate((th_front, th0 - L1 * ur))
-        c0 = math.cos(th0)
-        arg = np.cos(ph)
-        arg -= c0
-        np.maximum(arg, 0.0, out=arg)
-        p = arg**soil.n
-        p *= self._kp  # type: ignore[attr-defined]
-        j = th0 - th
-        sth = np.sin(th)
-        j -= (1.0 - sr_f) * (math.sin(th0) - sth)
-        j *= R
-        shear = np.expm1(np.abs(j) * (-1.0 / soil.k_x_m))
-        np.copysign(shear, j, out=shear)  # sign(j) (1 - exp(-|j|/k_x)) = sign(j) |expm1|
-        tau = p * self._tanphi  # type: ignore[attr-defined]
-        tau += soil.c_Pa
-        tau *= shear
-        cth = np.cos(th)
-        if self.wheel.void_ratio != 0.0:
-            p = (1.0 - self.wheel.void_ratio) * p
-        wl = np.concatenate((L1 * w, L2 * w))
-        a = wl * p
-        bt = wl * tau
-        W = float(a @ cth + bt @ sth)
-        Fx = float(bt @ cth - a @ sth)
-        T = float(bt.sum())
+        L1, L2 = th0 - thM, thM - thr
+        c0, s0 = op.cos(th0), op.sin(th0)
+        kp, n, tanphi, c = self._kp, soil.n, self._tanphi, soil.c_Pa  # type: ignore[attr-defined]
+        keep, a1, ikx = 1.0 - self.wheel.void_ratio, 1.0 - sr, -1.0 / soil.k_x_m
+        cos, sin, fmax = op.cos, op.sin, op.fmax
+        W = Fx = T = 0.0
+        for front, nodes, L in ((True, self._uf_list, L1), (False, self._ur_list, L2)):  # type: ignore[attr-defined]
+            for u, w in zip(nodes, self._wq_list):  # type: ignore[attr-defined]
+                th = thM + L1 * u if front else thr + L2 * u
+                ct, st = cos(th), sin(th)
+                p = kp * fmax((ct if front else cos(th0 - L1 * u)) - c0, 0.0) ** n  # Eq. 5.5, two zones
+                j = R * ((th0 - th) - a1 * (s0 - st))  # Eq. 5.11 (correction 2)
+                tau = (c + p * tanphi) * op.copysign(op.expm1(op.fabs(j) * ikx), j)  # Eq. 5.10 (correction 4)
+                wl, pn = w * L, keep * p
+                W += wl * (pn * ct + tau * st)
+                Fx += wl * (tau * ct - pn * st)
+                T += wl * tau
         return R * b * W, R * b * Fx, R * R * b * T
+
+    def use_scalar_kernel(self, kernel) -> None:  # noqa: ANN001
+        """Route :meth:`forces_scalar` through ``kernel(z, sr) -> (W, F_x, T)``, a compiled twin
+        of :meth:`forces_arith` (``None`` restores the interpreted path)."""
+        object.__setattr__(self, "_kernel", kernel)
+
+    @property
+    def scalar_kernel(self):  # noqa: ANN201
+        """The installed compiled twin of :meth:`forces_arith`, or None."""
+        return self._kernel  # type: ignore[attr-defined]
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_kernel"] = None  # a loaded library does not pickle; the copy runs interpreted
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+
+class _FloatOps:
+    """The scalar functions :meth:`RigidWheelModel.forces_arith` needs, for Python floats."""
+
+    cos, sin, acos, expm1, copysign, fabs = math.cos, math.sin, math.acos, math.expm1, math.copysign, abs
+
+    @staticmethod
+    def fmax(a: float, b: float) -> float:
+        return a if a > b else b
+
+    @staticmethod
+    def fmin(a: float, b: float) -> float:
+        return a if a < b else b
+
+
+#: :class:`_FloatOps`: ``op`` of :meth:`RigidWheelModel.forces_arith` for Python floats.
+FLOAT_OPS = _FloatOps()

@@ -9,7 +9,8 @@ obtained by re-stepping the group with it, ``r = hx - x``.
   ω_k = −ω_{k−1} · r_{k−1}ᵀ(r_k − r_{k−1}) / ‖r_k − r_{k−1}‖².
 - :class:`IQNILS`: interface quasi-Newton with inverse Jacobian from least squares
   (Degroote et al. 2009): V = [Δr], W = [Δx̃]; c = argmin ‖V c + r_k‖; x ← x̃_k + W c, with the
-  secant pairs of the last ``reuse_steps`` macro steps kept.
+  secant pairs of the last ``reuse_steps`` macro steps kept (:meth:`IQNILS.drop_kept` forgets
+  them, for a step that restarts without them).
 """
 
 from __future__ import annotations
@@ -28,6 +29,10 @@ class Relaxation:
 
     def update(self, x: np.ndarray, hx: np.ndarray, r: np.ndarray) -> np.ndarray:
         return x + self.omega0 * r
+
+    def drop_kept(self) -> bool:
+        """Forget what was kept from earlier macro steps; True if there was anything (none here)."""
+        return False
 
     def end_step(self) -> None:
         pass
@@ -83,6 +88,12 @@ class IQNILS(Relaxation):
         V, W = V[: self.size], W[: self.size]
         c, *_ = np.linalg.lstsq(np.array(V).T, -rs, rcond=1e-12)
         return hx + np.array(W).T @ c
+
+    def drop_kept(self) -> bool:
+        """Forget the pairs kept from earlier steps; True if there were any."""
+        had = bool(self.old)
+        self.old.clear()
+        return had
 
     def end_step(self) -> None:
         if self.reuse_steps and self.V:

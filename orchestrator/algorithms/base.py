@@ -24,6 +24,8 @@ class StepStatistics:
     iterations: np.ndarray
     nonconverged_steps: int = 0
     max_residual: float = 0.0
+    #: iterative steps restarted without the IQN-ILS pairs kept from earlier steps
+    reuse_restarts: int = 0
     first_nonconverged_times: list[float] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
@@ -38,6 +40,8 @@ class StepStatistics:
             "max_final_residual_scaled": float(self.max_residual),
             "notes": list(self.notes),
         }
+        if self.reuse_restarts:
+            out["reuse_restarts"] = int(self.reuse_restarts)
         if self.first_nonconverged_times:
             out["first_nonconverged_times_s"] = self.first_nonconverged_times[:10]
         return out

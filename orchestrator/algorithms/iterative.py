@@ -38,6 +38,9 @@ from mr_cosim.orchestrator.fmu_instance import double_view
 from mr_cosim.orchestrator.graph import AlgebraicLoopError, coupling_edges, default_group, stepping_order
 
 _GROUP = "<group>"
+#: Sweeps after which a step still unconverged restarts without the IQN-ILS pairs kept from
+#: earlier steps (a step that can use them converges in 2-3).
+RETRY_AFTER = 8
 
 
 class _GroupUnit:
@@ -251,7 +254,9 @@ class Iterative(MasterAlgorithm):
                     status = get_state(c, ref)
                     if status > 1:
                         m._fail("fmi2GetFMUstate", status, m.time)
-            for k in range(1, spec.max_iterations + 1):
+            x_first, limit = x, spec.max_iterations
+            while k < limit:
+                k += 1
                 if k > 1 or first is None:
                     hx = self.sweep(x, t, k > 1)
                 scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]  # |r| / s
@@ -263,6 +268,15 @@ class Iterative(MasterAlgorithm):
                 if res <= 1.0:
                     converged = True
                     break
+                if k == RETRY_AFTER and limit == spec.max_iterations and self.accel.drop_kept():
+                    # the secant pairs kept from earlier steps describe another operating point
+                    # (a contact or stick-slip switch): restart this step from its first guess
+                    # without them, with a full iteration budget
+                    x, limit = x_first, k + spec.max_iterations
+                    self.accel.start_step(np.array(scale))
+                    accel_started = True
+                    self.stats.reuse_restarts += 1
+                    continue
                 if not accel_started:  # a step converging in its first pass needs no update state
                     self.accel.start_step(np.array(scale))
                     accel_started = True

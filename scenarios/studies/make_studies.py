@@ -69,9 +69,9 @@ def measured_damper(doc: dict[str, Any]) -> dict[str, Any]:
 
 ITERATIVE = {"name": "iterative", "acceleration": "iqn-ils", "rtol": 1e-6, "atol": 1e-9, "max_iterations": 20}
 #: Off-road coupling of scenarios/offroad_slope*.json (the NMPC slope runs): the quasi-static tyre
-#: unblended, no IQN-ILS secant reuse across macro steps, 30 iterations -- used for every off-road
+#: unblended, IQN-ILS secant pairs of the last 2 macro steps reused, 30 iterations -- used for every off-road
 #: case here so the passive, PID and NMPC runs differ only in the controller.
-ITERATIVE_OFFROAD = {**ITERATIVE, "max_iterations": 30, "reuse_steps": 0, "unblended": ["tyre"]}
+ITERATIVE_OFFROAD = {**ITERATIVE, "max_iterations": 30, "reuse_steps": 2, "unblended": ["tyre"]}
 
 #: Controller parameters per case label.  PID and adaptive PID gains are the ones ``cosim tune``
 #: found for the quarter car (Eqs. 6.3 and 6.7, seed 0), copied from
