@@ -35,7 +35,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mr_cosim.components.road.preview import preview_heights
+from mr_cosim.components.road.preview import preview_offsets
 from mr_cosim.components.road.profiles import (
     RISE_LENGTH_M,
     ROUND_BUMP_FALL_LENGTH_M,
@@ -170,6 +170,8 @@ class RoadSource(SubsystemSlave):
         self.spacing_s = self.positive("preview_spacing")
         self.lag_s = self.rear_delay_s if bool(self.values["rear_axle"]) else 0.0
         self._preview_names = array_names("preview", N_PREVIEW)
+        # preview_times' offsets, checked and built once (t + offsets gives its same floats per step)
+        self._preview_offsets = preview_offsets(N_PREVIEW, self.spacing_s, first_index=1)
         #: output group -> its output names; value reference -> group (built once)
         self._group_names: dict[str, tuple[str, ...]] = {n: (n,) for n in SCALAR_OUTPUTS}
         self._group_names[_PREVIEW] = tuple(self._preview_names)
@@ -195,9 +197,8 @@ class RoadSource(SubsystemSlave):
         elif group == "Zdot_r_rear":
             values["Zdot_r_rear"] = float(self.road.rate(self._t_out - self.rear_delay_s))
         else:
-            ahead = preview_heights(self.road, t_axle, N_PREVIEW, self.spacing_s, first_index=1)
-            for name, value in zip(self._preview_names, np.asarray(ahead, dtype=float).tolist()):
-                values[name] = value
+            ahead = np.asarray(self.road.height(t_axle + self._preview_offsets), dtype=float)  # preview_heights
+            values.update(zip(self._preview_names, ahead.tolist()))
 
     def step(self, t: float, dt: float) -> None:
         self._t_out = t + dt
