@@ -33,6 +33,11 @@ def main() -> int:
         "cosim --help": _cosim() + ["--help"],
         "cosim validate --help": _cosim() + ["validate", "--help"],
         "cosim validate --no-init (bad file)": _cosim() + ["validate", "--no-init", str(REPO / "no-such.json")],
+        # the real check: scenario model, FMU builds found by content hash, modelDescription.xml reads
+        "cosim validate --no-init quarter_car_bump": _cosim()
+        + ["validate", "--no-init", str(REPO / "scenarios" / "quarter_car_bump.json")],
+        "cosim validate --no-init offroad_slope": _cosim()
+        + ["validate", "--no-init", str(REPO / "scenarios" / "offroad_slope.json")],
     }
     times: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.runs):  # interleaved, so machine load affects every case alike

@@ -181,3 +181,29 @@ def test_without_a_c_compiler_errors_surface_as_discard(tmp_path, monkeypatch):
         assert any("input 'F_d'" in m for _, _, m in inst.messages)
     finally:
         inst.free()
+
+
+def test_import_index_survives_a_corrupt_file_and_follows_edits(tmp_path, monkeypatch):
+    """The on-disk index of parsed imports only saves work: a corrupt index is re-parsed, an entry
+    of another file version is not used, and the closure is the one parsing gives."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("MR_COSIM_CACHE", str(tmp_path / "mr-cosim"))
+    monkeypatch.setattr(builder, "_import_index", None)
+    builder._imports_cached.cache_clear()
+    module = "mr_cosim.fmus.tyre_soil_fmu"
+    want = builder.project_closure(module)
+    index = builder.user_cache_dir("build") / builder._IMPORT_INDEX_FILE
+    assert index.is_file()
+    index.write_text("{not json")
+    monkeypatch.setattr(builder, "_import_index", None)
+    builder._imports_cached.cache_clear()
+    assert builder.project_closure(module) == want
+    # a stale entry (same path, another mtime) is replaced, not used
+    path = builder._module_path(module)
+    st = path.stat()
+    names = builder._import_names(str(path), module, st.st_mtime_ns + 1, st.st_size)
+    assert names == builder._parse_imports(path, module)
+    assert not [
+        k for k in builder._import_index if k.startswith(f"{path}|") and k.endswith(f"|{st.st_mtime_ns}|{st.st_size}")
+    ]
+    builder._imports_cached.cache_clear()
