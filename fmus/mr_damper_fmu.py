@@ -12,6 +12,11 @@ model force at the inputs and that state.  ``F_d`` is positive when it resists e
 (``x_rel = Z_s - Z_us``, ``v_rel = Zdot_s - Zdot_us``).  The full FMU state (current lag,
 previous velocity, acceleration sign, Bouc-Wen y and z, energy, clip count) is saved by
 ``fmi2GetFMUstate``.
+
+With ``codegen`` (the default) a Bouc-Wen damper runs its step and force as C generated from the
+same arithmetic (:mod:`mr_cosim.components.damper.bouc_wen_step`), compiled once into the codegen
+cache (:func:`mr_cosim.codegen.compile_scalar`); a compiled step that does not converge is redone
+by the interpreted Brent path, and without a C compiler the damper runs interpreted throughout.
 """
 
 from __future__ import annotations
@@ -21,7 +26,9 @@ from typing import Any
 
 from pythonfmu.enums import Fmi2Status
 
+from mr_cosim.codegen import ScalarKernel, compile_scalar
 from mr_cosim.components.damper import mr_damper as damper_model
+from mr_cosim.components.damper.bouc_wen_step import bouc_wen_force_function, bouc_wen_step_function
 from mr_cosim.components.damper.current_lag import CURRENT_MAX_A, CURRENT_MIN_A, SUPPLY_VOLTAGE_V, TAU_S
 from mr_cosim.components.damper.models import F_MAX_N
 from mr_cosim.components.damper.mr_damper import BW_MAX_SUBSTEP_S, MODEL_NAMES, DamperTable
@@ -58,6 +65,40 @@ def load_damper_table(path: str, model: str, parameter_name: str = "data_file") 
     return table
 
 
+def _table_key(table: DamperTable) -> tuple:
+    return (
+        table.model,
+        tuple(table.current_A.tolist()),
+        tuple((n, tuple(table.params[n].tolist())) for n in table.names),
+    )
+
+
+_KERNELS: dict[tuple, ScalarKernel | None] = {}
+
+
+def _bouc_wen_kernel(kind: str, table: DamperTable, number: int, constant: float) -> ScalarKernel | None:
+    # one kernel per table and (sub-step count, tau) or f_max in the process, shared by the
+    # instances (a call holds the GIL, so its buffers are never used by two at once)
+    key = (kind, _table_key(table), number, constant)
+    if key not in _KERNELS:
+        if kind == "step":
+            function = bouc_wen_step_function(table, number, constant)
+        else:
+            function = bouc_wen_force_function(table, constant)
+        _KERNELS[key] = compile_scalar(function, prefix=function.name())
+    return _KERNELS[key]
+
+
+def compile_bouc_wen(damper: damper_model.MRDamper) -> bool:
+    """Install compiled twins of ``damper``'s Bouc-Wen step and force; True when they run compiled."""
+    table, tau = damper.table, damper.tau_s
+    force = _bouc_wen_kernel("force", table, 0, damper.f_max_N)
+    if force is None:
+        return False
+    damper.use_bouc_wen_kernels(lambda n_sub: _bouc_wen_kernel("step", table, n_sub, tau), force)
+    return True
+
+
 class MRDamper(SubsystemSlave):
     """MR damper (thesis Chapter 3): force from deflection, rate and commanded current."""
 
@@ -78,6 +119,14 @@ class MRDamper(SubsystemSlave):
         parameter("voltage", SUPPLY_VOLTAGE_V, "V", "supply voltage of the energy integral, Eq. 8.2"),
         parameter("bw_max_substep", BW_MAX_SUBSTEP_S, "s", "largest backward-Euler sub-step of the Bouc-Wen states"),
         parameter("I_eff0", CURRENT_MIN_A, "A", "initial effective current"),
+        parameter(
+            "codegen",
+            True,
+            "1",
+            "BoucWen: compile the step and force to C once and cache them by a hash of the code "
+            "(interpreted, same results to rounding, without a C compiler; other models ignore it)",
+            type="Boolean",
+        ),
         input_("x_rel", 0.0, "m", "suspension deflection Z_s - Z_us (extension positive)"),
         input_("v_rel", 0.0, "m/s", "suspension deflection rate Zdot_s - Zdot_us"),
         input_("I_cmd", 0.0, "A", "commanded coil current (clipped to [I_min, I_max])"),
@@ -110,6 +159,8 @@ class MRDamper(SubsystemSlave):
             warn_on_clip=False,
             i_eff0_A=i_eff0,
         )
+        if model == "BoucWen" and bool(self.values["codegen"]):
+            compile_bouc_wen(self.damper)
         self.refresh_outputs()
         self._write_state_outputs()
 

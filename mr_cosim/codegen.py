@@ -128,28 +128,25 @@ class ScalarKernel:
         dll = ctypes.PyDLL(str(lib))
         fn = getattr(dll, self.name)
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+        fn.argtypes = None  # the arguments below are prebuilt ctypes objects: no per-call conversion
         n_in, n_out = function.n_in(), function.n_out()
         dbl = ctypes.c_double
         self._x = (dbl * max(n_in, 1))()
         self._y = (dbl * max(n_out, 1))()
         ptr = ctypes.POINTER(dbl)
-        self._arg = (ptr * max(function.sz_arg(), 1))(
-            *[ctypes.cast(ctypes.byref(self._x, 8 * i), ptr) for i in range(n_in)]
-        )
-        self._res = (ptr * max(function.sz_res(), 1))(
-            *[ctypes.cast(ctypes.byref(self._y, 8 * i), ptr) for i in range(n_out)]
-        )
-        self._iw = (ctypes.c_longlong * max(function.sz_iw(), 1))()
-        self._w = (dbl * max(function.sz_w(), 1))()
+        arg = (ptr * max(function.sz_arg(), 1))(*[ctypes.cast(ctypes.byref(self._x, 8 * i), ptr) for i in range(n_in)])
+        res = (ptr * max(function.sz_res(), 1))(*[ctypes.cast(ctypes.byref(self._y, 8 * i), ptr) for i in range(n_out)])
+        iw = (ctypes.c_longlong * max(function.sz_iw(), 1))()
+        w = (dbl * max(function.sz_w(), 1))()
+        self._call_args = tuple(ctypes.c_void_p(ctypes.addressof(b)) for b in (arg, res, iw, w)) + (ctypes.c_int(0),)
         self._fn, self._n_in, self._n_out = fn, n_in, n_out
-        self._keep = dll
+        self._keep = (dll, arg, res, iw, w)
 
     def __call__(self, *args: float) -> tuple[float, ...]:
-        x = self._x
-        for i, v in enumerate(args):
-            x[i] = v
-        if self._fn(self._arg, self._res, self._iw, self._w, 0):
+        if len(args) != self._n_in:
+            raise TypeError(f"compiled {self.name} takes {self._n_in} arguments, got {len(args)}")
+        self._x[: self._n_in] = args
+        if self._fn(*self._call_args):
             raise RuntimeError(f"compiled {self.name} returned an error")
         return tuple(self._y[: self._n_out])
 

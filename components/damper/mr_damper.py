@@ -265,6 +265,31 @@ class MRDamper:
         self._s: dict[str, float] = dict.fromkeys(STATE_KEYS, 0.0)
         self._s["i_eff_A"] = i0
         self._s["accel_sign"] = 1.0
+        self._step_compiler: Callable[[int], Any] | None = None
+        self._step_kernels: dict[int, Any] = {}
+        self._force_kernel: Any = None
+        #: Steps the compiled Bouc-Wen step did not converge and the Brent path redid.
+        self.kernel_fallbacks = 0
+
+    # ------------------------------------------------------------- compiled twins
+    def use_bouc_wen_kernels(self, step_compiler: Callable[[int], Any] | None, force_kernel: Any) -> None:
+        """Run the Bouc-Wen step and force through compiled twins (``None``, ``None``: interpreted).
+
+        ``step_compiler(n_sub)`` returns a kernel ``(x, v, y0, z0, i0, i_cmd, dt) -> (y, z, ok)``
+        of :func:`mr_cosim.components.damper.bouc_wen_step.bouc_wen_step_function` (or ``None``),
+        asked once per sub-step count; ``force_kernel(x, v, y, z, i_eff) -> (F,)`` is
+        :func:`~mr_cosim.components.damper.bouc_wen_step.bouc_wen_force_function`'s.
+        """
+        if self.model != "BoucWen" and (step_compiler is not None or force_kernel is not None):
+            raise ValueError(f"use_bouc_wen_kernels: the damper model is {self.model!r}, not 'BoucWen'")
+        self._step_compiler = step_compiler
+        self._step_kernels = {}
+        self._force_kernel = force_kernel
+
+    @property
+    def compiled(self) -> bool:
+        """True when the Bouc-Wen step and force run compiled."""
+        return self._step_compiler is not None and self._force_kernel is not None
 
     # ---------------------------------------------------------------- state I/O
     def get_state(self) -> dict[str, float]:
@@ -303,6 +328,8 @@ class MRDamper:
     # ------------------------------------------------------------------ physics
     def _force(self, x: float, v: float, p: Mapping[str, float], accel_sign: float, y: float, z: float) -> float:
         # x, v and the table row are floats (checked by the callers): plain math, no detection
+        if self._force_kernel is not None:
+            return self._force_kernel(x, v, y, z, self._s["i_eff_A"])[0]
         f = float(model_force(self.model, x, v, p, accel_sign=accel_sign, y=y, z=z, xp=MATH))
         return min(max(f, -self.f_max_N), self.f_max_N)
 
@@ -316,7 +343,8 @@ class MRDamper:
         v = _finite("v_rel", v_rel)
         s = self._s
         sign = accel_sign_update(v, s["v_prev_mps"], s["accel_sign"])
-        return self._force(x, v, self.params(), sign, s["bw_y_m"], s["bw_z_m"])
+        p = None if self._force_kernel is not None else self.params()
+        return self._force(x, v, p, sign, s["bw_y_m"], s["bw_z_m"])
 
     def step(self, x_rel: float, v_rel: float, i_cmd: float, dt: float) -> float:
         """Advance by ``dt`` [s] with inputs held and return the force ``F_d`` [N] at ``t + dt``.
@@ -345,19 +373,33 @@ class MRDamper:
         i0 = s["i_eff_A"]
         s["energy_J"] += float(lag_energy_J(i0, i_cmd_c, dt, self.tau_s, self.voltage_V))
         if self.model == "BoucWen":
-            n_sub = max(1, math.ceil(dt / self.bw_max_substep_s - 1e-9))
-            h = dt / n_sub
-            y, z, i_e = s["bw_y_m"], s["bw_z_m"], i0
-            for _ in range(n_sub):
-                i_e = lag_step(i_e, i_cmd_c, h, self.tau_s)
-                y, z = bouc_wen_backward_euler(x, v, y, z, self.table.at_scalar(i_e), h)
-            s["bw_y_m"], s["bw_z_m"] = y, z
-            s["i_eff_A"] = lag_step(i0, i_cmd_c, dt, self.tau_s)
-        else:
-            s["i_eff_A"] = lag_step(i0, i_cmd_c, dt, self.tau_s)
+            s["bw_y_m"], s["bw_z_m"] = self._bouc_wen_states(x, v, i0, i_cmd_c, dt)
+        s["i_eff_A"] = lag_step(i0, i_cmd_c, dt, self.tau_s)
         s["accel_sign"] = accel_sign_update(v, s["v_prev_mps"], s["accel_sign"])
         s["v_prev_mps"] = v
         s["time_s"] += dt
-        f = self._force(x, v, self.params(), s["accel_sign"], s["bw_y_m"], s["bw_z_m"])
+        p = None if self._force_kernel is not None else self.params()
+        f = self._force(x, v, p, s["accel_sign"], s["bw_y_m"], s["bw_z_m"])
         s["force_N"] = f
         return f
+
+    def _bouc_wen_states(self, x: float, v: float, i0: float, i_cmd: float, dt: float) -> tuple[float, float]:
+        """Bouc-Wen ``(y, z)`` [m] at ``t + dt``: ``n_sub`` backward-Euler sub-steps, each after
+        the current lag over the sub-step (compiled when installed, else Brent per sub-step)."""
+        s = self._s
+        n_sub = max(1, math.ceil(dt / self.bw_max_substep_s - 1e-9))
+        if self._step_compiler is not None:
+            kernel = self._step_kernels.get(n_sub, False)
+            if kernel is False:
+                kernel = self._step_kernels[n_sub] = self._step_compiler(n_sub)
+            if kernel is not None:
+                y, z, ok = kernel(x, v, s["bw_y_m"], s["bw_z_m"], i0, i_cmd, dt)
+                if ok:
+                    return y, z
+                self.kernel_fallbacks += 1
+        h = dt / n_sub
+        y, z, i_e = s["bw_y_m"], s["bw_z_m"], i0
+        for _ in range(n_sub):
+            i_e = lag_step(i_e, i_cmd, h, self.tau_s)
+            y, z = bouc_wen_backward_euler(x, v, y, z, self.table.at_scalar(i_e), h)
+        return y, z
