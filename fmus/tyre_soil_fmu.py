@@ -23,7 +23,7 @@ from typing import Any
 
 from mr_cosim.components.terrain.longitudinal_contact import DEFAULT_CONTACT, ContactSettings
 from mr_cosim.components.terrain.offroad_quarter_car import TyreSoilCorner
-from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N
+from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, EXACT_SINKAGE_RTOL
 from mr_cosim.components.terrain.slope import MAX_SLOPE_DEG, check_slope
 from mr_cosim.components.terrain.soil import soil_names
 from mr_cosim.components.terrain.wheel_longitudinal import V_EPS_M_S
@@ -59,6 +59,14 @@ class TyreSoil(SubsystemSlave):
         parameter("g", _DEFAULT.g, "m/s2", "gravitational acceleration"),
         parameter("sr_eq", 0.0, "1", "slip at which the static equilibrium (Z_us = 0) is taken"),
         parameter("tol", DEFAULT_ONLINE_TOL_N, "N", "online P-LUT load tolerance before the bisection fallback"),
+        parameter(
+            "sinkage_rtol",
+            EXACT_SINKAGE_RTOL,
+            "1",
+            "relative load residual |W - F_z| / F_z the accepted sinkage is refined to by secant steps "
+            "(a sinkage continuous in the load, which the iterative coupling needs); 0 keeps the P-LUT "
+            "value within tol (thesis Appendix D)",
+        ),
         parameter("V_x0", 0.0, "m/s", "initial wheel speed along the terrain"),
         parameter(
             "F_z_fixed",
@@ -133,6 +141,7 @@ class TyreSoil(SubsystemSlave):
             V0_m_s=self.finite("V_x0"),
             sr_eq=self.finite("sr_eq"),
             tol_N=self.positive("tol"),
+            exact_rtol=self.positive("sinkage_rtol", allow_zero=True) or None,
             contact=contact,
             weight_N=self.F_fixed if self.F_fixed > 0.0 else None,
         )

@@ -14,7 +14,7 @@ from mr_cosim.components.terrain.offroad_quarter_car import (
     static_equilibrium,
     wheel_centre_load_N,
 )
-from mr_cosim.components.terrain.plut import THESIS_LOADS_N, THESIS_SLIPS, generate_plut
+from mr_cosim.components.terrain.plut import EXACT_SINKAGE_RTOL, THESIS_LOADS_N, THESIS_SLIPS, generate_plut
 from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, static_sinkage
 from mr_cosim.components.terrain.soil import SOILS, TABLE_5_1_SOILS
 from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
@@ -67,9 +67,11 @@ def test_quasi_static_unsprung_sits_at_equilibrium_and_closes_the_loop(plut) -> 
     assert abs(s0.Z_us_m) < 1e-6 and s0.Zdot_us_m_s == 0.0
     for Z_s, F_d, sr in ((-0.01, 0.0, 0.1), (0.008, 150.0, 0.2), (-0.02, -300.0, 0.0)):
         s = q.step_coupled(Z_s, F_d, sr, DT)
-        # Eq. 5.24 with the unsprung displacement the step returns
-        assert s.F_z_N == pytest.approx(F_STATIC - P.K_c * (Z_s - s.Z_us_m) - F_d, abs=1e-6)
-        assert abs(s.W_N - s.F_z_N) <= q.tol_N and s.status == CONVERGED
+        # Eq. 5.24 with the unsprung displacement the step returns, to the loop's exact-sinkage
+        # tolerance (EXACT_SINKAGE_RTOL of the load); the soil reaction is that load
+        loop_tol = EXACT_SINKAGE_RTOL * F_STATIC * 1.5
+        assert s.F_z_N == pytest.approx(F_STATIC - P.K_c * (Z_s - s.Z_us_m) - F_d, abs=loop_tol)
+        assert s.W_N == s.F_z_N and s.status == CONVERGED
         assert np.isfinite(s.Zdot_us_m_s)
 
 
@@ -138,7 +140,9 @@ def test_corner_closes_the_loop_on_a_slope_and_climbs_slower(plut) -> None:
         a = flat.step(DT, 19.5, 0.0, Z_s_m=-0.004, F_d_N=30.0)
         b = up.step(DT, 19.5, th, Z_s_m=-0.004, F_d_N=30.0)
     for out in (a, b):
-        assert out.F_z_N == pytest.approx(F_STATIC - P.K_c * (-0.004 - out.Z_us_m) - 30.0, abs=1e-6)
+        assert out.F_z_N == pytest.approx(
+            F_STATIC - P.K_c * (-0.004 - out.Z_us_m) - 30.0, abs=1.5 * EXACT_SINKAGE_RTOL * F_STATIC
+        )
         assert all(math.isfinite(float(v)) for v in out)
     assert b.z_m < a.z_m  # smaller normal load on the slope
     assert b.Fx_N < a.Fx_N and b.V_x_m_s < a.V_x_m_s

@@ -46,7 +46,14 @@ from mr_cosim.components.terrain.longitudinal_contact import (
     LongitudinalContact,
     travel_slip,
 )
-from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, PLUT, WheelState
+from mr_cosim.components.terrain.plut import (
+    DEFAULT_ONLINE_TOL_N,
+    EXACT_SINKAGE_RTOL,
+    PLUT,
+    REFINE_STEPS,
+    WheelState,
+    exact_load_tol,
+)
 from mr_cosim.components.terrain.sinkage import CONVERGED, LIFT_OFF, static_sinkage
 from mr_cosim.components.terrain.slope import check_slope
 from mr_cosim.components.terrain.tyre_soil import RigidWheelModel
@@ -204,12 +211,16 @@ class QuasiStaticUnsprung:
         params: quarter-car parameters (mr_cosim.components.vehicle.quarter_car).
         sr_eq: slip at which the static equilibrium (the zero of Z_us) is taken.
         tol_N: online P-LUT tolerance [N].
+        exact_rtol: refine the sinkage to ``|W - F_z| <= exact_rtol F_z`` (default
+            :data:`~mr_cosim.components.terrain.plut.EXACT_SINKAGE_RTOL`; ``None``: keep the P-LUT
+            value within ``tol_N``, thesis Appendix D; :meth:`mr_cosim.components.terrain.plut.PLUT.evaluate_scalar`).
     """
 
     plut: PLUT
     params: QuarterCarParams = QuarterCarParams()
     sr_eq: float = 0.0
     tol_N: float = DEFAULT_ONLINE_TOL_N
+    exact_rtol: float | None = EXACT_SINKAGE_RTOL
 
     def __post_init__(self) -> None:
         if not isinstance(self.plut, PLUT):
@@ -240,7 +251,7 @@ class QuasiStaticUnsprung:
         """One step given the wheel-centre load F_z [N] (Eq. 5.24 computed by the caller)."""
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0 s, got {dt_s}")
-        ws = self.plut.evaluate_scalar(F_z_N, sr, self.tol_N)
+        ws = self.plut.evaluate_scalar(F_z_N, sr, self.tol_N, exact_load_tol(self.exact_rtol, F_z_N))
         Z_us = float(Z_r_m) - (ws.z_m - self.equilibrium.z_eq_m)
         zdot = self._advance(Z_us, dt_s)
         return UnsprungState(
@@ -261,12 +272,11 @@ class QuasiStaticUnsprung:
         ``F cos theta`` and the wheel centre drops by ``z / cos theta`` vertically, so the loop is
         ``F_n + K_c z(F_n) = a cos theta`` in the normal load ``F_n = F cos theta``.
         """
-        p, zeq = self.params, self.equilibrium.z_eq_m
-        a = self.equilibrium.F_z_static_N - p.K_c * (float(Z_s_m) - float(Z_r_m) - zeq) - float(F_d_N)
+        p = self.params
+        a = self.loop_load(Z_s_m, F_d_N, Z_r_m, theta_rad)
         if a <= 0.0:
             return 0.0
         c = math.cos(theta_rad)
-        a = a * c  # normal-load form of the loop (exactly a when theta = 0)
         P = self.plut
         ys = P._slips_list
         s = float(sr)
@@ -298,6 +308,50 @@ class QuasiStaticUnsprung:
             F = brentq(lambda f: f - a + p.K_c * P.sinkage_scalar(f, s), 0.0, a, xtol=1e-12)
         return float(F) / c
 
+    def loop_load(self, Z_s_m: float, F_d_N: float, Z_r_m: float = 0.0, theta_rad: float = 0.0) -> float:
+        """``a cos theta`` [N] of the loop ``F_n + K_c z(F_n) = a cos theta`` (:meth:`solve_load`),
+        ``a = F_static - K_c (Z_s - Z_r - z_eq) - F_d``; ``<= 0``: lift-off."""
+        a = (
+            self.equilibrium.F_z_static_N
+            - self.params.K_c * (float(Z_s_m) - float(Z_r_m) - self.equilibrium.z_eq_m)
+            - float(F_d_N)
+        )
+        return a * math.cos(theta_rad) if a > 0.0 else a
+
+    def refine_loop(self, a_n: float, sr: float, ws: WheelState) -> WheelState:
+        """The loop of :meth:`solve_load` on the exact sinkage: secant steps on
+        ``W(z) + K_c z = a_n`` from the P-LUT state ``ws`` until the residual is within
+        ``exact_rtol`` of the load (``dW/dz + K_c > 0`` at the first root, so the steps are well posed).
+        The normal load is then ``W(z)`` (the state's residual ``W - F_n`` is 0).  Keeps ``ws``
+        (counted in ``plut.inexact_count``) if the steps stop decreasing the residual first, or
+        when ``exact_rtol`` is ``None``."""
+        tol = exact_load_tol(self.exact_rtol, ws.W_N)  # of the load, not of a_n (which holds K_c z_eq)
+        if tol is None or ws.status != CONVERGED:
+            return ws
+        P, K = self.plut, self.params.K_c
+        z, psi = ws.z_m, ws.W_N + K * ws.z_m - a_n
+        if abs(psi) <= tol:
+            return ws._replace(residual_N=0.0)  # the loop holds with the load W
+        F = max(ws.W_N, 1e-3)
+        dF = max(1e-3 * F, 1e-3)
+        dzdF = (P.sinkage_scalar(F + dF, sr) - P.sinkage_scalar(F, sr)) / dF
+        slope = (1.0 / dzdF if dzdF > 0.0 else 0.0) + K
+        forces, R = P.model.forces_scalar, P.wheel.radius_m
+        for _ in range(REFINE_STEPS):
+            z_new = min(max(z - psi / slope, 0.0), R)
+            W, Fx, T = forces(z_new, sr)
+            psi_new = W + K * z_new - a_n
+            if abs(psi_new) <= tol:
+                return WheelState(z_new, W, Fx, T, 0.0, ws.fallback, CONVERGED)
+            if psi_new == psi or not abs(psi_new) < abs(psi):
+                break
+            slope = (psi_new - psi) / (z_new - z)
+            if not slope > 0.0:
+                break
+            z, psi = z_new, psi_new
+        P.inexact_count += 1
+        return ws
+
     def step_coupled(self, Z_s_m: float, F_d_N: float, sr: float, dt_s: float, Z_r_m: float = 0.0) -> UnsprungState:
         """One step given the sprung displacement Z_s [m] and damper force F_d [N].
 
@@ -314,7 +368,12 @@ class QuasiStaticUnsprung:
             Z_us = float(Z_r_m) + self.equilibrium.z_eq_m
             zdot = self._advance(Z_us, dt_s)
             return UnsprungState(Z_us, zdot, 0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
-        return self.step_from_load(F, sr, dt_s, Z_r_m)
+        ws = self.refine_loop(self.loop_load(Z_s_m, F_d_N, Z_r_m), sr, self.plut.evaluate_scalar(F, sr, self.tol_N))
+        if ws.residual_N == 0.0 and ws.status == CONVERGED:
+            F = ws.W_N  # the exact loop: the load is the soil reaction at its sinkage
+        Z_us = float(Z_r_m) - (ws.z_m - self.equilibrium.z_eq_m)
+        zdot = self._advance(Z_us, dt_s)
+        return UnsprungState(Z_us, zdot, F, ws.z_m, ws.W_N, ws.Fx_N, ws.torque_Nm, ws.fallback, ws.status)
 
 
 class CornerOutputs(NamedTuple):
@@ -374,6 +433,8 @@ class TyreSoilCorner:
         V0_m_s: initial wheel speed [m/s].
         sr_eq: slip of the static equilibrium that defines Z_us = 0.
         tol_N: online P-LUT tolerance [N].
+        exact_rtol: relative load residual the sinkage is refined to (``None``: the P-LUT value
+            within ``tol_N``), as in :class:`QuasiStaticUnsprung`.
         contact: :class:`mr_cosim.components.terrain.longitudinal_contact.ContactSettings`.
         weight_N: weight pulled down the slope [N]; default ``(m_s + m_us) g``. A single wheel under
             a constant load (Figs. 5.8-5.10) passes that load: its weight is what it carries.
@@ -386,9 +447,10 @@ class TyreSoilCorner:
     tol_N: float = DEFAULT_ONLINE_TOL_N
     contact: ContactSettings = DEFAULT_CONTACT
     weight_N: float | None = None
+    exact_rtol: float | None = EXACT_SINKAGE_RTOL
 
     def __post_init__(self) -> None:
-        self.vertical = QuasiStaticUnsprung(self.plut, self.params, self.sr_eq, self.tol_N)
+        self.vertical = QuasiStaticUnsprung(self.plut, self.params, self.sr_eq, self.tol_N, self.exact_rtol)
         self.longitudinal = LongitudinalContact(self.plut, self.contact, self.V0_m_s, self.tol_N, self.params.g)
         self.reset()
 
@@ -453,9 +515,16 @@ class TyreSoilCorner:
         if F <= 0.0:  # lift-off: no soil force, wheel at the surface
             ws = WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
             Fn = 0.0
+        elif F_z_N is None:  # the load-sinkage loop, refined on the exact sinkage
+            Fn = F * c
+            a_n = self.vertical.loop_load(Z_s_m, F_d_N, Z_r_eff, th)
+            ws = self.vertical.refine_loop(a_n, sr, self.plut.evaluate_scalar(Fn, sr, self.tol_N))
+            if ws.residual_N == 0.0 and ws.status == CONVERGED:
+                Fn = ws.W_N
+                F = Fn / c
         else:
             Fn = F * c
-            ws = self.plut.evaluate_scalar(Fn, sr, self.tol_N)
+            ws = self.plut.evaluate_scalar(Fn, sr, self.tol_N, exact_load_tol(self.exact_rtol, Fn))
         out = lon.advance(dt_s, omega_rad_s, Fn, F_par, M, ws, sr, V_slip)
         z = ws.z_m
         d = travel_slip(omega_rad_s, V_slip, R, V_EPS_M_S)[1]

@@ -78,6 +78,21 @@ __all__ = [
 
 #: Tolerance used to generate tables [N] (Fig. 5.5 uses +/- 0.001 N).
 DEFAULT_TABLE_TOL_N = 1e-3
+#: Relative load residual of the exact sinkage (TyreSoil's default ``sinkage_rtol``): at the soft
+#: soils' 4e-5 m/N compliance about 2e-10 m of sinkage at 5 kN, which a damper of 1e4 N s/m turns
+#: into 2e-3 N over a 1 ms step, inside the co-simulation's interface tolerance (rtol 1e-6 of the
+#: force scale).  The thesis's 0.1 N acceptance leaves 4e-6 m, and a switch between table value and
+#: bisection fallback then moves the damper force by tens of newtons (docs/design-notes.md).
+EXACT_SINKAGE_RTOL = 1e-9
+
+
+def exact_load_tol(rtol: float | None, F_N: float) -> float | None:
+    """Absolute load residual [N] of a relative one, ``rtol max(F, 1 N)`` (``None`` stays ``None``)."""
+    return None if rtol is None else rtol * max(float(F_N), 1.0)
+
+
+#: Secant steps of the exact-sinkage refinement (from the table's 0.1 N residual: 2-3 suffice).
+REFINE_STEPS = 8
 #: Default online load tolerance [N] before the bisection fallback fires (Appendix D: 0.1 N).
 DEFAULT_ONLINE_TOL_N = 0.1
 #: Table compliance dz/dF_z [m/N] above which the online path checks the conditioning |dF_x/dW|
@@ -223,6 +238,8 @@ class PLUT:
     n_nodes: int = 16
     pressure_form: Literal["bekker", "thesis_printed"] = "bekker"
     fallback_count: int = field(default=0, compare=False)
+    #: online evaluations whose exact-sinkage refinement stopped short (the P-LUT value was kept)
+    inexact_count: int = field(default=0, compare=False)
 
     def __post_init__(self) -> None:
         self.loads_N = _check_grid("loads_N", self.loads_N)
@@ -304,14 +321,49 @@ class PLUT:
         W, Fx, T = (np.where(lift, 0.0, a) for a in (W, Fx, T))
         return PLUTEvaluation(z, W, Fx, T, res, bad, status)
 
-    def evaluate_scalar(self, F_z_N: float, sr: float, tol_N: float = DEFAULT_ONLINE_TOL_N) -> WheelState:
-        """Single-wheel P-LUT path (the per-step cost of the TyreSoil FMU)."""
+    def evaluate_scalar(
+        self, F_z_N: float, sr: float, tol_N: float = DEFAULT_ONLINE_TOL_N, exact_N: float | None = None
+    ) -> WheelState:
+        """Single-wheel P-LUT path (the per-step cost of the TyreSoil FMU).
+
+        ``exact_N``: when given, the accepted sinkage is then refined by secant steps on
+        ``W(z) = F_z`` until ``|W - F_z| <= exact_N`` (module docstring, "exact sinkage")."""
+        ws, dzdF = self._evaluate_scalar(F_z_N, sr, tol_N)
+        if exact_N is None or ws.status != CONVERGED or abs(ws.residual_N) <= exact_N:
+            return ws
+        return self._refine(float(F_z_N), float(sr), ws, dzdF, exact_N)
+
+    def _refine(self, F: float, s: float, ws: WheelState, dzdF: float, exact_N: float) -> WheelState:
+        """Secant steps from an accepted sinkage to ``|W - F| <= exact_N``, the first with the
+        table's ``dz/dF_z``; keeps ``ws`` if they stop decreasing the residual before that."""
+        forces = self._model.forces_scalar
+        R = self.wheel.radius_m
+        z, res = ws.z_m, ws.residual_N
+        if not dzdF > 0.0:
+            return ws
+        for _ in range(REFINE_STEPS):
+            z_new = min(max(z - res * dzdF, 0.0), R)
+            W, Fx, T = forces(z_new, s)
+            res_new = W - F
+            if abs(res_new) <= exact_N:
+                return WheelState(z_new, W, Fx, T, res_new, ws.fallback, CONVERGED)
+            if res_new == res or not abs(res_new) < abs(res):
+                break
+            dzdF = (z_new - z) / (res_new - res)
+            if not dzdF > 0.0:
+                break
+            z, res = z_new, res_new
+        self.inexact_count += 1
+        return ws
+
+    def _evaluate_scalar(self, F_z_N: float, sr: float, tol_N: float) -> tuple[WheelState, float]:
+        """The P-LUT path of :meth:`evaluate_scalar` and the table's ``dz/dF_z`` [m/N] there."""
         F = float(F_z_N)
         s = float(sr)
         if not (math.isfinite(F) and math.isfinite(s)):
             raise ValueError(f"F_z_N and sr must be finite, got F_z_N={F_z_N!r}, sr={sr!r}")
         if F <= 0.0:
-            return WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
+            return WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF), 0.0
         z = self.sinkage_scalar(F, s)
         W, Fx, T = self._model.forces_scalar(z, s)
         res = W - F
@@ -327,7 +379,7 @@ class PLUT:
             if ratio > 1.0:
                 tol = max(tol_N / ratio, 1e-6)
         if abs(res) <= tol:
-            return WheelState(z, W, Fx, T, res, False, CONVERGED)
+            return WheelState(z, W, Fx, T, res, False, CONVERGED), dzdF
         self.fallback_count += 1
         # first bracketing step: 1.5x the Newton step with the table's local dz/dF_z
         step = 1.5 * abs(res) * dzdF if dzdF > 0.0 else 0.0
@@ -343,7 +395,7 @@ class PLUT:
             memo = _ForcesMemo(self._model, z, s, memo.forces_scalar(z, s))
             z, res, _, status = static_sinkage_scalar(memo, F, s, tol_N=tol_fb)
         W, Fx, T = memo.forces_scalar(z, s)
-        return WheelState(z, W, Fx, T, res, True, status)
+        return WheelState(z, W, Fx, T, res, True, status), dzdF
 
     # ------------------------------------------------------------ persistence
     def metadata(self) -> dict[str, Any]:

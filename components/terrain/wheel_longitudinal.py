@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, PLUT
+from mr_cosim.components.terrain.plut import DEFAULT_ONLINE_TOL_N, EXACT_SINKAGE_RTOL, PLUT, exact_load_tol
 from mr_cosim.components.terrain.slope import check_slope
 
 if TYPE_CHECKING:
@@ -177,6 +177,7 @@ def simulate_longitudinal(
     theta_rad: float | None = None,
     tol_N: float = DEFAULT_ONLINE_TOL_N,
     contact: ContactSettings | None = None,
+    exact_rtol: float | None = EXACT_SINKAGE_RTOL,
 ) -> LongitudinalRun:
     """Single wheel under a constant vertical load and a prescribed omega(t) (Figs. 5.8–5.10).
 
@@ -194,6 +195,8 @@ def simulate_longitudinal(
         mass_kg: m_s + m_us [kg] (Eq. 5.1; Table 4.1 default 596 kg).
         theta_rad: slope (|theta| <= 10 deg), ``None`` for the flat model.
         tol_N: P-LUT online tolerance [N].
+        exact_rtol: relative load residual the sinkage is refined to (``None``: the P-LUT value
+            within ``tol_N``), as the TyreSoil corner does.
         contact: :class:`mr_cosim.components.terrain.longitudinal_contact.ContactSettings` (travel direction, static
             hold, dig-in); default ``DEFAULT_CONTACT``.
 
@@ -229,7 +232,7 @@ def simulate_longitudinal(
         v_slip = lon.V_body_m_s if abs(lon.V_body_m_s) >= lon.settings.v_stick_m_s else 0.0
         s, d = travel_slip(om[k], v_slip, R)
         sr[k] = s
-        ws = plut.evaluate_scalar(F_n, s, tol_N)
+        ws = plut.evaluate_scalar(F_n, s, tol_N, exact_load_tol(exact_rtol, F_n))
         step = lon.advance(dt_s, float(om[k]), F_n, F_par, mass_kg, ws, s, v_slip)  # Eq. 5.1 + hold
         zk = ws.z_m
         Fx[k], z[k] = step.Fx_net_N, zk
