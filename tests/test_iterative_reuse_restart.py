@@ -39,12 +39,15 @@ def test_steps_misled_by_kept_pairs_restart_and_converge(monkeypatch):
     assert sc.algorithm.reuse_steps == 2
     with_restart = simulate(sc, infos, progress=False).statistics
     monkeypatch.setattr(iterative, "RETRY_AFTER", 10**9)
+    # and without the bracketing fallback, which would rescue some of those steps itself
+    monkeypatch.setattr(iterative.Iterative, "_bracket", lambda self, history, t, scale: (0, [], float("inf"), []))
     without = simulate(sc, infos, progress=False).statistics
     assert without["nonconverged_steps"] > 0  # the failure the restart exists for
     assert with_restart["nonconverged_steps"] == 0
     assert with_restart["reuse_restarts"] > 0 and "reuse_restarts" not in without
-    # a restarted step gets a full budget after its RETRY_AFTER sweeps
-    assert with_restart["iterations_max"] <= iterative.RETRY_AFTER + sc.algorithm.max_iterations
+    # a restarted step gets a full budget after its RETRY_AFTER sweeps (and the bracketing its own)
+    budget = iterative.RETRY_AFTER + 2 * sc.algorithm.max_iterations + iterative.BRACKET_SEARCH + 1
+    assert with_restart["iterations_max"] <= budget
 
 
 def test_drop_kept_forgets_earlier_steps_only():

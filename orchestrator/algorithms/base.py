@@ -26,6 +26,8 @@ class StepStatistics:
     max_residual: float = 0.0
     #: iterative steps restarted without the IQN-ILS pairs kept from earlier steps
     reuse_restarts: int = 0
+    #: iterative steps the quasi-Newton iteration left unconverged and the bracketing solved
+    bracketed_steps: int = 0
     first_nonconverged_times: list[float] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
@@ -42,6 +44,8 @@ class StepStatistics:
         }
         if self.reuse_restarts:
             out["reuse_restarts"] = int(self.reuse_restarts)
+        if self.bracketed_steps:
+            out["bracketed_steps"] = int(self.bracketed_steps)
         if self.first_nonconverged_times:
             out["first_nonconverged_times_s"] = self.first_nonconverged_times[:10]
         return out

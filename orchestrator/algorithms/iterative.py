@@ -41,6 +41,9 @@ _GROUP = "<group>"
 #: Sweeps after which a step still unconverged restarts without the IQN-ILS pairs kept from
 #: earlier steps (a step that can use them converges in 2-3).
 RETRY_AFTER = 8
+#: Sweeps the bracketing fallback spends looking for a sign change of the residual before its
+#: regula falsi (which has the iteration budget on top).
+BRACKET_SEARCH = 8
 
 
 class _GroupUnit:
@@ -255,10 +258,12 @@ class Iterative(MasterAlgorithm):
                     if status > 1:
                         m._fail("fmi2GetFMUstate", status, m.time)
             x_first, limit = x, spec.max_iterations
+            history: list[tuple[list[float], list[float]]] = []
             while k < limit:
                 k += 1
                 if k > 1 or first is None:
                     hx = self.sweep(x, t, k > 1)
+                history.append((x, hx))
                 scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]  # |r| / s
                 res = _max_finite(scaled)
                 if not math.isfinite(res):
@@ -282,6 +287,16 @@ class Iterative(MasterAlgorithm):
                     accel_started = True
                 xa, hxa = np.array(x), np.array(hx)
                 x = self.accel.update(xa, hxa, hxa - xa).tolist()
+            if not converged and math.isfinite(res):
+                sweeps, x_last, res_last, scaled_last = self._bracket(history, t, scale)
+                if sweeps:  # the FMUs now hold the state of the last bracketing sweep
+                    k += sweeps
+                    x, res, scaled = x_last, res_last, scaled_last
+                    converged = res <= 1.0
+                    if converged:
+                        self.stats.bracketed_steps += 1
+                    elif res < best_res:
+                        best_res, best_x, best_scaled = res, x, scaled
             if not converged and math.isfinite(res) and best_x is not x:
                 # fallback: re-step with the iterate that had the smallest residual
                 k += 1
@@ -309,6 +324,71 @@ class Iterative(MasterAlgorithm):
                     var,
                 )
         return k
+
+    def _bracket(
+        self, history: list[tuple[list[float], list[float]]], t: float, scale: list[float]
+    ) -> tuple[int, list[float], float, list[float]]:
+        """Regula falsi (Illinois) on the interface value with the largest residual, between two
+        sweeps of this step whose residuals in it have opposite signs; the other values take the
+        latest outputs.  This finds the fixed point where the quasi-Newton steps stall at a
+        fold of the map (a residual with a local extremum near the root).  Without such a pair it
+        first steps from the best sweep towards its output, doubling the step, to find one.
+        Returns ``(sweeps, x, max scaled residual, scaled residuals)`` of its last sweep
+        (``(0, [], inf, [])`` when it made none).
+        """
+        best = min(range(len(history)), key=lambda i: self._scaled_max(history[i], scale))
+        x_best, hx_best = history[best]
+        j = max(range(len(scale)), key=lambda i: abs(hx_best[i] - x_best[i]) / scale[i])
+        pos = [(x[j], hx[j] - x[j]) for x, hx in history if hx[j] - x[j] > 0.0]
+        neg = [(x[j], hx[j] - x[j]) for x, hx in history if hx[j] - x[j] < 0.0]
+        sweeps, x, res, scaled = 0, [], math.inf, []
+        if not pos or not neg:
+            # every residual has one sign: step from the best sweep towards its output, doubling
+            # the step, until the sign changes
+            xj, rj, d = x_best[j], hx_best[j] - x_best[j], hx_best[j] - x_best[j]
+            while sweeps < BRACKET_SEARCH and (not pos or not neg):
+                x = list(hx_best)
+                x[j] = xj + d
+                hx = self.sweep(x, t, True)
+                sweeps += 1
+                scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]
+                res = _max_finite(scaled)
+                if res <= 1.0 or not math.isfinite(res):
+                    return sweeps, x, res, scaled
+                r_new = hx[j] - x[j]
+                (pos if r_new > 0.0 else neg).append((x[j], r_new))
+                d *= 2.0
+            if not pos or not neg:
+                return sweeps, x, res, scaled
+        (xa, ra), (xb, rb) = min(((p, q) for p in pos for q in neg), key=lambda pq: abs(pq[0][0] - pq[1][0]))
+        base, side = list(hx_best), 0
+        while sweeps < self.spec.max_iterations + BRACKET_SEARCH and ra != rb:
+            x = list(base)
+            x[j] = xb - rb * (xb - xa) / (rb - ra)
+            hx = self.sweep(x, t, True)
+            sweeps += 1
+            scaled = [abs(a - b) / c for a, b, c in zip(hx, x, scale)]
+            res = _max_finite(scaled)
+            if res <= 1.0 or not math.isfinite(res):
+                break
+            rj = hx[j] - x[j]
+            if (rj > 0.0) == (ra > 0.0):
+                xa, ra = x[j], rj
+                if side == -1:
+                    rb *= 0.5  # Illinois: the end kept twice is weighted down
+                side = -1
+            else:
+                xb, rb = x[j], rj
+                if side == 1:
+                    ra *= 0.5
+                side = 1
+            base = hx
+        return sweeps, x, res, scaled
+
+    @staticmethod
+    def _scaled_max(pair: tuple[list[float], list[float]], scale: list[float]) -> float:
+        x, hx = pair
+        return _max_finite([abs(a - b) / c for a, b, c in zip(hx, x, scale)])
 
     def free_checkpoints(self) -> None:
         """fmi2FreeFMUstate of every member's saved checkpoint (the handle is then cleared:
