@@ -223,6 +223,10 @@ def _qc_nmpc(
     ]
     conns += [_c("road.Z_r" if no_preview else f"road.preview[{k}]", f"ctl.preview[{k}]") for k in range(1, 31)]
     doc["connections"] = conns
+    # the plant iterates, the controller samples it: an NMPC stepped every 1 ms is a base-rate
+    # member of the body -> controller -> damper cycle, and inside the group its command (an
+    # optimiser's, with active-set switches) made 7-93 of 5000 steps end unconverged
+    doc["algorithm"] = {**ITERATIVE, "group": ["wheel", "body", "damper"]}
     return doc
 
 
