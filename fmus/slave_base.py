@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import os
+import uuid
 from abc import abstractmethod
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -96,6 +97,10 @@ class SubsystemSlave(Fmi2Slave):
         self._time = 0.0
         self._start_time = 0.0
         self._built_parameters: dict[str, Value] | None = None
+        # (instance token, count of parameter sets): equal in a saved state and at the last build
+        # means the saved parameters are the built ones (setFMUstate then skips comparing them)
+        self._parameters_version: tuple[str, int] = (uuid.uuid4().hex, 0)
+        self._built_version: tuple[str, int] | None = None
         self._outputs_stale = False
         for var in cls.VARIABLES:
             self._declare(var)
@@ -152,6 +157,9 @@ class SubsystemSlave(Fmi2Slave):
         self.values[name] = value
         if var.causality == "input":
             self._outputs_stale = True
+        elif var.causality == "parameter":
+            token, count = self._parameters_version
+            self._parameters_version = (token, count + 1)
 
     def _get_output(self, name: str) -> Value:
         if self._outputs_stale and self._phase == "stepping" and self._error is None:
@@ -327,6 +335,7 @@ class SubsystemSlave(Fmi2Slave):
         self._built_parameters = None
         self.initialise()
         self._built_parameters = self._parameter_values()
+        self._built_version = self._parameters_version
 
     def terminate(self) -> None:
         self._phase = "terminated"
@@ -449,6 +458,7 @@ class SubsystemSlave(Fmi2Slave):
                 "start_time": self._start_time,
                 "phase": self._phase,
                 "error": self._error,
+                "parameters_version": self._parameters_version,
             }
         except Exception as exc:  # noqa: BLE001
             self._fail(f"getFMUstate failed: {type(exc).__name__}: {exc}")
@@ -470,8 +480,13 @@ class SubsystemSlave(Fmi2Slave):
             self._start_time = float(snapshot["start_time"])
             self._phase = snapshot["phase"]
             self._error = snapshot["error"]
+            version = snapshot.get("parameters_version")
+            self._parameters_version = tuple(version) if version is not None else (uuid.uuid4().hex, 0)
             if snapshot["internal"] is not None:
-                if self._built_parameters != self._parameter_values():
+                if (
+                    self._parameters_version != self._built_version
+                    and self._built_parameters != self._parameter_values()
+                ):
                     saved_outputs = dict(self.values)
                     self._initialise_from_parameters()  # models for the restored parameters
                     self.values.update(saved_outputs)

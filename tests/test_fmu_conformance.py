@@ -231,6 +231,32 @@ def test_state_get_set_serialise_is_bit_identical(fmus, cases, name):
         fresh.free()
 
 
+def test_a_state_saved_with_other_parameters_rebuilds_the_model(fmus, cases):
+    """A state serialised by an instance built with other parameters (here another damper model)
+    restores those parameters and the model built from them: the receiver then continues exactly
+    as the sender does."""
+    from fmu_support.cases import mr_damper_case
+
+    data_file = cases["MRDamper"].parameters["data_file"]
+    sender_case, receiver_case = mr_damper_case(data_file, "NVEP"), mr_damper_case(data_file, "modNVEP")
+    sender, receiver = Instance(fmus["MRDamper"], "sender"), Instance(fmus["MRDamper"], "receiver")
+    try:
+        assert sender.initialise(sender_case.parameters) == FMI_OK
+        assert receiver.initialise(receiver_case.parameters) == FMI_OK
+        sender.run(sender_case.inputs, STEPS[:20], sender_case.record)
+        t_saved = sender.time
+        blob = sender.slave.serializeFMUstate(sender.slave.getFMUstate())
+        reference = sender.run(sender_case.inputs, STEPS[:30], sender_case.record)
+        restored = receiver.slave.deSerializeFMUstate(blob)
+        receiver.slave.setFMUstate(restored)
+        receiver.time = t_saved
+        assert np.array_equal(receiver.run(sender_case.inputs, STEPS[:30], sender_case.record), reference)
+        receiver.slave.freeFMUstate(restored)
+    finally:
+        sender.free()
+        receiver.free()
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_rollback_after_a_step(fmus, cases, name):
     case = cases[name]
