@@ -89,13 +89,14 @@ def _bouc_wen_kernel(kind: str, table: DamperTable, number: int, constant: float
     return _KERNELS[key]
 
 
-def compile_bouc_wen(damper: damper_model.MRDamper) -> bool:
-    """Install compiled twins of ``damper``'s Bouc-Wen step and force; True when they run compiled."""
+def compile_bouc_wen(damper: damper_model.MRDamper, dt_s: float | None = None) -> bool:
+    """Install compiled twins of ``damper``'s Bouc-Wen step and force (the step for steps of
+    ``dt_s`` [s] built now, others on first use); True when they run compiled."""
     table, tau = damper.table, damper.tau_s
     force = _bouc_wen_kernel("force", table, 0, damper.f_max_N)
     if force is None:
         return False
-    damper.use_bouc_wen_kernels(lambda n_sub: _bouc_wen_kernel("step", table, n_sub, tau), force)
+    damper.use_bouc_wen_kernels(lambda n_sub: _bouc_wen_kernel("step", table, n_sub, tau), force, dt_s)
     return True
 
 
@@ -160,7 +161,7 @@ class MRDamper(SubsystemSlave):
             i_eff0_A=i_eff0,
         )
         if model == "BoucWen" and bool(self.values["codegen"]):
-            compile_bouc_wen(self.damper)
+            compile_bouc_wen(self.damper, self.DEFAULT_STEP_S)  # the usual 1 ms step built here
         self.refresh_outputs()
         self._write_state_outputs()
 

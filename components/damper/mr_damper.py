@@ -272,12 +272,15 @@ class MRDamper:
         self.kernel_fallbacks = 0
 
     # ------------------------------------------------------------- compiled twins
-    def use_bouc_wen_kernels(self, step_compiler: Callable[[int], Any] | None, force_kernel: Any) -> None:
+    def use_bouc_wen_kernels(
+        self, step_compiler: Callable[[int], Any] | None, force_kernel: Any, prepare_dt_s: float | None = None
+    ) -> None:
         """Run the Bouc-Wen step and force through compiled twins (``None``, ``None``: interpreted).
 
         ``step_compiler(n_sub)`` returns a kernel ``(x, v, y0, z0, i0, i_cmd, dt) -> (y, z, ok)``
         of :func:`mr_cosim.components.damper.bouc_wen_step.bouc_wen_step_function` (or ``None``),
-        asked once per sub-step count; ``force_kernel(x, v, y, z, i_eff) -> (F,)`` is
+        asked once per sub-step count (``prepare_dt_s``: now, for steps of that length [s]);
+        ``force_kernel(x, v, y, z, i_eff) -> (F,)`` is
         :func:`~mr_cosim.components.damper.bouc_wen_step.bouc_wen_force_function`'s.
         """
         if self.model != "BoucWen" and (step_compiler is not None or force_kernel is not None):
@@ -285,6 +288,13 @@ class MRDamper:
         self._step_compiler = step_compiler
         self._step_kernels = {}
         self._force_kernel = force_kernel
+        if step_compiler is not None and prepare_dt_s is not None:
+            n_sub = self.sub_steps(_finite("prepare_dt_s", prepare_dt_s))
+            self._step_kernels[n_sub] = step_compiler(n_sub)
+
+    def sub_steps(self, dt_s: float) -> int:
+        """Backward-Euler sub-steps of the Bouc-Wen states in a step of ``dt_s`` [s]."""
+        return max(1, math.ceil(dt_s / self.bw_max_substep_s - 1e-9))
 
     @property
     def compiled(self) -> bool:
@@ -387,7 +397,7 @@ class MRDamper:
         """Bouc-Wen ``(y, z)`` [m] at ``t + dt``: ``n_sub`` backward-Euler sub-steps, each after
         the current lag over the sub-step (compiled when installed, else Brent per sub-step)."""
         s = self._s
-        n_sub = max(1, math.ceil(dt / self.bw_max_substep_s - 1e-9))
+        n_sub = self.sub_steps(dt)
         if self._step_compiler is not None:
             kernel = self._step_kernels.get(n_sub, False)
             if kernel is False:
