@@ -36,9 +36,11 @@ def compile_wheel_forces(model: RigidWheelModel) -> bool:
     z, sr = ca.SX.sym("z"), ca.SX.sym("sr")
     W, Fx, T = model.forces_arith(z, sr, ca)
     kernel = compile_scalar(ca.Function("wheel_forces", [z, sr], [W, Fx, T]), prefix="wheel_forces")
-    if kernel is not None:
-        model.use_scalar_kernel(kernel)
-    return kernel is not None
+    if kernel is None:
+        return False
+    slope = ca.Function("wheel_forces_slope", [z, sr], [W, Fx, T, ca.jacobian(W, z)])
+    model.use_scalar_kernel(kernel, compile_scalar(slope, prefix="wheel_forces_slope"))
+    return True
 
 
 def soil_plut(slave: Any, codegen: bool = False) -> PLUT:

@@ -63,7 +63,7 @@ class TyreSoil(SubsystemSlave):
             "sinkage_rtol",
             EXACT_SINKAGE_RTOL,
             "1",
-            "relative load residual |W - F_z| / F_z the accepted sinkage is refined to by secant steps "
+            "relative load residual |W - F_z| / F_z the accepted sinkage is refined to by Newton steps "
             "(a sinkage continuous in the load, which the iterative coupling needs); 0 keeps the P-LUT "
             "value within tol (thesis Appendix D)",
         ),

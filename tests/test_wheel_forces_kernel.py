@@ -58,3 +58,22 @@ def test_compile_scalar_refuses_non_scalar_functions():
     x = ca.SX.sym("x", 2)
     with pytest.raises(ValueError, match="dense scalar"):
         codegen.compile_scalar(ca.Function("vec", [x], [x]), prefix="t")
+
+
+@needs_cc
+def test_compiled_slope_is_the_derivative_of_the_load(tmp_path, monkeypatch):
+    """dW/dz of the slope kernel (casadi's exact derivative) against a central difference of the
+    interpreted quadrature: agreement to the difference's own error (1e-6 of the slope)."""
+    monkeypatch.setattr(codegen, "codegen_cache_dir", lambda: tmp_path)
+    m = RigidWheelModel(get_soil("dry_sand"), DEFAULT_WHEEL)
+    assert compile_wheel_forces(m)
+    h = 1e-7
+    for z in (0.02, 0.08, 0.124, 0.2):
+        for s in (-0.5, -0.0137, 0.1, 0.9):
+            W, Fx, T, dW = m.forces_slope_scalar(z, s)
+            assert (W, Fx, T) == pytest.approx(m.forces_scalar(z, s), rel=1e-12, abs=1e-9)
+            fd = (m.forces_arith(z + h, s, FLOAT_OPS)[0] - m.forces_arith(z - h, s, FLOAT_OPS)[0]) / (2 * h)
+            assert dW == pytest.approx(fd, rel=1e-6)
+    m.use_scalar_kernel(None)  # interpreted: a forward difference of the same quadrature
+    W, _, _, dW = m.forces_slope_scalar(0.124, -0.0137)
+    assert dW == pytest.approx(fd_ref := (m.forces_scalar(0.124 + h, -0.0137)[0] - W) / h, rel=1e-3) and fd_ref > 0.0

@@ -50,7 +50,6 @@ from mr_cosim.components.terrain.plut import (
     DEFAULT_ONLINE_TOL_N,
     EXACT_SINKAGE_RTOL,
     PLUT,
-    REFINE_STEPS,
     WheelState,
     exact_load_tol,
 )
@@ -318,39 +317,21 @@ class QuasiStaticUnsprung:
         )
         return a * math.cos(theta_rad) if a > 0.0 else a
 
-    def refine_loop(self, a_n: float, sr: float, ws: WheelState) -> WheelState:
-        """The loop of :meth:`solve_load` on the exact sinkage: secant steps on
-        ``W(z) + K_c z = a_n`` from the P-LUT state ``ws`` until the residual is within
-        ``exact_rtol`` of the load (``dW/dz + K_c > 0`` at the first root, so the steps are well posed).
-        The normal load is then ``W(z)`` (the state's residual ``W - F_n`` is 0).  Keeps ``ws``
-        (counted in ``plut.inexact_count``) if the steps stop decreasing the residual first, or
-        when ``exact_rtol`` is ``None``."""
-        tol = exact_load_tol(self.exact_rtol, ws.W_N)  # of the load, not of a_n (which holds K_c z_eq)
-        if tol is None or ws.status != CONVERGED:
-            return ws
-        P, K = self.plut, self.params.K_c
-        z, psi = ws.z_m, ws.W_N + K * ws.z_m - a_n
-        if abs(psi) <= tol:
-            return ws._replace(residual_N=0.0)  # the loop holds with the load W
-        F = max(ws.W_N, 1e-3)
-        dF = max(1e-3 * F, 1e-3)
-        dzdF = (P.sinkage_scalar(F + dF, sr) - P.sinkage_scalar(F, sr)) / dF
-        slope = (1.0 / dzdF if dzdF > 0.0 else 0.0) + K
-        forces, R = P.model.forces_scalar, P.wheel.radius_m
-        for _ in range(REFINE_STEPS):
-            z_new = min(max(z - psi / slope, 0.0), R)
-            W, Fx, T = forces(z_new, sr)
-            psi_new = W + K * z_new - a_n
-            if abs(psi_new) <= tol:
-                return WheelState(z_new, W, Fx, T, 0.0, ws.fallback, CONVERGED)
-            if psi_new == psi or not abs(psi_new) < abs(psi):
-                break
-            slope = (psi_new - psi) / (z_new - z)
-            if not slope > 0.0:
-                break
-            z, psi = z_new, psi_new
-        P.inexact_count += 1
-        return ws
+    def exact_loop(self, a_n: float, sr: float, F_n_guess: float) -> WheelState | None:
+        """The loop of :meth:`solve_load` on the exact sinkage, ``W(z) + K_c z = a_n`` to
+        ``exact_rtol`` of the load (:meth:`mr_cosim.components.terrain.plut.PLUT.solve_exact`
+        from the table sinkage at ``F_n_guess``); the normal load is then ``W(z)`` (residual 0).
+        ``None`` without ``exact_rtol`` or where the steps do not converge (counted in
+        ``plut.inexact_count``): the caller keeps the P-LUT path."""
+        tol = exact_load_tol(self.exact_rtol, F_n_guess)  # of the load, not of a_n (which holds K_c z_eq)
+        if tol is None:
+            return None
+        root = self.plut.solve_exact(sr, a_n, self.params.K_c, F_n_guess, tol)
+        if root is None:
+            self.plut.inexact_count += 1
+            return None
+        z, W, Fx, T = root
+        return WheelState(z, W, Fx, T, 0.0, False, CONVERGED)
 
     def step_coupled(self, Z_s_m: float, F_d_N: float, sr: float, dt_s: float, Z_r_m: float = 0.0) -> UnsprungState:
         """One step given the sprung displacement Z_s [m] and damper force F_d [N].
@@ -368,8 +349,10 @@ class QuasiStaticUnsprung:
             Z_us = float(Z_r_m) + self.equilibrium.z_eq_m
             zdot = self._advance(Z_us, dt_s)
             return UnsprungState(Z_us, zdot, 0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
-        ws = self.refine_loop(self.loop_load(Z_s_m, F_d_N, Z_r_m), sr, self.plut.evaluate_scalar(F, sr, self.tol_N))
-        if ws.residual_N == 0.0 and ws.status == CONVERGED:
+        ws = self.exact_loop(self.loop_load(Z_s_m, F_d_N, Z_r_m), sr, F)
+        if ws is None:
+            ws = self.plut.evaluate_scalar(F, sr, self.tol_N)
+        else:
             F = ws.W_N  # the exact loop: the load is the soil reaction at its sinkage
         Z_us = float(Z_r_m) - (ws.z_m - self.equilibrium.z_eq_m)
         zdot = self._advance(Z_us, dt_s)
@@ -515,11 +498,12 @@ class TyreSoilCorner:
         if F <= 0.0:  # lift-off: no soil force, wheel at the surface
             ws = WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
             Fn = 0.0
-        elif F_z_N is None:  # the load-sinkage loop, refined on the exact sinkage
+        elif F_z_N is None:  # the load-sinkage loop, on the exact sinkage where it converges
             Fn = F * c
-            a_n = self.vertical.loop_load(Z_s_m, F_d_N, Z_r_eff, th)
-            ws = self.vertical.refine_loop(a_n, sr, self.plut.evaluate_scalar(Fn, sr, self.tol_N))
-            if ws.residual_N == 0.0 and ws.status == CONVERGED:
+            ws = self.vertical.exact_loop(self.vertical.loop_load(Z_s_m, F_d_N, Z_r_eff, th), sr, Fn)
+            if ws is None:
+                ws = self.plut.evaluate_scalar(Fn, sr, self.tol_N)
+            else:
                 Fn = ws.W_N
                 F = Fn / c
         else:

@@ -91,7 +91,7 @@ def exact_load_tol(rtol: float | None, F_N: float) -> float | None:
     return None if rtol is None else rtol * max(float(F_N), 1.0)
 
 
-#: Secant steps of the exact-sinkage refinement (from the table's 0.1 N residual: 2-3 suffice).
+#: Newton steps of the exact sinkage (from the table's 0.1 N residual one usually suffices).
 REFINE_STEPS = 8
 #: Default online load tolerance [N] before the bisection fallback fires (Appendix D: 0.1 N).
 DEFAULT_ONLINE_TOL_N = 0.1
@@ -326,44 +326,54 @@ class PLUT:
     ) -> WheelState:
         """Single-wheel P-LUT path (the per-step cost of the TyreSoil FMU).
 
-        ``exact_N``: when given, the accepted sinkage is then refined by secant steps on
-        ``W(z) = F_z`` until ``|W - F_z| <= exact_N`` (module docstring, "exact sinkage")."""
-        ws, dzdF = self._evaluate_scalar(F_z_N, sr, tol_N)
-        if exact_N is None or ws.status != CONVERGED or abs(ws.residual_N) <= exact_N:
-            return ws
-        return self._refine(float(F_z_N), float(sr), ws, dzdF, exact_N)
+        ``exact_N``: the sinkage is the root of ``W(z) = F_z`` to ``exact_N`` [N], found by
+        Newton steps from the table value (:meth:`solve_exact`); where that does not converge (counted in
+        :attr:`inexact_count`) the P-LUT path below is kept (module docstring, "exact sinkage")."""
+        if exact_N is not None:
+            F, s = float(F_z_N), float(sr)
+            if F > 0.0 and math.isfinite(F) and math.isfinite(s):
+                root = self.solve_exact(s, F, 0.0, F, exact_N)
+                if root is not None:
+                    z, W, Fx, T = root
+                    return WheelState(z, W, Fx, T, W - F, False, CONVERGED)
+                self.inexact_count += 1
+        return self._evaluate_scalar(F_z_N, sr, tol_N)
 
-    def _refine(self, F: float, s: float, ws: WheelState, dzdF: float, exact_N: float) -> WheelState:
-        """Secant steps from an accepted sinkage to ``|W - F| <= exact_N``, the first with the
-        table's ``dz/dF_z``; keeps ``ws`` if they stop decreasing the residual before that."""
-        forces = self._model.forces_scalar
-        R = self.wheel.radius_m
-        z, res = ws.z_m, ws.residual_N
-        if not dzdF > 0.0:
-            return ws
+    def solve_exact(
+        self, sr: float, target_N: float, K_N_per_m: float, F_guess_N: float, tol_N: float
+    ) -> tuple[float, float, float, float] | None:
+        """``(z, W, F_x, T)`` with ``|W(z, sr) + K z - target| <= tol_N``: Newton steps on the
+        exact ``dW/dz`` (:meth:`RigidWheelModel.forces_slope_scalar`) from the table sinkage at
+        load ``F_guess_N``.  ``K = 0`` is the plain root ``W = target``, ``K = K_c`` the
+        load-sinkage loop of the quarter car; ``dW/dz + K > 0`` at the first root, so the steps
+        are well posed.  ``None`` when a step does not decrease the residual (a fold, lift-off,
+        over capacity) before ``tol_N`` is reached."""
+        z = self.sinkage_scalar(max(float(F_guess_N), 1e-3), sr)
+        forces, R = self._model.forces_slope_scalar, self.wheel.radius_m
+        W, Fx, T, dW = forces(z, sr)
+        psi = W + K_N_per_m * z - target_N
         for _ in range(REFINE_STEPS):
-            z_new = min(max(z - res * dzdF, 0.0), R)
-            W, Fx, T = forces(z_new, s)
-            res_new = W - F
-            if abs(res_new) <= exact_N:
-                return WheelState(z_new, W, Fx, T, res_new, ws.fallback, CONVERGED)
-            if res_new == res or not abs(res_new) < abs(res):
-                break
-            dzdF = (z_new - z) / (res_new - res)
-            if not dzdF > 0.0:
-                break
-            z, res = z_new, res_new
-        self.inexact_count += 1
-        return ws
+            if abs(psi) <= tol_N:
+                return z, W, Fx, T
+            slope = dW + K_N_per_m
+            if not slope > 0.0:
+                return None
+            z_new = min(max(z - psi / slope, 0.0), R)
+            W_new, Fx_new, T_new, dW = forces(z_new, sr)
+            psi_new = W_new + K_N_per_m * z_new - target_N
+            if z_new == z or not abs(psi_new) < abs(psi):
+                return (z_new, W_new, Fx_new, T_new) if abs(psi_new) <= tol_N else None
+            z, psi, W, Fx, T = z_new, psi_new, W_new, Fx_new, T_new
+        return None
 
-    def _evaluate_scalar(self, F_z_N: float, sr: float, tol_N: float) -> tuple[WheelState, float]:
-        """The P-LUT path of :meth:`evaluate_scalar` and the table's ``dz/dF_z`` [m/N] there."""
+    def _evaluate_scalar(self, F_z_N: float, sr: float, tol_N: float) -> WheelState:
+        """The thesis's P-LUT path of :meth:`evaluate_scalar` (Appendix D acceptance, seeded bisection)."""
         F = float(F_z_N)
         s = float(sr)
         if not (math.isfinite(F) and math.isfinite(s)):
             raise ValueError(f"F_z_N and sr must be finite, got F_z_N={F_z_N!r}, sr={sr!r}")
         if F <= 0.0:
-            return WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF), 0.0
+            return WheelState(0.0, 0.0, 0.0, 0.0, 0.0, False, LIFT_OFF)
         z = self.sinkage_scalar(F, s)
         W, Fx, T = self._model.forces_scalar(z, s)
         res = W - F
@@ -379,7 +389,7 @@ class PLUT:
             if ratio > 1.0:
                 tol = max(tol_N / ratio, 1e-6)
         if abs(res) <= tol:
-            return WheelState(z, W, Fx, T, res, False, CONVERGED), dzdF
+            return WheelState(z, W, Fx, T, res, False, CONVERGED)
         self.fallback_count += 1
         # first bracketing step: 1.5x the Newton step with the table's local dz/dF_z
         step = 1.5 * abs(res) * dzdF if dzdF > 0.0 else 0.0
@@ -395,7 +405,7 @@ class PLUT:
             memo = _ForcesMemo(self._model, z, s, memo.forces_scalar(z, s))
             z, res, _, status = static_sinkage_scalar(memo, F, s, tol_N=tol_fb)
         W, Fx, T = memo.forces_scalar(z, s)
-        return WheelState(z, W, Fx, T, res, True, status), dzdF
+        return WheelState(z, W, Fx, T, res, True, status)
 
     # ------------------------------------------------------------ persistence
     def metadata(self) -> dict[str, Any]:

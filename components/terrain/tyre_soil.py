@@ -127,6 +127,7 @@ class RigidWheelModel:
         for name in ("_uf", "_ur", "_wq"):  # the scalar path loops over plain floats
             object.__setattr__(self, name + "_list", getattr(self, name).tolist())
         object.__setattr__(self, "_kernel", None)
+        object.__setattr__(self, "_slope_kernel", None)
         s, R, b = self.soil, self.wheel.radius_m, self.wheel.width_m
         if self.pressure_form == "bekker":
             kp = (s.k_c_N_per_m_n1 / b + s.k_phi_N_per_m_n2) * R**s.n
@@ -238,6 +239,16 @@ class RigidWheelModel:
             return 0.0, 0.0, 0.0
         return self.forces_arith(z, float(sr), FLOAT_OPS)
 
+    def forces_slope_scalar(self, z_m: float, sr: float) -> tuple[float, float, float, float]:
+        """(W, F_x, T, dW/dz [N/m]) for one wheel: the compiled twin installed as ``slope_kernel``
+        (exact derivative of :meth:`forces_arith`), else a forward difference of 1e-8 R."""
+        kernel = self._slope_kernel  # type: ignore[attr-defined]
+        if kernel is not None:
+            return kernel(float(z_m), float(sr))
+        W, Fx, T = self.forces_scalar(z_m, sr)
+        h = 1e-8 * self.wheel.radius_m
+        return W, Fx, T, (self.forces_scalar(float(z_m) + h, sr)[0] - W) / h
+
     def forces_arith(self, z_m, sr, op):  # noqa: ANN001, ANN201 - floats or casadi SX
         """(W [N], F_x [N], T [N m]) of Eqs. 5.5-5.13 as plain arithmetic on scalars.
 
@@ -274,10 +285,12 @@ class RigidWheelModel:
                 T += wl * tau
         return R * b * W, R * b * Fx, R * R * b * T
 
-    def use_scalar_kernel(self, kernel) -> None:  # noqa: ANN001
+    def use_scalar_kernel(self, kernel, slope_kernel=None) -> None:  # noqa: ANN001
         """Route :meth:`forces_scalar` through ``kernel(z, sr) -> (W, F_x, T)``, a compiled twin
-        of :meth:`forces_arith` (``None`` restores the interpreted path)."""
+        of :meth:`forces_arith`, and :meth:`forces_slope_scalar` through ``slope_kernel(z, sr) ->
+        (W, F_x, T, dW/dz)`` (``None`` restores the interpreted path)."""
         object.__setattr__(self, "_kernel", kernel)
+        object.__setattr__(self, "_slope_kernel", slope_kernel)
 
     @property
     def scalar_kernel(self):  # noqa: ANN201
@@ -286,7 +299,7 @@ class RigidWheelModel:
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
-        state["_kernel"] = None  # a loaded library does not pickle; the copy runs interpreted
+        state["_kernel"] = state["_slope_kernel"] = None  # a loaded library does not pickle; the copy runs interpreted
         return state
 
     def __setstate__(self, state: dict) -> None:
