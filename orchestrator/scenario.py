@@ -181,6 +181,11 @@ class IterativeSpec(_Strict):
         description="Initial interface guess: hold, or extrapolate the last two "
         "(linear) or three (quadratic) steps' start values.",
     )
+    bracket: bool = Field(
+        default=True,
+        description="A step unconverged after max_iterations is bracketed (regula falsi on the interface "
+        "value with the largest residual, up to max_iterations + 8 more sweeps) before on_nonconvergence applies.",
+    )
     on_nonconvergence: Literal["accept", "fail"] = Field(
         default="accept",
         description="After max_iterations: accept the last iterate (counted and reported) or stop the run.",

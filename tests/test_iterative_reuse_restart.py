@@ -1,8 +1,11 @@
 """IQN-ILS secant reuse across macro steps, with the restart of a step that the kept pairs mislead.
 
-On the main job's start from standstill (static hold, stick-slip of the wheel on the soil) the
-pairs kept from earlier steps describe another contact regime: without the restart some steps
-end unconverged at the 30-iteration cap; with it every step converges at the same tolerance.
+On the main job's start from standstill (static hold, stick-slip of the wheel on the soil) with
+the thesis's P-LUT acceptance (TyreSoil ``sinkage_rtol = 0``, whose sinkage jumps where the table
+value and the bisection fallback switch) the pairs kept from earlier steps describe another
+contact regime: without the restart some steps end unconverged at the 30-iteration cap; with it
+every step converges at the same tolerance.  (With the default exact sinkage these steps
+converge either way.)
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ def _start_of_main_job(duration: float = 0.6):
     data = json.loads(MAIN_JOB.read_text())
     data["stop_time"] = duration
     data["kpis"], data["plots"] = [], []
+    data["components"]["tyre"]["parameters"]["sinkage_rtol"] = 0.0  # the thesis's P-LUT acceptance
     sc = scenario_from_dict(data, MAIN_JOB)
     infos = load_component_infos(sc, MAIN_JOB, builtin_fmu)
     check_scenario(sc, infos, MAIN_JOB)

@@ -232,6 +232,7 @@ def test_late_nonconvergence_failure_from_the_hand_back_counts_steps_alike():
         {
             "name": "iterative",
             "max_iterations": 3,
+            "bracket": False,  # the bracketing would rescue these steps
             "on_nonconvergence": "fail",
             "rtol": 1e-3,
             "atol": 1e-9,

@@ -287,7 +287,7 @@ class Iterative(MasterAlgorithm):
                     accel_started = True
                 xa, hxa = np.array(x), np.array(hx)
                 x = self.accel.update(xa, hxa, hxa - xa).tolist()
-            if not converged and math.isfinite(res):
+            if not converged and spec.bracket and math.isfinite(res):
                 sweeps, x_last, res_last, scaled_last = self._bracket(history, t, scale)
                 if sweeps:  # the FMUs now hold the state of the last bracketing sweep
                     k += sweeps
