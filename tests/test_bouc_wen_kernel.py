@@ -79,7 +79,8 @@ def test_compiled_damper_matches_interpreted(name, tmp_path, monkeypatch):
 @needs_cc
 def test_an_unconverged_compiled_step_is_redone_by_brent(tmp_path, monkeypatch):
     """One Newton iteration cannot converge after a velocity jump: the damper counts the
-    fallback and its result is the interpreted one, bit for bit."""
+    fallback, and its states stay the interpreted ones (to rounding where the kernel's own
+    result was accepted, e.g. at the envelope)."""
     monkeypatch.setattr(codegen, "codegen_cache_dir", lambda: tmp_path)
     table = default_damper_table("BoucWen")
     weak = codegen.compile_scalar(bouc_wen_step_function(table, 4, 0.003, iterations=1), prefix="bw_weak")
@@ -91,10 +92,9 @@ def test_an_unconverged_compiled_step_is_redone_by_brent(tmp_path, monkeypatch):
     for x, v, i_cmd in _inputs(200, 3):
         ref.step(x, v, i_cmd, 1e-3)
         d.step(x, v, i_cmd, 1e-3)
-        assert (d.get_state()["bw_z_m"], d.get_state()["bw_y_m"]) == (
-            ref.get_state()["bw_z_m"],
-            ref.get_state()["bw_y_m"],
-        )
+        got, want = d.get_state(), ref.get_state()
+        assert got["bw_z_m"] == pytest.approx(want["bw_z_m"], rel=1e-12, abs=1e-18)
+        assert got["bw_y_m"] == pytest.approx(want["bw_y_m"], rel=1e-12, abs=1e-18)
     assert d.kernel_fallbacks > 0
 
 
